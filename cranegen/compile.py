@@ -1,0 +1,97 @@
+"""Stage 5 — compile generated C into a shared library, cached by content.
+
+The cache key is the sha256 of the C source, the compiler's identity
+(path and ``--version`` text) and the flags, so a changed source, compiler
+or flag set never reuses a stale library, and an unchanged one is built once.
+Builds take an exclusive file lock per key and publish the library with an
+atomic rename, so two processes importing at once neither corrupt the cache
+nor compile twice.
+
+The cache lives in ``$CRANEGEN_CACHE``, else ``$XDG_CACHE_HOME/cranegen``,
+else ``~/.cache/cranegen``.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import functools
+import hashlib
+import os
+import shlex
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-math-errno")
+
+
+class CompilerUnavailable(RuntimeError):
+    """No working C compiler was found."""
+
+
+def cache_dir() -> Path:
+    if os.environ.get("CRANEGEN_CACHE"):
+        return Path(os.environ["CRANEGEN_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "cranegen"
+
+
+@functools.lru_cache(maxsize=None)
+def find_compiler() -> tuple[str, str]:
+    """The C compiler (``$CC``, else cc, gcc, clang) and its version text."""
+    candidates = shlex.split(os.environ["CC"]) if os.environ.get("CC") else None
+    names = [candidates] if candidates else [["cc"], ["gcc"], ["clang"]]
+    for cmd in names:
+        exe = shutil.which(cmd[0])
+        if not exe:
+            continue
+        try:
+            out = subprocess.run([exe, *cmd[1:], "--version"], capture_output=True, text=True, timeout=30)
+        except (OSError, subprocess.SubprocessError):
+            continue
+        if out.returncode == 0:
+            return " ".join([exe, *cmd[1:]]), out.stdout.strip()
+    raise CompilerUnavailable("no C compiler found (tried $CC, cc, gcc, clang)")
+
+
+def cache_key(source: bytes, compiler: str, version: str, flags=CFLAGS) -> str:
+    h = hashlib.sha256()
+    for part in (source, compiler.encode(), version.encode(), " ".join(flags).encode()):
+        h.update(hashlib.sha256(part).digest())
+    return h.hexdigest()
+
+
+def library_path(c_file: Path) -> Path:
+    """Where the compiled library of ``c_file`` is (or will be) cached."""
+    compiler, version = find_compiler()
+    key = cache_key(c_file.read_bytes(), compiler, version)
+    return cache_dir() / f"{c_file.stem}-{key[:24]}.so"
+
+
+def compile_library(c_file: Path, force: bool = False) -> Path:
+    """Compile ``c_file`` unless its library is cached; return the library path.
+
+    ``force`` rebuilds even when a cached file exists (used when a cached
+    library turns out to be corrupt).
+    """
+    compiler, _version = find_compiler()
+    target = library_path(c_file)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    lock_path = target.with_suffix(".lock")
+    with open(lock_path, "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # another process may be building the same key
+        if target.exists() and not force:
+            return target
+        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.stem}.", suffix=".so")
+        os.close(fd)
+        cmd = [*shlex.split(compiler), *CFLAGS, str(c_file), "-o", tmp, "-lm"]
+        try:
+            res = subprocess.run(cmd, capture_output=True, text=True)
+            if res.returncode != 0:
+                raise RuntimeError(f"compiling {c_file.name} failed ({' '.join(cmd)}):\n{res.stderr[-4000:]}")
+            os.replace(tmp, target)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    return target

@@ -1,0 +1,151 @@
+"""Stage 1 — describe a model as plain, JSON-ready data.
+
+The description is what a person reads (``cranegen describe``) and what
+another engine can rebuild the model from (the MuJoCo benchmark peer does):
+the kinematic tree with every constant transform as a 4×4 matrix, joint
+types and axes, mass properties (mass, centre of mass, inertia about the
+centre of mass, pseudo-inertia), supports, ropes, cut joints, drives,
+parameters and phases.  Numbers are evaluated at the parameter defaults.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+
+import sympy as sp
+
+from .derive import constant_transform
+from .model import Model
+
+
+def _evaluator(model: Model):
+    values = {p.name: sp.Float(p.default, 17) for p in model.parameters}
+
+    def value(x) -> float:
+        if isinstance(x, str):
+            return float(sp.parse_expr(x, local_dict=values))
+        return float(x)
+
+    return value
+
+
+def _matrix(m: sp.Matrix) -> list[list[float]]:
+    return [[float(m[i, j]) for j in range(m.shape[1])] for i in range(m.shape[0])]
+
+
+_AXES = {"x": [1.0, 0.0, 0.0], "y": [0.0, 1.0, 0.0], "z": [0.0, 0.0, 1.0]}
+
+
+def describe(model: Model) -> dict:
+    """The model as a JSON-serialisable dict (SI units, defaults applied)."""
+    value = _evaluator(model)
+    bodies = []
+    for b in model.bodies:
+        entry = {
+            "name": b.name,
+            "label": b.label,
+            "parent": b.parent,
+            "B": _matrix(constant_transform(b.constant)),
+            "B_ops": [list(op) for op in b.constant],
+            "joints": [
+                {"coordinate": j.coordinate, "kind": j.kind, "type": "hinge" if j.kind[0] == "R" else "slide",
+                 "axis": _AXES[j.kind[1].lower()], "initial": j.initial, "unit": j.unit}
+                for j in b.joints
+            ],
+        }
+        if b.inertia is not None:
+            m = value(b.inertia.mass)
+            c = [value(v) for v in b.inertia.com]
+            Ic = [value(v) for v in b.inertia.principal]
+            half = sum(Ic) / 2
+            H = [[m * c[i] * c[k] + (half - Ic[i] if i == k else 0.0) for k in range(3)] + [m * c[i]]
+                 for i in range(3)] + [[m * c[0], m * c[1], m * c[2], m]]
+            entry.update({
+                "mass": m, "com": c,
+                "inertia_com": [[Ic[i] if i == k else 0.0 for k in range(3)] for i in range(3)],
+                "pseudo_inertia": H,
+            })
+        bodies.append(entry)
+    lookup = {p.name: p for p in model.parameters}
+    return {
+        "variant": model.variant,
+        "units": "SI (m, kg, s, N, rad)",
+        "formalism": "joint coordinates, homogeneous transforms T_i = T_parent * B_i * D(q); "
+                     "base and rigid load: Tr(x,y,z)*Rz(psi)*Ry(theta)*Rx(phi)",
+        "gravity": [0.0, 0.0, -lookup["gravity"].default],
+        "coordinates": model.coordinates,
+        "crane_coordinates": model.crane_coordinates,
+        "load_coordinates": model.load_coordinates,
+        "initial_guess": model.initial_guess,
+        "neutral_coordinates": list(model.neutral_coordinates),
+        "bodies": bodies,
+        "points": [{"name": p.name, "body": p.body, "position": [value(v) for v in p.position]}
+                   for p in model.points],
+        "cut_joints": [{"name": c.name, "point_a": c.point_a, "point_b": c.point_b, "frame": c.frame,
+                        "components": list(c.components)} for c in model.cut_joints],
+        "drives": [{"name": d.name, "coordinate": d.coordinate, "phase": d.phase, "unit": d.unit,
+                    "start": lookup[f"{d.name}_start"].default, "end": lookup[f"{d.name}_end"].default,
+                    "t_start": lookup[f"{d.name}_t_start"].default, "t_end": lookup[f"{d.name}_t_end"].default}
+                   for d in model.drives],
+        "drive_law": "cycloidal: s(tau) = tau - sin(2 pi tau)/(2 pi)",
+        "supports": [{"name": s.name, "body": s.body, "position": list(s.position),
+                      "stiffness": [lookup[k].default for k in s.stiffness],
+                      "damping": [lookup[c].default for c in s.damping],
+                      "law": "F = -K (p(q) - p(0)) - C dp/dt along inertial x, y, z"} for s in model.supports],
+        "ropes": [{"name": r.name, "point_a": r.point_a, "point_b": r.point_b,
+                   "EA": lookup[r.axial_stiffness].default, "damping": lookup[r.damping].default,
+                   "length": value(r.length),
+                   "stiffness": lookup[r.axial_stiffness].default / value(r.length),
+                   "law": "tension only: N = k (l - l0) + c dl/dt while l > l0 and N > 0, else 0"}
+                  for r in model.ropes],
+        "parameters": [{"name": p.name, "default": p.default, "unit": p.unit, "description": p.description}
+                       for p in model.parameters],
+        "phases": [{"name": ph.name, "start": ph.start, "end": ph.end} for ph in model.phases],
+    }
+
+
+def fingerprint(description: dict) -> str:
+    """sha256 of the canonical JSON of a description (sorted keys)."""
+    text = json.dumps(description, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def format_text(d: dict) -> str:
+    """A human-readable rendering of :func:`describe`."""
+    lines = [f"cranegen model, load variant {d['variant']!r} ({d['units']})", d["formalism"], ""]
+    lines.append("Kinematic tree:")
+    for b in d["bodies"]:
+        joints = ", ".join(f"{j['kind']}({j['coordinate']})" for j in b["joints"]) or "fixed"
+        lines.append(f"  {b['name']:<12} parent {b['parent']:<12} B = {b['B_ops'] or 'I'}; joints: {joints}")
+        if "mass" in b:
+            ic = [b["inertia_com"][i][i] for i in range(3)]
+            lines.append(f"  {'':<12} mass {b['mass']:.2f} kg, com {_vec(b['com'])} m, "
+                         f"I_com diag {_vec(ic, '.4g')} kg*m^2")
+    lines.append("")
+    lines.append("Points:")
+    for p in d["points"]:
+        lines.append(f"  {p['name']:<16} in {p['body']:<12} at {_vec(p['position'])} m")
+    lines.append("Cut joints:")
+    for c in d["cut_joints"]:
+        comps = "".join("xyz"[i] for i in c["components"])
+        lines.append(f"  {c['name']}: {c['point_a']} == {c['point_b']}, components {comps} in frame {c['frame']}")
+    lines.append("Drives:")
+    for dr in d["drives"]:
+        lines.append(f"  {dr['name']} {dr['coordinate']:<5} {dr['phase']:<12} {dr['start']:.4f} -> {dr['end']:.4f} "
+                     f"{dr['unit']} over [{dr['t_start']}, {dr['t_end']}] s")
+    lines.append("Supports:")
+    for s in d["supports"]:
+        lines.append(f"  {s['name']:<11} at {_vec(s['position'])} m, k {_vec(s['stiffness'], '.3g')} N/m, "
+                     f"c {_vec(s['damping'], '.3g')} N*s/m")
+    lines.append("Ropes:")
+    for r in d["ropes"]:
+        lines.append(f"  {r['name']:<6} {r['point_a']} -> {r['point_b']}, l0 {r['length']:.4f} m, "
+                     f"EA {r['EA']:.3g} N (k {r['stiffness']:.4g} N/m), c {r['damping']:.3g} N*s/m, tension only")
+    lines.append(f"Parameters: {len(d['parameters'])} (see --json for all)")
+    return "\n".join(lines)
+
+
+def _vec(v, fmt=".4f") -> str:
+    return "(" + ", ".join(format(x, fmt) if not math.isnan(x) else "nan" for x in v) + ")"

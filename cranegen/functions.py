@@ -1,0 +1,294 @@
+"""Stage 3b — register the named CasADi functions of one load variant.
+
+Every function is registered with its name ``<variant>_<role>``, its named
+inputs and outputs and the element order of each array, then emitted in this
+fixed order by :mod:`cranegen.emit` ("register first, emit second").
+
+The accelerations are a *numeric* solve inside the generated code that uses
+the structure of the paper's system (spec section 5):
+
+* the drive rows of ``C`` are unit rows, so the driven accelerations are
+  ``q̈_D = d_D`` and need no solve;
+* the remaining crane coordinates ``F`` (base and the four passive joint
+  angles) solve ``M_FF q̈_F + Cj_Fᵀ λj = f_F − M_FD q̈_D``,
+  ``Cj_F q̈_F = d_j − Cj_D q̈_D`` by a Cholesky factorisation ``M_FF = L Lᵀ``
+  (SPD, as a principal block of the SPD mass matrix) and the 4×4 SPD Schur
+  complement ``S = Cj_F M_FF⁻¹ Cj_Fᵀ = YᵀY``, ``Y = L⁻¹ Cj_Fᵀ``;
+* the drive multipliers follow from the drive rows:
+  ``λd = f_D − M_D· q̈ − Cj_Dᵀ λj``;
+* the load block is independent: ``M_l q̈_l = f_l`` (Cholesky).
+
+No symbolic inverse is ever formed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from .derive import Derivation
+from .lower import SympyToCasadi
+
+
+@dataclass(frozen=True)
+class Port:
+    """A named input or output and the names of its elements, in order."""
+
+    name: str
+    elements: tuple[str, ...]
+    unit: str = ""
+    shape: tuple[int, int] | None = None  # matrices; vectors are (len, 1)
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.shape if self.shape else (len(self.elements), 1)
+
+
+@dataclass(frozen=True)
+class Registered:
+    """A CasADi function with its documented ports."""
+
+    role: str
+    description: str
+    inputs: tuple[Port, ...]
+    outputs: tuple[Port, ...]
+    function: ca.Function
+
+
+# -- dense numeric linear algebra written out in SX ----------------------------
+
+def cholesky(A: ca.SX) -> list[list]:
+    """Lower-triangular ``L`` with ``A = L Lᵀ`` (A symmetric positive definite)."""
+    n = A.shape[0]
+    L = [[None] * n for _ in range(n)]
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s = s - L[j][k] * L[j][k]
+        L[j][j] = ca.sqrt(s)
+        inv = 1 / L[j][j]
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s = s - L[i][k] * L[j][k]
+            L[i][j] = s * inv
+    return L
+
+
+def forward(L: list[list], b: list) -> list:
+    """Solve ``L y = b`` (lower triangular)."""
+    y = []
+    for i in range(len(b)):
+        s = b[i]
+        for k in range(i):
+            s = s - L[i][k] * y[k]
+        y.append(s / L[i][i])
+    return y
+
+
+def backward(L: list[list], y: list) -> list:
+    """Solve ``Lᵀ x = y``."""
+    n = len(y)
+    x = [None] * n
+    for i in reversed(range(n)):
+        s = y[i]
+        for k in range(i + 1, n):
+            s = s - L[k][i] * x[k]
+        x[i] = s / L[i][i]
+    return x
+
+
+def spd_solve(A: ca.SX, b: list) -> list:
+    L = cholesky(A)
+    return backward(L, forward(L, b))
+
+
+# -- registration ---------------------------------------------------------------
+
+class FunctionSet:
+    """Lower one :class:`~cranegen.derive.Derivation` and register its functions."""
+
+    def __init__(self, D: Derivation):
+        self.D = D
+        model = D.model
+        self.variant = model.variant
+        n = D.n
+        coords = model.coordinates
+        self.coords = coords
+        self.q = ca.SX.sym("q", n)
+        self.qd = ca.SX.sym("qd", n)
+        self.t = ca.SX.sym("t")
+        self.p = ca.SX.sym("p", len(model.parameters))
+        self.lam = ca.SX.sym("lam", len(D.lambdas))
+        inputs = {}
+        for i, s in enumerate(D.sym.q):
+            inputs[s] = self.q[i]
+        for i, s in enumerate(D.sym.qd):
+            inputs[s] = self.qd[i]
+        for i, s in enumerate(D.sym.p):
+            inputs[s] = self.p[i]
+        for i, s in enumerate(D.lambdas):
+            inputs[s] = self.lam[i]
+        inputs[D.sym.t] = self.t
+        self.lower = SympyToCasadi(inputs)
+        self.registered: list[Registered] = []
+
+        # ports
+        P = [p.name for p in model.parameters]
+        self.port_q = Port("q", tuple(coords), "m | rad")
+        self.port_qd = Port("qd", tuple(f"{c}_dot" for c in coords), "m/s | rad/s")
+        self.port_t = Port("t", ("t",), "s")
+        self.port_p = Port("p", tuple(P), "SI")
+        ncut = sum(len(cj.components) for cj in model.cut_joints)
+        self.cut_names = tuple(f"{cj.name}_{'xyz'[c]}" for cj in model.cut_joints for c in cj.components)
+        self.drive_names = tuple(dr.name for dr in model.drives)
+        self.ncut = ncut
+        self.constraint_names = self.cut_names + self.drive_names
+
+        self._lower_all()
+        self._register_all()
+
+    # -- lowering -------------------------------------------------------
+    def _lower_all(self):
+        D, L = self.D, self.lower
+        self.M = L.matrix(D.M, "mass matrix")
+        self.f = L.matrix(D.f, "force vector f")
+        self.e = L.matrix(D.e, "Coriolis vector e")
+        self.Q = L.matrix(D.Q, "applied forces Q")
+        self.Phi = L.matrix(D.Phi, "constraints Phi")
+        self.C = L.matrix(D.C, "constraint Jacobian C")
+        self.d = L.matrix(D.d, "acceleration right-hand side d")
+        self.Phi_dot = L.matrix(D.Phi_dot, "constraint velocity Phi_dot")
+        self.ref = L.matrix(D.drive_reference, "drive reference")
+        self.Ek = L.scalar(D.kinetic_energy)
+        self.Ek_load = L.scalar(D.load_kinetic_energy)
+        self.Vg = L.scalar(D.potential_gravity)
+        self.Vel = L.scalar(D.potential_elastic)
+        self.Pdiss = L.scalar(D.dissipated_power)
+        self.tension = L.matrix(D.tensions, "rope tensions")
+        self.statics = L.matrix(D.statics_residual, "statics residual")
+
+    def _accelerations(self):
+        """``q̈``, ``λj``, ``λd`` by the structured solve (module docstring)."""
+        D = self.D
+        n, ncut = D.n, self.ncut
+        ncr = len(D.model.crane_coordinates)
+        iD = list(D.drive_index)
+        iF = [i for i in range(ncr) if i not in iD]
+        iL = list(range(ncr, n))
+        M, f, C, d = self.M, self.f, self.C, self.d
+        qdd = [None] * n
+        for k, i in enumerate(iD):
+            qdd[i] = d[ncut + k]
+        rF = [f[i] - sum((M[i, j] * qdd[j] for j in iD), ca.SX(0)) for i in iF]
+        rJ = [d[r] - sum((C[r, j] * qdd[j] for j in iD), ca.SX(0)) for r in range(ncut)]
+        LF = cholesky(M[iF, iF])
+        Y = [forward(LF, [C[r, i] for i in iF]) for r in range(ncut)]  # columns of L⁻¹Cjᵀ
+        z = forward(LF, rF)
+        S = ca.SX(ncut, ncut)
+        for a in range(ncut):
+            for b in range(ncut):
+                S[a, b] = sum((Y[a][k] * Y[b][k] for k in range(len(iF))), ca.SX(0))
+        rhs_l = [sum((Y[a][k] * z[k] for k in range(len(iF))), ca.SX(0)) - rJ[a] for a in range(ncut)]
+        lam_j = spd_solve(S, rhs_l)
+        w = [z[k] - sum((Y[a][k] * lam_j[a] for a in range(ncut)), ca.SX(0)) for k in range(len(iF))]
+        for i, v in zip(iF, backward(LF, w)):
+            qdd[i] = v
+        lam_d = []
+        for k, i in enumerate(iD):
+            s = f[i] - sum((M[i, j] * qdd[j] for j in range(ncr)), ca.SX(0))
+            s = s - sum((C[r, i] * lam_j[r] for r in range(ncut)), ca.SX(0))
+            lam_d.append(s)
+        for i, v in zip(iL, spd_solve(M[iL, iL], [f[i] for i in iL])):
+            qdd[i] = v
+        return ca.vertcat(*qdd), ca.vertcat(*lam_j), ca.vertcat(*lam_d)
+
+    # -- registration ---------------------------------------------------
+    def add(self, role, description, inputs, in_sx, outputs, out_sx):
+        name = f"{self.variant}_{role}"
+        fn = ca.Function(name, list(in_sx), list(out_sx), [p.name for p in inputs], [p.name for p in outputs],
+                         {"cse": True})
+        self.registered.append(Registered(role, description, tuple(inputs), tuple(outputs), fn))
+
+    def _register_all(self):
+        n = self.D.n
+        q, qd, t, p = self.q, self.qd, self.t, self.p
+        Pq, Pqd, Pt, Pp = self.port_q, self.port_qd, self.port_t, self.port_p
+        coords = tuple(self.coords)
+        mat = lambda name, unit, rows, cols=coords: Port(name, tuple(f"{r}|{c}" for r in rows for c in cols), unit,
+                                                        (len(rows), len(cols)))
+        Mport = mat("M", "kg | kg*m | kg*m^2", coords)
+        Cport = mat("C", "-", self.constraint_names)
+        fport = Port("f", coords, "N | N*m")
+        dport = Port("d", self.constraint_names, "m/s^2 | rad/s^2")
+        qddport = Port("qdd", tuple(f"{c}_ddot" for c in coords), "m/s^2 | rad/s^2")
+        ljport = Port("lambda_j", self.cut_names, "N")
+        ldport = Port("lambda_d", self.drive_names, "N*m | N")
+
+        self.add("mass_matrix", "mass matrix M(q), M_jk = sum_i tr(T_i,j H_i T_i,k^T)",
+                 [Pq, Pp], [q, p], [Mport], [self.M])
+        self.add("dynamics", "the paper's block form: M qdd + C^T lambda = f, C qdd = d",
+                 [Pq, Pqd, Pt, Pp], [q, qd, t, p], [Mport, fport, Cport, dport], [self.M, self.f, self.C, self.d])
+        self.add("coriolis", "Coriolis, gyroscopic and centrifugal terms e and applied forces Q (f = Q - e)",
+                 [Pq, Pqd, Pp], [q, qd, p], [Port("e", coords, "N | N*m"), Port("Q", coords, "N | N*m")],
+                 [self.e, self.Q])
+        self.add("constraints", "constraint residual Phi(q, t) and its rate Phi_dot",
+                 [Pq, Pqd, Pt, Pp], [q, qd, t, p],
+                 [Port("Phi", self.constraint_names, "m | rad"), Port("Phi_dot", self.constraint_names, "m/s | rad/s")],
+                 [self.Phi, self.Phi_dot])
+        self.add("drive_reference", "reference r, r_dot, r_ddot of the drives d1..d4",
+                 [Pt, Pp], [t, p], [Port("r", self.drive_names), Port("r_dot", self.drive_names),
+                                     Port("r_ddot", self.drive_names)],
+                 [self.ref[:, 0], self.ref[:, 1], self.ref[:, 2]])
+
+        qdd, lam_j, lam_d = self._accelerations()
+        self.add("accelerations", "structured solve of the block system for qdd, lambda_j, lambda_d",
+                 [Pq, Pqd, Pt, Pp], [q, qd, t, p], [qddport, ljport, ldport], [qdd, lam_j, lam_d])
+
+        # The integrated state carries the work of the constraint forces and
+        # the dissipated energy, so the energy audit is as exact as RK4.
+        x = ca.vertcat(q, qd, ca.SX.sym("W", 2))
+        xnames = coords + Pqd.elements + ("W_constraint", "W_dissipated")
+        Px = Port("x", xnames, "state")
+        lam = ca.vertcat(lam_j, lam_d)
+        cqd = ca.mtimes(self.C, qd)
+        P_constraint = -ca.dot(lam, cqd)
+        rhs = ca.vertcat(qd, qdd, P_constraint, self.Pdiss)
+        self.add("rhs", "state derivative x_dot = [qd; qdd; P_constraint; P_dissipated]",
+                 [Px, Pt, Pp], [x, t, p], [Port("x_dot", tuple(f"d/dt {s}" for s in xnames))], [rhs])
+
+        qD = [self.D.drive_index[k] for k in range(len(self.drive_names))]
+        P_drive = -ca.dot(lam_d, ca.vertcat(*[qd[i] for i in qD]))
+        P_cut = P_constraint - P_drive
+        Emech = self.Ek + self.Vg + self.Vel
+        scalars = [
+            ("E_load", "J", self.Ek_load), ("E_kinetic", "J", self.Ek), ("V_gravity", "J", self.Vg),
+            ("V_elastic", "J", self.Vel), ("E_mechanical", "J", Emech), ("P_drive", "W", P_drive),
+            ("P_cut_joint", "W", P_cut), ("P_dissipated", "W", self.Pdiss),
+            ("W_constraint", "J", x[2 * n]), ("W_dissipated", "J", x[2 * n + 1]),
+        ]
+        names = [s[0] for s in scalars] + [f"lambda_{c}" for c in self.cut_names] + \
+                [f"lambda_{c}" for c in self.drive_names] + [f"tension_{r.name}" for r in self.D.model.ropes] + \
+                [f"Phi_{c}" for c in self.constraint_names] + [f"Phi_dot_{c}" for c in self.constraint_names]
+        units = [s[1] for s in scalars] + ["N"] * self.ncut + ["N*m", "N", "N", "N"] + \
+                ["N"] * len(self.D.model.ropes) + ["m"] * self.ncut + ["rad", "m", "m", "m"] + \
+                ["m/s"] * self.ncut + ["rad/s", "m/s", "m/s", "m/s"]
+        self.output_units = tuple(units)
+        y = ca.vertcat(*[s[2] for s in scalars], lam_j, lam_d, self.tension, self.Phi, self.Phi_dot)
+        self.add("outputs", "recorded quantities (energies J, powers W, multipliers, tensions N, residuals)",
+                 [Px, Pt, Pp], [x, t, p], [Port("y", tuple(names), "see OUTPUT_UNITS")], [y])
+        self.add("energy", "kinetic energy of the whole system and of the load alone, J",
+                 [Pq, Pqd, Pp], [q, qd, p], [Port("E_kinetic", ("E_kinetic",), "J"), Port("E_load", ("E_load",), "J")],
+                 [self.Ek, self.Ek_load])
+
+        # Statics: exact Jacobian of the SymPy residual by CasADi's algorithmic
+        # differentiation (SymPy's own jacobian took ~40 s per variant).
+        z = ca.vertcat(q, self.lam)
+        znames = coords + tuple(f"lambda_{c}" for c in self.constraint_names)
+        R = self.statics
+        self.add("statics", "statics residual [f(q,0) - C^T lambda; Phi(q,0)] and its Jacobian w.r.t. z = [q; lambda]",
+                 [Port("z", znames), Pp], [z, p],
+                 [Port("residual", znames), Port("jacobian", tuple(f"{a}|{b}" for a in znames for b in znames), "",
+                                                  (len(znames), len(znames)))],
+                 [R, ca.jacobian(R, z)])
