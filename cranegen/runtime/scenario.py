@@ -1,0 +1,301 @@
+"""The work cycle and run settings as data: the default scenario and TOML files.
+
+A scenario holds the five phase windows, the drive strokes, the profile law,
+the integration settings, the load mass and any override of a generated
+runtime parameter.  Every field is validated (type, unit, range); unknown
+keys are rejected with the closest valid name.  A scenario file need only
+name what it changes — everything else keeps its default::
+
+    [load]
+    mass_kg = 2000.0
+
+    [cycle]
+    law = "cycloidal"
+    lifting = [0.0, 2.1]          # phase window [start, end] in s
+    ...
+
+    [strokes]
+    d2_cylinder1_m = [0.38, 0.68]  # [start, end] of each drive
+
+    [integration]
+    step_box_s = 1e-4
+
+    [parameters]
+    outrigger_kz = 3.0e6           # any runtime parameter, SI units
+
+``cranegen scenario --print-default`` writes the full default to start from.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import UserError
+from ..model import DEFAULT_PHASES, DRIVE_LAWS, STROKE_LIMITS, VARIANTS, build_model
+
+PHASE_NAMES = tuple(ph.name for ph in DEFAULT_PHASES)
+# Calibrated phase windows (spec section 9); see docs/calibration.md.
+CALIBRATED_WINDOWS = {ph.name: (ph.start, ph.end) for ph in DEFAULT_PHASES}
+
+# stroke key -> (drive, coordinate, unit at the interface, factor to SI)
+STROKES = {
+    "d1_column_deg": ("d1", "psi1", "deg", math.pi / 180.0),
+    "d2_cylinder1_m": ("d2", "z6", "m", 1.0),
+    "d3_cylinder2_m": ("d3", "z8", "m", 1.0),
+    "d4_telescope_m": ("d4", "z4", "m", 1.0),
+}
+DRIVE_PHASE = {"d1": "rotation", "d2": "lifting", "d3": "lowering", "d4": "telescoping"}
+DEFAULT_STEPS = {"lumped": 1e-3, "sphere": 1e-4, "box": 1e-4}
+
+
+def _default_dict() -> dict:
+    return {
+        "load": {"mass_kg": 1000.0},
+        "cycle": {"law": "cycloidal", **{k: list(v) for k, v in CALIBRATED_WINDOWS.items()}},
+        "strokes": {"d1_column_deg": [90.0, 0.0], "d2_cylinder1_m": [0.38, 0.68],
+                    "d3_cylinder2_m": [1.12, 0.42], "d4_telescope_m": [1.42, 0.92]},
+        "integration": {"step_lumped_s": 1e-3, "step_sphere_s": 1e-4, "step_box_s": 1e-4,
+                        "record_interval_s": 1e-3, "max_constraint_residual": 1e-6},
+        "parameters": {},
+    }
+
+
+@dataclass
+class Scenario:
+    """A validated scenario (SI units inside)."""
+
+    data: dict = field(default_factory=_default_dict)
+    source: str = "built-in default"
+
+    # -- views ----------------------------------------------------------------
+    @property
+    def mass(self) -> float:
+        return float(self.data["load"]["mass_kg"])
+
+    @property
+    def windows(self) -> list[tuple[str, float, float]]:
+        return [(name, float(self.data["cycle"][name][0]), float(self.data["cycle"][name][1]))
+                for name in PHASE_NAMES]
+
+    @property
+    def t_end(self) -> float:
+        return self.windows[-1][2]
+
+    @property
+    def record_interval(self) -> float:
+        return float(self.data["integration"]["record_interval_s"])
+
+    @property
+    def max_residual(self) -> float:
+        return float(self.data["integration"]["max_constraint_residual"])
+
+    def step(self, variant: str) -> float:
+        return float(self.data["integration"][f"step_{variant}_s"])
+
+    def parameter_overrides(self) -> dict:
+        """Runtime parameters this scenario sets, by name (SI)."""
+        out = {"load_mass": self.mass, "drive_law": float(DRIVE_LAWS.index(self.data["cycle"]["law"]))}
+        win = {name: (a, b) for name, a, b in self.windows}
+        for key, (drive, _coord, _unit, factor) in STROKES.items():
+            a, b = self.data["strokes"][key]
+            out[f"{drive}_start"] = a * factor
+            out[f"{drive}_end"] = b * factor
+            t0, t1 = win[DRIVE_PHASE[drive]]
+            out[f"{drive}_t_start"] = t0
+            out[f"{drive}_t_end"] = t1
+        out.update({k: float(v) for k, v in self.data["parameters"].items()})
+        return out
+
+    def with_changes(self, changes: dict, where: str = "command line") -> "Scenario":
+        """A new scenario with ``changes`` (same layout as the TOML) merged and validated."""
+        data = copy.deepcopy(self.data)
+        _merge(data, changes, where)
+        return validate(data, where if self.source == "built-in default" else f"{self.source} + {where}")
+
+    def to_toml(self) -> str:
+        return to_toml(self.data)
+
+
+def _merge(base: dict, changes: dict, where: str, path: str = "") -> None:
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(base.get(key), dict) and key != "parameters":
+            _merge(base[key], value, where, f"{path}{key}.")
+        elif key == "parameters" and isinstance(value, dict):
+            base.setdefault("parameters", {}).update(value)
+        else:
+            base[key] = value
+
+
+def _suggest(name: str, allowed) -> str:
+    close = difflib.get_close_matches(name, list(allowed), n=1, cutoff=0.5)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def _number(value, where: str, low=None, high=None, positive=False, allow_zero=True) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise UserError(f"{where}: expected a number, got {type(value).__name__} {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise UserError(f"{where}: {value!r} is not a finite number")
+    if positive and (v < 0 or (v == 0 and not allow_zero)):
+        raise UserError(f"{where}: must be {'> 0' if not allow_zero else '>= 0'}, got {v:g}")
+    if low is not None and v < low or high is not None and v > high:
+        raise UserError(f"{where}: {v:g} is outside the allowed range [{low:g}, {high:g}]")
+    return v
+
+
+def _pair(value, where: str) -> list[float]:
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise UserError(f"{where}: expected a pair [start, end], got {value!r}")
+    return [_number(value[0], f"{where}[0]"), _number(value[1], f"{where}[1]")]
+
+
+def _parameter_table() -> dict:
+    """Runtime parameters of all variants: name -> unit."""
+    table = {}
+    for v in VARIANTS:
+        for p in build_model(v).parameters:
+            table[p.name] = p.unit
+    return table
+
+
+# Parameters a scenario sets through its own sections, not [parameters].
+_MANAGED = {"load_mass", "drive_law"} | {f"{d}_{s}" for d in ("d1", "d2", "d3", "d4")
+                                         for s in ("start", "end", "t_start", "t_end")}
+
+
+def validate(data: dict, where: str) -> Scenario:
+    """Check every field of ``data`` (already merged with defaults)."""
+    default = _default_dict()
+    for section in data:
+        if section not in default:
+            raise UserError(f"{where}: unknown section [{section}]{_suggest(section, default)} "
+                            f"(allowed: {', '.join(default)})")
+        if not isinstance(data[section], dict):
+            raise UserError(f"{where}: [{section}] must be a table, got {data[section]!r}")
+        if section != "parameters":
+            for key in data[section]:
+                if key not in default[section]:
+                    raise UserError(f"{where}: unknown key {section}.{key}{_suggest(key, default[section])} "
+                                    f"(allowed: {', '.join(default[section])})")
+    out = _default_dict()
+    _merge(out, data, where)
+    load, cycle, strokes, integ = out["load"], out["cycle"], out["strokes"], out["integration"]
+    load["mass_kg"] = _number(load["mass_kg"], f"{where}: load.mass_kg (kg)", positive=True, allow_zero=False)
+    if load["mass_kg"] > 1e5:
+        raise UserError(f"{where}: load.mass_kg = {load['mass_kg']:g} kg is beyond this crane (allowed: (0, 1e5] kg)")
+    if cycle["law"] not in DRIVE_LAWS:
+        raise UserError(f"{where}: cycle.law {cycle['law']!r} is not a profile law{_suggest(str(cycle['law']), DRIVE_LAWS)} "
+                        f"(allowed: {', '.join(DRIVE_LAWS)})")
+    prev_end = None
+    for name in PHASE_NAMES:
+        a, b = _pair(cycle[name], f"{where}: cycle.{name} (s)")
+        if a < 0:
+            raise UserError(f"{where}: cycle.{name} starts at {a:g} s; phases start at t >= 0")
+        if not b > a:
+            raise UserError(f"{where}: cycle.{name} = [{a:g}, {b:g}] s: the end must be after the start")
+        if prev_end is not None and a < prev_end - 1e-12:
+            raise UserError(f"{where}: cycle.{name} starts at {a:g} s, before the previous phase ends at "
+                            f"{prev_end:g} s; phases must be ordered and must not overlap")
+        prev_end = b
+        cycle[name] = [a, b]
+    for key, (drive, coord, unit, _f) in STROKES.items():
+        a, b = _pair(strokes[key], f"{where}: strokes.{key} ({unit})")
+        if coord in STROKE_LIMITS:
+            lo, hi = STROKE_LIMITS[coord]
+            for v, which in ((a, "start"), (b, "end")):
+                if not lo <= v <= hi:
+                    raise UserError(f"{where}: strokes.{key} {which} {v:g} m is beyond the stroke of {coord} "
+                                    f"(allowed: [{lo:g}, {hi:g}] m)")
+        strokes[key] = [a, b]
+    rec = _number(integ["record_interval_s"], f"{where}: integration.record_interval_s (s)", positive=True,
+                  allow_zero=False)
+    for v in VARIANTS:
+        key = f"step_{v}_s"
+        h = _number(integ[key], f"{where}: integration.{key} (s)", positive=True, allow_zero=False)
+        shortest = min(cycle[n][1] - cycle[n][0] for n in PHASE_NAMES)
+        if h > shortest:
+            raise UserError(f"{where}: integration.{key} = {h:g} s is longer than the shortest phase "
+                            f"({shortest:g} s)")
+        ratio = rec / h
+        if h > rec or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise UserError(f"{where}: integration.{key} = {h:g} s must divide the recording interval "
+                            f"{rec:g} s into a whole number of steps (e.g. {rec:g}, {rec / 2:g}, {rec / 10:g})")
+        integ[key] = h
+    integ["record_interval_s"] = rec
+    integ["max_constraint_residual"] = _number(integ["max_constraint_residual"],
+                                               f"{where}: integration.max_constraint_residual (m)",
+                                               positive=True, allow_zero=False)
+    table = _parameter_table()
+    for name, value in out["parameters"].items():
+        if name not in table:
+            raise UserError(f"{where}: unknown parameter {name!r}{_suggest(name, table)} "
+                            f"(`cranegen describe <variant> --json` lists them)")
+        if name in _MANAGED:
+            raise UserError(f"{where}: parameter {name!r} is set by the scenario's own sections "
+                            f"([load], [cycle], [strokes]); set it there")
+        unit = table[name]
+        v = _number(value, f"{where}: parameters.{name} ({unit})")
+        if unit not in ("m", "-") and v < 0 and not name.startswith("base_com"):
+            raise UserError(f"{where}: parameters.{name} = {v:g} {unit} must not be negative")
+        if name.endswith("_mass") and v <= 0:
+            raise UserError(f"{where}: parameters.{name} = {v:g} kg must be > 0")
+        out["parameters"][name] = v
+    return Scenario(out, where)
+
+
+def default_scenario() -> Scenario:
+    return Scenario(_default_dict(), "built-in default")
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a TOML scenario file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise UserError(f"scenario file {str(path)!r} does not exist") from None
+    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as err:
+        raise UserError(f"scenario file {str(path)!r} cannot be read: {err.strerror or err}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise UserError(f"scenario file {str(path)!r} is not valid TOML: {err}") from None
+    return validate(data, str(path))
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, str):
+        return f'"{v}"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+_COMMENTS = {
+    "load": "load mass in kg (same geometry, the density changes)",
+    "cycle": "phase windows [start, end] in s, ordered, not overlapping; law: " + ", ".join(DRIVE_LAWS),
+    "strokes": "each drive's [start, end]; d1 in degrees, cylinders and telescope in m",
+    "integration": "RK4 step per variant (s), divides the recording interval; a run stops with exit code 3 "
+                   "if |Phi| exceeds max_constraint_residual",
+    "parameters": "any runtime parameter of the generated code, by name, SI units "
+                  "(`cranegen describe <variant> --json`), e.g. outrigger_kz = 3.0e6",
+}
+
+
+def to_toml(data: dict) -> str:
+    lines = ["# cranegen scenario (spec section 7); values in SI unless the key names a unit", ""]
+    for section, table in data.items():
+        lines.append(f"# {_COMMENTS[section]}")
+        lines.append(f"[{section}]")
+        for key, value in table.items():
+            lines.append(f"{key} = {_toml_value(value)}")
+        lines.append("")
+    return "\n".join(lines)
