@@ -79,6 +79,8 @@ class Run:
 
     def indicators(self) -> list[dict]:
         windows = [(n, a, b) for n, a, b in self.scenario.windows if b <= self.t[-1] + 1e-9]
+        if not windows:  # stopped before the first phase ended
+            return []
         return ind.phase_indicators(self.t, self.load_energy, windows)
 
     def audit(self) -> dict:
@@ -230,7 +232,7 @@ def summary(run: Run) -> dict:
         "rk4_steps": run.extra.get("steps"),
         "statics": run.statics,
         "audit": run.audit(),
-        "phases": run.indicators() if len(run.t) > 2 else [],
+        "phases": run.indicators(),
         "scenario": run.scenario.data,
     }
     return out
