@@ -14,6 +14,7 @@ quantity, and keeps everything computed until then.
 from __future__ import annotations
 
 import importlib
+import math
 import json
 import os
 import sys
@@ -126,7 +127,7 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     if h <= 0 or not np.isfinite(h) or substeps < 1 or abs(substeps * h - rec) > 1e-9 * rec:
         raise UserError(f"step {h:g} s must be > 0 and divide the recording interval {rec:g} s into whole steps")
     end = scenario.t_end if t_end is None else float(t_end)
-    n_total = int(round(end / rec))
+    n_total = int(math.ceil(end / rec - 1e-6))  # the grid covers the end of the last phase
     overrides = scenario.parameter_overrides()
     overrides.update(parameters or {})
     try:

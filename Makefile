@@ -1,0 +1,54 @@
+# cranegen — every target installs what it needs first (a virtual environment in .venv).
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-test
+BENCH  := $(VENV)/.installed-bench
+
+.PHONY: install report test test-fast build check bench calibrate convergence clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[test]"
+	touch $(STAMP)
+
+$(BENCH): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e ".[test,bench]"
+	touch $(BENCH)
+
+install: $(STAMP)
+
+## the paper's study on the built-in default scenario: tables and figures in results/
+report: $(STAMP)
+	$(BIN)/cranegen report -o results
+
+## the whole test suite (compiles the generated C on first use)
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+## the fast loop: no compiling, no full work cycles
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow"
+
+## regenerate generated/ from the model
+build: $(STAMP)
+	$(BIN)/cranegen build
+
+## fail if generated/ differs from a fresh build (what CI runs)
+check: $(STAMP)
+	$(BIN)/cranegen build --check
+
+## speed, side by side with MuJoCo: bench/results.json
+bench: $(BENCH)
+	$(BIN)/python benchmarks/bench.py
+
+## re-run the calibration of the phase durations (spec section 9)
+calibrate: $(STAMP)
+	$(BIN)/cranegen calibrate -o results/calibration.json
+
+convergence: $(STAMP)
+	$(BIN)/cranegen convergence box
+
+clean:
+	rm -rf results bench .pytest_cache

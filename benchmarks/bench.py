@@ -1,0 +1,118 @@
+"""``make bench``: speed of cranegen, side by side with MuJoCo, in one run.
+
+Measures, on this machine and in this process tree:
+
+* µs per RK4 step for each variant (median of repeats of a block of steps
+  from the static equilibrium, at the variant's default step);
+* wall time per simulated second;
+* MuJoCo's RK4 step on the same box model (built from ``cranegen describe
+  --json``), its mass matrix checked against cranegen's;
+* the wall time of ``cranegen build`` (clean, into a temporary folder), of the
+  first compile (empty cache) and of ``cranegen report``.
+
+Writes ``bench/results.json`` and prints a table.  Ratios are of medians
+measured in this same run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from cranegen.runtime.scenario import DEFAULT_STEPS, default_scenario  # noqa: E402
+from cranegen.runtime.simulate import load_variant  # noqa: E402
+from cranegen.runtime.statics import solve_statics  # noqa: E402
+
+
+def step_us(variant: str, steps_per_repeat: int = 5000, repeats: int = 7) -> dict:
+    """Median µs per RK4 step of the compiled block, from the static equilibrium."""
+    m = load_variant(variant)
+    sc = default_scenario()
+    p = m.parameters(**sc.parameter_overrides())
+    st = solve_statics(m, p)
+    n = len(m.COORDINATES)
+    h = DEFAULT_STEPS[variant]
+    substeps = round(sc.record_interval / h)
+    n_out = max(1, steps_per_repeat // substeps)
+    samples = []
+    for _ in range(repeats):
+        x = np.concatenate([st.q, np.zeros(n), [0.0, 0.0]])
+        t0 = time.perf_counter()
+        got, _X, _Y = m.rk4_block(x, 0.0, 0, h, substeps, n_out, p)
+        samples.append((time.perf_counter() - t0) / (got * substeps) * 1e6)
+    med = statistics.median(samples)
+    return {"step_s": h, "median_us": med, "min_us": min(samples), "samples_us": samples,
+            "wall_per_simulated_s": med * 1e-6 / h}
+
+
+def timed(cmd: list[str], env=None) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, env=env, stdout=subprocess.DEVNULL, cwd=ROOT)
+    return time.perf_counter() - t0
+
+
+def main() -> int:
+    results: dict = {"machine": {"cores": os.cpu_count(), "python": sys.version.split()[0]}}
+    with tempfile.TemporaryDirectory() as tmp:
+        results["build_s"] = timed([sys.executable, "-m", "cranegen", "build", "--quiet", "--out", tmp])
+        env = {**os.environ, "CRANEGEN_CACHE": str(Path(tmp) / "cache")}
+        first = {}
+        for v in ("lumped", "sphere", "box"):
+            first[v] = timed([sys.executable, "-c", f"from cranegen.generated import {v} as m; m._compiled.load()"],
+                             env=env)
+        results["first_compile_s"] = first
+    print(f"build (clean, 3 variants): {results['build_s']:.1f} s; first compile: "
+          + ", ".join(f"{k} {v:.1f} s" for k, v in first.items()))
+
+    steps = {v: step_us(v) for v in ("lumped", "sphere", "box")}
+    results["step_us"] = {v: s["median_us"] for v, s in steps.items()}
+    results["step_detail"] = steps
+    for v, s in steps.items():
+        print(f"cranegen RK4 {v:<7} h={s['step_s']:g}: {s['median_us']:.2f} us/step (median of "
+              f"{len(s['samples_us'])}), {s['wall_per_simulated_s']:.3f} s wall per simulated s")
+
+    try:
+        from benchmarks import mujoco_peer
+    except ImportError as err:  # the optional `bench` extra is missing
+        print(f"MuJoCo peer unavailable ({err}); install with `pip install -e .[bench]`")
+        mujoco_peer = None
+    if mujoco_peer is not None:
+        mj = mujoco_peer.mujoco_step_us("box", timestep=1e-4, n_steps=5000, repeats=7)
+        results["mujoco_rk4_step_us"] = {"box": mj["median_us"]}
+        results["mujoco_detail"] = mj
+        # cranegen measured again right after MuJoCo, so the ratio compares neighbours in time
+        again = step_us("box")
+        results["step_us_box_after_mujoco"] = again["median_us"]
+        cg = statistics.median([steps["box"]["median_us"], again["median_us"]])
+        results["ratio_box"] = cg / mj["median_us"]
+        results["mass_matrix_max_rel_error"] = {v: mujoco_peer.mass_matrix_check(v, n=20, seed=0)
+                                                for v in ("lumped", "sphere", "box")}
+        print(f"MuJoCo RK4 box h=1e-4: {mj['median_us']:.2f} us/step; ratio cranegen/MuJoCo = "
+              f"{results['ratio_box']:.3f}")
+        print("mass matrix vs mj_fullM, max relative error: "
+              + ", ".join(f"{k} {v:.1e}" for k, v in results["mass_matrix_max_rel_error"].items()))
+
+    with tempfile.TemporaryDirectory() as tmp:
+        results["report_s"] = timed([sys.executable, "-m", "cranegen", "report", "--quiet", "-o", tmp])
+    print(f"cranegen report (six cases, {os.cpu_count()} cores): {results['report_s']:.1f} s")
+
+    out = ROOT / "bench" / "results.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps(results, indent=2))
+    print(f"wrote {out.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,195 @@
+"""Shared fixtures of the generator's acceptance tests.
+
+The reference kinematics here is deliberately *independent* of
+:mod:`cranegen.derive`: it is rebuilt in CasADi from the JSON-ready
+description of the tree (``cranegen.describe.describe``), with its own
+elementary transforms, ``T_i = T_parent · B_i · D(q)``, and its own kinetic
+energy ``E_k = ½ Σ_i tr(Ṫ_i H_i Ṫ_iᵀ)`` with ``Ṫ_i`` by forward-mode AD
+(``jtimes``).  The mass matrix and the Coriolis vector then follow from
+CasADi's AD of ``E_k`` alone, so they share no code with the generator's
+tree recursion (``∂T/∂q = T Ω``) or its ``tr(T_,j H Ä ᵀ)`` form of ``e``.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from cranegen.describe import describe
+from cranegen.model import build_model
+
+VARIANTS = ("lumped", "sphere", "box")
+
+
+def elementary(kind: str, value) -> ca.SX:
+    """``Tx Ty Tz`` translate by ``value`` (m), ``Rx Ry Rz`` rotate by it (rad)."""
+    T = ca.SX.eye(4)
+    a = "xyz".index(kind[1].lower())
+    if kind[0] == "T":
+        T[a, 3] = value
+        return T
+    c, s = ca.cos(value), ca.sin(value)
+    i, j = [(1, 2), (2, 0), (0, 1)][a]  # right-handed: e_i -> e_j under a positive turn
+    T[i, i], T[j, j] = c, c
+    T[j, i], T[i, j] = s, -s
+    return T
+
+
+class ReferenceModel:
+    """Forward kinematics and kinetic energy of one variant from ``describe()``.
+
+    All numbers are at the parameter defaults (``describe`` evaluates them).
+    ``q`` and ``qd`` follow ``description["coordinates"]``.
+    """
+
+    def __init__(self, variant: str):
+        self.variant = variant
+        self.desc = describe(build_model(variant))
+        coords = self.desc["coordinates"]
+        self.n = n = len(coords)
+        index = {c: i for i, c in enumerate(coords)}
+        q, qd = ca.SX.sym("q", n), ca.SX.sym("qd", n)
+        self.q_sx, self.qd_sx = q, qd
+
+        frames = {"world": ca.SX.eye(4)}
+        pending = list(self.desc["bodies"])
+        while pending:  # parents first, whatever the listing order
+            ready = [b for b in pending if b["parent"] in frames]
+            assert ready, "the body tree has a cycle or a missing parent"
+            for b in ready:
+                T = ca.mtimes(frames[b["parent"]], ca.DM(b["B"]))
+                for j in b["joints"]:
+                    T = ca.mtimes(T, elementary(j["kind"], q[index[j["coordinate"]]]))
+                frames[b["name"]] = T
+                pending.remove(b)
+        self.frames = frames
+
+        def kinetic(bodies):
+            E = ca.SX(0)
+            for b in bodies:
+                T = frames[b["name"]]
+                Td = ca.reshape(ca.jtimes(ca.vec(T), q, qd), 4, 4)
+                H = ca.DM(b["pseudo_inertia"])
+                E += 0.5 * ca.trace(ca.mtimes([Td, H, Td.T]))
+            return E
+
+        massive = [b for b in self.desc["bodies"] if "pseudo_inertia" in b]
+        load_coords = set(self.desc["load_coordinates"])
+        load = [b for b in massive if {j["coordinate"] for j in b["joints"]} & load_coords]
+        Ek = kinetic(massive)
+        M = ca.hessian(Ek, qd)[0]
+        # Lagrange: d/dt ∂E/∂q̇ − ∂E/∂q = M q̈ + (Ṁ q̇ − ∂E/∂q), Ṁ q̇ = ∂(M q̇)/∂q · q̇
+        e = ca.jtimes(ca.mtimes(M, qd), q, qd) - ca.gradient(Ek, q)
+        self.kinetic_energy = ca.Function("Ek", [q, qd], [Ek, kinetic(load)])
+        self.mass_matrix = ca.Function("M", [q], [M])
+        self.coriolis = ca.Function("e", [q, qd], [e])
+        self.applied_forces = ca.Function("Q", [q, qd], [self._applied_forces(massive)])
+
+    def _applied_forces(self, massive) -> ca.SX:
+        """Generalized applied forces ``Q`` from the description alone (spec §3–5).
+
+        Gravity ``−∂V/∂q`` with ``V = g Σ m z_c``; each support
+        ``Jᵀ(−K δ − C δ̇)`` with ``δ = p(q) − p(0)`` and ``p(0)`` its base-frame
+        position (the base frame is {0} at ``q_base = 0``); each rope
+        ``−N ∂ℓ/∂q`` with ``N = k(ℓ − ℓ0) + c ℓ̇`` while ``ℓ > ℓ0`` and
+        ``N > 0``, else 0, ``k = EA/ℓ0``.
+        """
+        q, qd, desc = self.q_sx, self.qd_sx, self.desc
+        frames = self.frames
+        g = -desc["gravity"][2]
+        V = ca.SX(0)
+        for b in massive:
+            com = ca.mtimes(frames[b["name"]], ca.DM([*b["com"], 1.0]))
+            V += g * b["mass"] * com[2]
+        Q = -ca.gradient(V, q)
+        for s in desc["supports"]:
+            p = ca.mtimes(frames[s["body"]], ca.DM([*s["position"], 1.0]))[:3]
+            J = ca.jacobian(p, q)
+            delta = p - ca.DM(s["position"])
+            rate = ca.mtimes(J, qd)
+            F = -ca.DM(s["stiffness"]) * delta - ca.DM(s["damping"]) * rate
+            Q += ca.mtimes(J.T, F)
+        points = {p["name"]: p for p in desc["points"]}
+        for r in desc["ropes"]:
+            a, b = points[r["point_a"]], points[r["point_b"]]
+            pa = ca.mtimes(frames[a["body"]], ca.DM([*a["position"], 1.0]))[:3]
+            pb = ca.mtimes(frames[b["body"]], ca.DM([*b["position"], 1.0]))[:3]
+            length = ca.norm_2(pa - pb)
+            grad = ca.gradient(length, q)
+            k = r["EA"] / r["length"]
+            stretch = length - r["length"]
+            N = k * stretch + r["damping"] * ca.dot(grad, qd)
+            N = ca.if_else(ca.logic_and(stretch > 0, N > 0), N, 0)
+            Q -= N * grad
+        return Q
+
+    def transform(self, body: str, q) -> np.ndarray:
+        return np.array(ca.Function("T", [self.q_sx], [self.frames[body]])(q).full())
+
+    def point(self, name: str, q) -> np.ndarray:
+        """Inertial position of a named point of the description (m)."""
+        p = next(p for p in self.desc["points"] if p["name"] == name)
+        return (self.transform(p["body"], q) @ np.array([*p["position"], 1.0]))[:3]
+
+    def point_in(self, name: str, frame: str, q) -> np.ndarray:
+        """A named point in the components of ``frame``'s axes, relative to its origin."""
+        T = self.transform(frame, q)
+        return (np.linalg.solve(T, np.array([*self.point(name, q), 1.0])))[:3]
+
+
+@pytest.fixture(scope="session")
+def reference():
+    """``reference(variant)`` -> cached :class:`ReferenceModel`."""
+    cache: dict = {}
+
+    def get(variant: str) -> ReferenceModel:
+        if variant not in cache:
+            cache[variant] = ReferenceModel(variant)
+        return cache[variant]
+
+    return get
+
+
+def generated(variant: str):
+    """The committed generated module of ``variant``."""
+    return importlib.import_module(f"cranegen.generated.{variant}")
+
+
+def random_states(mod, count: int, seed: int):
+    """``count`` states ``(q, qd, t)`` near the initial guess, seeded.
+
+    Base and load positions move by centimetres to decimetres, the crane's
+    joints by up to ~0.2 rad or 0.1 m, the rigid loads tilt by up to 0.3 rad;
+    velocities are O(1) in every coordinate; t covers all five phases.
+    """
+    rng = np.random.default_rng(seed)
+    q0 = np.array(mod.INITIAL_GUESS, dtype=float)
+    scale = []
+    for c in mod.COORDINATES:
+        if c.startswith("base_"):
+            scale.append(0.05)
+        elif c.startswith("load_"):
+            scale.append(0.3)
+        elif c.startswith("psi"):
+            scale.append(0.2)
+        else:  # prismatic crane joints
+            scale.append(0.1)
+    scale = np.array(scale)
+    out = []
+    for _ in range(count):
+        q = q0 + scale * rng.uniform(-1, 1, q0.size)
+        qd = rng.normal(0.0, 1.0, q0.size)
+        t = rng.uniform(0.0, 25.0)
+        out.append((q, qd, t))
+    return out
+
+
+def rel_err(a, b) -> float:
+    """max |a − b| / max |b| (b the reference; 0/0 counts as 0)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    scale = np.max(np.abs(b))
+    diff = np.max(np.abs(a - b)) if a.size else 0.0
+    return diff / scale if scale > 0 else diff
