@@ -5,8 +5,8 @@ module rebuilds each load variant as an MJCF model **only from**
 ``cranegen.describe.describe(build_model(variant))`` (the dict that
 ``cranegen describe <variant> --json`` prints) and times MuJoCo's own RK4.
 
-Same coordinates, same order
-----------------------------
+Same coordinates — and why not quite the same order
+---------------------------------------------------
 Every body of ``description["bodies"]`` becomes a MuJoCo body whose frame
 relative to its parent is the constant transform ``B`` (as ``pos`` + ``quat``)
 and whose joints are the body's elementary joints in the listed order, all at
@@ -16,10 +16,23 @@ about its axis carried along by the joints before it (``mj_kinematics``
 rotates every joint axis by the body orientation accumulated so far), i.e.
 intrinsically: ``Tx Ty Tz Rz Ry Rx`` is ``Tr(x,y,z)·Rz(ψ)·Ry(θ)·Rx(φ)``, the
 cranegen convention.  No joint has a ``ref``, so ``qpos0 = 0`` puts every
-joint at its ``B`` frame and MuJoCo's ``qpos`` *is* cranegen's ``q``
-(``T = T_parent·B·D(q)``); the joint names are the coordinate names.  The
-mass-matrix check below confirms all of this to round-off (it depends on the
-joint order, the axes, the frames and the inertia at 20 random poses).
+joint at its ``B`` frame and each MuJoCo joint's ``qpos`` *is* the cranegen
+coordinate of the same name (``T = T_parent·B·D(q)``).
+
+MuJoCo numbers bodies — hence joints, ``qpos`` and dofs — in depth-first
+pre-order of the body tree.  cranegen's order ``…, z4, psi5, z6, psi7, z8``
+is not a pre-order of its tree (cylinder 1 hangs from the column, cylinder 2
+from boom 1, and cranegen lists the column's cylinder first), so no MJCF of
+this tree can have it: MuJoCo sees ``…, z4, psi7, z8, psi5, z6``, the two
+cylinder pairs swapped, every other coordinate at its own index.
+:func:`joint_order` / :func:`permutation` give the map (``qpos = q[perm]``).
+Making the orders equal would need cranegen to list cylinder 2 before
+cylinder 1 (a model change), not anything on the MuJoCo side.
+
+The mass-matrix check confirms all of this to round-off (it depends on the
+joint order, axes, frames and inertias, at 20 random poses), and
+:func:`force_check` / :func:`cut_joint_check` do the same for gravity and
+Coriolis forces and for the cut-joint kinematics.
 
 Mass properties: ``<inertial mass pos=com diaginertia=inertia_com>`` (inertia
 about the centre of mass, axes parallel to the body frame; a non-diagonal
@@ -38,12 +51,18 @@ Modelling approximations (documented, measured where it matters)
 -----------------------------------------------------------------
 * **Constraints are soft.**  MuJoCo has no hard constraints: every equality
   is solved with a compliance ``R = (1−d)/d·diag(A)`` and a reference
-  acceleration ``aref = −b·v − k·d·r``.  We use ``solimp`` with
-  ``d = dmin = dmax = 0.9999`` (MuJoCo's maximum) and ``solref = (1/α, α/β)``
-  from cranegen's Baumgarte parameters, which makes MuJoCo's constraint
-  dynamics ``a = −2α·v − β²·r + (1−d)·a0`` — cranegen's stabilisation
-  ``d = … − 2αΦ̇ − β²Φ`` plus a leak of 1e-4 of the unconstrained
-  acceleration ``a0``.  The residuals are therefore ~1e-5 m, not < 1e-8 m.
+  acceleration ``aref = −b·v − k·d·r``, which gives the constraint dynamics
+  ``a = −(2/tc)·v − r/(tc·ζ)² + (1−d)·a0`` (``solref = (tc, ζ)``).  We use
+  ``d = dmin = dmax = 0.9999`` (MuJoCo's maximum) and, by default, the
+  stiffest safe ``solref = (2·timestep, 1)`` (MuJoCo's ``refsafe`` floor).
+  The constraint then sags by ``R·f/K ∝ tc²`` under its force ``f``.
+  Measured over phase 1 (lifting, 2.1 s) from cranegen's static
+  equilibrium: box at h = 1e-4 — cut joints ≤ 1e-8 m, drives ≤ 8e-8 m, load
+  position within 4e-7 m of cranegen's trajectory; lumped at h = 1e-3
+  (tc = 2 ms) — 1e-6 m, 3e-6 m, 4e-5 m.  cranegen's own Baumgarte gains
+  (α = β = 20 ⇒ ``solref = (1/α, α/β) = (0.05, 1)``, available as
+  :func:`constraint_solref`) are far too soft for MuJoCo's compliant
+  constraints: 0.7 mm / 1.8 mm / 21 mm.  ``tc`` does not change the cost.
 * **Cut joints**: ``<connect site1 site2>`` between the two points (site
   form: the points must coincide, not "keep their relative pose at
   ``qpos0``").  MuJoCo constrains all three world components; the spec says
@@ -51,13 +70,16 @@ Modelling approximations (documented, measured where it matters)
   3-row Jacobian is rank 2, which MuJoCo's regularised solver (``A + R``
   positive definite) handles without complaint; the redundant row carries
   no force beyond round-off.
-* **Drives**: one-joint ``<joint>`` equalities ``q = eq_data[0]``, with the
-  reference updated from Python before each step (zero-order hold at
-  ``t + h/2``).  MuJoCo's constraint velocity is ``J·q̇``, it knows no
-  ``ṙ``, so the stored reference is shifted by the feed-forward
-  ``(r̈ + 2α·ṙ)/β²``; then ``q̈ = r̈ − 2α(q̇ − ṙ) − β²(q − r)`` exactly as in
-  cranegen's drive rows (up to the ``1−d`` leak).  Only the cycloidal law
-  ``s(τ) = τ − sin(2πτ)/(2π)`` is implemented (the description's default).
+* **Drives**: one-joint ``<joint>`` equalities ``q − qpos0 − eq_data[0] = 0``,
+  with ``eq_data[0]`` updated from Python before each step (zero-order hold
+  at ``t + h/2``; MuJoCo's RK4 keeps the model fixed within a step).  MuJoCo's
+  constraint velocity is ``J·q̇``, it knows no ``ṙ``, so the stored target
+  is shifted by the feed-forward ``(r̈ + (2/tc)·ṙ)·(tc·ζ)²``; then
+  ``q̈ = r̈ − (2/tc)(q̇ − ṙ) − (q − r)/(tc·ζ)²``, the tracking law of
+  cranegen's drive rows with MuJoCo's gains (up to the ``1−d`` leak).  Only
+  the cycloidal law ``s(τ) = τ − sin(2πτ)/(2π)`` is implemented (the
+  description's default).  Note: the drive rows' ``efc_pos`` is measured
+  against the shifted target; :func:`constraint_residuals` gives ``q − r``.
 * **Ropes/slings**: spatial tendons hook → attachment with
   ``stiffness = EA/ℓ0`` and a dead band ``springlength = "0 ℓ0"``: the
   elastic force is ``k(ℓ − ℓ0)`` for ``ℓ > ℓ0`` and zero when slack — the
@@ -67,12 +89,14 @@ Modelling approximations (documented, measured where it matters)
   cycle) the two laws coincide.
 * **Supports**: MuJoCo has no "spring along an inertial axis".  Each of the
   8 supports gets three spatial tendons from its base point to world sites
-  ``D = 1000 m`` away along +x, +y, +z from its rest point, with the axis'
+  ``D = 1e5 m`` away along +x, +y, +z from its rest point, with the axis'
   stiffness and damping and ``springlength = D``.  A tendon length is
   ``D + δ_axis + O(δ⊥²/D)`` and its direction deviates from the axis by
-  ``δ⊥/D``: with the millimetre sags of the crane the relative error of the
-  support forces is ~1e-6 (checked by :func:`force_check`), at the cost of
-  24 short tendons — the same order of work as cranegen's 8 × 3 components.
+  ``δ⊥/D``; the rounding of ``ℓ − D`` is ~1e-11 m.  :func:`force_check`
+  measures the support + rope forces at base displacements up to ~5 cm
+  (far more than the real millimetre sags) to 5e-7 relative; the error
+  scales as 1/D (5e-5 at D = 1 km).  The cost is 24 spatial tendons — the
+  same order of work as cranegen's 8 points × 3 components.
 * No geoms, contacts disabled: cranegen has no contact either.
 
 MuJoCo ≥ 3.1 is required (``connect`` with sites, tendon dead bands); the
@@ -154,6 +178,16 @@ def constraint_solref(description: dict) -> tuple[float, float]:
     return 1.0 / alpha, alpha / beta
 
 
+def _rest_transform(description: dict, body: str) -> np.ndarray:
+    """World transform of ``body`` at q = 0: the product of the ``B`` up the tree."""
+    bodies = {b["name"]: b for b in description["bodies"]}
+    T = np.eye(4)
+    while body != "world":
+        T = np.asarray(bodies[body]["B"], dtype=float) @ T
+        body = bodies[body]["parent"]
+    return T
+
+
 def _solimp(impedance: float) -> str:
     return _v((impedance, impedance, 0.001, 0.5, 2.0))
 
@@ -187,13 +221,14 @@ def drive_reference(description: dict, t):
     return r, rd, rdd
 
 
-def drive_targets(description: dict, t, solref: tuple[float, float] | None = None):
+def drive_targets(description: dict, t, solref: tuple[float, float]):
     """The ``eq_data[0]`` of the drive equalities that make MuJoCo track ``r(t)``.
 
     MuJoCo drives ``q̈ = −(2/tc)·q̇ − K·(q − target)``, ``K = 1/(tc·ζ)²``; with
     ``target = r + (r̈ + (2/tc)·ṙ)/K`` this is ``r̈ − B(q̇ − ṙ) − K(q − r)``.
+    ``solref = (tc, ζ)`` must be the drive equalities' own (``model.eq_solref``).
     """
-    tc, zeta = solref if solref is not None else constraint_solref(description)
+    tc, zeta = solref
     B, K = 2.0 / tc, 1.0 / (tc * zeta) ** 2
     r, rd, rdd = drive_reference(description, t)
     return r + (rdd + B * rd) / K
@@ -211,9 +246,14 @@ def build_mjcf(description: dict, timestep: float = 1e-4, *,
 
     Everything comes from ``description`` (see the module docstring for the
     mapping and its approximations); ``timestep`` is MuJoCo's RK4 step, s.
+    ``solref`` of the cut-joint and drive equalities defaults to
+    ``(2·timestep, 1)``; ``anchor_distance`` is the support tendons' D, m.
     """
     d = description
-    solref = solref if solref is not None else constraint_solref(d)
+    solref = tuple(solref) if solref is not None else (2.0 * timestep, 1.0)
+    if solref[0] > 0 and solref[0] < 2.0 * timestep * (1 - 1e-12):
+        # MuJoCo would silently use 2·timestep (refsafe) and the drive feed-forward would be wrong
+        raise ValueError(f"solref time constant {solref[0]} s is below 2*timestep = {2 * timestep} s")
     solref_s, solimp_s = _v(solref), _solimp(impedance)
 
     root = ET.Element("mujoco", model=f"cranegen_{d['variant']}")
@@ -253,8 +293,9 @@ def build_mjcf(description: dict, timestep: float = 1e-4, *,
     # supports: a base site per support, three far world anchors per support
     for s in d["supports"]:
         ET.SubElement(elements[s["body"]], "site", name=f"{s['name']}_point", pos=_v(s["position"]))
+        rest = _rest_transform(d, s["body"]) @ np.append(np.asarray(s["position"], dtype=float), 1.0)
         for a, axis in enumerate(_AXIS_NAMES):
-            pos = list(map(float, s["position"]))  # rest point: base frame == world at q_base = 0
+            pos = rest[:3].copy()  # the point at q = 0, where the springs are unstressed
             pos[a] += anchor_distance
             ET.SubElement(world, "site", name=f"{s['name']}_anchor_{axis}", pos=_v(pos))
 
@@ -354,6 +395,25 @@ def set_drive_targets(model, description, t: float, ids=None) -> None:
     """Point the drive equalities at the reference law at time ``t``."""
     ids = _drive_equalities(model, description) if ids is None else ids
     model.eq_data[ids, 0] = model_drive_targets(model, description, t, ids)
+
+
+def constraint_residuals(model, data, description, t: float) -> dict:
+    """Max |Φ| of the cut joints (m, all three world components of each
+    ``connect``) and of the drives, ``|q − r(t)|`` (m or rad).
+
+    The drive rows' own ``efc_pos`` is *not* the tracking error: it is taken
+    against the feed-forward-shifted target of :func:`drive_targets`.
+    """
+    import mujoco
+
+    cut = 0.0
+    for c in description["cut_joints"]:
+        a, b = (mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, c[k]) for k in ("point_a", "point_b"))
+        cut = max(cut, float(np.abs(data.site_xpos[a] - data.site_xpos[b]).max()))
+    r, _, _ = drive_reference(description, t)
+    jids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, dr["coordinate"]) for dr in description["drives"]]
+    q = data.qpos[model.jnt_qposadr[jids]]
+    return {"cut_joints": cut, "drives": float(np.abs(q - r).max())}
 
 
 # ---------------------------------------------------------------------------
@@ -523,7 +583,7 @@ def mujoco_step_us(variant: str, timestep: float = 1e-4, n_steps: int = 2000, re
 
     step = mujoco.mj_step
     loop, engine = [], []
-    residual, finite = 0.0, True
+    residual, finite = {}, True
     for _ in range(repeats):
         reset()
         t0 = time.perf_counter()
@@ -531,8 +591,7 @@ def mujoco_step_us(variant: str, timestep: float = 1e-4, n_steps: int = 2000, re
             col[ids] = table[k]
             step(m, d)
         loop.append((time.perf_counter() - t0) / n_steps * 1e6)
-        eq_rows = d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-        residual = max(residual, float(np.abs(d.efc_pos[: d.nefc][eq_rows] - 0.0).max()))
+        residual = constraint_residuals(m, d, desc, n_steps * timestep)
         finite = finite and bool(np.all(np.isfinite(d.qpos)))
         reset()
         t0 = time.perf_counter()
@@ -546,7 +605,7 @@ def mujoco_step_us(variant: str, timestep: float = 1e-4, n_steps: int = 2000, re
         "engine_median_us": statistics.median(engine), "engine_min_us": min(engine), "engine_all_us": engine,
         "nq": m.nq, "nv": m.nv, "neq": m.neq, "ntendon": m.ntendon, "nefc": int(d.nefc),
         "solver_iterations_last_step": int(d.solver_niter[0]),
-        "max_equality_residual_end": residual, "finite": finite,
+        "constraint_residuals_end": residual, "finite": finite,
         "mujoco_version": mujoco.__version__,
     }
 

@@ -1,0 +1,121 @@
+"""Where the time of an RK4 step goes: each generated function timed alone, in C.
+
+Compiles a small C harness together with ``generated/<variant>.c`` and times,
+per call and without Python in the loop:
+
+* ``<variant>_dynamics`` — M, f, C and d (the expression evaluation);
+* ``<variant>_rhs`` — the same plus the structured solve (what RK4 calls 4×);
+* ``<variant>_outputs`` — the recorded quantities (once per 1 ms);
+* ``<variant>_rk4_block`` — whole steps.
+
+``rhs − dynamics`` bounds the cost of the solve (rhs evaluates only what the
+solve needs, so the difference is an upper bound on the solve's share).
+Run: ``python benchmarks/profile_step.py [variant]``.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+HARNESS = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#define V(name) VARIANT_##name
+static double now(void) { struct timespec ts; clock_gettime(CLOCK_MONOTONIC, &ts); return ts.tv_sec + 1e-9 * ts.tv_nsec; }
+
+typedef int (*fn_t)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
+typedef int (*work_t)(casadi_int*, casadi_int*, casadi_int*, casadi_int*);
+
+static double time_fn(fn_t f, work_t work, const double* x, const double* t, const double* p, int reps, int nin) {
+  casadi_int na, nr, ni, nw;
+  work(&na, &nr, &ni, &nw);
+  const casadi_real** arg = malloc(sizeof(void*) * (na + 4));
+  casadi_real** res = malloc(sizeof(void*) * (nr + 4));
+  casadi_int* iw = malloc(sizeof(casadi_int) * (ni + 1));
+  casadi_real* w = malloc(sizeof(casadi_real) * (nw + 1));
+  static double out[8][100000];
+  for (int i = 0; i < nr; ++i) res[i] = out[i % 8];
+  double best = 1e9;
+  for (int rep = 0; rep < 7; ++rep) {
+    double t0 = now();
+    for (int k = 0; k < reps; ++k) {
+      if (nin == 3) { arg[0] = x; arg[1] = t; arg[2] = p; }
+      else { arg[0] = x; arg[1] = x + NQ; arg[2] = t; arg[3] = p; }
+      f(arg, res, iw, w, 0);
+    }
+    double dt = (now() - t0) / reps * 1e6;
+    if (dt < best) best = dt;
+  }
+  free(arg); free(res); free(iw); free(w);
+  return best;
+}
+
+int main(int argc, char** argv) {
+  int nx = V(state_size)();
+  double* x = calloc(nx, sizeof(double));
+  double p[NP] = PDEFAULTS;
+  double q0[NQ] = QINIT;
+  for (int i = 0; i < NQ; ++i) x[i] = q0[i];
+  for (int i = 0; i < NQ; ++i) x[NQ + i] = 0.01 * (i % 5);
+  double t = 1.0;
+  int reps = 20000;
+  double dyn = time_fn(V(dynamics), V(dynamics_work), x, &t, p, reps, 4);
+  double acc = time_fn(V(accelerations), V(accelerations_work), x, &t, p, reps, 4);
+  double rhs = time_fn(V(rhs), V(rhs_work), x, &t, p, reps, 3);
+  double outp = time_fn(V(outputs), V(outputs_work), x, &t, p, reps, 3);
+  double* xo = malloc(sizeof(double) * nx * 100);
+  double* yo = malloc(sizeof(double) * V(output_size)() * 100);
+  double best = 1e9;
+  for (int rep = 0; rep < 7; ++rep) {
+    for (int i = 0; i < NQ; ++i) x[i] = q0[i];
+    double t0 = now();
+    V(rk4_block)(x, 0.0, 0, STEP, SUBSTEPS, 100, p, 1e300, xo, yo);
+    double dt = (now() - t0) / (100.0 * SUBSTEPS) * 1e6;
+    if (dt < best) best = dt;
+  }
+  printf("{\"dynamics_us\": %.4f, \"accelerations_us\": %.4f, \"rhs_us\": %.4f, \"outputs_us\": %.4f, "
+         "\"rk4_step_us\": %.4f}\n", dyn, acc, rhs, outp, best);
+  return 0;
+}
+"""
+
+
+def profile(variant: str) -> dict:
+    import importlib
+
+    m = importlib.import_module(f"cranegen.generated.{variant}")
+    from cranegen.runtime.scenario import DEFAULT_STEPS
+
+    h = DEFAULT_STEPS[variant]
+    defs = {
+        "VARIANT_state_size": f"{variant}_state_size", "VARIANT_output_size": f"{variant}_output_size",
+        "NQ": str(len(m.COORDINATES)), "NP": str(len(m.PARAMETERS)),
+        "PDEFAULTS": "{" + ", ".join(repr(float(v[0])) for v in m.PARAMETERS.values()) + "}",
+        "QINIT": "{" + ", ".join(repr(float(v)) for v in m.INITIAL_GUESS) + "}",
+        "STEP": repr(h), "SUBSTEPS": str(round(1e-3 / h)),
+    }
+    src = HARNESS.replace("#define V(name) VARIANT_##name", f"#define V(name) {variant}_##name")
+    with tempfile.TemporaryDirectory() as tmp:
+        c = Path(tmp) / "harness.c"
+        c.write_text(f'#include "{ROOT / "generated" / (variant + ".c")}"\n' + src)
+        exe = Path(tmp) / "harness"
+        flags = ["-O2", "-fno-math-errno"] + [f"-D{k}={v}" for k, v in defs.items()
+                                              if not k.startswith("VARIANT_")]
+        subprocess.run(["cc", *flags, str(c), "-o", str(exe), "-lm"], check=True)
+        out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
+    res = json.loads(out)
+    res["solve_share_of_rhs"] = max(0.0, 1 - res["dynamics_us"] / res["rhs_us"])
+    res["rk4_step_over_4_rhs"] = res["rk4_step_us"] / (4 * res["rhs_us"])
+    return res
+
+
+if __name__ == "__main__":
+    for v in sys.argv[1:] or ["box"]:
+        print(v, json.dumps(profile(v), indent=1))
