@@ -5,7 +5,10 @@ The cache key is the sha256 of the C source, the compiler's identity
 or flag set never reuses a stale library, and an unchanged one is built once.
 Builds take an exclusive file lock per key and publish the library with an
 atomic rename, so two processes importing at once neither corrupt the cache
-nor compile twice.
+nor compile twice.  Beside each library a ``.sha256`` file records its hash:
+a cached library whose bytes no longer match (truncated, overwritten) is
+rebuilt before anything loads it — loading a truncated shared object can
+kill the process with SIGBUS, which no ``except`` clause catches.
 
 The cache lives in ``$CRANEGEN_CACHE``, else ``$XDG_CACHE_HOME/cranegen``,
 else ``~/.cache/cranegen``.
@@ -69,6 +72,19 @@ def library_path(c_file: Path) -> Path:
     return cache_dir() / f"{c_file.stem}-{key[:24]}.so"
 
 
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _intact(target: Path) -> bool:
+    """True if ``target`` exists and matches the hash recorded when it was built."""
+    stamp = target.with_suffix(".sha256")
+    try:
+        return target.is_file() and stamp.read_text().strip() == _digest(target)
+    except OSError:
+        return False
+
+
 def compile_library(c_file: Path, force: bool = False) -> Path:
     """Compile ``c_file`` unless its library is cached; return the library path.
 
@@ -79,9 +95,11 @@ def compile_library(c_file: Path, force: bool = False) -> Path:
     target = library_path(c_file)
     target.parent.mkdir(parents=True, exist_ok=True)
     lock_path = target.with_suffix(".lock")
+    if not force and _intact(target):
+        return target
     with open(lock_path, "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # another process may be building the same key
-        if target.exists() and not force:
+        if not force and _intact(target):
             return target
         fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.stem}.", suffix=".so")
         os.close(fd)
@@ -90,6 +108,11 @@ def compile_library(c_file: Path, force: bool = False) -> Path:
             res = subprocess.run(cmd, capture_output=True, text=True)
             if res.returncode != 0:
                 raise RuntimeError(f"compiling {c_file.name} failed ({' '.join(cmd)}):\n{res.stderr[-4000:]}")
+            stamp_tmp = tmp + ".sha256"
+            with open(stamp_tmp, "w") as fh:
+                fh.write(_digest(Path(tmp)) + "\n")
+            # publish the stamp first: a reader that sees the new library sees its stamp too
+            os.replace(stamp_tmp, target.with_suffix(".sha256"))
             os.replace(tmp, target)
         finally:
             if os.path.exists(tmp):

@@ -141,16 +141,13 @@ class SympyToCasadi:
                 else:
                     result = ca.if_else(m[cond], val, result)
             return result
-        if isinstance(node, sp.And):
-            acc = m[args[0]]
-            for a in args[1:]:
-                acc = ca.logic_and(acc, m[a])
-            return acc
-        if isinstance(node, sp.Or):
-            acc = m[args[0]]
-            for a in args[1:]:
-                acc = ca.logic_or(acc, m[a])
-            return acc
+        folds = {sp.And: ca.logic_and, sp.Or: ca.logic_or, sp.Max: ca.fmax, sp.Min: ca.fmin}
+        for kind, op in folds.items():
+            if isinstance(node, kind):
+                acc = m[args[0]]
+                for a in args[1:]:
+                    acc = op(acc, m[a])
+                return acc
         if isinstance(node, sp.StrictGreaterThan):
             return m[args[0]] > m[args[1]]
         if isinstance(node, sp.GreaterThan):
@@ -159,14 +156,4 @@ class SympyToCasadi:
             return m[args[0]] < m[args[1]]
         if isinstance(node, sp.LessThan):
             return m[args[0]] <= m[args[1]]
-        if isinstance(node, sp.Max):
-            acc = m[args[0]]
-            for a in args[1:]:
-                acc = ca.fmax(acc, m[a])
-            return acc
-        if isinstance(node, sp.Min):
-            acc = m[args[0]]
-            for a in args[1:]:
-                acc = ca.fmin(acc, m[a])
-            return acc
         raise NotImplementedError(f"no CasADi lowering for SymPy node {node.func.__name__}")

@@ -203,18 +203,22 @@ def _free_joints(prefix: str, initial: tuple[float, ...]) -> tuple[Joint, ...]:
     return tuple(Joint(k, f"{prefix}_{n}", v, u) for k, n, v, u in zip(kinds, names, initial, units))
 
 
-# Links along local x (frames 2, 3, 5, 7) have principal moments
-# (axial, u=y, v=z); links along local z (1, 4, 6, 8) have (u=x, v=y, axial).
+# Each link: its axis, and the local axis ``u`` of the first section
+# dimension, which lies in the boom plane.  Frames 2, 3, 5, 7 run along x
+# with u = y; the column runs along z with u = x (its x is the boom plane's
+# outward direction); frames 4, 6, 8 (Ry(90°) from an in-plane link) run
+# along z with u = y — spec §2's "(local x for links along z)" holds for the
+# column only; see docs/model.md.
 _LINKS = (
     # name, label, parent, B, joint kind, coordinate, initial, unit, axis, length, section
-    ("column", "column (cm,l1)", "base", (("Tr", 0, 0, 1.50),), "Rz", "psi1", _deg(90), "rad", "z", 1.56, sections.rhs(0.360, 0.300, 0.010)),
-    ("boom1", "boom 1 (cm,l2)", "column", (("Tr", 0.35, 0, 1.56), ("Rx", 90)), "Rz", "psi2", _deg(30), "rad", "x", 2.45, sections.rhs(0.360, 0.280, 0.006)),
-    ("boom2", "boom 2 (cm,l3)", "boom1", (("Tr", 2.45, 0, 0),), "Rz", "psi3", _deg(-60), "rad", "x", 2.42, sections.rhs(0.420, 0.280, 0.006)),
-    ("telescope", "telescope (cm,l4)", "boom2", (("Tr", 0.17, 0, 0), ("Ry", 90)), "Tz", "z4", 1.42, "m", "z", 2.25, sections.rhs(0.270, 0.170, 0.005)),
-    ("cyl1_barrel", "cylinder 1 barrel (ca1,l1)", "column", (("Tr", 0.30, 0, 0.20), ("Rx", 90)), "Rz", "psi5", _deg(45.72), "rad", "x", 1.00, sections.chs(0.120, 0.010)),
-    ("cyl1_rod", "cylinder 1 rod (ca1,l2)", "cyl1_barrel", (("Ry", 90),), "Tz", "z6", 0.38, "m", "z", 1.00, sections.cs(0.060)),
-    ("cyl2_barrel", "cylinder 2 barrel (ca2,l1)", "boom1", (("Tr", 1.601, -0.150, 0),), "Rz", "psi7", _deg(-41.85), "rad", "x", 1.50, sections.chs(0.100, 0.010)),
-    ("cyl2_rod", "cylinder 2 rod (ca2,l2)", "cyl2_barrel", (("Ry", 90),), "Tz", "z8", 1.12, "m", "z", 1.00, sections.cs(0.040)),
+    ("column", "column (cm,l1)", "base", (("Tr", 0, 0, 1.50),), "Rz", "psi1", _deg(90), "rad", "zx", 1.56, sections.rhs(0.360, 0.300, 0.010)),
+    ("boom1", "boom 1 (cm,l2)", "column", (("Tr", 0.35, 0, 1.56), ("Rx", 90)), "Rz", "psi2", _deg(30), "rad", "xy", 2.45, sections.rhs(0.360, 0.280, 0.006)),
+    ("boom2", "boom 2 (cm,l3)", "boom1", (("Tr", 2.45, 0, 0),), "Rz", "psi3", _deg(-60), "rad", "xy", 2.42, sections.rhs(0.420, 0.280, 0.006)),
+    ("telescope", "telescope (cm,l4)", "boom2", (("Tr", 0.17, 0, 0), ("Ry", 90)), "Tz", "z4", 1.42, "m", "zy", 2.25, sections.rhs(0.270, 0.170, 0.005)),
+    ("cyl1_barrel", "cylinder 1 barrel (ca1,l1)", "column", (("Tr", 0.30, 0, 0.20), ("Rx", 90)), "Rz", "psi5", _deg(45.72), "rad", "xy", 1.00, sections.chs(0.120, 0.010)),
+    ("cyl1_rod", "cylinder 1 rod (ca1,l2)", "cyl1_barrel", (("Ry", 90),), "Tz", "z6", 0.38, "m", "zy", 1.00, sections.cs(0.060)),
+    ("cyl2_barrel", "cylinder 2 barrel (ca2,l1)", "boom1", (("Tr", 1.601, -0.150, 0),), "Rz", "psi7", _deg(-41.85), "rad", "xy", 1.50, sections.chs(0.100, 0.010)),
+    ("cyl2_rod", "cylinder 2 rod (ca2,l2)", "cyl2_barrel", (("Ry", 90),), "Tz", "z8", 1.12, "m", "zy", 1.00, sections.cs(0.040)),
 )
 
 # Stroke limits of the prismatic drives (m), used to validate scenarios.
@@ -250,13 +254,20 @@ def _link_parameters(name: str, label: str, length: float, section: sections.Sec
     ]
 
 
-def _link_inertia(name: str, axis: str) -> Inertia:
-    m, c = f"{name}_mass", f"{name}_com"
-    ax, iu, iv = f"{name}_I_axial", f"{name}_I_u", f"{name}_I_v"
-    if axis == "x":  # link along x, u = y (in plane), v = z (joint axis)
-        return Inertia(m, (c, 0, 0), (ax, iu, iv))
-    # link along z, u = x (in plane), v = y (joint axis)
-    return Inertia(m, (0, 0, c), (iu, iv, ax))
+def _link_inertia(name: str, axes: str) -> Inertia:
+    """Inertia of a prism link: ``axes`` = link axis + in-plane axis ``u`` (e.g. "xy").
+
+    The centre of mass lies on the link axis; the central moments are
+    ``I_axial`` about the link axis, ``I_u`` about ``u`` and ``I_v`` about the
+    third axis (the joint-axis direction).
+    """
+    axial, u = "xyz".index(axes[0]), "xyz".index(axes[1])
+    v = 3 - axial - u
+    com: list = [0, 0, 0]
+    com[axial] = f"{name}_com"
+    moments: list = [None, None, None]
+    moments[axial], moments[u], moments[v] = f"{name}_I_axial", f"{name}_I_u", f"{name}_I_v"
+    return Inertia(f"{name}_mass", tuple(com), tuple(moments))
 
 
 def crane_parameters() -> list[Parameter]:

@@ -421,9 +421,9 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'energy': (('q', 'qd', 'p'), ('E_kinetic', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
-MODEL_FINGERPRINT = '615f21c3e218fc63b0ca7d228738dccdcedf33184dfcdbb01877d8ba5c862ec6'
+MODEL_FINGERPRINT = '4f383593ec4957ccf390bf294c16f9fee8e2f8808765ee19ba12cab6829423fd'
 #: sha256 of box.c and box.casadi
-SOURCE_SHA256 = {'box.c': 'b6bc0d84b04dcd5175460a1dc150101900cb325156b356b88731759dc210cb84',
- 'box.casadi': 'f966a6825d820f51e2b4823161cd1a1a5e485d67e4f256f58a0500e1aaaeb1e3'}
+SOURCE_SHA256 = {'box.c': '03ce7e9af116f0d9e89e88639e1b2004969b3edbeb85c1f7ff14102ab874ff96',
+ 'box.casadi': '8454957bb47f030f4cfeac2f9bf30c70217a3b243b22b50c6a793140a0fc1cd1'}
 
 _bind_module(globals())

@@ -400,9 +400,9 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'energy': (('q', 'qd', 'p'), ('E_kinetic', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
-MODEL_FINGERPRINT = 'd3ddf5e2004f21ece6a23b14b3b8db29aa513417ac5ecd9327414bf2ba79dc72'
+MODEL_FINGERPRINT = '1ca6fafb27dd7822ea9dc0af19196acd73b643c75bb8f6b00d477022406ecc47'
 #: sha256 of lumped.c and lumped.casadi
-SOURCE_SHA256 = {'lumped.c': '87b19eef13b650f5f2c717e0ab121cbaf6b1d4da4f13df895653a5e4f4c48452',
- 'lumped.casadi': 'f6e96acd18c688637208a93e2b4678af8834f05e87305af0d1eb035cba0a6f4f'}
+SOURCE_SHA256 = {'lumped.c': '51635108548974fb96f3fc45083fa52862729ae85595f9d6ade67857c9821b9f',
+ 'lumped.casadi': '38294cb082af94b365034d0500a0a05278380c75056a0509855ef99e7702813e'}
 
 _bind_module(globals())

@@ -413,9 +413,9 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'energy': (('q', 'qd', 'p'), ('E_kinetic', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
-MODEL_FINGERPRINT = '31e58732f4f3ec5b788d90e9b9ab721b187d7f55394b799e408cfc441272c4b6'
+MODEL_FINGERPRINT = '2d761ef64f98cf9612c9b20c30b12a7511b8e8beedcb069a28e14748fc39267d'
 #: sha256 of sphere.c and sphere.casadi
-SOURCE_SHA256 = {'sphere.c': 'ceb63457ab31489c09a15a226e887a94774dbddffeb55683b4ea1cd8fe594519',
- 'sphere.casadi': 'de8c487eae6e781d8f33c6c79c1cef4630319a854e1b202a22bcfd57b02125fc'}
+SOURCE_SHA256 = {'sphere.c': '89534a657ee0268b31136e310ddc9a792cdc10a48c283fa02f64324251f3662f',
+ 'sphere.casadi': '8bfa7d979dcc5a55eda683729bbcc056b1803dcc97717c10982bc5811c8bac70'}
 
 _bind_module(globals())

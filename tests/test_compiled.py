@@ -111,6 +111,31 @@ def test_cut_joint_loops_close_at_spec_initial_values(mod):
     assert np.max(np.abs(Phi[4:])) == 0.0
 
 
+@pytest.mark.parametrize("drive, stroke, coordinate, change_deg", [
+    ("z6", 0.68, "psi2", 20.0),  # cylinder 1 0.38 -> 0.68 m raises boom 1 by 20.0°
+    ("z8", 0.42, "psi3", -50.0),  # cylinder 2 1.12 -> 0.42 m folds boom 2 down by 50.0°
+])
+def test_single_drive_strokes_move_the_booms_as_the_spec_says(drive, stroke, coordinate, change_deg):
+    """Spec §1: moving each drive alone from the initial pose (to the spec's 0.1°)."""
+    mod = generated("lumped")
+    q0, passive = _close_loops(mod)
+    q = q0.copy()
+    q[mod.COORDINATES.index(drive)] = stroke
+    zero = np.zeros_like(q)
+    for _ in range(30):
+        Phi, _ = mod.constraints(q, zero, 0.0)
+        if np.max(np.abs(Phi[:4])) < 1e-13:
+            break
+        _, _, C, _ = mod.dynamics(q, zero, 0.0)
+        q[passive] -= np.linalg.solve(C[:4][:, passive], Phi[:4])
+    assert np.max(np.abs(Phi[:4])) < 1e-12
+    k = mod.COORDINATES.index(coordinate)
+    assert math.degrees(q[k] - q0[k]) == pytest.approx(change_deg, abs=0.05)
+    other = {"psi2": "psi3", "psi3": "psi2"}[coordinate]
+    j = mod.COORDINATES.index(other)
+    assert abs(q[j] - q0[j]) < 1e-12, "the other boom does not move"
+
+
 def test_cut_joint_rows_are_in_plane_point_differences(mod, reference):
     """Φ_loop1 = (x, z) of rod end − bracket in column components, Φ_loop2 =
     (x, y) in boom-1 components; the third component vanishes identically
@@ -224,10 +249,14 @@ PROBE = textwrap.dedent("""
 
 
 def _counting_compiler(tmp_path):
-    """A $CC that logs each compile (not the --version probe) and runs cc."""
+    """A $CC that logs each compile (not the --version probe), then runs the
+    compiler cranegen would use anyway."""
+    from cranegen.compile import find_compiler
+
     log = tmp_path / "compiles.log"
     cc = tmp_path / "cc-counting"
-    cc.write_text(f'#!/bin/sh\ncase "$*" in *-shared*) echo "$*" >> "{log}";; esac\nexec cc "$@"\n')
+    real = find_compiler()[0]
+    cc.write_text(f'#!/bin/sh\ncase "$*" in *-shared*) echo "$*" >> "{log}";; esac\nexec {real} "$@"\n')
     cc.chmod(0o755)
     return cc, log
 
@@ -248,7 +277,10 @@ def _compiles(log):
 
 
 @pytest.mark.slow
-def test_corrupted_cache_entry_is_rebuilt(tmp_path):
+@pytest.mark.parametrize("damage", ["emptied", "truncated_to_half"])
+def test_corrupted_cache_entry_is_rebuilt(tmp_path, damage):
+    """A damaged cached library is rebuilt once, not a crash (compiled.py docstring:
+    'A cached library that fails to load (truncated, corrupt) is rebuilt once')."""
     cache = tmp_path / "cache"
     cc, log = _counting_compiler(tmp_path)
     env = _env(cache, cc)
@@ -259,14 +291,14 @@ def test_corrupted_cache_entry_is_rebuilt(tmp_path):
     assert _compiles(log) == 1
     again = _probe(env)  # a warm cache compiles nothing
     assert again.returncode == 0 and again.stdout == first.stdout and _compiles(log) == 1
-    for keep in (size // 2, 0):
-        with open(so, "r+b") as fh:
-            fh.truncate(keep)
-        res = _probe(env)
-        assert res.returncode == 0, f"truncated to {keep} bytes:\n{res.stderr[-3000:]}"
-        assert res.stdout == first.stdout
-        assert so.stat().st_size == size
-    assert _compiles(log) == 3, "each corrupt entry is rebuilt exactly once"
+    with open(so, "r+b") as fh:
+        fh.truncate(0 if damage == "emptied" else size // 2)
+    res = _probe(env)
+    assert res.returncode == 0, (f"cache entry {damage}: the import died with return code {res.returncode} "
+                                 f"(negative = killed by that signal):\n{res.stderr[-3000:]}")
+    assert res.stdout == first.stdout
+    assert so.stat().st_size == size
+    assert _compiles(log) == 2, "the damaged entry is rebuilt exactly once"
     assert sorted(p.name for p in cache.iterdir() if p.suffix == ".so") == [so.name], list(cache.iterdir())
 
 
@@ -277,7 +309,10 @@ def test_two_processes_compile_into_one_empty_cache(tmp_path):
     env = _env(cache, cc)
     procs = [subprocess.Popen([sys.executable, "-c", PROBE], env=env, cwd=REPO, text=True,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(2)]
-    results = [(p.wait(timeout=300), *p.communicate()) for p in procs]
+    results = []
+    for p in procs:
+        out, err = p.communicate(timeout=300)
+        results.append((p.returncode, out, err))
     for rc, out, err in results:
         assert rc == 0, err[-3000:]
     assert results[0][1] == results[1][1]

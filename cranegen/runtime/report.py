@@ -20,7 +20,7 @@ from ..model import VARIANTS
 from . import indicators as ind
 from . import plots, tables
 from .scenario import Scenario, default_scenario
-from .simulate import load_variant, simulate, write_run
+from .simulate import _json_default, load_variant, simulate, write_run
 
 MASSES = (1000.0, 2000.0)
 
@@ -123,10 +123,3 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
     log(tables.format_tables_text(records))
     return summary
 
-
-def _json_default(o):
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o).__name__)
