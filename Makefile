@@ -7,14 +7,15 @@ BENCH  := $(VENV)/.installed-bench
 
 .PHONY: install report test test-fast build check bench calibrate convergence clean
 
+# The tests include the MuJoCo peer's (mass-matrix agreement), so they install
+# the optional `bench` extra too.
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[test]"
+	$(BIN)/python -m pip install --quiet -e ".[test,bench]"
 	touch $(STAMP)
 
 $(BENCH): $(STAMP)
-	$(BIN)/python -m pip install --quiet -e ".[test,bench]"
 	touch $(BENCH)
 
 install: $(STAMP)

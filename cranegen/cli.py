@@ -2,7 +2,13 @@
 
 Exit codes: 0 success, 1 ``build --check`` found differences, 2 bad input
 (the message says what, where, and what is allowed), 3 numerical failure
-(results up to that moment are kept), 130 interrupted.
+(results up to that moment are kept), 130 interrupted (likewise), 70 an
+internal error (a bug: one line, the traceback with ``CRANEGEN_DEBUG=1``).
+
+Every input is checked before any long computation starts: options by
+argparse types, the scenario by :func:`cranegen.runtime.scenario.validate`,
+output folders by creating them and writing a probe file.  So a bad input
+costs a second, not a whole run, and never ends in a traceback.
 """
 
 from __future__ import annotations
@@ -10,12 +16,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import re
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 from . import __version__
-from .errors import NumericalFailure, UserError
+from .errors import INTERNAL_ERROR_EXIT, NumericalFailure, UserError
 from .model import VARIANTS
 
 
@@ -23,7 +32,19 @@ class _Parser(argparse.ArgumentParser):
     """argparse that reports a usage error as a UserError (exit code 2, no traceback)."""
 
     def error(self, message):
-        raise UserError(f"{self.prog}: {message} (see `{self.prog} --help`)")
+        hint = ""
+        m = re.match(r"argument (\S+): expected one argument", message)
+        if m:
+            # argparse reads "-1e-3" as an option, not as a negative value
+            opt = m.group(1).split("/")[-1]
+            hint = f"; a value that starts with '-' must be attached: write {opt}=VALUE"
+        m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if m:  # a mistyped command: name the closest one
+            import difflib
+
+            close = difflib.get_close_matches(m.group(1), re.findall(r"'([^']*)'", m.group(2)), n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise UserError(f"{self.prog}: {message}{hint} (see `{self.prog} --help`)")
 
 
 def _common(parser, json_flag=True):
@@ -42,14 +63,29 @@ def _variant(value: str) -> str:
     return value
 
 
-def _positive(what: str):
+def _positive(unit: str):
+    """argparse type: a finite number > 0 in ``unit`` (argparse prefixes the option's name)."""
     def parse(value: str) -> float:
         try:
             v = float(value)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{what} must be a number, got {value!r}") from None
+            raise argparse.ArgumentTypeError(f"expected a number in {unit}, got {value!r}") from None
         if not math.isfinite(v) or v <= 0:
-            raise argparse.ArgumentTypeError(f"{what} must be a finite number > 0, got {value!r}")
+            raise argparse.ArgumentTypeError(f"must be a finite number > 0 ({unit}), got {value!r}")
+        return v
+
+    return parse
+
+
+def _count(minimum: int = 1):
+    """argparse type: a whole number >= ``minimum``."""
+    def parse(value: str) -> int:
+        try:
+            v = int(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {value!r}") from None
+        if v < minimum:
+            raise argparse.ArgumentTypeError(f"must be at least {minimum}, got {v}")
         return v
 
     return parse
@@ -57,23 +93,28 @@ def _positive(what: str):
 
 def _assignment(value: str) -> tuple[str, float]:
     name, sep, num = value.partition("=")
+    name = name.strip()
     if not sep or not name:
-        raise argparse.ArgumentTypeError(f"--set expects NAME=VALUE, got {value!r}")
+        raise argparse.ArgumentTypeError(f"--set expects NAME=VALUE (e.g. --set outrigger_kz=2e6), got {value!r}")
     try:
-        return name.strip(), float(num)
+        # nan and inf parse here on purpose: the scenario check rejects them with the parameter's name
+        return name, float(num)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"--set {name}: value must be a number, got {num!r}") from None
+        raise argparse.ArgumentTypeError(f"--set {name}: the value must be a number in SI units, got {num!r}") \
+            from None
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="cranegen", description="Derive, compile and simulate the dynamics of a knuckle-boom crane "
-                                             "with three load models (Materials 2022, 15, 8156).")
+                                             "with three load models (Materials 2022, 15, 8156).",
+                epilog="Exit codes: 0 ok, 1 build --check found differences, 2 bad input, 3 numerical failure "
+                       "(partial results kept), 130 interrupted, 70 internal error.")
     p.add_argument("--version", action="version", version=f"cranegen {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
     b = sub.add_parser("build", help="regenerate generated/ (derive, lower, emit)")
     b.add_argument("--check", action="store_true", help="build into a temporary folder and fail if anything differs")
-    b.add_argument("--out", type=Path, help="output folder (default: the project's generated/)")
+    b.add_argument("-o", "--out", type=Path, metavar="DIR", help="output folder (default: the project's generated/)")
     _common(b)
 
     d = sub.add_parser("describe", help="print the kinematic tree, supports, ropes, cut joints and drives")
@@ -82,33 +123,40 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("simulate", help="statics, then the work cycle with RK4; writes timeseries and summary")
     s.add_argument("variant", type=_variant, help=f"load variant: {', '.join(VARIANTS)}")
-    s.add_argument("--mass", type=_positive("--mass"), help="load mass in kg (default 1000)")
+    s.add_argument("--mass", type=_positive("kg"), metavar="KG", help="load mass in kg (default 1000)")
     _scenario_options(s)
-    s.add_argument("--step", type=_positive("--step"), help="RK4 step in s (default 1e-3 lumped, 1e-4 rigid)")
-    s.add_argument("-o", "--out", type=Path, help="output folder (default results/<variant>_<mass>kg)")
+    s.add_argument("--step", type=_positive("s"), metavar="H", help="RK4 step in s (default 1e-3 lumped, 1e-4 rigid)")
+    s.add_argument("-o", "--out", type=Path, metavar="DIR", help="output folder (default results/<variant>_<mass>kg)")
     _common(s)
 
     r = sub.add_parser("report", help="the six cases of the paper: tables 2-4 and figures 3-8")
     _scenario_options(r)
-    r.add_argument("-o", "--out", type=Path, default=Path("results"), help="output folder (default results/)")
-    r.add_argument("--jobs", type=int, help="parallel runs (default: number of cores)")
+    r.add_argument("-o", "--out", type=Path, default=Path("results"), metavar="DIR",
+                   help="output folder (default results/)")
+    r.add_argument("--jobs", type=_count(), metavar="N", help="parallel runs, at least 1 (default: number of cores)")
     _common(r)
 
     sc = sub.add_parser("scenario", help="the default scenario as TOML, to start a file from")
-    sc.add_argument("--print-default", action="store_true", help="write the default scenario to stdout")
-    sc.add_argument("--check", type=Path, metavar="FILE", help="validate a scenario file")
+    what = sc.add_mutually_exclusive_group(required=True)
+    what.add_argument("--print-default", action="store_true", help="write the default scenario to stdout")
+    what.add_argument("--check", type=Path, metavar="FILE", help="validate a scenario file")
+    _common(sc, json_flag=False)
 
     c = sub.add_parser("calibrate", help="tune the phase durations to the paper's lumped 1000 kg maxima")
     _scenario_options(c)
-    c.add_argument("--budget", type=int, default=400, help="simulations for the global search (default 400)")
-    c.add_argument("--seed", type=int, default=1, help="random seed of the global search")
-    c.add_argument("-o", "--out", type=Path, default=Path("results/calibration.json"), help="result file")
+    c.add_argument("--grid", type=_count(minimum=2), default=41, metavar="N",
+                   help="durations tried per phase in the global beam search, at least 2 (default 41)")
+    c.add_argument("--beam", type=_count(), default=10, metavar="N",
+                   help="best phase prefixes kept from phase to phase, at least 1 (default 10)")
+    c.add_argument("--jobs", type=_count(), metavar="N", help="parallel runs, at least 1 (default: number of cores)")
+    c.add_argument("-o", "--out", type=Path, default=Path("results/calibration.json"), metavar="FILE",
+                   help="result file (default results/calibration.json)")
     _common(c)
 
     cv = sub.add_parser("convergence", help="indicators at h = 1e-3 ... 5e-5: which step does a question need")
     cv.add_argument("variant", type=_variant, help=f"load variant: {', '.join(VARIANTS)}")
-    cv.add_argument("--mass", type=_positive("--mass"), help="load mass in kg (default 1000)")
-    cv.add_argument("--steps", type=_positive("--steps"), nargs="+", default=[1e-3, 5e-4, 2e-4, 1e-4, 5e-5],
+    cv.add_argument("--mass", type=_positive("kg"), metavar="KG", help="load mass in kg (default 1000)")
+    cv.add_argument("--steps", type=_positive("s"), nargs="+", metavar="H", default=[1e-3, 5e-4, 2e-4, 1e-4, 5e-5],
                     help="steps in s (default 1e-3 5e-4 2e-4 1e-4 5e-5)")
     _scenario_options(cv)
     _common(cv)
@@ -116,21 +164,69 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _scenario_options(parser):
-    parser.add_argument("--scenario", type=Path, help="TOML scenario file (see `cranegen scenario --print-default`)")
+    parser.add_argument("--scenario", type=Path, metavar="FILE",
+                        help="TOML scenario file (see `cranegen scenario --print-default`)")
     parser.add_argument("--set", type=_assignment, action="append", default=[], metavar="NAME=VALUE",
                         help="override a runtime parameter (SI), repeatable; e.g. --set outrigger_kz=2e6")
 
 
 def _scenario(args):
+    """The scenario of a command: the file (or the default), then --mass and --set on top."""
     from .runtime.scenario import default_scenario, load_scenario
 
     sc = load_scenario(args.scenario) if args.scenario else default_scenario()
-    changes = {}
+    changes, options = {}, []
     if getattr(args, "mass", None) is not None:
         changes["load"] = {"mass_kg": args.mass}
+        options.append("--mass")
     if args.set:
         changes["parameters"] = dict(args.set)
-    return sc.with_changes(changes, "command line") if changes else sc
+        options.append("--set")
+    # the label is where an error message points: the option the value came from
+    return sc.with_changes(changes, "/".join(options)) if changes else sc
+
+
+def _writable_dir(path: Path, option: str) -> Path:
+    """Create the output folder ``path`` now and prove it is writable.
+
+    Checked before the computation, so a run of minutes cannot fail at its
+    end, and a numerical failure can always keep its partial results.
+    """
+    for parent in [path, *path.parents]:
+        if parent.exists():
+            if not parent.is_dir():
+                what = "is a file" if parent == path else f"is inside {str(parent)!r}, which is a file"
+                raise UserError(f"{option} {str(path)!r} {what}, not a folder (allowed: a folder that exists "
+                                f"or can be created)")
+            break
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=path, prefix=".cranegen-probe-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        raise UserError(f"{option} {str(path)!r}: cannot write to this folder ({err.strerror or err}); "
+                        f"choose a folder you can write to") from None
+    return path
+
+
+def _json_ready(obj):
+    """``obj`` with numpy values made plain and non-finite floats made null, so the output is strict JSON."""
+    if isinstance(obj, dict):
+        return {str(k): _json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_ready(v) for v in obj]
+    if hasattr(obj, "tolist"):  # numpy arrays and scalars
+        return _json_ready(obj.tolist())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def _print_json(obj) -> None:
+    print(json.dumps(_json_ready(obj), indent=2, allow_nan=False))
 
 
 def _say(args, *text):
@@ -145,19 +241,21 @@ def cmd_build(args) -> int:
         t0 = time.perf_counter()
         differ = b.check(args.out)
         if args.json:
-            print(json.dumps({"up_to_date": not differ, "differ": differ, "seconds": time.perf_counter() - t0}))
+            _print_json({"up_to_date": not differ, "differ": differ, "seconds": time.perf_counter() - t0})
         if differ:
             print(f"cranegen build --check: generated code is out of date; these files differ from a fresh build: "
                   f"{', '.join(differ)}. Run `cranegen build` and commit generated/.", file=sys.stderr)
             return 1
         _say(args, f"generated/ is up to date ({time.perf_counter() - t0:.1f} s)")
         return 0
+    if args.out is not None:
+        _writable_dir(args.out, "-o/--out")
     t0 = time.perf_counter()
     timings = b.build(args.out, progress=lambda v, t: _say(
         args, f"  {v:<7} derive {t['derive']:.2f} s, lower {t['lower']:.2f} s, emit {t['emit']:.2f} s"))
     total = time.perf_counter() - t0
     if args.json:
-        print(json.dumps({"seconds": total, "timings": timings}))
+        _print_json({"seconds": total, "timings": timings})
     _say(args, f"built {', '.join(VARIANTS)} into {args.out or b.default_output_dir()} in {total:.1f} s")
     return 0
 
@@ -167,33 +265,44 @@ def cmd_describe(args) -> int:
     from .model import build_model
 
     desc = describe(build_model(args.variant))
-    print(json.dumps(desc, indent=2) if args.json else format_text(desc))
+    if args.json:
+        _print_json(desc)
+    else:
+        print(format_text(desc))
     return 0
 
 
-def _write_partial_and_fail(run, out):
-    from .runtime.simulate import write_run
-
-    write_run(run, out)
-    raise NumericalFailure(f"{run.failure}; results up to t = {run.t[-1]:.3f} s are in {out}")
+def _simulate_json(summary: dict, out: Path) -> dict:
+    keys = ("variant", "mass_kg", "step_s", "complete", "failure", "simulated_s", "wall_time_s", "audit", "phases")
+    return {k: summary[k] for k in keys} | {"out": str(out)}
 
 
 def cmd_simulate(args) -> int:
     from .runtime.simulate import simulate, write_run
 
     sc = _scenario(args)
-    out = args.out or Path("results") / f"{args.variant}_{sc.mass:g}kg"
-    run = simulate(args.variant, sc, step=args.step, progress=not args.quiet and not args.json)
+    sc.check_parameters_for(args.variant)
+    step = sc.checked_step(args.step, "--step") if args.step is not None else None
+    out = _writable_dir(args.out or Path("results") / f"{args.variant}_{sc.mass:g}kg", "-o/--out")
+    try:
+        run = simulate(args.variant, sc, step=step, progress=not args.quiet and not args.json)
+    except NumericalFailure as err:
+        # the statics come before t = 0: there is no time series to keep
+        raise NumericalFailure(f"at t = 0 s (static equilibrium, before the first step): {err}; "
+                               f"no results were written") from None
     if not run.complete:
+        s = write_run(run, out)
+        if args.json:
+            _print_json(_simulate_json(s, out))
+        kept = (f"the results up to t = {run.t[-1]:.3f} s ({len(run.t)} samples) are in {out}/ "
+                f"(timeseries.csv, timeseries.npz, summary.json)")
         if run.failure.startswith("interrupted"):
-            write_run(run, out)
-            print(f"cranegen: {run.failure}; results so far are in {out}", file=sys.stderr)
+            print(f"cranegen: {run.failure}; {kept}", file=sys.stderr)
             return 130
-        _write_partial_and_fail(run, out)
+        raise NumericalFailure(f"{args.variant}, h = {run.step:g} s: {run.failure}; {kept}", partial_output=out)
     s = write_run(run, out)
     if args.json:
-        print(json.dumps({k: s[k] for k in ("variant", "mass_kg", "step_s", "wall_time_s", "audit", "phases")}
-                         | {"out": str(out)}, indent=2))
+        _print_json(_simulate_json(s, out))
         return 0
     st = s["statics"]
     _say(args, f"{args.variant}, {sc.mass:g} kg, h = {run.step:g} s: {s['rk4_steps']} RK4 steps in "
@@ -213,16 +322,15 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from .runtime.report import run_report
-
     sc = _scenario(args)
-    if args.jobs is not None and args.jobs < 1:
-        raise UserError(f"--jobs must be at least 1, got {args.jobs}")
+    _writable_dir(args.out, "-o/--out")
+    from .runtime.report import run_report  # after the checks: it imports matplotlib
+
     t0 = time.perf_counter()
     s = run_report(args.out, sc, jobs=args.jobs, log=lambda text: _say(args, text))
     wall = time.perf_counter() - t0
     if args.json:
-        print(json.dumps({"out": str(args.out), "wall_time_s": wall, "files": s["files"]}, indent=2))
+        _print_json({"out": str(args.out), "wall_time_s": wall, "files": s["files"]})
     _say(args, f"\nwrote tables and figures to {args.out}/ in {wall:.1f} s")
     return 0
 
@@ -232,10 +340,8 @@ def cmd_scenario(args) -> int:
 
     if args.check:
         load_scenario(args.check)
-        print(f"{args.check}: valid")
+        _say(args, f"{args.check}: valid")
         return 0
-    if not args.print_default:
-        raise UserError("cranegen scenario: say --print-default or --check FILE")
     sys.stdout.write(default_scenario().to_toml())
     return 0
 
@@ -244,10 +350,14 @@ def cmd_calibrate(args) -> int:
     from .runtime.calibrate import calibrate
 
     sc = _scenario(args)
-    result = calibrate(sc, budget=args.budget, seed=args.seed, out=args.out,
+    if args.out.is_dir():
+        raise UserError(f"-o/--out {str(args.out)!r} is a folder; calibrate writes one JSON file "
+                        f"(e.g. {str(args.out / 'calibration.json')!r})")
+    _writable_dir(args.out.parent, f"-o/--out {str(args.out)!r}: its folder")
+    result = calibrate(sc, grid=args.grid, beam=args.beam, jobs=args.jobs, out=args.out,
                        log=(lambda *a: None) if (args.quiet or args.json) else print)
     if args.json:
-        print(json.dumps(result, indent=2))
+        _print_json(result)
     return 0
 
 
@@ -255,9 +365,17 @@ def cmd_convergence(args) -> int:
     from .runtime.convergence import convergence_study, format_study
 
     sc = _scenario(args)
-    study = convergence_study(args.variant, sc, args.steps, log=(lambda *a: None) if args.quiet or args.json else
+    sc.check_parameters_for(args.variant)
+    steps = [sc.checked_step(h, "--steps") for h in args.steps]
+    study = convergence_study(args.variant, sc, steps, log=(lambda *a: None) if args.quiet or args.json else
                               (lambda text: print(text, file=sys.stderr)))
-    print(json.dumps(study, indent=2) if args.json else format_study(study))
+    if study["reference_step_s"] is None:  # nothing to compare against: every step failed
+        raise NumericalFailure("every step failed: " + "; ".join(f"h = {r['step_s']:g} s: {r['failure']}"
+                                                                 for r in study["rows"]))
+    if args.json:
+        _print_json(study)
+    else:
+        print(format_study(study))
     return 0
 
 
@@ -265,26 +383,53 @@ COMMANDS = {"build": cmd_build, "describe": cmd_describe, "simulate": cmd_simula
             "scenario": cmd_scenario, "calibrate": cmd_calibrate, "convergence": cmd_convergence}
 
 
+def _silence_stdout() -> None:
+    """After a broken pipe (``cranegen ... | head``), send the rest of stdout nowhere.
+
+    Otherwise Python's final flush fails again and prints "Exception ignored".
+    """
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # stdout is not a file (e.g. captured in tests)
+        pass
+
+
 def main(argv=None) -> int:
+    """Run the command line ``argv`` (default ``sys.argv[1:]``); return the exit code.
+
+    Every failure ends here as one message on stderr and its exit code
+    (see the module docstring); a traceback only for an internal error
+    with ``CRANEGEN_DEBUG=1``.
+    """
     from .runtime.compiled import GeneratedCodeMismatch
 
     try:
         args = build_parser().parse_args(argv)
         if not args.command:
-            build_parser().print_help()
-            return 2
+            raise UserError(f"say which command to run: {', '.join(COMMANDS)} (see `cranegen --help`)")
         return COMMANDS[args.command](args)
-    except UserError as err:
+    except (UserError, GeneratedCodeMismatch) as err:
         print(f"cranegen: error: {err}", file=sys.stderr)
-        return 2
-    except GeneratedCodeMismatch as err:
-        print(f"cranegen: error: {err}", file=sys.stderr)
-        return 2
+        return UserError.exit_code
     except NumericalFailure as err:
         print(f"cranegen: numerical failure: {err}", file=sys.stderr)
-        return 3
+        return NumericalFailure.exit_code
     except KeyboardInterrupt:
         print("cranegen: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:
+        _silence_stdout()
         return 0
+    except OSError as err:
+        # a file or folder the command needed: name it and the reason
+        name = f" {err.filename!r}" if err.filename else ""
+        print(f"cranegen: error: cannot use{name}: {err.strerror or err}", file=sys.stderr)
+        return 2
+    except Exception as err:  # noqa: BLE001 - the last line of defence against a traceback
+        if os.environ.get("CRANEGEN_DEBUG"):
+            raise
+        print(f"cranegen: internal error: {type(err).__name__}: {err}\n"
+              f"  This is a bug in cranegen, not in your input. Rerun with CRANEGEN_DEBUG=1 for the traceback "
+              f"and report it.", file=sys.stderr)
+        return INTERNAL_ERROR_EXIT

@@ -5,18 +5,36 @@
 * :class:`NumericalFailure` — the numbers went wrong (statics did not
   converge, the state diverged): the message names the time and the
   offending quantity; results up to that moment are kept.  Exit code 3.
+
+Both are raised with a complete, user-facing message: the command line
+prints it as one line, without a traceback (:func:`cranegen.cli.main`).
+Anything else that escapes is a bug (exit code 70).
 """
 
 from __future__ import annotations
 
 
 class UserError(Exception):
+    """Bad input; the message names the location (file and key, or option) and what is allowed."""
+
     exit_code = 2
 
 
 class NumericalFailure(Exception):
+    """The computation failed numerically; the message names the time and the quantity.
+
+    Parameters
+    ----------
+    message : what failed, when (s) and in which quantity
+    partial_output : folder holding the results up to the failure, if any were written
+    """
+
     exit_code = 3
 
     def __init__(self, message: str, partial_output=None):
         super().__init__(message)
         self.partial_output = partial_output
+
+
+#: exit code of an internal error (a bug in cranegen), as EX_SOFTWARE in sysexits.h
+INTERNAL_ERROR_EXIT = 70

@@ -7,14 +7,21 @@ spec values.  The target is the paper's lumped-mass 1000 kg row of E_max.
 The phases are coupled — the swing a phase leaves behind adds to the next
 phase's energy — so the durations are searched jointly:
 
-1. a global search: a Latin-hypercube sample of the box
-   ``[0.4, 2.5] ×`` the spec's first-guess durations;
-2. a local refinement: Nelder–Mead from the best few points, on the sum of
-   squared log-ratios ``Σ_k ln²(E_k / E_k*)`` (smooth), reporting the worst
-   phase ``max_k |E_k/E_k* − 1|``.
+1. a global search over the box ``[0.25, 4] ×`` the spec's first-guess
+   durations.  It uses causality: the motion up to the end of phase k, and so
+   ``E_max`` of phases 1…k, depends only on the durations of phases 1…k.  A
+   beam search therefore grids the duration of phase k for each of the best
+   ``beam`` prefixes found so far, simulating only up to the end of phase k,
+   and keeps the prefixes with the smallest worst error over phases 1…k.
+   (Adjusting one duration at a time and cycling does not converge, because
+   a later phase's energy depends on every earlier duration; the beam never
+   revisits an earlier phase, and keeps several prefixes alive because the
+   best prefix need not lead to the best cycle.)
+2. a joint local refinement: Nelder–Mead over all five durations from the
+   best few cycles, on the sum of squared log-ratios ``Σ_k ln²(E_k/E_k*)``
+   (smooth), reporting the worst phase ``max_k |E_k/E_k* − 1|``.
 
-Each evaluation is a full lumped-mass run (~0.5 s compiled); evaluations are
-spread over the cores.
+A full lumped-mass run takes ~0.5 s compiled; evaluations run on all cores.
 """
 
 from __future__ import annotations
@@ -31,7 +38,7 @@ from .scenario import PHASE_NAMES, Scenario
 
 TARGET_KJ = (1.661, 0.106, 1.907, 2.805, 0.227)  # paper, lumped mass 1000 kg, E_max per phase
 FIRST_GUESS = (2.1, 2.5, 3.9, 8.3, 8.0)  # spec section 7 windows as durations, s
-BOX = (0.4, 2.5)  # search box as factors of the first guess
+BOX = (0.25, 4.0)  # search box as factors of the first guess
 
 _SCENARIO: Scenario | None = None
 
@@ -50,20 +57,32 @@ def _init(scenario_data, source):
 
 
 def evaluate(durations) -> list[float]:
-    """E_max per phase (kJ) of the lumped mass for these durations (s)."""
+    """E_max per phase (kJ) of the lumped mass for these durations (s).
+
+    With fewer than five durations, the run stops at the end of the last
+    given phase and only those phases are returned (the later windows are
+    placeholders that the truncated run never reaches).
+    """
     from .simulate import simulate
 
-    sc = _SCENARIO.with_changes({"cycle": windows_from_durations(durations), "load": {"mass_kg": 1000.0}},
+    k = len(durations)
+    full = list(durations) + list(FIRST_GUESS[k:])
+    sc = _SCENARIO.with_changes({"cycle": windows_from_durations(full), "load": {"mass_kg": 1000.0}},
                                 "calibration")
-    run = simulate("lumped", sc)
-    phases = run.indicators() if run.complete else []
-    if len(phases) != len(TARGET_KJ):
-        return [math.nan] * len(TARGET_KJ)
+    run = simulate("lumped", sc, t_end=sum(float(d) for d in durations))
+    phases = run.indicators()[:k] if run.complete else []
+    if len(phases) != k:
+        return [math.nan] * k
     return [ph["E_max"] / 1e3 for ph in phases]
 
 
 def errors(emax) -> np.ndarray:
-    return np.array(emax) / np.array(TARGET_KJ) - 1.0
+    return np.array(emax) / np.array(TARGET_KJ[: len(emax)]) - 1.0
+
+
+def worst(emax) -> float:
+    e = errors(emax)
+    return float(np.max(np.abs(e))) if np.all(np.isfinite(e)) else math.inf
 
 
 def smooth_objective(emax) -> float:
@@ -73,9 +92,34 @@ def smooth_objective(emax) -> float:
     return float(np.sum(np.log(e / np.array(TARGET_KJ)) ** 2))
 
 
-def _latin_hypercube(n: int, dim: int, rng) -> np.ndarray:
-    u = (rng.permuted(np.tile(np.arange(n), (dim, 1)), axis=1).T + rng.random((n, dim))) / n
-    return u
+def beam_search(f_batch, lower, upper, grid: int, beam: int, log=print) -> list[tuple[list, list]]:
+    """Global search of the duration box, phase by phase (see module docstring).
+
+    Returns the final beam: ``(durations, E_max)`` pairs, best first.
+    """
+    prefixes: list[list[float]] = [[]]
+    kept: list[tuple[list, list]] = []
+    n = len(TARGET_KJ)
+    for k in range(n):
+        # The swinging phase's maximum is the swing the rotation leaves behind:
+        # rotation candidates are judged with the swinging phase appended at
+        # its first-guess length (a one-phase lookahead), so the beam keeps
+        # rotations that can still meet the last target.
+        tail = list(FIRST_GUESS[k + 1:]) if k == n - 2 else []
+        values = np.linspace(lower[k], upper[k], grid)
+        candidates = [p + [round(float(v), 3)] for p in prefixes for v in values]
+        results = f_batch([c + tail for c in candidates])
+        ranked = sorted(zip(candidates, results), key=lambda cr: worst(cr[1]))
+        # refine: a finer grid around the last duration of each kept prefix
+        step = (values[1] - values[0]) / 2
+        fine = [c[:-1] + [round(float(np.clip(c[-1] + step * s, lower[k], upper[k])), 3)]
+                for c, _ in ranked[:beam] for s in (-0.75, -0.5, -0.25, 0.25, 0.5, 0.75)]
+        ranked = sorted(ranked + list(zip(fine, f_batch([c + tail for c in fine]))), key=lambda cr: worst(cr[1]))
+        kept = ranked[:beam]
+        prefixes = [c for c, _ in kept]
+        log(f"  phase {k + 1}: {len(candidates) + len(fine)} runs, best worst error over phases "
+            f"1-{k + 1 + len(tail)}: {100 * worst(kept[0][1]):.2f} %")
+    return kept
 
 
 class _Evaluator:
@@ -129,10 +173,9 @@ def nelder_mead(f_batch, x0: np.ndarray, scale: np.ndarray, iterations: int, low
     return simplex[best], values[best]
 
 
-def calibrate(scenario: Scenario, budget: int = 400, seed: int = 1, starts: int = 3, local_iterations: int = 120,
+def calibrate(scenario: Scenario, grid: int = 41, beam: int = 10, starts: int = 2, local_iterations: int = 80,
               out: Path | None = None, jobs: int | None = None, log=print) -> dict:
-    """Search the durations; write and return the result (durations, errors, history size)."""
-    rng = np.random.default_rng(seed)
+    """Search the durations; write and return the result (durations, errors, evaluations)."""
     guess = np.array(FIRST_GUESS)
     lower, upper = guess * BOX[0], guess * BOX[1]
     jobs = jobs or os.cpu_count() or 1
@@ -144,22 +187,17 @@ def calibrate(scenario: Scenario, budget: int = 400, seed: int = 1, starts: int 
         _init(scenario.data, scenario.source)
     try:
         f = _Evaluator(pool)
-        samples = lower + _latin_hypercube(budget, 5, rng) * (upper - lower)
-        log(f"global search: {budget} lumped runs over durations in [{BOX[0]}, {BOX[1]}] x first guess ...")
-        f([guess] + list(samples))
-        ranked = sorted(f.history, key=lambda h: smooth_objective(h[1]))
-        best_x, best_v = None, math.inf
-        for k, (x0, e0) in enumerate(ranked[:starts]):
-            log(f"local refinement {k + 1}/{starts} from worst error {np.max(np.abs(errors(e0))) * 100:.1f} %")
-            x, v = nelder_mead(f, np.array(x0), 0.05 * np.array(x0), local_iterations, lower, upper)
-            if v < best_v:
-                best_x, best_v = x, v
+        log(f"global search: durations in [{BOX[0]}, {BOX[1]}] x {list(FIRST_GUESS)} s, grid {grid}, beam {beam}")
+        final = beam_search(f, lower, upper, grid, beam, log)
+        for k, (x0, e0) in enumerate(final[:starts]):
+            log(f"local refinement {k + 1}/{starts} from worst error {100 * worst(e0):.2f} %")
+            nelder_mead(f, np.array(x0), 0.03 * np.array(x0), local_iterations, lower, upper)
     finally:
         if pool:
             pool.shutdown()
     # the best point by the reported criterion (worst phase), among everything evaluated
-    finite = [(x, e) for x, e in f.history if np.all(np.isfinite(e))]
-    x_best, _ = min(finite, key=lambda h: np.max(np.abs(errors(h[1]))))
+    full = [(x, e) for x, e in f.history if len(e) == len(TARGET_KJ) and np.all(np.isfinite(e))]
+    x_best, _ = min(full, key=lambda h: worst(h[1]))
     # windows on the 1 ms recording grid; the reported errors are of these rounded durations
     x_best = [round(float(d), 3) for d in x_best]
     _init(scenario.data, scenario.source)
@@ -176,8 +214,8 @@ def calibrate(scenario: Scenario, budget: int = 400, seed: int = 1, starts: int 
         "worst_error_percent": round(100 * float(np.max(np.abs(err))), 3),
         "within_5_percent": bool(np.max(np.abs(err)) <= 0.05),
         "evaluations": len(f.history),
-        "seed": seed,
-        "budget": budget,
+        "search": {"box_factors": list(BOX), "grid": grid, "beam": beam, "local_starts": starts,
+                   "local_iterations": local_iterations},
     }
     log(json.dumps({k: result[k] for k in ("durations_s", "E_max_kJ", "error_percent")}, indent=None))
     if out:

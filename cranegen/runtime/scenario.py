@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import functools
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -51,6 +52,8 @@ STROKES = {
 }
 DRIVE_PHASE = {"d1": "rotation", "d2": "lifting", "d3": "lowering", "d4": "telescoping"}
 DEFAULT_STEPS = {"lumped": 1e-3, "sphere": 1e-4, "box": 1e-4}
+# A sanity bound (100 t), far above what the booms carry: it catches a slip of units (g for kg).
+MAX_LOAD_KG = 1e5
 
 
 def _default_dict() -> dict:
@@ -97,6 +100,28 @@ class Scenario:
     def step(self, variant: str) -> float:
         return float(self.data["integration"][f"step_{variant}_s"])
 
+    def checked_step(self, step: float, where: str = "--step") -> float:
+        """``step`` (s) checked like the scenario's own steps: finite, > 0, shorter than every
+        phase, dividing the recording interval; a UserError names ``where`` otherwise."""
+        h = _number(step, f"{where} (s)", positive=True, allow_zero=False)
+        return _check_step(h, where, self.data["cycle"], self.record_interval)
+
+    def check_parameters_for(self, variant: str) -> None:
+        """Raise a UserError if [parameters] names a parameter ``variant`` does not have.
+
+        A report or a calibration applies one scenario to every variant, so
+        validation accepts the parameters of any variant; a run of one
+        variant must not silently ignore one meant for it.
+        """
+        table = _parameter_table()
+        for name in self.data["parameters"]:
+            owners = table.get(name, (None, ()))[1]
+            if not owners:  # a Scenario built from unvalidated data
+                raise UserError(f"{self.source}: unknown parameter {name!r}{_suggest(name, table)}")
+            if variant not in owners:
+                raise UserError(f"{self.source}: parameter {name!r} belongs to the {' and '.join(owners)} "
+                                f"variant{'s' if len(owners) > 1 else ''}, not to {variant!r}")
+
     def parameter_overrides(self) -> dict:
         """Runtime parameters this scenario sets, by name (SI)."""
         out = {"load_mass": self.mass, "drive_law": float(DRIVE_LAWS.index(self.data["cycle"]["law"]))}
@@ -137,15 +162,23 @@ def _suggest(name: str, allowed) -> str:
 
 
 def _number(value, where: str, low=None, high=None, positive=False, allow_zero=True) -> float:
+    """``value`` as a finite float, or a UserError that names ``where`` and what is allowed.
+
+    ``positive`` asks for ``>= 0`` (``> 0`` without ``allow_zero``); ``low`` and
+    ``high`` bound it inclusively.
+    """
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise UserError(f"{where}: expected a number, got {type(value).__name__} {value!r}")
     v = float(value)
     if not math.isfinite(v):
-        raise UserError(f"{where}: {value!r} is not a finite number")
+        raise UserError(f"{where}: {value!r} is not a finite number (allowed: finite numbers"
+                        f"{' > 0' if positive and not allow_zero else ' >= 0' if positive else ''})")
     if positive and (v < 0 or (v == 0 and not allow_zero)):
         raise UserError(f"{where}: must be {'> 0' if not allow_zero else '>= 0'}, got {v:g}")
-    if low is not None and v < low or high is not None and v > high:
-        raise UserError(f"{where}: {v:g} is outside the allowed range [{low:g}, {high:g}]")
+    if (low is not None and v < low) or (high is not None and v > high):
+        lo = "-inf" if low is None else f"{low:g}"
+        hi = "inf" if high is None else f"{high:g}"
+        raise UserError(f"{where}: {v:g} is outside the allowed range [{lo}, {hi}]")
     return v
 
 
@@ -155,12 +188,18 @@ def _pair(value, where: str) -> list[float]:
     return [_number(value[0], f"{where}[0]"), _number(value[1], f"{where}[1]")]
 
 
+@functools.lru_cache(maxsize=None)
 def _parameter_table() -> dict:
-    """Runtime parameters of all variants: name -> unit."""
-    table = {}
+    """Runtime parameters of all variants: name -> (unit, variants that have it).
+
+    Cached: the model is frozen data, and a calibration validates hundreds of
+    scenarios.
+    """
+    table: dict = {}
     for v in VARIANTS:
         for p in build_model(v).parameters:
-            table[p.name] = p.unit
+            unit, owners = table.get(p.name, (p.unit, ()))
+            table[p.name] = (unit, owners + (v,))
     return table
 
 
@@ -169,68 +208,135 @@ _MANAGED = {"load_mass", "drive_law"} | {f"{d}_{s}" for d in ("d1", "d2", "d3", 
                                          for s in ("start", "end", "t_start", "t_end")}
 
 
-def validate(data: dict, where: str) -> Scenario:
-    """Check every field of ``data`` (already merged with defaults)."""
-    default = _default_dict()
-    for section in data:
+def _parameter_lower_bound(name: str, unit: str) -> tuple[str, str] | None:
+    """The sign rule of a runtime parameter: ``(">" or ">=", why)``, or None for any sign.
+
+    Positions (unit m: centres of mass) may be negative; lengths, masses,
+    gravity and rope stiffness must be positive because the statics and the
+    rope law divide by them or need them to hold the load; every other
+    physical constant (inertia, stiffness, damping, gains) must not be negative.
+    """
+    if name == "gravity":
+        return ">", "the statics are scaled by the weight"
+    if name.endswith("_mass"):
+        return ">", "every body has mass"
+    if name.endswith(("_length", "_radius")) or name.startswith("box_size_"):
+        return ">", "it is a length"
+    if name.endswith("_EA"):
+        return ">", "a rope with no axial stiffness cannot hold the load"
+    if unit in ("m", "-"):
+        return None
+    return ">=", "a negative inertia, stiffness, damping or gain is unphysical"
+
+
+def _check_step(h: float, label: str, cycle: dict, rec: float) -> float:
+    """Check an RK4 step ``h`` against the phases and the recording interval ``rec``.
+
+    The step must be shorter than every phase (a phase must contain whole
+    steps to be resolved at all) and divide ``rec`` exactly, because the
+    compiled loop records after a whole number of steps.
+    """
+    shortest = min(PHASE_NAMES, key=lambda n: cycle[n][1] - cycle[n][0])
+    length = cycle[shortest][1] - cycle[shortest][0]
+    if h > length:
+        raise UserError(f"{label} = {h:g} s is longer than the shortest phase, {shortest} ({length:g} s); "
+                        f"allowed: a step that divides the recording interval {rec:g} s, e.g. {rec:g}, "
+                        f"{rec / 2:g}, {rec / 10:g}")
+    ratio = rec / h
+    if h > rec * (1 + 1e-12) or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise UserError(f"{label} = {h:g} s must divide the recording interval {rec:g} s into a whole number of "
+                        f"steps (allowed e.g. {rec:g}, {rec / 2:g}, {rec / 4:g}, {rec / 10:g})")
+    return h
+
+
+def _check_sections(data: dict, where: str, default: dict) -> None:
+    """Reject anything that is not a known section holding known keys, with the closest valid name."""
+    for section, table in data.items():
         if section not in default:
+            # a key written above every [section] header lands at the top level
+            home = [s for s, keys in default.items() if isinstance(keys, dict) and section in keys]
+            if home and not isinstance(table, dict):
+                raise UserError(f"{where}: {section!r} must be inside its section: write it under [{home[0]}]")
             raise UserError(f"{where}: unknown section [{section}]{_suggest(section, default)} "
-                            f"(allowed: {', '.join(default)})")
-        if not isinstance(data[section], dict):
-            raise UserError(f"{where}: [{section}] must be a table, got {data[section]!r}")
-        if section != "parameters":
-            for key in data[section]:
-                if key not in default[section]:
-                    raise UserError(f"{where}: unknown key {section}.{key}{_suggest(key, default[section])} "
-                                    f"(allowed: {', '.join(default[section])})")
+                            f"(allowed: {', '.join(f'[{s}]' for s in default)})")
+        if not isinstance(table, dict):
+            raise UserError(f"{where}: [{section}] must be a table of key = value lines, got {table!r}")
+        if section == "parameters":
+            continue  # checked by name against the generated parameters, below
+        for key in table:
+            if key not in default[section]:
+                raise UserError(f"{where}: unknown key {section}.{key}{_suggest(key, default[section])} "
+                                f"(allowed in [{section}]: {', '.join(default[section])})")
+
+
+def validate(data: dict, where: str) -> Scenario:
+    """Check every field of ``data`` and return the scenario it describes.
+
+    Parameters
+    ----------
+    data : scenario in the TOML layout; missing sections and keys keep their defaults
+    where : location named in every message (a file name, "--set", ...)
+
+    Raises
+    ------
+    UserError
+        The first field that is wrong: its location, the value, and what is allowed.
+    """
+    default = _default_dict()
+    _check_sections(data, where, default)
     out = _default_dict()
     _merge(out, data, where)
     load, cycle, strokes, integ = out["load"], out["cycle"], out["strokes"], out["integration"]
+
     load["mass_kg"] = _number(load["mass_kg"], f"{where}: load.mass_kg (kg)", positive=True, allow_zero=False)
-    if load["mass_kg"] > 1e5:
-        raise UserError(f"{where}: load.mass_kg = {load['mass_kg']:g} kg is beyond this crane (allowed: (0, 1e5] kg)")
-    if cycle["law"] not in DRIVE_LAWS:
-        raise UserError(f"{where}: cycle.law {cycle['law']!r} is not a profile law{_suggest(str(cycle['law']), DRIVE_LAWS)} "
-                        f"(allowed: {', '.join(DRIVE_LAWS)})")
-    prev_end = None
+    if load["mass_kg"] > MAX_LOAD_KG:
+        raise UserError(f"{where}: load.mass_kg = {load['mass_kg']:g} kg is beyond this crane "
+                        f"(allowed: (0, {MAX_LOAD_KG:g}] kg)")
+
+    if not isinstance(cycle["law"], str) or cycle["law"] not in DRIVE_LAWS:
+        raise UserError(f"{where}: cycle.law = {cycle['law']!r} is not a profile law"
+                        f"{_suggest(str(cycle['law']), DRIVE_LAWS)} (allowed: {', '.join(DRIVE_LAWS)})")
+    prev = None
     for name in PHASE_NAMES:
         a, b = _pair(cycle[name], f"{where}: cycle.{name} (s)")
         if a < 0:
-            raise UserError(f"{where}: cycle.{name} starts at {a:g} s; phases start at t >= 0")
+            raise UserError(f"{where}: cycle.{name} starts at {a:g} s (allowed: phases start at t >= 0)")
         if not b > a:
             raise UserError(f"{where}: cycle.{name} = [{a:g}, {b:g}] s: the end must be after the start")
-        if prev_end is not None and a < prev_end - 1e-12:
-            raise UserError(f"{where}: cycle.{name} starts at {a:g} s, before the previous phase ends at "
-                            f"{prev_end:g} s; phases must be ordered and must not overlap")
-        prev_end = b
+        if prev is not None:
+            p_name, p_a, p_b = prev
+            order = ", ".join(PHASE_NAMES)
+            if a < p_a:
+                raise UserError(f"{where}: cycle.{name} = [{a:g}, {b:g}] s starts before cycle.{p_name} = "
+                                f"[{p_a:g}, {p_b:g}] s; the phases run in the order {order}")
+            if a < p_b - 1e-12:
+                raise UserError(f"{where}: cycle.{name} = [{a:g}, {b:g}] s overlaps cycle.{p_name} = "
+                                f"[{p_a:g}, {p_b:g}] s; a phase may start at the earliest when the previous "
+                                f"one ends ({p_b:g} s)")
+        prev = (name, a, b)
         cycle[name] = [a, b]
-    for key, (drive, coord, unit, _f) in STROKES.items():
+
+    for key, (_drive, coord, unit, _f) in STROKES.items():
         a, b = _pair(strokes[key], f"{where}: strokes.{key} ({unit})")
         if coord in STROKE_LIMITS:
             lo, hi = STROKE_LIMITS[coord]
             for v, which in ((a, "start"), (b, "end")):
                 if not lo <= v <= hi:
-                    raise UserError(f"{where}: strokes.{key} {which} {v:g} m is beyond the stroke of {coord} "
-                                    f"(allowed: [{lo:g}, {hi:g}] m)")
+                    raise UserError(f"{where}: strokes.{key} {which} {v:g} {unit} is beyond the stroke of {coord} "
+                                    f"(allowed: [{lo:g}, {hi:g}] {unit})")
         strokes[key] = [a, b]
+
     rec = _number(integ["record_interval_s"], f"{where}: integration.record_interval_s (s)", positive=True,
                   allow_zero=False)
     for v in VARIANTS:
         key = f"step_{v}_s"
         h = _number(integ[key], f"{where}: integration.{key} (s)", positive=True, allow_zero=False)
-        shortest = min(cycle[n][1] - cycle[n][0] for n in PHASE_NAMES)
-        if h > shortest:
-            raise UserError(f"{where}: integration.{key} = {h:g} s is longer than the shortest phase "
-                            f"({shortest:g} s)")
-        ratio = rec / h
-        if h > rec or abs(ratio - round(ratio)) > 1e-9 * ratio:
-            raise UserError(f"{where}: integration.{key} = {h:g} s must divide the recording interval "
-                            f"{rec:g} s into a whole number of steps (e.g. {rec:g}, {rec / 2:g}, {rec / 10:g})")
-        integ[key] = h
+        integ[key] = _check_step(h, f"{where}: integration.{key}", cycle, rec)
     integ["record_interval_s"] = rec
     integ["max_constraint_residual"] = _number(integ["max_constraint_residual"],
-                                               f"{where}: integration.max_constraint_residual (m)",
+                                               f"{where}: integration.max_constraint_residual (m or rad)",
                                                positive=True, allow_zero=False)
+
     table = _parameter_table()
     for name, value in out["parameters"].items():
         if name not in table:
@@ -239,12 +345,15 @@ def validate(data: dict, where: str) -> Scenario:
         if name in _MANAGED:
             raise UserError(f"{where}: parameter {name!r} is set by the scenario's own sections "
                             f"([load], [cycle], [strokes]); set it there")
-        unit = table[name]
-        v = _number(value, f"{where}: parameters.{name} ({unit})")
-        if unit not in ("m", "-") and v < 0 and not name.startswith("base_com"):
-            raise UserError(f"{where}: parameters.{name} = {v:g} {unit} must not be negative")
-        if name.endswith("_mass") and v <= 0:
-            raise UserError(f"{where}: parameters.{name} = {v:g} kg must be > 0")
+        unit = table[name][0]
+        rule = _parameter_lower_bound(name, unit)
+        allowed = f"finite numbers {rule[0]} 0; {rule[1]}" if rule else "finite numbers"
+        label = f"{where}: parameters.{name} ({unit})"
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isfinite(value):
+            raise UserError(f"{label}: {value!r} is not a finite number (allowed: {allowed})")
+        v = _number(value, label)
+        if rule and (v <= 0 if rule[0] == ">" else v < 0):
+            raise UserError(f"{where}: parameters.{name} = {v:g} {unit} (allowed: {allowed})")
         out["parameters"][name] = v
     return Scenario(out, where)
 
@@ -254,13 +363,24 @@ def default_scenario() -> Scenario:
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a TOML scenario file."""
+    """Read and validate a TOML scenario file.
+
+    Raises
+    ------
+    UserError
+        The file is missing or unreadable, is not TOML (with line and column),
+        or a field is wrong (named with the file).
+    """
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise UserError(f"scenario file {str(path)!r} does not exist") from None
-    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as err:
+    except UnicodeDecodeError as err:
+        # not an OSError: it has no strerror
+        raise UserError(f"scenario file {str(path)!r} is not a UTF-8 text file ({err.reason} at byte "
+                        f"{err.start}); a scenario is TOML text") from None
+    except OSError as err:
         raise UserError(f"scenario file {str(path)!r} cannot be read: {err.strerror or err}") from None
     try:
         data = tomllib.loads(text)

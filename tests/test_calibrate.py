@@ -1,0 +1,74 @@
+"""The calibration search machinery on problems with known answers, and the committed result."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cranegen.runtime import calibrate as cal
+from cranegen.runtime.scenario import default_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_windows_are_contiguous_from_zero():
+    w = cal.windows_from_durations([2.0, 1.5, 3.25, 4.0, 5.0])
+    assert w["lifting"] == [0.0, 2.0]
+    assert w["telescoping"] == [2.0, 3.5]
+    assert w["swinging"] == [10.75, 15.75]
+
+
+def test_worst_error_is_relative_to_the_target_prefix():
+    t = cal.TARGET_KJ
+    assert cal.worst([t[0] * 1.1]) == pytest.approx(0.1)
+    assert cal.worst([t[0], t[1] * 0.8]) == pytest.approx(0.2)
+    assert cal.worst([float("nan")]) == float("inf")
+
+
+def _batch(fun):
+    return lambda xs: [fun(np.asarray(x, dtype=float)) for x in xs]
+
+
+def test_nelder_mead_finds_the_minimum_of_a_log_quadratic():
+    # E_k = target_k * exp(x_k - c_k): smooth objective Σ (x_k − c_k)², minimum at c
+    c = np.array([1.0, 2.0, 0.5, 3.0, 1.5])
+    f = _batch(lambda x: list(np.array(cal.TARGET_KJ) * np.exp(x - c)))
+    x, v = cal.nelder_mead(f, np.zeros(5) + 1.0, np.full(5, 0.3), 600, np.full(5, -10.0), np.full(5, 10.0))
+    assert v < 1e-8
+    assert np.allclose(x, c, atol=1e-3)
+
+
+def test_beam_search_exploits_causality():
+    """Phase k's energy depends on durations 1..k only; the beam finds the exact grid point."""
+    best = np.array([2.0, 3.0, 1.0, 4.0, 2.5])
+
+    def causal(x):
+        k = len(x)
+        # each phase's energy is off by the squared miss of its own and earlier durations
+        return [cal.TARGET_KJ[i] * (1 + np.sum((np.asarray(x[: i + 1]) - best[: i + 1]) ** 2)) for i in range(k)]
+
+    final = cal.beam_search(_batch(causal), np.full(5, 0.0), np.full(5, 5.0), grid=11, beam=3, log=lambda *a: None)
+    x, e = final[0]
+    assert np.allclose(x, best)
+    assert cal.worst(e) == pytest.approx(0.0)
+
+
+def test_default_scenario_uses_the_committed_calibration():
+    result = json.loads((ROOT / "docs" / "calibration.json").read_text())
+    windows = {name: [a, b] for name, a, b in default_scenario().windows}
+    assert windows == result["windows_s"]
+    assert result["tuned"].startswith("the five phase durations only")
+
+
+@pytest.mark.slow
+def test_committed_calibration_reproduces_its_errors():
+    """Re-running the calibrated cycle gives the errors the docs report."""
+    result = json.loads((ROOT / "docs" / "calibration.json").read_text())
+    sc = default_scenario()
+    cal._init(sc.data, sc.source)
+    emax = cal.evaluate(result["durations_s"])
+    assert np.allclose(emax, result["E_max_kJ"], rtol=1e-6)
+    assert np.allclose(100 * cal.errors(emax), result["error_percent"], atol=1e-3)
