@@ -10,7 +10,6 @@ coupling of the rigid loads).
 
 from __future__ import annotations
 
-import numpy as np
 
 from .scenario import Scenario, default_scenario
 from .simulate import simulate
@@ -35,13 +34,16 @@ def convergence_study(variant: str, scenario: Scenario | None = None,
         r["relative_change_percent"] = None
         if finest and r["complete"]:
             r["relative_change_percent"] = [
-                {k: 100 * (a[k] - b[k]) / b[k] if b[k] else float("nan") for k in KEYS}
+                {k: 100 * (a[k] - b[k]) / b[k] if b[k] else None for k in KEYS}
                 for a, b in zip(r["phases"], finest["phases"])]
     return {"variant": variant, "mass_kg": scenario.mass, "reference_step_s": finest["step_s"] if finest else None,
             "rows": rows}
 
 
 def format_study(study: dict) -> str:
+    if study["reference_step_s"] is None:
+        return "\n".join([f"Step-size study, {study['variant']}, {study['mass_kg']:g} kg: every step failed"] +
+                         [f"{r['step_s']:>8g} failed: {r['failure']}" for r in study["rows"]])
     lines = [f"Step-size study, {study['variant']}, {study['mass_kg']:g} kg; change of each indicator against "
              f"h = {study['reference_step_s']:g} s, %"]
     header = f"{'h, s':>8} {'wall, s':>8} " + " ".join(f"{'ph' + str(p) + ' ' + k:>12}" for p in range(1, 6)
@@ -53,7 +55,7 @@ def format_study(study: dict) -> str:
             continue
         cells = []
         for ch in r["relative_change_percent"]:
-            cells += [f"{ch[k]:>12.4f}" if np.isfinite(ch[k]) else f"{'nan':>12}" for k in KEYS]
+            cells += [f"{ch[k]:>12.4f}" if ch[k] is not None else f"{'n/a':>12}" for k in KEYS]
         lines.append(f"{r['step_s']:>8g} {r['wall_time_s']:>8.2f} " + " ".join(cells))
     lines.append("Absolute values at the finest step, kJ:")
     finest = next(r for r in study["rows"] if r["step_s"] == study["reference_step_s"])

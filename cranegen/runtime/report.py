@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import UserError
+from ..errors import NumericalFailure, UserError
 from ..model import VARIANTS
 from . import indicators as ind
 from . import plots, tables
@@ -65,7 +65,7 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
     failed = [r for r in results if not r["complete"]]
     if failed:
         msg = "; ".join(f"{r['variant']} {r['mass']:g} kg: {r['failure']}" for r in failed)
-        raise UserError(f"report incomplete: {msg} (partial runs in {out_dir / 'runs'})")
+        raise NumericalFailure(f"report incomplete: {msg} (partial runs in {out_dir / 'runs'})")
     by = {(r["variant"], r["mass"]): r for r in results}
 
     records = []

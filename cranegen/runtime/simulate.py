@@ -128,7 +128,9 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
         raise UserError(f"step {h:g} s must be > 0 and divide the recording interval {rec:g} s into whole steps")
     end = scenario.t_end if t_end is None else float(t_end)
     n_total = int(math.ceil(end / rec - 1e-6))  # the grid covers the end of the last phase
-    overrides = scenario.parameter_overrides()
+    # A scenario may set parameters of other variants (one file serves the
+    # whole report); validation has already checked that each belongs to one.
+    overrides = {k: v for k, v in scenario.parameter_overrides().items() if k in module.PARAMETERS}
     overrides.update(parameters or {})
     try:
         p = module.parameters(**overrides)
@@ -157,6 +159,10 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
             if got < k:
                 failure = _diagnose(X[got], Y[got], list(module.STATE), out_names, (done + 1) * rec,
                                     scenario.max_residual)
+                # keep the offending row too: it shows what went wrong
+                rows_x.append(X[got:got + 1])
+                rows_y.append(Y[got:got + 1])
+                done += 1
                 break
         complete = failure is None
     except KeyboardInterrupt:

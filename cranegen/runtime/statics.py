@@ -91,7 +91,11 @@ def solve_statics(module, p: np.ndarray, q0=None, tol: float = 1e-9, max_iter: i
         try:
             step = np.linalg.solve(J[np.ix_(free, free)], -r)
         except np.linalg.LinAlgError:
-            raise NumericalFailure(f"statics: singular Jacobian at iteration {it} (max |R| = {norm:.3e})") from None
+            dead = [([*coords, *module.CONSTRAINTS])[free[i]] for i in range(len(free))
+                    if not np.any(J[free[i], free])]
+            hint = f"; no equation depends on {', '.join(dead)}" if dead else ""
+            raise NumericalFailure(f"statics: singular Jacobian at iteration {it} "
+                                   f"(max |scaled residual| = {norm:.3e}){hint}") from None
         # Backtracking keeps Newton from overshooting (e.g. into a slack rope);
         # if no shorter step reduces |R| either, take the full Newton step.
         trial = z.copy()
@@ -108,9 +112,13 @@ def solve_statics(module, p: np.ndarray, q0=None, tol: float = 1e-9, max_iter: i
         z = trial
     norm = history[-1]
     if not (np.isfinite(norm) and norm <= tol):
+        names = list(coords) + [f"constraint {c}" for c in module.CONSTRAINTS]
+        bad = np.abs(R[free]) / scale
+        worst = names[free[int(np.nanargmax(np.where(np.isfinite(bad), bad, np.inf)))]]
         raise NumericalFailure(
-            f"statics did not converge: max |scaled residual| = {norm:.3e} after {len(history) - 1} Newton iterations "
-            f"(tolerance {tol:g}); residual history {', '.join(f'{h:.2e}' for h in history[-5:])}")
+            f"statics did not converge: max |scaled residual| = {norm:.3e} (largest in the {worst} equation) "
+            f"after {len(history) - 1} Newton iterations (tolerance {tol:g}); residual history "
+            f"{', '.join(f'{h:.2e}' for h in history[-5:])}")
     q = z[:n].copy()
     res = StaticsResult(q=q, lambdas=z[n:].copy(), iterations=len(history) - 1, residual_norm=norm,
                         history=history, residual_abs=float(np.max(np.abs(R[free]))))
