@@ -144,8 +144,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("calibrate", help="tune the phase durations to the paper's lumped 1000 kg maxima")
     _scenario_options(c)
-    c.add_argument("--grid", type=_count(minimum=2), default=41, metavar="N",
-                   help="durations tried per phase in the global beam search, at least 2 (default 41)")
+    c.add_argument("--grid", type=_count(minimum=2), default=61, metavar="N",
+                   help="durations tried per phase in the global beam search, at least 2 (default 61)")
     c.add_argument("--beam", type=_count(), default=10, metavar="N",
                    help="best phase prefixes kept from phase to phase, at least 1 (default 10)")
     c.add_argument("--jobs", type=_count(), metavar="N", help="parallel runs, at least 1 (default: number of cores)")

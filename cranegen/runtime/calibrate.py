@@ -26,6 +26,7 @@ A full lumped-mass run takes ~0.5 s compiled; evaluations run on all cores.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -92,6 +93,33 @@ def smooth_objective(emax) -> float:
     return float(np.sum(np.log(e / np.array(TARGET_KJ)) ** 2))
 
 
+MIN_SEPARATION = 0.25  # s: kept prefixes differ in their last duration by at least this much
+
+
+def _diverse(ranked, beam: int) -> list:
+    """The best ``beam`` candidates whose last durations are spread out.
+
+    Prefixes with equal errors can leave the load swinging in very different
+    phases, which decides whether the later phases can meet their targets;
+    near-duplicates (same earlier durations, last duration within
+    ``MIN_SEPARATION``) would fill the beam with one swing state.
+    """
+    kept: list = []
+    for cand, res in ranked:
+        if all(cand[:-1] != k[:-1] or abs(cand[-1] - k[-1]) >= MIN_SEPARATION for k, _ in kept):
+            kept.append((cand, res))
+        if len(kept) == beam:
+            break
+    return kept
+
+
+def _lookahead_score(res) -> float:
+    """Worst error of phases 1…4, or the swinging maximum's excess over its target."""
+    if not np.all(np.isfinite(res)):
+        return math.inf
+    return max(worst(res[:-1]), res[-1] / TARGET_KJ[-1] - 1.0)
+
+
 def beam_search(f_batch, lower, upper, grid: int, beam: int, log=print) -> list[tuple[list, list]]:
     """Global search of the duration box, phase by phase (see module docstring).
 
@@ -101,39 +129,66 @@ def beam_search(f_batch, lower, upper, grid: int, beam: int, log=print) -> list[
     kept: list[tuple[list, list]] = []
     n = len(TARGET_KJ)
     for k in range(n):
-        # The swinging phase's maximum is the swing the rotation leaves behind:
-        # rotation candidates are judged with the swinging phase appended at
-        # its first-guess length (a one-phase lookahead), so the beam keeps
-        # rotations that can still meet the last target.
-        tail = list(FIRST_GUESS[k + 1:]) if k == n - 2 else []
+        # The swinging phase's maximum is the swing the rotation leaves behind,
+        # and it can only grow with the window (a max over a longer window).
+        # So rotation candidates are run on with the shortest swinging window
+        # of the box: if even that maximum is above the target the candidate
+        # is hopeless; if below, a longer window can still reach the target.
+        tail = [float(lower[k + 1])] if k == n - 2 else []
         values = np.linspace(lower[k], upper[k], grid)
         candidates = [p + [round(float(v), 3)] for p in prefixes for v in values]
+        score = _lookahead_score if tail else worst
         results = f_batch([c + tail for c in candidates])
-        ranked = sorted(zip(candidates, results), key=lambda cr: worst(cr[1]))
+        ranked = sorted(zip(candidates, results), key=lambda cr: score(cr[1]))
         # refine: a finer grid around the last duration of each kept prefix
         step = (values[1] - values[0]) / 2
         fine = [c[:-1] + [round(float(np.clip(c[-1] + step * s, lower[k], upper[k])), 3)]
                 for c, _ in ranked[:beam] for s in (-0.75, -0.5, -0.25, 0.25, 0.5, 0.75)]
-        ranked = sorted(ranked + list(zip(fine, f_batch([c + tail for c in fine]))), key=lambda cr: worst(cr[1]))
-        kept = ranked[:beam]
+        ranked = sorted(ranked + list(zip(fine, f_batch([c + tail for c in fine]))), key=lambda cr: score(cr[1]))
+        kept = _diverse(ranked, beam)
         prefixes = [c for c, _ in kept]
-        log(f"  phase {k + 1}: {len(candidates) + len(fine)} runs, best worst error over phases "
-            f"1-{k + 1 + len(tail)}: {100 * worst(kept[0][1]):.2f} %")
+        log(f"  phase {k + 1}: {len(candidates) + len(fine)} runs, best score over phases "
+            f"1-{k + 1 + len(tail)}: {100 * score(kept[0][1]):.2f} %")
     return kept
 
 
 class _Evaluator:
-    """Evaluate batches of durations in parallel, remembering every result."""
+    """Evaluate batches of durations in parallel, remembering every result.
 
-    def __init__(self, pool):
+    Results are also kept in a cache file keyed by the scenario and the
+    generated code, so an interrupted or repeated calibration does not redo
+    runs (they are deterministic).
+    """
+
+    def __init__(self, pool, cache_file: Path | None, key: str):
         self.pool = pool
         self.history: list[tuple[list, list]] = []
+        self.cache_file, self.key = cache_file, key
+        self.cache: dict = {}
+        if cache_file and cache_file.exists():
+            try:
+                stored = json.loads(cache_file.read_text())
+                self.cache = stored.get("runs", {}) if stored.get("key") == key else {}
+            except (OSError, ValueError):
+                self.cache = {}
 
     def __call__(self, batch) -> list[list[float]]:
-        batch = [list(map(float, b)) for b in batch]
-        results = list(self.pool.map(evaluate, batch)) if self.pool else [evaluate(b) for b in batch]
+        batch = [[round(float(v), 6) for v in b] for b in batch]
+        todo = [b for b in batch if json.dumps(b) not in self.cache]
+        fresh = list(self.pool.map(evaluate, todo)) if self.pool else [evaluate(b) for b in todo]
+        for b, r in zip(todo, fresh):
+            self.cache[json.dumps(b)] = r
+        if todo:
+            self.save()
+        results = [self.cache[json.dumps(b)] for b in batch]
         self.history += list(zip(batch, results))
         return results
+
+    def save(self) -> None:
+        if self.cache_file:
+            tmp = self.cache_file.with_suffix(".tmp")
+            tmp.write_text(json.dumps({"key": self.key, "runs": self.cache}))
+            os.replace(tmp, self.cache_file)
 
 
 def nelder_mead(f_batch, x0: np.ndarray, scale: np.ndarray, iterations: int, lower, upper):
@@ -173,7 +228,7 @@ def nelder_mead(f_batch, x0: np.ndarray, scale: np.ndarray, iterations: int, low
     return simplex[best], values[best]
 
 
-def calibrate(scenario: Scenario, grid: int = 41, beam: int = 10, starts: int = 2, local_iterations: int = 80,
+def calibrate(scenario: Scenario, grid: int = 61, beam: int = 10, starts: int = 2, local_iterations: int = 80,
               out: Path | None = None, jobs: int | None = None, log=print) -> dict:
     """Search the durations; write and return the result (durations, errors, evaluations)."""
     guess = np.array(FIRST_GUESS)
@@ -186,7 +241,12 @@ def calibrate(scenario: Scenario, grid: int = 41, beam: int = 10, starts: int = 
     if pool is None:
         _init(scenario.data, scenario.source)
     try:
-        f = _Evaluator(pool)
+        from .simulate import load_variant as _lv
+
+        key = hashlib.sha256(json.dumps([scenario.data, _lv("lumped").SOURCE_SHA256],
+                                        sort_keys=True).encode()).hexdigest()
+        cache_file = Path(out).with_name("calibration-cache.json") if out else None
+        f = _Evaluator(pool, cache_file, key)
         log(f"global search: durations in [{BOX[0]}, {BOX[1]}] x {list(FIRST_GUESS)} s, grid {grid}, beam {beam}")
         final = beam_search(f, lower, upper, grid, beam, log)
         for k, (x0, e0) in enumerate(final[:starts]):
