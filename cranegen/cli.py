@@ -354,7 +354,10 @@ def cmd_calibrate(args) -> int:
         raise UserError(f"-o/--out {str(args.out)!r} is a folder; calibrate writes one JSON file "
                         f"(e.g. {str(args.out / 'calibration.json')!r})")
     _writable_dir(args.out.parent, f"-o/--out {str(args.out)!r}: its folder")
-    result = calibrate(sc, grid=args.grid, beam=args.beam, jobs=args.jobs, out=args.out,
+    from .runtime.calibrate import committed_durations
+
+    seeds = [d for d in [committed_durations()] if d]
+    result = calibrate(sc, grid=args.grid, beam=args.beam, jobs=args.jobs, out=args.out, seeds=seeds,
                        log=(lambda *a: None) if (args.quiet or args.json) else print)
     if args.json:
         _print_json(result)

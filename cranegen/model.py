@@ -224,12 +224,15 @@ _LINKS = (
 # Stroke limits of the prismatic drives (m), used to validate scenarios.
 STROKE_LIMITS = {"z6": (0.0, 1.00), "z8": (0.0, 1.50), "z4": (0.0, 2.25)}
 
+# Phase windows (s): the calibrated durations of docs/calibration.md — the
+# only numbers tuned to the paper (its lumped 1000 kg E_max row).  The spec's
+# first guess was [0, 2.1], [2.1, 4.6], [4.6, 8.5], [8.5, 16.8], [16.8, 24.8].
 DEFAULT_PHASES = (
-    Phase("lifting", 0.0, 2.1),
-    Phase("telescoping", 2.1, 4.6),
-    Phase("lowering", 4.6, 8.5),
-    Phase("rotation", 8.5, 16.8),
-    Phase("swinging", 16.8, 24.8),
+    Phase("lifting", 0.0, 1.999),
+    Phase("telescoping", 1.999, 4.127),
+    Phase("lowering", 4.127, 8.374),
+    Phase("rotation", 8.374, 15.315),
+    Phase("swinging", 15.315, 18.601),
 )
 
 # Drives in the paper's order d1..d4, their phase and stroke (spec section 7).

@@ -12,15 +12,23 @@ phase's energy — so the durations are searched jointly:
    ``E_max`` of phases 1…k, depends only on the durations of phases 1…k.  A
    beam search therefore grids the duration of phase k for each of the best
    ``beam`` prefixes found so far, simulating only up to the end of phase k,
-   and keeps the prefixes with the smallest worst error over phases 1…k.
+   and keeps a spread-out set of the prefixes whose worst error over phases
+   1…k is within 5 % (or the best ones, if too few are); the rotation phase
+   looks one phase ahead at the swing it leaves.
    (Adjusting one duration at a time and cycling does not converge, because
    a later phase's energy depends on every earlier duration; the beam never
    revisits an earlier phase, and keeps several prefixes alive because the
    best prefix need not lead to the best cycle.)
-2. a joint local refinement: Nelder–Mead over all five durations from the
-   best few cycles, on the sum of squared log-ratios ``Σ_k ln²(E_k/E_k*)``
-   (smooth), reporting the worst phase ``max_k |E_k/E_k* − 1|``.
+   Beside it, a Latin-hypercube sample of full cycles over the same box:
+   the beam fixes the early phases first and so never keeps a trade-off
+   (a few per cent worse early, much better late); the sample does.
+2. a joint local refinement: Nelder–Mead over all five durations on the
+   worst phase error ``max_k |E_k/E_k* − 1|``, from the best few cycles of
+   either search.
 
+Every evaluation is cached (``calibration-cache.json`` beside the result,
+keyed by the scenario and the generated code), so a repeated or interrupted
+calibration does not redo runs.
 A full lumped-mass run takes ~0.5 s compiled; evaluations run on all cores.
 """
 
@@ -37,11 +45,20 @@ import numpy as np
 
 from .scenario import PHASE_NAMES, Scenario
 
+COMMITTED = Path(__file__).resolve().parents[2] / "docs" / "calibration.json"
 TARGET_KJ = (1.661, 0.106, 1.907, 2.805, 0.227)  # paper, lumped mass 1000 kg, E_max per phase
 FIRST_GUESS = (2.1, 2.5, 3.9, 8.3, 8.0)  # spec section 7 windows as durations, s
 BOX = (0.25, 4.0)  # search box as factors of the first guess
 
 _SCENARIO: Scenario | None = None
+
+
+def committed_durations() -> list | None:
+    """Durations of the calibration committed in ``docs/calibration.json`` (source tree only)."""
+    try:
+        return json.loads(COMMITTED.read_text())["durations_s"]
+    except (OSError, ValueError, KeyError):
+        return None
 
 
 def windows_from_durations(durations) -> dict:
@@ -93,24 +110,32 @@ def smooth_objective(emax) -> float:
     return float(np.sum(np.log(e / np.array(TARGET_KJ)) ** 2))
 
 
-MIN_SEPARATION = 0.25  # s: kept prefixes differ in their last duration by at least this much
-
-
-def _diverse(ranked, beam: int) -> list:
-    """The best ``beam`` candidates whose last durations are spread out.
+def _diverse(ranked, beam: int, score, scale, tolerance: float = 0.05) -> list:
+    """``beam`` candidates: those meeting ``tolerance``, spread out; else the best.
 
     Prefixes with equal errors can leave the load swinging in very different
-    phases, which decides whether the later phases can meet their targets;
-    near-duplicates (same earlier durations, last duration within
-    ``MIN_SEPARATION``) would fill the beam with one swing state.
+    phases, and that decides whether the later phases can meet their
+    targets.  So every candidate within the tolerance counts as good, and the
+    beam takes the best of them, then repeatedly the good candidate farthest
+    (in durations scaled by the first guess) from those already taken.  If
+    fewer than ``beam`` are good, the rest of the beam is the best of the others.
     """
-    kept: list = []
-    for cand, res in ranked:
-        if all(cand[:-1] != k[:-1] or abs(cand[-1] - k[-1]) >= MIN_SEPARATION for k, _ in kept):
-            kept.append((cand, res))
-        if len(kept) == beam:
-            break
-    return kept
+    good = [cr for cr in ranked if score(cr[1]) <= tolerance]
+    if len(good) <= beam:
+        return good + [cr for cr in ranked if score(cr[1]) > tolerance][: beam - len(good)]
+    pts = np.array([np.array(c) / scale[: len(c)] for c, _ in good])
+    chosen = [0]
+    dist = np.linalg.norm(pts - pts[0], axis=1)
+    while len(chosen) < beam:
+        i = int(np.argmax(dist))
+        chosen.append(i)
+        dist = np.minimum(dist, np.linalg.norm(pts - pts[i], axis=1))
+    return [good[i] for i in chosen]
+
+
+def _latin_hypercube(n: int, dim: int, rng) -> np.ndarray:
+    """``n`` points in [0, 1)^dim, one in each of n slices along every axis."""
+    return (rng.permuted(np.tile(np.arange(n), (dim, 1)), axis=1).T + rng.random((n, dim))) / n
 
 
 def _lookahead_score(res) -> float:
@@ -145,7 +170,7 @@ def beam_search(f_batch, lower, upper, grid: int, beam: int, log=print) -> list[
         fine = [c[:-1] + [round(float(np.clip(c[-1] + step * s, lower[k], upper[k])), 3)]
                 for c, _ in ranked[:beam] for s in (-0.75, -0.5, -0.25, 0.25, 0.5, 0.75)]
         ranked = sorted(ranked + list(zip(fine, f_batch([c + tail for c in fine]))), key=lambda cr: score(cr[1]))
-        kept = _diverse(ranked, beam)
+        kept = _diverse(ranked, beam, score, np.array(FIRST_GUESS))
         prefixes = [c for c, _ in kept]
         log(f"  phase {k + 1}: {len(candidates) + len(fine)} runs, best score over phases "
             f"1-{k + 1 + len(tail)}: {100 * score(kept[0][1]):.2f} %")
@@ -191,67 +216,84 @@ class _Evaluator:
             os.replace(tmp, self.cache_file)
 
 
-def nelder_mead(f_batch, x0: np.ndarray, scale: np.ndarray, iterations: int, lower, upper):
-    """Minimise with Nelder–Mead (reflection 1, expansion 2, contraction ½, shrink ½).
+def nelder_mead(f_batch, x0: np.ndarray, scale: np.ndarray, iterations: int, lower, upper, objective=None):
+    """Minimise ``objective(E_max)`` (default :func:`smooth_objective`) by Nelder–Mead.
+
+    Reflection 1, expansion 2, contraction ½, shrink ½; points are clipped
+    to the box ``[lower, upper]``.
 
     ``f_batch`` evaluates a list of points at once (the shrink step and the
     initial simplex use that to run in parallel).
     """
     dim = len(x0)
+    cost = objective or smooth_objective
     clip = lambda x: np.clip(x, lower, upper)
     simplex = [clip(x0)] + [clip(x0 + scale[i] * np.eye(dim)[i]) for i in range(dim)]
-    values = [smooth_objective(e) for e in f_batch(simplex)]
+    values = [cost(e) for e in f_batch(simplex)]
     for _ in range(iterations):
         order = np.argsort(values)
         simplex = [simplex[i] for i in order]
         values = [values[i] for i in order]
         centroid = np.mean(simplex[:-1], axis=0)
         xr = clip(centroid + (centroid - simplex[-1]))
-        fr = smooth_objective(f_batch([xr])[0])
+        fr = cost(f_batch([xr])[0])
         if fr < values[0]:
             xe = clip(centroid + 2 * (centroid - simplex[-1]))
-            fe = smooth_objective(f_batch([xe])[0])
+            fe = cost(f_batch([xe])[0])
             simplex[-1], values[-1] = (xe, fe) if fe < fr else (xr, fr)
         elif fr < values[-2]:
             simplex[-1], values[-1] = xr, fr
         else:
             xc = clip(centroid + 0.5 * (simplex[-1] - centroid))
-            fc = smooth_objective(f_batch([xc])[0])
+            fc = cost(f_batch([xc])[0])
             if fc < values[-1]:
                 simplex[-1], values[-1] = xc, fc
             else:
                 simplex = [simplex[0]] + [simplex[0] + 0.5 * (x - simplex[0]) for x in simplex[1:]]
-                values = [values[0]] + [smooth_objective(e) for e in f_batch(simplex[1:])]
+                values = [values[0]] + [cost(e) for e in f_batch(simplex[1:])]
         if max(values) - min(values) < 1e-10:
             break
     best = int(np.argmin(values))
     return simplex[best], values[best]
 
 
-def calibrate(scenario: Scenario, grid: int = 61, beam: int = 10, starts: int = 2, local_iterations: int = 80,
-              out: Path | None = None, jobs: int | None = None, log=print) -> dict:
-    """Search the durations; write and return the result (durations, errors, evaluations)."""
+def calibrate(scenario: Scenario, grid: int = 61, beam: int = 10, samples: int = 300, seed: int = 1,
+              starts: int = 3, local_iterations: int = 100, out: Path | None = None, jobs: int | None = None,
+              seeds=None, log=print) -> dict:
+    """Search the durations; write and return the result (durations, errors, evaluations).
+
+    Global stage: the causal beam search, plus a Latin-hypercube sample of
+    ``samples`` full cycles over the same box (it finds trade-offs between
+    phases that the beam, which fixes the early phases first, does not keep).
+    Local stage: Nelder–Mead on the worst phase error from the ``starts``
+    best cycles found by either.  ``seeds`` (durations, e.g. the committed
+    calibration) join the candidates, so a re-run can only improve on them.
+    """
     guess = np.array(FIRST_GUESS)
     lower, upper = guess * BOX[0], guess * BOX[1]
     jobs = jobs or os.cpu_count() or 1
     from .simulate import load_variant
 
-    load_variant("lumped")._compiled.load()  # compile before the workers start
+    lumped = load_variant("lumped")
+    lumped._compiled.load()  # compile before the workers start
     pool = ProcessPoolExecutor(jobs, initializer=_init, initargs=(scenario.data, scenario.source)) if jobs > 1 else None
     if pool is None:
         _init(scenario.data, scenario.source)
     try:
-        from .simulate import load_variant as _lv
-
-        key = hashlib.sha256(json.dumps([scenario.data, _lv("lumped").SOURCE_SHA256],
-                                        sort_keys=True).encode()).hexdigest()
+        key = hashlib.sha256(json.dumps([scenario.data, lumped.SOURCE_SHA256], sort_keys=True).encode()).hexdigest()
         cache_file = Path(out).with_name("calibration-cache.json") if out else None
         f = _Evaluator(pool, cache_file, key)
         log(f"global search: durations in [{BOX[0]}, {BOX[1]}] x {list(FIRST_GUESS)} s, grid {grid}, beam {beam}")
-        final = beam_search(f, lower, upper, grid, beam, log)
-        for k, (x0, e0) in enumerate(final[:starts]):
+        beam_search(f, lower, upper, grid, beam, log)
+        log(f"global search: {samples} Latin-hypercube cycles over the same box")
+        rng = np.random.default_rng(seed)
+        f([list(guess)] + [list(map(float, x)) for x in seeds or []] +
+          [list(np.round(x, 3)) for x in lower + _latin_hypercube(samples, 5, rng) * (upper - lower)])
+        full = sorted({json.dumps(x): (x, e) for x, e in f.history
+                       if len(e) == len(TARGET_KJ) and np.all(np.isfinite(e))}.values(), key=lambda h: worst(h[1]))
+        for k, (x0, e0) in enumerate(full[:starts]):
             log(f"local refinement {k + 1}/{starts} from worst error {100 * worst(e0):.2f} %")
-            nelder_mead(f, np.array(x0), 0.03 * np.array(x0), local_iterations, lower, upper)
+            nelder_mead(f, np.array(x0), 0.03 * np.array(x0), local_iterations, lower, upper, objective=worst)
     finally:
         if pool:
             pool.shutdown()
@@ -269,13 +311,14 @@ def calibrate(scenario: Scenario, grid: int = 61, beam: int = 10, starts: int = 
         "first_guess_durations_s": list(FIRST_GUESS),
         "durations_s": x_best,
         "windows_s": windows_from_durations(x_best),
-        "E_max_kJ": [round(e, 5) for e in e_best],
+        "E_max_kJ": [float(e) for e in e_best],
         "error_percent": [round(100 * e, 3) for e in err],
         "worst_error_percent": round(100 * float(np.max(np.abs(err))), 3),
         "within_5_percent": bool(np.max(np.abs(err)) <= 0.05),
         "evaluations": len(f.history),
-        "search": {"box_factors": list(BOX), "grid": grid, "beam": beam, "local_starts": starts,
-                   "local_iterations": local_iterations},
+        "search": {"box_factors": list(BOX), "grid": grid, "beam": beam, "latin_hypercube_samples": samples,
+                   "seed": seed, "local_starts": starts, "local_iterations": local_iterations,
+                   "local_objective": "worst phase error max_k |E_k/E_k* - 1|"},
     }
     log(json.dumps({k: result[k] for k in ("durations_s", "E_max_kJ", "error_percent")}, indent=None))
     if out:
