@@ -80,10 +80,9 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
     ref = by[(variants[0], masses[0])]
     t = ref["t"]
     deg = 180 / np.pi
-    labels = {"d1": ("column rotation d1", "deg", deg), "d2": ("cylinder 1 d2", "m", 1.0),
-              "d3": ("cylinder 2 d3", "m", 1.0), "d4": ("telescope d4", "m", 1.0)}
-    drives = {f"{k} ({labels[k][0]})": (ref["drives"][k][0] * labels[k][2], labels[k][1], labels[k][0])
-              for k in ref["drives"]}
+    labels = {"d1": ("column rotation ψ1", "deg", deg), "d2": ("cylinder 1 stroke z6", "m", 1.0),
+              "d3": ("cylinder 2 stroke z8", "m", 1.0), "d4": ("telescope extension z4", "m", 1.0)}
+    drives = {k: (ref["drives"][k][0] * labels[k][2], labels[k][1], labels[k][0]) for k in ref["drives"]}
     figs = [plots.plot_drives(t, drives, windows, out_dir / "fig3_drives.png")]
     for mass in masses:
         energies = {v: by[(v, mass)]["E"] for v in variants}
