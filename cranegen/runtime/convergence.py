@@ -55,7 +55,7 @@ def format_study(study: dict) -> str:
             continue
         cells = []
         for ch in r["relative_change_percent"]:
-            cells += [f"{ch[k]:>12.4f}" if ch[k] is not None else f"{'n/a':>12}" for k in KEYS]
+            cells += [f"{ch[k]:>12.2e}" if ch[k] is not None else f"{'n/a':>12}" for k in KEYS]
         lines.append(f"{r['step_s']:>8g} {r['wall_time_s']:>8.2f} " + " ".join(cells))
     lines.append("Absolute values at the finest step, kJ:")
     finest = next(r for r in study["rows"] if r["step_s"] == study["reference_step_s"])
