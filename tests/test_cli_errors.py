@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cranegen.runtime.scenario import default_scenario
 from cranegen import cli
 
 REPO = Path(__file__).resolve().parents[1]
@@ -93,7 +94,7 @@ OPTION_CASES = {
     "negative step, detached": (["simulate", "lumped", "--step", "-1e-3"],
                                 ["--step: expected one argument", "write --step=VALUE"]),
     "step larger than a phase": (["simulate", "lumped", "--step", "3"],
-                                 ["--step = 3 s is longer than the shortest phase, lifting (2.1 s)"]),
+                                 [f"--step = 3 s is longer than the shortest phase, lifting ({default_scenario().windows[0][2]:g} s)"]),
     "step not dividing 1 ms": (["simulate", "lumped", "--step", "3e-4"],
                                ["--step = 0.0003 s must divide the recording interval 0.001 s",
                                 "0.0005"]),
@@ -137,7 +138,7 @@ FILE_CASES = {
     "unknown profile law": ('[cycle]\nlaw = "cycloid"\n', ["cycle.law = 'cycloid' is not a profile law",
                                                            "did you mean 'cycloidal'",
                                                            "allowed: cycloidal, harmonic, polynomial5"]),
-    "overlapping phases": ("[cycle]\ntelescoping = [2.0, 4.6]\n",
+    "overlapping phases": ("[cycle]\nlifting = [0.0, 2.1]\ntelescoping = [2.0, 4.6]\n",
                            ["cycle.telescoping = [2, 4.6] s overlaps cycle.lifting = [0, 2.1] s",
                             "at the earliest when the previous one ends (2.1 s)"]),
     "unordered phases": ("[cycle]\nlowering = [8.5, 12.0]\nrotation = [4.6, 8.5]\n",

@@ -94,13 +94,16 @@ def test_command_line_changes_merge_on_top_of_a_file(tmp_path):
     assert merged.data["parameters"] == {"outrigger_kz": 2e6, "wheel_kz": 5e5}, "parameters add up"
     assert merged.mass == 2000.0 and merged.source.endswith("+ --set")
     assert sc.data["parameters"] == {"outrigger_kz": 2e6}, "with_changes does not touch the original"
-    again = merged.with_changes({"cycle": {"lifting": [0.0, 2.0]}}, "calibration")
-    assert again.data["cycle"]["lifting"] == [0.0, 2.0] and again.data["cycle"]["telescoping"] == [2.1, 4.6]
+    lift = merged.data["cycle"]["lifting"]
+    shorter = [0.0, lift[1] - 0.1]
+    again = merged.with_changes({"cycle": {"lifting": shorter}}, "calibration")
+    assert again.data["cycle"]["lifting"] == shorter
+    assert again.data["cycle"]["telescoping"] == merged.data["cycle"]["telescoping"], "other phases untouched"
 
 
 def test_integers_are_accepted_where_numbers_are_expected(tmp_path):
-    data = load_scenario(write(tmp_path, "[load]\nmass_kg = 2000\n[cycle]\nlifting = [0, 2]\n")).data
-    assert data["load"]["mass_kg"] == 2000.0 and data["cycle"]["lifting"] == [0.0, 2.0]
+    data = load_scenario(write(tmp_path, "[load]\nmass_kg = 2000\n[cycle]\nlifting = [0, 1]\n")).data
+    assert data["load"]["mass_kg"] == 2000.0 and data["cycle"]["lifting"] == [0.0, 1.0]
     assert all(isinstance(v, float) for v in data["cycle"]["lifting"])
 
 
@@ -108,7 +111,8 @@ def test_parameter_overrides_carry_strokes_and_windows_in_si():
     sc = validate({"strokes": {"d1_column_deg": [90.0, 45.0]}, "cycle": {"law": "polynomial5"}}, "x")
     p = sc.parameter_overrides()
     assert p["d1_start"] == pytest.approx(math.pi / 2) and p["d1_end"] == pytest.approx(math.pi / 4)
-    assert (p["d2_t_start"], p["d2_t_end"]) == (0.0, 2.1), "d2 moves in the lifting phase"
+    assert [p["d2_t_start"], p["d2_t_end"]] == sc.data["cycle"]["lifting"], "d2 moves in the lifting phase"
+    assert [p["d1_t_start"], p["d1_t_end"]] == sc.data["cycle"]["rotation"], "d1 moves in the rotation phase"
     assert p["drive_law"] == 2.0 and p["load_mass"] == 1000.0
 
 
@@ -135,7 +139,7 @@ ERRORS = {
     "window before t = 0": ("[cycle]\nlifting = [-1.0, 2.1]\n", ["cycle.lifting starts at -1 s", "t >= 0"]),
     "window empty": ("[cycle]\nswinging = [16.8, 16.8]\n", ["cycle.swinging", "end must be after the start"]),
     "windows overlap": ("[cycle]\nrotation = [8.0, 16.8]\n", ["cycle.rotation = [8, 16.8] s overlaps cycle.lowering"]),
-    "windows out of order": ("[cycle]\nlifting = [5.0, 6.0]\n",
+    "windows out of order": ("[cycle]\nlifting = [5.0, 6.0]\ntelescoping = [2.1, 4.6]\n",
                              ["cycle.telescoping = [2.1, 4.6] s starts before cycle.lifting = [5, 6] s"]),
     "stroke not a pair": ("[strokes]\nd3_cylinder2_m = 0.42\n", ["strokes.d3_cylinder2_m (m)", "expected a pair"]),
     "stroke a string": ('[strokes]\nd1_column_deg = [90, "0"]\n', ["strokes.d1_column_deg (deg)[1]"]),
@@ -204,7 +208,7 @@ def test_errors_from_changes_name_the_option():
 @pytest.mark.parametrize("step, fragment", [
     (0.0, "--step (s): must be > 0"),
     (float("nan"), "--step (s): nan is not a finite number"),
-    (3.0, "longer than the shortest phase, lifting (2.1 s)"),
+    (3.0, f"longer than the shortest phase, lifting ({default_scenario().windows[0][2]:g} s)"),
     (7e-4, "must divide the recording interval 0.001 s"),
 ])
 def test_checked_step(step, fragment):
