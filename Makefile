@@ -3,7 +3,6 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-test
-BENCH  := $(VENV)/.installed-bench
 
 .PHONY: install report test test-fast build check bench calibrate convergence clean
 
@@ -14,9 +13,6 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[test,bench]"
 	touch $(STAMP)
-
-$(BENCH): $(STAMP)
-	touch $(BENCH)
 
 install: $(STAMP)
 
@@ -41,7 +37,7 @@ check: $(STAMP)
 	$(BIN)/cranegen build --check
 
 ## speed, side by side with MuJoCo: bench/results.json
-bench: $(BENCH)
+bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py
 
 ## re-run the calibration of the phase durations (spec section 9)
