@@ -187,3 +187,34 @@ def test_small_swing_period(variant):
         Ic = 0.4 * R**2  # per unit mass
         expected = 2 * math.pi * math.sqrt((Ic + d**2) / (g * d))
     assert period == pytest.approx(expected, rel=5e-3)
+
+
+# -- the C time stepper against CasADi's own evaluation ------------------------------
+
+@pytest.mark.slow
+@pytest.mark.parametrize("variant", ["lumped", "box"])
+def test_c_rk4_block_equals_the_casadi_fallback(variant):
+    """templates/rk4_block.in.c steps exactly as RK4 over the serialized rhs does."""
+    import casadi as ca
+
+    from cranegen.runtime.compiled import CompiledVariant
+
+    m = load_variant(variant)
+    p = m.parameters(default_scenario().parameter_overrides() | {"load_mass": 1000.0})
+    st = solve_statics(m, p)
+    n = len(m.COORDINATES)
+    x0 = np.concatenate([st.q, np.zeros(n), [0, 0]])
+    h, substeps, n_out = 1e-4, 10, 30  # 30 ms of lifting, where the drives move
+    xc = x0.copy()
+    got, Xc, Yc = m.rk4_block(xc, 0.0, 0, h, substeps, n_out, p)
+    assert got == n_out
+    fallback = CompiledVariant(vars(m))
+    fns = ca.StringDeserializer(fallback.ser_file.read_text().strip()).unpack()
+    fallback._functions = dict(zip(m.FUNCTIONS, fns))
+    fallback.backend = "casadi"
+    xf = x0.copy()
+    got_f, Xf, Yf = fallback.rk4_block(xf, 0.0, 0, h, substeps, n_out, p)
+    assert got_f == n_out
+    scale = np.maximum(np.abs(Xf).max(axis=0), 1e-3)
+    assert np.max(np.abs(Xc - Xf) / scale) <= 1e-10
+    assert np.max(np.abs(Yc - Yf) / np.maximum(np.abs(Yf).max(axis=0), 1e-6)) <= 1e-8
