@@ -19,7 +19,6 @@ import math
 import os
 import re
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -186,28 +185,11 @@ def _scenario(args):
     return sc.with_changes(changes, "/".join(options)) if changes else sc
 
 
-def _writable_dir(path: Path, option: str) -> Path:
-    """Create the output folder ``path`` now and prove it is writable.
+def writable_dir(path: Path, option: str) -> Path:
+    """:func:`cranegen.runtime.simulate.writable_dir`, imported on use (it pulls in SymPy)."""
+    from .runtime.simulate import writable_dir as check
 
-    Checked before the computation, so a run of minutes cannot fail at its
-    end, and a numerical failure can always keep its partial results.
-    """
-    for parent in [path, *path.parents]:
-        if parent.exists():
-            if not parent.is_dir():
-                what = "is a file" if parent == path else f"is inside {str(parent)!r}, which is a file"
-                raise UserError(f"{option} {str(path)!r} {what}, not a folder (allowed: a folder that exists "
-                                f"or can be created)")
-            break
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(dir=path, prefix=".cranegen-probe-")
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as err:
-        raise UserError(f"{option} {str(path)!r}: cannot write to this folder ({err.strerror or err}); "
-                        f"choose a folder you can write to") from None
-    return path
+    return check(path, option)
 
 
 def _json_ready(obj):
@@ -249,7 +231,7 @@ def cmd_build(args) -> int:
         _say(args, f"generated/ is up to date ({time.perf_counter() - t0:.1f} s)")
         return 0
     if args.out is not None:
-        _writable_dir(args.out, "-o/--out")
+        writable_dir(args.out, "-o/--out")
     t0 = time.perf_counter()
     timings = b.build(args.out, progress=lambda v, t: _say(
         args, f"  {v:<7} derive {t['derive']:.2f} s, lower {t['lower']:.2f} s, emit {t['emit']:.2f} s"))
@@ -283,7 +265,7 @@ def cmd_simulate(args) -> int:
     sc = _scenario(args)
     sc.check_parameters_for(args.variant)
     step = sc.checked_step(args.step, "--step") if args.step is not None else None
-    out = _writable_dir(args.out or Path("results") / f"{args.variant}_{sc.mass:g}kg", "-o/--out")
+    out = writable_dir(args.out or Path("results") / f"{args.variant}_{sc.mass:g}kg", "-o/--out")
     try:
         run = simulate(args.variant, sc, step=step, progress=not args.quiet and not args.json)
     except NumericalFailure as err:
@@ -323,7 +305,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_report(args) -> int:
     sc = _scenario(args)
-    _writable_dir(args.out, "-o/--out")
+    writable_dir(args.out, "-o/--out")
     from .runtime.report import run_report  # after the checks: it imports matplotlib
 
     t0 = time.perf_counter()
@@ -353,7 +335,7 @@ def cmd_calibrate(args) -> int:
     if args.out.is_dir():
         raise UserError(f"-o/--out {str(args.out)!r} is a folder; calibrate writes one JSON file "
                         f"(e.g. {str(args.out / 'calibration.json')!r})")
-    _writable_dir(args.out.parent, f"-o/--out {str(args.out)!r}: its folder")
+    writable_dir(args.out.parent, f"-o/--out {str(args.out)!r}: its folder")
     from .runtime.calibrate import committed_durations
 
     seeds = [d for d in [committed_durations()] if d]

@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import textwrap
@@ -219,7 +218,8 @@ def test_output_checked_before_the_run(capsys, tmp_path, monkeypatch):
 def test_generated_code_that_no_longer_matches_the_model(capsys, tmp_path, monkeypatch):
     import cranegen.runtime.simulate as sim
 
-    monkeypatch.setattr(sim, "fingerprint", lambda desc: "a model edited since the last build")
+    # the model's fingerprint is computed once per process; pretend the model changed
+    monkeypatch.setattr(sim, "_model_fingerprint", lambda variant: "a model edited since the last build")
     expect(capsys, ["simulate", "lumped", "-o", tmp_path / "run"], 2,
            "generated code of 'lumped' no longer matches the model", "run `cranegen build`")
 

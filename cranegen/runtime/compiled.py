@@ -29,6 +29,11 @@ class GeneratedCodeMismatch(RuntimeError):
     """The files of a generated unit do not belong together or to the model."""
 
 
+def residual_columns(names) -> list[int]:
+    """Indices of the constraint residuals ``Phi_*`` (not their rates) among output names."""
+    return [i for i, n in enumerate(names) if n.startswith("Phi_") and not n.startswith("Phi_dot")]
+
+
 def _as_ptr(a: np.ndarray):
     return a.ctypes.data_as(_P_DOUBLE)
 
@@ -151,7 +156,7 @@ class CompiledVariant:
             k4 = rhs(xs + hs * k3, ts + hs, ps)
             self._step = ca.Function("rk4", [xs, ts, hs, ps], [xs + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
         outputs = self._functions["outputs"]
-        phi = [i for i, n in enumerate(self.ns["OUTPUTS"]) if n.startswith("Phi_") and not n.startswith("Phi_dot")]
+        phi = residual_columns(self.ns["OUTPUTS"])
         for i in range(n_out):
             for s in range(substeps):
                 t = t0 + (step0 + i * substeps + s) * h

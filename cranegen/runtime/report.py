@@ -15,12 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import NumericalFailure, UserError
+from ..errors import NumericalFailure
 from ..model import VARIANTS
 from . import indicators as ind
 from . import plots, tables
 from .scenario import Scenario, default_scenario
-from .simulate import _json_default, load_variant, simulate, write_run
+from .simulate import _json_default, load_variant, simulate, writable_dir, write_run
 
 MASSES = (1000.0, 2000.0)
 
@@ -42,13 +42,7 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
                variants=VARIANTS, masses=MASSES, step: float | None = None, log=print) -> dict:
     """Run every case and write tables, figures and ``summary.json`` into ``out_dir``."""
     scenario = scenario or default_scenario()
-    out_dir = Path(out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / ".probe").write_text("")
-        (out_dir / ".probe").unlink()
-    except OSError as err:
-        raise UserError(f"cannot write to output directory {str(out_dir)!r}: {err.strerror or err}") from None
+    out_dir = writable_dir(Path(out_dir), "output folder")
     for v in variants:  # compile (or fetch from the cache) before forking
         load_variant(v)._compiled.load()
     jobs = jobs or os.cpu_count() or 1

@@ -13,9 +13,10 @@ quantity, and keeps everything computed until then.
 
 from __future__ import annotations
 
+import functools
 import importlib
-import math
 import json
+import math
 import os
 import sys
 import tempfile
@@ -26,13 +27,21 @@ from pathlib import Path
 import numpy as np
 
 from ..describe import describe, fingerprint
-from ..errors import NumericalFailure, UserError
+from ..errors import UserError
 from ..model import VARIANTS, build_model
 from . import indicators as ind
+from .compiled import residual_columns
 from .scenario import Scenario, default_scenario
 from .statics import solve_statics
 
 BLOCK_SECONDS = 0.25  # simulated time per compiled call: progress and Ctrl-C granularity
+
+
+@functools.lru_cache(maxsize=None)
+def _model_fingerprint(variant: str) -> str:
+    # describe() parses the model's expressions with SymPy: once per process,
+    # not once per run (a calibration makes thousands of runs)
+    return fingerprint(describe(build_model(variant)))
 
 
 def load_variant(variant: str, check_model: bool = True):
@@ -43,7 +52,7 @@ def load_variant(variant: str, check_model: bool = True):
         module = importlib.import_module(f"cranegen.generated.{variant}")
     except ImportError as err:
         raise UserError(f"no generated code for variant {variant!r} ({err}); run `cranegen build`") from None
-    if check_model and module.MODEL_FINGERPRINT != fingerprint(describe(build_model(variant))):
+    if check_model and module.MODEL_FINGERPRINT != _model_fingerprint(variant):
         raise UserError(f"the generated code of {variant!r} no longer matches the model in cranegen/model.py: "
                         f"run `cranegen build`")
     return module
@@ -86,7 +95,7 @@ class Run:
 
     def audit(self) -> dict:
         """Constraint and energy audit over the recorded samples."""
-        phi = [i for i, n in enumerate(self.output_names) if n.startswith("Phi_") and not n.startswith("Phi_dot")]
+        phi = residual_columns(self.output_names)
         E = self.column("E_mechanical")
         W = self.column("W_constraint") - self.column("W_dissipated")
         balance = E - E[0] - W
@@ -121,11 +130,9 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     """
     scenario = scenario or default_scenario()
     module = load_variant(variant)
-    h = float(step) if step is not None else scenario.step(variant)
+    h = scenario.checked_step(step, "step") if step is not None else scenario.step(variant)
     rec = scenario.record_interval
     substeps = round(rec / h)
-    if h <= 0 or not np.isfinite(h) or substeps < 1 or abs(substeps * h - rec) > 1e-9 * rec:
-        raise UserError(f"step {h:g} s must be > 0 and divide the recording interval {rec:g} s into whole steps")
     end = scenario.t_end if t_end is None else float(t_end)
     n_total = int(math.ceil(end / rec - 1e-6))  # the grid covers the end of the last phase
     # A scenario may set parameters of other variants (one file serves the
@@ -187,7 +194,7 @@ def _diagnose(x, y, state_names, out_names, t, limit) -> str:
     bad = [n for n, v in zip(state_names, x) if not np.isfinite(v)]
     if bad:
         return f"the state became non-finite at t = {t:.3f} s ({', '.join(bad[:5])})"
-    phi = [(n, v) for n, v in zip(out_names, y) if n.startswith("Phi_") and not n.startswith("Phi_dot")]
+    phi = [(out_names[i], y[i]) for i in residual_columns(out_names)]
     worst = max(phi, key=lambda nv: abs(nv[1]) if np.isfinite(nv[1]) else np.inf)
     return (f"the constraint residual {worst[0]} = {worst[1]:.3e} exceeded max_constraint_residual "
             f"{limit:g} at t = {t:.3f} s")
@@ -245,16 +252,35 @@ def summary(run: Run) -> dict:
     return out
 
 
+def writable_dir(path: Path, option: str) -> Path:
+    """Create the output folder ``path`` now and prove it is writable.
+
+    Checked before the computation, so a run of minutes cannot fail at its
+    end, and a numerical failure can always keep its partial results.
+    ``option`` names the input in the message (an option, or "output folder").
+    """
+    path = Path(path)
+    for parent in [path, *path.parents]:
+        if parent.exists():
+            if not parent.is_dir():
+                what = "is a file" if parent == path else f"is inside {str(parent)!r}, which is a file"
+                raise UserError(f"{option} {str(path)!r} {what}, not a folder (allowed: a folder that exists "
+                                f"or can be created)")
+            break
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=path, prefix=".cranegen-probe-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        raise UserError(f"{option} {str(path)!r}: cannot write to this folder ({err.strerror or err}); "
+                        f"choose a folder you can write to") from None
+    return path
+
+
 def write_run(run: Run, out_dir: str | Path) -> dict:
     """Write ``timeseries.csv``, ``timeseries.npz`` and ``summary.json``."""
-    out_dir = Path(out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        probe = out_dir / ".cranegen-write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as err:
-        raise UserError(f"cannot write to output directory {str(out_dir)!r}: {err.strerror or err}") from None
+    out_dir = writable_dir(Path(out_dir), "output folder")
     names, units, data = _columns(run)
     header = ",".join(f"{n} [{u}]" for n, u in zip(names, units))
     _atomic(out_dir / "timeseries.csv", lambda p: np.savetxt(p, data, delimiter=",", header=header, comments="",
