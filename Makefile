@@ -3,6 +3,9 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-test
+# Compiled libraries live inside the project's .venv, not in a cache of the
+# machine's (~/.cache): what a run or a test finds there, the repository made.
+export CRANEGEN_CACHE ?= $(CURDIR)/$(VENV)/cranegen-cache
 
 .PHONY: install report test test-fast build check bench calibrate convergence clean
 

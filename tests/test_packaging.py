@@ -2,8 +2,14 @@
 
 The repository is copied to a temporary folder first (so the build writes
 no ``build/`` or ``*.egg-info`` into the work tree) and installed with
-``pip install --no-deps`` into a virtual environment that sees the system's
-site-packages (the dependencies are installed already).
+``pip install --no-deps`` into a fresh virtual environment.  That venv does
+*not* see the system's site-packages: a venv made from ``.venv/bin/python``
+with ``--system-site-packages`` sees the base interpreter's packages, not
+``.venv``'s, so it passes only where the dependencies were once installed
+into the system Python by hand.  Instead a ``.pth`` file puts the running
+environment's site-packages (where ``make test`` installed the
+dependencies) behind the venv's own, so the dependencies come from the
+project's ``.venv`` and cranegen itself from the venv under test.
 """
 
 from __future__ import annotations
@@ -12,8 +18,10 @@ import importlib.util
 import json
 import os
 import shutil
+import site
 import subprocess
 import sys
+import sysconfig
 from pathlib import Path
 
 import pytest
@@ -39,9 +47,9 @@ def installed(tmp_path_factory):
     shutil.copytree(REPO, src, ignore=shutil.ignore_patterns(
         ".git", ".venv", "results", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache"))
     venv = root / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)], check=True,
-                   capture_output=True, timeout=300)
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, capture_output=True, timeout=300)
     python = venv / "bin" / "python"
+    _see_running_environment(python)
     cmd = [str(python), "-m", "pip", "install", "--no-deps", "--quiet", str(src)]
     if _can_build_offline():
         cmd.insert(-1, "--no-build-isolation")
@@ -54,6 +62,41 @@ def installed(tmp_path_factory):
     package = Path(where.stdout.strip())
     assert package.is_relative_to(venv), f"imported {package}, not the installed copy in {venv}"
     return python, package, elsewhere
+
+
+def _running_site_packages() -> list[str]:
+    """The site-packages folders of the interpreter running the tests (``.venv``'s under ``make test``)."""
+    return [p for p in dict.fromkeys([*site.getsitepackages(), sysconfig.get_paths()["purelib"]])
+            if Path(p).is_dir()]
+
+
+def _see_running_environment(python: Path) -> None:
+    """Append the running environment's site-packages to the venv's ``sys.path`` with a ``.pth`` file.
+
+    Lines of a ``.pth`` file are appended after the venv's own site-packages,
+    so the installed cranegen wins; ``.pth`` files *inside* the appended
+    folders are not processed, so ``.venv``'s editable hook of cranegen stays
+    inactive.
+    """
+    purelib = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                             capture_output=True, text=True, check=True, timeout=120).stdout.strip()
+    (Path(purelib) / "_cranegen_test_dependencies.pth").write_text("\n".join(_running_site_packages()) + "\n")
+
+
+def test_venv_sees_no_system_packages(installed):
+    """The dependencies reach the test venv only from the running environment, never the system's."""
+    python, _package, elsewhere = installed
+    base = sysconfig.get_paths(vars={"base": sys.base_prefix, "platbase": sys.base_prefix})["purelib"]
+    res = subprocess.run([str(python), "-c", "import sys, casadi, sympy; print('\\n'.join(sys.path)); "
+                          "print('@' + casadi.__file__); print('@' + sympy.__file__)"],
+                         capture_output=True, text=True, cwd=elsewhere, timeout=120)
+    assert res.returncode == 0, res.stderr[-3000:]
+    lines = res.stdout.splitlines()
+    running = [str(Path(p).resolve()) for p in _running_site_packages()]
+    if str(Path(base).resolve()) not in running:  # tests run in a venv (as `make test` does)
+        assert base not in lines, f"the system's site-packages {base} is on the test venv's path"
+    for found in (ln[1:] for ln in lines if ln.startswith("@")):
+        assert any(str(Path(found).resolve()).startswith(r) for r in running), found
 
 
 def test_generated_sources_are_shipped(installed):
