@@ -30,9 +30,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from cranegen.runtime.scenario import DEFAULT_STEPS, default_scenario  # noqa: E402
-from cranegen.runtime.simulate import load_variant  # noqa: E402
-from cranegen.runtime.statics import solve_statics  # noqa: E402
+from cranegen.study.scenario import DEFAULT_STEPS, default_scenario  # noqa: E402
+from cranegen.engine.integrate import load_variant  # noqa: E402
+from cranegen.engine.statics import solve_statics  # noqa: E402
 
 
 def step_us(variant: str, steps_per_repeat: int = 5000, repeats: int = 7) -> dict:

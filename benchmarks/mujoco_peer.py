@@ -2,7 +2,7 @@
 
 The issue asks for cranegen's speed "measured side by side with MuJoCo".  This
 module rebuilds each load variant as an MJCF model **only from**
-``cranegen.describe.describe(build_model(variant))`` (the dict that
+``cranegen.spec.describe.describe(build_model(variant))`` (the dict that
 ``cranegen describe <variant> --json`` prints) and times MuJoCo's own RK4.
 
 Same coordinates — and why not quite the same order
@@ -114,8 +114,8 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from cranegen.describe import describe
-from cranegen.model import build_model
+from cranegen.spec.describe import describe
+from cranegen.spec.model import build_model
 
 #: world anchors of the support tendons lie this far from the rest points (m)
 SUPPORT_ANCHOR_DISTANCE = 1.0e5

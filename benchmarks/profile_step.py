@@ -91,7 +91,7 @@ def profile(variant: str) -> dict:
     import importlib
 
     m = importlib.import_module(f"cranegen.generated.{variant}")
-    from cranegen.runtime.scenario import DEFAULT_STEPS
+    from cranegen.study.scenario import DEFAULT_STEPS
 
     h = DEFAULT_STEPS[variant]
     defs = {

@@ -1,8 +1,8 @@
 """cranegen — derive, compile and simulate the dynamics of a knuckle-boom crane with its load.
 
-Pipeline: :mod:`cranegen.model` (data) → :mod:`cranegen.derive` (SymPy) →
-:mod:`cranegen.functions` / :mod:`cranegen.lower` (CasADi) →
-:mod:`cranegen.emit` (C and Python) → :mod:`cranegen.compile` (shared library);
+Pipeline: :mod:`cranegen.spec.model` (data) → :mod:`cranegen.codegen.derive` (SymPy) →
+:mod:`cranegen.codegen.functions` / :mod:`cranegen.codegen.lower` (CasADi) →
+:mod:`cranegen.codegen.emit` (C and Python) → :mod:`cranegen.engine.compile` (shared library);
 the runtime in :mod:`cranegen.runtime` solves the statics and integrates.
 """
 

@@ -6,7 +6,7 @@ Exit codes: 0 success, 1 ``build --check`` found differences, 2 bad input
 internal error (a bug: one line, the traceback with ``CRANEGEN_DEBUG=1``).
 
 Every input is checked before any long computation starts: options by
-argparse types, the scenario by :func:`cranegen.runtime.scenario.validate`,
+argparse types, the scenario by :func:`cranegen.study.scenario.validate`,
 output folders by creating them and writing a probe file.  So a bad input
 costs a second, not a whole run, and never ends in a traceback.
 """
@@ -24,7 +24,7 @@ from pathlib import Path
 
 from . import __version__
 from .errors import INTERNAL_ERROR_EXIT, NumericalFailure, UserError
-from .model import VARIANTS
+from .spec.model import VARIANTS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -171,7 +171,7 @@ def _scenario_options(parser):
 
 def _scenario(args):
     """The scenario of a command: the file (or the default), then --mass and --set on top."""
-    from .runtime.scenario import default_scenario, load_scenario
+    from .study.scenario import default_scenario, load_scenario
 
     sc = load_scenario(args.scenario) if args.scenario else default_scenario()
     changes, options = {}, []
@@ -186,8 +186,8 @@ def _scenario(args):
 
 
 def writable_dir(path: Path, option: str) -> Path:
-    """:func:`cranegen.runtime.simulate.writable_dir`, imported on use (it pulls in SymPy)."""
-    from .runtime.simulate import writable_dir as check
+    """:func:`cranegen.engine.integrate.writable_dir`, imported on use (it pulls in SymPy)."""
+    from .engine.integrate import writable_dir as check
 
     return check(path, option)
 
@@ -217,7 +217,7 @@ def _say(args, *text):
 
 
 def cmd_build(args) -> int:
-    from . import build as b
+    from .codegen import build as b
 
     if args.check:
         t0 = time.perf_counter()
@@ -243,8 +243,8 @@ def cmd_build(args) -> int:
 
 
 def cmd_describe(args) -> int:
-    from .describe import describe, format_text
-    from .model import build_model
+    from .spec.describe import describe, format_text
+    from .spec.model import build_model
 
     desc = describe(build_model(args.variant))
     if args.json:
@@ -260,7 +260,7 @@ def _simulate_json(summary: dict, out: Path) -> dict:
 
 
 def cmd_simulate(args) -> int:
-    from .runtime.simulate import simulate, write_run
+    from .engine.integrate import simulate, write_run
 
     sc = _scenario(args)
     sc.check_parameters_for(args.variant)
@@ -306,7 +306,7 @@ def cmd_simulate(args) -> int:
 def cmd_report(args) -> int:
     sc = _scenario(args)
     writable_dir(args.out, "-o/--out")
-    from .runtime.report import run_report  # after the checks: it imports matplotlib
+    from .study.report import run_report  # after the checks: it imports matplotlib
 
     t0 = time.perf_counter()
     s = run_report(args.out, sc, jobs=args.jobs, log=lambda text: _say(args, text))
@@ -318,7 +318,7 @@ def cmd_report(args) -> int:
 
 
 def cmd_scenario(args) -> int:
-    from .runtime.scenario import default_scenario, load_scenario
+    from .study.scenario import default_scenario, load_scenario
 
     if args.check:
         load_scenario(args.check)
@@ -329,14 +329,14 @@ def cmd_scenario(args) -> int:
 
 
 def cmd_calibrate(args) -> int:
-    from .runtime.calibrate import calibrate
+    from .study.calibrate import calibrate
 
     sc = _scenario(args)
     if args.out.is_dir():
         raise UserError(f"-o/--out {str(args.out)!r} is a folder; calibrate writes one JSON file "
                         f"(e.g. {str(args.out / 'calibration.json')!r})")
     writable_dir(args.out.parent, f"-o/--out {str(args.out)!r}: its folder")
-    from .runtime.calibrate import committed_durations
+    from .study.calibrate import committed_durations
 
     seeds = [d for d in [committed_durations()] if d]
     result = calibrate(sc, grid=args.grid, beam=args.beam, jobs=args.jobs, out=args.out, seeds=seeds,
@@ -347,7 +347,7 @@ def cmd_calibrate(args) -> int:
 
 
 def cmd_convergence(args) -> int:
-    from .runtime.convergence import convergence_study, format_study
+    from .study.convergence import convergence_study, format_study
 
     sc = _scenario(args)
     sc.check_parameters_for(args.variant)
@@ -387,7 +387,7 @@ def main(argv=None) -> int:
     (see the module docstring); a traceback only for an internal error
     with ``CRANEGEN_DEBUG=1``.
     """
-    from .runtime.compiled import GeneratedCodeMismatch
+    from .engine.variant import GeneratedCodeMismatch
 
     try:
         args = build_parser().parse_args(argv)

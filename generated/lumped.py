@@ -6,7 +6,7 @@ Do not edit: regenerate with ``cranegen build``.  The C source is
 ``lumped.c`` beside this file; ``lumped.casadi`` holds the same
 functions serialized for CasADi's own evaluation (used when no C compiler is
 available).  It is compiled on first use into the cache described in
-``cranegen.runtime.compiled``.
+``cranegen.engine.variant``.
 
 Element order of every array
 ----------------------------
@@ -73,7 +73,7 @@ lumped_statics: statics residual [f(q,0) - C^T lambda; Phi(q,0)] and its Jacobia
   out jacobian: [25x25] rows x cols as in q and the constraint list
 """
 
-from cranegen.runtime.compiled import bind_module as _bind_module
+from cranegen.engine.variant import bind_module as _bind_module
 
 VARIANT = 'lumped'
 

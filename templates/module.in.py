@@ -6,14 +6,14 @@ Do not edit: regenerate with ``cranegen build``.  The C source is
 ``${variant}.c`` beside this file; ``${variant}.casadi`` holds the same
 functions serialized for CasADi's own evaluation (used when no C compiler is
 available).  It is compiled on first use into the cache described in
-``cranegen.runtime.compiled``.
+``cranegen.engine.variant``.
 
 Element order of every array
 ----------------------------
 ${array_doc}
 """
 
-from cranegen.runtime.compiled import bind_module as _bind_module
+from cranegen.engine.variant import bind_module as _bind_module
 
 VARIANT = ${variant_repr}
 

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cranegen.runtime import calibrate as cal
-from cranegen.runtime.scenario import default_scenario
+from cranegen.study import calibrate as cal
+from cranegen.study.scenario import default_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cranegen.runtime.scenario import default_scenario
+from cranegen.study.scenario import default_scenario
 from cranegen import cli
 
 REPO = Path(__file__).resolve().parents[1]
@@ -206,7 +206,7 @@ def test_calibration_file_that_is_a_folder(capsys, tmp_path):
 
 def test_output_checked_before_the_run(capsys, tmp_path, monkeypatch):
     """A bad -o fails in a second, not after the whole run."""
-    import cranegen.runtime.simulate as sim
+    import cranegen.engine.integrate as sim
 
     monkeypatch.setattr(sim, "simulate", lambda *a, **k: pytest.fail("simulated before checking -o"))
     (tmp_path / "plain").write_text("")
@@ -216,7 +216,7 @@ def test_output_checked_before_the_run(capsys, tmp_path, monkeypatch):
 # --- generated code ------------------------------------------------------------------
 
 def test_generated_code_that_no_longer_matches_the_model(capsys, tmp_path, monkeypatch):
-    import cranegen.runtime.simulate as sim
+    import cranegen.engine.integrate as sim
 
     # the model's fingerprint is computed once per process; pretend the model changed
     monkeypatch.setattr(sim, "_model_fingerprint", lambda variant: "a model edited since the last build")

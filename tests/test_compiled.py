@@ -1,7 +1,7 @@
 """The compiled generated modules: geometry of the initial pose, structure of
 the block system, the two evaluation backends, and the compile cache.
 
-Spec sections 1 and 5; ``cranegen.compile`` and ``cranegen.runtime.compiled``.
+Spec sections 1 and 5; ``cranegen.engine.compile`` and ``cranegen.engine.variant``.
 """
 
 import math
@@ -251,7 +251,7 @@ PROBE = textwrap.dedent("""
 def _counting_compiler(tmp_path):
     """A $CC that logs each compile (not the --version probe), then runs the
     compiler cranegen would use anyway."""
-    from cranegen.compile import find_compiler
+    from cranegen.engine.compile import find_compiler
 
     log = tmp_path / "compiles.log"
     cc = tmp_path / "cc-counting"

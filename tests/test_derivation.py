@@ -18,8 +18,8 @@ import pytest
 import sympy as sp
 
 from conftest import VARIANTS, generated, random_states, rel_err
-from cranegen.derive import derive
-from cranegen.model import build_model
+from cranegen.codegen.derive import derive
+from cranegen.spec.model import build_model
 
 N_STATES = 24
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from cranegen.runtime.indicators import (
+from cranegen.study.indicators import (
     compare_to_reference,
     phase_indicators,
     relative_deviation,

@@ -15,8 +15,8 @@ if _ROOT not in sys.path:
     sys.path.insert(0, _ROOT)
 
 from benchmarks import mujoco_peer as mp  # noqa: E402
-from cranegen.describe import describe  # noqa: E402
-from cranegen.model import VARIANTS, build_model  # noqa: E402
+from cranegen.spec.describe import describe  # noqa: E402
+from cranegen.spec.model import VARIANTS, build_model  # noqa: E402
 
 CYLINDERS = ("psi5", "z6", "psi7", "z8")
 

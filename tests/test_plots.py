@@ -6,8 +6,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from cranegen.runtime import plots
-from cranegen.runtime.indicators import phase_indicators
+from cranegen.study import plots
+from cranegen.study.indicators import phase_indicators
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 WINDOWS = [("lifting", 0.0, 0.2), ("telescoping", 0.2, 0.4), ("lowering", 0.4, 0.6),

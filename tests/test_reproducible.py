@@ -35,7 +35,7 @@ def two_builds(tmp_path_factory):
         out = tmp_path_factory.mktemp(f"build-seed{seed}")
         cwd = tmp_path_factory.mktemp(f"cwd-seed{seed}")
         env = dict(os.environ, PYTHONHASHSEED=seed)
-        cmd = [sys.executable, "-c", f"from cranegen.build import build; build({str(out / 'gen')!r})"]
+        cmd = [sys.executable, "-c", f"from cranegen.codegen.build import build; build({str(out / 'gen')!r})"]
         procs.append((out / "gen", subprocess.Popen(cmd, env=env, cwd=cwd, text=True,
                                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE)))
     dirs = []
@@ -63,7 +63,7 @@ def test_fresh_build_equals_committed_generated_tree(two_builds):
 
 
 def test_build_check_reports_nothing():
-    from cranegen.build import check
+    from cranegen.codegen.build import check
 
     assert check() == []
 

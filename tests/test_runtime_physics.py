@@ -10,11 +10,11 @@ import math
 import numpy as np
 import pytest
 
-from cranegen.describe import describe
-from cranegen.model import build_model
-from cranegen.runtime.scenario import default_scenario
-from cranegen.runtime.simulate import load_variant, simulate
-from cranegen.runtime.statics import solve_statics
+from cranegen.spec.describe import describe
+from cranegen.spec.model import build_model
+from cranegen.study.scenario import default_scenario
+from cranegen.engine.integrate import load_variant, simulate
+from cranegen.engine.statics import solve_statics
 
 VARIANTS = ("lumped", "sphere", "box")
 
@@ -197,7 +197,7 @@ def test_c_rk4_block_equals_the_casadi_fallback(variant):
     """templates/rk4_block.in.c steps exactly as RK4 over the serialized rhs does."""
     import casadi as ca
 
-    from cranegen.runtime.compiled import CompiledVariant
+    from cranegen.engine.variant import CompiledVariant
 
     m = load_variant(variant)
     p = m.parameters(default_scenario().parameter_overrides() | {"load_mass": 1000.0})

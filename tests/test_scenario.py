@@ -1,6 +1,6 @@
 """Scenario data: the default as TOML, merging of partial files, and every way validation refuses.
 
-:mod:`cranegen.runtime.scenario`; the command-line side of the same errors
+:mod:`cranegen.study.scenario`; the command-line side of the same errors
 is in ``test_cli_errors.py``.
 """
 
@@ -14,7 +14,7 @@ import pytest
 
 from cranegen import cli
 from cranegen.errors import UserError
-from cranegen.runtime.scenario import (PHASE_NAMES, STROKES, default_scenario, load_scenario, to_toml,
+from cranegen.study.scenario import (PHASE_NAMES, STROKES, default_scenario, load_scenario, to_toml,
                                        validate)
 
 

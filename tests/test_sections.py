@@ -1,7 +1,7 @@
 """Link masses and pseudo-inertias from the cross-sections (spec section 2).
 
 The expected values are recomputed here from the spec's own formulas and
-dimensions, not taken from :mod:`cranegen.sections`.
+dimensions, not taken from :mod:`cranegen.spec.sections`.
 """
 
 import math
@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from cranegen.describe import describe
+from cranegen.spec.describe import describe
 from cranegen.generated import box, lumped, sphere
-from cranegen.model import build_model
+from cranegen.spec.model import build_model
 
 RHO = 7850.0
 

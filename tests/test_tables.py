@@ -5,8 +5,8 @@ import itertools
 
 import pytest
 
-from cranegen.runtime.indicators import relative_deviation
-from cranegen.runtime.tables import format_tables_text, write_tables
+from cranegen.study.indicators import relative_deviation
+from cranegen.study.tables import format_tables_text, write_tables
 
 MASSES = (1000.0, 2000.0)
 VARIANTS = ("lumped", "sphere", "box")

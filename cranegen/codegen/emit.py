@@ -24,13 +24,13 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from . import __version__
-from .describe import describe, fingerprint
+from .. import __version__
+from ..spec.describe import describe, fingerprint
 from .functions import FunctionSet
 
-TEMPLATES = Path(__file__).resolve().parent.parent / "templates"
+TEMPLATES = Path(__file__).resolve().parents[2] / "templates"
 if not TEMPLATES.is_dir():  # installed package: templates ship inside it
-    TEMPLATES = Path(__file__).resolve().parent / "templates"
+    TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
 
 
 def banner() -> str:

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import UserError
-from ..model import DEFAULT_PHASES, DRIVE_LAWS, STROKE_LIMITS, VARIANTS, build_model
+from ..spec.model import DEFAULT_PHASES, DRIVE_LAWS, STROKE_LIMITS, VARIANTS, build_model
 
 PHASE_NAMES = tuple(ph.name for ph in DEFAULT_PHASES)
 # Calibrated phase windows (spec section 9); see docs/calibration.md.

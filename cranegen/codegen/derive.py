@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .model import Body, Model, crane_parameters
+from ..spec.model import Body, Model, crane_parameters
 
 # ---------------------------------------------------------------------------
 # Elementary transforms and joint generators

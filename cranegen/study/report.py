@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import NumericalFailure
-from ..model import VARIANTS
+from ..spec.model import VARIANTS
 from . import indicators as ind
 from . import plots, tables
 from .scenario import Scenario, default_scenario
-from .simulate import _json_default, load_variant, simulate, writable_dir, write_run
+from ..engine.integrate import _json_default, load_variant, simulate, writable_dir, write_run
 
 MASSES = (1000.0, 2000.0)
 

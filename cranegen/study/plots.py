@@ -265,7 +265,7 @@ def plot_mean_illustration(
     windows : sequence of (str, float, float)
         Phase windows ``(name, t_start, t_end)`` in s.
     indicators : sequence of dict
-        Output of :func:`cranegen.runtime.indicators.phase_indicators` for
+        Output of :func:`cranegen.study.indicators.phase_indicators` for
         this curve; ``t_start``, ``t_end`` and ``E_mean`` are used.
     path : str or os.PathLike
         PNG file to write.
@@ -329,7 +329,7 @@ def plot_deviation_illustration(
     windows : sequence of (str, float, float)
         Phase windows ``(name, t_start, t_end)`` in s.
     indicators : sequence of dict
-        Output of :func:`cranegen.runtime.indicators.phase_indicators` for
+        Output of :func:`cranegen.study.indicators.phase_indicators` for
         this curve; ``t_start``, ``t_end``, ``E_mean`` and ``E_dev`` are used.
     path : str or os.PathLike
         PNG file to write.
@@ -393,7 +393,7 @@ def plot_per_phase(
     Parameters
     ----------
     records : iterable of dict
-        Records as for :func:`cranegen.runtime.tables.write_tables`; keys
+        Records as for :func:`cranegen.study.tables.write_tables`; keys
         ``mass_kg``, ``variant``, ``phase`` and ``quantity`` are used.
     quantity : {"E_mean", "E_dev", "E_max"}
         Indicator to plot, in J in the records.

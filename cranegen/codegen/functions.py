@@ -2,7 +2,7 @@
 
 Every function is registered with its name ``<variant>_<role>``, its named
 inputs and outputs and the element order of each array, then emitted in this
-fixed order by :mod:`cranegen.emit` ("register first, emit second").
+fixed order by :mod:`cranegen.codegen.emit` ("register first, emit second").
 
 The accelerations are a *numeric* solve inside the generated code that uses
 the structure of the paper's system (spec section 5):
@@ -107,7 +107,7 @@ def spd_solve(A: ca.SX, b: list) -> list:
 # -- registration ---------------------------------------------------------------
 
 class FunctionSet:
-    """Lower one :class:`~cranegen.derive.Derivation` and register its functions."""
+    """Lower one :class:`~cranegen.codegen.derive.Derivation` and register its functions."""
 
     def __init__(self, D: Derivation):
         self.D = D

@@ -16,7 +16,7 @@ import math
 
 import sympy as sp
 
-from .derive import constant_transform
+from ..codegen.derive import constant_transform
 from .model import Model
 
 

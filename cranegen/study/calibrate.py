@@ -81,7 +81,7 @@ def evaluate(durations) -> list[float]:
     given phase and only those phases are returned (the later windows are
     placeholders that the truncated run never reaches).
     """
-    from .simulate import simulate
+    from ..engine.integrate import simulate
 
     k = len(durations)
     full = list(durations) + list(FIRST_GUESS[k:])
@@ -272,7 +272,7 @@ def calibrate(scenario: Scenario, grid: int = 61, beam: int = 10, samples: int =
     guess = np.array(FIRST_GUESS)
     lower, upper = guess * BOX[0], guess * BOX[1]
     jobs = jobs or os.cpu_count() or 1
-    from .simulate import load_variant
+    from ..engine.integrate import load_variant
 
     lumped = load_variant("lumped")
     lumped._compiled.load()  # compile before the workers start

@@ -26,12 +26,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..describe import describe, fingerprint
+from ..spec.describe import describe, fingerprint
 from ..errors import UserError
-from ..model import VARIANTS, build_model
-from . import indicators as ind
-from .compiled import residual_columns
-from .scenario import Scenario, default_scenario
+from ..spec.model import VARIANTS, build_model
+from ..study import indicators as ind
+from .variant import residual_columns
+from ..study.scenario import Scenario, default_scenario
 from .statics import solve_statics
 
 BLOCK_SECONDS = 0.25  # simulated time per compiled call: progress and Ctrl-C granularity

@@ -21,16 +21,16 @@ from pathlib import Path
 from .derive import derive
 from .emit import emit, emit_package_init
 from .functions import FunctionSet
-from .model import VARIANTS, build_model
+from ..spec.model import VARIANTS, build_model
 
-REPO_GENERATED = Path(__file__).resolve().parent.parent / "generated"
+REPO_GENERATED = Path(__file__).resolve().parents[2] / "generated"
 
 
 def default_output_dir() -> Path:
     """The ``generated/`` folder of the source tree (or the installed package)."""
     if REPO_GENERATED.is_dir():
         return REPO_GENERATED
-    from . import generated  # installed: the package maps generated/ to cranegen.generated
+    from .. import generated  # installed: the package maps generated/ to cranegen.generated
 
     return Path(generated.__file__).parent
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 
 from .scenario import Scenario, default_scenario
-from .simulate import simulate
+from ..engine.integrate import simulate
 
 KEYS = ("E_max", "E_mean", "E_dev")
 

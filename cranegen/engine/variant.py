@@ -1,7 +1,7 @@
 """Load the generated functions of a variant: compiled C, or CasADi's own VM.
 
 On first use the variant's C source is compiled into the content-keyed cache
-(:mod:`cranegen.compile`).  Single calls go through ``casadi.external`` on
+(:mod:`cranegen.engine.compile`).  Single calls go through ``casadi.external`` on
 that library; the RK4 block is called through ``ctypes`` so a whole block of
 steps costs one call.  With no C compiler, the serialized functions shipped
 beside the C are evaluated by CasADi itself, with a one-line warning: slower,
@@ -20,7 +20,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .. import compile as cc
+from . import compile as cc
 
 _P_DOUBLE = ctypes.POINTER(ctypes.c_double)
 
