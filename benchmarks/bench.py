@@ -30,8 +30,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from cranegen.study.scenario import DEFAULT_STEPS, default_scenario  # noqa: E402
-from cranegen.engine.integrate import load_variant  # noqa: E402
+from cranegen.engine.variant import load_variant  # noqa: E402
+from cranegen.study.scenario import default_scenario  # noqa: E402
 from cranegen.engine.statics import solve_statics  # noqa: E402
 
 
@@ -42,7 +42,7 @@ def step_us(variant: str, steps_per_repeat: int = 5000, repeats: int = 7) -> dic
     p = m.parameters(**sc.parameter_overrides())
     st = solve_statics(m, p)
     n = len(m.COORDINATES)
-    h = DEFAULT_STEPS[variant]
+    h = m.DEFAULT_STEP
     substeps = round(sc.record_interval / h)
     n_out = max(1, steps_per_repeat // substeps)
     samples = []
@@ -69,7 +69,7 @@ def main() -> int:
         env = {**os.environ, "CRANEGEN_CACHE": str(Path(tmp) / "cache")}
         first = {}
         for v in ("lumped", "sphere", "box"):
-            first[v] = timed([sys.executable, "-c", f"from cranegen.generated import {v} as m; m._compiled.load()"],
+            first[v] = timed([sys.executable, "-c", f"from cranegen.generated import {v} as m; m.compiled.load()"],
                              env=env)
         results["first_compile_s"] = first
     print(f"build (clean, 3 variants): {results['build_s']:.1f} s; first compile: "

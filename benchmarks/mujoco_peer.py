@@ -626,7 +626,7 @@ def cranegen_step_us(variant: str, timestep: float = 1e-4, n_steps: int = 2000, 
         done, _, _ = gen.rk4_block(x, 0.0, 0, timestep, n_steps, 1, p)
         times.append((time.perf_counter() - t0) / n_steps * 1e6)
     return {"variant": variant, "timestep": timestep, "n_steps": n_steps, "median_us": statistics.median(times),
-            "min_us": min(times), "all_us": times, "backend": gen._compiled.backend, "completed": int(done) == 1}
+            "min_us": min(times), "all_us": times, "backend": gen.compiled.backend.name, "completed": int(done) == 1}
 
 
 def main(argv=None) -> None:

@@ -91,9 +91,7 @@ def profile(variant: str) -> dict:
     import importlib
 
     m = importlib.import_module(f"cranegen.generated.{variant}")
-    from cranegen.study.scenario import DEFAULT_STEPS
-
-    h = DEFAULT_STEPS[variant]
+    h = m.DEFAULT_STEP
     defs = {
         "VARIANT_state_size": f"{variant}_state_size", "VARIANT_output_size": f"{variant}_output_size",
         "NQ": str(len(m.COORDINATES)), "NP": str(len(m.PARAMETERS)),

@@ -1,9 +1,11 @@
 """cranegen — derive, compile and simulate the dynamics of a knuckle-boom crane with its load.
 
-Pipeline: :mod:`cranegen.spec.model` (data) → :mod:`cranegen.codegen.derive` (SymPy) →
-:mod:`cranegen.codegen.functions` / :mod:`cranegen.codegen.lower` (CasADi) →
-:mod:`cranegen.codegen.emit` (C and Python) → :mod:`cranegen.engine.compile` (shared library);
-the runtime in :mod:`cranegen.runtime` solves the statics and integrates.
+Layers, imports pointing one way: :mod:`cranegen.spec` (the model as data)
+← :mod:`cranegen.codegen` (SymPy derivation, CasADi lowering, C and Python
+emission) ← the generated modules (``cranegen.generated``) ←
+:mod:`cranegen.engine` (compile cache, back ends, statics, RK4) ←
+:mod:`cranegen.study` (scenarios, indicators, tables, figures, report,
+calibration, sweeps) ← :mod:`cranegen.cli`.  README.md shows the tree.
 """
 
 __version__ = "0.1.0"

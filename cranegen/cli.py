@@ -14,7 +14,6 @@ costs a second, not a whole run, and never ends in a traceback.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import re
@@ -24,7 +23,8 @@ from pathlib import Path
 
 from . import __version__
 from .errors import INTERNAL_ERROR_EXIT, NumericalFailure, UserError
-from .spec.model import VARIANTS
+from .generated import VARIANTS  # data only: no CasADi, no SymPy
+from .io import to_json, writable_dir
 
 
 class _Parser(argparse.ArgumentParser):
@@ -159,6 +159,17 @@ def build_parser() -> argparse.ArgumentParser:
                     help="steps in s (default 1e-3 5e-4 2e-4 1e-4 5e-5)")
     _scenario_options(cv)
     _common(cv)
+
+    sw = sub.add_parser("sweep", help="many runs from a sweep file on a dask cluster; results in DIR/runs.parquet")
+    sw.add_argument("spec", type=Path, metavar="SPEC.toml", help="sweep file (see docs/sweep.md)")
+    sw.add_argument("-o", "--out", type=Path, required=True, metavar="DIR",
+                    help="results folder; a second sweep into it runs only the runs it does not hold")
+    where = sw.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_count(), metavar="N",
+                       help="worker processes of the local cluster, at least 1 (default: number of cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
+    sw.add_argument("--keep-timeseries", action="store_true", help="also write DIR/timeseries/<run_id>.npz per run")
+    _common(sw)
     return p
 
 
@@ -185,30 +196,8 @@ def _scenario(args):
     return sc.with_changes(changes, "/".join(options)) if changes else sc
 
 
-def writable_dir(path: Path, option: str) -> Path:
-    """:func:`cranegen.engine.integrate.writable_dir`, imported on use (it pulls in SymPy)."""
-    from .engine.integrate import writable_dir as check
-
-    return check(path, option)
-
-
-def _json_ready(obj):
-    """``obj`` with numpy values made plain and non-finite floats made null, so the output is strict JSON."""
-    if isinstance(obj, dict):
-        return {str(k): _json_ready(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_ready(v) for v in obj]
-    if hasattr(obj, "tolist"):  # numpy arrays and scalars
-        return _json_ready(obj.tolist())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
-
-
 def _print_json(obj) -> None:
-    print(json.dumps(_json_ready(obj), indent=2, allow_nan=False))
+    print(to_json(obj))
 
 
 def _say(args, *text):
@@ -260,7 +249,8 @@ def _simulate_json(summary: dict, out: Path) -> dict:
 
 
 def cmd_simulate(args) -> int:
-    from .engine.integrate import simulate, write_run
+    from .study.results import write_run
+    from .study.simulation import simulate
 
     sc = _scenario(args)
     sc.check_parameters_for(args.variant)
@@ -364,8 +354,35 @@ def cmd_convergence(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from .study.sweep import format_summary, run_sweep
+
+    out = writable_dir(args.out, "-o/--out")
+    quiet = args.quiet or args.json
+    try:
+        s = run_sweep(args.spec, out, workers=args.workers, scheduler=args.scheduler,
+                      keep_timeseries=args.keep_timeseries, progress=not quiet)
+    except KeyboardInterrupt:
+        print(f"cranegen: the runs finished so far are in {out}/; run the same command again to resume",
+              file=sys.stderr)
+        raise
+    if args.json:
+        _print_json(s)
+    _say(args, format_summary(s))
+    if s["internal_errors"]:
+        print(f"cranegen: internal error in {s['internal_errors']} runs (not recorded; first: {s['errors'][0]})",
+              file=sys.stderr)
+        return INTERNAL_ERROR_EXIT
+    if s["missing"]:
+        print(f"cranegen: {s['missing']} runs have no result ({'; '.join(s['errors']) or 'lost'}); "
+              f"run the same command again to retry them", file=sys.stderr)
+        return NumericalFailure.exit_code
+    return 0
+
+
 COMMANDS = {"build": cmd_build, "describe": cmd_describe, "simulate": cmd_simulate, "report": cmd_report,
-            "scenario": cmd_scenario, "calibrate": cmd_calibrate, "convergence": cmd_convergence}
+            "scenario": cmd_scenario, "calibrate": cmd_calibrate, "convergence": cmd_convergence,
+            "sweep": cmd_sweep}
 
 
 def _silence_stdout() -> None:
@@ -387,14 +404,12 @@ def main(argv=None) -> int:
     (see the module docstring); a traceback only for an internal error
     with ``CRANEGEN_DEBUG=1``.
     """
-    from .engine.variant import GeneratedCodeMismatch
-
     try:
         args = build_parser().parse_args(argv)
         if not args.command:
             raise UserError(f"say which command to run: {', '.join(COMMANDS)} (see `cranegen --help`)")
         return COMMANDS[args.command](args)
-    except (UserError, GeneratedCodeMismatch) as err:
+    except UserError as err:  # GeneratedCodeMismatch is one too
         print(f"cranegen: error: {err}", file=sys.stderr)
         return UserError.exit_code
     except NumericalFailure as err:

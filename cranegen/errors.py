@@ -20,6 +20,13 @@ class UserError(Exception):
     exit_code = 2
 
 
+class GeneratedCodeMismatch(UserError):
+    """The files of a generated unit do not belong together (a C file edited or from another build).
+
+    A user's situation, not a bug: the message says to run ``cranegen build``.
+    """
+
+
 class NumericalFailure(Exception):
     """The computation failed numerically; the message names the time and the quantity.
 

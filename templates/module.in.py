@@ -3,10 +3,10 @@
 ${banner}
 
 Do not edit: regenerate with ``cranegen build``.  The C source is
-``${variant}.c`` beside this file; ``${variant}.casadi`` holds the same
-functions serialized for CasADi's own evaluation (used when no C compiler is
-available).  It is compiled on first use into the cache described in
-``cranegen.engine.variant``.
+``${variant}.c`` beside this file.  It is compiled on first use into the
+cache described in ``cranegen.engine.variant``; without a C compiler the same
+functions are evaluated by CasADi itself, serialized on demand by
+``cranegen.codegen.build.serialized_functions``.
 
 Element order of every array
 ----------------------------
@@ -16,18 +16,35 @@ ${array_doc}
 from cranegen.engine.variant import bind_module as _bind_module
 
 VARIANT = ${variant_repr}
+#: the load variant as a person reads it, and a short id of the machine
+VARIANT_LABEL = ${variant_label}
+MODEL_NAME = ${model_name}
 
 #: generalized coordinates q, in order (m or rad)
 COORDINATES = ${coordinates}
+#: unit of each coordinate, in the order of COORDINATES
+COORDINATE_UNITS = ${coordinate_units}
 #: the crane's coordinates and the load's (q = [q_crane; q_load])
 CRANE_COORDINATES = ${crane_coordinates}
 LOAD_COORDINATES = ${load_coordinates}
+#: the body whose coordinates are LOAD_COORDINATES
+LOAD_BODY = ${load_body}
 #: initial guesses of the statics solve (spec section 1 and 4)
 INITIAL_GUESS = ${initial_guess}
 #: coordinates held at their initial value in the statics solve (neutral directions)
 NEUTRAL_COORDINATES = ${neutral_coordinates}
 #: drives d1..d4 and the index of the coordinate each one prescribes
 DRIVES = ${drives}
+#: drive name -> coordinate, its index in q, phase, SI unit, label, scenario stroke
+#: key, display unit and factor (display value * factor = SI), default stroke in
+#: display units and SI limits of the coordinate (None: unlimited)
+DRIVE_RECORDS = ${drive_records}
+#: default phase windows (name, start s, end s), in order
+PHASES = ${phases}
+#: drive profile laws; the parameter drive_law is the index into this tuple
+DRIVE_LAWS = ${drive_laws}
+#: the RK4 step of this variant, s
+DEFAULT_STEP = ${default_step}
 #: constraint rows: cut-joint components, then drives
 CONSTRAINTS = ${constraints}
 #: ropes and slings, in the order of their tensions
@@ -39,11 +56,13 @@ STATE = ${state}
 #: recorded quantities of <variant>_outputs and their units
 OUTPUTS = ${outputs}
 OUTPUT_UNITS = ${output_units}
+#: group -> (start, stop) into OUTPUTS: scalars, lambda_j, lambda_d, tensions, Phi, Phi_dot
+OUTPUT_SLICES = ${output_slices}
 #: function roles -> (input names, output names)
 FUNCTIONS = ${functions}
 #: sha256 of the model description this code was generated from
 MODEL_FINGERPRINT = ${model_fingerprint}
-#: sha256 of ${variant}.c and ${variant}.casadi
+#: sha256 of ${variant}.c
 SOURCE_SHA256 = ${source_sha256}
 
 _bind_module(globals())

@@ -13,6 +13,11 @@ tree recursion (``∂T/∂q = T Ω``) or its ``tr(T_,j H Ä ᵀ)`` form of ``e``
 from __future__ import annotations
 
 import importlib
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -22,6 +27,8 @@ from cranegen.spec.describe import describe
 from cranegen.spec.model import build_model
 
 VARIANTS = ("lumped", "sphere", "box")
+REPO = Path(__file__).resolve().parents[1]
+GENERATED = REPO / "generated"
 
 
 def elementary(kind: str, value) -> ca.SX:
@@ -193,3 +200,35 @@ def rel_err(a, b) -> float:
     scale = np.max(np.abs(b))
     diff = np.max(np.abs(a - b)) if a.size else 0.0
     return diff / scale if scale > 0 else diff
+
+
+class FreshBuild(NamedTuple):
+    folder: Path  # a fresh `cranegen build` of the whole generated package
+    differ: list  # file names that differ from, or exist on one side only of, the committed generated/
+
+
+def generated_tree(directory: Path) -> dict:
+    """``{name: bytes}`` of the files of a generated folder (hidden files and folders such as __pycache__ skipped)."""
+    return {p.name: p.read_bytes() for p in sorted(Path(directory).iterdir())
+            if p.is_file() and not p.name.startswith(".")}
+
+
+@pytest.fixture(scope="session")
+def fresh_build(tmp_path_factory) -> FreshBuild:
+    """The one rebuild of ``generated/`` of the test session (about 7 s), compared with the committed tree.
+
+    Built in a fresh interpreter with ``PYTHONHASHSEED=0`` and a scratch working
+    directory, so that neither this process's imports nor its hash seed nor its
+    location can leak into the output.  ``differ`` lists every file whose bytes
+    differ, or that only one of the two folders has.
+    """
+    out = tmp_path_factory.mktemp("fresh-build") / "generated"
+    cwd = tmp_path_factory.mktemp("fresh-build-cwd")
+    code = f"from cranegen.codegen.build import build; build({str(out)!r})"
+    res = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, PYTHONHASHSEED="0"), cwd=cwd,
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, f"cranegen build failed:\n{res.stderr[-3000:]}"
+    fresh, committed = generated_tree(out), generated_tree(GENERATED)
+    differ = sorted(set(fresh) ^ set(committed))
+    differ += [name for name in sorted(set(fresh) & set(committed)) if fresh[name] != committed[name]]
+    return FreshBuild(out, sorted(differ))

@@ -57,7 +57,7 @@ def test_beam_search_exploits_causality():
 
 
 def test_default_scenario_uses_the_committed_calibration():
-    result = json.loads((ROOT / "docs" / "calibration.json").read_text())
+    result = json.loads((ROOT / "cranegen" / "study" / "calibration.json").read_text())
     windows = {name: [a, b] for name, a, b in default_scenario().windows}
     assert windows == result["windows_s"]
     assert result["tuned"].startswith("the five phase durations only")
@@ -66,7 +66,7 @@ def test_default_scenario_uses_the_committed_calibration():
 @pytest.mark.slow
 def test_committed_calibration_reproduces_its_errors():
     """Re-running the calibrated cycle gives the errors the docs report."""
-    result = json.loads((ROOT / "docs" / "calibration.json").read_text())
+    result = json.loads((ROOT / "cranegen" / "study" / "calibration.json").read_text())
     sc = default_scenario()
     cal._init(sc.data, sc.source)
     emax = cal.evaluate(result["durations_s"])

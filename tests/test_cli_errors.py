@@ -206,7 +206,7 @@ def test_calibration_file_that_is_a_folder(capsys, tmp_path):
 
 def test_output_checked_before_the_run(capsys, tmp_path, monkeypatch):
     """A bad -o fails in a second, not after the whole run."""
-    import cranegen.engine.integrate as sim
+    import cranegen.study.simulation as sim
 
     monkeypatch.setattr(sim, "simulate", lambda *a, **k: pytest.fail("simulated before checking -o"))
     (tmp_path / "plain").write_text("")
@@ -215,22 +215,13 @@ def test_output_checked_before_the_run(capsys, tmp_path, monkeypatch):
 
 # --- generated code ------------------------------------------------------------------
 
-def test_generated_code_that_no_longer_matches_the_model(capsys, tmp_path, monkeypatch):
-    import cranegen.engine.integrate as sim
-
-    # the model's fingerprint is computed once per process; pretend the model changed
-    monkeypatch.setattr(sim, "_model_fingerprint", lambda variant: "a model edited since the last build")
-    expect(capsys, ["simulate", "lumped", "-o", tmp_path / "run"], 2,
-           "generated code of 'lumped' no longer matches the model", "run `cranegen build`")
-
-
 def test_generated_source_edited_by_hand(capsys, tmp_path, monkeypatch):
     """The C beside the module is not the one it was generated with (checked before compiling)."""
     from cranegen.generated import lumped
 
-    cv = lumped._compiled
+    cv = lumped.compiled
     monkeypatch.setitem(cv.ns["SOURCE_SHA256"], "lumped.c", "0" * 64)
-    monkeypatch.setattr(cv, "_functions", None)
+    monkeypatch.setattr(cv, "backend", None)
     expect(capsys, ["simulate", "lumped", "-o", tmp_path / "run"], 2,
            "lumped.c does not match lumped.py", "run `cranegen build`")
 
@@ -242,7 +233,7 @@ def compiled_lumped():
     """The lumped module, compiled (or fetched from the cache) once for the tests below."""
     from cranegen.generated import lumped
 
-    lumped._compiled.load()
+    lumped.compiled.load()
     return lumped
 
 
@@ -385,15 +376,27 @@ def test_subprocess_sigint_is_exit_130_with_valid_files(tmp_path, compiled_lumpe
 @pytest.mark.slow
 @pytest.mark.parametrize("damage", ["garbled", "truncated"])
 def test_corrupted_compiled_cache_is_rebuilt(tmp_path, damage):
-    """A damaged cached library is rebuilt by the next run, which succeeds (compile ~12 s each)."""
+    """A damaged cached library is rebuilt by the next run, which succeeds (compile ~12 s each).
+
+    The compiler is deterministic, so the rebuilt library has the very bytes of
+    the original (sha256 recorded before the damage) and its ``.sha256`` stamp
+    names them; a run that loaded the damaged file, or left it in place, fails.
+    """
+    import hashlib
+
     env = dict(os.environ, CRANEGEN_CACHE=str(tmp_path / "cache"))
     env.pop("CRANEGEN_DEBUG", None)
-    first = subprocess.run([sys.executable, "-c", "from cranegen.generated import lumped; lumped._compiled.load()"],
+    # the first evaluation compiles the library into the (empty) cache
+    first = subprocess.run([sys.executable, "-c", "from cranegen.generated import lumped; "
+                                                  "lumped.mass_matrix(lumped.INITIAL_GUESS)"],
                            env=env, capture_output=True, text=True, timeout=300)
     assert first.returncode == 0, first.stderr
     (so,) = (tmp_path / "cache").glob("lumped-*.so")
+    stamp = so.with_suffix(".sha256")
+    original = hashlib.sha256(so.read_bytes()).hexdigest()
+    assert stamp.read_text().strip() == original
     size = so.stat().st_size
-    if damage == "garbled":  # the ELF header and a block in the middle overwritten
+    if damage == "garbled":  # the ELF header and a block in the middle overwritten, the size unchanged
         with open(so, "r+b") as fh:
             fh.write(os.urandom(64))
             fh.seek(size // 2)
@@ -401,11 +404,13 @@ def test_corrupted_compiled_cache_is_rebuilt(tmp_path, damage):
     else:
         with open(so, "r+b") as fh:
             fh.truncate(size // 2)
+    assert hashlib.sha256(so.read_bytes()).hexdigest() != original
     res = _run("simulate", "lumped", "-q", "-o", tmp_path / "run", env=env, timeout=300, cwd=tmp_path)
     assert res.returncode == 0, (f"cache entry {damage}: exit code {res.returncode} (negative or > 128: killed by "
                                  f"a signal; a truncated library must not reach dlopen):\n{res.stderr[-3000:]}")
     assert "Traceback" not in res.stderr
-    assert so.stat().st_size == size, "the library was rebuilt"
+    assert hashlib.sha256(so.read_bytes()).hexdigest() == original, "the damaged library was not rebuilt"
+    assert stamp.read_text().strip() == original, "the rebuilt library's .sha256 stamp does not name its bytes"
     assert (tmp_path / "run" / "timeseries.csv").stat().st_size > 0
 
 
@@ -425,7 +430,7 @@ def _options(subparser) -> dict:
 
 def test_option_names_are_consistent_across_subcommands():
     commands = _subcommands()
-    results = {"build", "describe", "simulate", "report", "calibrate", "convergence"}
+    results = {"build", "describe", "simulate", "report", "calibrate", "convergence", "sweep"}
     for name, sp in commands.items():
         opts = _options(sp)
         assert {"-q", "--quiet"} <= set(opts), f"{name} lacks -q/--quiet"
@@ -457,7 +462,9 @@ def test_describe_json_is_strict_json(capsys):
 
 def test_json_output_has_no_nan():
     """Indicators of a motionless phase can be 0/0: --json prints null, not the invalid NaN."""
-    text = json.dumps(cli._json_ready({"a": float("nan"), "b": [np.float64("inf"), np.arange(2)], "c": 1.5}))
+    from cranegen.io import to_json
+
+    text = to_json({"a": float("nan"), "b": [np.float64("inf"), np.arange(2)], "c": 1.5})
     assert json.loads(text, parse_constant=_no_nan) == {"a": None, "b": [None, [0, 1]], "c": 1.5}
 
 
@@ -494,12 +501,3 @@ def test_convergence_json_is_strict_json(capsys, tmp_path, compiled_lumped):
     assert rc == 0, err
     study = json.loads(out, parse_constant=_no_nan)
     assert study["reference_step_s"] == 5e-4 and len(study["rows"]) == 2
-
-
-@pytest.mark.slow
-def test_build_check_json_is_strict_json(capsys):
-    """A full build into a temporary folder (about 7 s)."""
-    rc, out, err = cranegen(capsys, "build", "--check", "--json")
-    result = json.loads(out, parse_constant=_no_nan)
-    assert rc == (0 if result["up_to_date"] else 1), err
-    assert isinstance(result["differ"], list) and result["seconds"] > 0

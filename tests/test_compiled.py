@@ -208,12 +208,18 @@ def test_accelerations_solve_the_block_system(mod):
 
 # --- the two backends ---------------------------------------------------------------
 
-def test_c_backend_equals_serialized_casadi_functions(mod):
+@pytest.mark.slow
+def test_c_backend_equals_serialized_casadi_functions(mod, tmp_path, monkeypatch):
+    """The no-compiler fallback regenerates CasADi's serialized functions into the cache; they equal the C."""
+    from cranegen.engine.backends import CasadiBackend, serialized_cache_path
+
     v = mod.VARIANT
     mod.mass_matrix(np.array(mod.INITIAL_GUESS))
-    assert mod._compiled.backend == "c"
-    fns = ca.StringDeserializer((GENERATED / f"{v}.casadi").read_text().strip()).unpack()
-    vm = {f.name(): f for f in fns}
+    assert mod.compiled.backend.name == "c"
+    monkeypatch.setenv("CRANEGEN_CACHE", str(tmp_path))
+    fallback = CasadiBackend.for_module(vars(mod))
+    assert serialized_cache_path(vars(mod)).is_file(), "regenerated into the cache"
+    vm = {f.name(): f for f in fallback.functions.values()}
     assert sorted(vm) == sorted(f"{v}_{r}" for r in mod.FUNCTIONS)
     rng = np.random.default_rng(15)
     p = mod.parameters()
@@ -243,7 +249,7 @@ PROBE = textwrap.dedent("""
     import numpy as np
     from cranegen.generated import lumped
     M = lumped.mass_matrix(np.array(lumped.INITIAL_GUESS))
-    assert lumped._compiled.backend == "c", lumped._compiled.backend
+    assert lumped.compiled.backend.name == "c", lumped.compiled.backend.name
     print(repr(float(M.sum())))
 """)
 

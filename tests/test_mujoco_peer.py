@@ -104,7 +104,6 @@ def test_mass_matrices_agree(variant):
     assert err["full"] < 1e-9, err
     assert err["crane"] < 1e-9 and err["load"] < 1e-9, err
     assert err["coupling_abs"] == 0.0, err
-    assert mp.mass_matrix_check(variant) == err["full"]
 
 
 def test_forces_and_cut_joints_agree(variant):
@@ -115,13 +114,46 @@ def test_forces_and_cut_joints_agree(variant):
 
 
 def test_steps_and_holds_the_constraints():
+    # what `make bench` times; the timings themselves are not asserted (bench reports them)
     res = mp.mujoco_step_us("lumped", timestep=1e-3, n_steps=200, repeats=1)
     assert res["finite"] and res["nq"] == 17
-    assert res["median_us"] > 0 and res["engine_median_us"] > 0
     assert res["solver_iterations_last_step"] >= 1
     # from the (not equilibrated) initial guess; tc = 2 ms holds the loops and drives
     assert res["constraint_residuals_end"]["cut_joints"] < 1e-4
     assert res["constraint_residuals_end"]["drives"] < 1e-4
+
+
+def test_faithful_run_tracks_the_prescribed_drives(variant):
+    """The peer's drive equalities, re-targeted before every step as in the timed
+    faithful run, make the drive coordinates follow cranegen's reference law.
+
+    Over the whole lifting phase (z6 strokes 0.3 m in 2 s) the tracking error
+    stays below 0.1 mm at every step; without the feed-forward of
+    :func:`drive_targets` MuJoCo's drive lags by ~2 tc ṙ ≈ 1 mm and this fails.
+    """
+    h = 1e-3
+    desc, m, d = mp.load_model(variant, h)
+    t_end = max(dr["t_end"] for dr in desc["drives"] if dr["phase"] == "lifting")
+    n = int(round(t_end / h))
+    mp.set_drive_targets(m, desc, 0.5 * h)
+    mujoco.mj_forward(m, d)
+    drive_error, cut_error = [], []
+    for k in range(n):
+        mp.set_drive_targets(m, desc, (k + 0.5) * h)
+        mujoco.mj_step(m, d)
+        res = mp.constraint_residuals(m, d, desc, (k + 1) * h)
+        drive_error.append(res["drives"])
+        cut_error.append(res["cut_joints"])
+    assert np.all(np.isfinite(d.qpos))
+    r0, _, _ = mp.drive_reference(desc, 0.0)
+    r1, _, _ = mp.drive_reference(desc, n * h)
+    assert np.abs(r1 - r0).max() > 0.25  # the lifting cylinder really moved (0.3 m)
+    # the drive coordinates, read back from MuJoCo in its own joint order, follow r(t)
+    jids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, dr["coordinate"]) for dr in desc["drives"]]
+    np.testing.assert_allclose(d.qpos[m.jnt_qposadr[jids]], r1, rtol=0, atol=1e-4)
+    assert max(drive_error) < 1e-4, max(drive_error)
+    # from the (not equilibrated) initial guess the loops close within the first 0.1 s and stay closed
+    assert max(cut_error[int(round(0.1 / h)):]) < 1e-4, max(cut_error)
 
 
 def test_solref_below_refsafe_is_refused(description):

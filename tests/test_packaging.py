@@ -103,7 +103,8 @@ def test_generated_sources_are_shipped(installed):
     _python, package, _ = installed
     shipped = {p.name for p in (package / "generated").iterdir()}
     for variant in ("lumped", "sphere", "box"):
-        assert {f"{variant}.c", f"{variant}.casadi", f"{variant}.py"} <= shipped, shipped
+        assert {f"{variant}.c", f"{variant}.py"} <= shipped, shipped
+        assert f"{variant}.casadi" not in shipped  # regenerated into the cache when needed, never shipped
         shipped_c = (package / "generated" / f"{variant}.c").read_bytes()
         assert shipped_c == (REPO / "generated" / f"{variant}.c").read_bytes()
     assert {"module.in.py", "rk4_block.in.c"} <= {p.name for p in (package / "templates").iterdir()}

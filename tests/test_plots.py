@@ -1,7 +1,6 @@
-"""Each figure function writes a PNG and leaves no figure open."""
+"""Each figure function writes a PNG with a real picture in it and leaves no figure open."""
 
-import struct
-
+import matplotlib.image as mpimg
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
@@ -16,14 +15,57 @@ T = np.linspace(0.0, 1.0, 201)
 ENERGY = 1500.0 * np.sin(np.pi * T / 0.2) ** 2 + 100.0  # J
 
 
+def image_problems(path) -> list[str]:
+    """What makes the PNG at ``path`` not a drawn figure (empty list: it is one).
+
+    The picture is decoded (``matplotlib.image.imread``), not just its header:
+    a real figure is hundreds of pixels each way, has many distinct colours
+    (anti-aliased curves and text), dark ink — curves, bars, labels — in the
+    middle of the picture where the axes are, and some strongly coloured
+    pixels (the variants' and phases' colours).  A blank canvas or an empty
+    pair of axes fails.
+    """
+    img = mpimg.imread(path)
+    problems = []
+    if img.ndim != 3 or img.shape[2] not in (3, 4):
+        return [f"not an RGB(A) image: shape {img.shape}"]
+    height, width = img.shape[:2]
+    if not (width > 300 and height > 200):
+        problems.append(f"{width}×{height} px is too small for a figure")
+    rgb = np.round(img[..., :3] * 255).astype(np.uint8)
+    colours = len(np.unique(rgb.reshape(-1, 3), axis=0))
+    if colours < 50:
+        problems.append(f"only {colours} distinct colours")
+    luminance = rgb.mean(axis=2) / 255.0
+    middle = luminance[int(0.2 * height):int(0.8 * height), int(0.2 * width):int(0.8 * width)]
+    ink = float((middle < 0.5).mean())
+    if ink < 2e-3:
+        problems.append(f"nothing drawn in the plot area: {ink:.2%} dark pixels in its middle")
+    chroma = rgb.max(axis=2).astype(int) - rgb.min(axis=2)
+    coloured = float((chroma > 40).mean())
+    if coloured < 1e-3:
+        problems.append(f"no colour: {coloured:.3%} strongly coloured pixels")
+    return problems
+
+
 def assert_png(path, returned):
     assert returned == path
-    data = path.read_bytes()
-    assert data.startswith(PNG_SIGNATURE)
-    # IHDR holds the pixel size; a real figure is hundreds of pixels wide.
-    width, height = struct.unpack(">II", data[16:24])
-    assert width > 300 and height > 200
+    assert path.read_bytes().startswith(PNG_SIGNATURE)
+    problems = image_problems(path)
+    assert not problems, f"{path.name}: " + "; ".join(problems)
     assert plt.get_fignums() == [], "the figure was not closed"
+
+
+@pytest.mark.parametrize("axes", [False, True], ids=["blank canvas", "empty axes"])
+def test_image_check_rejects_an_empty_figure(tmp_path, axes):
+    fig = plt.figure(figsize=(10, 4.8))
+    if axes:
+        fig.add_subplot().set(xlabel="t (s)", ylabel="E (kJ)", title="nothing plotted")
+    fig.savefig(tmp_path / "empty.png", dpi=plots.DPI)
+    plt.close(fig)
+    problems = image_problems(tmp_path / "empty.png")
+    assert any("nothing drawn" in p for p in problems), problems
+    assert any("no colour" in p for p in problems), problems
 
 
 def records():

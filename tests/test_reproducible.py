@@ -6,8 +6,10 @@ directories, so any dependence on set/dict order, on the output location or
 on the clock shows up as a byte difference.
 """
 
+import json
 import os
 import re
+import shutil
 import socket
 import subprocess
 import sys
@@ -15,88 +17,98 @@ from pathlib import Path
 
 import pytest
 
+from conftest import GENERATED, generated_tree
+
 REPO = Path(__file__).resolve().parents[1]
-GENERATED = REPO / "generated"
 VARIANTS = ("lumped", "sphere", "box")
-EXPECTED_FILES = sorted(["__init__.py"] + [f"{v}.{ext}" for v in VARIANTS for ext in ("c", "casadi", "py")])
+EXPECTED_FILES = sorted(["__init__.py"] + [f"{v}.{ext}" for v in VARIANTS for ext in ("c", "py")])
 
 pytestmark = pytest.mark.slow
 
 
-def _files(directory: Path) -> dict:
-    return {p.name: p.read_bytes() for p in sorted(directory.iterdir()) if p.is_file()}
-
-
 @pytest.fixture(scope="module")
-def two_builds(tmp_path_factory):
-    """Build into two fresh directories at once, PYTHONHASHSEED 0 and 1."""
-    procs = []
-    for seed in ("0", "1"):
-        out = tmp_path_factory.mktemp(f"build-seed{seed}")
-        cwd = tmp_path_factory.mktemp(f"cwd-seed{seed}")
-        env = dict(os.environ, PYTHONHASHSEED=seed)
-        cmd = [sys.executable, "-c", f"from cranegen.codegen.build import build; build({str(out / 'gen')!r})"]
-        procs.append((out / "gen", subprocess.Popen(cmd, env=env, cwd=cwd, text=True,
-                                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE)))
-    dirs = []
-    for out, proc in procs:
-        _, err = proc.communicate(timeout=600)
-        assert proc.returncode == 0, err[-3000:]
-        dirs.append(out)
-    return dirs
+def two_builds(fresh_build, tmp_path_factory):
+    """The session's build (PYTHONHASHSEED 0) and a second one with PYTHONHASHSEED 1, elsewhere."""
+    out = tmp_path_factory.mktemp("build-seed1") / "gen"
+    cwd = tmp_path_factory.mktemp("cwd-seed1")
+    cmd = [sys.executable, "-c", f"from cranegen.codegen.build import build; build({str(out)!r})"]
+    res = subprocess.run(cmd, env=dict(os.environ, PYTHONHASHSEED="1"), cwd=cwd, capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    return [fresh_build.folder, out]
 
 
 def test_builds_with_different_hash_seeds_are_byte_identical(two_builds):
-    a, b = (_files(d) for d in two_builds)
+    a, b = (generated_tree(d) for d in two_builds)
     assert sorted(a) == EXPECTED_FILES
     assert sorted(a) == sorted(b)
     differ = [name for name in a if a[name] != b[name]]
     assert not differ, f"PYTHONHASHSEED 0 and 1 give different {differ}"
 
 
-def test_fresh_build_equals_committed_generated_tree(two_builds):
-    fresh = _files(two_builds[0])
-    committed = {k: v for k, v in _files(GENERATED).items() if not k.startswith(".")}
-    assert sorted(committed) == sorted(fresh)
-    stale = [name for name in fresh if fresh[name] != committed[name]]
-    assert not stale, f"generated/ is stale: {stale} differ from a fresh build (run `cranegen build`)"
+def test_fresh_build_equals_committed_generated_tree(fresh_build):
+    assert sorted(generated_tree(GENERATED)) == EXPECTED_FILES
+    assert not fresh_build.differ, \
+        f"generated/ is stale: {fresh_build.differ} differ from a fresh build (run `cranegen build`)"
 
 
-def test_build_check_reports_nothing():
-    from cranegen.codegen.build import check
+@pytest.fixture()
+def check_against_the_session_build(fresh_build, monkeypatch):
+    """``cranegen build --check`` compares with the session's fresh build instead of building again.
 
-    assert check() == []
+    Only the build step is replaced (by a copy of :func:`fresh_build`'s folder,
+    which the test above proves equals the committed tree); the comparison,
+    the JSON, the message and the exit code are the command's own.
+    """
+    from cranegen.codegen import build as b
+
+    def copy_of_fresh_build(out_dir, *args, **kwargs):
+        shutil.copytree(fresh_build.folder, out_dir, dirs_exist_ok=True)
+        return {}
+
+    monkeypatch.setattr(b, "build", copy_of_fresh_build)
 
 
-def test_cli_build_check_exits_zero():
-    """The documented CI gate (generated/__init__.py, build.py): ``cranegen build --check``."""
-    res = subprocess.run([sys.executable, "-m", "cranegen", "build", "--check"], capture_output=True, text=True,
-                         cwd=REPO, timeout=600)
-    assert res.returncode == 0, (res.stdout[-2000:], res.stderr[-2000:])
+def _build_check(capsys, *argv):
+    from cranegen import cli
+
+    code = cli.main(["build", "--check", "--json", *map(str, argv)])
+    cap = capsys.readouterr()
+    assert "Traceback" not in cap.err, cap.err
+    return code, json.loads(cap.out), cap.err
+
+
+def test_cli_build_check_on_the_committed_tree_is_up_to_date(capsys, check_against_the_session_build):
+    """The documented CI gate (generated/__init__.py, build.py): ``cranegen build --check`` exits 0."""
+    code, result, err = _build_check(capsys)
+    assert (code, result["up_to_date"], result["differ"]) == (0, True, []), err
+    assert result["seconds"] >= 0
+
+
+@pytest.mark.parametrize("damage", ["edited", "missing", "extra"])
+def test_cli_build_check_names_what_differs(capsys, tmp_path, check_against_the_session_build, damage):
+    """On a deliberately damaged copy of generated/, ``build --check -o COPY`` exits 1 naming the file."""
+    copy = tmp_path / "generated"
+    shutil.copytree(GENERATED, copy, ignore=shutil.ignore_patterns("__pycache__", ".*"))
+    if damage == "edited":  # one byte of one function's C source
+        name = "sphere.c"
+        data = bytearray((copy / name).read_bytes())
+        i = data.index(b"return 0;")
+        data[i + len("return ")] = ord("1")
+        (copy / name).write_bytes(bytes(data))
+    elif damage == "missing":
+        name = "box.py"
+        (copy / name).unlink()
+    else:
+        name = "stray.py"
+        (copy / name).write_text("# not generated\n")
+    code, result, err = _build_check(capsys, "-o", copy)
+    assert code == 1, err
+    assert (result["up_to_date"], result["differ"]) == (False, [name])
+    assert "out of date" in err and name in err, err
 
 
 # --- no paths, no clocks -----------------------------------------------------------------
-
-def _decoded_casadi(text: str) -> bytes:
-    """CasADi's text serialization writes each byte as two letters 'a'+nibble,
-    low nibble first; decode it so embedded strings can be searched."""
-    s = text.strip()
-    assert re.fullmatch(r"[a-p]*", s) and len(s) % 2 == 0
-    return bytes((ord(s[i + 1]) - 97) * 16 + (ord(s[i]) - 97) for i in range(0, len(s), 2))
-
-
-def _searchable(directory: Path) -> dict:
-    out = {}
-    for name, data in _files(directory).items():
-        if name.endswith(".casadi"):
-            decoded = _decoded_casadi(data.decode("ascii"))
-            variant = name[: -len(".casadi")]
-            assert b"SXFunction" in decoded and f"{variant}_mass_matrix".encode() in decoded, "decoding failed"
-            out[name] = decoded
-        else:
-            out[name] = data
-    return out
-
 
 def _forbidden(build_dirs) -> list:
     words = {"/work", "/tmp", "/home", "/root", os.path.expanduser("~"), str(REPO)}
@@ -121,7 +133,7 @@ def test_generated_files_have_no_paths_or_timestamps(where, two_builds):
     directory = GENERATED if where == "committed" else two_builds[1]
     forbidden = _forbidden(two_builds)
     problems = []
-    for name, data in _searchable(directory).items():
+    for name, data in generated_tree(directory).items():
         for word in forbidden:
             if word in data:
                 i = data.index(word)

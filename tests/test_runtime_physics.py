@@ -7,14 +7,14 @@ from __future__ import annotations
 
 import math
 
+import casadi as ca
 import numpy as np
 import pytest
 
-from cranegen.spec.describe import describe
-from cranegen.spec.model import build_model
-from cranegen.study.scenario import default_scenario
-from cranegen.engine.integrate import load_variant, simulate
 from cranegen.engine.statics import solve_statics
+from cranegen.engine.variant import load_variant
+from cranegen.study.scenario import default_scenario
+from cranegen.study.simulation import simulate
 
 VARIANTS = ("lumped", "sphere", "box")
 
@@ -27,47 +27,109 @@ def _statics(variant, **overrides):
 
 # -- statics ------------------------------------------------------------------------
 
+def _constraint_jacobian(ref):
+    """``C = ∂Φ/∂q`` of the cut joints and drives, rebuilt from the description.
+
+    Cut joint rows ``(R_frameᵀ (p_a − p_b))_k`` for its in-plane components
+    ``k``; drive rows ``q_d − r(t)``.  Returns the row names (``loopN_x``,
+    ``dN``) and a function of ``q``; none of it comes from the generator.
+    """
+    desc, q = ref.desc, ref.q_sx
+    points = {p["name"]: p for p in desc["points"]}
+
+    def position(name):
+        pt = points[name]
+        return ca.mtimes(ref.frames[pt["body"]], ca.DM([*pt["position"], 1.0]))[:3]
+
+    names, rows = [], []
+    for c in desc["cut_joints"]:
+        R = ref.frames[c["frame"]][:3, :3]
+        gap = ca.mtimes(R.T, position(c["point_a"]) - position(c["point_b"]))
+        for k in c["components"]:
+            names.append(f"{c['name']}_{'xyz'[k]}")
+            rows.append(gap[k])
+    for dr in desc["drives"]:
+        names.append(dr["name"])
+        rows.append(q[desc["coordinates"].index(dr["coordinate"])])
+    return names, ca.Function("C", [q], [ca.jacobian(ca.vertcat(*rows), q)])
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("variant", VARIANTS)
-def test_statics_converges_and_balances_the_weight(variant):
+def test_statics_is_an_equilibrium_checked_from_outside(variant, reference):
+    """The solver's ``(q, λ)`` balances forces computed without the generator.
+
+    The reference model of ``conftest.py`` rebuilds, from ``describe()`` alone,
+    the applied forces ``Q(q)`` (gravity, supports, ropes), the constraint
+    Jacobian ``C(q)`` and the support and rope forces; the generated code
+    contributes nothing but the solution.  At rest:
+
+    * generalized forces: ``Q(q) − C(q)ᵀ λ = 0`` in every coordinate;
+    * the whole machine: the support forces ``Σ −K δ`` carry the total weight
+      ``W = g Σ m`` (no other external force acts);
+    * the load: the rope forces ``Σ N u`` carry its weight, ``N = EA/ℓ0 (ℓ − ℓ0)``,
+      and equal the generated ``tension_*`` outputs.
+    """
     m, p, st = _statics(variant)
-    assert st.residual_norm <= 1e-9
-    assert st.iterations <= 10
-    desc = describe(build_model(variant))
+    assert st.iterations <= 10  # Newton with the exact Jacobian converges quadratically
+    ref = reference(variant)
+    desc = ref.desc
     names = list(m.PARAMETERS)
+    np.testing.assert_array_equal(p, m.parameters(), err_msg="the reference model is built at the defaults")
     g = p[names.index("gravity")]
     total_weight = g * sum(p[i] for i, k in enumerate(names) if k.endswith("_mass"))
+    assert total_weight == pytest.approx(g * sum(b.get("mass", 0.0) for b in desc["bodies"]), rel=1e-14)
+    q = np.asarray(st.q, dtype=float)
+
+    # generalized forces
+    rows, C = _constraint_jacobian(ref)
+    assert rows == list(m.CONSTRAINTS) and len(st.lambdas) == len(rows)
+    Q = np.asarray(ref.applied_forces(q, np.zeros_like(q))).ravel()
+    imbalance = Q - np.asarray(C(q)).T @ np.asarray(st.lambdas)
+    worst = int(np.argmax(np.abs(imbalance)))
+    assert abs(imbalance[worst]) <= 1e-9 * total_weight, \
+        f"Q − Cᵀλ = {imbalance[worst]:.3e} in {desc['coordinates'][worst]} (W = {total_weight:.6g} N)"
+
+    # the supports carry the whole weight: Σ F = (0, 0, W)
+    support = np.zeros(3)
+    for s in desc["supports"]:
+        where = (ref.transform(s["body"], q) @ np.array([*s["position"], 1.0]))[:3]
+        support += -np.asarray(s["stiffness"]) * (where - np.asarray(s["position"]))
+    np.testing.assert_allclose(support, [0.0, 0.0, total_weight], rtol=0, atol=1e-9 * total_weight)
+
     # stiffness-weighted mean vertical deflection of the supports = W / Σk_z
     base = desc["bodies"][0]
     assert base["name"] == "base"
-    q = dict(zip(m.COORDINATES, st.q))
-    cpsi, spsi = math.cos(q["base_psi"]), math.sin(q["base_psi"])
-    cth, sth = math.cos(q["base_theta"]), math.sin(q["base_theta"])
-    cph, sph = math.cos(q["base_phi"]), math.sin(q["base_phi"])
+    qs = dict(zip(m.COORDINATES, st.q))
+    cpsi, spsi = math.cos(qs["base_psi"]), math.sin(qs["base_psi"])
+    cth, sth = math.cos(qs["base_theta"]), math.sin(qs["base_theta"])
+    cph, sph = math.cos(qs["base_phi"]), math.sin(qs["base_phi"])
     R = np.array([[cpsi, -spsi, 0], [spsi, cpsi, 0], [0, 0, 1]]) @ \
         np.array([[cth, 0, sth], [0, 1, 0], [-sth, 0, cth]]) @ np.array([[1, 0, 0], [0, cph, -sph], [0, sph, cph]])
-    origin = np.array([q["base_x"], q["base_y"], q["base_z"]])
+    origin = np.array([qs["base_x"], qs["base_y"], qs["base_z"]])
     kz = np.array([s["stiffness"][2] for s in desc["supports"]])
     dz = np.array([(origin + R @ np.array(s["position"]))[2] - s["position"][2] for s in desc["supports"]])
     mean_sag = float(kz @ dz / kz.sum())
     assert mean_sag == pytest.approx(-total_weight / kz.sum(), rel=0.05)
-    # the ropes carry the load's weight: vertical components of the tensions
+
+    # the ropes carry the load's weight
     load_weight = g * p[names.index("load_mass")]
-    hook = None
     x = np.concatenate([st.q, np.zeros(len(st.q)), [0, 0]])
-    y = m.outputs(x, 0.0, p)
+    y = np.asarray(m.outputs(x, 0.0, p)).ravel()
     tensions = np.array([y[list(m.OUTPUTS).index(f"tension_{r}")] for r in m.ROPES])
     assert np.all(tensions > 0)
+    assert [r["name"] for r in desc["ropes"]] == list(m.ROPES)
+    on_load = np.zeros(3)
+    for r, tension in zip(desc["ropes"], tensions):
+        a, b = ref.point(r["point_a"], q), ref.point(r["point_b"], q)  # a on the crane, b on the load
+        length = np.linalg.norm(a - b)
+        assert tension == pytest.approx(r["EA"] / r["length"] * (length - r["length"]), rel=1e-9)
+        on_load += tension * (a - b) / length
+    np.testing.assert_allclose(on_load, [0.0, 0.0, load_weight], rtol=0, atol=1e-9 * load_weight)
     if variant == "lumped":
         assert tensions.sum() == pytest.approx(load_weight, rel=1e-3)
     else:
-        # for the rigid loads the vertical rope components equal the weight; the
-        # statics residual of the load's z equation holds exactly, so check it
-        R_, _ = m.statics(np.concatenate([st.q, st.lambdas]), p)
-        iz = list(m.COORDINATES).index("load_z")
-        assert abs(R_[iz]) <= 1e-9 * total_weight
         assert tensions.sum() >= load_weight * (1 - 1e-3)  # slings lean: sum of tensions ≥ weight
-    del hook
 
 
 @pytest.mark.slow
@@ -195,9 +257,7 @@ def test_small_swing_period(variant):
 @pytest.mark.parametrize("variant", ["lumped", "box"])
 def test_c_rk4_block_equals_the_casadi_fallback(variant):
     """templates/rk4_block.in.c steps exactly as RK4 over the serialized rhs does."""
-    import casadi as ca
-
-    from cranegen.engine.variant import CompiledVariant
+    from cranegen.engine.backends import CasadiBackend
 
     m = load_variant(variant)
     p = m.parameters(default_scenario().parameter_overrides() | {"load_mass": 1000.0})
@@ -208,12 +268,10 @@ def test_c_rk4_block_equals_the_casadi_fallback(variant):
     xc = x0.copy()
     got, Xc, Yc = m.rk4_block(xc, 0.0, 0, h, substeps, n_out, p)
     assert got == n_out
-    fallback = CompiledVariant(vars(m))
-    fns = ca.StringDeserializer(fallback.ser_file.read_text().strip()).unpack()
-    fallback._functions = dict(zip(m.FUNCTIONS, fns))
-    fallback.backend = "casadi"
+    fallback = CasadiBackend.for_module(vars(m))
     xf = x0.copy()
-    got_f, Xf, Yf = fallback.rk4_block(xf, 0.0, 0, h, substeps, n_out, p)
+    Xf, Yf = np.empty_like(Xc), np.empty_like(Yc)
+    got_f = fallback.rk4_block(xf, 0.0, 0, h, substeps, n_out, p, np.inf, Xf, Yf)
     assert got_f == n_out
     scale = np.maximum(np.abs(Xf).max(axis=0), 1e-3)
     assert np.max(np.abs(Xc - Xf) / scale) <= 1e-10

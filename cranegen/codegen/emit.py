@@ -4,9 +4,12 @@ For variant ``v`` this writes, into the output directory:
 
 * ``v.c`` — every registered function as C by CasADi's code generator, then
   the RK4 block rendered from ``templates/rk4_block.in.c``;
-* ``v.casadi`` — the same functions serialized (CasADi's text encoding), for
-  evaluation without a C compiler;
 * ``v.py`` — the importable module rendered from ``templates/module.in.py``.
+
+The same functions serialized (CasADi's text encoding, :func:`serialized`),
+for evaluation without a C compiler, are not written: they are 5–6 MB per
+variant and are rebuilt on demand by
+:func:`cranegen.codegen.build.serialized_functions`.
 
 The bytes depend only on the model and the pinned tool versions: no
 timestamps, host names or absolute paths, and every listing is in model order.
@@ -15,16 +18,14 @@ timestamps, host names or absolute paths, and every listing is in model order.
 from __future__ import annotations
 
 import hashlib
-import os
 import pprint
 import string
-import tempfile
 from pathlib import Path
 
 import casadi as ca
 import sympy as sp
 
-from .. import __version__
+from .. import __version__, io
 from ..spec.describe import describe, fingerprint
 from .functions import FunctionSet
 
@@ -75,9 +76,8 @@ def c_source(fs: FunctionSet) -> str:
     fns = {r.role: r.function for r in fs.registered}
     rhs, out = fns["rhs"], fns["outputs"]
     ny = out.size1_out(0)
-    ncons = len(fs.constraint_names)
-    outputs = fs.registered[[r.role for r in fs.registered].index("outputs")].outputs[0].elements
-    phi_first = outputs.index(f"Phi_{fs.constraint_names[0]}")
+    phi_first, phi_stop = fs.output_slices["Phi"]
+    ncons = phi_stop - phi_first
     driver = render(
         "rk4_block.in.c", variant=name, nx=rhs.size1_in(0), ny=ny,
         sz_arg=max(rhs.sz_arg(), out.sz_arg()), sz_res=max(rhs.sz_res(), out.sz_res()),
@@ -89,9 +89,19 @@ def c_source(fs: FunctionSet) -> str:
 
 
 def serialized(fs: FunctionSet) -> str:
+    """The registered functions, in registration order, in CasADi's text serialization."""
     s = ca.StringSerializer()
     s.pack([r.function for r in fs.registered])
     return s.encode() + "\n"
+
+
+def drive_records(model) -> dict:
+    """Drive name -> everything the runtime and the study need to know of it."""
+    return {d.name: {"coordinate": d.coordinate, "index": model.coordinates.index(d.coordinate),
+                     "phase": d.phase, "unit": d.unit, "label": d.label, "key": d.key,
+                     "display_unit": d.display_unit, "display_factor": d.display_factor,
+                     "display_start": d.display_start, "display_end": d.display_end, "limits": d.limits}
+            for d in model.drives}
 
 
 def module_source(fs: FunctionSet, source_sha: dict) -> str:
@@ -103,6 +113,15 @@ def module_source(fs: FunctionSet, source_sha: dict) -> str:
         "module.in.py",
         variant=model.variant,
         variant_repr=repr(model.variant),
+        variant_label=repr(model.variant_label),
+        model_name=repr(model.name),
+        coordinate_units=_literal(tuple(model.coordinate_units)),
+        load_body=repr(model.load_body),
+        drive_records=_literal(drive_records(model)),
+        phases=_literal(tuple((ph.name, ph.start, ph.end) for ph in model.phases)),
+        drive_laws=_literal(tuple(model.drive_laws)),
+        default_step=repr(model.default_step),
+        output_slices=_literal(fs.output_slices),
         banner=banner(),
         array_doc=_array_doc(fs),
         coordinates=_literal(tuple(model.coordinates)),
@@ -126,28 +145,17 @@ def module_source(fs: FunctionSet, source_sha: dict) -> str:
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """Write via a temporary file and rename, so a failure leaves the old file."""
+    """Write via a temporary file and rename (:func:`cranegen.io.write_atomic`), creating the folder."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w", newline="\n") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    io.write_atomic(path, text)
 
 
 def emit(fs: FunctionSet, out_dir: Path) -> list[Path]:
     """Write the generated unit of ``fs.variant`` into ``out_dir``."""
     name = fs.variant
     c_text = c_source(fs)
-    ser = serialized(fs)
-    sha = {f"{name}.c": hashlib.sha256(c_text.encode()).hexdigest(),
-           f"{name}.casadi": hashlib.sha256(ser.encode()).hexdigest()}
-    files = {f"{name}.c": c_text, f"{name}.casadi": ser, f"{name}.py": module_source(fs, sha)}
+    sha = {f"{name}.c": hashlib.sha256(c_text.encode()).hexdigest()}
+    files = {f"{name}.c": c_text, f"{name}.py": module_source(fs, sha)}
     paths = []
     for fname, text in files.items():
         write_atomic(out_dir / fname, text)

@@ -4,21 +4,8 @@ Every function is registered with its name ``<variant>_<role>``, its named
 inputs and outputs and the element order of each array, then emitted in this
 fixed order by :mod:`cranegen.codegen.emit` ("register first, emit second").
 
-The accelerations are a *numeric* solve inside the generated code that uses
-the structure of the paper's system (spec section 5):
-
-* the drive rows of ``C`` are unit rows, so the driven accelerations are
-  ``q̈_D = d_D`` and need no solve;
-* the remaining crane coordinates ``F`` (base and the four passive joint
-  angles) solve ``M_FF q̈_F + Cj_Fᵀ λj = f_F − M_FD q̈_D``,
-  ``Cj_F q̈_F = d_j − Cj_D q̈_D`` by a Cholesky factorisation ``M_FF = L Lᵀ``
-  (SPD, as a principal block of the SPD mass matrix) and the 4×4 SPD Schur
-  complement ``S = Cj_F M_FF⁻¹ Cj_Fᵀ = YᵀY``, ``Y = L⁻¹ Cj_Fᵀ``;
-* the drive multipliers follow from the drive rows:
-  ``λd = f_D − M_D· q̈ − Cj_Dᵀ λj``;
-* the load block is independent: ``M_l q̈_l = f_l`` (Cholesky).
-
-No symbolic inverse is ever formed.
+The accelerations are a numeric, structured solve inside the generated code
+(:mod:`cranegen.codegen.solve`); no symbolic inverse is ever formed.
 """
 
 from __future__ import annotations
@@ -29,6 +16,7 @@ import casadi as ca
 
 from .derive import Derivation
 from .lower import SympyToCasadi
+from .solve import structured_accelerations
 
 
 @dataclass(frozen=True)
@@ -54,54 +42,6 @@ class Registered:
     inputs: tuple[Port, ...]
     outputs: tuple[Port, ...]
     function: ca.Function
-
-
-# -- dense numeric linear algebra written out in SX ----------------------------
-
-def cholesky(A: ca.SX) -> list[list]:
-    """Lower-triangular ``L`` with ``A = L Lᵀ`` (A symmetric positive definite)."""
-    n = A.shape[0]
-    L = [[None] * n for _ in range(n)]
-    for j in range(n):
-        s = A[j, j]
-        for k in range(j):
-            s = s - L[j][k] * L[j][k]
-        L[j][j] = ca.sqrt(s)
-        inv = 1 / L[j][j]
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s = s - L[i][k] * L[j][k]
-            L[i][j] = s * inv
-    return L
-
-
-def forward(L: list[list], b: list) -> list:
-    """Solve ``L y = b`` (lower triangular)."""
-    y = []
-    for i in range(len(b)):
-        s = b[i]
-        for k in range(i):
-            s = s - L[i][k] * y[k]
-        y.append(s / L[i][i])
-    return y
-
-
-def backward(L: list[list], y: list) -> list:
-    """Solve ``Lᵀ x = y``."""
-    n = len(y)
-    x = [None] * n
-    for i in reversed(range(n)):
-        s = y[i]
-        for k in range(i + 1, n):
-            s = s - L[k][i] * x[k]
-        x[i] = s / L[i][i]
-    return x
-
-
-def spd_solve(A: ca.SX, b: list) -> list:
-    L = cholesky(A)
-    return backward(L, forward(L, b))
 
 
 # -- registration ---------------------------------------------------------------
@@ -170,39 +110,9 @@ class FunctionSet:
         self.statics = L.matrix(D.statics_residual, "statics residual")
 
     def _accelerations(self):
-        """``q̈``, ``λj``, ``λd`` by the structured solve (module docstring)."""
-        D = self.D
-        n, ncut = D.n, self.ncut
-        ncr = len(D.model.crane_coordinates)
-        iD = list(D.drive_index)
-        iF = [i for i in range(ncr) if i not in iD]
-        iL = list(range(ncr, n))
-        M, f, C, d = self.M, self.f, self.C, self.d
-        qdd = [None] * n
-        for k, i in enumerate(iD):
-            qdd[i] = d[ncut + k]
-        rF = [f[i] - sum((M[i, j] * qdd[j] for j in iD), ca.SX(0)) for i in iF]
-        rJ = [d[r] - sum((C[r, j] * qdd[j] for j in iD), ca.SX(0)) for r in range(ncut)]
-        LF = cholesky(M[iF, iF])
-        Y = [forward(LF, [C[r, i] for i in iF]) for r in range(ncut)]  # columns of L⁻¹Cjᵀ
-        z = forward(LF, rF)
-        S = ca.SX(ncut, ncut)
-        for a in range(ncut):
-            for b in range(ncut):
-                S[a, b] = sum((Y[a][k] * Y[b][k] for k in range(len(iF))), ca.SX(0))
-        rhs_l = [sum((Y[a][k] * z[k] for k in range(len(iF))), ca.SX(0)) - rJ[a] for a in range(ncut)]
-        lam_j = spd_solve(S, rhs_l)
-        w = [z[k] - sum((Y[a][k] * lam_j[a] for a in range(ncut)), ca.SX(0)) for k in range(len(iF))]
-        for i, v in zip(iF, backward(LF, w)):
-            qdd[i] = v
-        lam_d = []
-        for k, i in enumerate(iD):
-            s = f[i] - sum((M[i, j] * qdd[j] for j in range(ncr)), ca.SX(0))
-            s = s - sum((C[r, i] * lam_j[r] for r in range(ncut)), ca.SX(0))
-            lam_d.append(s)
-        for i, v in zip(iL, spd_solve(M[iL, iL], [f[i] for i in iL])):
-            qdd[i] = v
-        return ca.vertcat(*qdd), ca.vertcat(*lam_j), ca.vertcat(*lam_d)
+        """``q̈``, ``λj``, ``λd`` by the structured solve of :mod:`cranegen.codegen.solve`."""
+        return structured_accelerations(self.M, self.f, self.C, self.d, self.D.drive_index, self.ncut,
+                                        len(self.D.model.crane_coordinates))
 
     # -- registration ---------------------------------------------------
     def add(self, role, description, inputs, in_sx, outputs, out_sx):
@@ -268,14 +178,28 @@ class FunctionSet:
             ("P_cut_joint", "W", P_cut), ("P_dissipated", "W", self.Pdiss),
             ("W_constraint", "J", x[2 * n]), ("W_dissipated", "J", x[2 * n + 1]),
         ]
-        names = [s[0] for s in scalars] + [f"lambda_{c}" for c in self.cut_names] + \
-                [f"lambda_{c}" for c in self.drive_names] + [f"tension_{r.name}" for r in self.D.model.ropes] + \
-                [f"Phi_{c}" for c in self.constraint_names] + [f"Phi_dot_{c}" for c in self.constraint_names]
-        units = [s[1] for s in scalars] + ["N"] * self.ncut + ["N*m", "N", "N", "N"] + \
-                ["N"] * len(self.D.model.ropes) + ["m"] * self.ncut + ["rad", "m", "m", "m"] + \
-                ["m/s"] * self.ncut + ["rad/s", "m/s", "m/s", "m/s"]
+        # One group after the other; OUTPUT_SLICES declares where each lies.
+        model = self.D.model
+        drive_units = [dr.unit for dr in model.drives]
+        force = {"m": "N", "rad": "N*m"}  # the multiplier of a length or angle row
+        groups = (
+            ("scalars", [s[0] for s in scalars], [s[1] for s in scalars], [s[2] for s in scalars]),
+            ("lambda_j", [f"lambda_{c}" for c in self.cut_names], ["N"] * self.ncut, [lam_j]),
+            ("lambda_d", [f"lambda_{c}" for c in self.drive_names], [force[u] for u in drive_units], [lam_d]),
+            ("tensions", [f"tension_{r.name}" for r in model.ropes], ["N"] * len(model.ropes), [self.tension]),
+            ("Phi", [f"Phi_{c}" for c in self.constraint_names], ["m"] * self.ncut + drive_units, [self.Phi]),
+            ("Phi_dot", [f"Phi_dot_{c}" for c in self.constraint_names],
+             ["m/s"] * self.ncut + [f"{u}/s" for u in drive_units], [self.Phi_dot]),
+        )
+        names, units, parts = [], [], []
+        self.output_slices = {}
+        for group, gnames, gunits, gparts in groups:
+            self.output_slices[group] = (len(names), len(names) + len(gnames))
+            names += gnames
+            units += gunits
+            parts += gparts
         self.output_units = tuple(units)
-        y = ca.vertcat(*[s[2] for s in scalars], lam_j, lam_d, self.tension, self.Phi, self.Phi_dot)
+        y = ca.vertcat(*parts)
         self.add("outputs", "recorded quantities (energies J, powers W, multipliers, tensions N, residuals)",
                  [Px, Pt, Pp], [x, t, p], [Port("y", tuple(names), "see OUTPUT_UNITS")], [y])
         self.add("energy", "kinetic energy of the whole system and of the load alone, J",

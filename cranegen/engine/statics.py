@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import NumericalFailure
+from .newton import SingularJacobian, newton
 
 
 @dataclass
@@ -66,7 +67,8 @@ def solve_statics(module, p: np.ndarray, q0=None, tol: float = 1e-9, max_iter: i
     Raises
     ------
     NumericalFailure
-        No convergence, with the residual and the iteration count.
+        No convergence (with the residual, the worst equation and the
+        iteration count), a singular Jacobian, or a rope slack at equilibrium.
     """
     coords = list(module.COORDINATES)
     n = len(coords)
@@ -80,52 +82,27 @@ def solve_statics(module, p: np.ndarray, q0=None, tol: float = 1e-9, max_iter: i
     scale = np.ones(n + nl)
     scale[:n] = weight
     scale = scale[free]
-    history = []
-    for it in range(max_iter + 1):
-        R, J = module.statics(z, p)
-        r = R[free]
-        norm = float(np.max(np.abs(r) / scale))
-        history.append(norm)
-        if not np.isfinite(norm) or norm <= tol or it == max_iter:
-            break
-        try:
-            step = np.linalg.solve(J[np.ix_(free, free)], -r)
-        except np.linalg.LinAlgError:
-            dead = [([*coords, *module.CONSTRAINTS])[free[i]] for i in range(len(free))
-                    if not np.any(J[free[i], free])]
-            hint = f"; no equation depends on {', '.join(dead)}" if dead else ""
-            raise NumericalFailure(f"statics: singular Jacobian at iteration {it} "
-                                   f"(max |scaled residual| = {norm:.3e}){hint}") from None
-        # Backtracking keeps Newton from overshooting (e.g. into a slack rope);
-        # if no shorter step reduces |R| either, take the full Newton step.
-        trial = z.copy()
-        trial[free] += step
-        alpha = 1.0
-        while alpha > 1e-3:
-            cand = z.copy()
-            cand[free] += alpha * step
-            Rc, _ = module.statics(cand, p)
-            if np.all(np.isfinite(Rc)) and np.max(np.abs(Rc[free]) / scale) < norm:
-                trial = cand
-                break
-            alpha *= 0.5
-        z = trial
-    norm = history[-1]
-    if not (np.isfinite(norm) and norm <= tol):
-        names = list(coords) + [f"constraint {c}" for c in module.CONSTRAINTS]
-        bad = np.abs(R[free]) / scale
-        worst = names[free[int(np.nanargmax(np.where(np.isfinite(bad), bad, np.inf)))]]
+    unknowns = [*coords, *(f"constraint {c}" for c in module.CONSTRAINTS)]
+    try:
+        sol = newton(lambda z: module.statics(z, p), z, free, scale, tol, max_iter)
+    except SingularJacobian as err:
+        hint = f"; no equation depends on {', '.join(unknowns[i] for i in err.dead)}" if err.dead else ""
+        raise NumericalFailure(f"statics: singular Jacobian at iteration {err.iteration} "
+                               f"(max |scaled residual| = {err.norm:.3e}){hint}") from None
+    if not sol.converged:
+        bad = np.abs(sol.residual) / scale
+        worst = unknowns[free[int(np.nanargmax(np.where(np.isfinite(bad), bad, np.inf)))]]
         raise NumericalFailure(
-            f"statics did not converge: max |scaled residual| = {norm:.3e} (largest in the {worst} equation) "
-            f"after {len(history) - 1} Newton iterations (tolerance {tol:g}); residual history "
-            f"{', '.join(f'{h:.2e}' for h in history[-5:])}")
-    q = z[:n].copy()
-    res = StaticsResult(q=q, lambdas=z[n:].copy(), iterations=len(history) - 1, residual_norm=norm,
-                        history=history, residual_abs=float(np.max(np.abs(R[free]))))
+            f"statics did not converge: max |scaled residual| = {sol.norm:.3e} (largest in the {worst} equation) "
+            f"after {sol.iterations} Newton iterations (tolerance {tol:g}); residual history "
+            f"{', '.join(f'{h:.2e}' for h in sol.history[-5:])}")
+    q = sol.z[:n].copy()
+    res = StaticsResult(q=q, lambdas=sol.z[n:].copy(), iterations=sol.iterations, residual_norm=sol.norm,
+                        history=sol.history, residual_abs=float(np.max(np.abs(sol.residual))))
     x = np.concatenate([q, np.zeros(n), [0.0, 0.0]])
     y = module.outputs(x, 0.0, p)
-    names = list(module.OUTPUTS)
-    res.tensions = {r: float(y[names.index(f"tension_{r}")]) for r in module.ROPES}
+    start, _stop = module.OUTPUT_SLICES["tensions"]
+    res.tensions = {r: float(y[start + k]) for k, r in enumerate(module.ROPES)}
     res.base_sag = float(q[coords.index("base_z")])
     slack = [r for r, v in res.tensions.items() if not v > 0]
     if slack:

@@ -16,8 +16,9 @@ import math
 
 import sympy as sp
 
-from ..codegen.derive import constant_transform
+from .inertia import pseudo_inertia
 from .model import Model
+from .transforms import constant_transform
 
 
 def _evaluator(model: Model):
@@ -59,9 +60,7 @@ def describe(model: Model) -> dict:
             m = value(b.inertia.mass)
             c = [value(v) for v in b.inertia.com]
             Ic = [value(v) for v in b.inertia.principal]
-            half = sum(Ic) / 2
-            H = [[m * c[i] * c[k] + (half - Ic[i] if i == k else 0.0) for k in range(3)] + [m * c[i]]
-                 for i in range(3)] + [[m * c[0], m * c[1], m * c[2], m]]
+            H = [[float(h) for h in row] for row in pseudo_inertia(m, c, Ic)]
             entry.update({
                 "mass": m, "com": c,
                 "inertia_com": [[Ic[i] if i == k else 0.0 for k in range(3)] for i in range(3)],
@@ -70,8 +69,11 @@ def describe(model: Model) -> dict:
         bodies.append(entry)
     lookup = {p.name: p for p in model.parameters}
     return {
+        "model": model.name,
         "variant": model.variant,
+        "variant_label": model.variant_label,
         "units": "SI (m, kg, s, N, rad)",
+        "default_step": model.default_step,
         "formalism": "joint coordinates, homogeneous transforms T_i = T_parent * B_i * D(q); "
                      "base and rigid load: Tr(x,y,z)*Rz(psi)*Ry(theta)*Rx(phi)",
         "gravity": [0.0, 0.0, -lookup["gravity"].default],
@@ -87,9 +89,13 @@ def describe(model: Model) -> dict:
                         "components": list(c.components)} for c in model.cut_joints],
         "drives": [{"name": d.name, "coordinate": d.coordinate, "phase": d.phase, "unit": d.unit,
                     "start": lookup[f"{d.name}_start"].default, "end": lookup[f"{d.name}_end"].default,
-                    "t_start": lookup[f"{d.name}_t_start"].default, "t_end": lookup[f"{d.name}_t_end"].default}
+                    "t_start": lookup[f"{d.name}_t_start"].default, "t_end": lookup[f"{d.name}_t_end"].default,
+                    "label": d.label, "key": d.key, "display_unit": d.display_unit,
+                    "display_factor": d.display_factor, "display_start": d.display_start,
+                    "display_end": d.display_end, "limits": list(d.limits) if d.limits else None}
                    for d in model.drives],
         "drive_law": "cycloidal: s(tau) = tau - sin(2 pi tau)/(2 pi)",
+        "drive_laws": list(model.drive_laws),
         "supports": [{"name": s.name, "body": s.body, "position": list(s.position),
                       "stiffness": [lookup[k].default for k in s.stiffness],
                       "damping": [lookup[c].default for c in s.damping],

@@ -43,9 +43,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io import write_atomic, write_json
 from .scenario import PHASE_NAMES, Scenario
 
-COMMITTED = Path(__file__).resolve().parents[2] / "docs" / "calibration.json"
+# The committed calibration ships inside the package (docs/calibration.md describes it).
+COMMITTED = Path(__file__).resolve().parent / "calibration.json"
 TARGET_KJ = (1.661, 0.106, 1.907, 2.805, 0.227)  # paper, lumped mass 1000 kg, E_max per phase
 FIRST_GUESS = (2.1, 2.5, 3.9, 8.3, 8.0)  # spec section 7 windows as durations, s
 BOX = (0.25, 4.0)  # search box as factors of the first guess
@@ -54,7 +56,7 @@ _SCENARIO: Scenario | None = None
 
 
 def committed_durations() -> list | None:
-    """Durations of the calibration committed in ``docs/calibration.json`` (source tree only)."""
+    """Durations of the committed calibration (``cranegen/study/calibration.json``), or None if unreadable."""
     try:
         return json.loads(COMMITTED.read_text())["durations_s"]
     except (OSError, ValueError, KeyError):
@@ -81,7 +83,7 @@ def evaluate(durations) -> list[float]:
     given phase and only those phases are returned (the later windows are
     placeholders that the truncated run never reaches).
     """
-    from ..engine.integrate import simulate
+    from .simulation import simulate
 
     k = len(durations)
     full = list(durations) + list(FIRST_GUESS[k:])
@@ -211,9 +213,7 @@ class _Evaluator:
 
     def save(self) -> None:
         if self.cache_file:
-            tmp = self.cache_file.with_suffix(".tmp")
-            tmp.write_text(json.dumps({"key": self.key, "runs": self.cache}))
-            os.replace(tmp, self.cache_file)
+            write_atomic(self.cache_file, json.dumps({"key": self.key, "runs": self.cache}))
 
 
 def nelder_mead(f_batch, x0: np.ndarray, scale: np.ndarray, iterations: int, lower, upper, objective=None):
@@ -272,10 +272,10 @@ def calibrate(scenario: Scenario, grid: int = 61, beam: int = 10, samples: int =
     guess = np.array(FIRST_GUESS)
     lower, upper = guess * BOX[0], guess * BOX[1]
     jobs = jobs or os.cpu_count() or 1
-    from ..engine.integrate import load_variant
+    from .machine import module
 
-    lumped = load_variant("lumped")
-    lumped._compiled.load()  # compile before the workers start
+    lumped = module("lumped")
+    lumped.compiled.load()  # compile before the workers start
     pool = ProcessPoolExecutor(jobs, initializer=_init, initargs=(scenario.data, scenario.source)) if jobs > 1 else None
     if pool is None:
         _init(scenario.data, scenario.source)
@@ -324,6 +324,6 @@ def calibrate(scenario: Scenario, grid: int = 61, beam: int = 10, samples: int =
     if out:
         out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(result, indent=2))
+        write_json(out, result)
         log(f"wrote {out}")
     return result

@@ -11,10 +11,9 @@ coupling of the rigid loads).
 from __future__ import annotations
 
 
+from .indicators import INDICATOR_KEYS as KEYS
 from .scenario import Scenario, default_scenario
-from ..engine.integrate import simulate
-
-KEYS = ("E_max", "E_mean", "E_dev")
+from .simulation import simulate
 
 
 def convergence_study(variant: str, scenario: Scenario | None = None,

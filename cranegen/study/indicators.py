@@ -22,23 +22,12 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 __all__ = [
-    "PHASE_NAMES",
     "INDICATOR_KEYS",
     "window_samples",
     "phase_indicators",
     "relative_deviation",
     "compare_to_reference",
 ]
-
-#: Names of the five phases of the work cycle (spec section 7), keyed by the
-#: 1-based phase number used in the paper's tables.
-PHASE_NAMES: dict[int, str] = {
-    1: "lifting",
-    2: "telescoping",
-    3: "lowering",
-    4: "rotation",
-    5: "swinging",
-}
 
 #: The three indicators, in the order of the paper's Tables 2, 3 and 4.
 INDICATOR_KEYS: tuple[str, ...] = ("E_max", "E_mean", "E_dev")

@@ -29,7 +29,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
-from .indicators import INDICATOR_KEYS, PHASE_NAMES, window_samples  # noqa: E402
+from ..io import write_atomic  # noqa: E402
+from . import machine  # noqa: E402
+from .indicators import INDICATOR_KEYS, window_samples  # noqa: E402
 
 __all__ = [
     "plot_drives",
@@ -49,11 +51,10 @@ _PHASE_ALPHA = 0.10
 # Fixed style per load variant: the curves often lie on top of each other, so
 # they differ in dash pattern as well as colour.
 _VARIANT_STYLES = {
-    "lumped": {"color": "black", "linestyle": "-", "label": "lumped mass"},
-    "sphere": {"color": "tab:blue", "linestyle": "--", "label": "sphere"},
-    "box": {"color": "tab:red", "linestyle": ":", "label": "box"},
+    "lumped": {"color": "black", "linestyle": "-"},
+    "sphere": {"color": "tab:blue", "linestyle": "--"},
+    "box": {"color": "tab:red", "linestyle": ":"},
 }
-_VARIANT_ORDER = ("lumped", "sphere", "box")
 
 # Value labels sit on top of curves; a translucent white box keeps them legible.
 _LABEL_BOX = {
@@ -133,19 +134,20 @@ def _closing(fig):
 def _save(fig, path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI)
-    return path
+    # atomic, like every result file; the format is named because the temporary file has no .png suffix
+    return write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=DPI, format=path.suffix.lstrip(".") or "png"))
 
 
 def _variant_style(variant: str, index: int) -> dict:
     """Line style of a variant; unknown variants take the next default colour."""
-    default = {"color": f"C{index % 10}", "linestyle": "-", "label": variant}
-    return dict(_VARIANT_STYLES.get(variant, default))
+    style = {"color": f"C{index % 10}", "linestyle": "-"} | _VARIANT_STYLES.get(variant, {})
+    return style | {"label": machine.variant_label(variant) if variant in machine.VARIANTS else variant}
 
 
 def _variant_rank(variant: str) -> tuple:
     # The paper's order first, any other variant after them alphabetically.
-    known = _VARIANT_ORDER.index(variant) if variant in _VARIANT_ORDER else len(_VARIANT_ORDER)
+    order = machine.VARIANTS
+    known = order.index(variant) if variant in order else len(order)
     return (known, variant)
 
 
@@ -453,7 +455,7 @@ def plot_per_phase(
             # readable without a log axis.
             ax.bar_label(bars, fmt="%.3f", rotation=90, padding=2, fontsize=6.5)
 
-        ax.set_xticks(x, [f"{p} {PHASE_NAMES.get(p, '')}".strip() for p in phases])
+        ax.set_xticks(x, [f"{p} {machine.PHASE_NUMBERS.get(p, '')}".strip() for p in phases])
         ax.set_xlabel("phase")
         symbol = _QUANTITY_SYMBOLS[quantity]
         ax.set_ylabel(f"{symbol} [kJ]")

@@ -1,67 +1,75 @@
 """The study: six cases (three load variants × 1000 kg and 2000 kg) → Tables 2–4, Figs. 3–8.
 
-The independent runs go to a process pool sized to the machine's cores.
+Three stages, each a function: :func:`run_cases` (the independent runs, in a
+process pool sized to the machine's cores), :func:`tabulate` (indicators and
+the paper's eq. (7) deviations as table records) and :func:`draw` (the
+figures); :func:`run_report` chains them and writes ``summary.json``.
 Everything in the tables except the lumped-mass 1000 kg maxima (the
 calibration target of the phase windows) is a prediction of the model.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import numpy as np
 
 from ..errors import NumericalFailure
-from ..spec.model import VARIANTS
+from ..io import write_json, writable_dir
 from . import indicators as ind
-from . import plots, tables
+from . import machine, plots, tables
+from .results import write_run
 from .scenario import Scenario, default_scenario
-from ..engine.integrate import _json_default, load_variant, simulate, writable_dir, write_run
+from .simulation import simulate
 
 MASSES = (1000.0, 2000.0)
 
 
-def _run_case(args):
+def _run_case(args) -> dict:
     variant, mass, scenario_data, source, out_dir, step = args
     scenario = Scenario(scenario_data, source).with_changes({"load": {"mass_kg": mass}}, "report")
     run = simulate(variant, scenario, step=step)
-    case_dir = Path(out_dir) / "runs" / f"{variant}_{int(mass)}kg"
-    s = write_run(run, case_dir)
-    drives = {}
-    for dr, (coord, _idx, _phase, unit) in load_variant(variant, check_model=False).DRIVES.items():
-        drives[dr] = (run.column(coord), unit)
+    s = write_run(run, Path(out_dir) / "runs" / f"{variant}_{int(mass)}kg")
+    drives = {name: run.column(rec["coordinate"]) for name, rec in machine.DRIVES.items()}
     return {"variant": variant, "mass": mass, "t": run.t, "E": run.load_energy, "summary": s, "drives": drives,
             "complete": run.complete, "failure": run.failure}
 
 
-def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | None = None,
-               variants=VARIANTS, masses=MASSES, step: float | None = None, log=print) -> dict:
-    """Run every case and write tables, figures and ``summary.json`` into ``out_dir``."""
-    scenario = scenario or default_scenario()
-    out_dir = writable_dir(Path(out_dir), "output folder")
+def run_cases(out_dir: Path, scenario: Scenario, variants, masses, jobs: int, step: float | None = None) -> dict:
+    """Simulate every (variant, mass) case; write each run's files under ``out_dir/runs``.
+
+    Returns ``{(variant, mass): case}`` with the time grid, the load's kinetic
+    energy, the drive coordinates (SI) and the run summary.
+
+    Raises
+    ------
+    NumericalFailure
+        A case did not complete (its partial files are kept).
+    """
     for v in variants:  # compile (or fetch from the cache) before forking
-        load_variant(v)._compiled.load()
-    jobs = jobs or os.cpu_count() or 1
+        machine.module(v).compiled.load()
     # the longest runs first, so the pool finishes together
     cases = sorted(((v, m) for v in variants for m in masses), key=lambda c: c[0] == "lumped")
-    t0 = time.perf_counter()
     args = [(v, m, scenario.data, scenario.source, str(out_dir), step) for v, m in cases]
     if jobs > 1:
         with ProcessPoolExecutor(max_workers=min(jobs, len(args))) as pool:
             results = list(pool.map(_run_case, args))
     else:
         results = [_run_case(a) for a in args]
-    wall = time.perf_counter() - t0
     failed = [r for r in results if not r["complete"]]
     if failed:
         msg = "; ".join(f"{r['variant']} {r['mass']:g} kg: {r['failure']}" for r in failed)
         raise NumericalFailure(f"report incomplete: {msg} (partial runs in {out_dir / 'runs'})")
-    by = {(r["variant"], r["mass"]): r for r in results}
+    return {(r["variant"], r["mass"]): r for r in results}
 
+
+def tabulate(by: dict, variants, masses) -> list[dict]:
+    """Table records ``{mass_kg, variant, phase, name, E_max, E_mean, E_dev, delta_*}`` (J, %).
+
+    δ by the paper's eq. (7) against the lumped mass, when it is among the variants.
+    """
     records = []
     for mass in masses:
         per_variant = {v: by[(v, mass)]["summary"]["phases"] for v in variants}
@@ -69,14 +77,17 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
         for v in variants:
             for row in compared[v]:
                 records.append({"mass_kg": mass, "variant": v, **row})
-    written = [str(p) for p in tables.write_tables(records, out_dir)]
-    windows = scenario.windows
+    return records
+
+
+def draw(by: dict, records: list[dict], windows, variants, masses, out_dir: Path) -> list[Path]:
+    """Figs. 3–8 of the paper (and Fig. 4 for every further mass) as PNG files in ``out_dir``."""
     ref = by[(variants[0], masses[0])]
     t = ref["t"]
-    deg = 180 / np.pi
-    labels = {"d1": ("column rotation ψ1", "deg", deg), "d2": ("cylinder 1 stroke z6", "m", 1.0),
-              "d3": ("cylinder 2 stroke z8", "m", 1.0), "d4": ("telescope extension z4", "m", 1.0)}
-    drives = {k: (ref["drives"][k][0] * labels[k][2], labels[k][1], labels[k][0]) for k in ref["drives"]}
+    drives = {}
+    for name, rec in machine.DRIVES.items():
+        # SI → the unit a person reads (degrees for the column)
+        drives[name] = (ref["drives"][name] / rec["display_factor"], rec["display_unit"], rec["label"])
     figs = [plots.plot_drives(t, drives, windows, out_dir / "fig3_drives.png")]
     for mass in masses:
         energies = {v: by[(v, mass)]["E"] for v in variants}
@@ -92,27 +103,47 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
                                      "Integral mean of the load kinetic energy per phase"))
     figs.append(plots.plot_per_phase(records, "E_dev", out_dir / "fig8_deviation_per_phase.png",
                                      "Average deviation from the integral mean per phase"))
+    return figs
 
-    ratios = {}
-    if len(masses) == 2:
-        for v in variants:
-            a, b = by[(v, masses[0])]["summary"]["phases"], by[(v, masses[1])]["summary"]["phases"]
-            ratios[v] = [{"phase": x["phase"], **{k: (y[k] / x[k] if x[k] else None) for k in ind.INDICATOR_KEYS}}
-                         for x, y in zip(a, b)]
+
+def _mass_ratios(by: dict, variants, masses) -> dict:
+    """Per variant and phase, each indicator at the second mass over the first."""
+    if len(masses) != 2:
+        return {}
+    out = {}
+    for v in variants:
+        a, b = by[(v, masses[0])]["summary"]["phases"], by[(v, masses[1])]["summary"]["phases"]
+        out[v] = [{"phase": x["phase"], **{k: (y[k] / x[k] if x[k] else None) for k in ind.INDICATOR_KEYS}}
+                  for x, y in zip(a, b)]
+    return out
+
+
+def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | None = None,
+               variants=None, masses=MASSES, step: float | None = None, log=print) -> dict:
+    """Run every case and write tables, figures and ``summary.json`` into ``out_dir``."""
+    scenario = scenario or default_scenario()
+    variants = tuple(variants or machine.VARIANTS)
+    out_dir = writable_dir(Path(out_dir), "output folder")
+    jobs = jobs or os.cpu_count() or 1
+    t0 = time.perf_counter()
+    by = run_cases(out_dir, scenario, variants, masses, jobs, step)  # stage 1: run
+    wall = time.perf_counter() - t0
+    records = tabulate(by, variants, masses)  # stage 2: tabulate
+    written = [str(p) for p in tables.write_tables(records, out_dir)]
+    figs = draw(by, records, scenario.windows, variants, masses, out_dir)  # stage 3: draw
     summary = {
         "scenario": scenario.data,
         "masses_kg": list(masses),
         "variants": list(variants),
         "records": records,
-        "mass_ratio_2000_over_1000": ratios,
-        "runs": {f"{v}_{int(m)}kg": {k: by[(v, m)]["summary"][k] for k in
+        "mass_ratio_2000_over_1000": _mass_ratios(by, variants, masses),
+        "runs": {f"{v}_{int(m)}kg": {k: case["summary"][k] for k in
                                      ("wall_time_s", "step_s", "rk4_steps", "audit", "statics", "backend")}
-                 for v, m in cases},
+                 for (v, m), case in by.items()},
         "wall_time_s": wall,
         "jobs": jobs,
         "files": written + [str(f) for f in figs],
     }
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
+    write_json(out_dir / "summary.json", summary)
     log(tables.format_tables_text(records))
     return summary
-

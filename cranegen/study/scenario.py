@@ -30,28 +30,19 @@ from __future__ import annotations
 
 import copy
 import difflib
-import functools
 import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import UserError
-from ..spec.model import DEFAULT_PHASES, DRIVE_LAWS, STROKE_LIMITS, VARIANTS, build_model
+from . import machine
 
-PHASE_NAMES = tuple(ph.name for ph in DEFAULT_PHASES)
-# Calibrated phase windows (spec section 9); see docs/calibration.md.
-CALIBRATED_WINDOWS = {ph.name: (ph.start, ph.end) for ph in DEFAULT_PHASES}
-
-# stroke key -> (drive, coordinate, unit at the interface, factor to SI)
-STROKES = {
-    "d1_column_deg": ("d1", "psi1", "deg", math.pi / 180.0),
-    "d2_cylinder1_m": ("d2", "z6", "m", 1.0),
-    "d3_cylinder2_m": ("d3", "z8", "m", 1.0),
-    "d4_telescope_m": ("d4", "z4", "m", 1.0),
-}
-DRIVE_PHASE = {"d1": "rotation", "d2": "lifting", "d3": "lowering", "d4": "telescoping"}
-DEFAULT_STEPS = {"lumped": 1e-3, "sphere": 1e-4, "box": 1e-4}
+PHASE_NAMES = machine.PHASE_NAMES
+# Calibrated phase windows (spec section 9), as the generated code declares them; see docs/calibration.md.
+CALIBRATED_WINDOWS = machine.DEFAULT_WINDOWS
+# stroke key -> drive (its record in machine.DRIVES has the coordinate, units, phase and limits)
+STROKES = {rec["key"]: name for name, rec in machine.DRIVES.items()}
 # A sanity bound (100 t), far above what the booms carry: it catches a slip of units (g for kg).
 MAX_LOAD_KG = 1e5
 
@@ -59,10 +50,9 @@ MAX_LOAD_KG = 1e5
 def _default_dict() -> dict:
     return {
         "load": {"mass_kg": 1000.0},
-        "cycle": {"law": "cycloidal", **{k: list(v) for k, v in CALIBRATED_WINDOWS.items()}},
-        "strokes": {"d1_column_deg": [90.0, 0.0], "d2_cylinder1_m": [0.38, 0.68],
-                    "d3_cylinder2_m": [1.12, 0.42], "d4_telescope_m": [1.42, 0.92]},
-        "integration": {"step_lumped_s": 1e-3, "step_sphere_s": 1e-4, "step_box_s": 1e-4,
+        "cycle": {"law": machine.DRIVE_LAWS[0], **{k: list(v) for k, v in CALIBRATED_WINDOWS.items()}},
+        "strokes": {rec["key"]: [rec["display_start"], rec["display_end"]] for rec in machine.DRIVES.values()},
+        "integration": {**{f"step_{v}_s": machine.default_step(v) for v in machine.VARIANTS},
                         "record_interval_s": 1e-3, "max_constraint_residual": 1e-6},
         "parameters": {},
     }
@@ -124,13 +114,14 @@ class Scenario:
 
     def parameter_overrides(self) -> dict:
         """Runtime parameters this scenario sets, by name (SI)."""
-        out = {"load_mass": self.mass, "drive_law": float(DRIVE_LAWS.index(self.data["cycle"]["law"]))}
+        out = {"load_mass": self.mass, "drive_law": float(machine.DRIVE_LAWS.index(self.data["cycle"]["law"]))}
         win = {name: (a, b) for name, a, b in self.windows}
-        for key, (drive, _coord, _unit, factor) in STROKES.items():
+        for key, drive in STROKES.items():
+            rec = machine.DRIVES[drive]
             a, b = self.data["strokes"][key]
-            out[f"{drive}_start"] = a * factor
-            out[f"{drive}_end"] = b * factor
-            t0, t1 = win[DRIVE_PHASE[drive]]
+            out[f"{drive}_start"] = a * rec["display_factor"]
+            out[f"{drive}_end"] = b * rec["display_factor"]
+            t0, t1 = win[rec["phase"]]
             out[f"{drive}_t_start"] = t0
             out[f"{drive}_t_end"] = t1
         out.update({k: float(v) for k, v in self.data["parameters"].items()})
@@ -188,23 +179,13 @@ def _pair(value, where: str) -> list[float]:
     return [_number(value[0], f"{where}[0]"), _number(value[1], f"{where}[1]")]
 
 
-@functools.lru_cache(maxsize=None)
 def _parameter_table() -> dict:
-    """Runtime parameters of all variants: name -> (unit, variants that have it).
-
-    Cached: the model is frozen data, and a calibration validates hundreds of
-    scenarios.
-    """
-    table: dict = {}
-    for v in VARIANTS:
-        for p in build_model(v).parameters:
-            unit, owners = table.get(p.name, (p.unit, ()))
-            table[p.name] = (unit, owners + (v,))
-    return table
+    """Runtime parameters of all variants: name -> (unit, variants that have it)."""
+    return machine.parameter_table()
 
 
 # Parameters a scenario sets through its own sections, not [parameters].
-_MANAGED = {"load_mass", "drive_law"} | {f"{d}_{s}" for d in ("d1", "d2", "d3", "d4")
+_MANAGED = {"load_mass", "drive_law"} | {f"{d}_{s}" for d in machine.DRIVES
                                          for s in ("start", "end", "t_start", "t_end")}
 
 
@@ -269,33 +250,19 @@ def _check_sections(data: dict, where: str, default: dict) -> None:
                                 f"(allowed in [{section}]: {', '.join(default[section])})")
 
 
-def validate(data: dict, where: str) -> Scenario:
-    """Check every field of ``data`` and return the scenario it describes.
-
-    Parameters
-    ----------
-    data : scenario in the TOML layout; missing sections and keys keep their defaults
-    where : location named in every message (a file name, "--set", ...)
-
-    Raises
-    ------
-    UserError
-        The first field that is wrong: its location, the value, and what is allowed.
-    """
-    default = _default_dict()
-    _check_sections(data, where, default)
-    out = _default_dict()
-    _merge(out, data, where)
-    load, cycle, strokes, integ = out["load"], out["cycle"], out["strokes"], out["integration"]
-
+def _validate_load(load: dict, where: str) -> None:
     load["mass_kg"] = _number(load["mass_kg"], f"{where}: load.mass_kg (kg)", positive=True, allow_zero=False)
     if load["mass_kg"] > MAX_LOAD_KG:
         raise UserError(f"{where}: load.mass_kg = {load['mass_kg']:g} kg is beyond this crane "
                         f"(allowed: (0, {MAX_LOAD_KG:g}] kg)")
 
-    if not isinstance(cycle["law"], str) or cycle["law"] not in DRIVE_LAWS:
+
+def _validate_cycle(cycle: dict, where: str) -> None:
+    """The profile law, and the phase windows: each [start, end] with 0 <= start < end, in order, no overlap."""
+    laws = machine.DRIVE_LAWS
+    if not isinstance(cycle["law"], str) or cycle["law"] not in laws:
         raise UserError(f"{where}: cycle.law = {cycle['law']!r} is not a profile law"
-                        f"{_suggest(str(cycle['law']), DRIVE_LAWS)} (allowed: {', '.join(DRIVE_LAWS)})")
+                        f"{_suggest(str(cycle['law']), laws)} (allowed: {', '.join(laws)})")
     prev = None
     for name in PHASE_NAMES:
         a, b = _pair(cycle[name], f"{where}: cycle.{name} (s)")
@@ -316,19 +283,26 @@ def validate(data: dict, where: str) -> Scenario:
         prev = (name, a, b)
         cycle[name] = [a, b]
 
-    for key, (_drive, coord, unit, _f) in STROKES.items():
+
+def _validate_strokes(strokes: dict, where: str) -> None:
+    """Each drive's [start, end] in its display unit, inside the drive's limits where it has any."""
+    for key, drive in STROKES.items():
+        rec = machine.DRIVES[drive]
+        coord, unit = rec["coordinate"], rec["display_unit"]
         a, b = _pair(strokes[key], f"{where}: strokes.{key} ({unit})")
-        if coord in STROKE_LIMITS:
-            lo, hi = STROKE_LIMITS[coord]
+        if rec["limits"] is not None:
+            lo, hi = (x / rec["display_factor"] for x in rec["limits"])
             for v, which in ((a, "start"), (b, "end")):
                 if not lo <= v <= hi:
                     raise UserError(f"{where}: strokes.{key} {which} {v:g} {unit} is beyond the stroke of {coord} "
                                     f"(allowed: [{lo:g}, {hi:g}] {unit})")
         strokes[key] = [a, b]
 
+
+def _validate_integration(integ: dict, cycle: dict, where: str) -> None:
     rec = _number(integ["record_interval_s"], f"{where}: integration.record_interval_s (s)", positive=True,
                   allow_zero=False)
-    for v in VARIANTS:
+    for v in machine.VARIANTS:
         key = f"step_{v}_s"
         h = _number(integ[key], f"{where}: integration.{key} (s)", positive=True, allow_zero=False)
         integ[key] = _check_step(h, f"{where}: integration.{key}", cycle, rec)
@@ -337,8 +311,11 @@ def validate(data: dict, where: str) -> Scenario:
                                                f"{where}: integration.max_constraint_residual (m or rad)",
                                                positive=True, allow_zero=False)
 
+
+def _validate_parameters(parameters: dict, where: str) -> None:
+    """Known runtime parameters only, not those the sections manage, finite, with the sign their unit allows."""
     table = _parameter_table()
-    for name, value in out["parameters"].items():
+    for name, value in parameters.items():
         if name not in table:
             raise UserError(f"{where}: unknown parameter {name!r}{_suggest(name, table)} "
                             f"(`cranegen describe <variant> --json` lists them)")
@@ -354,7 +331,31 @@ def validate(data: dict, where: str) -> Scenario:
         v = _number(value, label)
         if rule and (v <= 0 if rule[0] == ">" else v < 0):
             raise UserError(f"{where}: parameters.{name} = {v:g} {unit} (allowed: {allowed})")
-        out["parameters"][name] = v
+        parameters[name] = v
+
+
+def validate(data: dict, where: str) -> Scenario:
+    """Check every field of ``data`` and return the scenario it describes.
+
+    Parameters
+    ----------
+    data : scenario in the TOML layout; missing sections and keys keep their defaults
+    where : location named in every message (a file name, "--set", ...)
+
+    Raises
+    ------
+    UserError
+        The first field that is wrong: its location, the value, and what is allowed.
+    """
+    default = _default_dict()
+    _check_sections(data, where, default)
+    out = _default_dict()
+    _merge(out, data, where)
+    _validate_load(out["load"], where)
+    _validate_cycle(out["cycle"], where)
+    _validate_strokes(out["strokes"], where)
+    _validate_integration(out["integration"], out["cycle"], where)
+    _validate_parameters(out["parameters"], where)
     return Scenario(out, where)
 
 
@@ -401,7 +402,7 @@ def _toml_value(v) -> str:
 
 _COMMENTS = {
     "load": "load mass in kg (same geometry, the density changes)",
-    "cycle": "phase windows [start, end] in s, ordered, not overlapping; law: " + ", ".join(DRIVE_LAWS),
+    "cycle": "phase windows [start, end] in s, ordered, not overlapping; law: " + ", ".join(machine.DRIVE_LAWS),
     "strokes": "each drive's [start, end]; d1 in degrees, cylinders and telescope in m",
     "integration": "RK4 step per variant (s), divides the recording interval; a run stops with exit code 3 "
                    "if |Phi| exceeds max_constraint_residual",

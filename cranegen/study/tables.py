@@ -16,12 +16,15 @@ terminal.
 from __future__ import annotations
 
 import csv
+import io
 import math
 import textwrap
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
-from .indicators import INDICATOR_KEYS, PHASE_NAMES
+from ..io import write_atomic
+from . import machine
+from .indicators import INDICATOR_KEYS
 
 __all__ = ["TABLES", "write_tables", "format_tables_text"]
 
@@ -41,8 +44,6 @@ TABLES: dict[str, tuple[int, str]] = {
 }
 
 # Rows follow the paper: the reference first, then the two rigid bodies.
-_VARIANT_ORDER = ("lumped", "sphere", "box")
-_VARIANT_LABELS = {"lumped": "lumped mass", "sphere": "sphere", "box": "box"}
 
 _CSV_HEADER = ("mass_kg", "variant", "phase", "value_kJ", "delta_percent")
 _REQUIRED_KEYS = ("mass_kg", "variant", "phase") + INDICATOR_KEYS
@@ -54,8 +55,8 @@ def _sort_key(record: Mapping) -> tuple:
     variant = record["variant"]
     # Unknown variants go after the paper's three, alphabetically, rather
     # than being rejected: a new load model should still get a table.
-    known = variant in _VARIANT_ORDER
-    rank = _VARIANT_ORDER.index(variant) if known else len(_VARIANT_ORDER)
+    order = machine.VARIANTS
+    rank = order.index(variant) if variant in order else len(order)
     return (float(record["mass_kg"]), rank, variant, int(record["phase"]))
 
 
@@ -119,7 +120,7 @@ def _layout(records: list[Mapping], indicator: str) -> tuple[str, list[str], lis
     )
     phases = sorted({int(record["phase"]) for record in records})
     header = ["Load mass, kg", "Load model"] + [
-        f"{phase} {PHASE_NAMES.get(phase, '')}".strip() for phase in phases
+        f"{phase} {machine.PHASE_NUMBERS.get(phase, '')}".strip() for phase in phases
     ]
 
     rows: list[list[str]] = []
@@ -131,7 +132,7 @@ def _layout(records: list[Mapping], indicator: str) -> tuple[str, list[str], lis
         cells_by_row[row_key][int(record["phase"])] = _format_cell(record, indicator)
     for (mass_kg, variant), cells in cells_by_row.items():
         rows.append(
-            [_format_mass(mass_kg), _VARIANT_LABELS.get(variant, variant)]
+            [_format_mass(mass_kg), machine.variant_label(variant) if variant in machine.VARIANTS else variant]
             + [cells.get(phase, "–") for phase in phases]
         )
     return caption, header, rows
@@ -232,26 +233,22 @@ def write_tables(records: Iterable[Mapping], out_dir) -> list[Path]:
         number, _ = TABLES[indicator]
         path = out_dir / f"table{number}.csv"
         # "\n" line ends and fixed formats: two runs give identical bytes.
-        with path.open("w", newline="", encoding="utf-8") as stream:
-            writer = csv.writer(stream, lineterminator="\n")
-            writer.writerow(_CSV_HEADER)
-            for record in ordered:
-                writer.writerow(
-                    [
-                        _format_mass(record["mass_kg"]),
-                        record["variant"],
-                        int(record["phase"]),
-                        f"{record[indicator] / 1000.0:.4f}",
-                        _format_delta_csv(_delta(record, indicator)),
-                    ]
-                )
-        written.append(path)
+        stream = io.StringIO()
+        writer = csv.writer(stream, lineterminator="\n")
+        writer.writerow(_CSV_HEADER)
+        for record in ordered:
+            writer.writerow(
+                [
+                    _format_mass(record["mass_kg"]),
+                    record["variant"],
+                    int(record["phase"]),
+                    f"{record[indicator] / 1000.0:.4f}",
+                    _format_delta_csv(_delta(record, indicator)),
+                ]
+            )
+        written.append(write_atomic(path, stream.getvalue()))
 
     markdown = "\n\n".join(_render_markdown(*_layout(ordered, key)) for key in INDICATOR_KEYS)
-    md_path = out_dir / "tables.md"
-    md_path.write_text(
-        "# Load kinetic-energy indicators per phase\n\n" + markdown + "\n",
-        encoding="utf-8",
-    )
-    written.append(md_path)
+    written.append(write_atomic(out_dir / "tables.md",
+                                "# Load kinetic-energy indicators per phase\n\n" + markdown + "\n"))
     return written
