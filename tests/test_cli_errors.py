@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 import textwrap
@@ -326,9 +325,9 @@ def test_subprocess_exit_code_and_no_traceback(tmp_path, argv, code, fragment):
 
 
 def test_installed_script_reports_bad_toml(tmp_path):
-    exe = shutil.which("cranegen")
-    if exe is None:
-        pytest.skip("the cranegen script is not on PATH")
+    # the script pip installed beside the running interpreter (.venv/bin is not on PATH under make)
+    exe = Path(sys.executable).with_name("cranegen")
+    assert exe.is_file(), f"no cranegen script beside {sys.executable}: is the package installed?"
     bad = toml(tmp_path, "[cycle]\nlifting = [0, 2.1\n")
     res = subprocess.run([exe, "simulate", "box", "--scenario", str(bad)], capture_output=True, text=True,
                          timeout=120, cwd=tmp_path)
