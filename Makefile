@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed-test
 # machine's (~/.cache): what a run or a test finds there, the repository made.
 export CRANEGEN_CACHE ?= $(CURDIR)/$(VENV)/cranegen-cache
 
-.PHONY: install report test test-fast build check bench calibrate convergence clean
+.PHONY: install report test test-fast build check bench bench-sweep calibrate convergence clean
 
 # The tests include the MuJoCo peer's (mass-matrix agreement), so they install
 # the optional `bench` extra too.
@@ -42,6 +42,10 @@ check: $(STAMP)
 ## speed, side by side with MuJoCo: bench/results.json
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py
+
+## sweep speed: runs/s with 1 and 2 workers, scaling, overhead (bench/sweep.json); BENCH_FLAGS=--large adds client RSS over 2,000 runs
+bench-sweep: $(STAMP)
+	$(BIN)/python benchmarks/bench_sweep.py $(BENCH_FLAGS)
 
 ## re-run the calibration of the phase durations (spec section 9)
 calibrate: $(STAMP)

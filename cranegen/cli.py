@@ -357,14 +357,14 @@ def cmd_convergence(args) -> int:
 def cmd_sweep(args) -> int:
     from .study.sweep import format_summary, run_sweep
 
-    out = writable_dir(args.out, "-o/--out")
     quiet = args.quiet or args.json
-    try:
-        s = run_sweep(args.spec, out, workers=args.workers, scheduler=args.scheduler,
+    try:  # the sweep file is read before -o/--out is created: a bad file leaves no folder behind
+        s = run_sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
                       keep_timeseries=args.keep_timeseries, progress=not quiet)
     except KeyboardInterrupt:
-        print(f"cranegen: the runs finished so far are in {out}/; run the same command again to resume",
-              file=sys.stderr)
+        if args.out.is_dir():
+            print(f"cranegen: the runs finished so far are in {args.out}/; run the same command again to resume",
+                  file=sys.stderr)
         raise
     if args.json:
         _print_json(s)

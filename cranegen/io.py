@@ -1,4 +1,4 @@
-"""Writing results: atomic files, output-folder checks, strict JSON.
+"""Files: atomic result writes, output-folder checks, strict JSON, and reading the user's TOML.
 
 Every result file cranegen writes goes through :func:`write_atomic`: the
 bytes land in a temporary file in the same folder, which is then renamed over
@@ -17,6 +17,7 @@ import json
 import math
 import os
 import tempfile
+import tomllib
 from collections.abc import Callable
 from pathlib import Path
 
@@ -107,3 +108,26 @@ def to_json(obj, indent: int | None = 2) -> str:
 def write_json(path: str | Path, obj, indent: int | None = 2) -> Path:
     """Write ``obj`` as strict JSON to ``path``, atomically."""
     return write_atomic(path, to_json(obj, indent) + "\n")
+
+
+def read_toml(path: str | Path, kind: str) -> dict:
+    """The TOML file ``path`` as a dict; a UserError names the file and what is wrong with it.
+
+    ``kind`` says what the file is in the message ("scenario file", "sweep file"):
+    missing, unreadable, not UTF-8 text, or not TOML (with line and column).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise UserError(f"{kind} {str(path)!r} does not exist") from None
+    except UnicodeDecodeError as err:
+        # not an OSError: it has no strerror
+        raise UserError(f"{kind} {str(path)!r} is not a UTF-8 text file ({err.reason} at byte {err.start}); "
+                        f"a {kind} is TOML text") from None
+    except OSError as err:
+        raise UserError(f"{kind} {str(path)!r} cannot be read: {err.strerror or err}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise UserError(f"{kind} {str(path)!r} is not valid TOML: {err}") from None

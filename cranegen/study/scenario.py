@@ -31,11 +31,11 @@ from __future__ import annotations
 import copy
 import difflib
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import UserError
+from ..io import read_toml
 from . import machine
 
 PHASE_NAMES = machine.PHASE_NAMES
@@ -372,21 +372,7 @@ def load_scenario(path: str | Path) -> Scenario:
         The file is missing or unreadable, is not TOML (with line and column),
         or a field is wrong (named with the file).
     """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise UserError(f"scenario file {str(path)!r} does not exist") from None
-    except UnicodeDecodeError as err:
-        # not an OSError: it has no strerror
-        raise UserError(f"scenario file {str(path)!r} is not a UTF-8 text file ({err.reason} at byte "
-                        f"{err.start}); a scenario is TOML text") from None
-    except OSError as err:
-        raise UserError(f"scenario file {str(path)!r} cannot be read: {err.strerror or err}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise UserError(f"scenario file {str(path)!r} is not valid TOML: {err}") from None
+    data = read_toml(path, "scenario file")
     return validate(data, str(path))
 
 
