@@ -233,7 +233,7 @@ def cmd_build(args) -> int:
 
 def cmd_describe(args) -> int:
     from .spec.describe import describe, format_text
-    from .spec.model import build_model
+    from .spec.crane import build_model
 
     desc = describe(build_model(args.variant))
     if args.json:

@@ -16,7 +16,7 @@ if _ROOT not in sys.path:
 
 from benchmarks import mujoco_peer as mp  # noqa: E402
 from cranegen.spec.describe import describe  # noqa: E402
-from cranegen.spec.model import VARIANTS, build_model  # noqa: E402
+from cranegen.spec.crane import VARIANTS, build_model  # noqa: E402
 
 CYLINDERS = ("psi5", "z6", "psi7", "z8")
 

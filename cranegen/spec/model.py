@@ -223,20 +223,3 @@ class Model:
 
     def parameter(self, name: str) -> Parameter:
         return next(p for p in self.parameters if p.name == name)
-
-
-# The paper's crane used to live here; its names stay importable from this
-# module (``from cranegen.spec.model import build_model, VARIANTS``).  Looked
-# up lazily because :mod:`cranegen.spec.crane` itself imports this module.
-_CRANE_NAMES = ("VARIANTS", "MODEL_NAME", "DRIVES", "DRIVE_LAWS", "DEFAULT_PHASES", "STROKE_LIMITS",
-                "VARIANT_LABELS", "DEFAULT_STEPS", "HANG_DEPTH", "LOAD_GUESS", "build_model",
-                "crane_parameters", "crane_bodies", "crane_points", "crane_cut_joints", "crane_drives",
-                "crane_supports")
-
-
-def __getattr__(name: str):
-    if name in _CRANE_NAMES:
-        from . import crane
-
-        return getattr(crane, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
