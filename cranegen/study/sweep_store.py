@@ -89,7 +89,7 @@ class ResultStore:
     def _check_models(self) -> None:
         """Refuse to mix rows of two different generated models in one folder (run_id does not hold the model)."""
         manifest = self.out / "sweep.json"
-        models = {v: getattr(machine.module(v), "MODEL_FINGERPRINT", None) for v in self.plan.variants}
+        models = {v: machine.module(v).MODEL_FINGERPRINT for v in self.plan.variants}
         old = {}
         if manifest.exists():
             try:

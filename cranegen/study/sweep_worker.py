@@ -59,9 +59,7 @@ def simulate_case(variant: str, scenario: Scenario, step: float | None):
 
 def warm(variant: str) -> None:
     """Import ``variant``'s generated module and open its compiled code (compiling it into the cache if new)."""
-    module = machine.module(variant)
-    q = np.array(module.INITIAL_GUESS, dtype=float)
-    module.mass_matrix(q, module.parameters())
+    machine.module(variant).compiled.load()
 
 
 def _row_of(run) -> dict:
