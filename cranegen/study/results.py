@@ -25,6 +25,15 @@ def columns(run: CycleRun) -> tuple[list[str], list[str], np.ndarray]:
     return names, units, data
 
 
+def write_npz(path: str | Path, names: list[str], units: list[str], data: np.ndarray) -> Path:
+    """Time series (:func:`columns`) as ``numpy.savez_compressed`` arrays ``data``, ``names``, ``units``, atomically."""
+    def save(tmp):
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, data=data, names=np.array(names), units=np.array(units))
+
+    return write_atomic(path, save)
+
+
 def summary(run: CycleRun) -> dict:
     """What a person (or a script) wants to know about a run, JSON-ready."""
     return {
@@ -53,12 +62,7 @@ def write_run(run: CycleRun, out_dir: str | Path) -> dict:
     header = ",".join(f"{n} [{u}]" for n, u in zip(names, units))
     write_atomic(out_dir / "timeseries.csv",
                  lambda p: np.savetxt(p, data, delimiter=",", header=header, comments="", fmt="%.10g"))
-
-    def save_npz(p):
-        with open(p, "wb") as fh:
-            np.savez_compressed(fh, data=data, names=np.array(names), units=np.array(units))
-
-    write_atomic(out_dir / "timeseries.npz", save_npz)
+    write_npz(out_dir / "timeseries.npz", names, units, data)
     s = summary(run)
     write_json(out_dir / "summary.json", s)
     return s

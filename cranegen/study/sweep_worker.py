@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import NumericalFailure, UserError
-from ..io import write_atomic
 from . import machine
 from .indicators import INDICATOR_KEYS
+from .results import columns, write_npz
 from .scenario import PHASE_NAMES, Scenario
 from .simulation import simulate
 
@@ -74,18 +74,6 @@ def _row_of(run) -> dict:
     return row
 
 
-def _write_timeseries(run, path: Path) -> None:
-    from .results import columns  # imported on use: only --keep-timeseries needs it
-
-    names, units, data = columns(run)
-
-    def save(tmp):
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, data=data, names=np.array(names), units=np.array(units))
-
-    write_atomic(path, save)
-
-
 def run_one(task: tuple, timeseries_dir: str | None = None) -> dict | None:
     """The row of one run (:meth:`RunSpec.task`), or None if it was interrupted (it is not a result)."""
     rid, variant, values, data, source, step = task
@@ -99,7 +87,7 @@ def run_one(task: tuple, timeseries_dir: str | None = None) -> dict | None:
     if run is not None:
         row.update(_row_of(run))
         if timeseries_dir is not None:
-            _write_timeseries(run, Path(timeseries_dir) / f"{rid}.npz")
+            write_npz(Path(timeseries_dir) / f"{rid}.npz", *columns(run))
     row["wall_time_s"] = time.perf_counter() - t0
     return row
 
