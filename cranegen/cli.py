@@ -52,14 +52,39 @@ def _common(parser, json_flag=True):
         parser.add_argument("--json", action="store_true", help="print a machine-readable JSON result")
 
 
-def _variant(value: str) -> str:
-    if value not in VARIANTS:
+def _check_variant(args, allowed) -> None:
+    """The variant argument against the variants of the package the command runs."""
+    value = getattr(args, "variant", None)
+    if value is not None and value not in allowed:
         import difflib
 
-        close = difflib.get_close_matches(value, VARIANTS, n=1)
+        close = difflib.get_close_matches(value, allowed, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise argparse.ArgumentTypeError(f"unknown variant {value!r}{hint} (allowed: {', '.join(VARIANTS)})")
-    return value
+        raise UserError(f"cranegen {args.command}: argument variant: unknown variant {value!r}{hint} "
+                        f"(allowed: {', '.join(allowed)})")
+
+
+def _model_options(parser, generated=True):
+    parser.add_argument("--model", type=Path, metavar="FILE",
+                        help="a model file (see docs/model-format.md; default: the paper's crane)")
+    if generated:
+        parser.add_argument("--generated", type=Path, metavar="DIR",
+                            help="a package written by `cranegen build --model FILE -o DIR`")
+
+
+def _select_package(args) -> tuple[str, ...]:
+    """Make the package of --model/--generated the one the study runs; return its variants.
+
+    Comes before anything imports :mod:`cranegen.study`.
+    """
+    from .engine.variant import use_package
+    from .packages import resolve
+
+    folder = resolve(getattr(args, "model", None), getattr(args, "generated", None),
+                     log=lambda text: _say(args, text))
+    pkg = use_package(folder)
+    _check_variant(args, tuple(pkg.VARIANTS))
+    return tuple(pkg.VARIANTS)
 
 
 def _positive(unit: str):
@@ -111,17 +136,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"cranegen {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
-    b = sub.add_parser("build", help="regenerate generated/ (derive, lower, emit)")
+    b = sub.add_parser("build", help="regenerate generated/, or build a model file into a package (derive, lower, "
+                                     "emit)")
     b.add_argument("--check", action="store_true", help="build into a temporary folder and fail if anything differs")
-    b.add_argument("-o", "--out", type=Path, metavar="DIR", help="output folder (default: the project's generated/)")
+    b.add_argument("-o", "--out", type=Path, metavar="DIR",
+                   help="output folder (default: the project's generated/; required with --model)")
+    _model_options(b, generated=False)
     _common(b)
 
     d = sub.add_parser("describe", help="print the kinematic tree, supports, ropes, cut joints and drives")
-    d.add_argument("variant", type=_variant, help=f"load variant: {', '.join(VARIANTS)}")
+    d.add_argument("variant", help=f"load variant: {', '.join(VARIANTS)} for the built-in crane")
+    _model_options(d)
     _common(d)
 
     s = sub.add_parser("simulate", help="statics, then the work cycle with RK4; writes timeseries and summary")
-    s.add_argument("variant", type=_variant, help=f"load variant: {', '.join(VARIANTS)}")
+    s.add_argument("variant", help=f"load variant: {', '.join(VARIANTS)} for the built-in crane")
+    _model_options(s)
     s.add_argument("--mass", type=_positive("kg"), metavar="KG", help="load mass in kg (default 1000)")
     _scenario_options(s)
     s.add_argument("--step", type=_positive("s"), metavar="H", help="RK4 step in s (default 1e-3 lumped, 1e-4 rigid)")
@@ -129,6 +159,7 @@ def build_parser() -> argparse.ArgumentParser:
     _common(s)
 
     r = sub.add_parser("report", help="the six cases of the paper: tables 2-4 and figures 3-8")
+    _model_options(r)
     _scenario_options(r)
     r.add_argument("-o", "--out", type=Path, default=Path("results"), metavar="DIR",
                    help="output folder (default results/)")
@@ -139,6 +170,7 @@ def build_parser() -> argparse.ArgumentParser:
     what = sc.add_mutually_exclusive_group(required=True)
     what.add_argument("--print-default", action="store_true", help="write the default scenario to stdout")
     what.add_argument("--check", type=Path, metavar="FILE", help="validate a scenario file")
+    _model_options(sc)
     _common(sc, json_flag=False)
 
     c = sub.add_parser("calibrate", help="tune the phase durations to the paper's lumped 1000 kg maxima")
@@ -153,7 +185,8 @@ def build_parser() -> argparse.ArgumentParser:
     _common(c)
 
     cv = sub.add_parser("convergence", help="indicators at h = 1e-3 ... 5e-5: which step does a question need")
-    cv.add_argument("variant", type=_variant, help=f"load variant: {', '.join(VARIANTS)}")
+    cv.add_argument("variant", help=f"load variant: {', '.join(VARIANTS)} for the built-in crane")
+    _model_options(cv)
     cv.add_argument("--mass", type=_positive("kg"), metavar="KG", help="load mass in kg (default 1000)")
     cv.add_argument("--steps", type=_positive("s"), nargs="+", metavar="H", default=[1e-3, 5e-4, 2e-4, 1e-4, 5e-5],
                     help="steps in s (default 1e-3 5e-4 2e-4 1e-4 5e-5)")
@@ -208,34 +241,54 @@ def _say(args, *text):
 def cmd_build(args) -> int:
     from .codegen import build as b
 
+    if args.model is not None and args.out is None:
+        raise UserError(f"cranegen build --model {args.model}: say where the package goes with -o DIR "
+                        f"(generated/ holds the built-in crane only)")
+    if args.model is not None:
+        from .spec.model_file import read_model_file
+
+        read_model_file(args.model)  # a bad file is reported before anything is written
     if args.check:
         t0 = time.perf_counter()
-        differ = b.check(args.out)
+        differ = b.check(args.out, args.model)
         if args.json:
             _print_json({"up_to_date": not differ, "differ": differ, "seconds": time.perf_counter() - t0})
         if differ:
+            again = f"cranegen build --model {args.model} -o {args.out}" if args.model else "cranegen build"
             print(f"cranegen build --check: generated code is out of date; these files differ from a fresh build: "
-                  f"{', '.join(differ)}. Run `cranegen build` and commit generated/.", file=sys.stderr)
+                  f"{', '.join(differ)}. Run `{again}`{'' if args.model else ' and commit generated/'}.",
+                  file=sys.stderr)
             return 1
-        _say(args, f"generated/ is up to date ({time.perf_counter() - t0:.1f} s)")
+        _say(args, f"{args.out or 'generated/'} is up to date ({time.perf_counter() - t0:.1f} s)")
         return 0
     if args.out is not None:
         writable_dir(args.out, "-o/--out")
     t0 = time.perf_counter()
-    timings = b.build(args.out, progress=lambda v, t: _say(
+    timings = b.build(args.out, args.model, progress=lambda v, t: _say(
         args, f"  {v:<7} derive {t['derive']:.2f} s, lower {t['lower']:.2f} s, emit {t['emit']:.2f} s"))
     total = time.perf_counter() - t0
     if args.json:
         _print_json({"seconds": total, "timings": timings})
-    _say(args, f"built {', '.join(VARIANTS)} into {args.out or b.default_output_dir()} in {total:.1f} s")
+    _say(args, f"built {', '.join(timings)} into {args.out or b.default_output_dir()} in {total:.1f} s")
     return 0
 
 
 def cmd_describe(args) -> int:
     from .spec.describe import describe, format_text
-    from .spec.crane import build_model
+    from .spec.model_file import read_model_file
 
-    desc = describe(build_model(args.variant))
+    if args.model is not None and args.generated is not None:
+        raise UserError("give --model FILE or --generated DIR, not both")
+    path = args.model
+    if args.generated is not None:
+        from .codegen.build import package_model
+        from .engine.variant import import_package
+
+        import_package(args.generated)  # a folder that is no package is reported as such
+        path = package_model(args.generated)
+    model_file = read_model_file(path)
+    _check_variant(args, model_file.variants)
+    desc = describe(model_file.model(args.variant))
     if args.json:
         _print_json(desc)
     else:
@@ -249,6 +302,7 @@ def _simulate_json(summary: dict, out: Path) -> dict:
 
 
 def cmd_simulate(args) -> int:
+    _select_package(args)
     from .study.results import write_run
     from .study.simulation import simulate
 
@@ -294,6 +348,7 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_report(args) -> int:
+    _select_package(args)
     sc = _scenario(args)
     writable_dir(args.out, "-o/--out")
     from .study.report import run_report  # after the checks: it imports matplotlib
@@ -308,6 +363,7 @@ def cmd_report(args) -> int:
 
 
 def cmd_scenario(args) -> int:
+    _select_package(args)
     from .study.scenario import default_scenario, load_scenario
 
     if args.check:
@@ -337,6 +393,7 @@ def cmd_calibrate(args) -> int:
 
 
 def cmd_convergence(args) -> int:
+    _select_package(args)
     from .study.convergence import convergence_study, format_study
 
     sc = _scenario(args)

@@ -50,6 +50,7 @@ LAYER_OF = {
     "engine": "engine",
     "study": "study",
     "cli": "cli",
+    "packages": "cli",
     "__main__": "cli",
 }
 
@@ -84,6 +85,11 @@ ALLOWED = (
     Allowance("cranegen.engine.backends", "cranegen.codegen*",
               "the no-C-compiler fallback regenerates CasADi's serialized functions",
               lazy_only=True, max_uses=1),
+    # (c) `cranegen.load(path)` is the package's front door for scripts: it may build a
+    #     model file and import the result, so it delegates, lazily, to cranegen.packages
+    #     (which sits with the command line, above every layer).
+    Allowance("cranegen", "cranegen.packages",
+              "cranegen.load() delegates to cranegen.packages", lazy_only=True, max_uses=1),
 )
 
 

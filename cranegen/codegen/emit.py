@@ -174,7 +174,25 @@ VARIANTS = {variants!r}
 '''
 
 
-def emit_package_init(out_dir: Path, variants: list[str]) -> Path:
+MODEL_INIT = '''"""Generated dynamics of model {name!r}, one module per load variant: {listing}.
+
+``cranegen.load("<this folder>")`` returns the modules.  The folder holds the
+model file it was built from (``model.toml``); rebuild it with
+``cranegen build --model model.toml -o <this folder>`` and check it with
+``cranegen build --check --model model.toml -o <this folder>``.
+"""
+
+VARIANTS = {variants!r}
+MODEL_NAME = {name!r}
+'''
+
+
+def emit_package_init(out_dir: Path, variants: list[str], model_name: str | None = None) -> Path:
+    """The package's ``__init__.py``: the variants (and, for a model file's package, the model's name)."""
     path = out_dir / "__init__.py"
-    write_atomic(path, INIT.format(variants=tuple(variants)))
+    if model_name is None:  # the built-in crane's package, cranegen.generated
+        text = INIT.format(variants=tuple(variants))
+    else:
+        text = MODEL_INIT.format(variants=tuple(variants), name=model_name, listing=", ".join(variants))
+    write_atomic(path, text)
     return path

@@ -95,9 +95,10 @@ def _serialized_text(namespace: dict) -> str:
     if path.is_file():
         return path.read_text()
     # The one reach back into the generator: only without a C compiler, once per cache.
-    from ..codegen.build import serialized_functions
+    from ..codegen.build import package_model, serialized_functions
 
-    text = serialized_functions(namespace["VARIANT"])
+    folder = Path(namespace["__file__"]).resolve().parent
+    text = serialized_functions(namespace["VARIANT"], package_model(folder), namespace["MODEL_FINGERPRINT"])
     path.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(path, text)
     return text

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import importlib.util
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -153,17 +155,84 @@ def bind_module(namespace: dict) -> None:
     namespace["function"] = cv.function
 
 
+BUILTIN_PACKAGE = "cranegen.generated"
+_active = BUILTIN_PACKAGE  # the package variants() and load_variant() read (see use_package)
+
+
+def import_package(directory: str | Path | None = None):
+    """The generated package in ``directory`` (default: ``cranegen.generated``), its modules imported.
+
+    A package built with ``cranegen build --model FILE -o DIR`` is imported
+    under a private name derived from its absolute path, so that two
+    packages never meet in ``sys.modules``; its modules are attributes of the
+    returned package (``pkg.lumped``).  A UserError says what is missing.
+    """
+    if directory is None:
+        pkg = importlib.import_module(BUILTIN_PACKAGE)
+    else:
+        folder = Path(directory).resolve()
+        init = folder / "__init__.py"
+        if not folder.is_dir():
+            raise UserError(f"generated package {str(directory)!r} does not exist; build one with "
+                            f"`cranegen build --model FILE -o {directory}`")
+        if not init.is_file():
+            raise UserError(f"{str(directory)!r} is not a generated package (it has no __init__.py); build one "
+                            f"with `cranegen build --model FILE -o {directory}`")
+        name = "cranegen_package_" + hashlib.sha256(str(folder).encode()).hexdigest()[:16]
+        pkg = sys.modules.get(name)
+        if pkg is None:
+            spec = importlib.util.spec_from_file_location(name, init, submodule_search_locations=[str(folder)])
+            pkg = importlib.util.module_from_spec(spec)
+            sys.modules[name] = pkg
+            try:
+                spec.loader.exec_module(pkg)
+            except BaseException:
+                del sys.modules[name]
+                raise
+        if not isinstance(getattr(pkg, "VARIANTS", None), tuple):
+            raise UserError(f"{str(directory)!r} is not a generated package (its __init__.py declares no "
+                            f"VARIANTS); build one with `cranegen build --model FILE -o {directory}`")
+    for variant in pkg.VARIANTS:
+        _import_variant(pkg.__name__, variant)
+    return pkg
+
+
+def use_package(directory: str | Path | None = None):
+    """Make the package in ``directory`` (default: the built-in one) the one the study runs; return it.
+
+    The study reads the machine's facts (variants, phases, drives) when it
+    is first imported, so this comes first: the command line calls it
+    before it imports :mod:`cranegen.study`.
+    """
+    global _active
+    pkg = import_package(directory)
+    if "cranegen.study.machine" in sys.modules and pkg.__name__ != _active:
+        raise UserError("use_package() must come before cranegen.study is imported (the study has already "
+                        f"read the machine of {_active})")
+    _active = pkg.__name__
+    return pkg
+
+
+def active_package():
+    """The package the study runs (see :func:`use_package`)."""
+    return importlib.import_module(_active)
+
+
 def variants() -> tuple[str, ...]:
-    """The variants of the generated package (``cranegen.generated.VARIANTS``)."""
-    return tuple(importlib.import_module("cranegen.generated").VARIANTS)
+    """The variants of the active generated package (``VARIANTS`` of its ``__init__``)."""
+    return tuple(active_package().VARIANTS)
+
+
+def _import_variant(package: str, variant: str):
+    try:
+        return importlib.import_module(f"{package}.{variant}")
+    except ImportError as err:
+        raise UserError(f"no generated code for variant {variant!r} ({err}); run `cranegen build`") from None
 
 
 def load_variant(variant: str):
-    """The generated module of ``variant``; a UserError names the allowed ones."""
+    """The generated module of ``variant`` in the active package; a UserError names the allowed ones."""
     allowed = variants()
     if variant not in allowed:
         raise UserError(f"unknown variant {variant!r} (allowed: {', '.join(allowed)})")
-    try:
-        return importlib.import_module(f"cranegen.generated.{variant}")
-    except ImportError as err:
-        raise UserError(f"no generated code for variant {variant!r} ({err}); run `cranegen build`") from None
+    return _import_variant(_active, variant)

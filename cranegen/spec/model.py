@@ -29,6 +29,11 @@ Number = Union[float, int]
 Expr = Union[Number, str]  # a number or an expression in parameter names
 
 
+#: drive profile laws the generator implements; the runtime parameter ``drive_law`` is the
+#: index (the branches of :func:`cranegen.codegen.drives.drive_law` follow this order)
+DRIVE_LAWS = ("cycloidal", "harmonic", "polynomial5")
+
+
 @dataclass(frozen=True)
 class Parameter:
     """A runtime parameter of the generated functions (SI units)."""

@@ -1,0 +1,110 @@
+"""Which generated package a command or a script runs: built-in, a folder, or a model file.
+
+* ``cranegen.load()`` — the built-in crane (``cranegen.generated``);
+* ``cranegen.load("DIR")`` — a package written by ``cranegen build --model FILE -o DIR``;
+* ``cranegen.load("FILE.toml")`` — a model file, built on first use into the
+  cache (``$CRANEGEN_CACHE/packages/<name>-<hash>``) and reused while the
+  file, its base and the tool versions are unchanged.
+
+Each returns the package with its modules as attributes (``pkg.lumped``).
+The command line's ``--model FILE`` and ``--generated DIR`` go through
+:func:`resolve` and make the package the one the study runs.  This module
+sits with the command line, above every layer: it is the one place that
+may both build (codegen) and run (engine).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from . import __version__
+from .errors import UserError
+
+
+def _model_digest(model_path: Path) -> str:
+    """sha256 over the file, the file it extends (if any) and the tool versions."""
+    import casadi
+    import sympy
+
+    from .spec.model_file import read_model_file  # checks the file, and finds what it extends
+
+    read_model_file(model_path)
+    h = hashlib.sha256()
+    for part in (__version__, sympy.__version__, casadi.__version__):
+        h.update(part.encode() + b"\0")
+    h.update(model_path.read_bytes())
+    from .spec.model_file import extended_file
+
+    base = extended_file(model_path)
+    if base is not None:
+        h.update(b"\0extends\0" + base.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def package_for_model(model_path: str | Path, log=None) -> Path:
+    """The folder of the package built from ``model_path``: from the cache, or built into it now."""
+    from .codegen.build import build
+    from .engine.compile import cache_dir
+    from .spec.model_file import read_model_file
+
+    model_path = Path(model_path)
+    digest = _model_digest(model_path)
+    folder = cache_dir() / "packages" / f"{read_model_file(model_path).name}-{digest}"
+    if (folder / "__init__.py").is_file():
+        return folder
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    if log:
+        log(f"building {model_path} into {folder} (once per model file)")
+    tmp = Path(tempfile.mkdtemp(prefix=".build-", dir=folder.parent))
+    try:
+        build(tmp, model_path)
+        try:
+            os.replace(tmp, folder)  # atomic: a half-built package is never seen
+        except OSError:  # another process published it first
+            if not (folder / "__init__.py").is_file():
+                raise
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    return folder
+
+
+def resolve(model: str | Path | None = None, generated: str | Path | None = None, log=None) -> Path | None:
+    """The package folder for ``--model FILE`` or ``--generated DIR`` (None: the built-in package)."""
+    if model is not None and generated is not None:
+        raise UserError("give --model FILE or --generated DIR, not both")
+    if model is not None:
+        return package_for_model(model, log)
+    if generated is not None:
+        return Path(generated)
+    return None
+
+
+def load(path: str | Path | None = None):
+    """The generated package of ``path``: None (built-in), a package folder, or a model file (``.toml``).
+
+    Examples
+    --------
+    >>> pkg = cranegen.load("my-crane")          # doctest: +SKIP
+    >>> pkg.VARIANTS, pkg.lumped.mass_matrix(pkg.lumped.INITIAL_GUESS)   # doctest: +SKIP
+    """
+    from .engine.variant import import_package
+
+    if path is not None and Path(path).is_file():
+        return import_package(package_for_model(path))
+    if path is not None and str(path).endswith(".toml"):
+        raise UserError(f"model file {str(path)!r} does not exist")
+    return import_package(path)
+
+
+def use(path: str | Path | None = None):
+    """Like :func:`load`, and make the package the one :mod:`cranegen.study` runs (call before importing it)."""
+    from .engine.variant import use_package
+
+    if path is not None and Path(path).is_file():
+        return use_package(package_for_model(path))
+    return use_package(path)
