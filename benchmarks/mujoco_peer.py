@@ -115,7 +115,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from cranegen.spec.describe import describe
-from cranegen.spec.crane import build_model
+from cranegen.spec.model_file import build_model
 
 #: world anchors of the support tendons lie this far from the rest points (m)
 SUPPORT_ANCHOR_DISTANCE = 1.0e5

@@ -202,6 +202,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="worker processes of the local cluster, at least 1 (default: number of cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
     sw.add_argument("--keep-timeseries", action="store_true", help="also write DIR/timeseries/<run_id>.npz per run")
+    _model_options(sw)
     _common(sw)
     return p
 
@@ -412,6 +413,7 @@ def cmd_convergence(args) -> int:
 
 
 def cmd_sweep(args) -> int:
+    _select_package(args)
     from .study.sweep import format_summary, run_sweep
 
     quiet = args.quiet or args.json

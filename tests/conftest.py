@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 from cranegen.spec.describe import describe
-from cranegen.spec.crane import build_model
+from cranegen.spec.model_file import build_model
 
 VARIANTS = ("lumped", "sphere", "box")
 REPO = Path(__file__).resolve().parents[1]

@@ -19,7 +19,7 @@ import sympy as sp
 
 from conftest import VARIANTS, generated, random_states, rel_err
 from cranegen.codegen.derive import derive
-from cranegen.spec.crane import build_model
+from cranegen.spec.model_file import build_model
 
 N_STATES = 24
 

@@ -16,7 +16,9 @@ if _ROOT not in sys.path:
 
 from benchmarks import mujoco_peer as mp  # noqa: E402
 from cranegen.spec.describe import describe  # noqa: E402
-from cranegen.spec.crane import VARIANTS, build_model  # noqa: E402
+from cranegen.spec.model_file import build_model, read_model_file  # noqa: E402
+
+VARIANTS = read_model_file().variants
 
 CYLINDERS = ("psi5", "z6", "psi7", "z8")
 

@@ -11,7 +11,7 @@ import pytest
 
 from cranegen.spec.describe import describe
 from cranegen.generated import box, lumped, sphere
-from cranegen.spec.crane import build_model
+from cranegen.spec.model_file import build_model
 
 RHO = 7850.0
 

@@ -84,7 +84,7 @@ def body_kinematics(bodies: tuple[Body, ...], sym: Symbols) -> dict[str, FrameKi
     out: dict[str, FrameKinematics] = {}
     for b in bodies:
         fk = world if b.parent == "world" else out[b.parent]
-        fk = _mul_const(fk, constant_transform(b.constant))
+        fk = _mul_const(fk, constant_transform(b.constant, sym.expr))
         for j in b.joints:
             fk = _mul_joint(fk, j.kind, qs[j.coordinate], qds[j.coordinate])
         out[b.name] = fk
@@ -108,7 +108,7 @@ def relative_transform(bodies: tuple[Body, ...], frame: str, body: str, sym: Sym
     qs = {s.name: s for s in sym.q}
     T = sp.eye(4)
     for b in reversed(chain):
-        T = T * constant_transform(b.constant)
+        T = T * constant_transform(b.constant, sym.expr)
         for j in b.joints:
             T = T * joint_transform(j.kind, qs[j.coordinate])
     return T

@@ -103,7 +103,8 @@ def solve_statics(module, p: np.ndarray, q0=None, tol: float = 1e-9, max_iter: i
     y = module.outputs(x, 0.0, p)
     start, _stop = module.OUTPUT_SLICES["tensions"]
     res.tensions = {r: float(y[start + k]) for k, r in enumerate(module.ROPES)}
-    res.base_sag = float(q[coords.index("base_z")])
+    # a machine on a rigid base (no base_z coordinate) does not sag
+    res.base_sag = float(q[coords.index("base_z")]) if "base_z" in coords else 0.0
     slack = [r for r, v in res.tensions.items() if not v > 0]
     if slack:
         raise NumericalFailure(f"statics: rope(s) {', '.join(slack)} are slack at equilibrium; "

@@ -157,6 +157,7 @@ def bind_module(namespace: dict) -> None:
 
 BUILTIN_PACKAGE = "cranegen.generated"
 _active = BUILTIN_PACKAGE  # the package variants() and load_variant() read (see use_package)
+_active_dir: str | None = None  # its folder, None for the built-in one
 
 
 def import_package(directory: str | Path | None = None):
@@ -204,13 +205,19 @@ def use_package(directory: str | Path | None = None):
     is first imported, so this comes first: the command line calls it
     before it imports :mod:`cranegen.study`.
     """
-    global _active
+    global _active, _active_dir
     pkg = import_package(directory)
     if "cranegen.study.machine" in sys.modules and pkg.__name__ != _active:
         raise UserError("use_package() must come before cranegen.study is imported (the study has already "
-                        f"read the machine of {_active})")
+                        f"read the machine of {_active_dir or 'the built-in package'})")
     _active = pkg.__name__
+    _active_dir = None if directory is None else str(Path(directory).resolve())
     return pkg
+
+
+def active_directory() -> str | None:
+    """The folder of the active package (None: the built-in ``cranegen.generated``)."""
+    return _active_dir
 
 
 def active_package():

@@ -18,7 +18,7 @@ import sympy as sp
 
 from .inertia import pseudo_inertia
 from .model import Model
-from .transforms import constant_transform
+from .transforms import constant_transform, exact
 
 
 def _evaluator(model: Model):
@@ -30,6 +30,11 @@ def _evaluator(model: Model):
         return float(x)
 
     return value
+
+
+def _constant_number(value):
+    """An entry of ``B`` for the description: numbers exactly, expressions at the defaults."""
+    return lambda x: sp.Float(value(x), 17) if isinstance(x, str) else exact(x)
 
 
 def _matrix(m: sp.Matrix) -> list[list[float]]:
@@ -48,7 +53,7 @@ def describe(model: Model) -> dict:
             "name": b.name,
             "label": b.label,
             "parent": b.parent,
-            "B": _matrix(constant_transform(b.constant)),
+            "B": _matrix(constant_transform(b.constant, _constant_number(value))),
             "B_ops": [list(op) for op in b.constant],
             "joints": [
                 {"coordinate": j.coordinate, "kind": j.kind, "type": "hinge" if j.kind[0] == "R" else "slide",

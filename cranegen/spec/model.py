@@ -1,9 +1,10 @@
 """The vocabulary of a crane model: plain, frozen data types (spec sections 1–4).
 
 Nothing in here computes dynamics, and nothing in here is a number of a
-particular machine: :mod:`cranegen.spec.crane` writes the paper's crane and
-its three loads in these types.  Derivation code reads a :class:`Model` and
-never hard-codes a number of the crane.
+particular machine: a model file (:mod:`cranegen.spec.model_file`; the
+paper's crane is ``spec/models/paper-crane.toml``) is read into these types.
+Derivation code reads a :class:`Model` and never hard-codes a number of the
+crane.
 
 Conventions
 -----------
@@ -17,7 +18,9 @@ Conventions
   stiffness, damping, rope properties, load sizes, gravity, Baumgarte terms,
   drive strokes and windows) are :class:`Parameter` s and are referred to by
   name, or by a small arithmetic expression of parameter names, everywhere
-  else in the model.  Geometry (``B``, points) is structural.
+  else in the model.  Geometry is structural where the model writes numbers
+  and a runtime parameter where it writes an expression: entries of ``B``,
+  point positions, inertia and rope lengths may all be expressions.
 """
 
 from __future__ import annotations

@@ -78,6 +78,11 @@ def builtin_names() -> tuple[str, ...]:
     return tuple(sorted(p.stem for p in MODELS_DIR.glob("*.toml")))
 
 
+def build_model(variant: str, path: str | Path | None = None) -> Model:
+    """The machine of model file ``path`` (default: the paper's crane) with load ``variant``."""
+    return read_model_file(path).model(variant)
+
+
 def _extends_path(path: Path, ref: str) -> Path | None:
     """The file ``extends = ref`` names: a built-in model, or a sibling file (no folders, not model.toml)."""
     if ref in builtin_names():
@@ -110,6 +115,18 @@ def read_model_file(path: str | Path | None = None) -> ModelFile:
 def _suggest(name, allowed) -> str:
     close = difflib.get_close_matches(str(name), [str(a) for a in allowed], n=1, cutoff=0.6)
     return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def _known(value, allowed) -> bool:
+    """``value`` is one of the names ``allowed`` (a list or table in the file is never one: no TypeError)."""
+    return isinstance(value, str) and value in allowed
+
+
+def _why(err: Exception) -> str:
+    """Why arithmetic of numbers failed: x/0, 10**1000 (overflow), or a complex result such as (-1)**0.5."""
+    if isinstance(err, TypeError):
+        return "the result is a complex number"
+    return str(err.args[-1]) if err.args else type(err).__name__
 
 
 def _kind(value) -> str:
@@ -196,6 +213,30 @@ class _Reader:
             return value
         return self.number(value, field)
 
+    def value(self, value, values: dict, field: str) -> float:
+        """A checked expression at the parameter defaults; it must have a finite real value there."""
+        try:
+            v = _evaluate(value, values)
+        except (ArithmeticError, TypeError, ValueError) as err:  # x/0, 10**1000, (-1)**0.5
+            self.fail(field, f"{value!r} has no finite real value at the parameter defaults ({_why(err)})")
+        if not math.isfinite(v):
+            self.fail(field, f"{value!r} is {v:g} at the parameter defaults (allowed: a finite value)")
+        return v
+
+    def values_at_defaults(self, bodies: list[Body], points: list[Point], values: dict, field: str,
+                           points_field: str, single: bool = False) -> None:
+        """Every entry of B, every centre of mass and point position has a finite value at the defaults."""
+        for i, b in enumerate(bodies):
+            where = field if single else f"{field}[{i}]"
+            for k, op in enumerate(b.constant):
+                for m, v in enumerate(op[1:], 1):
+                    self.value(v, values, f"{where}.B[{k}][{m}]")
+            for k, v in enumerate(b.inertia.com if b.inertia is not None else ()):
+                self.value(v, values, f"{where}.inertia.com[{k}]")
+        for p in points:
+            for k, v in enumerate(p.position):
+                self.value(v, values, f"{points_field}.{p.name}.position[{k}]")
+
     def unique(self, names: list[str], field: str, what: str) -> None:
         seen = set()
         for n in names:
@@ -211,6 +252,7 @@ class _Reader:
                   ("title", "sections", "points", "cut_joints", "drives", "supports", "variants"))
         self._format(data["format"])
         name = self.model_name_of(data["name"])
+        self.string(data.get("title", "-"), "title")
         machine = self._machine(data)
         loads = self.mapping(data["loads"], "loads")  # any names
         if not loads:
@@ -225,6 +267,7 @@ class _Reader:
         """A file that adds loads to another model file (``extends = "paper-crane"`` or a path)."""
         self.keys(data, "", ("format", "name", "extends", "loads"), ("title", "variants"))
         self._format(data["format"])
+        self.string(data.get("title", "-"), "title")
         base_ref = self.string(data["extends"], "extends")
         base_path = _extends_path(self.path, base_ref)
         if base_path is None:
@@ -277,8 +320,15 @@ class _Reader:
                 self.fail("bodies", f"coordinate {c!r} has the name of a parameter (allowed: distinct names)")
         body_names = [b.name for b in bodies]
         points = self._points(data.get("points", {}), "points", body_names, names)
+        self.values_at_defaults(bodies, points, {p.name: p.default for p in ordered}, "bodies", "points")
         cut_joints = self._cut_joints(data.get("cut_joints", []), points, bodies)
         drives, drive_params = self._drives(data.get("drives", []), bodies, phases)
+        for k, p in enumerate(drive_params):  # four per drive: <name>_start, _end, _t_start, _t_end
+            if p.name in names or p.name in coords:
+                self.fail(f"drives[{k // 4}].name", f"drive {drives[k // 4].name!r} defines parameter {p.name!r}, "
+                                                    f"which the machine already has as a "
+                                                    f"{'parameter' if p.name in names else 'coordinate'} "
+                                                    f"(allowed: distinct names)")
         supports = self._supports(data.get("supports", []), body_names, names)
         return {"bodies": bodies, "points": points, "cut_joints": cut_joints, "drives": drives,
                 "supports": supports, "phases": phases, "parameters": ordered + drive_params}
@@ -288,7 +338,7 @@ class _Reader:
         for name, entry in self.mapping(table, "sections").items():
             field = f"sections.{name}"
             shape = self.keys(entry, field, ("shape",), ("b", "h", "t", "d", "density"))["shape"]
-            if shape not in SECTION_SHAPES:
+            if not _known(shape, SECTION_SHAPES):
                 self.fail(f"{field}.shape", f"unknown shape {shape!r}{_suggest(shape, SECTION_SHAPES)} "
                                             f"(allowed: {', '.join(SECTION_SHAPES)})")
             dims = SECTION_SHAPES[shape]
@@ -316,7 +366,10 @@ class _Reader:
             self.name(name, where)
             if name in taken:
                 self.fail(where, f"duplicate parameter name {name!r} (the machine has it)")
-            if isinstance(entry, dict) and "unit" not in entry:
+            if not isinstance(entry, dict):
+                self.fail(where, f"expected a table {{ default = ..., unit = \"...\" }} or {SECTION_INERTIA!r}, "
+                                 f"got {_kind(entry)} {entry!r}")
+            if "unit" not in entry:
                 self.fail(f"{where}.unit", "missing: every parameter needs its unit (SI, e.g. \"kg\", \"N/m\", "
                                            "\"-\" for a pure number)")
             self.keys(entry, where, ("default", "unit"), ("description",))
@@ -326,6 +379,8 @@ class _Reader:
                     default = expressions.constant(default)
                 except expressions.ExpressionError as err:
                     self.fail(f"{where}.default", str(err))
+                except (ArithmeticError, TypeError) as err:  # 10**1000, 0**-1, (-8)**0.5
+                    self.fail(f"{where}.default", f"{entry['default']!r} has no finite real value ({_why(err)})")
             default = float(self.number(default, f"{where}.default"))
             unit = self.string(entry["unit"], f"{where}.unit")
             if unit == "kg" and default <= 0:
@@ -356,11 +411,11 @@ class _Reader:
 
     # -- bodies --------------------------------------------------------------------
     def _bodies(self, entries, params: dict, secs: dict, field: str, taken: set,
-                parent_default: str | None = None) -> tuple[list[Body], dict]:
+                parent_default: str | None = None, single: bool = False) -> tuple[list[Body], dict]:
         entries = self.array(entries, field)
         raw = []
         for i, entry in enumerate(entries):
-            where = f"{field}[{i}]"
+            where = field if single else f"{field}[{i}]"  # single: a load's one [loads.<name>.body] table
             self.keys(entry, where, ("name",), ("label", "parent", "B", "joints", "inertia"))
             raw.append((where, self.name(entry["name"], f"{where}.name"), entry))
         names = [n for _w, n, _e in raw]
@@ -466,7 +521,7 @@ class _Reader:
         if isinstance(entry, dict) and "section" in entry:
             self.keys(entry, field, ("section", "length", "axis", "in_plane"))
             sec = entry["section"]
-            if sec not in secs:
+            if not _known(sec, secs):
                 self.fail(f"{field}.section", f"unknown section {sec!r}{_suggest(sec, secs)} "
                                               f"(allowed: {', '.join(secs) or 'none defined in [sections]'})")
             length = self.number(entry["length"], f"{field}.length", positive=True)
@@ -504,9 +559,9 @@ class _Reader:
         principal = tuple(self.array(entry.get("principal", [0, 0, 0]), f"{field}.principal", 3))
         return Inertia(mass, com, principal), []
 
-    def _check_expressions_late(self, bodies: list[Body], names, field: str) -> None:
+    def _check_expressions_late(self, bodies: list[Body], names, field: str, single: bool = False) -> None:
         for i, b in enumerate(bodies):
-            where = f"{field}[{i}]"
+            where = field if single else f"{field}[{i}]"
             for k, op in enumerate(b.constant):
                 for m, v in enumerate(op[1:], 1):
                     self.expression(v, f"{where}.B[{k}][{m}]", names)
@@ -523,11 +578,11 @@ class _Reader:
             if b.inertia is None:
                 continue
             where = f"{field}.inertia" if single else f"{field}[{i}].inertia"
-            m = _evaluate(b.inertia.mass, values)
+            m = self.value(b.inertia.mass, values, f"{where}.mass")
             if not m > 0:
                 self.fail(f"{where}.mass", f"the mass of body {b.name!r} is {m:g} kg at the defaults "
                                            f"(allowed: > 0)")
-            I = [_evaluate(v, values) for v in b.inertia.principal]
+            I = [self.value(v, values, f"{where}.principal[{k}]") for k, v in enumerate(b.inertia.principal)]
             tol = 1e-12 * max(1.0, *(abs(x) for x in I))
             if min(I) < 0 or any(I[k] > I[(k + 1) % 3] + I[(k + 2) % 3] + tol for k in range(3)):
                 self.fail(f"{where}.principal", f"the central moments {I} kg*m^2 of body {b.name!r} are not a "
@@ -566,7 +621,7 @@ class _Reader:
             name = self.name(entry["name"], f"{where}.name")
             pa, pb = self.array(entry["points"], f"{where}.points", 2)
             for k, p in enumerate((pa, pb)):
-                if p not in by_point:
+                if not _known(p, by_point):
                     self.fail(f"{where}.points[{k}]", f"unknown point {p!r}{_suggest(p, by_point)} "
                                                       f"(allowed: the machine's points {', '.join(by_point)})")
             ba, bb = by_point[pa].body, by_point[pb].body
@@ -574,8 +629,9 @@ class _Reader:
                 self.fail(f"{where}.points", f"both points are on body {ba!r}: a cut joint closes a loop "
                                              f"between two bodies (allowed: points on different bodies)")
             frame = entry["frame"]
-            if frame not in parents:
-                self.fail(f"{where}.frame", f"unknown body {frame!r}{_suggest(frame, parents)}")
+            if not _known(frame, parents):
+                self.fail(f"{where}.frame", f"unknown body {frame!r}{_suggest(frame, parents)} "
+                                            f"(allowed: a common ancestor of the two points' bodies)")
             for body in (ba, bb):
                 node = body
                 while node not in (frame, "world"):
@@ -600,16 +656,16 @@ class _Reader:
                       ("label", "key", "stroke_unit", "limits"))
             name = self.name(entry["name"], f"{where}.name")
             coord = entry["coordinate"]
-            if coord not in joints:
+            if not _known(coord, joints):
                 self.fail(f"{where}.coordinate", f"unknown coordinate {coord!r}{_suggest(coord, joints)} "
                                                  f"(allowed: the machine's coordinates {', '.join(joints)})")
             ph = entry["phase"]
-            if ph not in phase:
+            if not _known(ph, phase):
                 self.fail(f"{where}.phase", f"unknown phase {ph!r}{_suggest(ph, phase)} "
                                             f"(allowed: {', '.join(phase)})")
             si = joints[coord].unit
             unit = entry.get("stroke_unit", si)
-            if unit not in STROKE_UNITS[si]:
+            if not _known(unit, STROKE_UNITS[si]):
                 self.fail(f"{where}.stroke_unit", f"{unit!r} for a coordinate in {si} "
                                                   f"(allowed: {', '.join(STROKE_UNITS[si])})")
             factor = STROKE_UNITS[si][unit]
@@ -655,7 +711,7 @@ class _Reader:
             for key in ("stiffness", "damping"):
                 row = self.array(entry[key], f"{where}.{key}", 3)
                 for k, v in enumerate(row):
-                    if v not in names:
+                    if not _known(v, names):
                         self.fail(f"{where}.{key}[{k}]", f"undefined parameter {v!r}{_suggest(v, names)} "
                                                          f"(allowed: a parameter name, N/m or N*s/m)")
                 refs.append(tuple(row))
@@ -676,17 +732,21 @@ class _Reader:
         for req in REQUIRED_LOAD_PARAMETERS:
             if req not in own:
                 self.fail(f"{field}.parameters", f"missing parameter {req!r} (a scenario's load mass sets it)")
+        coords = [j.coordinate for b in machine["bodies"] for j in b.joints]
+        for n in own:
+            if n in coords:
+                self.fail(f"{field}.parameters.{n}", f"parameter {n!r} has the name of a coordinate of the machine "
+                                                     f"(allowed: distinct names)")
         params = machine["parameters"] + list(own.values())
         names = {p.name for p in params}
         body_entry = dict(self.keys(entry["body"], f"{field}.body", ("joints", "inertia"), ("name", "label")))
         body_entry.setdefault("name", "load")
         crane_bodies = [b.name for b in machine["bodies"]]
         (body,), _none = self._bodies([body_entry], own, {}, f"{field}.body", set(crane_bodies),
-                                      parent_default="world")
+                                      parent_default="world", single=True)
         if body.inertia is None:
             self.fail(f"{field}.body.inertia", "missing: a load needs its mass properties")
-        self._check_expressions_late([body], names, f"{field}.body")
-        coords = [j.coordinate for b in machine["bodies"] for j in b.joints]
+        self._check_expressions_late([body], names, f"{field}.body", single=True)
         for j in body.joints:
             if j.coordinate in coords:
                 self.fail(f"{field}.body.joints", f"duplicate coordinate name {j.coordinate!r} (the machine has it)")
@@ -695,6 +755,14 @@ class _Reader:
         self.unique([j.coordinate for j in body.joints], f"{field}.body.joints", "coordinate")
         if not body.joints:
             self.fail(f"{field}.body.joints", "a load needs coordinates (allowed: joints Tx..Rz or {free = ...})")
+        every = coords + [j.coordinate for j in body.joints]
+        for c in every:  # the derivation names the velocity of coordinate c "c_dot"
+            v = f"{c}_dot"
+            if v in names or v in every:
+                where = (f"{field}.parameters.{v}" if v in own else f"parameters.{v}" if v in names
+                         else "bodies" if v in coords else f"{field}.body.joints")
+                self.fail(where, f"{v!r} is the name of the velocity of coordinate {c!r} (allowed: a name other "
+                                 f"than a coordinate's name followed by _dot)")
         values = {p.name: p.default for p in params}
         self._check_inertia_values([body], values, f"{field}.body", single=True)
         points = self._points(entry.get("points", {}), f"{field}.points", [body.name], names,
@@ -703,6 +771,7 @@ class _Reader:
         for p in points:
             if p.name in machine_points:
                 self.fail(f"{field}.points.{p.name}", f"duplicate point name {p.name!r} (the machine has it)")
+        self.values_at_defaults([body], points, values, f"{field}.body", f"{field}.points", single=True)
         all_points = {p.name: p for p in machine["points"] + points}
         ropes = self._ropes(entry["ropes"], f"{field}.ropes", all_points, body.name, names, values)
         neutral = tuple(self.array(entry.get("neutral", []), f"{field}.neutral"))
@@ -732,17 +801,18 @@ class _Reader:
             ends = []
             for key in ("from", "to"):
                 p = entry[key]
-                if p not in points:
+                if not _known(p, points):
                     self.fail(f"{where}.{key}", f"unknown point {p!r}{_suggest(p, points)} "
                                                 f"(allowed: {', '.join(points)})")
                 ends.append(p)
             if (points[ends[0]].body == load_body) == (points[ends[1]].body == load_body):
                 self.fail(where, "a rope runs from a point of the machine to a point of the load")
             for key in ("EA", "damping"):
-                if entry[key] not in names:
-                    self.fail(f"{where}.{key}", f"undefined parameter {entry[key]!r}{_suggest(entry[key], names)}")
+                if not _known(entry[key], names):
+                    self.fail(f"{where}.{key}", f"undefined parameter {entry[key]!r}{_suggest(entry[key], names)} "
+                                                f"(allowed: the name of a parameter, {'N' if key == 'EA' else 'N*s/m'})")
             length = self.expression(entry["length"], f"{where}.length", names)
-            if not _evaluate(length, values) > 0:
+            if not self.value(length, values, f"{where}.length") > 0:
                 self.fail(f"{where}.length", f"the unstretched length is {_evaluate(length, values):g} m at the "
                                              f"defaults (allowed: > 0)")
             out.append(Rope(name, ends[0], ends[1], entry["EA"], entry["damping"], length))
@@ -759,7 +829,7 @@ class _Reader:
         if variants is not None:
             variants = self.array(variants, "variants")
             for v in variants:
-                if v not in models:
+                if not _known(v, models):
                     self.fail("variants", f"no load {v!r}{_suggest(v, models)} (allowed: {', '.join(models)})")
             self.unique(list(variants), "variants", "variant")
             order = tuple(variants)

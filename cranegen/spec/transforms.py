@@ -48,18 +48,21 @@ def translation(x, y, z) -> sp.Matrix:
     return T
 
 
-def constant_transform(ops: tuple[tuple, ...]) -> sp.Matrix:
+def constant_transform(ops: tuple[tuple, ...], number=exact) -> sp.Matrix:
     """``B`` as the product of its elementary operations, exactly.
 
     ``("Tr", x, y, z)`` is a translation (m), ``("Rx"|"Ry"|"Rz", deg)`` a
-    rotation in degrees (``sp.rad`` keeps multiples of 90° exact).
+    rotation in degrees (``sp.rad`` keeps multiples of 90° exact).  An entry
+    may be an expression in parameter names (a string): ``number`` turns
+    every entry into SymPy — :func:`exact` for numbers only; the derivation
+    passes its parameter symbols, the description the parameter defaults.
     """
     B = sp.eye(4)
     for op in ops:
         if op[0] == "Tr":
-            B = B * translation(*(exact(v) for v in op[1:]))
+            B = B * translation(*(number(v) for v in op[1:]))
         else:
-            B = B * rotation(op[0][1].lower(), sp.rad(exact(op[1])))
+            B = B * rotation(op[0][1].lower(), sp.rad(number(op[1])))
     return B
 
 

@@ -9,7 +9,7 @@ The pipeline, one stage per line of :func:`run_sweep`:
 3. record the runs the scenario rejected as ``bad_input`` rows;
 4. compile the variants' code once, on the client, before any worker starts;
 5. start a ``LocalCluster`` (or connect to ``--scheduler``) and load the
-   generated code in every worker (:class:`~cranegen.study.sweep_worker.WarmUp`);
+   generated code in every worker (:class:`~cranegen.study.sweep_task.WarmUp`);
 6. pack the runs into batches of about :data:`BATCH_SECONDS` of work and
    submit them, longest first;
 7. write each finished batch as a part file, consolidate ``runs.parquet`` /
@@ -37,7 +37,9 @@ from pathlib import Path
 from ..errors import UserError
 from .sweep_spec import RunSpec, SweepPlan, load_sweep
 from .sweep_store import ResultStore
-from .sweep_worker import WarmUp, run_batch, warm
+from ..engine.variant import active_directory
+from .sweep_task import WarmUp, run_batch
+from .sweep_worker import warm
 
 #: target work per task (s): long enough that scheduling (~ms per task) is noise,
 #: short enough that a killed worker loses little and the progress bar moves
@@ -249,16 +251,18 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
             if keep_timeseries:
                 ts_dir = store.out / "timeseries"
                 ts_dir.mkdir(exist_ok=True)
+            package = active_directory()  # the machine the workers run (None: the built-in crane)
             with dask_client(workers, scheduler, client) as c:            # 5. the cluster
-                c.register_plugin(WarmUp(sorted({r.variant for r in todo}), ignore_sigint=client is None and
-                                         not scheduler), name=WarmUp.name)
+                c.register_plugin(WarmUp(sorted({r.variant for r in todo}), package,
+                                         ignore_sigint=client is None and not scheduler), name=WarmUp.name)
                 n = _n_workers(c)
                 batches = make_batches(todo, n, batch_seconds)            # 6. the tasks
                 summary.update(workers=n, batches=len(batches))
                 t0 = time.perf_counter()
                 try:
                     _collect(c, batches, store, summary, Progress(len(todo), progress, log),
-                             consolidate_seconds, on_result, None if ts_dir is None else str(ts_dir.resolve()))
+                             consolidate_seconds, on_result, None if ts_dir is None else str(ts_dir.resolve()),
+                             package)
                 finally:
                     summary["compute_wall_s"] = time.perf_counter() - t0
                     _finish(store, plan, summary)                          # 7. the tables, also after Ctrl-C
@@ -276,11 +280,11 @@ def _bad_input_row(run: RunSpec) -> dict:
 
 
 def _collect(client, batches: list[Batch], store: ResultStore, summary: dict, bar: Progress,
-             consolidate_seconds: float, on_result, ts_dir: str | None) -> None:
+             consolidate_seconds: float, on_result, ts_dir: str | None, package: str | None) -> None:
     """Submit ``batches`` and write each result as it arrives."""
     from distributed import as_completed
 
-    futures = {client.submit(run_batch, [r.task() for r in b.runs], ts_dir, key=b.key, pure=False): b
+    futures = {client.submit(run_batch, package, [r.task() for r in b.runs], ts_dir, key=b.key, pure=False): b
                for b in batches}
     last = time.perf_counter()
     try:

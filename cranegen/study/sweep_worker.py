@@ -8,14 +8,13 @@ and ``wall_time_s``.  A run that stops early still gives the indicators of
 the phases it finished.
 
 The worker process keeps what it imported — the generated modules with their compiled code — for all its tasks;
-:class:`WarmUp` loads them when the worker starts, so the first task does not
+:class:`cranegen.study.sweep_task.WarmUp` loads them when the worker starts, so the first task does not
 pay for it.
 """
 
 from __future__ import annotations
 
 import os
-import signal
 import time
 from pathlib import Path
 
@@ -109,31 +108,3 @@ def run_batch(tasks: list[tuple], timeseries_dir: str | None = None) -> dict:
         if row is not None:
             rows.append(row)
     return {"rows": rows, "errors": errors, "pid": os.getpid()}
-
-
-try:  # the worker plugin needs distributed; the rest of this module does not
-    from distributed.diagnostics.plugin import WorkerPlugin
-except ImportError:  # pragma: no cover - distributed is a dependency
-    WorkerPlugin = object  # type: ignore[assignment,misc]
-
-
-class WarmUp(WorkerPlugin):
-    """Load the variants' generated code when a worker starts (also a worker restarted after a crash)."""
-
-    name = "cranegen-sweep-warm-up"
-
-    def __init__(self, variants, ignore_sigint: bool = False):
-        self.variants = tuple(variants)
-        self.ignore_sigint = ignore_sigint  # a local cluster's workers: the client handles Ctrl-C
-
-    def setup(self, worker=None):
-        if self.ignore_sigint:
-            try:
-                signal.signal(signal.SIGINT, signal.SIG_IGN)
-            except ValueError:  # not the main thread
-                pass
-        for v in self.variants:
-            try:
-                warm(v)
-            except Exception:  # noqa: BLE001 - the runs report it, one row or error each
-                pass
