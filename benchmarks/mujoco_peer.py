@@ -4,6 +4,11 @@ The issue asks for cranegen's speed "measured side by side with MuJoCo".  This
 module rebuilds each load variant as an MJCF model **only from**
 ``cranegen.spec.describe.describe(build_model(variant))`` (the dict that
 ``cranegen describe <variant> --json`` prints) and times MuJoCo's own RK4.
+Any other machine works the same way: the checks and timings take
+``package=DIR``, a folder written by ``cranegen build --model FILE -o DIR``
+(the description then comes from the model file the package carries), and
+nothing assumes a base on supports (``floating_coordinates``) or the
+paper's parameter names.
 
 Same coordinates — and why not quite the same order
 ---------------------------------------------------
@@ -362,11 +367,23 @@ def permutation(description: dict) -> np.ndarray:
     return np.array([index[c] for c in joint_order(description)])
 
 
-def load_model(variant: str, timestep: float = 1e-4, **options):
-    """``(description, MjModel, MjData)`` with the data at the initial guess."""
+def description_of(variant: str, package=None) -> dict:
+    """What ``cranegen describe VARIANT --json`` prints: of the built-in crane, or of the generated
+    package in folder ``package`` (``cranegen build --model FILE -o DIR``), from the model file it carries."""
+    if package is None:
+        return describe(build_model(variant))
+    from cranegen.codegen.build import package_model
+
+    return describe(build_model(variant, package_model(package)))
+
+
+def load_model(variant: str, timestep: float = 1e-4, *, package=None, **options):
+    """``(description, MjModel, MjData)`` with the data at the initial guess.
+
+    ``package``: a generated package folder (default: the built-in crane)."""
     import mujoco
 
-    desc = describe(build_model(variant))
+    desc = description_of(variant, package)
     model = mujoco.MjModel.from_xml_string(build_mjcf(desc, timestep, **options))
     names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(model.njnt)]
     if names != joint_order(desc):
@@ -420,34 +437,44 @@ def constraint_residuals(model, data, description, t: float) -> dict:
 # checks against cranegen's generated functions
 # ---------------------------------------------------------------------------
 
-def _generated(variant: str):
-    import importlib
+def _generated(variant: str, package=None):
+    """The generated module of ``variant``: built-in, or of the package in folder ``package``."""
+    from cranegen.engine.variant import import_package
 
-    return importlib.import_module(f"cranegen.generated.{variant}")
+    return getattr(import_package(package), variant)
+
+
+def floating_coordinates(description: dict) -> list[int]:
+    """Indices of the coordinates of the bodies that stand on supports (the paper's base; none on a
+    rigid base)."""
+    carried = {s["body"] for s in description["supports"]}
+    names = [j["coordinate"] for b in description["bodies"] if b["name"] in carried for j in b["joints"]]
+    return [description["coordinates"].index(c) for c in names]
 
 
 def random_configurations(description: dict, n: int = 20, seed: int = 0, *, base_scale: float = 0.3,
                           scale: float = 0.3) -> np.ndarray:
     """``n`` configurations: the initial guess plus uniform noise (±``scale``
-    m or rad; ±``base_scale`` on the six base coordinates)."""
+    m or rad; ±``base_scale`` on the coordinates of a base on supports)."""
     rng = np.random.default_rng(seed)
     q0 = np.asarray(description["initial_guess"], dtype=float)
     half = np.full(q0.size, scale)
-    half[:6] = base_scale
+    half[floating_coordinates(description)] = base_scale
     return q0 + rng.uniform(-1.0, 1.0, size=(n, q0.size)) * half
 
 
-def mass_matrix_errors(variant: str, n: int = 20, seed: int = 0) -> dict:
+def mass_matrix_errors(variant: str, n: int = 20, seed: int = 0, *, package=None) -> dict:
     """MuJoCo's ``mj_fullM`` against cranegen's ``mass_matrix(q)`` at ``n`` poses.
 
     Returns the largest ``max|ΔM| / max|M|`` over the poses for the whole
     matrix and separately for the crane block, the load block (each relative
     to its own ``max|M|``) and the crane–load coupling (zero in both).
+    ``package``: a generated package folder (default: the built-in crane).
     """
     import mujoco
 
-    desc, m, d = load_model(variant)
-    gen = _generated(variant)
+    desc, m, d = load_model(variant, package=package)
+    gen = _generated(variant, package)
     if tuple(gen.COORDINATES) != tuple(desc["coordinates"]):
         raise AssertionError("generated module and description disagree on the coordinates")
     nc = len(desc["crane_coordinates"])
@@ -471,21 +498,22 @@ def mass_matrix_errors(variant: str, n: int = 20, seed: int = 0) -> dict:
     return out
 
 
-def mass_matrix_check(variant: str, n: int = 20, seed: int = 0) -> float:
+def mass_matrix_check(variant: str, n: int = 20, seed: int = 0, *, package=None) -> float:
     """Largest ``max|ΔM| / max|M|`` of MuJoCo vs cranegen over ``n`` random poses."""
-    return mass_matrix_errors(variant, n, seed)["full"]
+    return mass_matrix_errors(variant, n, seed, package=package)["full"]
 
 
 def _zero_springs(description: dict) -> dict:
+    """Every stiffness and damping parameter (of supports, ropes and slings), to zero."""
     names = set()
     for p in description["parameters"]:
         n = p["name"]
-        if n.startswith(("outrigger_k", "outrigger_c", "wheel_k", "wheel_c")) or n.endswith(("_EA", "_damping")):
+        if p["unit"] in ("N/m", "N*s/m") or n.endswith(("_EA", "_damping")):
             names.add(n)
     return {n: 0.0 for n in names}
 
 
-def force_check(variant: str, n: int = 20, seed: int = 1, **options) -> dict:
+def force_check(variant: str, n: int = 20, seed: int = 1, *, package=None, **options) -> dict:
     """Generalized forces of MuJoCo vs cranegen at ``n`` random states.
 
     * ``bias``: gravity + Coriolis/centrifugal/gyroscopic, ``qfrc_bias``
@@ -500,8 +528,8 @@ def force_check(variant: str, n: int = 20, seed: int = 1, **options) -> dict:
     """
     import mujoco
 
-    desc, m, d = load_model(variant, **options)
-    gen = _generated(variant)
+    desc, m, d = load_model(variant, package=package, **options)
+    gen = _generated(variant, package)
     p_free = gen.parameters(**_zero_springs(desc))
     perm = permutation(desc)
     inv = np.argsort(perm)
@@ -509,7 +537,7 @@ def force_check(variant: str, n: int = 20, seed: int = 1, **options) -> dict:
     out = {"bias": 0.0, "passive": 0.0}
     for q in random_configurations(desc, n, seed, base_scale=0.01, scale=0.2):
         qd = rng.uniform(-1.0, 1.0, q.size)
-        qd[:6] *= 0.05
+        qd[floating_coordinates(desc)] *= 0.05
         d.qpos[:] = q[perm]
         d.qvel[:] = qd[perm]
         mujoco.mj_forward(m, d)
@@ -522,17 +550,19 @@ def force_check(variant: str, n: int = 20, seed: int = 1, **options) -> dict:
         _, Q_all = gen.coriolis(q, zero)
         _, Q_grav = gen.coriolis(q, zero, p_free)
         f_pas = np.asarray(Q_all) - np.asarray(Q_grav)
-        out["passive"] = max(out["passive"], np.abs(d.qfrc_passive[inv] - f_pas).max() / np.abs(f_pas).max())
+        # a rigid base has no supports: with the rope slack at a random pose there is no passive force at all
+        scale = np.abs(f_pas).max() or 1.0
+        out["passive"] = max(out["passive"], np.abs(d.qfrc_passive[inv] - f_pas).max() / scale)
     return out
 
 
-def cut_joint_check(variant: str, n: int = 20, seed: int = 2) -> float:
+def cut_joint_check(variant: str, n: int = 20, seed: int = 2, *, package=None) -> float:
     """MuJoCo's connect residuals against cranegen's loop rows of ``Φ``
     (in-plane components in the frame of each cut joint): max |Δ| in m."""
     import mujoco
 
-    desc, m, d = load_model(variant)
-    gen = _generated(variant)
+    desc, m, d = load_model(variant, package=package)
+    gen = _generated(variant, package)
     rows = {name: i for i, name in enumerate(gen.CONSTRAINTS)}
     perm = permutation(desc)
     worst = 0.0
@@ -611,9 +641,9 @@ def mujoco_step_us(variant: str, timestep: float = 1e-4, n_steps: int = 2000, re
 
 
 def cranegen_step_us(variant: str, timestep: float = 1e-4, n_steps: int = 2000, repeats: int = 5,
-                     q0=None) -> dict:
+                     q0=None, *, package=None) -> dict:
     """The same measurement for cranegen's compiled RK4 block (side by side)."""
-    gen = _generated(variant)
+    gen = _generated(variant, package)
     p = gen.parameters()
     x0 = np.zeros(len(gen.STATE))
     n = len(gen.COORDINATES)
@@ -631,7 +661,8 @@ def cranegen_step_us(variant: str, timestep: float = 1e-4, n_steps: int = 2000, 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description="MuJoCo benchmark peer of cranegen")
-    ap.add_argument("variant", choices=("lumped", "sphere", "box"))
+    ap.add_argument("variant", help="a load variant (lumped, sphere, box of the built-in crane)")
+    ap.add_argument("--generated", metavar="DIR", help="a package from `cranegen build --model FILE -o DIR`")
     ap.add_argument("--timestep", type=float, default=1e-4)
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--repeats", type=int, default=5)
@@ -639,12 +670,13 @@ def main(argv=None) -> None:
     ap.add_argument("--cranegen", action="store_true", help="also time cranegen's RK4 block")
     args = ap.parse_args(argv)
     if args.xml:
-        print(build_mjcf(describe(build_model(args.variant)), args.timestep))
+        print(build_mjcf(description_of(args.variant, args.generated), args.timestep))
         return
-    res = {"mass_matrix": mass_matrix_errors(args.variant),
-           "mujoco": mujoco_step_us(args.variant, args.timestep, args.steps, args.repeats)}
+    res = {"mass_matrix": mass_matrix_errors(args.variant, package=args.generated),
+           "mujoco": mujoco_step_us(args.variant, args.timestep, args.steps, args.repeats, package=args.generated)}
     if args.cranegen:
-        res["cranegen"] = cranegen_step_us(args.variant, args.timestep, args.steps, args.repeats)
+        res["cranegen"] = cranegen_step_us(args.variant, args.timestep, args.steps, args.repeats,
+                                           package=args.generated)
     print(json.dumps(res, indent=2))
 
 

@@ -152,7 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="statics, then the work cycle with RK4; writes timeseries and summary")
     s.add_argument("variant", help=f"load variant: {', '.join(VARIANTS)} for the built-in crane")
     _model_options(s)
-    s.add_argument("--mass", type=_positive("kg"), metavar="KG", help="load mass in kg (default 1000)")
+    s.add_argument("--mass", type=_positive("kg"), metavar="KG", help="load mass in kg (default: the model's, 1000 for the paper's crane)")
     _scenario_options(s)
     s.add_argument("--step", type=_positive("s"), metavar="H", help="RK4 step in s (default 1e-3 lumped, 1e-4 rigid)")
     s.add_argument("-o", "--out", type=Path, metavar="DIR", help="output folder (default results/<variant>_<mass>kg)")
@@ -187,7 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
     cv = sub.add_parser("convergence", help="indicators at h = 1e-3 ... 5e-5: which step does a question need")
     cv.add_argument("variant", help=f"load variant: {', '.join(VARIANTS)} for the built-in crane")
     _model_options(cv)
-    cv.add_argument("--mass", type=_positive("kg"), metavar="KG", help="load mass in kg (default 1000)")
+    cv.add_argument("--mass", type=_positive("kg"), metavar="KG", help="load mass in kg (default: the model's, 1000 for the paper's crane)")
     cv.add_argument("--steps", type=_positive("s"), nargs="+", metavar="H", default=[1e-3, 5e-4, 2e-4, 1e-4, 5e-5],
                     help="steps in s (default 1e-3 5e-4 2e-4 1e-4 5e-5)")
     _scenario_options(cv)

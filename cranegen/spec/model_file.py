@@ -22,6 +22,7 @@ the same file always gives the same generated code.
 from __future__ import annotations
 
 import difflib
+import keyword
 import math
 import re
 from dataclasses import dataclass
@@ -296,13 +297,14 @@ class _Reader:
         bodies, section_params = self._bodies(data["bodies"], params, secs, "bodies", set())
         # A body's section parameters go where [parameters] places them, else after the file's own.
         ordered: list[Parameter] = []
+        with_section = list(section_params)  # before the placed ones are taken out
         for item in placed:
             if isinstance(item, Parameter):
                 ordered.append(item)
             else:
                 if item not in section_params:
                     self.fail(f"parameters.{item}", f"{SECTION_INERTIA!r} names no body with a section inertia "
-                                                    f"(bodies with one: {', '.join(section_params) or 'none'})")
+                                                    f"(bodies with one: {', '.join(with_section) or 'none'})")
                 ordered += section_params.pop(item)
         for rest in section_params.values():
             ordered += rest
@@ -364,6 +366,9 @@ class _Reader:
                 placed.append(name)
                 continue
             self.name(name, where)
+            if keyword.iskeyword(name):  # expressions are read as Python arithmetic
+                self.fail(where, f"{name!r} is a Python keyword and cannot appear in an expression (allowed: "
+                                 f"another name, e.g. {name + '_'!r})")
             if name in taken:
                 self.fail(where, f"duplicate parameter name {name!r} (the machine has it)")
             if not isinstance(entry, dict):
@@ -431,7 +436,7 @@ class _Reader:
             self.string(parent, f"{where}.parent")
             if parent != "world" and parent not in names:
                 self.fail(f"{where}.parent", f"unknown parent {parent!r}{_suggest(parent, names)} "
-                                             f"(allowed: world, {', '.join(n for n in names if n != name)})")
+                                             f"(allowed: {', '.join(['world'] + [n for n in names if n != name])})")
             parents[name] = parent
         for where, name, _e in raw:  # a cycle never reaches the world
             chain, node = [name], parents[name]
@@ -588,11 +593,18 @@ class _Reader:
                 self.fail(f"{where}.principal", f"the central moments {I} kg*m^2 of body {b.name!r} are not a "
                                                 f"positive semi-definite physical inertia (allowed: each >= 0 "
                                                 f"and no more than the sum of the other two)")
-            turning = {j.kind[1].lower() for j in b.joints if j.kind[0] == "R"}
-            if any(I["xyz".index(a)] <= 0 for a in turning):
-                self.fail(f"{where}.principal", f"body {b.name!r} rotates about its own axes but has a zero "
-                                                    f"moment {I} kg*m^2 (allowed: > 0 about every axis it turns "
-                                                    f"about)")
+            # a rotation of a body that carries nothing else needs a moment about the joint axis,
+            # which passes through the body frame's origin: I_c,a + m (c_b² + c_c²) (parallel axes)
+            if any(other.parent == b.name for other in bodies):
+                continue
+            c = [self.value(v, values, f"{where}.com[{k}]") for k, v in enumerate(b.inertia.com)]
+            for a in sorted({j.kind[1].lower() for j in b.joints if j.kind[0] == "R"}):
+                k = "xyz".index(a)
+                about = I[k] + m * sum(c[o] ** 2 for o in range(3) if o != k)
+                if not about > 0:
+                    self.fail(f"{where}.principal", f"body {b.name!r} turns about its {a} axis but has no moment "
+                                                    f"of inertia about it ({about:g} kg*m^2; allowed: > 0, from a "
+                                                    f"central moment or a centre of mass off the axis)")
 
     # -- points, cut joints, drives, supports ------------------------------------------
     def _points(self, table, field: str, bodies, names, default_body: str | None = None) -> list[Point]:
@@ -810,7 +822,8 @@ class _Reader:
             for key in ("EA", "damping"):
                 if not _known(entry[key], names):
                     self.fail(f"{where}.{key}", f"undefined parameter {entry[key]!r}{_suggest(entry[key], names)} "
-                                                f"(allowed: the name of a parameter, {'N' if key == 'EA' else 'N*s/m'})")
+                                                f"(allowed: the name of a parameter, "
+                                                f"{'N' if key == 'EA' else 'N*s/m'})")
             length = self.expression(entry["length"], f"{where}.length", names)
             if not self.value(length, values, f"{where}.length") > 0:
                 self.fail(f"{where}.length", f"the unstretched length is {_evaluate(length, values):g} m at the "
