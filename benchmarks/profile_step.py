@@ -1,6 +1,6 @@
 """Where the time of an RK4 step goes: each generated function timed alone, in C.
 
-Compiles a small C harness together with ``generated/<variant>.c`` and times,
+Compiles a small C harness together with the C units of ``generated/<variant>`` and times,
 per call and without Python in the loop:
 
 * ``<variant>_dynamics`` — M, f, C and d (the expression evaluation);
@@ -32,6 +32,11 @@ static double now(void) { struct timespec ts; clock_gettime(CLOCK_MONOTONIC, &ts
 
 typedef int (*fn_t)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
 typedef int (*work_t)(casadi_int*, casadi_int*, casadi_int*, casadi_int*);
+/* defined in the inspection unit, linked beside this one */
+int V(dynamics)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
+int V(dynamics_work)(casadi_int*, casadi_int*, casadi_int*, casadi_int*);
+int V(accelerations)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
+int V(accelerations_work)(casadi_int*, casadi_int*, casadi_int*, casadi_int*);
 
 static double time_fn(fn_t f, work_t work, const double* x, const double* t, const double* p, int reps, int nin) {
   casadi_int na, nr, ni, nw;
@@ -102,11 +107,13 @@ def profile(variant: str) -> dict:
     src = HARNESS.replace("#define V(name) VARIANT_##name", f"#define V(name) {variant}_##name")
     with tempfile.TemporaryDirectory() as tmp:
         c = Path(tmp) / "harness.c"
+        # the hot unit (rhs, outputs, RK4 block) in the harness; the other units linked beside it
         c.write_text(f'#include "{ROOT / "generated" / (variant + ".c")}"\n' + src)
         exe = Path(tmp) / "harness"
         flags = ["-O2", "-fno-math-errno"] + [f"-D{k}={v}" for k, v in defs.items()
                                               if not k.startswith("VARIANT_")]
-        subprocess.run(["cc", *flags, str(c), "-o", str(exe), "-lm"], check=True)
+        others = [str(ROOT / "generated" / f) for f in list(m.C_UNITS)[1:]]
+        subprocess.run(["cc", *flags, str(c), *others, "-o", str(exe), "-lm"], check=True)
         out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
     res = json.loads(out)
     res["solve_share_of_rhs"] = max(0.0, 1 - res["dynamics_us"] / res["rhs_us"])

@@ -4,7 +4,7 @@
 * ``cranegen.load("DIR")`` — a package written by ``cranegen build --model FILE -o DIR``;
 * ``cranegen.load("FILE.toml")`` — a model file, built on first use into the
   cache (``$CRANEGEN_CACHE/packages/<name>-<hash>``) and reused while the
-  file, its base and the tool versions are unchanged.
+  file, its base, the tool versions and the generator's own sources are unchanged.
 
 Each returns the package with its modules as attributes (``pkg.lumped``).
 The command line's ``--model FILE`` and ``--generated DIR`` go through
@@ -25,8 +25,21 @@ from . import __version__
 from .errors import UserError
 
 
+def _generator_digest() -> bytes:
+    """sha256 of the generator's own sources (spec, codegen, templates): a changed generator is another package."""
+    root = Path(__file__).resolve().parent
+    from .codegen.emit import TEMPLATES
+
+    h = hashlib.sha256()
+    files = sorted([*(root / "spec").rglob("*.py"), *(root / "spec").rglob("*.toml"), *(root / "codegen").rglob("*.py"),
+                    *Path(TEMPLATES).glob("*.in.*")])
+    for f in files:
+        h.update(f.name.encode() + b"\0" + f.read_bytes())
+    return h.digest()
+
+
 def _model_digest(model_path: Path) -> str:
-    """sha256 over the file, the file it extends (if any) and the tool versions."""
+    """sha256 over the file, the file it extends (if any), the tool versions and the generator's sources."""
     import casadi
     import sympy
 
@@ -36,6 +49,7 @@ def _model_digest(model_path: Path) -> str:
     h = hashlib.sha256()
     for part in (__version__, sympy.__version__, casadi.__version__):
         h.update(part.encode() + b"\0")
+    h.update(_generator_digest())
     h.update(model_path.read_bytes())
     from .spec.model_file import extended_file
 

@@ -512,7 +512,19 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
 MODEL_FINGERPRINT = '1011c0960ee4e6401cbca8f66f270a6816d85e2e15a196f354ff25c321e1a4a4'
-#: sha256 of box.c
-SOURCE_SHA256 = {'box.c': '03ce7e9af116f0d9e89e88639e1b2004969b3edbeb85c1f7ff14102ab874ff96'}
+#: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
+C_UNITS = {'box.c': ('rhs', 'outputs'),
+ 'box_statics.c': ('statics',),
+ 'box_inspect.c': ('mass_matrix',
+                   'dynamics',
+                   'coriolis',
+                   'constraints',
+                   'drive_reference',
+                   'accelerations',
+                   'energy')}
+#: sha256 of each C file
+SOURCE_SHA256 = {'box.c': '1ca933476005c76b58b9c72394df05de91bf7b276e8352039f0e04da74fa91e7',
+ 'box_statics.c': '31b4b6b926801a99dc65a12ba855e92c54d736c681292f6655a10ffd0add7c1c',
+ 'box_inspect.c': '6a9062ca808b738897bc31bf6ad3622ea6ad3603e8eb845217075cd61a0891f7'}
 
 _bind_module(globals())

@@ -488,7 +488,19 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
 MODEL_FINGERPRINT = '2f155ea8db3633f045503659229b96f04e4085928b03fa17972276993c11b98a'
-#: sha256 of lumped.c
-SOURCE_SHA256 = {'lumped.c': '51635108548974fb96f3fc45083fa52862729ae85595f9d6ade67857c9821b9f'}
+#: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
+C_UNITS = {'lumped.c': ('rhs', 'outputs'),
+ 'lumped_statics.c': ('statics',),
+ 'lumped_inspect.c': ('mass_matrix',
+                      'dynamics',
+                      'coriolis',
+                      'constraints',
+                      'drive_reference',
+                      'accelerations',
+                      'energy')}
+#: sha256 of each C file
+SOURCE_SHA256 = {'lumped.c': 'bafb09e98031408d4a1a51c9a224486732ce39b200baaefe9ca46c54976650c5',
+ 'lumped_statics.c': 'ea206988962864b331e542019cad0752421626f914f5f2487db04314f8c63927',
+ 'lumped_inspect.c': 'c3b89f4042b4da705d6d3981530c94b37f78c695f4d50487d4edd3fc5e992d17'}
 
 _bind_module(globals())

@@ -504,7 +504,19 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
 MODEL_FINGERPRINT = '914d86792c0c372a75952e550ac8567af13cca3ce50a7b20dd967d1b176a4e11'
-#: sha256 of sphere.c
-SOURCE_SHA256 = {'sphere.c': '89534a657ee0268b31136e310ddc9a792cdc10a48c283fa02f64324251f3662f'}
+#: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
+C_UNITS = {'sphere.c': ('rhs', 'outputs'),
+ 'sphere_statics.c': ('statics',),
+ 'sphere_inspect.c': ('mass_matrix',
+                      'dynamics',
+                      'coriolis',
+                      'constraints',
+                      'drive_reference',
+                      'accelerations',
+                      'energy')}
+#: sha256 of each C file
+SOURCE_SHA256 = {'sphere.c': 'e9bf04e3bd53fee93bab684471b55f59defaf2bda100e6be42e5652d66f641d6',
+ 'sphere_statics.c': '6486b11081d08757fefec7146165ccba56eb77b910b827013ecb6d4813a4caa2',
+ 'sphere_inspect.c': 'e8ca42c023ace4fb3c3eecb7de796aa68401c2ab5e24c1628e612fadd3008c72'}
 
 _bind_module(globals())

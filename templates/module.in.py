@@ -62,7 +62,9 @@ OUTPUT_SLICES = ${output_slices}
 FUNCTIONS = ${functions}
 #: sha256 of the model description this code was generated from
 MODEL_FINGERPRINT = ${model_fingerprint}
-#: sha256 of ${variant}.c
+#: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
+C_UNITS = ${c_units}
+#: sha256 of each C file
 SOURCE_SHA256 = ${source_sha256}
 
 _bind_module(globals())

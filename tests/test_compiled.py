@@ -278,6 +278,13 @@ def _probe(env, timeout=300):
                           timeout=timeout, cwd=REPO)
 
 
+def _units() -> int:
+    """The C translation units of the lumped variant (its module's C_UNITS)."""
+    from cranegen.generated import lumped
+
+    return len(lumped.C_UNITS)
+
+
 def _compiles(log):
     return log.read_text().count("\n") if log.exists() else 0
 
@@ -292,11 +299,12 @@ def test_corrupted_cache_entry_is_rebuilt(tmp_path, damage):
     env = _env(cache, cc)
     first = _probe(env)
     assert first.returncode == 0, first.stderr
-    (so,) = cache.glob("lumped-*.so")
+    (so,) = cache.glob("lumped-*.so")  # the hot unit (rhs, outputs, RK4 block)
     size = so.stat().st_size
-    assert _compiles(log) == 1
+    units = _units()
+    assert _compiles(log) == units  # each C unit once (the probe's mass matrix needs the inspection unit)
     again = _probe(env)  # a warm cache compiles nothing
-    assert again.returncode == 0 and again.stdout == first.stdout and _compiles(log) == 1
+    assert again.returncode == 0 and again.stdout == first.stdout and _compiles(log) == units
     with open(so, "r+b") as fh:
         fh.truncate(0 if damage == "emptied" else size // 2)
     res = _probe(env)
@@ -304,8 +312,9 @@ def test_corrupted_cache_entry_is_rebuilt(tmp_path, damage):
                                  f"(negative = killed by that signal):\n{res.stderr[-3000:]}")
     assert res.stdout == first.stdout
     assert so.stat().st_size == size
-    assert _compiles(log) == 2, "the damaged entry is rebuilt exactly once"
-    assert sorted(p.name for p in cache.iterdir() if p.suffix == ".so") == [so.name], list(cache.iterdir())
+    assert _compiles(log) == units + 1, "the damaged entry is rebuilt exactly once"
+    libraries = sorted(p.name for p in cache.iterdir() if p.suffix == ".so")
+    assert len(libraries) == units and so.name in libraries, list(cache.iterdir())
 
 
 @pytest.mark.slow
@@ -322,7 +331,7 @@ def test_two_processes_compile_into_one_empty_cache(tmp_path):
     for rc, out, err in results:
         assert rc == 0, err[-3000:]
     assert results[0][1] == results[1][1]
-    assert _compiles(log) == 1, "the second process waits for the first one's library"
+    assert _compiles(log) == _units(), "the second process waits for the first one's libraries"
     names = sorted(p.name for p in cache.iterdir())
-    assert [n for n in names if n.endswith(".so")] == [next(cache.glob("lumped-*.so")).name], names
+    assert len([n for n in names if n.endswith(".so")]) == _units(), names
     assert not [n for n in names if n.startswith(".")], f"temporary files left behind: {names}"

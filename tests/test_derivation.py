@@ -255,3 +255,26 @@ def test_compiled_equals_sympy_evaluation(variant, lambdified):
         for name, g, w in zip("MfCd", got, want):
             w = np.asarray(w, dtype=float).reshape(g.shape)
             assert rel_err(g, w) <= 1e-10, (name, t, rel_err(g, w))
+
+
+def test_world_pseudo_inertia_equals_the_congruence():
+    """``Ĥ = T H Tᵀ`` as the derivation builds it (by structure) equals the plain product, for every body."""
+    from cranegen.codegen.inertia import world_pseudo_inertia
+    from cranegen.codegen.kinematics import Symbols
+    from cranegen.spec.inertia import pseudo_inertia
+    from cranegen.spec.transforms import rotation, translation
+
+    model = build_model("box")
+    sym = Symbols(model.coordinates, [p.name for p in model.parameters])
+    values = {sym.by_name[p.name]: p.default for p in model.parameters}
+    a, b, c = sp.symbols("a b c", real=True)
+    T = translation(0.3, -1.2, 2.0) * rotation("z", a) * rotation("y", b) * rotation("x", c)
+    at = {a: 0.4, b: -1.1, c: 2.3}
+    for body in model.bodies:
+        if body.inertia is None:
+            continue
+        H = sp.Matrix(pseudo_inertia(sym.expr(body.inertia.mass), [sym.expr(v) for v in body.inertia.com],
+                                     [sym.expr(v) for v in body.inertia.principal]))
+        plain = np.array((T * H * T.T).subs(values).subs(at).evalf(), dtype=float)
+        built = np.array(world_pseudo_inertia(T, body, sym).subs(values).subs(at).evalf(), dtype=float)
+        assert rel_err(built, plain) <= 1e-14, body.name

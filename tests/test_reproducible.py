@@ -21,7 +21,8 @@ from conftest import GENERATED, generated_tree
 
 REPO = Path(__file__).resolve().parents[1]
 VARIANTS = ("lumped", "sphere", "box")
-EXPECTED_FILES = sorted(["__init__.py"] + [f"{v}.{ext}" for v in VARIANTS for ext in ("c", "py")])
+EXPECTED_FILES = sorted(["__init__.py"] + [f"{v}.py" for v in VARIANTS]
+                        + [f"{v}{unit}.c" for v in VARIANTS for unit in ("", "_statics", "_inspect")])
 
 pytestmark = pytest.mark.slow
 

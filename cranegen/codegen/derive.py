@@ -7,10 +7,10 @@ block form
 
 assembled from one module per contribution:
 
-* :mod:`.kinematics` — ``T_i``, ``∂T_i/∂q_j``, ``Ṫ_i``, ``Ä_i`` along the tree;
-* :mod:`.inertia` — ``M``, ``e``, gravity, kinetic and potential energy
+* :mod:`.kinematics` — ``T_i``, the world twists of the joints, ``V_i`` and ``A_i`` along the tree;
+* :mod:`.inertia` — ``M``, ``e``, gravity, kinetic and potential energy by composite bodies
   (the crane's terms derived once and shared by every load variant);
-* :mod:`.supports`, :mod:`.ropes` — generalized forces of the force elements;
+* :mod:`.supports`, :mod:`.ropes` — the force elements, as world wrenches (:mod:`.forces`);
 * :mod:`.drives` — the prescribed motion ``r(t)`` of d1..d4;
 * :mod:`.constraints` — ``Φ``, ``C``, ``Φ̇``, ``d`` with Baumgarte terms;
 * :mod:`.statics` — the residual of the initial equilibrium.
@@ -29,7 +29,7 @@ import sympy as sp
 from ..spec.model import Model
 from .constraints import constraint_equations, cut_joint_residuals
 from .drives import drive_reference
-from .forces import AppliedForces, add_contribution
+from .forces import AppliedForces, add_contribution, wrench_forces
 from .inertia import crane_inertial_terms, inertial_terms
 from .kinematics import Symbols
 from .ropes import rope_forces
@@ -100,6 +100,9 @@ def derive(model: Model) -> Derivation:
     forces = AppliedForces(Q=Q_gravity.copy(), Q_static=Q_gravity.copy(), index=index)
     add_contribution(forces, support_forces(model, kin, sym))
     add_contribution(forces, rope_forces(model, kin, sym))
+    bodies = tuple(model.bodies)
+    forces.Q += wrench_forces(bodies, kin, forces.wrenches, index, n)
+    forces.Q_static += wrench_forces(bodies, kin, forces.wrenches_static, index, n)
 
     # Constraints: cut joints (two in-plane components each), then drives.
     drive_index = [index[dr.coordinate] for dr in model.drives]

@@ -2,8 +2,9 @@
 
 For variant ``v`` this writes, into the output directory:
 
-* ``v.c`` — every registered function as C by CasADi's code generator, then
-  the RK4 block rendered from ``templates/rk4_block.in.c``;
+* ``v.c``, ``v_statics.c``, ``v_inspect.c`` — the registered functions as C by
+  CasADi's code generator, in three translation units (:data:`UNITS`); the
+  first ends with the RK4 block rendered from ``templates/rk4_block.in.c``;
 * ``v.py`` — the importable module rendered from ``templates/module.in.py``.
 
 The same functions serialized (CasADi's text encoding, :func:`serialized`),
@@ -67,25 +68,50 @@ def _array_doc(fs: FunctionSet) -> str:
     return "\n".join(lines)
 
 
-def c_source(fs: FunctionSet) -> str:
-    """CasADi's C for every registered function, then the RK4 block."""
+#: The C translation units of a variant: suffix -> the roles it holds.  The
+#: hot unit is what a run steps with (rhs, outputs and the RK4 block); the
+#: statics are needed once per run; everything else (mass matrix, dynamics,
+#: Coriolis terms, ...) is for inspection and tests.  Separate units are
+#: compiled in parallel, and the inspection unit only when first used.
+UNITS = {"": ("rhs", "outputs"), "_statics": ("statics",), "_inspect": None}  # None: every other role
+
+
+def unit_roles(fs: FunctionSet) -> dict[str, tuple[str, ...]]:
+    """File name -> the roles its unit holds, in registration order."""
+    roles = [r.role for r in fs.registered]
+    placed = {role for group in UNITS.values() if group for role in group}
+    return {f"{fs.variant}{suffix}.c": tuple(r for r in roles if (r in group if group else r not in placed))
+            for suffix, group in UNITS.items()}
+
+
+def c_sources(fs: FunctionSet) -> dict[str, str]:
+    """File name -> CasADi's C for the functions of that unit; the hot unit ends with the RK4 block."""
     name = fs.variant
-    cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "casadi_real": "double"})
-    for reg in fs.registered:
-        cg.add(reg.function)
+    fns = {r.role: r.function for r in fs.registered}
+    out = {}
+    for fname, roles in unit_roles(fs).items():
+        cg = ca.CodeGenerator(fname, {"with_header": False, "casadi_real": "double"})
+        for role in roles:
+            cg.add(fns[role])
+        head = (f"/* {banner()}\n   Load variant {name!r}, unit {fname}: {', '.join(roles)}"
+                f"{' and the RK4 block' if 'rhs' in roles else ''}; element order of every array in {name}.py. */\n")
+        out[fname] = head + cg.dump() + (_rk4_block(fs) if "rhs" in roles else "")
+    return out
+
+
+def _rk4_block(fs: FunctionSet) -> str:
+    name = fs.variant
     fns = {r.role: r.function for r in fs.registered}
     rhs, out = fns["rhs"], fns["outputs"]
     ny = out.size1_out(0)
     phi_first, phi_stop = fs.output_slices["Phi"]
     ncons = phi_stop - phi_first
-    driver = render(
+    return render(
         "rk4_block.in.c", variant=name, nx=rhs.size1_in(0), ny=ny,
         sz_arg=max(rhs.sz_arg(), out.sz_arg()), sz_res=max(rhs.sz_res(), out.sz_res()),
         sz_iw=max(1, rhs.sz_iw(), out.sz_iw()), sz_w=max(1, rhs.sz_w(), out.sz_w()),
         phi_first=phi_first, n_phi=ncons,
     )
-    head = f"/* {banner()}\n   Load variant {name!r}; element order of every array in {name}.py. */\n"
-    return head + cg.dump() + driver
 
 
 def serialized(fs: FunctionSet) -> str:
@@ -141,6 +167,7 @@ def module_source(fs: FunctionSet, source_sha: dict) -> str:
                             for r in fs.registered}),
         model_fingerprint=repr(fingerprint(desc)),
         source_sha256=_literal(source_sha),
+        c_units=_literal(unit_roles(fs)),
     )
 
 
@@ -153,9 +180,9 @@ def write_atomic(path: Path, text: str) -> None:
 def emit(fs: FunctionSet, out_dir: Path) -> list[Path]:
     """Write the generated unit of ``fs.variant`` into ``out_dir``."""
     name = fs.variant
-    c_text = c_source(fs)
-    sha = {f"{name}.c": hashlib.sha256(c_text.encode()).hexdigest()}
-    files = {f"{name}.c": c_text, f"{name}.py": module_source(fs, sha)}
+    sources = c_sources(fs)
+    sha = {fname: hashlib.sha256(text.encode()).hexdigest() for fname, text in sources.items()}
+    files = {**sources, f"{name}.py": module_source(fs, sha)}
     paths = []
     for fname, text in files.items():
         write_atomic(out_dir / fname, text)

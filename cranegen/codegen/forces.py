@@ -27,6 +27,8 @@ class ForceContribution:
     potential: list = field(default_factory=list)  # stored-energy terms, J
     dissipation: list = field(default_factory=list)  # dissipated-power terms, W
     tensions: list = field(default_factory=list)  # element forces recorded as outputs, N
+    wrenches: list = field(default_factory=list)  # (body, F, m): world force F (N) and moment m = p × F (N·m)
+    wrenches_static: list = field(default_factory=list)  # the same for the statics forces
 
 
 @dataclass
@@ -39,6 +41,8 @@ class AppliedForces:
     potential: sp.Expr = sp.Integer(0)
     dissipation: sp.Expr = sp.Integer(0)
     tensions: list = field(default_factory=list)
+    wrenches: dict = field(default_factory=dict)  # body -> [F, m] summed
+    wrenches_static: dict = field(default_factory=dict)
 
 
 def add_contribution(acc: AppliedForces, c: ForceContribution) -> None:
@@ -52,3 +56,45 @@ def add_contribution(acc: AppliedForces, c: ForceContribution) -> None:
     for term in c.dissipation:
         acc.dissipation += term
     acc.tensions += c.tensions
+    for target, terms in ((acc.wrenches, c.wrenches), (acc.wrenches_static, c.wrenches_static)):
+        for body, F, m in terms:
+            if body in target:
+                target[body] = [target[body][0] + F, target[body][1] + m]
+            else:
+                target[body] = [F, m]
+
+
+def point_wrench(body: str, p: sp.Matrix, F: sp.Matrix) -> tuple:
+    """A force ``F`` (N) at the world point ``p`` (m) as a wrench about the origin: ``(body, F, p × F)``."""
+    return body, F, p.cross(F)
+
+
+def wrench_forces(bodies, kinematics: dict, wrenches: dict, index: dict, n: int) -> sp.Matrix:
+    """Generalized forces of world wrenches: ``Q_j = ω_j · m + v_j · F`` over the subtree of ``j``.
+
+    For a force ``F`` at ``p``, ``Fᵀ ∂p/∂q_j = Fᵀ(ω_j × p + v_j) = ω_j·(p × F) + v_j·F``
+    with the joint's world twist ``(ω_j, v_j)``; the wrenches of a subtree are
+    summed once (children before parents), so each joint costs one 6-dot.
+    """
+    total: dict = {}
+    for b in reversed(bodies):
+        own = wrenches.get(b.name)
+        below = total.get(b.name)
+        if own is not None and below is not None:
+            total[b.name] = [own[0] + below[0], own[1] + below[1]]
+        elif own is not None:
+            total[b.name] = list(own)
+        if b.name in total and b.parent != "world":
+            up = total.get(b.parent)
+            total[b.parent] = (list(total[b.name]) if up is None
+                               else [up[0] + total[b.name][0], up[1] + total[b.name][1]])
+    Q = sp.zeros(n, 1)
+    for b in bodies:
+        if b.name not in total:
+            continue
+        F, m = total[b.name]
+        vectors = kinematics[b.name].twist_vectors
+        for j in b.joints:
+            w, v = vectors[j.coordinate]
+            Q[index[j.coordinate]] = (w.T * m)[0, 0] + (v.T * F)[0, 0]
+    return Q

@@ -1,17 +1,27 @@
-"""Inertia and gravity: mass matrix, Coriolis terms, kinetic and potential energy (spec section 5).
+"""Inertia and gravity by composite bodies in world twists (spec section 5).
 
-For every body ``i`` with pseudo-inertia ``H_i`` (kg·m², kg·m, kg) and
-transform ``T_i(q)``:
+For every body ``i`` with pseudo-inertia ``H_i`` (kg·m², kg·m, kg), world
+transform ``T_i`` and world pseudo-inertia ``Ĥ_i = T_i H_i T_iᵀ``, and the
+world twists ``Ω̂_j`` of :mod:`.kinematics` (``∂T_i/∂q_j = Ω̂_j T_i``):
 
-* kinetic energy ``E_k = ½ Σ_i tr(Ṫ_i H_i Ṫ_iᵀ)`` (J);
-* mass matrix ``M_jk = Σ_i tr(T_i,j H_i T_i,kᵀ)`` (kg | kg·m | kg·m²);
-* Coriolis, gyroscopic and centrifugal terms ``e_j = Σ_i tr(T_i,j H_i Ä_iᵀ)``
-  (N | N·m), ``Ä_i = T̈_i`` at ``q̈ = 0``.  This is Lagrange's
-  ``d/dt ∂E/∂q̇_j − ∂E/∂q_j`` minus ``(M q̈)_j`` (the ``tr(∂Ṫ/∂q_j H Ṫᵀ)``
-  terms cancel), equal to ``Ṁq̇ − ∂E_k/∂q``; the tests check that identity
-  by an independent route;
-* gravity along −z: ``V_g = g Σ_i e_zᵀ T_i H_i e_4`` (J) and
-  ``Q_g,j = −g e_zᵀ T_i,j H_i e_4`` (N | N·m).
+* kinetic energy ``E_k = ½ Σ_i tr(Ṫ_i H_i Ṫ_iᵀ) = ½ Σ_i tr(V_i Ĥ_i V_iᵀ)`` (J);
+* mass matrix ``M_jk = Σ_i tr(T_i,j H_i T_i,kᵀ) = tr(Ω̂_j Ĉ_k Ω̂_kᵀ)`` for
+  ``j`` on the path of ``k`` (else 0), ``Ĉ_k = Σ_(i below k) Ĥ_i`` the
+  composite pseudo-inertia of everything ``k`` moves (kg | kg·m | kg·m²);
+* Coriolis, gyroscopic and centrifugal terms
+  ``e_j = Σ_i tr(T_i,j H_i Ä_iᵀ) = tr(Ω̂_j Ŝ_j)``,
+  ``Ŝ_j = Σ_(i below j) Ĥ_i (A_i + V_i²)ᵀ`` (N | N·m), ``Ä_i = T̈_i`` at
+  ``q̈ = 0``.  This is Lagrange's ``d/dt ∂E/∂q̇_j − ∂E/∂q_j`` minus
+  ``(M q̈)_j``, equal to ``Ṁq̇ − ∂E_k/∂q``; the tests check that identity by
+  an independent route;
+* gravity along −z: ``V_g = g Σ_i Ĥ_i[z, 4]`` (J) and
+  ``Q_g,j = −g (Ω̂_j Ĝ_j)_z`` with ``Ĝ_j = Σ_(i below j) Ĥ_i e_4``
+  (the world first moments ``[m c; m]``) (N | N·m).
+
+The composite sums are formed once per subtree (backward over the bodies),
+so ``M`` costs ``O(n)`` congruences and ``O(n·depth)`` sparse traces instead
+of ``O(n²)`` products of 4×4 transform derivatives — the composite-rigid-body
+idea written in pseudo-inertias.
 """
 
 from __future__ import annotations
@@ -21,9 +31,10 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from ..spec import inertia as spec_inertia
 from ..spec.model import Body
 from .kinematics import FrameKinematics, Symbols, body_kinematics
+
+_ZERO4 = sp.zeros(4, 4)
 
 
 @dataclass
@@ -38,23 +49,45 @@ class InertialTerms:
     potential_gravity: sp.Expr
 
 
-def pseudo_inertia(body: Body, sym: Symbols) -> sp.Matrix:
-    """``H = ∫ r̃ r̃ᵀ dm`` of ``body`` in SymPy (:func:`cranegen.spec.inertia.pseudo_inertia`).
+def world_pseudo_inertia(T: sp.Matrix, body: Body, sym: Symbols) -> sp.Matrix:
+    """``Ĥ = T H Tᵀ`` of ``body`` at world transform ``T``, by its structure.
 
-    ``H₃ = ½ tr(I_c)·1 − I_c + m c cᵀ``, ``H[:3, 3] = m c``, ``H[3, 3] = m``
-    (kg·m², kg·m, kg), with ``I_c`` diagonal in the body axes.
+    With the world centre of mass ``c_w = R c + p`` and the columns ``r_a`` of
+    ``R``: ``Ĥ₃ = Σ_a D_a r_a r_aᵀ + m c_w c_wᵀ``, ``D_a = ½ tr(I_c) − I_c,a``,
+    ``Ĥ[:3, 3] = m c_w``, ``Ĥ[3, 3] = m`` — the same matrix as the product
+    ``T H Tᵀ`` with ``H`` of :func:`cranegen.spec.inertia.pseudo_inertia` (the
+    tests compare the two), in about a third of the operations.
     """
     inertia = body.inertia
     m = sym.expr(inertia.mass)
-    c = [sym.expr(v) for v in inertia.com]
+    c = sp.Matrix([sym.expr(v) for v in inertia.com])
     Ic = [sym.expr(v) for v in inertia.principal]
-    return sp.Matrix(spec_inertia.pseudo_inertia(m, c, Ic))
+    half = (Ic[0] + Ic[1] + Ic[2]) / 2
+    D = [half - Ic[a] for a in range(3)]
+    R, p = T[:3, :3], T[:3, 3]
+    cw = R * c + p
+    H = sp.zeros(4, 4)
+    for a in range(3):
+        for b in range(a, 3):
+            val = sp.Add(*[D[k] * R[a, k] * R[b, k] for k in range(3)]) + m * cw[a] * cw[b]
+            H[a, b] = H[b, a] = val
+        H[a, 3] = H[3, a] = m * cw[a]
+    H[3, 3] = m
+    return H
 
 
 def trace_product(A: sp.Matrix, H: sp.Matrix, B: sp.Matrix) -> sp.Expr:
-    """``tr(A H Bᵀ)`` for transform derivatives (last rows zero)."""
+    """``tr(A H Bᵀ)`` for matrices whose last rows are zero (twists, transform derivatives)."""
     AH = A[:3, :] * H
     return sp.Add(*[AH[a, c] * B[a, c] for a in range(3) for c in range(4)])
+
+
+def _twist_trace(twist: tuple, B: sp.Matrix) -> sp.Expr:
+    """``tr(Ω̂ B)`` of a twist ``(ω, v)``: ``ω · (B₁₂−B₂₁, B₂₀−B₀₂, B₀₁−B₁₀) + v · B[3, :3]``
+    (only the skew part of ``B₃`` meets ``S(ω)``)."""
+    w, v = twist
+    axial = (B[1, 2] - B[2, 1], B[2, 0] - B[0, 2], B[0, 1] - B[1, 0])
+    return sp.Add(*[w[a] * axial[a] + v[a] * B[3, a] for a in range(3)])
 
 
 def inertial_terms(bodies: tuple[Body, ...], sym: Symbols) -> InertialTerms:
@@ -63,35 +96,52 @@ def inertial_terms(bodies: tuple[Body, ...], sym: Symbols) -> InertialTerms:
     names = [s.name for s in sym.q]
     index = {n: i for i, n in enumerate(names)}
     n = len(names)
-    M = sp.zeros(n, n)
-    e = sp.zeros(n, 1)
-    Qg = sp.zeros(n, 1)
+    g = sp.Symbol("gravity", real=True)
     Ek = sp.Integer(0)
     Vg = sp.Integer(0)
-    g = sp.Symbol("gravity", real=True)
+    # per body: Ĥ and Ĥ (A + V²)ᵀ; then subtree sums, children before parents
+    own_C, own_S = {}, {}
     for b in bodies:
         if b.inertia is None:
             continue
         fk = kin[b.name]
-        H = pseudo_inertia(b, sym)
-        cols = list(fk.dT.items())
-        for a, (ka, A) in enumerate(cols):
-            ia = index[ka]
-            AH = A[:3, :] * H
-            e[ia] += sp.Add(*[AH[r, c] * fk.Tqv[r, c] for r in range(3) for c in range(4)])
-            # gravity: Q_g,j = −g · e_zᵀ T_,j H e_4 (the z row of T_,j m c̃)
-            Qg[ia] += -g * AH[2, 3]
-            for kb, B in cols[a:]:
-                ib = index[kb]
-                val = sp.Add(*[AH[r, c] * B[r, c] for r in range(3) for c in range(4)])
-                M[ia, ib] += val
-                if ia != ib:
-                    M[ib, ia] += val
-        Ek += trace_product(fk.Td, H, fk.Td) / 2
-        Vg += g * (fk.T[2, :] * H[:, 3])[0, 0]
+        Hw = world_pseudo_inertia(fk.T, b, sym)
+        own_C[b.name] = Hw
+        own_S[b.name] = Hw * (fk.A + fk.V * fk.V).T
+        Ek += trace_product(fk.V, Hw, fk.V) / 2
+        Vg += g * Hw[2, 3]
+    C, S = {}, {}
+    for b in reversed(bodies):
+        C[b.name] = own_C.get(b.name, _ZERO4) + C.get(b.name, _ZERO4)
+        S[b.name] = own_S.get(b.name, _ZERO4) + S.get(b.name, _ZERO4)
+        if b.parent != "world":
+            C[b.parent] = C.get(b.parent, _ZERO4) + C[b.name]
+            S[b.parent] = S.get(b.parent, _ZERO4) + S[b.name]
+    # C[b] now holds the composite of b's subtree (its own joints all move that subtree)
+    M = sp.zeros(n, n)
+    e = sp.zeros(n, 1)
+    Qg = sp.zeros(n, 1)
+    for b in bodies:
+        if not b.joints:
+            continue
+        fk = kin[b.name]
+        Cb, Sb = C[b.name], S[b.name]
+        path = list(fk.twist_vectors.items())  # root first; b's own joints last
+        own = [j.coordinate for j in b.joints]
+        for k in own:
+            Wk = fk.twists[k]
+            P = Cb * Wk.T  # Ĉ_k Ω̂_kᵀ
+            ik = index[k]
+            e[ik] = _twist_trace(fk.twist_vectors[k], Sb)
+            Qg[ik] = -g * (Wk[2, :] * Cb[:, 3])[0, 0]
+            for j, Wj in path:
+                ij = index[j]
+                if j in own and own.index(j) > own.index(k):
+                    continue  # deeper in the same body: that pair is the row of j
+                val = _twist_trace(Wj, P)
+                M[ij, ik] = val
+                M[ik, ij] = val
     return InertialTerms(kin, M, e, Qg, Ek, Vg)
-
-
 @functools.lru_cache(maxsize=None)
 def crane_inertial_terms(bodies: tuple[Body, ...], coordinates: tuple[str, ...],
                          parameters: tuple[str, ...]) -> InertialTerms:

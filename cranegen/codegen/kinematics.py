@@ -1,15 +1,21 @@
-"""Kinematics along the tree: transforms, their derivatives, points (spec section 1).
+"""Kinematics along the tree in world twists: transforms, velocities, points (spec section 1).
 
-Every body frame has ``T_i = T_parent · B_i · D(q_i)`` (4×4, m).  Derivatives
-follow from the joint generators ``Ω`` (``∂D(q)/∂q = D(q) Ω``), so
-``T_i,j = ∂T_i/∂q_j``, ``Ṫ_i`` and ``Ä_i`` (``T̈_i`` at ``q̈ = 0``) are built
-along the tree in one pass, without symbolic differentiation.  For a parent
-``p`` and one elementary factor ``A``:
+Every body frame has ``T_i = T_parent · B_i · D(q_i)`` (4×4, m).  Each
+elementary joint ``j`` contributes its *world twist*
+``Ω̂_j = T_j Ω_j T_j⁻¹`` (4×4, last row zero): ``[S(ω) | p × ω]`` for a
+rotation about the unit axis ``ω`` through ``p``, ``[0 | u]`` for a slide
+along ``u``, both read off the frame ``T_j`` that carries the joint.  Then,
+for every body ``i`` with the joints ``j`` on its path from the world:
 
-``T = T_p A``, ``T_,j = T_p,j A``, ``T_,q = T Ω``, ``Ṫ = Ṫ_p A + T Ω q̇``,
-``Ä = Ä_p A + 2 Ṫ_p A Ω q̇ + T Ω² q̇²``.
+``∂T_i/∂q_j = Ω̂_j T_i``,  ``Ṫ_i = V_i T_i`` with ``V_i = Σ_j Ω̂_j q̇_j``,
+``T̈_i|_(q̈=0) = (A_i + V_i²) T_i`` with ``A_i = Σ_j [V_j, Ω̂_j] q̇_j``,
 
-Nothing is expanded or simplified, so the expression trees stay shared.
+(``[X, Y] = XY − YX``; ``V_j`` the velocity of the frame carrying joint
+``j``, since ``d Ω̂_j/dt = [V_j, Ω̂_j]``), all built in one forward pass
+without symbolic differentiation and without the ``O(n²)`` products of
+``∂T_i/∂q_j`` matrices.  Points ``p = T r̃`` have ``∂p/∂q_j = Ω̂_j p``
+and ``ṗ = V p``.  Nothing is expanded or simplified, so the expression
+trees stay shared.
 """
 
 from __future__ import annotations
@@ -19,7 +25,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from ..spec.model import Body
-from ..spec.transforms import constant_transform, exact, joint_generator, joint_transform
+from ..spec.transforms import constant_transform, exact, joint_transform
 
 _ZERO4 = sp.zeros(4, 4)
 
@@ -49,45 +55,70 @@ class Symbols:
 
 @dataclass
 class FrameKinematics:
-    """``T``, its partial derivatives ``dT[q]``, ``Ṫ`` and ``Ä`` (``T̈`` at ``q̈=0``)."""
+    """``T`` of a body frame, the world twists of the joints on its path, ``V`` and ``A``.
+
+    ``twists`` maps coordinate name -> ``Ω̂_j`` in path order (root first);
+    ``V`` is the velocity twist (``Ṫ = V T``), ``A`` the part of ``V̇`` at
+    ``q̈ = 0`` (``T̈ = (A + V²) T`` there).  All 4×4, SI.
+    """
 
     T: sp.Matrix
-    dT: dict  # coordinate name -> ∂T/∂q (insertion order = tree order)
-    Td: sp.Matrix
-    Tqv: sp.Matrix
+    twists: dict
+    V: sp.Matrix
+    A: sp.Matrix
+    twist_vectors: dict  # coordinate name -> (ω, v), the same twists as vectors
+    velocity: tuple  # (ω, v) of V
 
 
-def _mul_joint(fk: FrameKinematics, kind: str, q, qd) -> FrameKinematics:
-    D = joint_transform(kind, q)
-    G = joint_generator(kind)
-    T = fk.T * D
-    dT = {k: v * D for k, v in fk.dT.items()}
-    TG = T * G
-    dT[q.name] = TG
-    TdD = fk.Td * D
-    Td = TdD + TG * qd
-    Tqv = fk.Tqv * D + 2 * qd * (TdD * G) + (qd**2) * (TG * G)
-    return FrameKinematics(T, dT, Td, Tqv)
+def twist_matrix(w: sp.Matrix, v: sp.Matrix) -> sp.Matrix:
+    """``[S(ω) | v]`` over a zero last row (4×4) of the twist ``(ω, v)``."""
+    W = sp.zeros(4, 4)
+    W[0, 1], W[0, 2], W[1, 0], W[1, 2], W[2, 0], W[2, 1] = -w[2], w[1], w[2], -w[0], -w[1], w[0]
+    W[:3, 3] = v
+    return W
 
 
-def _mul_const(fk: FrameKinematics, B: sp.Matrix) -> FrameKinematics:
-    if B == sp.eye(4):
-        return fk
-    return FrameKinematics(fk.T * B, {k: v * B for k, v in fk.dT.items()}, fk.Td * B, fk.Tqv * B)
+def world_twist(T: sp.Matrix, kind: str) -> tuple[sp.Matrix, sp.Matrix]:
+    """``(ω, v)`` of ``Ω̂ = T Ω T⁻¹`` for an elementary joint carried by frame ``T`` (module docstring)."""
+    a = "xyz".index(kind[1].lower())
+    axis = T[:3, a]
+    if kind[0] == "T":
+        return sp.zeros(3, 1), axis
+    return axis, T[:3, 3].cross(axis)
+
+
+def twist_bracket(a: tuple, b: tuple) -> tuple[sp.Matrix, sp.Matrix]:
+    """``[A, B] = AB − BA`` of two twists as vectors: ``(ω_a × ω_b, ω_a × v_b − ω_b × v_a)``."""
+    (wa, va), (wb, vb) = a, b
+    return wa.cross(wb), wa.cross(vb) - wb.cross(va)
 
 
 def body_kinematics(bodies: tuple[Body, ...], sym: Symbols) -> dict[str, FrameKinematics]:
-    """Kinematics of every body frame, parents first (module docstring)."""
+    """Kinematics of every body frame, parents first (module docstring).
+
+    Twists are carried as vectors ``(ω, v)`` — a bracket is three cross
+    products — and turned into 4×4 matrices once per body.
+    """
     qs = {s.name: s for s in sym.q}
     qds = sym.qd_by_name
-    world = FrameKinematics(sp.eye(4), {}, _ZERO4, _ZERO4)
+    zero = (sp.zeros(3, 1), sp.zeros(3, 1))
+    frames: dict[str, tuple] = {"world": (sp.eye(4), {}, zero, zero)}
     out: dict[str, FrameKinematics] = {}
     for b in bodies:
-        fk = world if b.parent == "world" else out[b.parent]
-        fk = _mul_const(fk, constant_transform(b.constant, sym.expr))
+        T, twists, V, A = frames[b.parent]
+        T = T * constant_transform(b.constant, sym.expr)
+        twists = dict(twists)
         for j in b.joints:
-            fk = _mul_joint(fk, j.kind, qs[j.coordinate], qds[j.coordinate])
-        out[b.name] = fk
+            W = world_twist(T, j.kind)
+            qd = qds[j.coordinate]
+            bw, bv = twist_bracket(V, W)
+            A = (A[0] + bw * qd, A[1] + bv * qd)
+            V = (V[0] + W[0] * qd, V[1] + W[1] * qd)
+            twists[j.coordinate] = W
+            T = T * joint_transform(j.kind, qs[j.coordinate])
+        frames[b.name] = (T, twists, V, A)
+        out[b.name] = FrameKinematics(T, {k: twist_matrix(*w) for k, w in twists.items()}, twist_matrix(*V),
+                                      twist_matrix(*A), dict(twists), V)
     return out
 
 
@@ -114,16 +145,12 @@ def relative_transform(bodies: tuple[Body, ...], frame: str, body: str, sym: Sym
     return T
 
 
-def point_jacobian(fk: FrameKinematics, r: list) -> tuple[sp.Matrix, dict]:
-    """Position ``p = T r̃`` (m) of a body point ``r`` and its Jacobian columns
-    ``∂p/∂q_j = T_,j r̃`` (coordinate name -> 3×1)."""
-    rt = sp.Matrix([*r, 1])
-    return (fk.T * rt)[:3, 0], {k: (v * rt)[:3, 0] for k, v in fk.dT.items()}
+def point_position(fk: FrameKinematics, r: list) -> sp.Matrix:
+    """World position ``p = (T r̃)[:3]`` (m) of the body point ``r``."""
+    return (fk.T * sp.Matrix([*r, 1]))[:3, 0]
 
 
-def point_velocity(jac: dict, qd_by_name: dict) -> sp.Matrix:
-    """``ṗ = Σ_j ∂p/∂q_j q̇_j`` (m/s) from the Jacobian columns."""
-    v = sp.zeros(3, 1)
-    for k, col in jac.items():
-        v += col * qd_by_name[k]
-    return v
+def point_velocity(fk: FrameKinematics, p: sp.Matrix) -> sp.Matrix:
+    """``ṗ = (V p̃)[:3]`` (m/s) of a point at ``p`` (world, m) fixed in the body of ``fk``."""
+    w, v = fk.velocity
+    return w.cross(p) + v

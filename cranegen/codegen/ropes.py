@@ -18,37 +18,37 @@ from __future__ import annotations
 import sympy as sp
 
 from ..spec.model import Model
-from .forces import ForceContribution
-from .kinematics import FrameKinematics, Symbols, point_jacobian
+from .forces import ForceContribution, point_wrench
+from .kinematics import FrameKinematics, Symbols, point_position, point_velocity
 
 
 def rope_forces(model: Model, kin: dict[str, FrameKinematics], sym: Symbols) -> ForceContribution:
-    """Generalized forces, stored energy, dissipation and tension of every rope."""
+    """Generalized forces (as wrenches on the two bodies), stored energy, dissipation and tension of every rope.
+
+    With ``u = (p_a − p_b)/ℓ``: ``ℓ̇ = u·(ṗ_a − ṗ_b)``, the rope pulls ``p_a`` with
+    ``−N u`` and ``p_b`` with ``+N u``, so ``Q_j = −N ∂ℓ/∂q_j``.
+    """
     P = sym.by_name
-    qd_by_name = sym.qd_by_name
     out = ForceContribution()
     for rope in model.ropes:
         pa_, pb_ = model.point(rope.point_a), model.point(rope.point_b)
-        pa, ja = point_jacobian(kin[pa_.body], [sym.expr(v) for v in pa_.position])
-        pb, jb = point_jacobian(kin[pb_.body], [sym.expr(v) for v in pb_.position])
+        fa, fb = kin[pa_.body], kin[pb_.body]
+        pa = point_position(fa, [sym.expr(v) for v in pa_.position])
+        pb = point_position(fb, [sym.expr(v) for v in pb_.position])
         dvec = pa - pb
         length = sp.sqrt((dvec.T * dvec)[0, 0])
-        grad = {}
-        for k, col in ja.items():
-            grad[k] = grad[k] + col if k in grad else col
-        for k, col in jb.items():
-            grad[k] = grad[k] - col if k in grad else -col
-        grad = {k: (dvec.T * v)[0, 0] / length for k, v in grad.items()}  # ∂ℓ/∂q_k
-        ldot = sp.Add(*[g * qd_by_name[k] for k, g in grad.items()])
+        u = dvec / length
+        ldot = (u.T * (point_velocity(fa, pa) - point_velocity(fb, pb)))[0, 0]
         l0 = sym.expr(rope.length)
         k_ax = P[rope.axial_stiffness] / l0
         stretch = length - l0
         n_lin = k_ax * stretch + P[rope.damping] * ldot
         N = sp.Piecewise((n_lin, sp.And(stretch > 0, n_lin > 0)), (0, True))
         elastic = sp.Piecewise((k_ax * stretch, stretch > 0), (0, True))
-        for k, g in grad.items():
-            out.Q.append((k, -N * g))
-            out.Q_static.append((k, -(k_ax * stretch) * g))  # two-sided while solving statics
+        N_static = k_ax * stretch  # two-sided while solving statics
+        for body, p, sign in ((pa_.body, pa, -1), (pb_.body, pb, 1)):
+            out.wrenches.append(point_wrench(body, p, sign * N * u))
+            out.wrenches_static.append(point_wrench(body, p, sign * N_static * u))
         out.potential.append(sp.Piecewise((k_ax * stretch**2 / 2, stretch > 0), (0, True)))
         out.dissipation.append((N - elastic) * ldot)
         out.tensions.append(N)

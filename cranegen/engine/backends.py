@@ -1,7 +1,8 @@
 """The two ways of evaluating a generated unit: compiled C, or CasADi's own virtual machine.
 
-* :class:`CBackend` — the variant's C source compiled into the content-keyed
-  cache (:mod:`cranegen.engine.compile`).  Single calls go through
+* :class:`CBackend` — the variant's C sources compiled into the content-keyed
+  cache (:mod:`cranegen.engine.compile`), the units a run needs at once and in
+  parallel, the inspection unit on first use.  Single calls go through
   ``casadi.external`` on the library; the RK4 block is called through
   ``ctypes``, so a whole block of steps costs one call.  A cached library
   that fails to load (truncated, corrupt) is rebuilt once.
@@ -40,32 +41,90 @@ def _as_ptr(a: np.ndarray):
     return a.ctypes.data_as(_P_DOUBLE)
 
 
-class CBackend:
-    """The generated C of one variant, compiled and loaded.
+#: the roles a run needs: the units holding them are compiled when the back end opens
+RUN_ROLES = ("rhs", "outputs", "statics")
 
-    Parameters
-    ----------
-    c_file : the variant's generated C source
-    variant : its name (the prefix of every exported symbol)
-    roles : the function roles the module declares (``FUNCTIONS``)
-    """
 
-    name = "c"
+class _CompiledUnit:
+    """One translation unit of a variant: its C file, compiled and loaded on first use."""
 
-    def __init__(self, c_file: Path, variant: str, roles):
-        lib_path = cc.compile_library(c_file)  # raises CompilerUnavailable
+    def __init__(self, c_file: Path, variant: str, roles: tuple[str, ...]):
+        self.c_file, self.variant, self.roles = c_file, variant, tuple(roles)
+        self.library = None  # ctypes.CDLL once loaded
+        self.path = None
+        self.functions: dict = {}
+
+    def open(self, lib_path: Path | None = None) -> None:
+        """Load the library (compiling it if not cached); a corrupt cache entry is rebuilt once."""
+        if self.library is not None:
+            return
+        lib_path = lib_path or cc.compile_library(self.c_file)  # raises CompilerUnavailable
         for attempt in (0, 1):
             try:
-                self.library = ctypes.CDLL(str(lib_path))
-                self.functions = {r: ca.external(f"{variant}_{r}", str(lib_path)) for r in roles}
+                library = ctypes.CDLL(str(lib_path))
+                self.functions = {r: ca.external(f"{self.variant}_{r}", str(lib_path)) for r in self.roles}
                 break
             except (OSError, RuntimeError):
                 if attempt:
                     raise
                 # corrupt or truncated cache entry: rebuild it, do not crash
-                lib_path = cc.compile_library(c_file, force=True)
-        self.library_path = lib_path
-        fn = getattr(self.library, f"{variant}_rk4_block")
+                lib_path = cc.compile_library(self.c_file, force=True)
+        self.library, self.path = library, lib_path
+
+
+class _LazyFunctions(dict):
+    """role -> ``casadi.Function``; a role of a unit not yet compiled compiles it on first access."""
+
+    def __init__(self, units: list[_CompiledUnit]):
+        super().__init__()
+        self._unit_of = {role: u for u in units for role in u.roles}
+
+    def __missing__(self, role):
+        unit = self._unit_of[role]  # KeyError for a role the module does not have
+        unit.open()
+        self.update(unit.functions)
+        return unit.functions[role]
+
+    def __contains__(self, role):
+        return role in self._unit_of
+
+    def __iter__(self):
+        return iter(self._unit_of)
+
+    def __len__(self):
+        return len(self._unit_of)
+
+    def keys(self):
+        return self._unit_of.keys()
+
+
+class CBackend:
+    """The generated C of one variant, compiled and loaded.
+
+    The variant's C comes in translation units (``C_UNITS`` of the module):
+    those that a run needs (:data:`RUN_ROLES`) are compiled together, in
+    parallel, when the back end opens; the inspection unit (mass matrix,
+    dynamics, ...) when one of its functions is first called.
+
+    Parameters
+    ----------
+    directory : the folder of the generated module
+    variant : its name (the prefix of every exported symbol)
+    units : C file name -> the roles it holds (``C_UNITS``); the first holds the RK4 block
+    """
+
+    name = "c"
+
+    def __init__(self, directory: Path, variant: str, units: dict):
+        self.units = [_CompiledUnit(Path(directory) / f, variant, roles) for f, roles in units.items()]
+        eager = [u for u in self.units if set(u.roles) & set(RUN_ROLES)]
+        for unit, path in zip(eager, cc.compile_libraries([u.c_file for u in eager])):
+            unit.open(path)
+        self.functions = _LazyFunctions(self.units)
+        for u in eager:
+            self.functions.update(u.functions)
+        hot = self.units[0]
+        fn = getattr(hot.library, f"{variant}_rk4_block")
         fn.restype = ctypes.c_longlong
         fn.argtypes = [_P_DOUBLE, ctypes.c_double, ctypes.c_longlong, ctypes.c_double, ctypes.c_longlong,
                        ctypes.c_longlong, _P_DOUBLE, ctypes.c_double, _P_DOUBLE, _P_DOUBLE]
@@ -154,10 +213,10 @@ class CasadiBackend:
         return n_out
 
 
-def open_backend(namespace: dict, c_file: Path):
+def open_backend(namespace: dict, directory: Path):
     """The C back end if a compiler is available, else the CasADi one with a one-line warning."""
     try:
-        return CBackend(c_file, namespace["VARIANT"], list(namespace["FUNCTIONS"]))
+        return CBackend(directory, namespace["VARIANT"], namespace["C_UNITS"])
     except cc.CompilerUnavailable:
         print(f"cranegen: no C compiler found (set CC); evaluating {namespace['VARIANT']} with CasADi's own "
               f"virtual machine (slower, same results)", file=sys.stderr)

@@ -24,6 +24,7 @@ import shlex
 import shutil
 import subprocess
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-math-errno")
@@ -118,3 +119,12 @@ def compile_library(c_file: Path, force: bool = False) -> Path:
             if os.path.exists(tmp):
                 os.unlink(tmp)
     return target
+
+
+def compile_libraries(c_files: list[Path]) -> list[Path]:
+    """:func:`compile_library` of several sources at once, one compiler process each (in parallel)."""
+    if len(c_files) <= 1:
+        return [compile_library(f) for f in c_files]
+    find_compiler()  # a missing compiler is one error, raised here
+    with ThreadPoolExecutor(max_workers=len(c_files)) as pool:
+        return list(pool.map(compile_library, c_files))

@@ -29,7 +29,6 @@ class CompiledVariant:
         self.ns = namespace
         self.variant = namespace["VARIANT"]
         self.dir = Path(namespace["__file__"]).resolve().parent
-        self.c_file = self.dir / f"{self.variant}.c"
         self.parameter_names = tuple(namespace["PARAMETERS"])
         self.defaults = np.array([v[0] for v in namespace["PARAMETERS"].values()], dtype=float)
         self.nx = len(namespace["STATE"])
@@ -52,7 +51,7 @@ class CompiledVariant:
             from .backends import open_backend  # imports CasADi: only when something is evaluated
 
             self._verify_sources()
-            self.backend = open_backend(self.ns, self.c_file)
+            self.backend = open_backend(self.ns, self.dir)
         return self.backend
 
     def function(self, role: str):

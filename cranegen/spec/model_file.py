@@ -837,6 +837,9 @@ class _Reader:
         models = {}
         for key, entry in loads.items():
             self.name(key, f"loads.{key}")
+            if key.endswith(("_statics", "_inspect")):  # the names of a variant's other C units
+                self.fail(f"loads.{key}", f"{key!r} ends like a generated C unit (allowed: a name not ending "
+                                          f"in _statics or _inspect)")
             models[key] = self._load(key, entry, machine)
         order = tuple(models)
         if variants is not None:

@@ -73,19 +73,3 @@ def joint_transform(kind: str, q: sp.Symbol) -> sp.Matrix:
         return rotation(axis, q)
     v = {"x": (q, 0, 0), "y": (0, q, 0), "z": (0, 0, q)}[axis]
     return translation(*v)
-
-
-def joint_generator(kind: str) -> sp.Matrix:
-    """``Ω`` with ``∂D/∂q = D Ω`` (= ``Ω D`` for elementary joints), 4×4 constant.
-
-    A slide along axis ``a`` has ``Ω[a, 3] = 1``; a rotation about ``a`` maps
-    ``e_i → e_j`` for the cyclic pair ``(i, j)`` following ``a``.
-    """
-    G = sp.zeros(4, 4)
-    a = "xyz".index(kind[1].lower())
-    if kind[0] == "T":
-        G[a, 3] = 1
-    else:
-        i, j = [(1, 2), (2, 0), (0, 1)][a]  # rotation about a: e_i -> e_j
-        G[j, i], G[i, j] = 1, -1
-    return G
