@@ -201,26 +201,39 @@ def _solimp(impedance: float) -> str:
 # the drives' reference laws
 # ---------------------------------------------------------------------------
 
+def _law(index: float, tau):
+    """``s, s', s''`` of the drive law ``index`` (0 cycloidal, 1 harmonic, 2 quintic), written here afresh."""
+    two_pi = 2.0 * math.pi
+    if index < 0.5:
+        return tau - np.sin(two_pi * tau) / two_pi, 1.0 - np.cos(two_pi * tau), two_pi * np.sin(two_pi * tau)
+    if index < 1.5:
+        return ((1.0 - np.cos(math.pi * tau)) / 2.0, math.pi / 2.0 * np.sin(math.pi * tau),
+                math.pi ** 2 / 2.0 * np.cos(math.pi * tau))
+    return (10 * tau**3 - 15 * tau**4 + 6 * tau**5, 30 * tau**2 - 60 * tau**3 + 30 * tau**4,
+            60 * tau - 180 * tau**2 + 120 * tau**3)
+
+
 def drive_reference(description: dict, t):
     """``(r, ṙ, r̈)`` of the drives in ``description["drives"]`` order at time(s) ``t``.
 
-    Cycloidal law ``s(τ) = τ − sin(2πτ)/(2π)``; each drive holds ``start``
-    before ``t_start`` and ``end`` after ``t_end``.  ``t`` may be an array:
+    The law of the runtime parameter ``drive_law`` (cycloidal
+    ``s(τ) = τ − sin(2πτ)/(2π)``, harmonic ``(1 − cos πτ)/2`` or quintic
+    ``10τ³ − 15τ⁴ + 6τ⁵``) over the window ``[t_start, t_end)``; each drive holds
+    ``start`` before it and ``end`` from ``t_end`` on.  ``t`` may be an array:
     the results then have shape ``(len(t), n_drives)``.
     """
-    if _parameter(description, "drive_law") != 0.0:
-        raise NotImplementedError("the MuJoCo peer implements the cycloidal drive law only")
+    law = _parameter(description, "drive_law")
     t = np.asarray(t, dtype=float)
     cols = []
     for dr in description["drives"]:
         r0, r1, t0, t1 = dr["start"], dr["end"], dr["t_start"], dr["t_end"]
         T = t1 - t0
         tau = np.clip((t - t0) / T, 0.0, 1.0)
-        inside = (t >= t0) & (t <= t1)
-        two_pi = 2.0 * math.pi
-        s = tau - np.sin(two_pi * tau) / two_pi
-        sd = np.where(inside, 1.0 - np.cos(two_pi * tau), 0.0)
-        sdd = np.where(inside, two_pi * np.sin(two_pi * tau), 0.0)
+        inside = (t >= t0) & (t < t1)
+        s_, sd_, sdd_ = _law(law, tau)
+        s = np.where(t < t0, 0.0, np.where(t >= t1, 1.0, s_))
+        sd = np.where(inside, sd_, 0.0)
+        sdd = np.where(inside, sdd_, 0.0)
         cols.append((r0 + (r1 - r0) * s, (r1 - r0) * sd / T, (r1 - r0) * sdd / T**2))
     r, rd, rdd = (np.stack([c[k] for c in cols], axis=-1) for k in range(3))
     return r, rd, rdd

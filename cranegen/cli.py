@@ -179,7 +179,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="durations tried per phase in the global beam search, at least 2 (default 61)")
     c.add_argument("--beam", type=_count(), default=10, metavar="N",
                    help="best phase prefixes kept from phase to phase, at least 1 (default 10)")
-    c.add_argument("--jobs", type=_count(), metavar="N", help="parallel runs, at least 1 (default: number of cores)")
+    c.add_argument("--jobs", type=_count(), metavar="N",
+                   help="workers of the local dask cluster, at least 1 (default: number of cores; 1: no cluster)")
+    c.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler instead of a local cluster")
+    c.add_argument("--timing", action="store_true",
+                   help="tune the whole timing: durations, rest gaps between phases and the drive law "
+                        "(a Latin hypercube per law, then Nelder-Mead), instead of the durations only")
+    c.add_argument("--samples", type=_count(), default=100, metavar="N",
+                   help="with --timing: timings tried per drive law before the local search (default 100)")
     c.add_argument("-o", "--out", type=Path, default=Path("results/calibration.json"), metavar="FILE",
                    help="result file (default results/calibration.json)")
     _common(c)
@@ -204,6 +211,22 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--keep-timeseries", action="store_true", help="also write DIR/timeseries/<run_id>.npz per run")
     _model_options(sw)
     _common(sw)
+
+    rb = sub.add_parser("robustness", help="how far the deviations of Tables 2-4 move under the timing and the "
+                                           "assumed parameters (sweeps on dask)")
+    rb.add_argument("-o", "--out", type=Path, required=True, metavar="DIR",
+                    help="results folder (one resumable sweep per study inside it)")
+    rb.add_argument("--samples", type=_count(minimum=2), default=200, metavar="N",
+                    help="Latin-hypercube samples of the assumed parameters, at least 2 (default 200)")
+    rb.add_argument("--timing-samples", type=_count(), default=100, metavar="N",
+                    help="timings tried per drive law, at least 1 (default 100)")
+    rb.add_argument("--seed", type=_count(minimum=0), default=1, metavar="N", help="random seed (default 1)")
+    where = rb.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_count(), metavar="N",
+                       help="worker processes of the local cluster, at least 1 (default: number of cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
+    _scenario_options(rb)
+    _common(rb)
     return p
 
 
@@ -383,10 +406,19 @@ def cmd_calibrate(args) -> int:
         raise UserError(f"-o/--out {str(args.out)!r} is a folder; calibrate writes one JSON file "
                         f"(e.g. {str(args.out / 'calibration.json')!r})")
     writable_dir(args.out.parent, f"-o/--out {str(args.out)!r}: its folder")
+    if args.timing:
+        from .study.calibrate import calibrate_timing
+
+        result = calibrate_timing(sc, samples=args.samples, out=args.out, jobs=args.jobs, scheduler=args.scheduler,
+                                  log=(lambda *a: None) if (args.quiet or args.json) else print)
+        if args.json:
+            _print_json({k: v for k, v in result.items() if k != "history"})
+        return 0
     from .study.calibrate import committed_durations
 
     seeds = [d for d in [committed_durations()] if d]
     result = calibrate(sc, grid=args.grid, beam=args.beam, jobs=args.jobs, out=args.out, seeds=seeds,
+                       scheduler=args.scheduler,
                        log=(lambda *a: None) if (args.quiet or args.json) else print)
     if args.json:
         _print_json(result)
@@ -439,9 +471,29 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_robustness(args) -> int:
+    from .study.robustness import robustness
+
+    sc = _scenario(args)
+    writable_dir(args.out, "-o/--out")
+    quiet = args.quiet or args.json
+    s = robustness(args.out, sc, samples=args.samples, timing_samples=args.timing_samples, seed=args.seed,
+                   workers=args.workers, scheduler=args.scheduler, progress=not quiet,
+                   log=(lambda *a: None) if quiet else (lambda text: print(text, file=sys.stderr)))
+    if args.json:
+        _print_json(s)
+        return 0
+    held = sum(c["holds"] for c in s["conclusions"])
+    _say(args, f"best timing: worst phase error {s['best_timing']['worst_error_percent']:.2f} % "
+               f"({s['best_timing']['law']}), {s['timings_kept']} timings kept; {held} of {len(s['conclusions'])} "
+               f"conclusions of the nominal tables hold over the whole range")
+    _say(args, f"wrote {', '.join(s['files'])}, robustness.md and robustness.json to {args.out}/")
+    return 0
+
+
 COMMANDS = {"build": cmd_build, "describe": cmd_describe, "simulate": cmd_simulate, "report": cmd_report,
             "scenario": cmd_scenario, "calibrate": cmd_calibrate, "convergence": cmd_convergence,
-            "sweep": cmd_sweep}
+            "sweep": cmd_sweep, "robustness": cmd_robustness}
 
 
 def _silence_stdout() -> None:

@@ -216,11 +216,11 @@ DRIVE_RECORDS = {'d1': {'coordinate': 'psi1',
         'display_end': 0.92,
         'limits': (0.0, 2.25)}}
 #: default phase windows (name, start s, end s), in order
-PHASES = (('lifting', 0.0, 1.999),
- ('telescoping', 1.999, 4.127),
- ('lowering', 4.127, 8.374),
- ('rotation', 8.374, 15.315),
- ('swinging', 15.315, 18.601))
+PHASES = (('lifting', 0.0, 1.649),
+ ('telescoping', 1.777, 3.487),
+ ('lowering', 3.825, 7.063),
+ ('rotation', 7.311, 13.067),
+ ('swinging', 13.074, 16.668))
 #: drive profile laws; the parameter drive_law is the index into this tuple
 DRIVE_LAWS = ('cycloidal', 'harmonic', 'polynomial5')
 #: the RK4 step of this variant, s
@@ -348,23 +348,23 @@ PARAMETERS = {'gravity': (9.81, 'm/s^2', 'gravitational acceleration along -z'),
  'wheel_cz': (8000.0, 'N*s/m', 'wheel damping along z'),
  'baumgarte_alpha': (20.0, '1/s', 'Baumgarte velocity gain alpha (d gets -2*alpha*dPhi/dt)'),
  'baumgarte_beta': (20.0, '1/s', 'Baumgarte position gain beta (d gets -beta^2*Phi)'),
- 'drive_law': (0.0, '-', 'drive profile: 0 cycloidal, 1 harmonic, 2 quintic polynomial'),
+ 'drive_law': (1.0, '-', 'drive profile: 0 cycloidal, 1 harmonic, 2 quintic polynomial'),
  'd1_start': (1.5707963267948966, 'rad', 'drive d1 (psi1) value before its phase'),
  'd1_end': (0.0, 'rad', 'drive d1 (psi1) value after its phase'),
- 'd1_t_start': (8.374, 's', 'drive d1 starts moving (rotation)'),
- 'd1_t_end': (15.315, 's', 'drive d1 stops moving (rotation)'),
+ 'd1_t_start': (7.311, 's', 'drive d1 starts moving (rotation)'),
+ 'd1_t_end': (13.067, 's', 'drive d1 stops moving (rotation)'),
  'd2_start': (0.38, 'm', 'drive d2 (z6) value before its phase'),
  'd2_end': (0.68, 'm', 'drive d2 (z6) value after its phase'),
  'd2_t_start': (0.0, 's', 'drive d2 starts moving (lifting)'),
- 'd2_t_end': (1.999, 's', 'drive d2 stops moving (lifting)'),
+ 'd2_t_end': (1.649, 's', 'drive d2 stops moving (lifting)'),
  'd3_start': (1.12, 'm', 'drive d3 (z8) value before its phase'),
  'd3_end': (0.42, 'm', 'drive d3 (z8) value after its phase'),
- 'd3_t_start': (4.127, 's', 'drive d3 starts moving (lowering)'),
- 'd3_t_end': (8.374, 's', 'drive d3 stops moving (lowering)'),
+ 'd3_t_start': (3.825, 's', 'drive d3 starts moving (lowering)'),
+ 'd3_t_end': (7.063, 's', 'drive d3 stops moving (lowering)'),
  'd4_start': (1.42, 'm', 'drive d4 (z4) value before its phase'),
  'd4_end': (0.92, 'm', 'drive d4 (z4) value after its phase'),
- 'd4_t_start': (1.999, 's', 'drive d4 starts moving (telescoping)'),
- 'd4_t_end': (4.127, 's', 'drive d4 stops moving (telescoping)'),
+ 'd4_t_start': (1.777, 's', 'drive d4 starts moving (telescoping)'),
+ 'd4_t_end': (3.487, 's', 'drive d4 stops moving (telescoping)'),
  'load_mass': (1000.0, 'kg', 'mass of the load'),
  'box_size_x': (1.2, 'm', 'box length along its local x'),
  'box_size_y': (0.8, 'm', 'box width along its local y'),
@@ -511,7 +511,7 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'energy': (('q', 'qd', 'p'), ('E_kinetic', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
-MODEL_FINGERPRINT = '1011c0960ee4e6401cbca8f66f270a6816d85e2e15a196f354ff25c321e1a4a4'
+MODEL_FINGERPRINT = '4b31b006e5d16871b30bc9bb25b40c28efa73a4ea10aeee798f0b536abfaa7ab'
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = {'box.c': ('rhs', 'outputs'),
  'box_statics.c': ('statics',),
@@ -523,8 +523,8 @@ C_UNITS = {'box.c': ('rhs', 'outputs'),
                    'accelerations',
                    'energy')}
 #: sha256 of each C file
-SOURCE_SHA256 = {'box.c': '1ca933476005c76b58b9c72394df05de91bf7b276e8352039f0e04da74fa91e7',
- 'box_statics.c': '31b4b6b926801a99dc65a12ba855e92c54d736c681292f6655a10ffd0add7c1c',
- 'box_inspect.c': '6a9062ca808b738897bc31bf6ad3622ea6ad3603e8eb845217075cd61a0891f7'}
+SOURCE_SHA256 = {'box.c': 'e9d0a3e9269aa139f38fc453edc10a17d6170890b77aeb4c2139919dbe9a1d80',
+ 'box_statics.c': '139ccfa64baa17d9fd0167e59ccf6e83fc7e8d5119488ad0bf338878daa587a6',
+ 'box_inspect.c': '68b77457a77e4c3e8638a3a58b85a70544a4de90396dcfb5865ac8b1f48b528d'}
 
 _bind_module(globals())

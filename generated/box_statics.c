@@ -1806,7 +1806,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a438=arg[1]? arg[1][60] : 0;
   a438=(a438-a475);
   a475=arg[1]? arg[1][62] : 0;
-  a198=(a475<a155);
+  a198=(a475<=a155);
   a481=(a198?a238:0);
   a198=(!a198);
   a483=arg[1]? arg[1][58] : 0;
@@ -1869,7 +1869,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a198=arg[1]? arg[1][64] : 0;
   a198=(a198-a055);
   a055=arg[1]? arg[1][66] : 0;
-  a487=(a055<a155);
+  a487=(a055<=a155);
   a489=(a487?a238:0);
   a487=(!a487);
   a494=(a486*a438);
@@ -1921,7 +1921,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a487=arg[1]? arg[1][68] : 0;
   a487=(a487-a436);
   a436=arg[1]? arg[1][70] : 0;
-  a494=(a436<a155);
+  a494=(a436<=a155);
   a432=(a494?a238:0);
   a494=(!a494);
   a493=(a486*a198);
@@ -1973,7 +1973,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a494=arg[1]? arg[1][72] : 0;
   a494=(a494-a481);
   a481=arg[1]? arg[1][74] : 0;
-  a493=(a481<a155);
+  a493=(a481<=a155);
   a438=(a493?a238:0);
   a493=(!a493);
   a486=(a486*a487);

@@ -207,11 +207,11 @@ DRIVE_RECORDS = {'d1': {'coordinate': 'psi1',
         'display_end': 0.92,
         'limits': (0.0, 2.25)}}
 #: default phase windows (name, start s, end s), in order
-PHASES = (('lifting', 0.0, 1.999),
- ('telescoping', 1.999, 4.127),
- ('lowering', 4.127, 8.374),
- ('rotation', 8.374, 15.315),
- ('swinging', 15.315, 18.601))
+PHASES = (('lifting', 0.0, 1.649),
+ ('telescoping', 1.777, 3.487),
+ ('lowering', 3.825, 7.063),
+ ('rotation', 7.311, 13.067),
+ ('swinging', 13.074, 16.668))
 #: drive profile laws; the parameter drive_law is the index into this tuple
 DRIVE_LAWS = ('cycloidal', 'harmonic', 'polynomial5')
 #: the RK4 step of this variant, s
@@ -339,23 +339,23 @@ PARAMETERS = {'gravity': (9.81, 'm/s^2', 'gravitational acceleration along -z'),
  'wheel_cz': (8000.0, 'N*s/m', 'wheel damping along z'),
  'baumgarte_alpha': (20.0, '1/s', 'Baumgarte velocity gain alpha (d gets -2*alpha*dPhi/dt)'),
  'baumgarte_beta': (20.0, '1/s', 'Baumgarte position gain beta (d gets -beta^2*Phi)'),
- 'drive_law': (0.0, '-', 'drive profile: 0 cycloidal, 1 harmonic, 2 quintic polynomial'),
+ 'drive_law': (1.0, '-', 'drive profile: 0 cycloidal, 1 harmonic, 2 quintic polynomial'),
  'd1_start': (1.5707963267948966, 'rad', 'drive d1 (psi1) value before its phase'),
  'd1_end': (0.0, 'rad', 'drive d1 (psi1) value after its phase'),
- 'd1_t_start': (8.374, 's', 'drive d1 starts moving (rotation)'),
- 'd1_t_end': (15.315, 's', 'drive d1 stops moving (rotation)'),
+ 'd1_t_start': (7.311, 's', 'drive d1 starts moving (rotation)'),
+ 'd1_t_end': (13.067, 's', 'drive d1 stops moving (rotation)'),
  'd2_start': (0.38, 'm', 'drive d2 (z6) value before its phase'),
  'd2_end': (0.68, 'm', 'drive d2 (z6) value after its phase'),
  'd2_t_start': (0.0, 's', 'drive d2 starts moving (lifting)'),
- 'd2_t_end': (1.999, 's', 'drive d2 stops moving (lifting)'),
+ 'd2_t_end': (1.649, 's', 'drive d2 stops moving (lifting)'),
  'd3_start': (1.12, 'm', 'drive d3 (z8) value before its phase'),
  'd3_end': (0.42, 'm', 'drive d3 (z8) value after its phase'),
- 'd3_t_start': (4.127, 's', 'drive d3 starts moving (lowering)'),
- 'd3_t_end': (8.374, 's', 'drive d3 stops moving (lowering)'),
+ 'd3_t_start': (3.825, 's', 'drive d3 starts moving (lowering)'),
+ 'd3_t_end': (7.063, 's', 'drive d3 stops moving (lowering)'),
  'd4_start': (1.42, 'm', 'drive d4 (z4) value before its phase'),
  'd4_end': (0.92, 'm', 'drive d4 (z4) value after its phase'),
- 'd4_t_start': (1.999, 's', 'drive d4 starts moving (telescoping)'),
- 'd4_t_end': (4.127, 's', 'drive d4 stops moving (telescoping)'),
+ 'd4_t_start': (1.777, 's', 'drive d4 starts moving (telescoping)'),
+ 'd4_t_end': (3.487, 's', 'drive d4 stops moving (telescoping)'),
  'load_mass': (1000.0, 'kg', 'mass of the load'),
  'rope_EA': (12000000.0, 'N', 'axial stiffness EA of the main rope'),
  'rope_damping': (2000.0, 'N*s/m', 'damping of the main rope'),
@@ -487,7 +487,7 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'energy': (('q', 'qd', 'p'), ('E_kinetic', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
-MODEL_FINGERPRINT = '2f155ea8db3633f045503659229b96f04e4085928b03fa17972276993c11b98a'
+MODEL_FINGERPRINT = '92983a82fad57ea406d44ca790905c78aa6afdeb0b97762e9aff95944d369f95'
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = {'lumped.c': ('rhs', 'outputs'),
  'lumped_statics.c': ('statics',),
@@ -499,8 +499,8 @@ C_UNITS = {'lumped.c': ('rhs', 'outputs'),
                       'accelerations',
                       'energy')}
 #: sha256 of each C file
-SOURCE_SHA256 = {'lumped.c': 'bafb09e98031408d4a1a51c9a224486732ce39b200baaefe9ca46c54976650c5',
- 'lumped_statics.c': 'ea206988962864b331e542019cad0752421626f914f5f2487db04314f8c63927',
- 'lumped_inspect.c': 'c3b89f4042b4da705d6d3981530c94b37f78c695f4d50487d4edd3fc5e992d17'}
+SOURCE_SHA256 = {'lumped.c': '453cd83ce37bd2e65666e8c2b5a4e843bc838149a720d5dd9ca699fae3c7d3b5',
+ 'lumped_statics.c': '765dcf69e16577c6b75411f05299ef0d5dd893ce3d26c9f30c35873db8929d0c',
+ 'lumped_inspect.c': 'ac89568244e6609de8a08ec8052e8a0fcfab42cd9389b65c6b3610a6c2dc3d88'}
 
 _bind_module(globals())

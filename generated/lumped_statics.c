@@ -1390,7 +1390,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a152=arg[1]? arg[1][60] : 0;
   a152=(a152-a215);
   a215=arg[1]? arg[1][62] : 0;
-  a345=(a215<a156);
+  a345=(a215<=a156);
   a343=(a345?a172:0);
   a345=(!a345);
   a142=arg[1]? arg[1][58] : 0;
@@ -1455,7 +1455,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a345=arg[1]? arg[1][64] : 0;
   a345=(a345-a054);
   a054=arg[1]? arg[1][66] : 0;
-  a303=(a054<a156);
+  a303=(a054<=a156);
   a300=(a303?a172:0);
   a303=(!a303);
   a398=(a305*a152);
@@ -1507,7 +1507,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a303=arg[1]? arg[1][68] : 0;
   a303=(a303-a154);
   a154=arg[1]? arg[1][70] : 0;
-  a398=(a154<a156);
+  a398=(a154<=a156);
   a332=(a398?a172:0);
   a398=(!a398);
   a397=(a305*a345);
@@ -1559,7 +1559,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a398=arg[1]? arg[1][72] : 0;
   a398=(a398-a343);
   a343=arg[1]? arg[1][74] : 0;
-  a397=(a343<a156);
+  a397=(a343<=a156);
   a152=(a397?a172:0);
   a397=(!a397);
   a305=(a305*a303);

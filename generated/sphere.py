@@ -216,11 +216,11 @@ DRIVE_RECORDS = {'d1': {'coordinate': 'psi1',
         'display_end': 0.92,
         'limits': (0.0, 2.25)}}
 #: default phase windows (name, start s, end s), in order
-PHASES = (('lifting', 0.0, 1.999),
- ('telescoping', 1.999, 4.127),
- ('lowering', 4.127, 8.374),
- ('rotation', 8.374, 15.315),
- ('swinging', 15.315, 18.601))
+PHASES = (('lifting', 0.0, 1.649),
+ ('telescoping', 1.777, 3.487),
+ ('lowering', 3.825, 7.063),
+ ('rotation', 7.311, 13.067),
+ ('swinging', 13.074, 16.668))
 #: drive profile laws; the parameter drive_law is the index into this tuple
 DRIVE_LAWS = ('cycloidal', 'harmonic', 'polynomial5')
 #: the RK4 step of this variant, s
@@ -348,23 +348,23 @@ PARAMETERS = {'gravity': (9.81, 'm/s^2', 'gravitational acceleration along -z'),
  'wheel_cz': (8000.0, 'N*s/m', 'wheel damping along z'),
  'baumgarte_alpha': (20.0, '1/s', 'Baumgarte velocity gain alpha (d gets -2*alpha*dPhi/dt)'),
  'baumgarte_beta': (20.0, '1/s', 'Baumgarte position gain beta (d gets -beta^2*Phi)'),
- 'drive_law': (0.0, '-', 'drive profile: 0 cycloidal, 1 harmonic, 2 quintic polynomial'),
+ 'drive_law': (1.0, '-', 'drive profile: 0 cycloidal, 1 harmonic, 2 quintic polynomial'),
  'd1_start': (1.5707963267948966, 'rad', 'drive d1 (psi1) value before its phase'),
  'd1_end': (0.0, 'rad', 'drive d1 (psi1) value after its phase'),
- 'd1_t_start': (8.374, 's', 'drive d1 starts moving (rotation)'),
- 'd1_t_end': (15.315, 's', 'drive d1 stops moving (rotation)'),
+ 'd1_t_start': (7.311, 's', 'drive d1 starts moving (rotation)'),
+ 'd1_t_end': (13.067, 's', 'drive d1 stops moving (rotation)'),
  'd2_start': (0.38, 'm', 'drive d2 (z6) value before its phase'),
  'd2_end': (0.68, 'm', 'drive d2 (z6) value after its phase'),
  'd2_t_start': (0.0, 's', 'drive d2 starts moving (lifting)'),
- 'd2_t_end': (1.999, 's', 'drive d2 stops moving (lifting)'),
+ 'd2_t_end': (1.649, 's', 'drive d2 stops moving (lifting)'),
  'd3_start': (1.12, 'm', 'drive d3 (z8) value before its phase'),
  'd3_end': (0.42, 'm', 'drive d3 (z8) value after its phase'),
- 'd3_t_start': (4.127, 's', 'drive d3 starts moving (lowering)'),
- 'd3_t_end': (8.374, 's', 'drive d3 stops moving (lowering)'),
+ 'd3_t_start': (3.825, 's', 'drive d3 starts moving (lowering)'),
+ 'd3_t_end': (7.063, 's', 'drive d3 stops moving (lowering)'),
  'd4_start': (1.42, 'm', 'drive d4 (z4) value before its phase'),
  'd4_end': (0.92, 'm', 'drive d4 (z4) value after its phase'),
- 'd4_t_start': (1.999, 's', 'drive d4 starts moving (telescoping)'),
- 'd4_t_end': (4.127, 's', 'drive d4 stops moving (telescoping)'),
+ 'd4_t_start': (1.777, 's', 'drive d4 starts moving (telescoping)'),
+ 'd4_t_end': (3.487, 's', 'drive d4 stops moving (telescoping)'),
  'load_mass': (1000.0, 'kg', 'mass of the load'),
  'rope_EA': (12000000.0, 'N', 'axial stiffness EA of the main rope'),
  'rope_damping': (2000.0, 'N*s/m', 'damping of the main rope'),
@@ -503,7 +503,7 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'energy': (('q', 'qd', 'p'), ('E_kinetic', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
-MODEL_FINGERPRINT = '914d86792c0c372a75952e550ac8567af13cca3ce50a7b20dd967d1b176a4e11'
+MODEL_FINGERPRINT = 'b7873c355df1860e58e8040466e406a92e14eb46b735ead08a19a63467239fdc'
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = {'sphere.c': ('rhs', 'outputs'),
  'sphere_statics.c': ('statics',),
@@ -515,8 +515,8 @@ C_UNITS = {'sphere.c': ('rhs', 'outputs'),
                       'accelerations',
                       'energy')}
 #: sha256 of each C file
-SOURCE_SHA256 = {'sphere.c': 'e9bf04e3bd53fee93bab684471b55f59defaf2bda100e6be42e5652d66f641d6',
- 'sphere_statics.c': '6486b11081d08757fefec7146165ccba56eb77b910b827013ecb6d4813a4caa2',
- 'sphere_inspect.c': 'e8ca42c023ace4fb3c3eecb7de796aa68401c2ab5e24c1628e612fadd3008c72'}
+SOURCE_SHA256 = {'sphere.c': '621e379ebbe90f12136e6da5f9641b019fc0d425644533ad7b2d7b135fa8d584',
+ 'sphere_statics.c': '32056c2c66a5c6cf4e15c371fe894e1f3865bcf25805c56ff9e6fcd4a507f90f',
+ 'sphere_inspect.c': '7953a87e6da8aebfe34e084c85404371ecd52c7ee562bec86582ab682b5bfcdf'}
 
 _bind_module(globals())

@@ -1534,7 +1534,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a438=arg[1]? arg[1][60] : 0;
   a438=(a438-a132);
   a132=arg[1]? arg[1][62] : 0;
-  a439=(a132<a435);
+  a439=(a132<=a435);
   a440=(a439?a192:0);
   a439=(!a439);
   a441=arg[1]? arg[1][58] : 0;
@@ -1599,7 +1599,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a439=arg[1]? arg[1][64] : 0;
   a439=(a439-a056);
   a056=arg[1]? arg[1][66] : 0;
-  a446=(a056<a435);
+  a446=(a056<=a435);
   a449=(a446?a192:0);
   a446=(!a446);
   a454=(a445*a438);
@@ -1651,7 +1651,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a446=arg[1]? arg[1][68] : 0;
   a446=(a446-a437);
   a437=arg[1]? arg[1][70] : 0;
-  a454=(a437<a435);
+  a454=(a437<=a435);
   a436=(a454?a192:0);
   a454=(!a454);
   a453=(a445*a439);
@@ -1703,7 +1703,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a454=arg[1]? arg[1][72] : 0;
   a454=(a454-a440);
   a440=arg[1]? arg[1][74] : 0;
-  a453=(a440<a435);
+  a453=(a440<=a435);
   a438=(a453?a192:0);
   a453=(!a453);
   a445=(a445*a446);

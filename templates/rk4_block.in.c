@@ -11,10 +11,15 @@
  * of every interval, so Python calls compiled code once per block.
  *
  * Time is t0 + (i * substeps + s) * h, computed from integers at each step,
- * so it does not accumulate rounding error.
+ * so it does not accumulate rounding error.  The k1 and k4 stages are
+ * evaluated 1e-9 h inside the step (the right limit of its start, the left
+ * limit of its end): with drive windows [t_start, t_end) on the step grid, a
+ * jump of a drive's acceleration then falls between two steps and costs RK4
+ * no order of accuracy.
  * ------------------------------------------------------------------------ */
 
 #define CRANEGEN_NX ${nx}
+#define CRANEGEN_EDGE 1e-9  /* the first and last RK4 stages sit this fraction of h inside the step */
 #define CRANEGEN_NY ${ny}
 
 typedef struct {
@@ -61,13 +66,19 @@ CASADI_SYMBOL_EXPORT long long ${variant}_rk4_block(casadi_real* x, casadi_real 
     int bad = 0;
     for (s = 0; s < substeps; ++s) {
       casadi_real t = t0 + (casadi_real)(step0 + i * substeps + s) * h;
-      cranegen_${variant}_eval_rhs(&wk, x, t, p, k1);
+      /* the first stage at the right limit of the step's start, the last at the left limit of its
+         end (CRANEGEN_EDGE * h inside the step: far above the rounding of t, far below any
+         physics): a law whose acceleration jumps where a drive window [t_start, t_end) begins or
+         ends (harmonic) is integrated with one-sided values on both sides of the jump */
+      casadi_real t_first = t + CRANEGEN_EDGE * h;
+      casadi_real t_last = t0 + (casadi_real)(step0 + i * substeps + s + 1) * h - CRANEGEN_EDGE * h;
+      cranegen_${variant}_eval_rhs(&wk, x, t_first, p, k1);
       for (j = 0; j < CRANEGEN_NX; ++j) xs[j] = x[j] + 0.5 * h * k1[j];
       cranegen_${variant}_eval_rhs(&wk, xs, t + 0.5 * h, p, k2);
       for (j = 0; j < CRANEGEN_NX; ++j) xs[j] = x[j] + 0.5 * h * k2[j];
       cranegen_${variant}_eval_rhs(&wk, xs, t + 0.5 * h, p, k3);
       for (j = 0; j < CRANEGEN_NX; ++j) xs[j] = x[j] + h * k3[j];
-      cranegen_${variant}_eval_rhs(&wk, xs, t + h, p, k4);
+      cranegen_${variant}_eval_rhs(&wk, xs, t_last, p, k4);
       for (j = 0; j < CRANEGEN_NX; ++j) x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
     }
     {

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -58,9 +59,11 @@ def test_beam_search_exploits_causality():
 
 def test_default_scenario_uses_the_committed_calibration():
     result = json.loads((ROOT / "cranegen" / "study" / "calibration.json").read_text())
-    windows = {name: [a, b] for name, a, b in default_scenario().windows}
-    assert windows == result["windows_s"]
-    assert result["tuned"].startswith("the five phase durations only")
+    sc = default_scenario()
+    windows = {name: [a, b] for name, a, b in sc.windows}
+    assert windows == result["windows_s"] and sc.data["cycle"]["law"] == result["law"]
+    assert result["tuned"].startswith("the timing only")
+    assert cal.windows_from_timing(result["durations_s"] + result["gaps_s"]) == result["windows_s"]
 
 
 @pytest.mark.slow
@@ -68,7 +71,32 @@ def test_committed_calibration_reproduces_its_errors():
     """Re-running the calibrated cycle gives the errors the docs report."""
     result = json.loads((ROOT / "cranegen" / "study" / "calibration.json").read_text())
     sc = default_scenario()
-    cal._init(sc.data, sc.source)
-    emax = cal.evaluate(result["durations_s"])
+    x = cal.timing_vector(result["windows_s"])
+    emax = cal.evaluate_timing_in(sc.data, sc.source, x, result["law"])
     assert np.allclose(emax, result["E_max_kJ"], rtol=1e-6)
     assert np.allclose(100 * cal.errors(emax), result["error_percent"], atol=1e-3)
+    assert result["worst_error_percent"] <= 5.0  # the spec's target is met
+    # and the durations-only calibration it replaced, with the cycloidal law, is still what it says
+    old = result["durations_only"]
+    cal._init(sc.with_changes({"cycle": {"law": "cycloidal"}}, "test").data, sc.source)
+    assert np.allclose(100 * cal.errors(cal.evaluate(old["durations_s"])), old["error_percent"], atol=1e-2)
+
+
+@pytest.mark.slow
+def test_calibration_runs_on_the_sweep_engine(tmp_path):
+    """The calibration's runs go to a dask cluster and give the same numbers as in this process."""
+    from distributed import Client, LocalCluster
+
+    from cranegen.study import calibrate as cal
+    from cranegen.study.scenario import default_scenario
+
+    sc = default_scenario()
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
+            Client(cluster) as client:
+        result = cal.calibrate(sc, grid=2, beam=1, samples=1, starts=1, local_iterations=1, client=client,
+                               out=tmp_path / "calibration.json", log=lambda *a: None)
+        remote = cal._DaskPool(client, sc).map(cal.evaluate, [[2.0, 2.1]])[0]
+    cal._init(sc.data, sc.source)
+    assert remote == cal.evaluate([2.0, 2.1])
+    assert result["evaluations"] > 5 and math.isfinite(result["worst_error_percent"])
+    assert (tmp_path / "calibration.json").is_file()

@@ -248,7 +248,7 @@ def test_divergence_is_exit_3_with_time_quantity_and_partial_files(capsys, tmp_p
     out = tmp_path / "diverged"
     _, err = expect(capsys, ["simulate", "lumped", "--set", "baumgarte_beta=1e5", "-o", out], 3,
                     "cranegen: numerical failure:", "the constraint residual Phi_", "exceeded max_constraint_residual",
-                    "at t = 0.002 s", f"are in {out}/")
+                    "at t = 0.001 s", f"are in {out}/")  # the harmonic law accelerates from t = 0
     csv, summary = _read_partial(out)
     assert csv.shape[0] >= 2 and csv[0, 0] == 0.0, "the samples up to the failure are kept"
     assert summary["complete"] is False and "Phi_" in summary["failure"]
@@ -260,7 +260,7 @@ def test_divergence_with_json_prints_the_partial_summary(capsys, tmp_path, compi
                             "--json")
     assert rc == 3 and "numerical failure" in err
     result = json.loads(out, parse_constant=_no_nan)
-    assert result["complete"] is False and "t = 0.002 s" in result["failure"]
+    assert result["complete"] is False and "t = 0.001 s" in result["failure"]
 
 
 def test_statics_failure_is_exit_3_at_t_0(capsys, tmp_path, compiled_lumped):
@@ -338,7 +338,7 @@ def test_subprocess_divergence_is_exit_3_with_files(tmp_path, compiled_lumped):
     out = tmp_path / "diverged"
     res = _run("simulate", "lumped", "--set", "baumgarte_beta=1e5", "-o", out, cwd=tmp_path)
     assert res.returncode == 3, res.stderr
-    assert "at t = 0.002 s" in res.stderr and "Traceback" not in res.stderr
+    assert "at t = 0.001 s" in res.stderr and "Traceback" not in res.stderr
     csv, summary = _read_partial(out)
     assert csv.shape[0] >= 2 and summary["complete"] is False
 
@@ -429,7 +429,7 @@ def _options(subparser) -> dict:
 
 def test_option_names_are_consistent_across_subcommands():
     commands = _subcommands()
-    results = {"build", "describe", "simulate", "report", "calibrate", "convergence", "sweep"}
+    results = {"build", "describe", "simulate", "report", "calibrate", "convergence", "sweep", "robustness"}
     for name, sp in commands.items():
         opts = _options(sp)
         assert {"-q", "--quiet"} <= set(opts), f"{name} lacks -q/--quiet"
@@ -437,7 +437,7 @@ def test_option_names_are_consistent_across_subcommands():
         if "--out" in opts or "-o" in opts:
             assert opts["-o"] is opts["--out"], f"{name}: -o and --out are one option"
         for opt in ("--scenario", "--set"):
-            assert (opt in opts) == (name in {"simulate", "report", "calibrate", "convergence"}), (name, opt)
+            assert (opt in opts) == (name in {"simulate", "report", "calibrate", "convergence", "robustness"}), (name, opt)
         assert ("--mass" in opts) == (name in {"simulate", "convergence"}), name
         if "--set" in opts:
             assert opts["--set"].metavar == "NAME=VALUE"

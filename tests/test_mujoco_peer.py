@@ -90,11 +90,12 @@ def test_elements_from_the_description(description, model):
     assert mujoco.mj_getTotalmass(model) == pytest.approx(total, rel=1e-14)
 
 
-def test_drive_reference_is_the_cycloidal_law(description):
+def test_drive_reference_is_the_model_drive_law(description):
     from importlib import import_module
 
     gen = import_module(f"cranegen.generated.{description['variant']}")
-    for t in (0.0, 0.7, 1.05, 2.1, 3.3, 6.0, 9.0, 12.5, 16.8, 20.0):
+    ends = [v for dr in description["drives"] for v in (dr["t_start"], dr["t_end"])]  # the half-open ends too
+    for t in (0.0, 0.7, 1.05, 2.1, 3.3, 6.0, 9.0, 12.5, 16.8, 20.0, *ends):
         ours = mp.drive_reference(description, t)
         theirs = gen.drive_reference(t)
         for a, b in zip(ours, theirs):

@@ -138,7 +138,7 @@ ERRORS = {
     "window NaN": ("[cycle]\nrotation = [8.5, nan]\n", ["cycle.rotation (s)[1]", "not a finite number"]),
     "window before t = 0": ("[cycle]\nlifting = [-1.0, 2.1]\n", ["cycle.lifting starts at -1 s", "t >= 0"]),
     "window empty": ("[cycle]\nswinging = [16.8, 16.8]\n", ["cycle.swinging", "end must be after the start"]),
-    "windows overlap": ("[cycle]\nrotation = [8.0, 16.8]\n", ["cycle.rotation = [8, 16.8] s overlaps cycle.lowering"]),
+    "windows overlap": ("[cycle]\nrotation = [7.0, 12.0]\n", ["cycle.rotation = [7, 12] s overlaps cycle.lowering"]),
     "windows out of order": ("[cycle]\nlifting = [5.0, 6.0]\ntelescoping = [2.1, 4.6]\n",
                              ["cycle.telescoping = [2.1, 4.6] s starts before cycle.lifting = [5, 6] s"]),
     "stroke not a pair": ("[strokes]\nd3_cylinder2_m = 0.42\n", ["strokes.d3_cylinder2_m (m)", "expected a pair"]),

@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import textwrap
@@ -26,7 +27,7 @@ import pytest
 
 from cranegen import cli
 from cranegen.study.scenario import PHASE_NAMES, default_scenario
-from cranegen.study.sweep import make_batches, run_sweep
+from cranegen.study.sweep import estimated_seconds, make_batches, run_sweep
 from cranegen.study.sweep_spec import latin_hypercube, load_sweep
 from cranegen.study.sweep_store import ResultStore
 from cranegen.study.sweep_worker import run_batch, simulate_case
@@ -273,7 +274,8 @@ def test_batches_hold_one_variant_and_about_the_target_work(tmp_path):
     assert all(len({r.variant for r in b.runs}) == 1 for b in batches)
     assert batches[0].runs[0].variant == "sphere"  # the longest first
     lumped = [b for b in batches if b.runs[0].variant == "lumped"]
-    assert all(len(b.runs) <= 6 for b in lumped) and max(len(b.runs) for b in lumped) > 1
+    per_batch = math.floor(1.5 / estimated_seconds(lumped[0].runs[0]))  # runs of ~1.5 s of estimated work
+    assert all(len(b.runs) <= per_batch for b in lumped) and max(len(b.runs) for b in lumped) > 1
 
 
 # --- the engine ----------------------------------------------------------------------------------

@@ -1,7 +1,7 @@
 """Drives: the prescribed motion of d1..d4 (spec section 7).
 
 A drive holds its coordinate at ``r(t)``: ``start`` before ``t_start``,
-``end`` after ``t_end`` and in between
+``end`` from ``t_end`` on, and in the window ``[t_start, t_end)``
 
 ``r = start + (end − start) s(τ)``, ``τ = (t − t_start)/(t_end − t_start)``,
 
@@ -44,8 +44,10 @@ def drive_reference(sym: Symbols, name: str):
     T = t1 - t0
     tau = (t - t0) / T
     s, sd, sdd = drive_law(tau, P["drive_law"])
-    inside = sp.And(t >= t0, t <= t1)
-    r = r0 + (r1 - r0) * sp.Piecewise((0, t < t0), (1, t > t1), (s, True))
+    # the window is half-open, [t0, t1): at t1 the drive has arrived (the RK4 block evaluates the
+    # last stage of a step just below the step's end, so a step ending at t1 still moves inside)
+    inside = sp.And(t >= t0, t < t1)
+    r = r0 + (r1 - r0) * sp.Piecewise((0, t < t0), (1, t >= t1), (s, True))
     rd = sp.Piecewise(((r1 - r0) * sd / T, inside), (0, True))
     rdd = sp.Piecewise(((r1 - r0) * sdd / T**2, inside), (0, True))
     return r, rd, rdd

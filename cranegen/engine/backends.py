@@ -41,6 +41,9 @@ def _as_ptr(a: np.ndarray):
     return a.ctypes.data_as(_P_DOUBLE)
 
 
+#: the first and last RK4 stages sit this fraction of the step inside it (CRANEGEN_EDGE of the C block)
+EDGE = 1e-9
+
 #: the roles a run needs: the units holding them are compiled when the back end opens
 RUN_ROLES = ("rhs", "outputs", "statics")
 
@@ -187,15 +190,22 @@ class CasadiBackend:
         return cls(dict(zip(namespace["FUNCTIONS"], fns)), slice(start, stop))
 
     def _rk4_step(self, nx: int, n_p: int) -> ca.Function:
-        """One classical RK4 step ``x + h/6 (k1 + 2 k2 + 2 k3 + k4)`` over the ``rhs`` function."""
+        """One classical RK4 step ``x + h/6 (k1 + 2 k2 + 2 k3 + k4)`` over the ``rhs`` function.
+
+        ``t1`` and ``t4`` are the times of the first and the last stage, the right
+        limit of the step's start and the left limit of its end (:data:`EDGE`,
+        as in the C block, ``templates/rk4_block.in.c``).
+        """
         if self._step is None:
             rhs = self.functions["rhs"]
-            xs, ts, hs, ps = ca.MX.sym("x", nx), ca.MX.sym("t"), ca.MX.sym("h"), ca.MX.sym("p", n_p)
-            k1 = rhs(xs, ts, ps)
+            xs, ts, hs, t1, t4, ps = (ca.MX.sym("x", nx), ca.MX.sym("t"), ca.MX.sym("h"), ca.MX.sym("t1"),
+                                      ca.MX.sym("t4"), ca.MX.sym("p", n_p))
+            k1 = rhs(xs, t1, ps)
             k2 = rhs(xs + hs / 2 * k1, ts + hs / 2, ps)
             k3 = rhs(xs + hs / 2 * k2, ts + hs / 2, ps)
-            k4 = rhs(xs + hs * k3, ts + hs, ps)
-            self._step = ca.Function("rk4", [xs, ts, hs, ps], [xs + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+            k4 = rhs(xs + hs * k3, t4, ps)
+            self._step = ca.Function("rk4", [xs, ts, hs, t1, t4, ps],
+                                     [xs + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
         return self._step
 
     def rk4_block(self, x, t0, step0, h, substeps, n_out, p, max_residual, X, Y) -> int:
@@ -205,7 +215,9 @@ class CasadiBackend:
         for i in range(n_out):
             for s in range(substeps):
                 t = t0 + (step0 + i * substeps + s) * h
-                x[:] = np.asarray(step(x, t, h, p)).ravel()
+                t_first = t + EDGE * h
+                t_last = t0 + (step0 + i * substeps + s + 1) * h - EDGE * h
+                x[:] = np.asarray(step(x, t, h, t_first, t_last, p)).ravel()
             X[i] = x
             Y[i] = np.asarray(outputs(x, t0 + (step0 + (i + 1) * substeps) * h, p)).ravel()
             if not np.all(np.isfinite(x)) or not np.all(np.abs(Y[i, self._phi]) <= max_residual):

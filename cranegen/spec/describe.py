@@ -41,6 +41,12 @@ def _matrix(m: sp.Matrix) -> list[list[float]]:
     return [[float(m[i, j]) for j in range(m.shape[1])] for i in range(m.shape[0])]
 
 
+_DRIVE_LAW_TEXT = {
+    "cycloidal": "cycloidal: s(tau) = tau - sin(2 pi tau)/(2 pi)",
+    "harmonic": "harmonic: s(tau) = (1 - cos(pi tau))/2",
+    "polynomial5": "polynomial5: s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5",
+}
+
 _AXES = {"x": [1.0, 0.0, 0.0], "y": [0.0, 1.0, 0.0], "z": [0.0, 0.0, 1.0]}
 
 
@@ -99,7 +105,8 @@ def describe(model: Model) -> dict:
                     "display_factor": d.display_factor, "display_start": d.display_start,
                     "display_end": d.display_end, "limits": list(d.limits) if d.limits else None}
                    for d in model.drives],
-        "drive_law": "cycloidal: s(tau) = tau - sin(2 pi tau)/(2 pi)",
+        "drive_law": _DRIVE_LAW_TEXT[model.drive_laws[int(round(lookup["drive_law"].default))]],
+        "drive_window": "[t_start, t_end): the start value before, the end value from t_end on",
         "drive_laws": list(model.drive_laws),
         "supports": [{"name": s.name, "body": s.body, "position": list(s.position),
                       "stiffness": [lookup[k].default for k in s.stiffness],

@@ -34,11 +34,10 @@ A full lumped-mass run takes ~0.5 s compiled; evaluations run on all cores.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
-import os
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -74,6 +73,29 @@ def windows_from_durations(durations) -> dict:
 def _init(scenario_data, source):
     global _SCENARIO
     _SCENARIO = Scenario(scenario_data, source)
+
+
+def evaluate_in(scenario_data: dict, source: str, durations) -> list[float]:
+    """:func:`evaluate` under the scenario ``scenario_data`` (a task of a dask worker: plain data in and out)."""
+    _init(scenario_data, source)
+    return evaluate(durations)
+
+
+class _DaskPool:
+    """``map`` over a dask cluster: the calibration's runs go to the sweep's engine."""
+
+    def __init__(self, client, scenario: Scenario):
+        self.client, self.scenario = client, scenario
+
+    def map(self, fn, items):
+        assert fn is evaluate
+        items = list(items)
+        if not items:
+            return []
+        n = len(items)
+        futures = self.client.map(evaluate_in, [self.scenario.data] * n, [self.scenario.source] * n, items,
+                                  pure=False)
+        return self.client.gather(futures)
 
 
 def evaluate(durations) -> list[float]:
@@ -259,7 +281,7 @@ def nelder_mead(f_batch, x0: np.ndarray, scale: np.ndarray, iterations: int, low
 
 def calibrate(scenario: Scenario, grid: int = 61, beam: int = 10, samples: int = 300, seed: int = 1,
               starts: int = 3, local_iterations: int = 100, out: Path | None = None, jobs: int | None = None,
-              seeds=None, log=print) -> dict:
+              seeds=None, log=print, scheduler: str | None = None, client=None) -> dict:
     """Search the durations; write and return the result (durations, errors, evaluations).
 
     Global stage: the causal beam search, plus a Latin-hypercube sample of
@@ -271,15 +293,19 @@ def calibrate(scenario: Scenario, grid: int = 61, beam: int = 10, samples: int =
     """
     guess = np.array(FIRST_GUESS)
     lower, upper = guess * BOX[0], guess * BOX[1]
-    jobs = jobs or os.cpu_count() or 1
     from .machine import module
+    from .sweep import dask_client
 
     lumped = module("lumped")
     lumped.compiled.load()  # compile before the workers start
-    pool = ProcessPoolExecutor(jobs, initializer=_init, initargs=(scenario.data, scenario.source)) if jobs > 1 else None
-    if pool is None:
-        _init(scenario.data, scenario.source)
-    try:
+    _init(scenario.data, scenario.source)
+    # the runs go to the sweep's engine: a local dask cluster of ``jobs`` workers (default: one per core),
+    # or ``scheduler``/``client``; ``jobs=1`` runs them in this process
+    stack = contextlib.ExitStack()
+    pool = None
+    if jobs != 1 or scheduler or client:
+        pool = _DaskPool(stack.enter_context(dask_client(jobs, scheduler, client)), scenario)
+    with stack:
         key = hashlib.sha256(json.dumps([scenario.data, lumped.SOURCE_SHA256], sort_keys=True).encode()).hexdigest()
         cache_file = Path(out).with_name("calibration-cache.json") if out else None
         f = _Evaluator(pool, cache_file, key)
@@ -294,9 +320,6 @@ def calibrate(scenario: Scenario, grid: int = 61, beam: int = 10, samples: int =
         for k, (x0, e0) in enumerate(full[:starts]):
             log(f"local refinement {k + 1}/{starts} from worst error {100 * worst(e0):.2f} %")
             nelder_mead(f, np.array(x0), 0.03 * np.array(x0), local_iterations, lower, upper, objective=worst)
-    finally:
-        if pool:
-            pool.shutdown()
     # the best point by the reported criterion (worst phase), among everything evaluated
     full = [(x, e) for x, e in f.history if len(e) == len(TARGET_KJ) and np.all(np.isfinite(e))]
     x_best, _ = min(full, key=lambda h: worst(h[1]))
@@ -325,5 +348,177 @@ def calibrate(scenario: Scenario, grid: int = 61, beam: int = 10, samples: int =
         out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
         write_json(out, result)
+        log(f"wrote {out}")
+    return result
+
+
+# -- the extended timing: durations, rest gaps and the drive law ---------------------------------
+
+GAP_BOUNDS = (0.0, 2.0)  # rest gaps between phases, s
+
+
+def windows_from_timing(x) -> dict:
+    """Phase windows from ``x = [d_1 … d_5, g_1 … g_4]``: durations and the rest gaps between phases (s)."""
+    n = len(PHASE_NAMES)
+    out, t = {}, 0.0
+    for k, name in enumerate(PHASE_NAMES):
+        a = t + (float(x[n + k - 1]) if k > 0 else 0.0)
+        b = a + float(x[k])
+        out[name] = [round(a, 3), round(b, 3)]
+        t = b
+    return out
+
+
+def timing_vector(windows: dict) -> list[float]:
+    """The inverse of :func:`windows_from_timing`."""
+    w = [windows[name] for name in PHASE_NAMES]
+    return [b - a for a, b in w] + [w[k][0] - w[k - 1][1] for k in range(1, len(w))]
+
+
+def evaluate_timing_in(scenario_data: dict, source: str, x, law: str) -> list[float]:
+    """E_max per phase (kJ) of the lumped mass, 1000 kg, for the timing ``x`` with drive law ``law``."""
+    from .simulation import simulate
+
+    sc = Scenario(scenario_data, source).with_changes(
+        {"cycle": {**windows_from_timing(x), "law": law}, "load": {"mass_kg": 1000.0}}, "calibration")
+    run = simulate("lumped", sc)
+    phases = run.indicators() if run.complete else []
+    return [ph["E_max"] / 1e3 for ph in phases] if len(phases) == len(TARGET_KJ) else [math.nan] * len(TARGET_KJ)
+
+
+def refine_timing(scenario: Scenario, starts: list[tuple[dict, str]], iterations: int = 150, client=None,
+                  log=print) -> dict:
+    """Nelder–Mead on the worst phase error over durations and rest gaps, from each ``(windows, law)``.
+
+    The law stays that of each start (it is a choice among three, not a
+    number).  Runs go to ``client`` (a dask client) or this process.
+    Returns the best ``{"windows_s", "law", "E_max_kJ", "error_percent", "worst_error_percent",
+    "evaluations"}`` found, starts included, and under ``"history"`` every evaluated
+    ``(windows, law, E_max)``.
+    """
+    guess = np.array(FIRST_GUESS)
+    lower = np.concatenate([guess * BOX[0], np.full(len(PHASE_NAMES) - 1, GAP_BOUNDS[0])])
+    upper = np.concatenate([guess * BOX[1], np.full(len(PHASE_NAMES) - 1, GAP_BOUNDS[1])])
+    best, evaluations, history = None, 0, []
+    for k, (windows, law) in enumerate(starts):
+        def f_batch(batch, law=law):
+            nonlocal evaluations
+            xs = [[round(float(v), 3) for v in x] for x in batch]
+            evaluations += len(xs)
+            if client is None:
+                out = [evaluate_timing_in(scenario.data, scenario.source, x, law) for x in xs]
+            else:
+                n = len(xs)
+                out = client.gather(client.map(evaluate_timing_in, [scenario.data] * n, [scenario.source] * n, xs,
+                                               [law] * n, pure=False))
+            history.extend((windows_from_timing(x), law, e) for x, e in zip(xs, out))
+            return out
+
+        x0 = np.array(timing_vector(windows))
+        scale = np.concatenate([0.03 * x0[: len(PHASE_NAMES)], np.full(len(PHASE_NAMES) - 1, 0.1)])
+        x, _value = nelder_mead(f_batch, x0, scale, iterations, lower, upper, objective=worst)
+        x = [round(float(v), 3) for v in x]
+        e = f_batch([x])[0]  # the errors of the windows as rounded to the 1 ms grid
+        log(f"timing refinement {k + 1}/{len(starts)} ({law}): worst error {100 * worst(e):.2f} %")
+        if best is None or worst(e) < worst(best[1]):
+            best = (list(x), e, law)
+    x, e, law = best
+    err = errors(e)
+    return {"windows_s": windows_from_timing(x), "law": law, "E_max_kJ": [float(v) for v in e],
+            "error_percent": [round(100 * v, 3) for v in err],
+            "worst_error_percent": round(100 * float(np.max(np.abs(err))), 3), "evaluations": evaluations,
+            "history": history}
+
+
+def timing_windows(durations, gaps) -> dict:
+    """Phase windows from five durations and four rest gaps (s), on the 1 ms grid."""
+    return windows_from_timing(list(durations) + list(gaps))
+
+
+#: peak over mean speed of a drive law over its window (cycloidal 2, harmonic π/2, quintic 15/8)
+PEAK_OVER_MEAN = {"cycloidal": 2.0, "harmonic": math.pi / 2, "polynomial5": 15 / 8}
+LOCAL_SPREAD = (0.95, 1.05)  # the close neighbourhood of a law's timing, as factors
+LOCAL_MAX_GAP_S = 0.25
+WIDE_SPREAD = (0.8, 1.25)  # phase durations as factors of the calibrated ones
+WIDE_MAX_GAP_S = 1.0
+
+
+def timing_candidates(base: Scenario, samples: int, seed: int, laws, driven_phases) -> list[dict]:
+    """The base timing, then for each drive law ``samples`` timings: durations and rest gaps.
+
+    A law's durations start from the base ones scaled to the same peak drive
+    speed (:data:`PEAK_OVER_MEAN`: a harmonic window is π/4 of a cycloidal
+    one; a phase without a drive keeps its length).  Half of each law's
+    samples are a Latin hypercube close to that (durations ×
+    :data:`LOCAL_SPREAD`, gaps up to :data:`LOCAL_MAX_GAP_S`), half a wide one
+    (× :data:`WIDE_SPREAD`, gaps up to :data:`WIDE_MAX_GAP_S`).
+    """
+    from .sweep_spec import latin_hypercube
+
+    nominal = [b - a for _n, a, b in base.windows]
+    law0 = base.data["cycle"]["law"]
+    out = [{"cycle": {n: list(base.data["cycle"][n]) for n in PHASE_NAMES}, "law": law0}]
+    for law_index, law in enumerate(laws):
+        ratio = PEAK_OVER_MEAN.get(law, 2.0) / PEAK_OVER_MEAN.get(law0, 2.0)
+        scale = [ratio if name in driven_phases else 1.0 for name in PHASE_NAMES]
+        for part, (spread, max_gap, n) in enumerate(((LOCAL_SPREAD, LOCAL_MAX_GAP_S, samples - samples // 2),
+                                                     (WIDE_SPREAD, WIDE_MAX_GAP_S, samples // 2))):
+            if n <= 0:
+                continue
+            ranges = {f"d{k}": spread for k in range(len(nominal))}
+            ranges.update({f"g{k}": (0.0, max_gap) for k in range(len(nominal) - 1)})
+            for point in latin_hypercube(ranges, n, seed + 10 * law_index + part):
+                durations = [nominal[k] * scale[k] * point[f"d{k}"] for k in range(len(nominal))]
+                gaps = [point[f"g{k}"] for k in range(len(nominal) - 1)]
+                out.append({"cycle": timing_windows(durations, gaps), "law": law})
+    return out
+
+
+def calibrate_timing(scenario: Scenario, samples: int = 100, seed: int = 1, iterations: int = 150,
+                     out: Path | None = None, jobs: int | None = None, scheduler: str | None = None, client=None,
+                     log=print) -> dict:
+    """The timing freedoms beyond the durations: rest gaps between phases and the drive law.
+
+    For each drive law, :func:`timing_candidates` (``samples`` timings), then
+    Nelder–Mead on the worst phase error over durations and gaps
+    (:func:`refine_timing`) from that law's best candidate.  All runs go to
+    the sweep's engine (a local dask cluster, ``scheduler`` or ``client``).
+    Writes and returns the best timing with its errors.
+    """
+    from . import machine
+    from .sweep import dask_client
+
+    machine.module("lumped").compiled.load()
+    driven = {rec["phase"] for rec in machine.DRIVES.values()}
+    cands = timing_candidates(scenario, samples, seed, machine.DRIVE_LAWS, driven)
+    with dask_client(jobs, scheduler, client) as c:
+        log(f"timing search: {len(cands)} timings ({samples} per law, durations, rest gaps and law)")
+        n = len(cands)
+        xs = [timing_vector(cand["cycle"]) for cand in cands]
+        emax = c.gather(c.map(evaluate_timing_in, [scenario.data] * n, [scenario.source] * n, xs,
+                              [cand["law"] for cand in cands], pure=False))
+        starts = []
+        for law in machine.DRIVE_LAWS:
+            idx = [k for k, cand in enumerate(cands) if cand["law"] == law]
+            if idx:
+                k = min(idx, key=lambda i: worst(emax[i]))
+                log(f"  best {law}: worst error {100 * worst(emax[k]):.2f} %")
+                starts.append((cands[k]["cycle"], law))
+        best = refine_timing(scenario, starts, iterations, client=c, log=log)
+    history = best.pop("history")
+    result = {
+        "tuned": "the timing only: phase durations, rest gaps between the phases, and the drive law",
+        "target_E_max_kJ": list(TARGET_KJ),
+        **best,
+        "within_5_percent": bool(best["worst_error_percent"] <= 5.0),
+        "evaluations": best["evaluations"] + len(cands),
+        "search": {"samples_per_law": samples, "seed": seed, "local_iterations": iterations,
+                   "local_objective": "worst phase error max_k |E_k/E_k* - 1|", "gap_bounds_s": list(GAP_BOUNDS),
+                   "duration_bounds": f"{list(BOX)} x {list(FIRST_GUESS)} s"},
+    }
+    result["history"] = history
+    log(f"best timing: {result['law']}, worst error {result['worst_error_percent']:.2f} %, windows {result['windows_s']}")
+    if out:
+        write_json(Path(out), {k: v for k, v in result.items() if k != "history"})
         log(f"wrote {out}")
     return result

@@ -30,6 +30,8 @@ PHASE_NUMBERS: dict[int, str] = dict(enumerate(PHASE_NAMES, 1))
 DRIVES: dict[str, dict] = dict(_CRANE.DRIVE_RECORDS)
 #: profile laws; the runtime parameter ``drive_law`` is the index
 DRIVE_LAWS: tuple[str, ...] = tuple(_CRANE.DRIVE_LAWS)
+#: the drive law the model's ``drive_law`` parameter defaults to: the scenario's default
+DEFAULT_LAW: str = DRIVE_LAWS[int(round(_CRANE.PARAMETERS["drive_law"][0]))]
 #: the load mass of the model's first variant (kg): the scenario's default
 DEFAULT_LOAD_MASS: float = float(_CRANE.PARAMETERS["load_mass"][0])
 

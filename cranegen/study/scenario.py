@@ -50,7 +50,7 @@ MAX_LOAD_KG = 1e5
 def _default_dict() -> dict:
     return {
         "load": {"mass_kg": machine.DEFAULT_LOAD_MASS},
-        "cycle": {"law": machine.DRIVE_LAWS[0], **{k: list(v) for k, v in CALIBRATED_WINDOWS.items()}},
+        "cycle": {"law": machine.DEFAULT_LAW, **{k: list(v) for k, v in CALIBRATED_WINDOWS.items()}},
         "strokes": {rec["key"]: [rec["display_start"], rec["display_end"]] for rec in machine.DRIVES.values()},
         "integration": {**{f"step_{v}_s": machine.default_step(v) for v in machine.VARIANTS},
                         "record_interval_s": 1e-3, "max_constraint_residual": 1e-6},
