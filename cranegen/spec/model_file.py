@@ -165,6 +165,11 @@ class _Reader:
             self.fail(field, f"expected a table, got {_kind(table)} {table!r}")
         return table
 
+    def known(self, value, allowed, field: str, what: str, allowed_text: str) -> None:
+        """``value`` must be one of the names ``allowed``; else "unknown <what> ..." with the closest name."""
+        if not _known(value, allowed):
+            self.fail(field, f"unknown {what} {value!r}{_suggest(value, allowed)} (allowed: {allowed_text})")
+
     def string(self, value, field: str) -> str:
         if not isinstance(value, str) or not value.strip():
             self.fail(field, f"expected a non-empty string, got {_kind(value)} {value!r}")
@@ -633,17 +638,13 @@ class _Reader:
             name = self.name(entry["name"], f"{where}.name")
             pa, pb = self.array(entry["points"], f"{where}.points", 2)
             for k, p in enumerate((pa, pb)):
-                if not _known(p, by_point):
-                    self.fail(f"{where}.points[{k}]", f"unknown point {p!r}{_suggest(p, by_point)} "
-                                                      f"(allowed: the machine's points {', '.join(by_point)})")
+                self.known(p, by_point, f"{where}.points[{k}]", "point", f"the machine's points {', '.join(by_point)}")
             ba, bb = by_point[pa].body, by_point[pb].body
             if ba == bb:
                 self.fail(f"{where}.points", f"both points are on body {ba!r}: a cut joint closes a loop "
                                              f"between two bodies (allowed: points on different bodies)")
             frame = entry["frame"]
-            if not _known(frame, parents):
-                self.fail(f"{where}.frame", f"unknown body {frame!r}{_suggest(frame, parents)} "
-                                            f"(allowed: a common ancestor of the two points' bodies)")
+            self.known(frame, parents, f"{where}.frame", "body", "a common ancestor of the two points' bodies")
             for body in (ba, bb):
                 node = body
                 while node not in (frame, "world"):
@@ -668,13 +669,10 @@ class _Reader:
                       ("label", "key", "stroke_unit", "limits"))
             name = self.name(entry["name"], f"{where}.name")
             coord = entry["coordinate"]
-            if not _known(coord, joints):
-                self.fail(f"{where}.coordinate", f"unknown coordinate {coord!r}{_suggest(coord, joints)} "
-                                                 f"(allowed: the machine's coordinates {', '.join(joints)})")
+            self.known(coord, joints, f"{where}.coordinate", "coordinate",
+                       f"the machine's coordinates {', '.join(joints)}")
             ph = entry["phase"]
-            if not _known(ph, phase):
-                self.fail(f"{where}.phase", f"unknown phase {ph!r}{_suggest(ph, phase)} "
-                                            f"(allowed: {', '.join(phase)})")
+            self.known(ph, phase, f"{where}.phase", "phase", ", ".join(phase))
             si = joints[coord].unit
             unit = entry.get("stroke_unit", si)
             if not _known(unit, STROKE_UNITS[si]):

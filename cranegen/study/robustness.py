@@ -359,7 +359,7 @@ def robustness(out: str | Path, scenario: Scenario | None = None, samples: int =
         "best_timing": {"worst_error_percent": round(100 * best, 3), "law": best_candidate["law"],
                         "windows_s": best_candidate["cycle"]},
         "nominal_worst_error_percent": round(100 * errors[0], 3),
-        "timings_kept": len(kept), "timing_candidates": len(candidates),
+        "timings_kept": len(kept), "timings_within_margin": len(within), "timing_candidates": len(candidates),
         "parameter_samples": samples, "parameters": uncertain_parameters(), "spread": SPREAD,
         "conclusions": conclusions,
     }
@@ -463,10 +463,12 @@ def check_conclusions(nominal: dict, cells: dict, params: Study, rows: dict, sam
 def markdown(summary: dict, d_timing: dict, d_params: dict, nominal: dict) -> str:
     lines = ["# Robustness of the load-model deviations δ", "",
              f"δ = (X_variant − X_lumped)/X_variant · 100 % (eq. (7)), over the timing study "
-             f"({summary['timings_kept']} timings of {summary['timing_candidates']} within "
-             f"{100 * TIMING_MARGIN:g} pp of the best lumped 1000 kg E_max error, "
-             f"{summary['best_timing']['worst_error_percent']:.2f} %) and {summary['parameter_samples']} samples of "
-             f"{len(summary['parameters'])} assumed parameters within ±{100 * SPREAD:g} %.", ""]
+             f"({summary['timings_kept']} timings, spread out among the {summary['timings_within_margin']} of "
+             f"{summary['timing_candidates']} tried that are within {100 * TIMING_MARGIN:g} pp of the best lumped "
+             f"1000 kg E_max error, {summary['best_timing']['worst_error_percent']:.2f} %) and "
+             f"{summary['parameter_samples']} samples of {len(summary['parameters'])} assumed parameters within "
+             f"±{100 * SPREAD:g} %; the nominal δ is the default scenario's "
+             f"({summary['nominal_worst_error_percent']:.2f} % worst error).", ""]
     lines += ["## δ per cell: nominal [min, max] over both studies, %", ""]
     for table in TABLES:
         lines += [f"**Table {table}** ({TABLES[table]})", "",
