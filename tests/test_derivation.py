@@ -260,21 +260,26 @@ def test_compiled_equals_sympy_evaluation(variant, lambdified):
 def test_world_pseudo_inertia_equals_the_congruence():
     """``Ĥ = T H Tᵀ`` as the derivation builds it (by structure) equals the plain product, for every body."""
     from cranegen.codegen.inertia import world_pseudo_inertia
-    from cranegen.codegen.kinematics import Symbols
     from cranegen.spec.inertia import pseudo_inertia
+    from cranegen.spec.model_file import _evaluate
     from cranegen.spec.transforms import rotation, translation
 
     model = build_model("box")
-    sym = Symbols(model.coordinates, [p.name for p in model.parameters])
-    values = {sym.by_name[p.name]: p.default for p in model.parameters}
-    a, b, c = sp.symbols("a b c", real=True)
-    T = translation(0.3, -1.2, 2.0) * rotation("z", a) * rotation("y", b) * rotation("x", c)
-    at = {a: 0.4, b: -1.1, c: 2.3}
+    values = {p.name: p.default for p in model.parameters}
+
+    class AtDefaults:  # the derivation's Symbols, but every expression at the parameter defaults
+        @staticmethod
+        def expr(v):
+            return sp.Float(_evaluate(v, values), 17)
+
+    T = translation(0.3, -1.2, 2.0) * rotation("z", 0.4) * rotation("y", -1.1) * rotation("x", 2.3)
+    T = T.evalf(17)
     for body in model.bodies:
         if body.inertia is None:
             continue
-        H = sp.Matrix(pseudo_inertia(sym.expr(body.inertia.mass), [sym.expr(v) for v in body.inertia.com],
-                                     [sym.expr(v) for v in body.inertia.principal]))
-        plain = np.array((T * H * T.T).subs(values).subs(at).evalf(), dtype=float)
-        built = np.array(world_pseudo_inertia(T, body, sym).subs(values).subs(at).evalf(), dtype=float)
+        inert = body.inertia
+        H = sp.Matrix(pseudo_inertia(AtDefaults.expr(inert.mass), [AtDefaults.expr(v) for v in inert.com],
+                                     [AtDefaults.expr(v) for v in inert.principal]))
+        plain = np.array((T * H * T.T).evalf(), dtype=float)
+        built = np.array(world_pseudo_inertia(T, body, AtDefaults).evalf(), dtype=float)
         assert rel_err(built, plain) <= 1e-14, body.name

@@ -60,10 +60,10 @@ def test_a_small_study_end_to_end(tmp_path):
     """Two samples, one timing per law, one tornado parameter: the files, and the nominal δ of Table 2."""
     from distributed import Client, LocalCluster
 
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
         s = rb.robustness(tmp_path, samples=2, timing_samples=1, refine_iterations=1, client=client,
-                          tornado_parameters=("hang_depth",), progress=False, log=lambda *a: None)
+                          tornado_parameters=("hang_depth",), max_kept=2, progress=False, log=lambda *a: None)
     for name in ("robustness.csv", "robustness_timing.csv", "robustness_parameters.csv", "tornado.csv",
                  "robustness.md", "robustness.json", "robustness_table2.png", "tornado.png"):
         assert (tmp_path / name).is_file(), name

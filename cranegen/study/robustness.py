@@ -289,7 +289,8 @@ def _worst_error(row) -> float:
 
 def robustness(out: str | Path, scenario: Scenario | None = None, samples: int = 200, timing_samples: int = 100,
                refine_iterations: int = 150, seed: int = 1, workers: int | None = None, scheduler: str | None = None,
-               client=None, tornado_parameters=None, progress: bool = True, log=print) -> dict:
+               client=None, tornado_parameters=None, max_kept: int = MAX_KEPT, progress: bool = True,
+               log=print) -> dict:
     """Run the three studies into ``out`` and write the tables, the figures and the conclusions."""
     from .sweep import run_sweep
 
@@ -326,7 +327,7 @@ def robustness(out: str | Path, scenario: Scenario | None = None, samples: int =
             errors.append(worst(emax))
         best = min(errors)
         within = [k for k, e in enumerate(errors) if e <= best + TIMING_MARGIN]
-        kept = [candidates[k] for k in _spread(within, candidates, errors, MAX_KEPT)]
+        kept = [candidates[k] for k in _spread(within, candidates, errors, max_kept)]
         best_candidate = candidates[errors.index(best)]
         log(f"robustness: best worst-phase error {100 * best:.2f} % ({best_candidate['law']}); "
             f"{len(within)} timings within +{100 * TIMING_MARGIN:g} pp, {len(kept)} of them run")
