@@ -375,7 +375,7 @@ def test_subprocess_sigint_is_exit_130_with_valid_files(tmp_path, compiled_lumpe
 @pytest.mark.slow
 @pytest.mark.parametrize("damage", ["garbled", "truncated"])
 def test_corrupted_compiled_cache_is_rebuilt(tmp_path, damage):
-    """A damaged cached library is rebuilt by the next run, which succeeds (compile ~12 s each).
+    """A damaged cached library is rebuilt by the next run, which succeeds (compile ~2 s each).
 
     The compiler is deterministic, so the rebuilt library has the very bytes of
     the original (sha256 recorded before the damage) and its ``.sha256`` stamp
@@ -385,9 +385,9 @@ def test_corrupted_compiled_cache_is_rebuilt(tmp_path, damage):
 
     env = dict(os.environ, CRANEGEN_CACHE=str(tmp_path / "cache"))
     env.pop("CRANEGEN_DEBUG", None)
-    # the first evaluation compiles the library into the (empty) cache
+    # the first use compiles the units a run needs into the (empty) cache
     first = subprocess.run([sys.executable, "-c", "from cranegen.generated import lumped; "
-                                                  "lumped.mass_matrix(lumped.INITIAL_GUESS)"],
+                                                  "lumped.compiled.load()"],
                            env=env, capture_output=True, text=True, timeout=300)
     assert first.returncode == 0, first.stderr
     (so,) = (tmp_path / "cache").glob("lumped-*.so")

@@ -248,9 +248,10 @@ def test_c_backend_equals_serialized_casadi_functions(mod, tmp_path, monkeypatch
 PROBE = textwrap.dedent("""
     import numpy as np
     from cranegen.generated import lumped
-    M = lumped.mass_matrix(np.array(lumped.INITIAL_GUESS))
+    x = np.concatenate([lumped.INITIAL_GUESS, np.zeros(len(lumped.COORDINATES) + 2)])
+    y = lumped.outputs(x, 0.0)  # the hot unit: what a run compiles (the inspection unit is not needed)
     assert lumped.compiled.backend.name == "c", lumped.compiled.backend.name
-    print(repr(float(M.sum())))
+    print(repr(float(y.sum())))
 """)
 
 
@@ -279,10 +280,11 @@ def _probe(env, timeout=300):
 
 
 def _units() -> int:
-    """The C translation units of the lumped variant (its module's C_UNITS)."""
+    """The C units a run of the lumped variant compiles (those holding a role a run needs)."""
+    from cranegen.engine.backends import RUN_ROLES
     from cranegen.generated import lumped
 
-    return len(lumped.C_UNITS)
+    return sum(1 for roles in lumped.C_UNITS.values() if set(roles) & set(RUN_ROLES))
 
 
 def _compiles(log):
@@ -302,7 +304,7 @@ def test_corrupted_cache_entry_is_rebuilt(tmp_path, damage):
     (so,) = cache.glob("lumped-*.so")  # the hot unit (rhs, outputs, RK4 block)
     size = so.stat().st_size
     units = _units()
-    assert _compiles(log) == units  # each C unit once (the probe's mass matrix needs the inspection unit)
+    assert _compiles(log) == units  # each unit a run needs once; the inspection unit is not compiled
     again = _probe(env)  # a warm cache compiles nothing
     assert again.returncode == 0 and again.stdout == first.stdout and _compiles(log) == units
     with open(so, "r+b") as fh:
