@@ -38,36 +38,34 @@ def _generator_digest() -> bytes:
     return h.digest()
 
 
-def _model_digest(model_path: Path) -> str:
-    """sha256 over the file, the file it extends (if any), the tool versions and the generator's sources."""
+def _model_digest(model_path: Path) -> tuple[str, str]:
+    """The model's name, and a sha256 over the file, the file it extends (if any), the tool versions and the
+    generator's sources.  Reading the file checks it: a bad file is a UserError before anything is built."""
     import casadi
     import sympy
 
-    from .spec.model_file import read_model_file  # checks the file, and finds what it extends
+    from .spec.model_file import extended_file, read_model_file
 
-    read_model_file(model_path)
+    name = read_model_file(model_path).name
     h = hashlib.sha256()
     for part in (__version__, sympy.__version__, casadi.__version__):
         h.update(part.encode() + b"\0")
     h.update(_generator_digest())
     h.update(model_path.read_bytes())
-    from .spec.model_file import extended_file
-
     base = extended_file(model_path)
     if base is not None:
         h.update(b"\0extends\0" + base.read_bytes())
-    return h.hexdigest()[:16]
+    return name, h.hexdigest()[:16]
 
 
 def package_for_model(model_path: str | Path, log=None) -> Path:
     """The folder of the package built from ``model_path``: from the cache, or built into it now."""
     from .codegen.build import build
     from .engine.compile import cache_dir
-    from .spec.model_file import read_model_file
 
     model_path = Path(model_path)
-    digest = _model_digest(model_path)
-    folder = cache_dir() / "packages" / f"{read_model_file(model_path).name}-{digest}"
+    name, digest = _model_digest(model_path)
+    folder = cache_dir() / "packages" / f"{name}-{digest}"
     if (folder / "__init__.py").is_file():
         return folder
     folder.parent.mkdir(parents=True, exist_ok=True)

@@ -32,9 +32,9 @@ def test_lengths_keep_every_load_hanging_at_one_depth():
 
 
 def test_timing_windows_keep_durations_and_gaps():
-    from cranegen.study.calibrate import timing_vector, timing_windows
+    from cranegen.study.calibrate import timing_vector, windows_from_timing
 
-    w = timing_windows([2.0, 2.1, 4.2, 6.9, 3.3], [0.25, 0.0, 0.5, 1.0])
+    w = windows_from_timing([2.0, 2.1, 4.2, 6.9, 3.3] + [0.25, 0.0, 0.5, 1.0])
     assert timing_vector(w) == pytest.approx([2.0, 2.1, 4.2, 6.9, 3.3, 0.25, 0.0, 0.5, 1.0])
     assert w["lifting"] == [0.0, 2.0] and w["telescoping"] == [2.25, 4.35]
     assert w["lowering"] == [4.35, 8.55] and w["rotation"] == [9.05, 15.95] and w["swinging"] == [16.95, 20.25]

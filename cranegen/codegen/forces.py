@@ -93,7 +93,7 @@ def wrench_forces(bodies, kinematics: dict, wrenches: dict, index: dict, n: int)
         if b.name not in total:
             continue
         F, m = total[b.name]
-        vectors = kinematics[b.name].twist_vectors
+        vectors = kinematics[b.name].twists
         for j in b.joints:
             w, v = vectors[j.coordinate]
             Q[index[j.coordinate]] = (w.T * m)[0, 0] + (v.T * F)[0, 0]

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from ..spec.model import Body
-from .kinematics import FrameKinematics, Symbols, body_kinematics
+from .kinematics import FrameKinematics, Symbols, body_kinematics, twist_matrix
 
 _ZERO4 = sp.zeros(4, 4)
 
@@ -107,8 +107,9 @@ def inertial_terms(bodies: tuple[Body, ...], sym: Symbols) -> InertialTerms:
         fk = kin[b.name]
         Hw = world_pseudo_inertia(fk.T, b, sym)
         own_C[b.name] = Hw
-        own_S[b.name] = Hw * (fk.A + fk.V * fk.V).T
-        Ek += trace_product(fk.V, Hw, fk.V) / 2
+        V = fk.V
+        own_S[b.name] = Hw * (fk.A + V * V).T
+        Ek += trace_product(V, Hw, V) / 2
         Vg += g * Hw[2, 3]
     C, S = {}, {}
     for b in reversed(bodies):
@@ -126,13 +127,13 @@ def inertial_terms(bodies: tuple[Body, ...], sym: Symbols) -> InertialTerms:
             continue
         fk = kin[b.name]
         Cb, Sb = C[b.name], S[b.name]
-        path = list(fk.twist_vectors.items())  # root first; b's own joints last
+        path = list(fk.twists.items())  # root first; b's own joints last
         own = [j.coordinate for j in b.joints]
         for k in own:
-            Wk = fk.twists[k]
+            Wk = twist_matrix(*fk.twists[k])
             P = Cb * Wk.T  # Ĉ_k Ω̂_kᵀ
             ik = index[k]
-            e[ik] = _twist_trace(fk.twist_vectors[k], Sb)
+            e[ik] = _twist_trace(fk.twists[k], Sb)
             Qg[ik] = -g * (Wk[2, :] * Cb[:, 3])[0, 0]
             for j, Wj in path:
                 ij = index[j]

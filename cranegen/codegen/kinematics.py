@@ -55,19 +55,26 @@ class Symbols:
 
 @dataclass
 class FrameKinematics:
-    """``T`` of a body frame, the world twists of the joints on its path, ``V`` and ``A``.
+    """``T`` of a body frame, the world twists of the joints on its path, and the frame's velocity.
 
-    ``twists`` maps coordinate name -> ``Ω̂_j`` in path order (root first);
-    ``V`` is the velocity twist (``Ṫ = V T``), ``A`` the part of ``V̇`` at
-    ``q̈ = 0`` (``T̈ = (A + V²) T`` there).  All 4×4, SI.
+    ``twists`` maps coordinate name -> ``Ω̂_j`` as the vectors ``(ω, v)``, in
+    path order (root first); ``velocity`` is ``V`` (``Ṫ = V T``) and ``bias``
+    ``A``, the part of ``V̇`` at ``q̈ = 0`` (``T̈ = (A + V²) T`` there), both as
+    ``(ω, v)``; :attr:`V` and :attr:`A` give them as 4×4 matrices.  SI.
     """
 
     T: sp.Matrix
     twists: dict
-    V: sp.Matrix
-    A: sp.Matrix
-    twist_vectors: dict  # coordinate name -> (ω, v), the same twists as vectors
-    velocity: tuple  # (ω, v) of V
+    velocity: tuple
+    bias: tuple
+
+    @property
+    def V(self) -> sp.Matrix:
+        return twist_matrix(*self.velocity)
+
+    @property
+    def A(self) -> sp.Matrix:
+        return twist_matrix(*self.bias)
 
 
 def twist_matrix(w: sp.Matrix, v: sp.Matrix) -> sp.Matrix:
@@ -96,18 +103,17 @@ def twist_bracket(a: tuple, b: tuple) -> tuple[sp.Matrix, sp.Matrix]:
 def body_kinematics(bodies: tuple[Body, ...], sym: Symbols) -> dict[str, FrameKinematics]:
     """Kinematics of every body frame, parents first (module docstring).
 
-    Twists are carried as vectors ``(ω, v)`` — a bracket is three cross
-    products — and turned into 4×4 matrices once per body.
+    Twists are carried as vectors ``(ω, v)``: a bracket is three cross products.
     """
     qs = {s.name: s for s in sym.q}
     qds = sym.qd_by_name
     zero = (sp.zeros(3, 1), sp.zeros(3, 1))
-    frames: dict[str, tuple] = {"world": (sp.eye(4), {}, zero, zero)}
+    world = FrameKinematics(sp.eye(4), {}, zero, zero)
     out: dict[str, FrameKinematics] = {}
     for b in bodies:
-        T, twists, V, A = frames[b.parent]
-        T = T * constant_transform(b.constant, sym.expr)
-        twists = dict(twists)
+        parent = world if b.parent == "world" else out[b.parent]
+        T = parent.T * constant_transform(b.constant, sym.expr)
+        twists, V, A = dict(parent.twists), parent.velocity, parent.bias
         for j in b.joints:
             W = world_twist(T, j.kind)
             qd = qds[j.coordinate]
@@ -116,9 +122,7 @@ def body_kinematics(bodies: tuple[Body, ...], sym: Symbols) -> dict[str, FrameKi
             V = (V[0] + W[0] * qd, V[1] + W[1] * qd)
             twists[j.coordinate] = W
             T = T * joint_transform(j.kind, qs[j.coordinate])
-        frames[b.name] = (T, twists, V, A)
-        out[b.name] = FrameKinematics(T, {k: twist_matrix(*w) for k, w in twists.items()}, twist_matrix(*V),
-                                      twist_matrix(*A), dict(twists), V)
+        out[b.name] = FrameKinematics(T, twists, V, A)
     return out
 
 

@@ -66,9 +66,6 @@ class ModelFile:
             raise UserError(f"{self.path}: no load variant {variant!r} (allowed: {', '.join(self.variants)})")
         return self._models[variant]
 
-    def __hash__(self) -> int:  # the dict of models is not hashable; the file's content is its identity
-        return hash((self.path, self.name, self.variants))
-
 
 def builtin_path(name: str = BUILTIN_MODEL) -> Path:
     """The path of a model file shipped with cranegen."""

@@ -430,11 +430,6 @@ def refine_timing(scenario: Scenario, starts: list[tuple[dict, str]], iterations
             "history": history}
 
 
-def timing_windows(durations, gaps) -> dict:
-    """Phase windows from five durations and four rest gaps (s), on the 1 ms grid."""
-    return windows_from_timing(list(durations) + list(gaps))
-
-
 #: peak over mean speed of a drive law over its window (cycloidal 2, harmonic π/2, quintic 15/8)
 PEAK_OVER_MEAN = {"cycloidal": 2.0, "harmonic": math.pi / 2, "polynomial5": 15 / 8}
 LOCAL_SPREAD = (0.95, 1.05)  # the close neighbourhood of a law's timing, as factors
@@ -470,7 +465,7 @@ def timing_candidates(base: Scenario, samples: int, seed: int, laws, driven_phas
             for point in latin_hypercube(ranges, n, seed + 10 * law_index + part):
                 durations = [nominal[k] * scale[k] * point[f"d{k}"] for k in range(len(nominal))]
                 gaps = [point[f"g{k}"] for k in range(len(nominal) - 1)]
-                out.append({"cycle": timing_windows(durations, gaps), "law": law})
+                out.append({"cycle": windows_from_timing(durations + gaps), "law": law})
     return out
 
 

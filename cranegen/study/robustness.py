@@ -31,7 +31,6 @@ the nominal tables hold over the whole range) and the figures
 
 from __future__ import annotations
 
-import copy
 import math
 import statistics
 from dataclasses import dataclass
@@ -237,6 +236,13 @@ def _value(row, key: str, phase: str) -> float:
     return math.nan if v is None else float(v)
 
 
+def _delta(study: Study, rows: dict, sample, variant: str, mass: float, key: str, phase: str) -> float:
+    """δ (%) of ``variant`` against the lumped mass at one sample, mass and phase (NaN if either failed)."""
+    a = _value(rows.get(study.ids.get((sample, variant, mass))), key, phase)
+    ref = _value(rows.get(study.ids.get((sample, REFERENCE, mass))), key, phase)
+    return relative_deviation(a, ref) if math.isfinite(a) and math.isfinite(ref) and a != 0 else math.nan
+
+
 def deltas(study: Study, rows: dict, samples) -> dict:
     """``{(table, mass, variant, phase): [δ per sample]}`` (%) for every non-reference variant."""
     out: dict = {}
@@ -246,13 +252,8 @@ def deltas(study: Study, rows: dict, samples) -> dict:
                 if v == REFERENCE:
                     continue
                 for p, phase in enumerate(PHASE_NAMES, 1):
-                    vals = []
-                    for s in samples:
-                        a = _value(rows.get(study.ids.get((s, v, m))), key, phase)
-                        ref = _value(rows.get(study.ids.get((s, REFERENCE, m))), key, phase)
-                        if math.isfinite(a) and math.isfinite(ref) and a != 0:
-                            vals.append(relative_deviation(a, ref))
-                    out[(table, m, v, p)] = vals
+                    vals = [_delta(study, rows, s, v, m, key, phase) for s in samples]
+                    out[(table, m, v, p)] = [d for d in vals if math.isfinite(d)]
     return out
 
 
@@ -277,12 +278,10 @@ def write_csv(path: Path, rows: list[dict], columns=CSV_COLUMNS) -> Path:
 
 
 def _worst_error(row) -> float:
-    from .calibrate import TARGET_KJ
+    """The worst phase error of a lumped 1000 kg row against the paper's (:func:`calibrate.worst`)."""
+    from .calibrate import worst
 
-    e = [_value(row, "E_max", ph) / 1e3 for ph in PHASE_NAMES]
-    if len(e) != len(TARGET_KJ) or not all(math.isfinite(x) for x in e):
-        return math.inf
-    return max(abs(x / t - 1) for x, t in zip(e, TARGET_KJ))
+    return worst([_value(row, "E_max", ph) / 1e3 for ph in PHASE_NAMES])
 
 
 # -- the command ----------------------------------------------------------------------------
@@ -428,13 +427,10 @@ def check_conclusions(nominal: dict, cells: dict, params: Study, rows: dict, sam
                 per = []
                 for s in samples:
                     for m in MASSES:
-                        d = {}
-                        for v in ("sphere", "box"):
-                            a = _value(rows.get(params.ids.get((s, v, m))), key, phase)
-                            r = _value(rows.get(params.ids.get((s, REFERENCE, m))), key, phase)
-                            d[v] = relative_deviation(a, r) if math.isfinite(a) and math.isfinite(r) and a else math.nan
-                        if math.isfinite(d["sphere"]) and math.isfinite(d["box"]):
-                            per.append((abs(d["box"]) > abs(d["sphere"])) == claim)
+                        ds = _delta(params, rows, s, "sphere", m, key, phase)
+                        db = _delta(params, rows, s, "box", m, key, phase)
+                        if math.isfinite(ds) and math.isfinite(db):
+                            per.append((abs(db) > abs(ds)) == claim)
                 out.append({"statement": f"Table {table}, phase {p}: the box deviates "
                                          f"{'more' if claim else 'less'} than the sphere",
                             "holds": bool(per) and all(per), "fraction": sum(per) / len(per) if per else math.nan,
@@ -444,16 +440,10 @@ def check_conclusions(nominal: dict, cells: dict, params: Study, rows: dict, sam
         for v in rigid:
             changes = []
             for s in samples:
-                by_mass = {}
-                for m in MASSES:
-                    by_mass[m] = []
-                    for phase in PHASE_NAMES:
-                        a = _value(rows.get(params.ids.get((s, v, m))), key, phase)
-                        r = _value(rows.get(params.ids.get((s, REFERENCE, m))), key, phase)
-                        by_mass[m].append(relative_deviation(a, r) if math.isfinite(a) and math.isfinite(r) and a
-                                          else math.nan)
-                changes += [abs(b - a) for a, b in zip(by_mass[MASSES[0]], by_mass[MASSES[1]])
-                            if math.isfinite(a) and math.isfinite(b)]
+                for phase in PHASE_NAMES:
+                    a, b = (_delta(params, rows, s, v, m, key, phase) for m in MASSES)
+                    if math.isfinite(a) and math.isfinite(b):
+                        changes.append(abs(b - a))
             if changes:
                 out.append({"statement": f"Table {table}, {v}: δ changes by at most 1 percentage point from "
                                          f"{MASSES[0]:g} to {MASSES[1]:g} kg", "holds": bool(max(changes) <= 1.0),

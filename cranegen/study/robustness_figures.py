@@ -19,7 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from ..io import write_atomic  # noqa: E402
 from . import machine  # noqa: E402
-from .robustness import MASSES, REFERENCE, SPREAD, TABLES  # noqa: E402
+from .robustness import MASSES, REFERENCE, SPREAD  # noqa: E402
 from .scenario import PHASE_NAMES  # noqa: E402
 
 _COLORS = {"sphere": "tab:blue", "box": "tab:red"}
@@ -74,9 +74,7 @@ def draw_tornado(path: Path, rows: list[dict]) -> Path:
             ax.barh(y, r["delta_high"] - nom, left=nom, color="tab:orange", height=0.7,
                     label="+20 %" if y == 0 else None)
         ax.set_yticks(range(len(mine)), [f"{r['parameter']} (phase {r['phase']})" for r in mine], fontsize=8)
-        if mine:
-            ax.axvline(mine[0]["delta_nominal"] if len({r["phase"] for r in mine}) == 1 else 0.0,
-                       color="grey", lw=0.8)
+        ax.axvline(0.0, color="grey", lw=0.8)
         ax.set_xlabel("δ E_max, % (in the phase where the parameter moves it most)")
         ax.set_title(f"{v}, {MASSES[0]:g} kg")
         ax.legend(fontsize=8)
