@@ -155,8 +155,29 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--mass", type=_positive("kg"), metavar="KG", help="load mass in kg (default: the model's, 1000 for the paper's crane)")
     _scenario_options(s)
     s.add_argument("--step", type=_positive("s"), metavar="H", help="RK4 step in s (default 1e-3 lumped, 1e-4 rigid)")
+    s.add_argument("--drives", type=Path, metavar="FILE",
+                   help="drive profile file (JSON, as `cranegen optimize` writes): its drives follow it, the "
+                        "others the scenario's law")
     s.add_argument("-o", "--out", type=Path, metavar="DIR", help="output folder (default results/<variant>_<mass>kg)")
     _common(s)
+
+    op = sub.add_parser("optimize", help="anti-sway drive profiles: optimise a phase's drive on one load model "
+                                         "(CasADi + IPOPT), compare with cycloidal, ZV and ZVD on every model")
+    op.add_argument("phase", help="lifting, telescoping, lowering, rotation, or all (each in turn)")
+    op.add_argument("--design", default="lumped", metavar="VARIANT",
+                    help="load model the profile is optimised on (default lumped)")
+    op.add_argument("--evaluate", nargs="+", metavar="VARIANT",
+                    help="load models every profile is run on (default: all variants)")
+    op.add_argument("--objective", choices=("residual", "time"), default="residual",
+                    help="residual: least residual swing energy in the scenario's window (default); time: the "
+                         "shortest window whose residual is at most --bound")
+    op.add_argument("--bound", type=_positive("J"), metavar="J",
+                    help="with --objective time: residual energy allowed, J (default 1 %% of the cycloid's)")
+    op.add_argument("--max-iter", type=_count(), default=40, metavar="N",
+                    help="IPOPT iterations, at most (default 40: the residual reaches its floor in 20-50)")
+    _scenario_options(op)
+    op.add_argument("-o", "--out", type=Path, required=True, metavar="DIR", help="output folder")
+    _common(op)
 
     r = sub.add_parser("report", help="the six cases of the paper: tables 2-4 and figures 3-8")
     _model_options(r)
@@ -335,7 +356,7 @@ def cmd_simulate(args) -> int:
     step = sc.checked_step(args.step, "--step") if args.step is not None else None
     out = writable_dir(args.out or Path("results") / f"{args.variant}_{sc.mass:g}kg", "-o/--out")
     try:
-        run = simulate(args.variant, sc, step=step, progress=not args.quiet and not args.json)
+        run = simulate(args.variant, sc, step=step, progress=not args.quiet and not args.json, drives=args.drives)
     except NumericalFailure as err:
         # the statics come before t = 0: there is no time series to keep
         raise NumericalFailure(f"at t = 0 s (static equilibrium, before the first step): {err}; "
@@ -491,9 +512,40 @@ def cmd_robustness(args) -> int:
     return 0
 
 
+def cmd_optimize(args) -> int:
+    from .study import antisway
+    from .study.antisway_report import write_study
+
+    phases = antisway.drive_phases()
+    if args.phase != "all" and args.phase not in phases:
+        raise UserError(f"optimize: unknown phase {args.phase!r} (allowed: {', '.join(phases)}, all)")
+    for v in [args.design, *(args.evaluate or [])]:
+        if v not in VARIANTS:
+            raise UserError(f"optimize: unknown load model {v!r} (allowed: {', '.join(VARIANTS)})")
+    if args.bound is not None and args.objective != "time":
+        raise UserError("optimize: --bound is for --objective time")
+    sc = _scenario(args)
+    out = writable_dir(args.out, "-o/--out")
+    quiet = args.quiet or args.json
+    log = (lambda *a: None) if quiet else (lambda text: print(text, file=sys.stderr))
+    studies = [antisway.study_phase(ph, args.design, tuple(args.evaluate or VARIANTS), sc, args.objective,
+                                    args.bound, args.max_iter, log)
+               for ph in (phases if args.phase == "all" else (args.phase,))]
+    summary = write_study(studies, out, {"scenario": sc.source, "objective": args.objective})
+    if args.json:
+        _print_json(summary)
+        return 0
+    for r in summary["table"]:
+        if r["profile"] == "optimized":
+            _say(args, f"{r['phase']:<12} on {r['evaluated_model']:<7}: {r['ratio_to_cycloidal'] * 100:8.3g} % of the "
+                       f"cycloid's residual energy ({r['residual_energy_J']:.4g} J)")
+    _say(args, f"wrote {', '.join(summary['files'])} to {out}/")
+    return 0
+
+
 COMMANDS = {"build": cmd_build, "describe": cmd_describe, "simulate": cmd_simulate, "report": cmd_report,
             "scenario": cmd_scenario, "calibrate": cmd_calibrate, "convergence": cmd_convergence,
-            "sweep": cmd_sweep, "robustness": cmd_robustness}
+            "sweep": cmd_sweep, "robustness": cmd_robustness, "optimize": cmd_optimize}
 
 
 def _silence_stdout() -> None:

@@ -66,6 +66,21 @@ box_energy: kinetic energy of the whole system and of the load alone, J
   in  p (SI): [82] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
   out E_kinetic (J): [1] E_kinetic
   out E_load (J): [1] E_load
+box_rhs_driven: x_dot of rhs with the drive reference u = [r; r_dot; r_ddot] as an input
+  in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
+  in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
+  in  p (SI): [82] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  out x_dot: [42] d/dt base_x, d/dt base_y, d/dt base_z, d/dt base_psi, d/dt base_theta, d/dt base_phi, ..., d/dt W_dissipated
+box_outputs_driven: outputs with the drive reference u = [r; r_dot; r_ddot] as an input
+  in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
+  in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
+  in  p (SI): [82] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  out y (see OUTPUT_UNITS): [38] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
+box_mechanical_energy: E_mechanical = E_kinetic + V_gravity + V_elastic and E_load (J) of a state
+  in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
+  in  p (SI): [82] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  out E_mechanical (J): [1] E_mechanical
+  out E_load (J): [1] E_load
 box_statics: statics residual [f(q,0) - C^T lambda; Phi(q,0)] and its Jacobian w.r.t. z = [q; lambda]
   in  z: [28] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., lambda_d4
   in  p (SI): [82] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
@@ -509,22 +524,25 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'rhs': (('x', 't', 'p'), ('x_dot',)),
  'outputs': (('x', 't', 'p'), ('y',)),
  'energy': (('q', 'qd', 'p'), ('E_kinetic', 'E_load')),
+ 'rhs_driven': (('x', 'u', 'p'), ('x_dot',)),
+ 'outputs_driven': (('x', 'u', 'p'), ('y',)),
+ 'mechanical_energy': (('x', 'p'), ('E_mechanical', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
 MODEL_FINGERPRINT = '4b31b006e5d16871b30bc9bb25b40c28efa73a4ea10aeee798f0b536abfaa7ab'
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = {'box.c': ('rhs', 'outputs'),
  'box_statics.c': ('statics',),
- 'box_inspect.c': ('mass_matrix',
-                   'dynamics',
-                   'coriolis',
-                   'constraints',
-                   'drive_reference',
-                   'accelerations',
-                   'energy')}
+ 'box_driven.c': ('drive_reference', 'rhs_driven', 'outputs_driven', 'mechanical_energy'),
+ 'box_adjoint.c': ('rhs_driven', 'mechanical_energy'),
+ 'box_inspect.c': ('mass_matrix', 'dynamics', 'coriolis', 'constraints', 'accelerations', 'energy')}
+#: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
+ADJOINT_UNIT = 'box_adjoint.c'
 #: sha256 of each C file
 SOURCE_SHA256 = {'box.c': 'e9d0a3e9269aa139f38fc453edc10a17d6170890b77aeb4c2139919dbe9a1d80',
  'box_statics.c': '139ccfa64baa17d9fd0167e59ccf6e83fc7e8d5119488ad0bf338878daa587a6',
- 'box_inspect.c': '68b77457a77e4c3e8638a3a58b85a70544a4de90396dcfb5865ac8b1f48b528d'}
+ 'box_driven.c': '7cc323993dafc7feefe9d40abc6bab359c2089ea1b255885f5633f4786a621a7',
+ 'box_adjoint.c': '1126f20a0892389fa4c91afc66bbe2a9756f005a8d6ba192bc825eb85aa89f4c',
+ 'box_inspect.c': 'dec067dfb93068baebe52a0d9c9c77aafa17e751912b8e07b77a2fea77eeabb1'}
 
 _bind_module(globals())

@@ -66,6 +66,21 @@ lumped_energy: kinetic energy of the whole system and of the load alone, J
   in  p (SI): [79] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
   out E_kinetic (J): [1] E_kinetic
   out E_load (J): [1] E_load
+lumped_rhs_driven: x_dot of rhs with the drive reference u = [r; r_dot; r_ddot] as an input
+  in  x (state): [36] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
+  in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
+  in  p (SI): [79] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  out x_dot: [36] d/dt base_x, d/dt base_y, d/dt base_z, d/dt base_psi, d/dt base_theta, d/dt base_phi, ..., d/dt W_dissipated
+lumped_outputs_driven: outputs with the drive reference u = [r; r_dot; r_ddot] as an input
+  in  x (state): [36] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
+  in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
+  in  p (SI): [79] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  out y (see OUTPUT_UNITS): [35] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
+lumped_mechanical_energy: E_mechanical = E_kinetic + V_gravity + V_elastic and E_load (J) of a state
+  in  x (state): [36] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
+  in  p (SI): [79] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  out E_mechanical (J): [1] E_mechanical
+  out E_load (J): [1] E_load
 lumped_statics: statics residual [f(q,0) - C^T lambda; Phi(q,0)] and its Jacobian w.r.t. z = [q; lambda]
   in  z: [25] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., lambda_d4
   in  p (SI): [79] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
@@ -485,22 +500,30 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'rhs': (('x', 't', 'p'), ('x_dot',)),
  'outputs': (('x', 't', 'p'), ('y',)),
  'energy': (('q', 'qd', 'p'), ('E_kinetic', 'E_load')),
+ 'rhs_driven': (('x', 'u', 'p'), ('x_dot',)),
+ 'outputs_driven': (('x', 'u', 'p'), ('y',)),
+ 'mechanical_energy': (('x', 'p'), ('E_mechanical', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
 MODEL_FINGERPRINT = '92983a82fad57ea406d44ca790905c78aa6afdeb0b97762e9aff95944d369f95'
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = {'lumped.c': ('rhs', 'outputs'),
  'lumped_statics.c': ('statics',),
+ 'lumped_driven.c': ('drive_reference', 'rhs_driven', 'outputs_driven', 'mechanical_energy'),
+ 'lumped_adjoint.c': ('rhs_driven', 'mechanical_energy'),
  'lumped_inspect.c': ('mass_matrix',
                       'dynamics',
                       'coriolis',
                       'constraints',
-                      'drive_reference',
                       'accelerations',
                       'energy')}
+#: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
+ADJOINT_UNIT = 'lumped_adjoint.c'
 #: sha256 of each C file
 SOURCE_SHA256 = {'lumped.c': '453cd83ce37bd2e65666e8c2b5a4e843bc838149a720d5dd9ca699fae3c7d3b5',
  'lumped_statics.c': '765dcf69e16577c6b75411f05299ef0d5dd893ce3d26c9f30c35873db8929d0c',
- 'lumped_inspect.c': 'ac89568244e6609de8a08ec8052e8a0fcfab42cd9389b65c6b3610a6c2dc3d88'}
+ 'lumped_driven.c': 'e3f3b1b7793a72f0ae652e16697b1820388ea414778515b5f6a1e957e6b9ede6',
+ 'lumped_adjoint.c': '607b9e32a5fe93735adeb41f452208fcd072c8866ee3e87e1a9f899b46633257',
+ 'lumped_inspect.c': '6c0ca6f7f0946dfb51c883a3345ae00cdf6a59f9467b92717862290f153ef249'}
 
 _bind_module(globals())

@@ -66,6 +66,21 @@ sphere_energy: kinetic energy of the whole system and of the load alone, J
   in  p (SI): [80] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
   out E_kinetic (J): [1] E_kinetic
   out E_load (J): [1] E_load
+sphere_rhs_driven: x_dot of rhs with the drive reference u = [r; r_dot; r_ddot] as an input
+  in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
+  in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
+  in  p (SI): [80] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  out x_dot: [42] d/dt base_x, d/dt base_y, d/dt base_z, d/dt base_psi, d/dt base_theta, d/dt base_phi, ..., d/dt W_dissipated
+sphere_outputs_driven: outputs with the drive reference u = [r; r_dot; r_ddot] as an input
+  in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
+  in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
+  in  p (SI): [80] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  out y (see OUTPUT_UNITS): [35] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
+sphere_mechanical_energy: E_mechanical = E_kinetic + V_gravity + V_elastic and E_load (J) of a state
+  in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
+  in  p (SI): [80] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  out E_mechanical (J): [1] E_mechanical
+  out E_load (J): [1] E_load
 sphere_statics: statics residual [f(q,0) - C^T lambda; Phi(q,0)] and its Jacobian w.r.t. z = [q; lambda]
   in  z: [28] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., lambda_d4
   in  p (SI): [80] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
@@ -501,22 +516,30 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'rhs': (('x', 't', 'p'), ('x_dot',)),
  'outputs': (('x', 't', 'p'), ('y',)),
  'energy': (('q', 'qd', 'p'), ('E_kinetic', 'E_load')),
+ 'rhs_driven': (('x', 'u', 'p'), ('x_dot',)),
+ 'outputs_driven': (('x', 'u', 'p'), ('y',)),
+ 'mechanical_energy': (('x', 'p'), ('E_mechanical', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
 MODEL_FINGERPRINT = 'b7873c355df1860e58e8040466e406a92e14eb46b735ead08a19a63467239fdc'
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = {'sphere.c': ('rhs', 'outputs'),
  'sphere_statics.c': ('statics',),
+ 'sphere_driven.c': ('drive_reference', 'rhs_driven', 'outputs_driven', 'mechanical_energy'),
+ 'sphere_adjoint.c': ('rhs_driven', 'mechanical_energy'),
  'sphere_inspect.c': ('mass_matrix',
                       'dynamics',
                       'coriolis',
                       'constraints',
-                      'drive_reference',
                       'accelerations',
                       'energy')}
+#: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
+ADJOINT_UNIT = 'sphere_adjoint.c'
 #: sha256 of each C file
 SOURCE_SHA256 = {'sphere.c': '621e379ebbe90f12136e6da5f9641b019fc0d425644533ad7b2d7b135fa8d584',
  'sphere_statics.c': '32056c2c66a5c6cf4e15c371fe894e1f3865bcf25805c56ff9e6fcd4a507f90f',
- 'sphere_inspect.c': '7953a87e6da8aebfe34e084c85404371ecd52c7ee562bec86582ab682b5bfcdf'}
+ 'sphere_driven.c': '4bd91dca4890f07791f606dcaad3e2b977f461d7e90ab6bbe19a9ef79dee87ce',
+ 'sphere_adjoint.c': 'c597994e82d4d65717a755347e45cc32df875ccc420c0908a1f92010d67cc7fb',
+ 'sphere_inspect.c': '7b6f13e516a5e7346d7d814cb196c4a17dbb4e11d506b92e9c7dcb65da091b49'}
 
 _bind_module(globals())

@@ -64,6 +64,8 @@ FUNCTIONS = ${functions}
 MODEL_FINGERPRINT = ${model_fingerprint}
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = ${c_units}
+#: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
+ADJOINT_UNIT = ${adjoint_unit}
 #: sha256 of each C file
 SOURCE_SHA256 = ${source_sha256}
 

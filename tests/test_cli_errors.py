@@ -429,7 +429,8 @@ def _options(subparser) -> dict:
 
 def test_option_names_are_consistent_across_subcommands():
     commands = _subcommands()
-    results = {"build", "describe", "simulate", "report", "calibrate", "convergence", "sweep", "robustness"}
+    results = {"build", "describe", "simulate", "report", "calibrate", "convergence", "sweep", "robustness",
+               "optimize"}
     for name, sp in commands.items():
         opts = _options(sp)
         assert {"-q", "--quiet"} <= set(opts), f"{name} lacks -q/--quiet"
@@ -437,7 +438,8 @@ def test_option_names_are_consistent_across_subcommands():
         if "--out" in opts or "-o" in opts:
             assert opts["-o"] is opts["--out"], f"{name}: -o and --out are one option"
         for opt in ("--scenario", "--set"):
-            assert (opt in opts) == (name in {"simulate", "report", "calibrate", "convergence", "robustness"}), (name, opt)
+            assert (opt in opts) == (name in {"simulate", "report", "calibrate", "convergence", "robustness",
+                                              "optimize"}), (name, opt)
         assert ("--mass" in opts) == (name in {"simulate", "convergence"}), name
         if "--set" in opts:
             assert opts["--set"].metavar == "NAME=VALUE"

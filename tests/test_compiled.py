@@ -226,12 +226,19 @@ def test_c_backend_equals_serialized_casadi_functions(mod, tmp_path, monkeypatch
     for q, qd, t in random_states(mod, 3, 15):
         x = np.concatenate([q, qd, [0.0, 0.0]])
         z = np.concatenate([q, rng.normal(0, 1e4, 8)])
+        u = rng.normal(0, 1, 3 * len(mod.DRIVES))
         args = {
             "mass_matrix": (q, p), "dynamics": (q, qd, t, p), "coriolis": (q, qd, p),
             "constraints": (q, qd, t, p), "accelerations": (q, qd, t, p), "rhs": (x, t, p),
             "outputs": (x, t, p), "energy": (q, qd, p), "statics": (z, p), "drive_reference": (t, p),
+            "rhs_driven": (x, u, p), "outputs_driven": (x, u, p), "mechanical_energy": (x, p),
         }
         assert set(args) == set(mod.FUNCTIONS)
+        # the adjoint unit's copies are the same functions
+        for role in ("rhs_driven", "mechanical_energy"):
+            a, b = mod.compiled.load().differentiable(role)(*args[role]), mod.function(role)(*args[role])
+            for c, w in zip(a if isinstance(a, (list, tuple)) else [a], b if isinstance(b, (list, tuple)) else [b]):
+                assert np.array_equal(np.asarray(c), np.asarray(w))
         for role, a in args.items():
             c_out = mod.function(role)(*a)
             vm_out = vm[f"{v}_{role}"](*a)

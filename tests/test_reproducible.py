@@ -22,7 +22,7 @@ from conftest import GENERATED, generated_tree
 REPO = Path(__file__).resolve().parents[1]
 VARIANTS = ("lumped", "sphere", "box")
 EXPECTED_FILES = sorted(["__init__.py"] + [f"{v}.py" for v in VARIANTS]
-                        + [f"{v}{unit}.c" for v in VARIANTS for unit in ("", "_statics", "_inspect")])
+                        + [f"{v}{unit}.c" for v in VARIANTS for unit in ("", "_statics", "_driven", "_adjoint", "_inspect")])
 
 pytestmark = pytest.mark.slow
 

@@ -2,9 +2,11 @@
 
 For variant ``v`` this writes, into the output directory:
 
-* ``v.c``, ``v_statics.c``, ``v_inspect.c`` — the registered functions as C by
-  CasADi's code generator, in three translation units (:data:`UNITS`); the
-  first ends with the RK4 block rendered from ``templates/rk4_block.in.c``;
+* ``v.c``, ``v_statics.c``, ``v_driven.c``, ``v_adjoint.c``, ``v_inspect.c`` —
+  the registered functions as C by CasADi's code generator, in five
+  translation units (:data:`UNITS`); the first ends with the RK4 block
+  rendered from ``templates/rk4_block.in.c``, the adjoint unit adds the
+  reverse derivatives of its functions;
 * ``v.py`` — the importable module rendered from ``templates/module.in.py``.
 
 The same functions serialized (CasADi's text encoding, :func:`serialized`),
@@ -73,7 +75,15 @@ def _array_doc(fs: FunctionSet) -> str:
 #: statics are needed once per run; everything else (mass matrix, dynamics,
 #: Coriolis terms, ...) is for inspection and tests.  Separate units are
 #: compiled in parallel, and the inspection unit only when first used.
-UNITS = {"": ("rhs", "outputs"), "_statics": ("statics",), "_inspect": None}  # None: every other role
+#: The driven unit runs a drive profile given as data (``simulate --drives``,
+#: the anti-sway baselines); the adjoint unit holds two of its functions again,
+#: each with its reverse derivative ``adj1_<name>`` — what the optimiser needs
+#: and only it, so a profile's run does not wait for gcc on the derivatives.
+UNITS = {"": ("rhs", "outputs"), "_statics": ("statics",),
+         "_driven": ("rhs_driven", "outputs_driven", "mechanical_energy", "drive_reference"),
+         "_adjoint": ("rhs_driven", "mechanical_energy"), "_inspect": None}  # None: every other role
+#: the unit whose functions come with their reverse derivatives
+ADJOINT_SUFFIX = "_adjoint"
 
 
 def unit_roles(fs: FunctionSet) -> dict[str, tuple[str, ...]]:
@@ -84,6 +94,11 @@ def unit_roles(fs: FunctionSet) -> dict[str, tuple[str, ...]]:
             for suffix, group in UNITS.items()}
 
 
+def adjoint_unit(fs: FunctionSet) -> str:
+    """File name of the unit whose functions carry their reverse derivatives."""
+    return f"{fs.variant}{ADJOINT_SUFFIX}.c"
+
+
 def c_sources(fs: FunctionSet) -> dict[str, str]:
     """File name -> CasADi's C for the functions of that unit; the hot unit ends with the RK4 block."""
     name = fs.variant
@@ -91,9 +106,13 @@ def c_sources(fs: FunctionSet) -> dict[str, str]:
     out = {}
     for fname, roles in unit_roles(fs).items():
         cg = ca.CodeGenerator(fname, {"with_header": False, "casadi_real": "double"})
+        with_adjoint = fname == adjoint_unit(fs)
         for role in roles:
             cg.add(fns[role])
-        head = (f"/* {banner()}\n   Load variant {name!r}, unit {fname}: {', '.join(roles)}"
+            if with_adjoint:  # named adj1_<name>: casadi.external finds it and differentiates through it
+                cg.add(fns[role].reverse(1))
+        what = ", ".join(roles) + (" with their reverse derivatives" if with_adjoint else "")
+        head = (f"/* {banner()}\n   Load variant {name!r}, unit {fname}: {what}"
                 f"{' and the RK4 block' if 'rhs' in roles else ''}; element order of every array in {name}.py. */\n")
         out[fname] = head + cg.dump() + (_rk4_block(fs) if "rhs" in roles else "")
     return out
@@ -168,6 +187,7 @@ def module_source(fs: FunctionSet, source_sha: dict) -> str:
         model_fingerprint=repr(fingerprint(desc)),
         source_sha256=_literal(source_sha),
         c_units=_literal(unit_roles(fs)),
+        adjoint_unit=repr(adjoint_unit(fs)),
     )
 
 

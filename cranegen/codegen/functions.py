@@ -114,6 +114,65 @@ class FunctionSet:
         return structured_accelerations(self.M, self.f, self.C, self.d, self.D.drive_index, self.ncut,
                                         len(self.D.model.crane_coordinates))
 
+    def _state_derivative(self, qdd, lam_j, lam_d):
+        """``ẋ = [q̇; q̈; P_constraint; P_dissipated]``, ``P_constraint = −λᵀ C q̇`` (W)."""
+        lam = ca.vertcat(lam_j, lam_d)
+        P_constraint = -ca.dot(lam, ca.mtimes(self.C, self.qd))
+        return ca.vertcat(self.qd, qdd, P_constraint, self.Pdiss)
+
+    def _driven_constraints(self, u):
+        """``Φ``, ``Φ̇``, ``d`` with the drive rows taken from ``u = [r; ṙ; r̈]``.
+
+        A drive row is ``Φ = q_i − r``, ``Φ̇ = q̇_i − ṙ`` and
+        ``d = r̈ − 2αΦ̇ − β²Φ`` (its row of ``C`` is constant, so it has no
+        ``∂(Cq̇)/∂q q̇`` term): the rows :func:`.constraints.constraint_equations`
+        derives from the law, with the law's ``r(t)`` replaced.
+        """
+        nd, ncut = len(self.drive_names), self.ncut
+        P = {prm.name: i for i, prm in enumerate(self.D.model.parameters)}
+        alpha, beta = self.p[P["baumgarte_alpha"]], self.p[P["baumgarte_beta"]]
+        Phi, Phi_dot, d = ca.SX(self.Phi), ca.SX(self.Phi_dot), ca.SX(self.d)
+        for k, i in enumerate(self.D.drive_index):
+            Phi[ncut + k] = self.q[i] - u[k]
+            Phi_dot[ncut + k] = self.qd[i] - u[nd + k]
+            d[ncut + k] = u[2 * nd + k] - 2 * alpha * Phi_dot[ncut + k] - beta**2 * Phi[ncut + k]
+        return Phi, Phi_dot, d
+
+    def _outputs(self, x, lam_j, lam_d, Phi, Phi_dot):
+        """The recorded quantities ``y`` of a state, their names and units (one group after the other)."""
+        n, qd = self.D.n, self.qd
+        lam = ca.vertcat(lam_j, lam_d)
+        P_constraint = -ca.dot(lam, ca.mtimes(self.C, qd))
+        P_drive = -ca.dot(lam_d, ca.vertcat(*[qd[i] for i in self.D.drive_index]))
+        scalars = [
+            ("E_load", "J", self.Ek_load), ("E_kinetic", "J", self.Ek), ("V_gravity", "J", self.Vg),
+            ("V_elastic", "J", self.Vel), ("E_mechanical", "J", self.Ek + self.Vg + self.Vel),
+            ("P_drive", "W", P_drive), ("P_cut_joint", "W", P_constraint - P_drive),
+            ("P_dissipated", "W", self.Pdiss),
+            ("W_constraint", "J", x[2 * n]), ("W_dissipated", "J", x[2 * n + 1]),
+        ]
+        # OUTPUT_SLICES declares where each group lies.
+        model = self.D.model
+        drive_units = [dr.unit for dr in model.drives]
+        force = {"m": "N", "rad": "N*m"}  # the multiplier of a length or angle row
+        groups = (
+            ("scalars", [s[0] for s in scalars], [s[1] for s in scalars], [s[2] for s in scalars]),
+            ("lambda_j", [f"lambda_{c}" for c in self.cut_names], ["N"] * self.ncut, [lam_j]),
+            ("lambda_d", [f"lambda_{c}" for c in self.drive_names], [force[u] for u in drive_units], [lam_d]),
+            ("tensions", [f"tension_{r.name}" for r in model.ropes], ["N"] * len(model.ropes), [self.tension]),
+            ("Phi", [f"Phi_{c}" for c in self.constraint_names], ["m"] * self.ncut + drive_units, [Phi]),
+            ("Phi_dot", [f"Phi_dot_{c}" for c in self.constraint_names],
+             ["m/s"] * self.ncut + [f"{u}/s" for u in drive_units], [Phi_dot]),
+        )
+        names, units, parts = [], [], []
+        self.output_slices = {}
+        for group, gnames, gunits, gparts in groups:
+            self.output_slices[group] = (len(names), len(names) + len(gnames))
+            names += gnames
+            units += gunits
+            parts += gparts
+        return ca.vertcat(*parts), names, units
+
     # -- registration ---------------------------------------------------
     def add(self, role, description, inputs, in_sx, outputs, out_sx):
         name = f"{self.variant}_{role}"
@@ -161,51 +220,37 @@ class FunctionSet:
         x = ca.vertcat(q, qd, ca.SX.sym("W", 2))
         xnames = coords + Pqd.elements + ("W_constraint", "W_dissipated")
         Px = Port("x", xnames, "state")
-        lam = ca.vertcat(lam_j, lam_d)
-        cqd = ca.mtimes(self.C, qd)
-        P_constraint = -ca.dot(lam, cqd)
-        rhs = ca.vertcat(qd, qdd, P_constraint, self.Pdiss)
+        Pxdot = Port("x_dot", tuple(f"d/dt {s}" for s in xnames))
+        rhs = self._state_derivative(qdd, lam_j, lam_d)
         self.add("rhs", "state derivative x_dot = [qd; qdd; P_constraint; P_dissipated]",
-                 [Px, Pt, Pp], [x, t, p], [Port("x_dot", tuple(f"d/dt {s}" for s in xnames))], [rhs])
-
-        qD = [self.D.drive_index[k] for k in range(len(self.drive_names))]
-        P_drive = -ca.dot(lam_d, ca.vertcat(*[qd[i] for i in qD]))
-        P_cut = P_constraint - P_drive
-        Emech = self.Ek + self.Vg + self.Vel
-        scalars = [
-            ("E_load", "J", self.Ek_load), ("E_kinetic", "J", self.Ek), ("V_gravity", "J", self.Vg),
-            ("V_elastic", "J", self.Vel), ("E_mechanical", "J", Emech), ("P_drive", "W", P_drive),
-            ("P_cut_joint", "W", P_cut), ("P_dissipated", "W", self.Pdiss),
-            ("W_constraint", "J", x[2 * n]), ("W_dissipated", "J", x[2 * n + 1]),
-        ]
-        # One group after the other; OUTPUT_SLICES declares where each lies.
-        model = self.D.model
-        drive_units = [dr.unit for dr in model.drives]
-        force = {"m": "N", "rad": "N*m"}  # the multiplier of a length or angle row
-        groups = (
-            ("scalars", [s[0] for s in scalars], [s[1] for s in scalars], [s[2] for s in scalars]),
-            ("lambda_j", [f"lambda_{c}" for c in self.cut_names], ["N"] * self.ncut, [lam_j]),
-            ("lambda_d", [f"lambda_{c}" for c in self.drive_names], [force[u] for u in drive_units], [lam_d]),
-            ("tensions", [f"tension_{r.name}" for r in model.ropes], ["N"] * len(model.ropes), [self.tension]),
-            ("Phi", [f"Phi_{c}" for c in self.constraint_names], ["m"] * self.ncut + drive_units, [self.Phi]),
-            ("Phi_dot", [f"Phi_dot_{c}" for c in self.constraint_names],
-             ["m/s"] * self.ncut + [f"{u}/s" for u in drive_units], [self.Phi_dot]),
-        )
-        names, units, parts = [], [], []
-        self.output_slices = {}
-        for group, gnames, gunits, gparts in groups:
-            self.output_slices[group] = (len(names), len(names) + len(gnames))
-            names += gnames
-            units += gunits
-            parts += gparts
+                 [Px, Pt, Pp], [x, t, p], [Pxdot], [rhs])
+        y, names, units = self._outputs(x, lam_j, lam_d, self.Phi, self.Phi_dot)
         self.output_units = tuple(units)
-        y = ca.vertcat(*parts)
         self.add("outputs", "recorded quantities (energies J, powers W, multipliers, tensions N, residuals)",
                  [Px, Pt, Pp], [x, t, p], [Port("y", tuple(names), "see OUTPUT_UNITS")], [y])
         self.add("energy", "kinetic energy of the whole system and of the load alone, J",
                  [Pq, Pqd, Pp], [q, qd, p], [Port("E_kinetic", ("E_kinetic",), "J"), Port("E_load", ("E_load",), "J")],
                  [self.Ek, self.Ek_load])
 
+        # The same state derivative and outputs with the drive reference as an
+        # input instead of the law of the parameters: any drive profile (an
+        # optimised one, an input shaper's) runs through them, and the
+        # adjoint unit differentiates them for the optimiser.
+        nd = len(self.drive_names)
+        u = ca.SX.sym("u", 3 * nd)
+        Pu = Port("u", tuple(f"{k}_{dr}" for k in ("r", "r_dot", "r_ddot") for dr in self.drive_names),
+                  "m | rad, per s, per s^2")
+        Phi_u, Phi_dot_u, d_u = self._driven_constraints(u)
+        qdd_u, lam_j_u, lam_d_u = structured_accelerations(self.M, self.f, self.C, d_u, self.D.drive_index,
+                                                           self.ncut, len(self.D.model.crane_coordinates))
+        self.add("rhs_driven", "x_dot of rhs with the drive reference u = [r; r_dot; r_ddot] as an input",
+                 [Px, Pu, Pp], [x, u, p], [Pxdot], [self._state_derivative(qdd_u, lam_j_u, lam_d_u)])
+        y_u, _, _ = self._outputs(x, lam_j_u, lam_d_u, Phi_u, Phi_dot_u)
+        self.add("outputs_driven", "outputs with the drive reference u = [r; r_dot; r_ddot] as an input",
+                 [Px, Pu, Pp], [x, u, p], [Port("y", tuple(names), "see OUTPUT_UNITS")], [y_u])
+        self.add("mechanical_energy", "E_mechanical = E_kinetic + V_gravity + V_elastic and E_load (J) of a state",
+                 [Px, Pp], [x, p], [Port("E_mechanical", ("E_mechanical",), "J"), Port("E_load", ("E_load",), "J")],
+                 [self.Ek + self.Vg + self.Vel, self.Ek_load])
         # Statics: exact Jacobian of the SymPy residual by CasADi's algorithmic
         # differentiation (SymPy's own jacobian took ~40 s per variant).
         z = ca.vertcat(q, self.lam)

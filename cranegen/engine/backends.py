@@ -17,8 +17,10 @@ code generator (SymPy), lazily and only without a C compiler — the single
 place where the engine reaches back into :mod:`cranegen.codegen`, allowed by
 ``tests/test_layers.py``.
 
-Both back ends offer ``name``, ``functions`` (role → ``casadi.Function``)
-and ``rk4_block`` with the same arguments and results.
+Both back ends offer ``name``, ``functions`` (role → ``casadi.Function``),
+``differentiable`` (a role whose reverse derivative is available to CasADi's
+automatic differentiation) and ``rk4_block`` with the same arguments and
+results.
 """
 
 from __future__ import annotations
@@ -80,7 +82,10 @@ class _LazyFunctions(dict):
 
     def __init__(self, units: list[_CompiledUnit]):
         super().__init__()
-        self._unit_of = {role: u for u in units for role in u.roles}
+        self._unit_of = {}
+        for u in units:  # a role held twice (the adjoint unit's) is served by its first unit
+            for role in u.roles:
+                self._unit_of.setdefault(role, u)
 
     def __missing__(self, role):
         unit = self._unit_of[role]  # KeyError for a role the module does not have
@@ -118,8 +123,11 @@ class CBackend:
 
     name = "c"
 
-    def __init__(self, directory: Path, variant: str, units: dict):
-        self.units = [_CompiledUnit(Path(directory) / f, variant, roles) for f, roles in units.items()]
+    def __init__(self, directory: Path, variant: str, units: dict, adjoint_unit: str | None = None):
+        self.units = [_CompiledUnit(Path(directory) / f, variant, roles) for f, roles in units.items()
+                      if f != adjoint_unit]
+        self._adjoint = _CompiledUnit(Path(directory) / adjoint_unit, variant, units[adjoint_unit]) \
+            if adjoint_unit else None
         eager = [u for u in self.units if set(u.roles) & set(RUN_ROLES)]
         for unit, path in zip(eager, cc.compile_libraries([u.c_file for u in eager])):
             unit.open(path)
@@ -132,6 +140,18 @@ class CBackend:
         fn.argtypes = [_P_DOUBLE, ctypes.c_double, ctypes.c_longlong, ctypes.c_double, ctypes.c_longlong,
                        ctypes.c_longlong, _P_DOUBLE, ctypes.c_double, _P_DOUBLE, _P_DOUBLE]
         self._rk4 = fn
+
+    def differentiable(self, role: str) -> ca.Function:
+        """``role`` from the adjoint unit: a ``casadi.Function`` whose reverse mode is compiled code.
+
+        The unit is compiled on first use (it is the largest: each function
+        with its adjoint, ``adj1_<name>``, which ``casadi.external`` finds by
+        name and uses for reverse-mode differentiation).
+        """
+        if self._adjoint is None or role not in self._adjoint.roles:
+            raise KeyError(f"the generated module has no differentiable {role!r}")
+        self._adjoint.open()
+        return self._adjoint.functions[role]
 
     def rk4_block(self, x, t0, step0, h, substeps, n_out, p, max_residual, X, Y) -> int:
         """Run the compiled RK4 block (see ``templates/rk4_block.in.c``); fills ``X``, ``Y`` in place."""
@@ -189,6 +209,10 @@ class CasadiBackend:
         start, stop = namespace["OUTPUT_SLICES"]["Phi"]
         return cls(dict(zip(namespace["FUNCTIONS"], fns)), slice(start, stop))
 
+    def differentiable(self, role: str) -> ca.Function:
+        """``role`` itself: CasADi differentiates its own expression graph."""
+        return self.functions[role]
+
     def _rk4_step(self, nx: int, n_p: int) -> ca.Function:
         """One classical RK4 step ``x + h/6 (k1 + 2 k2 + 2 k3 + k4)`` over the ``rhs`` function.
 
@@ -228,7 +252,7 @@ class CasadiBackend:
 def open_backend(namespace: dict, directory: Path):
     """The C back end if a compiler is available, else the CasADi one with a one-line warning."""
     try:
-        return CBackend(directory, namespace["VARIANT"], namespace["C_UNITS"])
+        return CBackend(directory, namespace["VARIANT"], namespace["C_UNITS"], namespace.get("ADJOINT_UNIT"))
     except cc.CompilerUnavailable:
         print(f"cranegen: no C compiler found (set CC); evaluating {namespace['VARIANT']} with CasADi's own "
               f"virtual machine (slower, same results)", file=sys.stderr)

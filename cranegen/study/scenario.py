@@ -127,6 +127,12 @@ class Scenario:
         out.update({k: float(v) for k, v in self.data["parameters"].items()})
         return out
 
+    def drive_limits(self, drive: str) -> tuple[float, float] | None:
+        """``[drive_limits]`` of ``drive`` in SI (max |ṙ|, max |r̈|), or None where the scenario sets none."""
+        rec = machine.DRIVES[drive]
+        value = self.data.get("drive_limits", {}).get(rec["key"])
+        return None if value is None else (value[0] * rec["display_factor"], value[1] * rec["display_factor"])
+
     def with_changes(self, changes: dict, where: str = "command line") -> "Scenario":
         """A new scenario with ``changes`` (same layout as the TOML) merged and validated."""
         data = copy.deepcopy(self.data)
@@ -233,6 +239,8 @@ def _check_step(h: float, label: str, cycle: dict, rec: float) -> float:
 def _check_sections(data: dict, where: str, default: dict) -> None:
     """Reject anything that is not a known section holding known keys, with the closest valid name."""
     for section, table in data.items():
+        if section == "drive_limits":
+            continue  # optional, checked by _validate_drive_limits
         if section not in default:
             # a key written above every [section] header lands at the top level
             home = [s for s, keys in default.items() if isinstance(keys, dict) and section in keys]
@@ -299,6 +307,22 @@ def _validate_strokes(strokes: dict, where: str) -> None:
         strokes[key] = [a, b]
 
 
+def _validate_drive_limits(limits, where: str) -> None:
+    """``[drive_limits]``: stroke key -> [max |velocity|, max |acceleration|] in its display unit per s, per s²."""
+    if not isinstance(limits, dict):
+        raise UserError(f"{where}: [drive_limits] must be a table of key = [velocity, acceleration] lines")
+    for key, value in limits.items():
+        if key not in STROKES:
+            raise UserError(f"{where}: unknown key drive_limits.{key}{_suggest(key, STROKES)} "
+                            f"(allowed in [drive_limits]: {', '.join(STROKES)})")
+        unit = machine.DRIVES[STROKES[key]]["display_unit"]
+        v, a = _pair(value, f"{where}: drive_limits.{key} ([{unit}/s, {unit}/s^2])")
+        if not (v > 0 and a > 0):
+            raise UserError(f"{where}: drive_limits.{key} = [{v:g}, {a:g}]: both limits must be > 0 "
+                            f"({unit}/s and {unit}/s^2)")
+        limits[key] = [v, a]
+
+
 def _validate_integration(integ: dict, cycle: dict, where: str) -> None:
     rec = _number(integ["record_interval_s"], f"{where}: integration.record_interval_s (s)", positive=True,
                   allow_zero=False)
@@ -356,6 +380,8 @@ def validate(data: dict, where: str) -> Scenario:
     _validate_strokes(out["strokes"], where)
     _validate_integration(out["integration"], out["cycle"], where)
     _validate_parameters(out["parameters"], where)
+    if "drive_limits" in out:
+        _validate_drive_limits(out["drive_limits"], where)
     return Scenario(out, where)
 
 

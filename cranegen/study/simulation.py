@@ -8,6 +8,7 @@ plus the scenario, which gives the phase windows for the indicators.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 from ..engine.integrate import Run, integrate
 from ..engine.variant import load_variant
@@ -30,8 +31,21 @@ class CycleRun(Run):
         return ind.phase_indicators(self.t, self.load_energy, windows)
 
 
+def run_parameters(module, scenario: Scenario, parameters: dict | None = None):
+    """The parameter vector of ``module`` for ``scenario``, then ``parameters`` (SI) applied last."""
+    # A scenario may set parameters of other variants (one file serves the
+    # whole report); validation has already checked that each belongs to one.
+    overrides = {k: v for k, v in scenario.parameter_overrides().items() if k in module.PARAMETERS}
+    overrides.update(parameters or {})
+    try:
+        return module.parameters(**overrides)
+    except KeyError as err:
+        raise UserError(str(err.args[0])) from None
+
+
 def simulate(variant: str, scenario: Scenario | None = None, step: float | None = None,
-             progress: bool = False, t_end: float | None = None, parameters: dict | None = None) -> CycleRun:
+             progress: bool = False, t_end: float | None = None, parameters: dict | None = None,
+             drives: str | Path | None = None) -> CycleRun:
     """Run the work cycle of ``scenario`` for ``variant``.
 
     Parameters
@@ -42,6 +56,10 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     progress : show a progress bar on stderr
     t_end : stop earlier than the end of the last phase (s)
     parameters : extra runtime parameter overrides (SI), applied last
+    drives : a drive profile file (:mod:`cranegen.study.drive_profiles`, as
+        ``cranegen optimize`` writes them): its drives follow their profiles
+        (start and end strokes included), the others the scenario's law; the
+        run goes on until the last phase and the last profile have ended
 
     Returns
     -------
@@ -52,14 +70,22 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     scenario = scenario or default_scenario()
     module = load_variant(variant)
     h = scenario.checked_step(step, "step") if step is not None else scenario.step(variant)
-    # A scenario may set parameters of other variants (one file serves the
-    # whole report); validation has already checked that each belongs to one.
-    overrides = {k: v for k, v in scenario.parameter_overrides().items() if k in module.PARAMETERS}
-    overrides.update(parameters or {})
-    try:
-        p = module.parameters(**overrides)
-    except KeyError as err:
-        raise UserError(str(err.args[0])) from None
+    p = run_parameters(module, scenario, parameters)
     end = scenario.t_end if t_end is None else float(t_end)
-    run = integrate(module, p, h, scenario.record_interval, end, scenario.max_residual, progress)
+    if drives is None:
+        run = integrate(module, p, h, scenario.record_interval, end, scenario.max_residual, progress)
+        return CycleRun(**vars(run), scenario=scenario)
+    from ..engine.driven import integrate_driven, law_reference
+    from .drive_profiles import profile_reference, read_profiles
+
+    profiles = read_profiles(drives, module.DRIVE_RECORDS)
+    names = list(module.PARAMETERS)
+    for name, prof in profiles.items():  # the statics and the held values follow the profile's strokes
+        p[names.index(f"{name}_start")], p[names.index(f"{name}_end")] = prof.start, prof.end
+    if t_end is None:
+        end = max(end, *(prof.t_end for prof in profiles.values()))
+    ref = profile_reference(profiles, list(module.DRIVE_RECORDS), law_reference(module, p))
+    run = integrate_driven(module, p, ref, h, scenario.record_interval, end, max_residual=scenario.max_residual,
+                           progress=progress)
+    run.extra["drives_file"] = Path(drives).name
     return CycleRun(**vars(run), scenario=scenario)

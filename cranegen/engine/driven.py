@@ -1,0 +1,186 @@
+"""RK4 with the drive reference as data: runs of any drive profile.
+
+The generated ``rhs_driven(x, u, p)`` is ``rhs`` with the drive reference
+``u = [r; ṙ; r̈]`` (every drive, SI) as an input instead of the law of the
+parameters.  Here it is stepped with the same classical RK4 as the compiled
+block,
+
+``x_{k+1} = x_k + h/6 (k1 + 2 k2 + 2 k3 + k4)``,
+
+with the four stages at ``t_k + εh``, ``t_k + h/2`` (twice) and
+``t_{k+1} − εh`` (:data:`~cranegen.engine.backends.EDGE`), so a profile whose
+acceleration jumps at a step boundary costs no order — the same stage times as
+the law's runs, and with the same reference a driven run equals a law run to
+rounding.
+
+The steps are one CasADi graph (``mapaccum`` over a block of steps): evaluated
+with numbers it is a run; evaluated on symbols (the optimiser's coefficients)
+CasADi differentiates it, in reverse mode through the compiled adjoints of the
+adjoint unit (:meth:`DrivenStepper.differentiable`).
+
+Everything here reads the generated module's declarations only.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Callable
+
+import numpy as np
+
+from .backends import EDGE
+from .integrate import Run, RunStatus, _diagnose, _progress_bar
+from .statics import solve_statics
+
+#: the four RK4 stage times of a step, as fractions of h from the step's start
+STAGE_FRACTIONS = (EDGE, 0.5, 0.5, 1.0 - EDGE)
+BLOCK_STEPS = 2000  # steps per CasADi call of a run: progress and Ctrl-C granularity
+
+
+def stage_times(t0: float, h: float, n: int, first: int = 0) -> np.ndarray:
+    """``(n, 4)`` stage times (s) of steps ``first … first+n−1`` from ``t0`` (time from integers)."""
+    k = np.arange(first, first + n, dtype=float)[:, None]
+    return t0 + (k + np.asarray(STAGE_FRACTIONS)[None, :]) * h
+
+
+class DrivenStepper:
+    """RK4 steps over ``rhs_driven`` of one generated module.
+
+    Parameters
+    ----------
+    module : generated variant module
+    differentiable : take ``rhs_driven`` from the adjoint unit, so that CasADi's
+        reverse mode runs compiled adjoints (the optimiser); otherwise from the
+        driven unit (runs of a profile)
+    """
+
+    def __init__(self, module, differentiable: bool = False):
+        import casadi as ca
+
+        backend = module.compiled.load()
+        self.module = module
+        self.rhs = backend.differentiable("rhs_driven") if differentiable else backend.functions["rhs_driven"]
+        self.energy = (backend.differentiable("mechanical_energy") if differentiable
+                       else backend.functions["mechanical_energy"])
+        self.nx, self.nu, self.np = self.rhs.size1_in(0), self.rhs.size1_in(1), self.rhs.size1_in(2)
+        x, U, h, p = ca.MX.sym("x", self.nx), ca.MX.sym("U", self.nu, 4), ca.MX.sym("h"), ca.MX.sym("p", self.np)
+        k1 = self.rhs(x, U[:, 0], p)
+        k2 = self.rhs(x + h / 2 * k1, U[:, 1], p)
+        k3 = self.rhs(x + h / 2 * k2, U[:, 2], p)
+        k4 = self.rhs(x + h * k3, U[:, 3], p)
+        self.step = ca.Function("rk4_driven", [x, U, h, p], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)],
+                                ["x", "U", "h", "p"], ["x_next"])
+        self._blocks: dict[int, object] = {}
+
+    def steps(self, n: int):
+        """``F(x0, U, h, p) -> X``: ``n`` steps; ``U`` is ``nu × 4n`` (the stages of each step side by
+        side), ``X`` is ``nx × n`` (the state after each step)."""
+        if n not in self._blocks:
+            self._blocks[n] = self.step.mapaccum(f"rk4_driven_{n}", n)
+        return self._blocks[n]
+
+
+def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np.ndarray], step: float,
+                     record_interval: float, t_end: float, t0: float = 0.0, x0: np.ndarray | None = None,
+                     max_residual: float = math.inf, progress: bool = False,
+                     stepper: DrivenStepper | None = None) -> Run:
+    """Statics (unless ``x0`` is given), then RK4 of ``rhs_driven`` from ``t0`` to ``t_end``.
+
+    Parameters
+    ----------
+    module : generated variant module
+    p : parameter vector (SI); the statics solve uses its drive law at t = 0,
+        so its drive starts must equal the reference's values at ``t0``
+    reference : times (any shape, s) -> ``u = [r; ṙ; r̈]`` of every drive,
+        shape ``(*times.shape, 3 × n_drives)`` (SI)
+    step, record_interval : RK4 step h and recording spacing (s); h divides the spacing
+    t_end : end time (s)
+    t0 : start time (s)
+    x0 : start state ``[q; q̇; W; W]`` (default: the equilibrium at rest from ``p``)
+    max_residual : a constraint residual above this stops the run as diverged (m or rad)
+
+    Returns
+    -------
+    Run
+        As :func:`cranegen.engine.integrate.integrate`, recorded at
+        ``t0 + k × record_interval``.
+    """
+    h, rec = float(step), float(record_interval)
+    substeps = round(rec / h)
+    n_total = int(math.ceil((t_end - t0) / rec - 1e-6))
+    wall0 = time.perf_counter()
+    stepper = stepper or DrivenStepper(module)
+    outputs = module.compiled.function("outputs_driven")
+    statics = {}
+    if x0 is None:
+        st = solve_statics(module, p)
+        n = len(module.COORDINATES)
+        x = np.concatenate([st.q, np.zeros(n), [0.0, 0.0]])
+        statics = st.report(module.COORDINATES)
+    else:
+        x = np.array(x0, dtype=float)
+    phi = slice(*module.OUTPUT_SLICES["Phi"])
+    out_names = list(module.OUTPUTS)
+    y0 = np.asarray(outputs(x, reference(np.array(t0)), p)).ravel()
+    rows_x, rows_y = [x[None, :]], [y0[None, :]]
+    per_block = max(1, BLOCK_STEPS // substeps)
+    bar = _progress_bar(n_total, f"{module.VARIANT} driven h={h:g}s") if progress else None
+    done, failure, status = 0, None, RunStatus.COMPLETE
+    try:
+        while done < n_total:
+            k = min(per_block, n_total - done)
+            n_steps = k * substeps
+            T = stage_times(t0, h, n_steps, first=done * substeps)  # (n_steps, 4)
+            U = reference(T)  # (n_steps, 4, nu)
+            U = np.ascontiguousarray(U.transpose(2, 0, 1).reshape(stepper.nu, 4 * n_steps))
+            X = np.asarray(stepper.steps(n_steps)(x, U, h, p))[:, substeps - 1::substeps].T  # (k, nx)
+            t_rec = t0 + (done + 1 + np.arange(k)) * rec
+            Y = np.asarray(outputs.map(k)(X.T, reference(t_rec).T, p)).T
+            ok = np.isfinite(X).all(axis=1) & (np.abs(Y[:, phi]) <= max_residual).all(axis=1)
+            got = k if ok.all() else int(np.argmin(ok))
+            rows_x.append(X[:got])
+            rows_y.append(Y[:got])
+            done += got
+            if bar:
+                bar.update(got)
+            if got < k:
+                failure = _diagnose(X[got], Y[got], list(module.STATE), out_names, phi, t0 + (done + 1) * rec,
+                                    max_residual)
+                status = RunStatus.DIVERGED
+                rows_x.append(X[got:got + 1])
+                rows_y.append(Y[got:got + 1])
+                done += 1
+                break
+            x = X[-1].copy()
+    except KeyboardInterrupt:
+        status = RunStatus.INTERRUPTED
+        failure = f"interrupted by the user at t = {t0 + done * rec:.3f} s"
+    finally:
+        if bar:
+            bar.close()
+    return Run(
+        variant=module.VARIANT, step=h, t=t0 + np.arange(done + 1) * rec, X=np.vstack(rows_x),
+        Y=np.vstack(rows_y), state_names=list(module.STATE), output_names=out_names,
+        output_units=list(module.OUTPUT_UNITS), coordinate_units=list(module.COORDINATE_UNITS), statics=statics,
+        wall_time=time.perf_counter() - wall0, status=status, failure=failure, phi_columns=(phi.start, phi.stop),
+        extra={"backend": module.compiled.backend.name, "substeps": substeps, "steps": done * substeps,
+               "drives": "driven"},
+    )
+
+
+def law_reference(module, p: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """The reference of the parameters' drive law, as :func:`integrate_driven` takes it.
+
+    It evaluates the generated ``drive_reference(t, p)``; with it a driven run
+    reproduces a run of the law.
+    """
+    fn = module.compiled.function("drive_reference")
+
+    def reference(times: np.ndarray) -> np.ndarray:
+        t = np.asarray(times, dtype=float)
+        flat = t.ravel()
+        r, rd, rdd = (np.asarray(a) for a in fn.map(flat.size)(flat[None, :], p))
+        return np.concatenate([r, rd, rdd], axis=0).T.reshape(*t.shape, -1)
+
+    return reference
