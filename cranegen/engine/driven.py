@@ -63,6 +63,7 @@ class DrivenStepper:
         self.rhs = backend.differentiable("rhs_driven") if differentiable else backend.functions["rhs_driven"]
         self.energy = (backend.differentiable("mechanical_energy") if differentiable
                        else backend.functions["mechanical_energy"])
+        self._backend = backend
         self.nx, self.nu, self.np = self.rhs.size1_in(0), self.rhs.size1_in(1), self.rhs.size1_in(2)
         x, U, h, p = ca.MX.sym("x", self.nx), ca.MX.sym("U", self.nu, 4), ca.MX.sym("h"), ca.MX.sym("p", self.np)
         k1 = self.rhs(x, U[:, 0], p)
@@ -72,6 +73,7 @@ class DrivenStepper:
         self.step = ca.Function("rk4_driven", [x, U, h, p], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)],
                                 ["x", "U", "h", "p"], ["x_next"])
         self._blocks: dict[int, object] = {}
+        self._recorded: dict[int, object] = {}
 
     def steps(self, n: int):
         """``F(x0, U, h, p) -> X``: ``n`` steps; ``U`` is ``nu × 4n`` (the stages of each step side by
@@ -79,6 +81,17 @@ class DrivenStepper:
         if n not in self._blocks:
             self._blocks[n] = self.step.mapaccum(f"rk4_driven_{n}", n)
         return self._blocks[n]
+
+    @property
+    def outputs(self):
+        """``outputs_driven`` (from the driven unit, compiled on first use: the optimiser needs none)."""
+        return self._backend.functions["outputs_driven"]
+
+    def recorded(self, n: int):
+        """``outputs_driven`` over ``n`` states side by side (``nx × n`` states, ``nu × n`` references)."""
+        if n not in self._recorded:
+            self._recorded[n] = self.outputs.map(n)
+        return self._recorded[n]
 
 
 def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np.ndarray], step: float,
@@ -111,7 +124,6 @@ def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np
     n_total = int(math.ceil((t_end - t0) / rec - 1e-6))
     wall0 = time.perf_counter()
     stepper = stepper or DrivenStepper(module)
-    outputs = module.compiled.function("outputs_driven")
     statics = {}
     if x0 is None:
         st = solve_statics(module, p)
@@ -122,7 +134,7 @@ def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np
         x = np.array(x0, dtype=float)
     phi = slice(*module.OUTPUT_SLICES["Phi"])
     out_names = list(module.OUTPUTS)
-    y0 = np.asarray(outputs(x, reference(np.array(t0)), p)).ravel()
+    y0 = np.asarray(stepper.outputs(x, reference(np.array(t0)), p)).ravel()
     rows_x, rows_y = [x[None, :]], [y0[None, :]]
     per_block = max(1, BLOCK_STEPS // substeps)
     bar = _progress_bar(n_total, f"{module.VARIANT} driven h={h:g}s") if progress else None
@@ -136,7 +148,7 @@ def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np
             U = np.ascontiguousarray(U.transpose(2, 0, 1).reshape(stepper.nu, 4 * n_steps))
             X = np.asarray(stepper.steps(n_steps)(x, U, h, p))[:, substeps - 1::substeps].T  # (k, nx)
             t_rec = t0 + (done + 1 + np.arange(k)) * rec
-            Y = np.asarray(outputs.map(k)(X.T, reference(t_rec).T, p)).T
+            Y = np.asarray(stepper.recorded(k)(X.T, reference(t_rec).T, p)).T
             ok = np.isfinite(X).all(axis=1) & (np.abs(Y[:, phi]) <= max_residual).all(axis=1)
             got = k if ok.all() else int(np.argmin(ok))
             rows_x.append(X[:got])

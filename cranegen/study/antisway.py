@@ -332,12 +332,10 @@ class ResidualProblem:
             B = dp.basis(self.knots, dp.DEGREE, x, d)
             Bf = B[:, 3:-3] * inside[:, None]
             k = B[:, -3:].sum(axis=1) * inside
-            if d == 0:
-                k = np.where(tau >= 1.0, 1.0, np.where(tau < 0.0, 0.0, k))
-                G.append(scale * Bf)
-                const.append(self.setup.start + scale * k)
+            G.append(scale * Bf)
+            if d == 0:  # r = start + Δ s, and s = 1 from τ = 1 on
+                const.append(self.setup.start + scale * np.where(tau >= 1.0, 1.0, k))
             else:
-                G.append(scale * Bf)
                 const.append(scale * k)
         return G, const
 
@@ -459,16 +457,18 @@ def study_phase(phase: str, design: str = "lumped", evaluate_on: tuple[str, ...]
     scenario = scenario or default_scenario()
     wall = time.perf_counter()
     setup, problem, result = optimize_phase(phase, design, scenario, objective, bound, max_iter, log)
-    mode = pendulum_mode(setup)
+    # The baselines move in the scenario's window; the optimised spline in its own, which is the same
+    # window unless --objective time shortened it.
+    same = objective == "residual"
+    base = setup if same else phase_setup(design, phase, scenario)
+    mode = pendulum_mode(base)
     log(f"  pendulum mode of {design} at the start of {phase}: T_d = {mode['period_s']:.4f} s, zeta = {mode['zeta']:.2e}")
-    profiles = {**baselines(setup, mode), "optimized": problem.profile(result["coefficients"])}
+    profiles = {**baselines(base, mode), "optimized": problem.profile(result["coefficients"])}
     evals = []
-    # the baselines are evaluated in the scenario's window, the optimised spline in its own (--objective time)
-    base_scenario = scenario
     for variant in evaluate_on:
-        s_opt = setup if variant == design else phase_setup(variant, phase, _with_window(
-            scenario, phase, setup.duration) if objective == "time" else scenario)
-        s_base = phase_setup(variant, phase, base_scenario)
+        s_base = base if variant == design else phase_setup(variant, phase, scenario)
+        s_opt = s_base if same else setup if variant == design else phase_setup(
+            variant, phase, _with_window(scenario, phase, setup.duration))
         for name, prof in profiles.items():
             ev = evaluate(s_opt if name == "optimized" else s_base, prof, name)
             evals.append(ev)

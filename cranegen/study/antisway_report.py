@@ -12,7 +12,6 @@ the profile's peak ``|ṙ|`` and ``|r̈|`` (SI).
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
@@ -52,11 +51,6 @@ def write_table(path: Path, table: list[dict]) -> Path:
         text_rows.append(",".join(f"{r[c]:.6g}" if isinstance(r[c], float) else str(r[c]) for c in COLUMNS))
     write_atomic(path, "\n".join(text_rows) + "\n")
     return path
-
-
-def read_table(path: Path) -> list[dict]:
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
 
 
 def markdown(studies: list[PhaseStudy], table: list[dict]) -> str:
