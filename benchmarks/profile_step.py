@@ -112,7 +112,8 @@ def profile(variant: str) -> dict:
         exe = Path(tmp) / "harness"
         flags = ["-O2", "-fno-math-errno"] + [f"-D{k}={v}" for k, v in defs.items()
                                               if not k.startswith("VARIANT_")]
-        others = [str(ROOT / "generated" / f) for f in list(m.C_UNITS)[1:]]
+        # the inspection unit holds dynamics and accelerations; the other units are not needed
+        others = [str(ROOT / "generated" / f) for f in m.C_UNITS if f.endswith("_inspect.c")]
         subprocess.run(["cc", *flags, str(c), *others, "-o", str(exe), "-lm"], check=True)
         out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
     res = json.loads(out)

@@ -1,8 +1,16 @@
 """Stage 5 — compile generated C into a shared library, cached by content.
 
 The cache key is the sha256 of the C source, the compiler's identity
-(path and ``--version`` text) and the flags, so a changed source, compiler
-or flag set never reuses a stale library, and an unchanged one is built once.
+(path and ``--version`` text), the flags and the instruction set they target,
+so a changed source, compiler, flag set or CPU never reuses a stale library,
+and an unchanged one is built once.
+
+The libraries are built for the machine that runs them (``-march=native``
+where the compiler takes it): the straight-line code of the generated
+functions is mostly multiply-adds, and fused multiply-add instructions cut
+an RK4 step by about a fifth (``make bench``).  ``CRANEGEN_PORTABLE=1``
+builds for the compiler's default target instead, for a cache shared by
+different machines.
 Builds take an exclusive file lock per key and publish the library with an
 atomic rename, so two processes importing at once neither corrupt the cache
 nor compile twice.  Beside each library a ``.sha256`` file records its hash:
@@ -28,6 +36,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-math-errno")
+NATIVE = "-march=native"
 
 
 class CompilerUnavailable(RuntimeError):
@@ -59,9 +68,33 @@ def find_compiler() -> tuple[str, str]:
     raise CompilerUnavailable("no C compiler found (tried $CC, cc, gcc, clang)")
 
 
-def cache_key(source: bytes, compiler: str, version: str, flags=CFLAGS) -> str:
+@functools.lru_cache(maxsize=None)
+def compile_flags() -> tuple[tuple[str, ...], str]:
+    """The flags of every build and the instruction set they target.
+
+    The target is the compiler's predefined macros under those flags
+    (``-dM -E``: ``__AVX2__``, ``__FMA__``, … name the CPU's features), so a
+    library built for one CPU is never loaded on another.  Without
+    ``CRANEGEN_PORTABLE`` the flags add ``-march=native`` if the compiler
+    accepts it.
+    """
+    compiler, _version = find_compiler()
+    candidates = [CFLAGS] if os.environ.get("CRANEGEN_PORTABLE") else [(*CFLAGS, NATIVE), CFLAGS]
+    for flags in candidates:
+        probe = [f for f in flags if f != "-shared"]
+        try:
+            out = subprocess.run([*shlex.split(compiler), *probe, "-dM", "-E", "-x", "c", os.devnull],
+                                 capture_output=True, text=True, timeout=30)
+        except (OSError, subprocess.SubprocessError):
+            continue
+        if out.returncode == 0:
+            return flags, "\n".join(sorted(out.stdout.splitlines()))
+    return CFLAGS, ""
+
+
+def cache_key(source: bytes, compiler: str, version: str, flags=CFLAGS, target: str = "") -> str:
     h = hashlib.sha256()
-    for part in (source, compiler.encode(), version.encode(), " ".join(flags).encode()):
+    for part in (source, compiler.encode(), version.encode(), " ".join(flags).encode(), target.encode()):
         h.update(hashlib.sha256(part).digest())
     return h.hexdigest()
 
@@ -69,7 +102,8 @@ def cache_key(source: bytes, compiler: str, version: str, flags=CFLAGS) -> str:
 def library_path(c_file: Path) -> Path:
     """Where the compiled library of ``c_file`` is (or will be) cached."""
     compiler, version = find_compiler()
-    key = cache_key(c_file.read_bytes(), compiler, version)
+    flags, target = compile_flags()
+    key = cache_key(c_file.read_bytes(), compiler, version, flags, target)
     return cache_dir() / f"{c_file.stem}-{key[:24]}.so"
 
 
@@ -104,7 +138,7 @@ def compile_library(c_file: Path, force: bool = False) -> Path:
             return target
         fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.stem}.", suffix=".so")
         os.close(fd)
-        cmd = [*shlex.split(compiler), *CFLAGS, str(c_file), "-o", tmp, "-lm"]
+        cmd = [*shlex.split(compiler), *compile_flags()[0], str(c_file), "-o", tmp, "-lm"]
         try:
             res = subprocess.run(cmd, capture_output=True, text=True)
             if res.returncode != 0:
