@@ -23,13 +23,17 @@ install: $(STAMP)
 report: $(STAMP)
 	$(BIN)/cranegen report -o results
 
+# Test processes (pytest-xdist): one per core; a file's tests stay in one process, so
+# its module fixtures (a model built, a study run) are made once.
+TEST_WORKERS ?= auto
+
 ## the whole test suite (compiles the generated C on first use)
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 ## the fast loop: no compiling, no full work cycles
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not slow"
 
 ## regenerate generated/ from the model
 build: $(STAMP)

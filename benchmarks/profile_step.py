@@ -110,8 +110,11 @@ def profile(variant: str) -> dict:
         # the hot unit (rhs, outputs, RK4 block) in the harness; the other units linked beside it
         c.write_text(f'#include "{ROOT / "generated" / (variant + ".c")}"\n' + src)
         exe = Path(tmp) / "harness"
-        flags = ["-O2", "-fno-math-errno"] + [f"-D{k}={v}" for k, v in defs.items()
-                                              if not k.startswith("VARIANT_")]
+        from cranegen.engine.compile import compile_flags
+
+        # the flags of the engine's libraries (the target CPU too), as an executable
+        flags = [f for f in compile_flags()[0] if f not in ("-fPIC", "-shared")]
+        flags += [f"-D{k}={v}" for k, v in defs.items() if not k.startswith("VARIANT_")]
         # the inspection unit holds dynamics and accelerations; the other units are not needed
         others = [str(ROOT / "generated" / f) for f in m.C_UNITS if f.endswith("_inspect.c")]
         subprocess.run(["cc", *flags, str(c), *others, "-o", str(exe), "-lm"], check=True)

@@ -194,6 +194,56 @@ def random_states(mod, count: int, seed: int):
     return out
 
 
+def warm_cache(cache: Path, module, compiler: Path | None = None) -> list[Path]:
+    """Copy into the empty cache ``cache`` the libraries a run of ``module`` needs, from the suite's cache.
+
+    For tests of what happens to a cache that has been filled already: the
+    copies are the very files a first run would compile, without compiling
+    them again.  ``compiler``: a wrapper ``$CC`` that runs the real compiler
+    (as ``_counting_compiler`` in test_compiled.py); the copies are named by
+    the cache key a run with that ``$CC`` looks for (the key holds the
+    compiler's path, not the cache's folder).  Returns the copied libraries.
+    """
+    import shutil
+
+    from cranegen.engine.backends import RUN_ROLES, optimization_of
+    from cranegen.engine.compile import cache_key, compile_flags, compile_library, find_compiler, unit_flags
+
+    cache.mkdir(parents=True, exist_ok=True)
+    real, version = find_compiler()
+    target = compile_flags()[1]  # the wrapper runs the real compiler: the same flags and target
+    folder = Path(module.__file__).parent
+    copied = []
+    for unit, roles in module.C_UNITS.items():
+        if set(roles) & set(RUN_ROLES):
+            level = optimization_of(roles)
+            built = compile_library(folder / unit, optimization=level)  # in the suite's cache: once per session
+            source = (folder / unit).read_bytes()
+            key = cache_key(source, str(compiler) if compiler else real, version, unit_flags(level), target)
+            target_so = cache / f"{Path(unit).stem}-{key[:24]}.so"
+            shutil.copy2(built, target_so)
+            shutil.copy2(built.with_suffix(".sha256"), target_so.with_suffix(".sha256"))
+            copied.append(target_so)
+    return copied
+
+
+COARSE_RIGID_STEP = 5e-4
+
+
+def coarse_scenario(base=None):
+    """``base`` (default: the built-in scenario) with the rigid loads at an RK4 step of 0.5 ms.
+
+    For tests of what a study writes and how its parts fit together, not of
+    accuracy: at 0.5 ms the box's phase maxima of the default cycle agree with
+    the default 0.1 ms to 1e-10 relative (measured), in a fifth of the time.
+    """
+    from cranegen.study.scenario import default_scenario
+
+    base = base or default_scenario()
+    return base.with_changes({"integration": {"step_sphere_s": COARSE_RIGID_STEP,
+                                              "step_box_s": COARSE_RIGID_STEP}}, "tests")
+
+
 def rel_err(a, b) -> float:
     """max |a − b| / max |b| (b the reference; 0/0 counts as 0)."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)

@@ -165,7 +165,9 @@ def test_optimize_lifting_then_simulate_the_profile(tmp_path, capsys):
     scenario = tmp_path / "limits.toml"
     scenario.write_text("[drive_limits]\nd2_cylinder1_m = [1.5, 3.0]\n")
     out = tmp_path / "opt"
-    assert main(["optimize", "lifting", "--evaluate", "lumped", "--scenario", str(scenario), "-o", str(out), "-q"]) == 0
+    # 20 IPOPT iterations (the default is 40) already reach 0.13 % of the cycloid's residual
+    assert main(["optimize", "lifting", "--evaluate", "lumped", "--scenario", str(scenario), "--max-iter", "20",
+                 "-o", str(out), "-q"]) == 0
     rows = list(csv.DictReader(open(out / "antisway.csv")))
     by = {r["profile"]: r for r in rows}
     assert set(by) == {"cycloidal", "zv", "zvd", "optimized"}

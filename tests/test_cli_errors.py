@@ -20,8 +20,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cranegen.study.scenario import default_scenario
 from cranegen import cli
+from cranegen.study.scenario import default_scenario
+
+from conftest import warm_cache
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -385,12 +387,12 @@ def test_corrupted_compiled_cache_is_rebuilt(tmp_path, damage):
 
     env = dict(os.environ, CRANEGEN_CACHE=str(tmp_path / "cache"))
     env.pop("CRANEGEN_DEBUG", None)
-    # the first use compiles the units a run needs into the (empty) cache
-    first = subprocess.run([sys.executable, "-c", "from cranegen.generated import lumped; "
-                                                  "lumped.compiled.load()"],
-                           env=env, capture_output=True, text=True, timeout=300)
-    assert first.returncode == 0, first.stderr
-    (so,) = (tmp_path / "cache").glob("lumped-*.so")
+    from cranegen.generated import lumped
+
+    # the cache as a first use fills it: the units a run needs (copied from the suite's cache)
+    warm_cache(tmp_path / "cache", lumped)
+    # the statics unit: every run loads it, and it is the quickest to rebuild (1.4 s, the hot unit 3 s)
+    (so,) = (tmp_path / "cache").glob("lumped_statics-*.so")
     stamp = so.with_suffix(".sha256")
     original = hashlib.sha256(so.read_bytes()).hexdigest()
     assert stamp.read_text().strip() == original

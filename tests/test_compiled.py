@@ -15,7 +15,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from conftest import VARIANTS, elementary, generated, random_states, rel_err
+from conftest import VARIANTS, elementary, generated, random_states, rel_err, warm_cache
 
 REPO = Path(__file__).resolve().parents[1]
 GENERATED = REPO / "generated"
@@ -216,6 +216,11 @@ def test_c_backend_equals_serialized_casadi_functions(mod, tmp_path, monkeypatch
     v = mod.VARIANT
     mod.mass_matrix(np.array(mod.INITIAL_GUESS))
     assert mod.compiled.backend.name == "c"
+    # The adjoint unit (one per variant, the same emitter) is compared on the optimiser's
+    # default design model only: compiling the two others costs 30 s and checks the same code path.
+    adjoint = mod.compiled.load().differentiable if v == "lumped" else None
+    if adjoint is not None:
+        adjoint("rhs_driven")  # compiled into the suite's cache, before it is redirected
     monkeypatch.setenv("CRANEGEN_CACHE", str(tmp_path))
     fallback = CasadiBackend.for_module(vars(mod))
     assert serialized_cache_path(vars(mod)).is_file(), "regenerated into the cache"
@@ -235,8 +240,8 @@ def test_c_backend_equals_serialized_casadi_functions(mod, tmp_path, monkeypatch
         }
         assert set(args) == set(mod.FUNCTIONS)
         # the adjoint unit's copies are the same functions
-        for role in ("rhs_driven", "mechanical_energy"):
-            a, b = mod.compiled.load().differentiable(role)(*args[role]), mod.function(role)(*args[role])
+        for role in ("rhs_driven", "mechanical_energy") if adjoint is not None else ():
+            a, b = adjoint(role)(*args[role]), mod.function(role)(*args[role])
             for c, w in zip(a if isinstance(a, (list, tuple)) else [a], b if isinstance(b, (list, tuple)) else [b]):
                 assert np.array_equal(np.asarray(c), np.asarray(w))
         for role, a in args.items():
@@ -303,17 +308,20 @@ def _compiles(log):
 def test_corrupted_cache_entry_is_rebuilt(tmp_path, damage):
     """A damaged cached library is rebuilt once, not a crash (compiled.py docstring:
     'A cached library that fails to load (truncated, corrupt) is rebuilt once')."""
+    from cranegen.generated import lumped
+
     cache = tmp_path / "cache"
     cc, log = _counting_compiler(tmp_path)
     env = _env(cache, cc)
-    first = _probe(env)
+    # a cache that a first run has filled (what a first run compiles: test_two_processes_compile_...)
+    units = len(warm_cache(cache, lumped, cc))
+    assert units == _units()
+    first = _probe(env)  # a warm cache compiles nothing
     assert first.returncode == 0, first.stderr
-    (so,) = cache.glob("lumped-*.so")  # the hot unit (rhs, outputs, RK4 block)
+    assert _compiles(log) == 0
+    # the statics unit: every run loads it, and it is the quickest to rebuild (1.4 s, the hot unit 3 s)
+    (so,) = cache.glob("lumped_statics-*.so")
     size = so.stat().st_size
-    units = _units()
-    assert _compiles(log) == units  # each unit a run needs once; the inspection unit is not compiled
-    again = _probe(env)  # a warm cache compiles nothing
-    assert again.returncode == 0 and again.stdout == first.stdout and _compiles(log) == units
     with open(so, "r+b") as fh:
         fh.truncate(0 if damage == "emptied" else size // 2)
     res = _probe(env)
@@ -321,7 +329,7 @@ def test_corrupted_cache_entry_is_rebuilt(tmp_path, damage):
                                  f"(negative = killed by that signal):\n{res.stderr[-3000:]}")
     assert res.stdout == first.stdout
     assert so.stat().st_size == size
-    assert _compiles(log) == units + 1, "the damaged entry is rebuilt exactly once"
+    assert _compiles(log) == 1, "the damaged entry is rebuilt exactly once"
     libraries = sorted(p.name for p in cache.iterdir() if p.suffix == ".so")
     assert len(libraries) == units and so.name in libraries, list(cache.iterdir())
 

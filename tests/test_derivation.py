@@ -16,6 +16,7 @@ and times over the whole work cycle.
 import numpy as np
 import pytest
 import sympy as sp
+from sympy.functions.elementary.piecewise import ExprCondPair
 
 from conftest import VARIANTS, generated, random_states, rel_err
 from cranegen.codegen.derive import derive
@@ -221,6 +222,55 @@ def test_statics_residual_is_static_balance(case):
 
 # --- compiled code against a direct SymPy evaluation ------------------------------
 
+def shared_subexpressions(exprs):
+    """``(replacements, reduced)`` as :func:`sympy.cse` returns them, in linear time.
+
+    Every compound node with two or more parents becomes one replacement
+    symbol; nothing else is rewritten.  ``sympy.cse`` looks for more (it
+    also splits sums and products) and costs 17 s on the box's ``M, f, C, d``;
+    this costs 0.1 s and leaves lambdify's printer as the independent route
+    it is meant to be.  Piecewise branches and conditions stay in place.
+    """
+    parents: dict = {}
+    todo = []
+    for e in exprs:
+        for item in (list(e) if isinstance(e, sp.MatrixBase) else [e]):
+            todo.append(item)
+            while todo:
+                node = todo.pop()
+                for a in node.args:
+                    if a.args:
+                        parents[a] = parents.get(a, 0) + 1
+                        if parents[a] == 1:
+                            todo.append(a)
+    names = sp.numbered_symbols("_shared")
+    replacements, memo = [], {}
+
+    def rebuild(root):
+        stack = [(root, False)]
+        while stack:  # children first, without recursion (the trees are deep)
+            node, ready = stack.pop()
+            if node in memo or not node.args:
+                continue
+            if not ready:
+                stack.append((node, True))
+                stack.extend((a, False) for a in node.args if a.args and a not in memo)
+                continue
+            args = [memo.get(a, a) for a in node.args]
+            new = node.func(*args, evaluate=False) if isinstance(node, (sp.Add, sp.Mul, sp.Pow)) else node.func(*args)
+            if parents.get(node, 0) >= 2 and isinstance(node, sp.Expr) and not isinstance(node, ExprCondPair):
+                symbol = next(names)
+                replacements.append((symbol, new))
+                memo[node] = symbol
+            else:
+                memo[node] = new
+        return memo.get(root, root)
+
+    reduced = [sp.Matrix(e.shape[0], e.shape[1], [rebuild(x) for x in e]) if isinstance(e, sp.MatrixBase)
+               else rebuild(e) for e in exprs]
+    return replacements, reduced
+
+
 @pytest.fixture(scope="module")
 def lambdified():
     cache = {}
@@ -229,8 +279,11 @@ def lambdified():
         if variant not in cache:
             D = derive(build_model(variant))
             S = D.sym
-            fn = sp.lambdify([S.q, S.qd, S.t, S.p], [D.M, D.f, D.C, D.d], modules="numpy", cse=True)
-            cache[variant] = fn
+            replacements, reduced = shared_subexpressions([D.M, D.f, D.C, D.d])
+            # lambdify is given the reduced expressions: it walks what it is given as a tree
+            # (searching for implemented functions), which on the full DAG takes half a minute
+            cache[variant] = sp.lambdify([S.q, S.qd, S.t, S.p], reduced, modules="numpy",
+                                         cse=lambda _exprs: (replacements, reduced))
         return cache[variant]
 
     return get

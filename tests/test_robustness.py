@@ -12,6 +12,8 @@ from cranegen.study import robustness as rb
 from cranegen.study.indicators import relative_deviation
 from cranegen.study.scenario import default_scenario
 
+from conftest import coarse_scenario
+
 
 def test_lengths_keep_every_load_hanging_at_one_depth():
     d = rb._defaults()
@@ -60,9 +62,10 @@ def test_a_small_study_end_to_end(tmp_path):
     """Two samples, one timing per law, one tornado parameter: the files, and the nominal δ of Table 2."""
     from distributed import Client, LocalCluster
 
+    scenario = coarse_scenario()
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
-        s = rb.robustness(tmp_path, samples=2, timing_samples=1, refine_iterations=1, client=client,
+        s = rb.robustness(tmp_path, scenario, samples=2, timing_samples=1, refine_iterations=1, client=client,
                           tornado_parameters=("hang_depth",), max_kept=2, progress=False, log=lambda *a: None)
     for name in ("robustness.csv", "robustness_timing.csv", "robustness_parameters.csv", "tornado.csv",
                  "robustness.md", "robustness.json", "robustness_table2.png", "tornado.png"):
@@ -78,7 +81,7 @@ def test_a_small_study_end_to_end(tmp_path):
     # the nominal δ equals the one of two plain simulations
     from cranegen.study.simulation import simulate
 
-    e = {v: simulate(v).indicators()[3]["E_max"] for v in ("lumped", "box")}
+    e = {v: simulate(v, scenario).indicators()[3]["E_max"] for v in ("lumped", "box")}
     summary = json.loads((tmp_path / "robustness.json").read_text())
     stated = next(c for c in summary["conclusions"] if c["statement"].startswith("Table 2, 1000 kg, box, phase 4"))
     assert f"({relative_deviation(e['box'], e['lumped']):+.2f} %)" in stated["statement"]

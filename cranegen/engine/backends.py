@@ -48,6 +48,14 @@ EDGE = 1e-9
 
 #: the roles a run needs: the units holding them are compiled when the back end opens
 RUN_ROLES = ("rhs", "outputs", "statics")
+#: roles a run calls a few times (the statics solve, inspection): a unit holding only these is
+#: compiled without optimisation (:data:`cranegen.engine.compile.OPTIMIZATION_LEVELS`)
+COLD_ROLES = ("statics", "mass_matrix", "dynamics", "coriolis", "constraints", "accelerations", "energy")
+
+
+def optimization_of(roles) -> str:
+    """The optimisation level of a unit holding ``roles``: "-O0" if all are :data:`COLD_ROLES`, else "-O2"."""
+    return "-O0" if set(roles) <= set(COLD_ROLES) else "-O2"
 
 
 class _CompiledUnit:
@@ -55,6 +63,7 @@ class _CompiledUnit:
 
     def __init__(self, c_file: Path, variant: str, roles: tuple[str, ...]):
         self.c_file, self.variant, self.roles = c_file, variant, tuple(roles)
+        self.optimization = optimization_of(self.roles)
         self.library = None  # ctypes.CDLL once loaded
         self.path = None
         self.functions: dict = {}
@@ -63,7 +72,7 @@ class _CompiledUnit:
         """Load the library (compiling it if not cached); a corrupt cache entry is rebuilt once."""
         if self.library is not None:
             return
-        lib_path = lib_path or cc.compile_library(self.c_file)  # raises CompilerUnavailable
+        lib_path = lib_path or cc.compile_library(self.c_file, optimization=self.optimization)  # or CompilerUnavailable
         for attempt in (0, 1):
             try:
                 library = ctypes.CDLL(str(lib_path))
@@ -73,7 +82,7 @@ class _CompiledUnit:
                 if attempt:
                     raise
                 # corrupt or truncated cache entry: rebuild it, do not crash
-                lib_path = cc.compile_library(self.c_file, force=True)
+                lib_path = cc.compile_library(self.c_file, force=True, optimization=self.optimization)
         self.library, self.path = library, lib_path
 
 
@@ -129,7 +138,8 @@ class CBackend:
         self._adjoint = _CompiledUnit(Path(directory) / adjoint_unit, variant, units[adjoint_unit]) \
             if adjoint_unit else None
         eager = [u for u in self.units if set(u.roles) & set(RUN_ROLES)]
-        for unit, path in zip(eager, cc.compile_libraries([u.c_file for u in eager])):
+        for unit, path in zip(eager, cc.compile_libraries([u.c_file for u in eager],
+                                                          [u.optimization for u in eager])):
             unit.open(path)
         self.functions = _LazyFunctions(self.units)
         for u in eager:

@@ -6,11 +6,14 @@ so a changed source, compiler, flag set or CPU never reuses a stale library,
 and an unchanged one is built once.
 
 The libraries are built for the machine that runs them (``-march=native``
-where the compiler takes it): the straight-line code of the generated
-functions is mostly multiply-adds, and fused multiply-add instructions cut
-an RK4 step by about a fifth (``make bench``).  ``CRANEGEN_PORTABLE=1``
-builds for the compiler's default target instead, for a cache shared by
-different machines.
+where the compiler takes it), which cuts the box's RK4 step by a fifth
+(10.5 -> 8.4 µs, ``benchmarks/profile_step.py``).  ``-ffp-contract=off``
+keeps every operation rounded as written: fused multiply-adds would save
+another tenth but round differently on CPUs with and without them, and
+the compiled code would no longer agree bit for bit with CasADi's own
+evaluation of the same graph (the no-compiler back end) — results would
+depend on the machine.  ``CRANEGEN_PORTABLE=1`` builds for the compiler's
+default target instead, for a cache shared by different machines.
 Builds take an exclusive file lock per key and publish the library with an
 atomic rename, so two processes importing at once neither corrupt the cache
 nor compile twice.  Beside each library a ``.sha256`` file records its hash:
@@ -35,7 +38,7 @@ import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-math-errno")
+CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-math-errno", "-ffp-contract=off")
 NATIVE = "-march=native"
 
 
@@ -99,11 +102,24 @@ def cache_key(source: bytes, compiler: str, version: str, flags=CFLAGS, target: 
     return h.hexdigest()
 
 
-def library_path(c_file: Path) -> Path:
+#: optimisation levels: "-O2" for code in the RK4 loop; "-O0" for functions a run calls a few
+#: times (statics, inspection), which then compile in a fifth of the time (box_inspect.c:
+#: 1.0 s against 5.3 s) and give the same numbers bit for bit (no contraction, operations in
+#: the order written, the same libm calls)
+OPTIMIZATION_LEVELS = ("-O2", "-O0")
+
+
+def unit_flags(optimization: str = "-O2") -> tuple[str, ...]:
+    """:func:`compile_flags` with the optimisation level ``optimization``."""
+    if optimization not in OPTIMIZATION_LEVELS:
+        raise ValueError(f"optimization {optimization!r}: allowed {', '.join(OPTIMIZATION_LEVELS)}")
+    return tuple(optimization if f == "-O2" else f for f in compile_flags()[0])
+
+
+def library_path(c_file: Path, optimization: str = "-O2") -> Path:
     """Where the compiled library of ``c_file`` is (or will be) cached."""
     compiler, version = find_compiler()
-    flags, target = compile_flags()
-    key = cache_key(c_file.read_bytes(), compiler, version, flags, target)
+    key = cache_key(c_file.read_bytes(), compiler, version, unit_flags(optimization), compile_flags()[1])
     return cache_dir() / f"{c_file.stem}-{key[:24]}.so"
 
 
@@ -120,14 +136,14 @@ def _intact(target: Path) -> bool:
         return False
 
 
-def compile_library(c_file: Path, force: bool = False) -> Path:
-    """Compile ``c_file`` unless its library is cached; return the library path.
+def compile_library(c_file: Path, force: bool = False, optimization: str = "-O2") -> Path:
+    """Compile ``c_file`` at ``optimization`` unless its library is cached; return the library path.
 
     ``force`` rebuilds even when a cached file exists (used when a cached
     library turns out to be corrupt).
     """
     compiler, _version = find_compiler()
-    target = library_path(c_file)
+    target = library_path(c_file, optimization)
     target.parent.mkdir(parents=True, exist_ok=True)
     lock_path = target.with_suffix(".lock")
     if not force and _intact(target):
@@ -138,7 +154,7 @@ def compile_library(c_file: Path, force: bool = False) -> Path:
             return target
         fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.stem}.", suffix=".so")
         os.close(fd)
-        cmd = [*shlex.split(compiler), *compile_flags()[0], str(c_file), "-o", tmp, "-lm"]
+        cmd = [*shlex.split(compiler), *unit_flags(optimization), str(c_file), "-o", tmp, "-lm"]
         try:
             res = subprocess.run(cmd, capture_output=True, text=True)
             if res.returncode != 0:
@@ -155,10 +171,11 @@ def compile_library(c_file: Path, force: bool = False) -> Path:
     return target
 
 
-def compile_libraries(c_files: list[Path]) -> list[Path]:
+def compile_libraries(c_files: list[Path], optimizations: list[str] | None = None) -> list[Path]:
     """:func:`compile_library` of several sources at once, one compiler process each (in parallel)."""
+    levels = optimizations or ["-O2"] * len(c_files)
     if len(c_files) <= 1:
-        return [compile_library(f) for f in c_files]
+        return [compile_library(f, optimization=o) for f, o in zip(c_files, levels)]
     find_compiler()  # a missing compiler is one error, raised here
     with ThreadPoolExecutor(max_workers=len(c_files)) as pool:
-        return list(pool.map(compile_library, c_files))
+        return list(pool.map(lambda fo: compile_library(fo[0], optimization=fo[1]), zip(c_files, levels)))

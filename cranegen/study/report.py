@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import nullcontext
 from pathlib import Path
 
 
@@ -37,7 +38,8 @@ def _run_case(args) -> dict:
             "complete": run.complete, "failure": run.failure}
 
 
-def run_cases(out_dir: Path, scenario: Scenario, variants, masses, jobs: int, step: float | None = None) -> dict:
+def run_cases(out_dir: Path, scenario: Scenario, variants, masses, jobs: int, step: float | None = None,
+              pool: ProcessPoolExecutor | None = None) -> dict:
     """Simulate every (variant, mass) case; write each run's files under ``out_dir/runs``.
 
     Returns ``{(variant, mass): case}`` with the time grid, the load's kinetic
@@ -53,9 +55,11 @@ def run_cases(out_dir: Path, scenario: Scenario, variants, masses, jobs: int, st
     # the longest runs first, so the pool finishes together
     cases = sorted(((v, m) for v in variants for m in masses), key=lambda c: c[0] == "lumped")
     args = [(v, m, scenario.data, scenario.source, str(out_dir), step) for v, m in cases]
-    if jobs > 1:
-        with ProcessPoolExecutor(max_workers=min(jobs, len(args))) as pool:
-            results = list(pool.map(_run_case, args))
+    if pool is not None:
+        results = list(pool.map(_run_case, args))
+    elif jobs > 1:
+        with ProcessPoolExecutor(max_workers=min(jobs, len(args))) as own:
+            results = list(own.map(_run_case, args))
     else:
         results = [_run_case(a) for a in args]
     failed = [r for r in results if not r["complete"]]
@@ -80,30 +84,41 @@ def tabulate(by: dict, variants, masses) -> list[dict]:
     return records
 
 
-def draw(by: dict, records: list[dict], windows, variants, masses, out_dir: Path) -> list[Path]:
-    """Figs. 3–8 of the paper (and Fig. 4 for every further mass) as PNG files in ``out_dir``."""
+def _draw_one(job) -> Path:
+    function, args, kwargs = job
+    return function(*args, **kwargs)
+
+
+def draw(by: dict, records: list[dict], windows, variants, masses, out_dir: Path,
+         pool: ProcessPoolExecutor | None = None) -> list[Path]:
+    """Figs. 3–8 of the paper (and Fig. 4 for every further mass) as PNG files in ``out_dir``.
+
+    Each figure is one job; with a ``pool`` they are drawn in parallel (a
+    figure takes 0.3–0.6 s, most of it matplotlib's layout and PNG encoding).
+    """
     ref = by[(variants[0], masses[0])]
     t = ref["t"]
     drives = {}
     for name, rec in machine.DRIVES.items():
         # SI → the unit a person reads (degrees for the column)
         drives[name] = (ref["drives"][name] / rec["display_factor"], rec["display_unit"], rec["label"])
-    figs = [plots.plot_drives(t, drives, windows, out_dir / "fig3_drives.png")]
+    jobs = [(plots.plot_drives, (t, drives, windows, out_dir / "fig3_drives.png"), {})]
     for mass in masses:
         energies = {v: by[(v, mass)]["E"] for v in variants}
         name = "fig4_kinetic_energy.png" if mass == masses[0] else f"fig4_kinetic_energy_{int(mass)}kg.png"
-        figs.append(plots.plot_kinetic_energy(t, energies, windows, out_dir / name,
-                                              title=f"Kinetic energy of the load, {mass:g} kg"))
+        jobs.append((plots.plot_kinetic_energy, (t, energies, windows, out_dir / name),
+                     {"title": f"Kinetic energy of the load, {mass:g} kg"}))
     lump = by[("lumped", masses[0])] if "lumped" in variants else ref
     lump_ind = lump["summary"]["phases"]
-    figs.append(plots.plot_mean_illustration(lump["t"], lump["E"], windows, lump_ind, out_dir / "fig5_mean.png"))
-    figs.append(plots.plot_deviation_illustration(lump["t"], lump["E"], windows, lump_ind,
-                                                  out_dir / "fig6_deviation.png"))
-    figs.append(plots.plot_per_phase(records, "E_mean", out_dir / "fig7_mean_per_phase.png",
-                                     "Integral mean of the load kinetic energy per phase"))
-    figs.append(plots.plot_per_phase(records, "E_dev", out_dir / "fig8_deviation_per_phase.png",
-                                     "Average deviation from the integral mean per phase"))
-    return figs
+    jobs.append((plots.plot_mean_illustration, (lump["t"], lump["E"], windows, lump_ind, out_dir / "fig5_mean.png"),
+                 {}))
+    jobs.append((plots.plot_deviation_illustration,
+                 (lump["t"], lump["E"], windows, lump_ind, out_dir / "fig6_deviation.png"), {}))
+    jobs.append((plots.plot_per_phase, (records, "E_mean", out_dir / "fig7_mean_per_phase.png",
+                                        "Integral mean of the load kinetic energy per phase"), {}))
+    jobs.append((plots.plot_per_phase, (records, "E_dev", out_dir / "fig8_deviation_per_phase.png",
+                                        "Average deviation from the integral mean per phase"), {}))
+    return list(pool.map(_draw_one, jobs)) if pool is not None else [_draw_one(j) for j in jobs]
 
 
 def _mass_ratios(by: dict, variants, masses) -> dict:
@@ -126,11 +141,14 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
     out_dir = writable_dir(Path(out_dir), "output folder")
     jobs = jobs or os.cpu_count() or 1
     t0 = time.perf_counter()
-    by = run_cases(out_dir, scenario, variants, masses, jobs, step)  # stage 1: run
-    wall = time.perf_counter() - t0
-    records = tabulate(by, variants, masses)  # stage 2: tabulate
-    written = [str(p) for p in tables.write_tables(records, out_dir)]
-    figs = draw(by, records, scenario.windows, variants, masses, out_dir)  # stage 3: draw
+    cases = len(variants) * len(masses)
+    # one pool for the runs and the figures (its processes fork once)
+    with ProcessPoolExecutor(max_workers=min(jobs, cases)) if jobs > 1 else nullcontext() as pool:
+        by = run_cases(out_dir, scenario, variants, masses, jobs, step, pool)  # stage 1: run
+        wall = time.perf_counter() - t0
+        records = tabulate(by, variants, masses)  # stage 2: tabulate
+        written = [str(p) for p in tables.write_tables(records, out_dir)]
+        figs = draw(by, records, scenario.windows, variants, masses, out_dir, pool)  # stage 3: draw
     summary = {
         "scenario": scenario.data,
         "masses_kg": list(masses),
