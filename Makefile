@@ -11,10 +11,12 @@ export CRANEGEN_CACHE ?= $(CURDIR)/$(VENV)/cranegen-cache
 
 # The tests include the MuJoCo peer's (mass-matrix agreement), so they install
 # the optional `bench` extra too.
+# --no-compile: byte-compiling every installed module is half the install (14 of 26 s);
+# the modules a run imports are compiled on their first import instead.
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[test,bench]"
+	$(BIN)/python -m pip install --quiet --no-compile -e ".[test,bench]"
 	touch $(STAMP)
 
 install: $(STAMP)

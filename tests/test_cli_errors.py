@@ -355,7 +355,9 @@ INTERRUPT = textwrap.dedent("""
     def block(*args):
         calls.append(1)
         if len(calls) == 2:  # a real SIGINT, as from Ctrl-C, in the middle of the run
-            os.kill(os.getpid(), signal.SIGINT)
+            # raised in this (the main) thread: a process-directed kill may reach another thread
+            # of the process (it failed once in a loaded suite, the run finishing as if unsignalled)
+            signal.raise_signal(signal.SIGINT)
         return real(*args)
 
     lumped.rk4_block = block
