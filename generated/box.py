@@ -539,10 +539,10 @@ C_UNITS = {'box.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'box_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'box.c': 'e9d0a3e9269aa139f38fc453edc10a17d6170890b77aeb4c2139919dbe9a1d80',
- 'box_statics.c': '139ccfa64baa17d9fd0167e59ccf6e83fc7e8d5119488ad0bf338878daa587a6',
- 'box_driven.c': '7cc323993dafc7feefe9d40abc6bab359c2089ea1b255885f5633f4786a621a7',
- 'box_adjoint.c': '1126f20a0892389fa4c91afc66bbe2a9756f005a8d6ba192bc825eb85aa89f4c',
- 'box_inspect.c': 'dec067dfb93068baebe52a0d9c9c77aafa17e751912b8e07b77a2fea77eeabb1'}
+SOURCE_SHA256 = {'box.c': '248762b3d1dcf3e31c3bcdccb4e37cc8b85639e83a636771d42c43637ab4be3f',
+ 'box_statics.c': '77c38cbec5b95206e0f1e7bd469397e8e613830a10d62da84e5eb08f0d5f6b28',
+ 'box_driven.c': '776fd62e4ec20f010d1f8c59f1cced56b62db5e30d0a5c8ef1c79194d05fa0d2',
+ 'box_adjoint.c': '1b9c9cdc978336ef89d57c10c5fb5cf61b793d8624acddb517da508178b85486',
+ 'box_inspect.c': 'f30c2df4146f471f5745c2c5ed75f72f47e1ffdfc690237b758d6eb4d86ab6d5'}
 
 _bind_module(globals())

@@ -520,10 +520,10 @@ C_UNITS = {'lumped.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'lumped_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'lumped.c': '453cd83ce37bd2e65666e8c2b5a4e843bc838149a720d5dd9ca699fae3c7d3b5',
- 'lumped_statics.c': '765dcf69e16577c6b75411f05299ef0d5dd893ce3d26c9f30c35873db8929d0c',
- 'lumped_driven.c': 'e3f3b1b7793a72f0ae652e16697b1820388ea414778515b5f6a1e957e6b9ede6',
- 'lumped_adjoint.c': '607b9e32a5fe93735adeb41f452208fcd072c8866ee3e87e1a9f899b46633257',
- 'lumped_inspect.c': '6c0ca6f7f0946dfb51c883a3345ae00cdf6a59f9467b92717862290f153ef249'}
+SOURCE_SHA256 = {'lumped.c': '168bab508816681e7e477e54d2f06d13fa7f0362aab1fcc532786b43c4fe4f7a',
+ 'lumped_statics.c': 'e5d416762b47ecf6f56a4c300586693a561ebee3f1adaf91b36b30567da54f27',
+ 'lumped_driven.c': '08ac29548a7c85707d9088d5de92785376efdd964fdb501aa0dc879d047b8c38',
+ 'lumped_adjoint.c': 'a5cdffe3324e738e85252f5c40de96510daa82c86d0fc7105d438042f9146b56',
+ 'lumped_inspect.c': '5b1067d084ed66304ff874703553401353bc68865c44bb993aa61b1e3ebcbbac'}
 
 _bind_module(globals())

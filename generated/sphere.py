@@ -536,10 +536,10 @@ C_UNITS = {'sphere.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'sphere_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'sphere.c': '621e379ebbe90f12136e6da5f9641b019fc0d425644533ad7b2d7b135fa8d584',
- 'sphere_statics.c': '32056c2c66a5c6cf4e15c371fe894e1f3865bcf25805c56ff9e6fcd4a507f90f',
- 'sphere_driven.c': '4bd91dca4890f07791f606dcaad3e2b977f461d7e90ab6bbe19a9ef79dee87ce',
- 'sphere_adjoint.c': 'c597994e82d4d65717a755347e45cc32df875ccc420c0908a1f92010d67cc7fb',
- 'sphere_inspect.c': '7b6f13e516a5e7346d7d814cb196c4a17dbb4e11d506b92e9c7dcb65da091b49'}
+SOURCE_SHA256 = {'sphere.c': 'acbf04c3907c33d324b4fa7995a258cbe80602fd9e0f8418d0719d212e3dba07',
+ 'sphere_statics.c': '0b3041d3528c52ebf2b3ab1660cdf5fbfbb85bb9efe8002ab788f6996a4b9eb5',
+ 'sphere_driven.c': 'fb096da276eb23371ba3550c3e35f137fed56c4f46d9adac515bae3ba98f9a32',
+ 'sphere_adjoint.c': '13f78d79f8eef20d44270870d5ba04793ca024ffce714a03193d6b90e13a217d',
+ 'sphere_inspect.c': '90333467bf7659f201e86b8867be92384032734f356e2bbb38cb5005c4900406'}
 
 _bind_module(globals())

@@ -13,7 +13,9 @@ world twists ``Ω̂_j`` of :mod:`.kinematics` (``∂T_i/∂q_j = Ω̂_j T_i``):
   ``Ŝ_j = Σ_(i below j) Ĥ_i (A_i + V_i²)ᵀ`` (N | N·m), ``Ä_i = T̈_i`` at
   ``q̈ = 0``.  This is Lagrange's ``d/dt ∂E/∂q̇_j − ∂E/∂q_j`` minus
   ``(M q̈)_j``, equal to ``Ṁq̇ − ∂E_k/∂q``; the tests check that identity by
-  an independent route;
+  an independent route.  The generated code takes ``e`` from the cheaper
+  body-frame recursion of :mod:`.recursive`; :func:`composite_bias_forces`
+  keeps this route as the reference the tests compare it with;
 * gravity along −z: ``V_g = g Σ_i Ĥ_i[z, 4]`` (J) and
   ``Q_g,j = −g (Ω̂_j Ĝ_j)_z`` with ``Ĝ_j = Σ_(i below j) Ĥ_i e_4``
   (the world first moments ``[m c; m]``) (N | N·m).
@@ -33,13 +35,15 @@ import sympy as sp
 
 from ..spec.model import Body
 from .kinematics import FrameKinematics, Symbols, body_kinematics, twist_matrix
+from .lower import hold
+from .recursive import bias_forces
 
 _ZERO4 = sp.zeros(4, 4)
 
 
 @dataclass
 class InertialTerms:
-    """The inertial and gravity terms of a set of bodies, over all of ``q``."""
+    """The inertial and gravity terms of a set of bodies, over all of ``q`` (``e`` by :mod:`.recursive`)."""
 
     kinematics: dict[str, FrameKinematics]
     M: sp.Matrix  # n×n mass matrix
@@ -90,8 +94,23 @@ def _twist_trace(twist: tuple, B: sp.Matrix) -> sp.Expr:
     return sp.Add(*[w[a] * axial[a] + v[a] * B[3, a] for a in range(3)])
 
 
+def _subtree_sums(bodies: tuple[Body, ...], own: dict) -> dict:
+    """``Σ_(i below b) own_i`` for every body ``b`` (children before parents); 4×4 matrices.
+
+    Each partial sum is held (:func:`.lower.hold`): SymPy would flatten a
+    child's sum into its parent's and repeat it at every level above.
+    """
+    total: dict = {}
+    for b in reversed(bodies):
+        total[b.name] = own.get(b.name, _ZERO4) + total.get(b.name, _ZERO4)
+        if b.parent != "world":
+            total[b.parent] = (total.get(b.parent, _ZERO4) + total[b.name]).applyfunc(hold)
+    return total
+
+
 def inertial_terms(bodies: tuple[Body, ...], sym: Symbols) -> InertialTerms:
-    """``M``, ``e``, ``Q_g``, ``E_k`` and ``V_g`` of ``bodies`` (module docstring)."""
+    """``M``, ``e``, ``Q_g``, ``E_k`` and ``V_g`` of ``bodies`` (module docstring; ``e`` by
+    :func:`.recursive.bias_forces`)."""
     kin = body_kinematics(bodies, sym)
     names = [s.name for s in sym.q]
     index = {n: i for i, n in enumerate(names)}
@@ -99,41 +118,29 @@ def inertial_terms(bodies: tuple[Body, ...], sym: Symbols) -> InertialTerms:
     g = sp.Symbol("gravity", real=True)
     Ek = sp.Integer(0)
     Vg = sp.Integer(0)
-    # per body: Ĥ and Ĥ (A + V²)ᵀ; then subtree sums, children before parents
-    own_C, own_S = {}, {}
+    own_C = {}
     for b in bodies:
         if b.inertia is None:
             continue
         fk = kin[b.name]
         Hw = world_pseudo_inertia(fk.T, b, sym)
         own_C[b.name] = Hw
-        V = fk.V
-        own_S[b.name] = Hw * (fk.A + V * V).T
-        Ek += trace_product(V, Hw, V) / 2
+        Ek += trace_product(fk.V, Hw, fk.V) / 2
         Vg += g * Hw[2, 3]
-    C, S = {}, {}
-    for b in reversed(bodies):
-        C[b.name] = own_C.get(b.name, _ZERO4) + C.get(b.name, _ZERO4)
-        S[b.name] = own_S.get(b.name, _ZERO4) + S.get(b.name, _ZERO4)
-        if b.parent != "world":
-            C[b.parent] = C.get(b.parent, _ZERO4) + C[b.name]
-            S[b.parent] = S.get(b.parent, _ZERO4) + S[b.name]
-    # C[b] now holds the composite of b's subtree (its own joints all move that subtree)
+    C = _subtree_sums(bodies, own_C)  # C[b]: the composite of b's subtree (its own joints all move that subtree)
     M = sp.zeros(n, n)
-    e = sp.zeros(n, 1)
     Qg = sp.zeros(n, 1)
     for b in bodies:
         if not b.joints:
             continue
         fk = kin[b.name]
-        Cb, Sb = C[b.name], S[b.name]
+        Cb = C[b.name]
         path = list(fk.twists.items())  # root first; b's own joints last
         own = [j.coordinate for j in b.joints]
         for k in own:
             Wk = twist_matrix(*fk.twists[k])
             P = Cb * Wk.T  # Ĉ_k Ω̂_kᵀ
             ik = index[k]
-            e[ik] = _twist_trace(fk.twists[k], Sb)
             Qg[ik] = -g * (Wk[2, :] * Cb[:, 3])[0, 0]
             for j, Wj in path:
                 ij = index[j]
@@ -142,7 +149,31 @@ def inertial_terms(bodies: tuple[Body, ...], sym: Symbols) -> InertialTerms:
                 val = _twist_trace(Wj, P)
                 M[ij, ik] = val
                 M[ik, ij] = val
-    return InertialTerms(kin, M, e, Qg, Ek, Vg)
+    return InertialTerms(kin, M, bias_forces(bodies, sym), Qg, Ek, Vg)
+
+
+def composite_bias_forces(bodies: tuple[Body, ...], sym: Symbols) -> sp.Matrix:
+    """``e_j = tr(Ω̂_j Ŝ_j)`` by the world-frame composite sums (module docstring), n×1, N | N·m.
+
+    The reference route for :func:`.recursive.bias_forces`, which the
+    generated code uses; not called by the derivation.
+    """
+    kin = body_kinematics(bodies, sym)
+    index = {s.name: i for i, s in enumerate(sym.q)}
+    own_S = {}
+    for b in bodies:
+        if b.inertia is not None:
+            fk = kin[b.name]
+            V = fk.V
+            own_S[b.name] = world_pseudo_inertia(fk.T, b, sym) * (fk.A + V * V).T
+    S = _subtree_sums(bodies, own_S)
+    e = sp.zeros(len(sym.q), 1)
+    for b in bodies:
+        for j in b.joints:
+            e[index[j.coordinate]] = _twist_trace(kin[b.name].twists[j.coordinate], S[b.name])
+    return e
+
+
 @functools.lru_cache(maxsize=None)
 def crane_inertial_terms(bodies: tuple[Body, ...], coordinates: tuple[str, ...],
                          parameters: tuple[str, ...]) -> InertialTerms:

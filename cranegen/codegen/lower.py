@@ -19,6 +19,52 @@ class UndeclaredSymbolError(ValueError):
     """An expression uses a symbol that is not an input of the function."""
 
 
+class Held(sp.Function):
+    """``Held(x)`` means ``x``; it only keeps SymPy from flattening ``x`` into an enclosing sum or product.
+
+    SymPy flattens a sum inside a sum (and a product inside a product), so a
+    recursion of plain expressions repeats every partial sum in every later
+    one; a held partial sum stays one node, which the lowering shares.
+    Printers (``lambdify``) print the argument in parentheses; ``Held`` of a
+    number or a symbol is that number or symbol.  (SymPy's own
+    ``UnevaluatedExpr`` does the same, but ``cse`` — and so ``lambdify(cse=True)``
+    — miscomputes expressions holding it, sympy/sympy#24818.)
+    """
+
+    nargs = 1
+
+    @classmethod
+    def eval(cls, x):
+        if x.is_Atom:
+            return x
+        return None
+
+    def _eval_is_real(self):
+        return self.args[0].is_real
+
+    def fdiff(self, argindex=1):
+        return sp.Integer(1)
+
+    def _eval_evalf(self, prec):
+        return self.args[0].evalf(prec)
+
+    def _code(self, printer, *args, **kwargs) -> str:
+        return f"({printer._print(self.args[0])})"
+
+    _numpycode = _pythoncode = _lambdacode = _mpmathcode = _code
+
+
+def hold(x: sp.Expr) -> sp.Expr:
+    """``x`` with its sum or product held (:class:`Held`); a numeric factor stays outside, so
+    signs and scale factors still combine, and numbers and symbols pass through."""
+    if not (x.is_Add or x.is_Mul):
+        return x
+    c, rest = x.as_coeff_Mul()
+    if rest.is_Add or rest.is_Mul:
+        rest = Held(rest)
+    return c * rest
+
+
 class SympyToCasadi:
     """Translate SymPy expressions into CasADi ``SX`` over fixed inputs.
 
@@ -99,6 +145,8 @@ class SympyToCasadi:
         if node is sp.false:
             return ca.SX(0)
         args = node.args
+        if isinstance(node, Held):
+            return m[args[0]]
         if node.is_Add:
             acc = m[args[0]]
             for a in args[1:]:

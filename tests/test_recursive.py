@@ -1,0 +1,115 @@
+"""The body-frame Newton–Euler recursion against the world-frame composite sums (spec section 5).
+
+The generated code takes the Coriolis, gyroscopic and centrifugal terms
+``e`` from :func:`cranegen.codegen.recursive.bias_forces`; the route it
+replaced, :func:`cranegen.codegen.inertia.composite_bias_forces`
+(``e_j = tr(Ω̂_j Ŝ_j)`` in world pseudo-inertias), stays as the reference.
+For the paper's three loads and every load of the example model files, at
+seeded random states with every parameter perturbed by up to ±5 %:
+
+* the derivation's ``e`` equals the composite route to 1e-9 relative (the
+  whole vector, and the load's rows on their own scale);
+* with the world accelerating at ``+g e_z`` the recursion gives ``e − Q_g``
+  (gravity as :mod:`cranegen.codegen.inertia` derives it);
+* ``e`` is exactly zero at ``q̇ = 0``, and structurally zero for a point mass's coordinates.
+
+(``tests/test_derivation.py`` checks the compiled ``e`` against the
+independent ``Ṁq̇ − ∂E_k/∂q`` of ``conftest.ReferenceModel``.)
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+import sympy as sp
+
+from conftest import rel_err
+from cranegen.codegen.derive import derive
+from cranegen.codegen.inertia import composite_bias_forces, inertial_terms
+from cranegen.codegen.lower import SympyToCasadi
+from cranegen.codegen.recursive import bias_forces
+from cranegen.spec.model_file import build_model
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "models"
+CASES = [
+    (None, "lumped"), (None, "sphere"), (None, "box"),
+    (EXAMPLES / "paper-crane-extra-loads.toml", "roll"), (EXAMPLES / "paper-crane-extra-loads.toml", "beam"),
+    (EXAMPLES / "luffing-crane.toml", "lumped"), (EXAMPLES / "luffing-crane.toml", "crate"),
+]
+IDS = [f"{'paper' if f is None else f.stem}-{v}" for f, v in CASES]
+N_STATES = 12
+
+
+def _evaluator(D, *columns):
+    """A CasADi function ``(q, q̇, p) -> columns`` of SymPy n×1 matrices over the symbols of ``D``."""
+    S = D.sym
+    q, qd, p = ca.SX.sym("q", len(S.q)), ca.SX.sym("qd", len(S.qd)), ca.SX.sym("p", len(S.p))
+    inputs = {**dict(zip(S.q, ca.vertsplit(q))), **dict(zip(S.qd, ca.vertsplit(qd))),
+              **dict(zip(S.p, ca.vertsplit(p)))}
+    lower = SympyToCasadi(inputs)
+    fn = ca.Function("f", [q, qd, p], [lower.matrix(c) for c in columns])
+    return lambda *x: [np.asarray(y, dtype=float).ravel() for y in fn.call(list(x))]
+
+
+def _states(model, seed: int):
+    """``(q, q̇, p)``: coordinates within ±0.5 of the initial guess, O(1) velocities, parameters ±5 %."""
+    rng = np.random.default_rng(seed)
+    q0 = np.array(model.initial_guess, dtype=float)
+    p0 = np.array([p.default for p in model.parameters], dtype=float)
+    for _ in range(N_STATES):
+        yield (q0 + rng.uniform(-0.5, 0.5, q0.size), rng.normal(0.0, 1.0, q0.size),
+               p0 * (1 + 0.05 * rng.uniform(-1, 1, p0.size)))
+
+
+class _Case(tuple):
+    """``(model, derivation)`` with a short repr: a failure report prints the test's arguments,
+    and the repr of a Derivation's expression trees takes minutes."""
+
+    def __repr__(self):
+        return f"<{self[0].name} {self[0].variant}>"
+
+
+@pytest.fixture(scope="module", params=CASES, ids=IDS)
+def case(request):
+    path, variant = request.param
+    model = build_model(variant, path)
+    return _Case((model, derive(model)))
+
+
+def test_recursive_e_equals_composite_sums(case):
+    model, D = case
+    bodies = tuple(model.bodies)
+    ncr = len(model.crane_coordinates)
+    evaluate = _evaluator(D, D.e, composite_bias_forces(bodies, D.sym))
+    for k, (q, qd, p) in enumerate(_states(model, 7)):
+        e, e_ref = evaluate(q, qd, p)
+        assert rel_err(e, e_ref) <= 1e-9, k
+        assert rel_err(e[ncr:], e_ref[ncr:]) <= 1e-9, k  # the load on its own (much smaller) scale
+
+
+def test_recursion_with_gravity_is_e_minus_gravity_forces(case):
+    """The world accelerating at ``+g e_z`` brings gravity in: the recursion then gives ``e − Q_g``."""
+    model, D = case
+    bodies = tuple(model.bodies)
+    g = sp.Symbol("gravity", real=True)
+    terms = inertial_terms(bodies, D.sym)
+    evaluate = _evaluator(D, bias_forces(bodies, D.sym, g), terms.e - terms.Q_gravity)
+    for k, (q, qd, p) in enumerate(_states(model, 8)):
+        got, want = evaluate(q, qd, p)
+        assert rel_err(got, want) <= 1e-9, k
+
+
+def test_e_vanishes_at_rest_and_for_a_point_mass(case):
+    """Quadratic in ``q̇`` without a constant part (exactly 0 at ``q̇ = 0``); a point mass on
+    translations has no terms at all (structurally zero rows)."""
+    model, D = case
+    evaluate = _evaluator(D, D.e)
+    for q, qd, p in _states(model, 9):
+        assert np.all(evaluate(q, 0.0 * qd, p)[0] == 0.0)
+    load = model.body(model.load_body)
+    if all(j.kind[0] == "T" for j in load.joints) and all(sp.sympify(c) == 0 for c in load.inertia.com):
+        ncr = len(model.crane_coordinates)
+        assert all(x == 0 for x in D.e[ncr:])
