@@ -45,9 +45,9 @@ build: $(STAMP)
 check: $(STAMP)
 	$(BIN)/cranegen build --check
 
-## speed, side by side with MuJoCo: bench/results.json
+## speed, side by side with MuJoCo, and CI on a fresh clone (about 4 min more; BENCH_FLAGS=--quick skips it): bench/results.json
 bench: $(STAMP)
-	$(BIN)/python benchmarks/bench.py
+	$(BIN)/python benchmarks/bench.py $(BENCH_FLAGS)
 
 ## sweep speed: runs/s with 1 and 2 workers, scaling, overhead (bench/sweep.json); BENCH_FLAGS=--large adds client RSS over 2,000 runs
 bench-sweep: $(STAMP)

@@ -10,7 +10,8 @@ per call and without Python in the loop:
 
 ``rhs − dynamics`` bounds the cost of the solve (rhs evaluates only what the
 solve needs, so the difference is an upper bound on the solve's share).
-Run: ``python benchmarks/profile_step.py [variant]``.
+Run: ``python benchmarks/profile_step.py [variant] [--ops]`` (``--ops``: the operation counts of
+the parts of ``rhs``, :func:`operation_counts`).
 """
 
 from __future__ import annotations
@@ -125,6 +126,39 @@ def profile(variant: str) -> dict:
     return res
 
 
+def operation_counts(variant: str) -> dict:
+    """Operations (CasADi instructions, inputs and outputs excluded) of the parts of one ``rhs`` call.
+
+    Deterministic, unlike timings: ``M``, the bias ``e`` (Coriolis, centrifugal,
+    gyroscopic), the applied forces ``Q`` (gravity, supports, ropes), the
+    constraint rows ``C``, ``d``; ``M, f, C, d`` together (shared work counted
+    once) and the whole ``rhs``, whose excess over ``M, f, C, d`` is the
+    structured solve and the state derivative.  Needs the code generator (SymPy).
+    """
+    import casadi as ca
+
+    from cranegen.codegen.build import function_set
+
+    fs = function_set(variant)
+    inputs = [fs.q, fs.qd, fs.t, fs.p]
+
+    def ops(*outs):
+        f = ca.Function("part", inputs, list(outs), {"cse": True})
+        return sum(1 for k in range(f.n_instructions())
+                   if f.instruction_id(k) not in (ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST))
+
+    rhs = next(r.function for r in fs.registered if r.role == "rhs")
+    counts = {"M": ops(fs.M), "e": ops(fs.e), "Q": ops(fs.Q), "C_d": ops(fs.C, fs.d), "M_f_C_d":
+              ops(fs.M, fs.f, fs.C, fs.d)}
+    counts["rhs"] = sum(1 for k in range(rhs.n_instructions())
+                        if rhs.instruction_id(k) not in (ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST))
+    counts["solve_and_rest"] = counts["rhs"] - counts["M_f_C_d"]
+    return counts
+
+
 if __name__ == "__main__":
-    for v in sys.argv[1:] or ["box"]:
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    for v in args or ["box"]:
         print(v, json.dumps(profile(v), indent=1))
+        if "--ops" in sys.argv:
+            print(v, "operations", json.dumps(operation_counts(v), indent=1))

@@ -350,18 +350,22 @@ INTERRUPT = textwrap.dedent("""
     from cranegen import cli
     from cranegen.generated import lumped
 
+    # Ctrl-C as at a terminal: the process that starts this one may have left SIGINT ignored, which
+    # the child inherits (seen once in three loaded pytest-xdist runs, from no test that a check of
+    # Python's handler around every test could find)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     real, calls = lumped.rk4_block, []
 
     def block(*args):
         calls.append(1)
         if len(calls) == 2:  # a real SIGINT, as from Ctrl-C, in the middle of the run
-            # raised in this (the main) thread: a process-directed kill may reach another thread
-            # of the process (it failed once in a loaded suite, the run finishing as if unsignalled)
-            signal.raise_signal(signal.SIGINT)
+            os.kill(os.getpid(), signal.SIGINT)
         return real(*args)
 
     lumped.rk4_block = block
-    sys.exit(cli.main(sys.argv[1:]))
+    code = cli.main(sys.argv[1:])
+    print(f"blocks run: {len(calls)}; SIGINT handler: {signal.getsignal(signal.SIGINT)}", file=sys.stderr)
+    sys.exit(code)
 """)
 
 
@@ -369,8 +373,9 @@ def test_subprocess_sigint_is_exit_130_with_valid_files(tmp_path, compiled_lumpe
     out = tmp_path / "interrupted"
     res = subprocess.run([sys.executable, "-c", INTERRUPT, "simulate", "lumped", "-o", str(out)],
                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
-    assert res.returncode == 130, res.stderr
+    assert res.returncode == 130, res.stdout[-2000:] + res.stderr
     assert "interrupted" in res.stderr and "Traceback" not in res.stderr
+    assert "blocks run: 2;" in res.stderr, res.stderr
     csv, summary = _read_partial(out)
     assert 0 < csv[-1, 0] < summary["scenario"]["cycle"]["swinging"][1]
     assert summary["complete"] is False
