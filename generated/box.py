@@ -539,10 +539,10 @@ C_UNITS = {'box.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'box_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'box.c': '248762b3d1dcf3e31c3bcdccb4e37cc8b85639e83a636771d42c43637ab4be3f',
- 'box_statics.c': '77c38cbec5b95206e0f1e7bd469397e8e613830a10d62da84e5eb08f0d5f6b28',
- 'box_driven.c': '776fd62e4ec20f010d1f8c59f1cced56b62db5e30d0a5c8ef1c79194d05fa0d2',
- 'box_adjoint.c': '1b9c9cdc978336ef89d57c10c5fb5cf61b793d8624acddb517da508178b85486',
- 'box_inspect.c': 'f30c2df4146f471f5745c2c5ed75f72f47e1ffdfc690237b758d6eb4d86ab6d5'}
+SOURCE_SHA256 = {'box.c': '13fc4e6bfae37e4a11332ae1eabd95b06004f1f1980e15a8a30ed8e9df0c2fac',
+ 'box_statics.c': '28177682a54490919bcba22e98f625adf23874a012aa697bc1c594b9cc68ee79',
+ 'box_driven.c': 'cfca23b7895fdf3ef31cf5ffa534614c0c98fffce4450b0b5ada3e712f52be58',
+ 'box_adjoint.c': 'f094dad2a5664bca4bba38c79bfd9fc39af8456706f55e5c33ca53d24f76ca48',
+ 'box_inspect.c': '2d6cf09c61f83d8ca54a4b8067b55710fec0f3843cf07ef69dab7681ece66f45'}
 
 _bind_module(globals())

@@ -520,10 +520,10 @@ C_UNITS = {'lumped.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'lumped_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'lumped.c': '168bab508816681e7e477e54d2f06d13fa7f0362aab1fcc532786b43c4fe4f7a',
- 'lumped_statics.c': 'e5d416762b47ecf6f56a4c300586693a561ebee3f1adaf91b36b30567da54f27',
- 'lumped_driven.c': '08ac29548a7c85707d9088d5de92785376efdd964fdb501aa0dc879d047b8c38',
- 'lumped_adjoint.c': 'a5cdffe3324e738e85252f5c40de96510daa82c86d0fc7105d438042f9146b56',
- 'lumped_inspect.c': '5b1067d084ed66304ff874703553401353bc68865c44bb993aa61b1e3ebcbbac'}
+SOURCE_SHA256 = {'lumped.c': '7f4ebfad931a800c0000a3411c215552317257133434b40287e9d85f3eefef3d',
+ 'lumped_statics.c': '59bf5dbd96efea6bac2e87b4eb06c125004eba3d5cf71d4586f8b36dd9948fc1',
+ 'lumped_driven.c': '3832d220e485516d59a3d744b9cdd1fc31d2f72cfd04a93b8cfe8d842c00f920',
+ 'lumped_adjoint.c': '53f50e35fed74c20568791a8147a36c5014dc887b8fc11a2c476c698c1a6f9c0',
+ 'lumped_inspect.c': '39442e1ab8baa78a5a209ab2a6a536e24deb3cc0ab00c5581e1ea4406399c758'}
 
 _bind_module(globals())

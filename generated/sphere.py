@@ -536,10 +536,10 @@ C_UNITS = {'sphere.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'sphere_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'sphere.c': 'acbf04c3907c33d324b4fa7995a258cbe80602fd9e0f8418d0719d212e3dba07',
- 'sphere_statics.c': '0b3041d3528c52ebf2b3ab1660cdf5fbfbb85bb9efe8002ab788f6996a4b9eb5',
- 'sphere_driven.c': 'fb096da276eb23371ba3550c3e35f137fed56c4f46d9adac515bae3ba98f9a32',
- 'sphere_adjoint.c': '13f78d79f8eef20d44270870d5ba04793ca024ffce714a03193d6b90e13a217d',
- 'sphere_inspect.c': '90333467bf7659f201e86b8867be92384032734f356e2bbb38cb5005c4900406'}
+SOURCE_SHA256 = {'sphere.c': '4ec12672ad0a6147198fa43ab3ec569dc2d7c36312f0bedc0778ee11a1b1be15',
+ 'sphere_statics.c': '13071deb3fa21fb82cce2e429b5d24ee205250c7b3d8dd5eb7440f3b35c98bb2',
+ 'sphere_driven.c': 'deb507b52246f09720200be15d81a3e027e9efd16394e517b7d8178f81127dbb',
+ 'sphere_adjoint.c': '73ab95ac53944336268c96b64bf631a2e7b0c2e3cb7bfb192a1392cbda92135b',
+ 'sphere_inspect.c': '8f4e303dd090d84c100eb11d5a2d82e962fa0d29ff7c24e74cbbc7a24e0a7612'}
 
 _bind_module(globals())

@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
+from .lower import hold
+
 
 @dataclass
 class ForceContribution:
@@ -69,25 +71,32 @@ def point_wrench(body: str, p: sp.Matrix, F: sp.Matrix) -> tuple:
     return body, F, p.cross(F)
 
 
+def _held(m: sp.Matrix) -> sp.Matrix:
+    """``m`` with each entry's sum or product held (:func:`.lower.hold`)."""
+    return m.applyfunc(hold)
+
+
 def wrench_forces(bodies, kinematics: dict, wrenches: dict, index: dict, n: int) -> sp.Matrix:
     """Generalized forces of world wrenches: ``Q_j = ω_j · m + v_j · F`` over the subtree of ``j``.
 
     For a force ``F`` at ``p``, ``Fᵀ ∂p/∂q_j = Fᵀ(ω_j × p + v_j) = ω_j·(p × F) + v_j·F``
     with the joint's world twist ``(ω_j, v_j)``; the wrenches of a subtree are
     summed once (children before parents), so each joint costs one 6-dot.
+    Each subtree sum is held (:func:`.lower.hold`): SymPy would flatten a
+    child's sum into its parent's and repeat it at every level above.
     """
     total: dict = {}
     for b in reversed(bodies):
         own = wrenches.get(b.name)
         below = total.get(b.name)
         if own is not None and below is not None:
-            total[b.name] = [own[0] + below[0], own[1] + below[1]]
+            total[b.name] = [_held(own[0] + below[0]), _held(own[1] + below[1])]
         elif own is not None:
             total[b.name] = list(own)
         if b.name in total and b.parent != "world":
             up = total.get(b.parent)
             total[b.parent] = (list(total[b.name]) if up is None
-                               else [up[0] + total[b.name][0], up[1] + total[b.name][1]])
+                               else [_held(up[0] + total[b.name][0]), _held(up[1] + total[b.name][1])])
     Q = sp.zeros(n, 1)
     for b in bodies:
         if b.name not in total:

@@ -16,6 +16,14 @@ without symbolic differentiation and without the ``O(n²)`` products of
 ``∂T_i/∂q_j`` matrices.  Points ``p = T r̃`` have ``∂p/∂q_j = Ω̂_j p``
 and ``ṗ = V p``.  Nothing is expanded or simplified, so the expression
 trees stay shared.
+
+SymPy flattens a sum inside a sum: the origin ``p_i = p_parent + R_parent r``
+of a transform, and ``V_i``, ``A_i``, would repeat every partial sum of the
+path in every later one (and so would every point ``T r̃`` and every rope
+length built on them).  Each entry of ``T`` and each component of ``V`` and
+``A`` is therefore held (:class:`.lower.Held`, a node the lowering maps to
+its argument) once per body frame and per joint, so the lowered graph
+shares the partial sums along the tree.
 """
 
 from __future__ import annotations
@@ -26,6 +34,7 @@ import sympy as sp
 
 from ..spec.model import Body
 from ..spec.transforms import constant_transform, exact, joint_transform
+from .lower import hold
 
 _ZERO4 = sp.zeros(4, 4)
 
@@ -100,10 +109,17 @@ def twist_bracket(a: tuple, b: tuple) -> tuple[sp.Matrix, sp.Matrix]:
     return wa.cross(wb), wa.cross(vb) - wb.cross(va)
 
 
+def _held(m: sp.Matrix) -> sp.Matrix:
+    """``m`` with each entry's sum or product held (:func:`.lower.hold`)."""
+    return m.applyfunc(hold)
+
+
 def body_kinematics(bodies: tuple[Body, ...], sym: Symbols) -> dict[str, FrameKinematics]:
     """Kinematics of every body frame, parents first (module docstring).
 
     Twists are carried as vectors ``(ω, v)``: a bracket is three cross products.
+    ``T``, ``V`` and ``A`` are held after every step (module docstring): each
+    later frame reuses them as single nodes.
     """
     qs = {s.name: s for s in sym.q}
     qds = sym.qd_by_name
@@ -112,16 +128,16 @@ def body_kinematics(bodies: tuple[Body, ...], sym: Symbols) -> dict[str, FrameKi
     out: dict[str, FrameKinematics] = {}
     for b in bodies:
         parent = world if b.parent == "world" else out[b.parent]
-        T = parent.T * constant_transform(b.constant, sym.expr)
+        T = _held(parent.T * constant_transform(b.constant, sym.expr))
         twists, V, A = dict(parent.twists), parent.velocity, parent.bias
         for j in b.joints:
             W = world_twist(T, j.kind)
             qd = qds[j.coordinate]
             bw, bv = twist_bracket(V, W)
-            A = (A[0] + bw * qd, A[1] + bv * qd)
-            V = (V[0] + W[0] * qd, V[1] + W[1] * qd)
+            A = (_held(A[0] + bw * qd), _held(A[1] + bv * qd))
+            V = (_held(V[0] + W[0] * qd), _held(V[1] + W[1] * qd))
             twists[j.coordinate] = W
-            T = T * joint_transform(j.kind, qs[j.coordinate])
+            T = _held(T * joint_transform(j.kind, qs[j.coordinate]))
         out[b.name] = FrameKinematics(T, twists, V, A)
     return out
 
