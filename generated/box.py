@@ -539,10 +539,10 @@ C_UNITS = {'box.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'box_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'box.c': '13fc4e6bfae37e4a11332ae1eabd95b06004f1f1980e15a8a30ed8e9df0c2fac',
- 'box_statics.c': '28177682a54490919bcba22e98f625adf23874a012aa697bc1c594b9cc68ee79',
- 'box_driven.c': 'cfca23b7895fdf3ef31cf5ffa534614c0c98fffce4450b0b5ada3e712f52be58',
- 'box_adjoint.c': 'f094dad2a5664bca4bba38c79bfd9fc39af8456706f55e5c33ca53d24f76ca48',
- 'box_inspect.c': '2d6cf09c61f83d8ca54a4b8067b55710fec0f3843cf07ef69dab7681ece66f45'}
+SOURCE_SHA256 = {'box.c': '68581da176da0f3b6fa218010dd23f9ab25f40064e92aa813d4c0d4554d412ea',
+ 'box_statics.c': '5bc9f9bd77c32248310a0dd58be705f3ead1f565083fad043b46b3b666e0a704',
+ 'box_driven.c': '471de6640f04f2ad70a7e6fd23cb263ff5740520900a753eb9e282e1a0741c40',
+ 'box_adjoint.c': 'f85a269b6ec3d99a8b680282b00ef461efedd73997acd55e7749498fcf05ecd0',
+ 'box_inspect.c': '7201f04f8fb187fd15a27e083c3ad864e3dde385b784312def408831a030d8e9'}
 
 _bind_module(globals())

@@ -520,10 +520,10 @@ C_UNITS = {'lumped.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'lumped_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'lumped.c': '7f4ebfad931a800c0000a3411c215552317257133434b40287e9d85f3eefef3d',
- 'lumped_statics.c': '59bf5dbd96efea6bac2e87b4eb06c125004eba3d5cf71d4586f8b36dd9948fc1',
- 'lumped_driven.c': '3832d220e485516d59a3d744b9cdd1fc31d2f72cfd04a93b8cfe8d842c00f920',
- 'lumped_adjoint.c': '53f50e35fed74c20568791a8147a36c5014dc887b8fc11a2c476c698c1a6f9c0',
- 'lumped_inspect.c': '39442e1ab8baa78a5a209ab2a6a536e24deb3cc0ab00c5581e1ea4406399c758'}
+SOURCE_SHA256 = {'lumped.c': '5b9e5d36eb59c62a12512743c763a540a8b37095f24545ad8516ddc9b6c8f968',
+ 'lumped_statics.c': '2b7fe01882651d4e91c1ea7ccfbfd768eca5ff2940e39bbf751895c686c94988',
+ 'lumped_driven.c': '34a88bbe256a9ed2668f3789b03a1edc86732871a77cd19ae3e7ce5303896a90',
+ 'lumped_adjoint.c': '21cc6077d45bf98baeee7235668b4dcfb888c8cbbf46b9389276f318d349a95b',
+ 'lumped_inspect.c': '40411f6408fa87d8aa1cc1be010851b15fcde919e19cae6ad1e7355024c61b67'}
 
 _bind_module(globals())

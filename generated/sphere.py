@@ -536,10 +536,10 @@ C_UNITS = {'sphere.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'sphere_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'sphere.c': '4ec12672ad0a6147198fa43ab3ec569dc2d7c36312f0bedc0778ee11a1b1be15',
- 'sphere_statics.c': '13071deb3fa21fb82cce2e429b5d24ee205250c7b3d8dd5eb7440f3b35c98bb2',
- 'sphere_driven.c': 'deb507b52246f09720200be15d81a3e027e9efd16394e517b7d8178f81127dbb',
- 'sphere_adjoint.c': '73ab95ac53944336268c96b64bf631a2e7b0c2e3cb7bfb192a1392cbda92135b',
- 'sphere_inspect.c': '8f4e303dd090d84c100eb11d5a2d82e962fa0d29ff7c24e74cbbc7a24e0a7612'}
+SOURCE_SHA256 = {'sphere.c': '74ae230ccf17249225e13730b778549e0fd26ff15b67add88124d2b45360ed7d',
+ 'sphere_statics.c': 'ac571c17bdcb7ad8b7a4ff2e82740e753a2f8de33c5b068e301c8bcd871e8887',
+ 'sphere_driven.c': 'd4462eb6afc3ed52110e5a6b4c0219f62d64573224f3731440e052a406067731',
+ 'sphere_adjoint.c': '9fd323d902a954c3577ffbd438381ce734192c6e57e2f7151485e8dca13a1c80',
+ 'sphere_inspect.c': '885d40da19ec5700e91ee8b37281d02ab87e3eb6e4528e5c991c5f2511cd1b86'}
 
 _bind_module(globals())

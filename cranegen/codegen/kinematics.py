@@ -166,11 +166,11 @@ def relative_transform(bodies: tuple[Body, ...], frame: str, body: str, sym: Sym
 
 
 def point_position(fk: FrameKinematics, r: list) -> sp.Matrix:
-    """World position ``p = (T r̃)[:3]`` (m) of the body point ``r``."""
-    return (fk.T * sp.Matrix([*r, 1]))[:3, 0]
+    """World position ``p = (T r̃)[:3]`` (m) of the body point ``r``, held (module docstring)."""
+    return _held((fk.T * sp.Matrix([*r, 1]))[:3, 0])
 
 
 def point_velocity(fk: FrameKinematics, p: sp.Matrix) -> sp.Matrix:
     """``ṗ = (V p̃)[:3]`` (m/s) of a point at ``p`` (world, m) fixed in the body of ``fk``."""
     w, v = fk.velocity
-    return w.cross(p) + v
+    return _held(w.cross(p) + v)
