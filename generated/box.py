@@ -539,10 +539,10 @@ C_UNITS = {'box.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'box_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'box.c': '68581da176da0f3b6fa218010dd23f9ab25f40064e92aa813d4c0d4554d412ea',
- 'box_statics.c': '5bc9f9bd77c32248310a0dd58be705f3ead1f565083fad043b46b3b666e0a704',
- 'box_driven.c': '471de6640f04f2ad70a7e6fd23cb263ff5740520900a753eb9e282e1a0741c40',
- 'box_adjoint.c': 'f85a269b6ec3d99a8b680282b00ef461efedd73997acd55e7749498fcf05ecd0',
- 'box_inspect.c': '7201f04f8fb187fd15a27e083c3ad864e3dde385b784312def408831a030d8e9'}
+SOURCE_SHA256 = {'box.c': '467da391066309d59df40ab7cd917e54fc3831ef99f4037afebedbe644757271',
+ 'box_statics.c': '866d4dafc2143a3e55572daaf696e517f32e1311c91c49a7a19d77b32e86aec3',
+ 'box_driven.c': 'af2864014c287031f03c6f511aba611ae07e76c946a23ee0930130a766de9264',
+ 'box_adjoint.c': '9afb7b58891898ba00568eaaacf9ce08fb18a3bbabc3807c7e083bacdafcb2aa',
+ 'box_inspect.c': '19d07a6a1402e9725a35461e61120ad536b2ffa3bf186c5ff47b8246959fe36e'}
 
 _bind_module(globals())

@@ -520,10 +520,10 @@ C_UNITS = {'lumped.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'lumped_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'lumped.c': '5b9e5d36eb59c62a12512743c763a540a8b37095f24545ad8516ddc9b6c8f968',
- 'lumped_statics.c': '2b7fe01882651d4e91c1ea7ccfbfd768eca5ff2940e39bbf751895c686c94988',
- 'lumped_driven.c': '34a88bbe256a9ed2668f3789b03a1edc86732871a77cd19ae3e7ce5303896a90',
- 'lumped_adjoint.c': '21cc6077d45bf98baeee7235668b4dcfb888c8cbbf46b9389276f318d349a95b',
- 'lumped_inspect.c': '40411f6408fa87d8aa1cc1be010851b15fcde919e19cae6ad1e7355024c61b67'}
+SOURCE_SHA256 = {'lumped.c': 'cba551171276bfdf149eebad88a8b305a56a57d2d6e117445865744e1c6a162b',
+ 'lumped_statics.c': 'a4b080eb83b2d036b9a45653200c4ae2b85170e535a45d13d80ed238c1b1a23e',
+ 'lumped_driven.c': '6d9686ee3c5a329258399e035887a16893558e232f69b2a7dc3f86ae33383e8a',
+ 'lumped_adjoint.c': 'aea95276d6659f94221bee6b9eac543f21bd777f4c7939fb25093ed1b6817013',
+ 'lumped_inspect.c': 'a91af9b6bf020de4e8d9be5533493e52f130cc350866267bd97ed6e86d53fb48'}
 
 _bind_module(globals())

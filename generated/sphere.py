@@ -536,10 +536,10 @@ C_UNITS = {'sphere.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'sphere_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'sphere.c': '74ae230ccf17249225e13730b778549e0fd26ff15b67add88124d2b45360ed7d',
- 'sphere_statics.c': 'ac571c17bdcb7ad8b7a4ff2e82740e753a2f8de33c5b068e301c8bcd871e8887',
- 'sphere_driven.c': 'd4462eb6afc3ed52110e5a6b4c0219f62d64573224f3731440e052a406067731',
- 'sphere_adjoint.c': '9fd323d902a954c3577ffbd438381ce734192c6e57e2f7151485e8dca13a1c80',
- 'sphere_inspect.c': '885d40da19ec5700e91ee8b37281d02ab87e3eb6e4528e5c991c5f2511cd1b86'}
+SOURCE_SHA256 = {'sphere.c': '30cf926a607f01f6179657f1a94bc673b94be9301b94a9a1d600a959217e4ab0',
+ 'sphere_statics.c': 'ba01f74c7b270ee4e2e820aa59a5429a84b041aff1be7856e6f5c37c896cb237',
+ 'sphere_driven.c': '417b28733344440a0bdde2b71098687e9ca0b6ec5e198925452996228f219196',
+ 'sphere_adjoint.c': '4015a111ebc638ad6486b7d80d1b77d71e662e320f6f1cf93446b6c00387eedf',
+ 'sphere_inspect.c': '3c19bc38284a5a644907ee11463f94e708dfb4e3ddc12bb25fa6a130a51fde24'}
 
 _bind_module(globals())

@@ -92,7 +92,7 @@ def wrench_forces(bodies, kinematics: dict, wrenches: dict, index: dict, n: int)
         if own is not None and below is not None:
             total[b.name] = [_held(own[0] + below[0]), _held(own[1] + below[1])]
         elif own is not None:
-            total[b.name] = list(own)
+            total[b.name] = [_held(own[0]), _held(own[1])]
         if b.name in total and b.parent != "world":
             up = total.get(b.parent)
             total[b.parent] = (list(total[b.name]) if up is None

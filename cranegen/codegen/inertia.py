@@ -97,12 +97,12 @@ def _twist_trace(twist: tuple, B: sp.Matrix) -> sp.Expr:
 def _subtree_sums(bodies: tuple[Body, ...], own: dict) -> dict:
     """``Σ_(i below b) own_i`` for every body ``b`` (children before parents); 4×4 matrices.
 
-    Each partial sum is held (:func:`.lower.hold`): SymPy would flatten a
-    child's sum into its parent's and repeat it at every level above.
+    Each partial sum is held (:func:`.lower.hold`), a leaf's own matrix too: SymPy
+    would flatten a child's sum into its parent's and repeat it at every level above.
     """
     total: dict = {}
     for b in reversed(bodies):
-        total[b.name] = own.get(b.name, _ZERO4) + total.get(b.name, _ZERO4)
+        total[b.name] = (own.get(b.name, _ZERO4) + total.get(b.name, _ZERO4)).applyfunc(hold)
         if b.parent != "world":
             total[b.parent] = (total.get(b.parent, _ZERO4) + total[b.name]).applyfunc(hold)
     return total
