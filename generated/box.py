@@ -539,10 +539,10 @@ C_UNITS = {'box.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'box_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'box.c': '467da391066309d59df40ab7cd917e54fc3831ef99f4037afebedbe644757271',
- 'box_statics.c': '866d4dafc2143a3e55572daaf696e517f32e1311c91c49a7a19d77b32e86aec3',
- 'box_driven.c': 'af2864014c287031f03c6f511aba611ae07e76c946a23ee0930130a766de9264',
- 'box_adjoint.c': '9afb7b58891898ba00568eaaacf9ce08fb18a3bbabc3807c7e083bacdafcb2aa',
- 'box_inspect.c': '19d07a6a1402e9725a35461e61120ad536b2ffa3bf186c5ff47b8246959fe36e'}
+SOURCE_SHA256 = {'box.c': '7b20748062246e52e2a18690c4a35511ccada30864a00b56bf3aa03ad506676d',
+ 'box_statics.c': 'c31cf32d27372d4e5b70dece50e7e19feb8e7cf38708aeb4fb9a0786bffffba5',
+ 'box_driven.c': 'd6ee072e7af410f8948187d4b87665fbb36aa31426823afebdb04609188f54c2',
+ 'box_adjoint.c': '5c92ec79b25d02ff20a731d385fe2e7bd3b2e6b0e8fc366b11639b4c8f8683eb',
+ 'box_inspect.c': '9e2d77812ca7175f06dd0f2c15a355706bf905b0c67f9ca047c6d06e814e642a'}
 
 _bind_module(globals())

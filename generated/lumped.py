@@ -520,10 +520,10 @@ C_UNITS = {'lumped.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'lumped_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'lumped.c': 'cba551171276bfdf149eebad88a8b305a56a57d2d6e117445865744e1c6a162b',
- 'lumped_statics.c': 'a4b080eb83b2d036b9a45653200c4ae2b85170e535a45d13d80ed238c1b1a23e',
- 'lumped_driven.c': '6d9686ee3c5a329258399e035887a16893558e232f69b2a7dc3f86ae33383e8a',
- 'lumped_adjoint.c': 'aea95276d6659f94221bee6b9eac543f21bd777f4c7939fb25093ed1b6817013',
- 'lumped_inspect.c': 'a91af9b6bf020de4e8d9be5533493e52f130cc350866267bd97ed6e86d53fb48'}
+SOURCE_SHA256 = {'lumped.c': 'bb5eec886c39ecf4bb6823aa27e994b98c3c91feff2661ec84ca5f65a56f4448',
+ 'lumped_statics.c': 'aaa8597895d45b1d56a77fb57bce847b7ad82b2c0359e128b17a981c4dc55a75',
+ 'lumped_driven.c': '583fbe5b50c1e53a7725e1cfab5110e427e85005391a29d0092b036c45432b58',
+ 'lumped_adjoint.c': 'b5c96f6da264a52e7ee56e418c83014f204312b2d15d034f5c012061f8ad1f76',
+ 'lumped_inspect.c': 'ddb2b11c65285720322dd8a152844df63a9f2f00e84938dff3bc4530a72efdc4'}
 
 _bind_module(globals())

@@ -536,10 +536,10 @@ C_UNITS = {'sphere.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'sphere_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'sphere.c': '30cf926a607f01f6179657f1a94bc673b94be9301b94a9a1d600a959217e4ab0',
- 'sphere_statics.c': 'ba01f74c7b270ee4e2e820aa59a5429a84b041aff1be7856e6f5c37c896cb237',
- 'sphere_driven.c': '417b28733344440a0bdde2b71098687e9ca0b6ec5e198925452996228f219196',
- 'sphere_adjoint.c': '4015a111ebc638ad6486b7d80d1b77d71e662e320f6f1cf93446b6c00387eedf',
- 'sphere_inspect.c': '3c19bc38284a5a644907ee11463f94e708dfb4e3ddc12bb25fa6a130a51fde24'}
+SOURCE_SHA256 = {'sphere.c': 'ed02317c675f4d22cca48797c19c5a250acc3c43941ce3bc5bf0d2e09847a617',
+ 'sphere_statics.c': '45ee19ccc3016dda236d6e6e8bcafaec82ccf228993fdace38378f6dc914e9ef',
+ 'sphere_driven.c': 'c6bbec7768575b4af1599ce6520bfc72d4eab6ba72b5d1568a115a408079402e',
+ 'sphere_adjoint.c': 'fdcd485edaef5301003a0eb0e359c3a479f88a71bdd31cebf20f5946ceacd17f',
+ 'sphere_inspect.c': 'a07d2d2e7bc3fef845699056f43abcb1bbbdf51e85dcc6a563408d15b65b6985'}
 
 _bind_module(globals())

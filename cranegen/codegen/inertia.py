@@ -70,12 +70,16 @@ def world_pseudo_inertia(T: sp.Matrix, body: Body, sym: Symbols) -> sp.Matrix:
     D = [half - Ic[a] for a in range(3)]
     R, p = T[:3, :3], T[:3, 3]
     cw = R * c + p
+    # m c_w,a and D_k R_ak are held: SymPy would flatten them into every product
+    # m c_w,a c_w,b and D_k R_ak R_bk that uses them
+    mcw = [hold(m * x) for x in cw]
+    DR = [[hold(D[k] * R[a, k]) for k in range(3)] for a in range(3)]
     H = sp.zeros(4, 4)
     for a in range(3):
         for b in range(a, 3):
-            val = sp.Add(*[D[k] * R[a, k] * R[b, k] for k in range(3)]) + m * cw[a] * cw[b]
+            val = sp.Add(*[DR[a][k] * R[b, k] for k in range(3)]) + mcw[a] * cw[b]
             H[a, b] = H[b, a] = val
-        H[a, 3] = H[3, a] = m * cw[a]
+        H[a, 3] = H[3, a] = mcw[a]
     H[3, 3] = m
     return H
 

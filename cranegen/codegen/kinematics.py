@@ -17,13 +17,15 @@ without symbolic differentiation and without the ``O(n²)`` products of
 and ``ṗ = V p``.  Nothing is expanded or simplified, so the expression
 trees stay shared.
 
-SymPy flattens a sum inside a sum: the origin ``p_i = p_parent + R_parent r``
-of a transform, and ``V_i``, ``A_i``, would repeat every partial sum of the
-path in every later one (and so would every point ``T r̃`` and every rope
-length built on them).  Each entry of ``T`` and each component of ``V`` and
-``A`` is therefore held (:class:`.lower.Held`, a node the lowering maps to
-its argument) once per body frame and per joint, so the lowered graph
-shares the partial sums along the tree.
+SymPy flattens a sum inside a sum (and a product inside a product): the
+origin ``p_i = p_parent + R_parent r`` of a transform, and ``V_i``, ``A_i``,
+would repeat every partial sum of the path in every later one, and every
+point ``T r̃`` and its users (``δ``, ``p_a − p_b``) would repeat the sums of
+``T``.  Each entry of ``T`` and each component of ``V`` and ``A`` is
+therefore held (:class:`.lower.Held`, a node the lowering maps to its
+argument) after every constant and joint step, and so are the points ``p``
+and their velocities ``ṗ``: the lowered graph shares the partial sums
+along the tree.
 """
 
 from __future__ import annotations
