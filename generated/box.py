@@ -539,10 +539,10 @@ C_UNITS = {'box.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'box_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'box.c': '248762b3d1dcf3e31c3bcdccb4e37cc8b85639e83a636771d42c43637ab4be3f',
- 'box_statics.c': '77c38cbec5b95206e0f1e7bd469397e8e613830a10d62da84e5eb08f0d5f6b28',
- 'box_driven.c': '776fd62e4ec20f010d1f8c59f1cced56b62db5e30d0a5c8ef1c79194d05fa0d2',
- 'box_adjoint.c': '1b9c9cdc978336ef89d57c10c5fb5cf61b793d8624acddb517da508178b85486',
- 'box_inspect.c': 'f30c2df4146f471f5745c2c5ed75f72f47e1ffdfc690237b758d6eb4d86ab6d5'}
+SOURCE_SHA256 = {'box.c': '7b20748062246e52e2a18690c4a35511ccada30864a00b56bf3aa03ad506676d',
+ 'box_statics.c': 'c31cf32d27372d4e5b70dece50e7e19feb8e7cf38708aeb4fb9a0786bffffba5',
+ 'box_driven.c': 'd6ee072e7af410f8948187d4b87665fbb36aa31426823afebdb04609188f54c2',
+ 'box_adjoint.c': '5c92ec79b25d02ff20a731d385fe2e7bd3b2e6b0e8fc366b11639b4c8f8683eb',
+ 'box_inspect.c': '9e2d77812ca7175f06dd0f2c15a355706bf905b0c67f9ca047c6d06e814e642a'}
 
 _bind_module(globals())

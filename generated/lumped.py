@@ -520,10 +520,10 @@ C_UNITS = {'lumped.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'lumped_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'lumped.c': '168bab508816681e7e477e54d2f06d13fa7f0362aab1fcc532786b43c4fe4f7a',
- 'lumped_statics.c': 'e5d416762b47ecf6f56a4c300586693a561ebee3f1adaf91b36b30567da54f27',
- 'lumped_driven.c': '08ac29548a7c85707d9088d5de92785376efdd964fdb501aa0dc879d047b8c38',
- 'lumped_adjoint.c': 'a5cdffe3324e738e85252f5c40de96510daa82c86d0fc7105d438042f9146b56',
- 'lumped_inspect.c': '5b1067d084ed66304ff874703553401353bc68865c44bb993aa61b1e3ebcbbac'}
+SOURCE_SHA256 = {'lumped.c': 'bb5eec886c39ecf4bb6823aa27e994b98c3c91feff2661ec84ca5f65a56f4448',
+ 'lumped_statics.c': 'aaa8597895d45b1d56a77fb57bce847b7ad82b2c0359e128b17a981c4dc55a75',
+ 'lumped_driven.c': '583fbe5b50c1e53a7725e1cfab5110e427e85005391a29d0092b036c45432b58',
+ 'lumped_adjoint.c': 'b5c96f6da264a52e7ee56e418c83014f204312b2d15d034f5c012061f8ad1f76',
+ 'lumped_inspect.c': 'ddb2b11c65285720322dd8a152844df63a9f2f00e84938dff3bc4530a72efdc4'}
 
 _bind_module(globals())

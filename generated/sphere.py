@@ -536,10 +536,10 @@ C_UNITS = {'sphere.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'sphere_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'sphere.c': 'acbf04c3907c33d324b4fa7995a258cbe80602fd9e0f8418d0719d212e3dba07',
- 'sphere_statics.c': '0b3041d3528c52ebf2b3ab1660cdf5fbfbb85bb9efe8002ab788f6996a4b9eb5',
- 'sphere_driven.c': 'fb096da276eb23371ba3550c3e35f137fed56c4f46d9adac515bae3ba98f9a32',
- 'sphere_adjoint.c': '13f78d79f8eef20d44270870d5ba04793ca024ffce714a03193d6b90e13a217d',
- 'sphere_inspect.c': '90333467bf7659f201e86b8867be92384032734f356e2bbb38cb5005c4900406'}
+SOURCE_SHA256 = {'sphere.c': 'ed02317c675f4d22cca48797c19c5a250acc3c43941ce3bc5bf0d2e09847a617',
+ 'sphere_statics.c': '45ee19ccc3016dda236d6e6e8bcafaec82ccf228993fdace38378f6dc914e9ef',
+ 'sphere_driven.c': 'c6bbec7768575b4af1599ce6520bfc72d4eab6ba72b5d1568a115a408079402e',
+ 'sphere_adjoint.c': 'fdcd485edaef5301003a0eb0e359c3a479f88a71bdd31cebf20f5946ceacd17f',
+ 'sphere_inspect.c': 'a07d2d2e7bc3fef845699056f43abcb1bbbdf51e85dcc6a563408d15b65b6985'}
 
 _bind_module(globals())

@@ -16,6 +16,16 @@ without symbolic differentiation and without the ``O(n²)`` products of
 ``∂T_i/∂q_j`` matrices.  Points ``p = T r̃`` have ``∂p/∂q_j = Ω̂_j p``
 and ``ṗ = V p``.  Nothing is expanded or simplified, so the expression
 trees stay shared.
+
+SymPy flattens a sum inside a sum (and a product inside a product): the
+origin ``p_i = p_parent + R_parent r`` of a transform, and ``V_i``, ``A_i``,
+would repeat every partial sum of the path in every later one, and every
+point ``T r̃`` and its users (``δ``, ``p_a − p_b``) would repeat the sums of
+``T``.  Each entry of ``T`` and each component of ``V`` and ``A`` is
+therefore held (:class:`.lower.Held`, a node the lowering maps to its
+argument) after every constant and joint step, and so are the points ``p``
+and their velocities ``ṗ``: the lowered graph shares the partial sums
+along the tree.
 """
 
 from __future__ import annotations
@@ -26,6 +36,7 @@ import sympy as sp
 
 from ..spec.model import Body
 from ..spec.transforms import constant_transform, exact, joint_transform
+from .lower import hold
 
 _ZERO4 = sp.zeros(4, 4)
 
@@ -100,10 +111,17 @@ def twist_bracket(a: tuple, b: tuple) -> tuple[sp.Matrix, sp.Matrix]:
     return wa.cross(wb), wa.cross(vb) - wb.cross(va)
 
 
+def _held(m: sp.Matrix) -> sp.Matrix:
+    """``m`` with each entry's sum or product held (:func:`.lower.hold`)."""
+    return m.applyfunc(hold)
+
+
 def body_kinematics(bodies: tuple[Body, ...], sym: Symbols) -> dict[str, FrameKinematics]:
     """Kinematics of every body frame, parents first (module docstring).
 
     Twists are carried as vectors ``(ω, v)``: a bracket is three cross products.
+    ``T``, ``V`` and ``A`` are held after every step (module docstring): each
+    later frame reuses them as single nodes.
     """
     qs = {s.name: s for s in sym.q}
     qds = sym.qd_by_name
@@ -112,16 +130,16 @@ def body_kinematics(bodies: tuple[Body, ...], sym: Symbols) -> dict[str, FrameKi
     out: dict[str, FrameKinematics] = {}
     for b in bodies:
         parent = world if b.parent == "world" else out[b.parent]
-        T = parent.T * constant_transform(b.constant, sym.expr)
+        T = _held(parent.T * constant_transform(b.constant, sym.expr))
         twists, V, A = dict(parent.twists), parent.velocity, parent.bias
         for j in b.joints:
             W = world_twist(T, j.kind)
             qd = qds[j.coordinate]
             bw, bv = twist_bracket(V, W)
-            A = (A[0] + bw * qd, A[1] + bv * qd)
-            V = (V[0] + W[0] * qd, V[1] + W[1] * qd)
+            A = (_held(A[0] + bw * qd), _held(A[1] + bv * qd))
+            V = (_held(V[0] + W[0] * qd), _held(V[1] + W[1] * qd))
             twists[j.coordinate] = W
-            T = T * joint_transform(j.kind, qs[j.coordinate])
+            T = _held(T * joint_transform(j.kind, qs[j.coordinate]))
         out[b.name] = FrameKinematics(T, twists, V, A)
     return out
 
@@ -150,11 +168,11 @@ def relative_transform(bodies: tuple[Body, ...], frame: str, body: str, sym: Sym
 
 
 def point_position(fk: FrameKinematics, r: list) -> sp.Matrix:
-    """World position ``p = (T r̃)[:3]`` (m) of the body point ``r``."""
-    return (fk.T * sp.Matrix([*r, 1]))[:3, 0]
+    """World position ``p = (T r̃)[:3]`` (m) of the body point ``r``, held (module docstring)."""
+    return _held((fk.T * sp.Matrix([*r, 1]))[:3, 0])
 
 
 def point_velocity(fk: FrameKinematics, p: sp.Matrix) -> sp.Matrix:
     """``ṗ = (V p̃)[:3]`` (m/s) of a point at ``p`` (world, m) fixed in the body of ``fk``."""
     w, v = fk.velocity
-    return w.cross(p) + v
+    return _held(w.cross(p) + v)
