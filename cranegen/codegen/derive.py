@@ -71,6 +71,11 @@ class Derivation:
     def n(self) -> int:
         return len(self.sym.q)
 
+    def __repr__(self) -> str:
+        # the dataclass repr would print every expression tree: minutes for pytest's report of a
+        # failed assert that has a Derivation among its arguments
+        return f"Derivation({self.model.variant!r}, n={self.n}, constraints={self.Phi.shape[0]})"
+
 
 def _load_rows(m: sp.Matrix, ncr: int, n: int) -> sp.Matrix:
     """The load's rows of a term derived over all of ``q`` (the crane's rows are zero)."""
