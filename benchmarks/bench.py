@@ -106,18 +106,24 @@ def main() -> int:
         print(f"MuJoCo peer unavailable ({err}); install with `pip install -e .[bench]`")
         mujoco_peer = None
     if mujoco_peer is not None:
-        mj = mujoco_peer.mujoco_step_us("box", timestep=1e-4, n_steps=5000, repeats=7)
-        results["mujoco_rk4_step_us"] = {"box": mj["median_us"]}
+        # rounds of MuJoCo then cranegen, each a median of 7 repeats: the ratio of each round compares
+        # neighbours in time, and the median over rounds drops a round the shared machine slowed
+        rounds = []
+        for _ in range(5):
+            mj = mujoco_peer.mujoco_step_us("box", timestep=1e-4, n_steps=5000, repeats=7)
+            cg = step_us("box")["median_us"]
+            rounds.append({"mujoco_us": mj["median_us"], "cranegen_us": cg, "ratio": cg / mj["median_us"]})
+        results["mujoco_rk4_step_us"] = {"box": statistics.median(r["mujoco_us"] for r in rounds)}
         results["mujoco_detail"] = mj
-        # cranegen measured again right after MuJoCo, so the ratio compares neighbours in time
-        again = step_us("box")
-        results["step_us_box_after_mujoco"] = again["median_us"]
-        cg = statistics.median([steps["box"]["median_us"], again["median_us"]])
-        results["ratio_box"] = cg / mj["median_us"]
+        results["ratio_rounds"] = rounds
+        results["step_us_box_side_by_side"] = statistics.median(r["cranegen_us"] for r in rounds)
+        results["ratio_box"] = statistics.median(r["ratio"] for r in rounds)
         results["mass_matrix_max_rel_error"] = {v: mujoco_peer.mass_matrix_check(v, n=20, seed=0)
                                                 for v in ("lumped", "sphere", "box")}
-        print(f"MuJoCo RK4 box h=1e-4: {mj['median_us']:.2f} us/step; ratio cranegen/MuJoCo = "
-              f"{results['ratio_box']:.3f}")
+        print(f"MuJoCo RK4 box h=1e-4: {results['mujoco_rk4_step_us']['box']:.2f} us/step, cranegen "
+              f"{results['step_us_box_side_by_side']:.2f} us/step (medians of 5 alternating rounds); ratio "
+              f"cranegen/MuJoCo = {results['ratio_box']:.3f} (rounds: "
+              + ", ".join(f"{r['ratio']:.3f}" for r in rounds) + ")")
         print("mass matrix vs mj_fullM, max relative error: "
               + ", ".join(f"{k} {v:.1e}" for k, v in results["mass_matrix_max_rel_error"].items()))
 

@@ -26,17 +26,23 @@ def columns(run: CycleRun) -> tuple[list[str], list[str], np.ndarray]:
     return names, units, data
 
 
-def write_npz(path: str | Path, names: list[str], units: list[str], data: np.ndarray) -> Path:
-    """Time series (:func:`columns`) as a compressed ``.npz`` of ``data``, ``names``, ``units``, atomically.
+def write_npz(path: str | Path, names: list[str], units: list[str], data: np.ndarray,
+              compress: bool = True) -> Path:
+    """Time series (:func:`columns`) as an ``.npz`` of ``data``, ``names``, ``units``, atomically.
 
-    The archive is what ``numpy.savez_compressed`` writes (``np.load`` reads
-    it), deflated at level 1 instead of 6: half the time (0.18 s against
-    0.31 s for a cycle's 16,669 × 70 samples) for a file 0.6 % larger.
+    The archive is what ``numpy.savez_compressed`` (``compress``) or
+    ``numpy.savez`` writes (``np.load`` reads either), deflated at level 1
+    instead of 6: half the time (0.18 s against 0.31 s for a cycle's
+    16,669 × 70 samples) for a file 0.6 % larger.  Doubles compress little
+    (6.3 MB against 9.3 MB), so a run that writes the CSV beside it stores
+    the arrays as they are (0.04 s); a sweep's time series, the only copy
+    and one file per run, are compressed.
     """
     arrays = {"data": data, "names": np.array(names), "units": np.array(units)}
+    method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
 
     def save(tmp):
-        with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as archive:
+        with zipfile.ZipFile(tmp, "w", compression=method, compresslevel=1 if compress else None) as archive:
             for key, array in arrays.items():
                 with archive.open(f"{key}.npy", "w", force_zip64=True) as fh:
                     np.lib.format.write_array(fh, np.asanyarray(array), allow_pickle=False)
@@ -84,7 +90,7 @@ def write_run(run: CycleRun, out_dir: str | Path) -> dict:
     out_dir = writable_dir(Path(out_dir), "output folder")
     names, units, data = columns(run)
     write_csv(out_dir / "timeseries.csv", names, units, data)
-    write_npz(out_dir / "timeseries.npz", names, units, data)
+    write_npz(out_dir / "timeseries.npz", names, units, data, compress=False)  # the CSV holds them too
     s = summary(run)
     write_json(out_dir / "summary.json", s)
     return s
