@@ -352,3 +352,50 @@ def test_two_processes_compile_into_one_empty_cache(tmp_path):
     names = sorted(p.name for p in cache.iterdir())
     assert len([n for n in names if n.endswith(".so")]) == _units(), names
     assert not [n for n in names if n.startswith(".")], f"temporary files left behind: {names}"
+
+
+# --- flags and optimisation levels ---------------------------------------------------------
+
+def test_cache_key_holds_the_target_and_the_level(monkeypatch):
+    """The optimisation level and the target CPU are part of a library's name; -O0 only for cold units."""
+    from cranegen.engine import compile as cc
+    from cranegen.engine.backends import optimization_of
+    from cranegen.generated import lumped
+
+    c_file = Path(lumped.__file__).parent / "lumped_statics.c"
+    flags, _target = cc.compile_flags()
+    assert "-ffp-contract=off" in flags and "-O2" in flags
+    assert cc.unit_flags("-O0") == tuple("-O0" if f == "-O2" else f for f in flags)
+    assert cc.library_path(c_file, "-O0") != cc.library_path(c_file, "-O2")
+    with pytest.raises(ValueError, match="allowed -O2, -O0"):
+        cc.unit_flags("-O3")
+    native = cc.library_path(c_file)
+    monkeypatch.setenv("CRANEGEN_PORTABLE", "1")
+    cc.compile_flags.cache_clear()
+    try:
+        assert cc.NATIVE not in cc.compile_flags()[0]
+        if cc.NATIVE in flags:  # the compiler takes -march=native: a portable build is another library
+            assert cc.library_path(c_file) != native
+    finally:
+        monkeypatch.delenv("CRANEGEN_PORTABLE")
+        cc.compile_flags.cache_clear()
+    assert optimization_of(("statics",)) == "-O0"
+    assert optimization_of(("mass_matrix", "dynamics", "coriolis", "constraints", "accelerations", "energy")) == "-O0"
+    for hot in (("rhs", "outputs"), ("rhs_driven", "mechanical_energy"), ("drive_reference", "rhs_driven")):
+        assert optimization_of(hot) == "-O2"
+
+
+@pytest.mark.slow
+def test_unoptimised_unit_gives_the_same_bits(tmp_path):
+    """The inspection unit at -O0 (what runs use) and at -O2 return bit-identical numbers."""
+    from cranegen.engine import compile as cc
+    from cranegen.generated import lumped
+
+    c_file = Path(lumped.__file__).parent / "lumped_inspect.c"
+    libs = {level: str(cc.compile_library(c_file, optimization=level)) for level in ("-O0", "-O2")}
+    p = lumped.parameters()
+    for q, qd, t in random_states(lumped, 5, 77):
+        got = {level: [np.asarray(v) for v in ca.external("lumped_dynamics", lib)(q, qd, t, p)]
+               for level, lib in libs.items()}
+        for a, b in zip(got["-O0"], got["-O2"]):
+            assert np.array_equal(a, b)
