@@ -539,10 +539,10 @@ C_UNITS = {'box.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'box_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'box.c': '7b20748062246e52e2a18690c4a35511ccada30864a00b56bf3aa03ad506676d',
+SOURCE_SHA256 = {'box.c': 'da3892e0086e7dbaf6ec09cd0a820ea5016f0a29ee6edbbdc0c45e9b3bdc1aa1',
  'box_statics.c': 'c31cf32d27372d4e5b70dece50e7e19feb8e7cf38708aeb4fb9a0786bffffba5',
- 'box_driven.c': 'd6ee072e7af410f8948187d4b87665fbb36aa31426823afebdb04609188f54c2',
- 'box_adjoint.c': '5c92ec79b25d02ff20a731d385fe2e7bd3b2e6b0e8fc366b11639b4c8f8683eb',
- 'box_inspect.c': '9e2d77812ca7175f06dd0f2c15a355706bf905b0c67f9ca047c6d06e814e642a'}
+ 'box_driven.c': '3da2f83155047707bcbd6f051d89c6a2a4e2136b54fc78c145c031e14e05e243',
+ 'box_adjoint.c': '8561c422be6b1766601103e4395df09bf6fc9a92cb514dc053e3d7c8a07fbc45',
+ 'box_inspect.c': 'b35a45c9972a0e35de8534199ae8397b9bea02cc786081310b12a29f4a0d0128'}
 
 _bind_module(globals())

@@ -520,10 +520,10 @@ C_UNITS = {'lumped.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'lumped_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'lumped.c': 'bb5eec886c39ecf4bb6823aa27e994b98c3c91feff2661ec84ca5f65a56f4448',
+SOURCE_SHA256 = {'lumped.c': 'd0a084e4e5f69f39839be538f3aa08f6e9eebf37f3a4b80b6f943a1d28823b30',
  'lumped_statics.c': 'aaa8597895d45b1d56a77fb57bce847b7ad82b2c0359e128b17a981c4dc55a75',
- 'lumped_driven.c': '583fbe5b50c1e53a7725e1cfab5110e427e85005391a29d0092b036c45432b58',
- 'lumped_adjoint.c': 'b5c96f6da264a52e7ee56e418c83014f204312b2d15d034f5c012061f8ad1f76',
- 'lumped_inspect.c': 'ddb2b11c65285720322dd8a152844df63a9f2f00e84938dff3bc4530a72efdc4'}
+ 'lumped_driven.c': 'a3f51606417eb27b2ff80074d3cac6b2005a5f49bc8605b78bab371184eb6fed',
+ 'lumped_adjoint.c': 'eb66763cb35eb26862664825f2a0b0861eb35c1fa955d1a2c94e189b20f95a17',
+ 'lumped_inspect.c': '4260e6d1f5c0af6cb38458d773631fe3afdee2c7fa5f7329694734b090a6cb9a'}
 
 _bind_module(globals())

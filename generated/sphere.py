@@ -536,10 +536,10 @@ C_UNITS = {'sphere.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'sphere_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'sphere.c': 'ed02317c675f4d22cca48797c19c5a250acc3c43941ce3bc5bf0d2e09847a617',
+SOURCE_SHA256 = {'sphere.c': '6bb55568fedc2487c075e9958a2daae60b47483b7edd84589c1212a2e95fc0fa',
  'sphere_statics.c': '45ee19ccc3016dda236d6e6e8bcafaec82ccf228993fdace38378f6dc914e9ef',
- 'sphere_driven.c': 'c6bbec7768575b4af1599ce6520bfc72d4eab6ba72b5d1568a115a408079402e',
- 'sphere_adjoint.c': 'fdcd485edaef5301003a0eb0e359c3a479f88a71bdd31cebf20f5946ceacd17f',
- 'sphere_inspect.c': 'a07d2d2e7bc3fef845699056f43abcb1bbbdf51e85dcc6a563408d15b65b6985'}
+ 'sphere_driven.c': '4e0446dba25f96b4de32b4ff380122128c2c30fe37ed905b802c445524f0bfb7',
+ 'sphere_adjoint.c': 'd0e94b754e8ac4290041c08a4677e55f4882c003f90cb9e097fea9b6ffe6658c',
+ 'sphere_inspect.c': '9f4a1f8afa85e9242652fe699888b2592c21e95da2d42c585ec0009f31e3b947'}
 
 _bind_module(globals())

@@ -8,8 +8,10 @@ block form
 assembled from one module per contribution:
 
 * :mod:`.kinematics` — ``T_i``, the world twists of the joints, ``V_i`` and ``A_i`` along the tree;
-* :mod:`.inertia` — ``M``, gravity, kinetic and potential energy by composite bodies
+* :mod:`.inertia` — gravity, kinetic and potential energy by composite bodies
   (the crane's terms derived once and shared by every load variant);
+* :mod:`.crba` — ``M`` by composite rigid bodies in body-local frames
+  (about a third of the operations of the world-frame composite sums);
 * :mod:`.recursive` — ``e`` by recursive Newton–Euler in body-local frames
   (about a third of the operations of the world-frame composite sums);
 * :mod:`.supports`, :mod:`.ropes` — the force elements, as world wrenches (:mod:`.forces`);

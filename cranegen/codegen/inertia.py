@@ -7,7 +7,11 @@ world twists ``Ω̂_j`` of :mod:`.kinematics` (``∂T_i/∂q_j = Ω̂_j T_i``):
 * kinetic energy ``E_k = ½ Σ_i tr(Ṫ_i H_i Ṫ_iᵀ) = ½ Σ_i tr(V_i Ĥ_i V_iᵀ)`` (J);
 * mass matrix ``M_jk = Σ_i tr(T_i,j H_i T_i,kᵀ) = tr(Ω̂_j Ĉ_k Ω̂_kᵀ)`` for
   ``j`` on the path of ``k`` (else 0), ``Ĉ_k = Σ_(i below k) Ĥ_i`` the
-  composite pseudo-inertia of everything ``k`` moves (kg | kg·m | kg·m²);
+  composite pseudo-inertia of everything ``k`` moves (kg | kg·m | kg·m²).
+  The generated code takes ``M`` from the composite-rigid-body recursion in
+  body-local frames of :mod:`.crba` (about a third of the operations);
+  :func:`composite_mass_matrix` keeps this route as the reference the tests
+  compare it with;
 * Coriolis, gyroscopic and centrifugal terms
   ``e_j = Σ_i tr(T_i,j H_i Ä_iᵀ) = tr(Ω̂_j Ŝ_j)``,
   ``Ŝ_j = Σ_(i below j) Ĥ_i (A_i + V_i²)ᵀ`` (N | N·m), ``Ä_i = T̈_i`` at
@@ -35,6 +39,7 @@ import sympy as sp
 
 from ..spec.model import Body
 from .kinematics import FrameKinematics, Symbols, body_kinematics, twist_matrix
+from .crba import mass_matrix
 from .lower import hold
 from .recursive import bias_forces
 
@@ -43,7 +48,8 @@ _ZERO4 = sp.zeros(4, 4)
 
 @dataclass
 class InertialTerms:
-    """The inertial and gravity terms of a set of bodies, over all of ``q`` (``e`` by :mod:`.recursive`)."""
+    """The inertial and gravity terms of a set of bodies, over all of ``q`` (``M`` by :mod:`.crba`,
+    ``e`` by :mod:`.recursive`)."""
 
     kinematics: dict[str, FrameKinematics]
     M: sp.Matrix  # n×n mass matrix
@@ -113,8 +119,8 @@ def _subtree_sums(bodies: tuple[Body, ...], own: dict) -> dict:
 
 
 def inertial_terms(bodies: tuple[Body, ...], sym: Symbols) -> InertialTerms:
-    """``M``, ``e``, ``Q_g``, ``E_k`` and ``V_g`` of ``bodies`` (module docstring; ``e`` by
-    :func:`.recursive.bias_forces`)."""
+    """``M``, ``e``, ``Q_g``, ``E_k`` and ``V_g`` of ``bodies`` (module docstring; ``M`` by
+    :func:`.crba.mass_matrix`, ``e`` by :func:`.recursive.bias_forces`)."""
     kin = body_kinematics(bodies, sym)
     names = [s.name for s in sym.q]
     index = {n: i for i, n in enumerate(names)}
@@ -132,8 +138,28 @@ def inertial_terms(bodies: tuple[Body, ...], sym: Symbols) -> InertialTerms:
         Ek += trace_product(fk.V, Hw, fk.V) / 2
         Vg += g * Hw[2, 3]
     C = _subtree_sums(bodies, own_C)  # C[b]: the composite of b's subtree (its own joints all move that subtree)
-    M = sp.zeros(n, n)
     Qg = sp.zeros(n, 1)
+    for b in bodies:
+        fk = kin[b.name]
+        for j in b.joints:
+            # only the last column of Ĉ (the world first moments and the mass) meets gravity
+            Qg[index[j.coordinate]] = -g * (twist_matrix(*fk.twists[j.coordinate])[2, :] * C[b.name][:, 3])[0, 0]
+    return InertialTerms(kin, mass_matrix(bodies, sym), bias_forces(bodies, sym), Qg, Ek, Vg)
+
+
+def composite_mass_matrix(bodies: tuple[Body, ...], sym: Symbols) -> sp.Matrix:
+    """``M_jk = tr(Ω̂_j Ĉ_k Ω̂_kᵀ)`` by the world-frame composite pseudo-inertias (module docstring),
+    n×n, kg | kg·m | kg·m².
+
+    The reference route for :func:`.crba.mass_matrix`, which the generated
+    code uses; not called by the derivation.
+    """
+    kin = body_kinematics(bodies, sym)
+    index = {s.name: i for i, s in enumerate(sym.q)}
+    n = len(sym.q)
+    own_C = {b.name: world_pseudo_inertia(kin[b.name].T, b, sym) for b in bodies if b.inertia is not None}
+    C = _subtree_sums(bodies, own_C)
+    M = sp.zeros(n, n)
     for b in bodies:
         if not b.joints:
             continue
@@ -142,10 +168,8 @@ def inertial_terms(bodies: tuple[Body, ...], sym: Symbols) -> InertialTerms:
         path = list(fk.twists.items())  # root first; b's own joints last
         own = [j.coordinate for j in b.joints]
         for k in own:
-            Wk = twist_matrix(*fk.twists[k])
-            P = Cb * Wk.T  # Ĉ_k Ω̂_kᵀ
+            P = Cb * twist_matrix(*fk.twists[k]).T  # Ĉ_k Ω̂_kᵀ
             ik = index[k]
-            Qg[ik] = -g * (Wk[2, :] * Cb[:, 3])[0, 0]
             for j, Wj in path:
                 ij = index[j]
                 if j in own and own.index(j) > own.index(k):
@@ -153,7 +177,7 @@ def inertial_terms(bodies: tuple[Body, ...], sym: Symbols) -> InertialTerms:
                 val = _twist_trace(Wj, P)
                 M[ij, ik] = val
                 M[ik, ij] = val
-    return InertialTerms(kin, M, bias_forces(bodies, sym), Qg, Ek, Vg)
+    return M
 
 
 def composite_bias_forces(bodies: tuple[Body, ...], sym: Symbols) -> sp.Matrix:
