@@ -47,7 +47,10 @@ def installed(tmp_path_factory):
     shutil.copytree(REPO, src, ignore=shutil.ignore_patterns(
         ".git", ".venv", "results", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache"))
     venv = root / "venv"
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, capture_output=True, timeout=300)
+    # no pip of its own (ensurepip is 4.5 of the fixture's 12 s): the running environment's pip
+    # reaches it through the .pth below, with the rest of the running environment
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, capture_output=True,
+                   timeout=300)
     python = venv / "bin" / "python"
     _see_running_environment(python)
     cmd = [str(python), "-m", "pip", "install", "--no-deps", "--quiet", str(src)]
