@@ -140,18 +140,17 @@ def operation_counts(variant: str) -> dict:
     from cranegen.codegen.build import function_set
 
     fs = function_set(variant)
-    inputs = [fs.q, fs.qd, fs.t, fs.p]
 
-    def ops(*outs):
-        f = ca.Function("part", inputs, list(outs), {"cse": True})
+    def count(f: ca.Function) -> int:
         return sum(1 for k in range(f.n_instructions())
                    if f.instruction_id(k) not in (ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST))
 
-    rhs = next(r.function for r in fs.registered if r.role == "rhs")
+    def ops(*outs) -> int:
+        return count(ca.Function("part", [fs.q, fs.qd, fs.t, fs.p], list(outs), {"cse": True}))
+
     counts = {"M": ops(fs.M), "e": ops(fs.e), "Q": ops(fs.Q), "C_d": ops(fs.C, fs.d), "M_f_C_d":
               ops(fs.M, fs.f, fs.C, fs.d)}
-    counts["rhs"] = sum(1 for k in range(rhs.n_instructions())
-                        if rhs.instruction_id(k) not in (ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST))
+    counts["rhs"] = count(next(r.function for r in fs.registered if r.role == "rhs"))
     counts["solve_and_rest"] = counts["rhs"] - counts["M_f_C_d"]
     return counts
 

@@ -207,20 +207,16 @@ def warm_cache(cache: Path, module, compiler: Path | None = None) -> list[Path]:
     import shutil
 
     from cranegen.engine.backends import RUN_ROLES, optimization_of
-    from cranegen.engine.compile import cache_key, compile_flags, compile_library, find_compiler, unit_flags
+    from cranegen.engine.compile import compile_library, library_name
 
     cache.mkdir(parents=True, exist_ok=True)
-    real, version = find_compiler()
-    target = compile_flags()[1]  # the wrapper runs the real compiler: the same flags and target
     folder = Path(module.__file__).parent
     copied = []
     for unit, roles in module.C_UNITS.items():
         if set(roles) & set(RUN_ROLES):
             level = optimization_of(roles)
             built = compile_library(folder / unit, optimization=level)  # in the suite's cache: once per session
-            source = (folder / unit).read_bytes()
-            key = cache_key(source, str(compiler) if compiler else real, version, unit_flags(level), target)
-            target_so = cache / f"{Path(unit).stem}-{key[:24]}.so"
+            target_so = cache / library_name(folder / unit, level, str(compiler) if compiler else None)
             shutil.copy2(built, target_so)
             shutil.copy2(built.with_suffix(".sha256"), target_so.with_suffix(".sha256"))
             copied.append(target_so)

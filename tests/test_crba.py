@@ -15,23 +15,12 @@ files, at seeded random states with every parameter perturbed by up to ±5 %:
 
 from __future__ import annotations
 
-import casadi as ca
 import numpy as np
 
 from conftest import rel_err
 from cranegen.codegen.crba import mass_matrix
 from cranegen.codegen.inertia import composite_mass_matrix
-from cranegen.codegen.lower import SympyToCasadi
-from test_recursive import _states, case  # noqa: F401  (the fixture: the same models and states)
-
-
-def _evaluator(D, *matrices):
-    """A CasADi function ``(q, p) -> matrices`` (dense arrays) of SymPy matrices over the symbols of ``D``."""
-    S = D.sym
-    q, p = ca.SX.sym("q", len(S.q)), ca.SX.sym("p", len(S.p))
-    lower = SympyToCasadi({**dict(zip(S.q, ca.vertsplit(q))), **dict(zip(S.p, ca.vertsplit(p)))})
-    fn = ca.Function("f", [q, p], [lower.matrix(m) for m in matrices])
-    return lambda q, p: [np.asarray(y, dtype=float) for y in fn.call([q, p])]
+from test_recursive import _evaluator, _states, case  # noqa: F401  (the fixture: the same models and states)
 
 
 def test_crba_mass_matrix_equals_composite_sums(case):  # noqa: F811
@@ -39,8 +28,8 @@ def test_crba_mass_matrix_equals_composite_sums(case):  # noqa: F811
     bodies = tuple(model.bodies)
     ncr = len(model.crane_coordinates)
     evaluate = _evaluator(D, D.M, composite_mass_matrix(bodies, D.sym), mass_matrix(bodies, D.sym))
-    for k, (q, _, p) in enumerate(_states(model, 11)):
-        M, M_ref, M_tree = evaluate(q, p)
+    for k, (q, qd, p) in enumerate(_states(model, 11)):
+        M, M_ref, M_tree = evaluate(q, qd, p)
         assert rel_err(M.ravel(), M_ref.ravel()) <= 1e-10, k
         assert rel_err(M[ncr:, ncr:].ravel(), M_ref[ncr:, ncr:].ravel()) <= 1e-10, k  # the load on its own scale
         assert rel_err(M_tree.ravel(), M_ref.ravel()) <= 1e-10, k  # the whole tree in one pass

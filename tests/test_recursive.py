@@ -43,15 +43,15 @@ IDS = [f"{'paper' if f is None else f.stem}-{v}" for f, v in CASES]
 N_STATES = 12
 
 
-def _evaluator(D, *columns):
-    """A CasADi function ``(q, q̇, p) -> columns`` of SymPy n×1 matrices over the symbols of ``D``."""
+def _evaluator(D, *matrices):
+    """A CasADi function ``(q, q̇, p) -> matrices`` (dense arrays) of SymPy matrices over the symbols of ``D``."""
     S = D.sym
     q, qd, p = ca.SX.sym("q", len(S.q)), ca.SX.sym("qd", len(S.qd)), ca.SX.sym("p", len(S.p))
     inputs = {**dict(zip(S.q, ca.vertsplit(q))), **dict(zip(S.qd, ca.vertsplit(qd))),
               **dict(zip(S.p, ca.vertsplit(p)))}
     lower = SympyToCasadi(inputs)
-    fn = ca.Function("f", [q, qd, p], [lower.matrix(c) for c in columns])
-    return lambda *x: [np.asarray(y, dtype=float).ravel() for y in fn.call(list(x))]
+    fn = ca.Function("f", [q, qd, p], [lower.matrix(m) for m in matrices])
+    return lambda *x: [np.asarray(y, dtype=float) for y in fn.call(list(x))]
 
 
 def _states(model, seed: int):
@@ -64,19 +64,11 @@ def _states(model, seed: int):
                p0 * (1 + 0.05 * rng.uniform(-1, 1, p0.size)))
 
 
-class _Case(tuple):
-    """``(model, derivation)`` with a short repr: a failure report prints the test's arguments,
-    and the repr of a Derivation's expression trees takes minutes."""
-
-    def __repr__(self):
-        return f"<{self[0].name} {self[0].variant}>"
-
-
 @pytest.fixture(scope="module", params=CASES, ids=IDS)
 def case(request):
     path, variant = request.param
     model = build_model(variant, path)
-    return _Case((model, derive(model)))
+    return model, derive(model)  # a Derivation prints as one line in a failure report
 
 
 def test_recursive_e_equals_composite_sums(case):

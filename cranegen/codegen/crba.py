@@ -1,7 +1,7 @@
 """Mass matrix by the composite-rigid-body algorithm in body-local frames (spec section 5).
 
-The frames, steps and spatial vectors are those of :mod:`.recursive`
-(Featherstone's convention as pairs of 3-vectors).  A spatial inertia in a
+The frames, steps and spatial vectors are those of :mod:`.spatial`
+(Featherstone's convention as pairs of 3-vectors), as in :mod:`.recursive`.  A spatial inertia in a
 frame is ten numbers: the mass ``m`` (kg), the first moment ``h = m c``
 about the frame's origin (kg·m) and the rotational inertia ``J`` about the
 origin (kg·m², symmetric 3×3).  It maps a motion ``(ω, v)`` to the momentum
@@ -26,7 +26,7 @@ Backward over the bodies, children before parents, the composite inertia
 ``I_k`` of everything below a joint ``k`` is formed at the joint's frame;
 its column ``F_k = I_k s_k`` is a force (N | N·m) that costs nothing, since
 ``s_k`` is a unit axis: ``(J e_a, e_a × h)`` for ``Ra``, ``(h × e_a, m e_a)``
-for ``Ta``.  Carried up through the force steps of :mod:`.recursive` to
+for ``Ta``.  Carried up through the force steps of :mod:`.spatial` to
 every joint ``j`` on the path to the root,
 
 ``M_jk = M_kj = s_jᵀ F_k`` (kg | kg·m | kg·m²)
@@ -44,12 +44,10 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..spec.model import Body
+from ..spec.model import Body, Joint
 from .kinematics import Symbols
 from .lower import hold
-from .recursive import _Step, _constant_step, _joint_step, _cross, _held, _mul
-
-_0 = sp.Integer(0)
+from .spatial import Step, add, axis, body_chain, cross, held, joint_share, mul, unit
 
 
 class SpatialInertia:
@@ -65,28 +63,25 @@ class SpatialInertia:
         return self.J[(a, b)] if a <= b else self.J[(b, a)]
 
     def held(self) -> "SpatialInertia":
-        return SpatialInertia(hold(self.m), _held(self.h), {k: hold(v) for k, v in self.J.items()})
+        return SpatialInertia(hold(self.m), held(self.h), {k: hold(v) for k, v in self.J.items()})
 
     def __add__(self, other: "SpatialInertia") -> "SpatialInertia":
-        return SpatialInertia(self.m + other.m, tuple(x + y for x, y in zip(self.h, other.h)),
-                              {k: v + other.J[k] for k, v in self.J.items()})
+        return SpatialInertia(self.m + other.m, add(self.h, other.h), {k: v + other.J[k] for k, v in self.J.items()})
 
-    def column(self, kind: str) -> tuple[tuple, tuple]:
-        """``F = I s`` (moment about the origin, force) of the joint axis ``s`` of ``kind`` (``Ra``/``Ta``)."""
-        a = "xyz".index(kind[1].lower())
-        e = [_0] * 3
-        e[a] = sp.Integer(1)
-        e = tuple(e)
-        if kind[0] == "R":  # s = (e_a, 0): n = J e_a, F = e_a × h
-            return tuple(self.j(r, a) for r in range(3)), _cross(e, self.h)
-        return _cross(self.h, e), tuple(self.m * x for x in e)  # s = (0, e_a)
+    def column(self, joint: Joint) -> tuple[tuple, tuple]:
+        """``F = I s`` (moment about the origin, force) of the axis ``s`` of an elementary ``joint``."""
+        a, rotational = axis(joint)
+        e = unit(a, sp.Integer(1))
+        if rotational:  # s = (e_a, 0): n = J e_a, F = e_a × h
+            return tuple(self.j(r, a) for r in range(3)), cross(e, self.h)
+        return cross(self.h, e), tuple(self.m * x for x in e)  # s = (0, e_a)
 
-    def to_parent(self, step: _Step) -> "SpatialInertia":
+    def to_parent(self, step: Step) -> "SpatialInertia":
         """The same inertia in the parent frame of ``step`` (``T_PC = [R | p]``; module docstring)."""
         m, h, J = self.m, self.h, self.J
         if not step.identity:
             R = step.R
-            h = _mul(R, h)
+            h = mul(R, h)
             # R J Rᵀ: the rows of R J first (held, each is used three times), then the upper triangle
             RJ = [[hold(sp.Add(*[R[a, c] * self.j(c, b) for c in range(3) if R[a, c] != 0])) for b in range(3)]
                   for a in range(3)]
@@ -95,7 +90,7 @@ class SpatialInertia:
         p = step.p
         if all(x == 0 for x in p):
             return SpatialInertia(m, h, J)
-        hp = _held(tuple(h[a] + m * p[a] for a in range(3)))
+        hp = held(tuple(h[a] + m * p[a] for a in range(3)))
         Jp = {}
         for a in range(3):
             for b in range(a, 3):
@@ -134,11 +129,9 @@ def mass_matrix(bodies: tuple[Body, ...], sym: Symbols) -> sp.Matrix:
     sym
         Symbols of the coordinates (rows and columns of the result) and parameters.
     """
-    qs = {s.name: s for s in sym.q}
     index = {s.name: i for i, s in enumerate(sym.q)}
     by_name = {b.name: b for b in bodies}
-    chains = {b.name: [(_constant_step(b, sym), None)] + [(_joint_step(j.kind, qs[j.coordinate]), j)
-                                                           for j in b.joints] for b in bodies}
+    chains = {b.name: body_chain(b, sym) for b in bodies}
     composite: dict[str, SpatialInertia] = {}
     columns = []  # (body, position in its chain, joint, F_k at the joint's frame)
     for b in reversed(bodies):
@@ -152,7 +145,7 @@ def mass_matrix(bodies: tuple[Body, ...], sym: Symbols) -> sp.Matrix:
         for pos in range(len(chain) - 1, -1, -1):
             step, j = chain[pos]
             if j is not None:
-                columns.append((b, pos, j, I.column(j.kind)))
+                columns.append((b, pos, j, I.column(j)))
             if pos > 0 or b.parent != "world":
                 I = I.to_parent(step).held()
         if b.parent != "world":
@@ -166,9 +159,8 @@ def mass_matrix(bodies: tuple[Body, ...], sym: Symbols) -> sp.Matrix:
             chain = chains[body.name]
             for step, j in reversed(chain[:pos + 1]):
                 if j is not None:
-                    a = "xyz".index(j.kind[1].lower())
-                    M[index[j.coordinate], ik] = M[ik, index[j.coordinate]] = n[a] if j.kind[0] == "R" else F[a]
-                n, F = (_held(x) for x in step.force(n, F))
+                    M[index[j.coordinate], ik] = M[ik, index[j.coordinate]] = joint_share(j, n, F)
+                n, F = (held(x) for x in step.force(n, F))
             if body.parent == "world":
                 break
             body = by_name[body.parent]

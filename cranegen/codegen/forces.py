@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from .lower import hold
+from .lower import hold_entries
 
 
 @dataclass
@@ -71,11 +71,6 @@ def point_wrench(body: str, p: sp.Matrix, F: sp.Matrix) -> tuple:
     return body, F, p.cross(F)
 
 
-def _held(m: sp.Matrix) -> sp.Matrix:
-    """``m`` with each entry's sum or product held (:func:`.lower.hold`)."""
-    return m.applyfunc(hold)
-
-
 def wrench_forces(bodies, kinematics: dict, wrenches: dict, index: dict, n: int) -> sp.Matrix:
     """Generalized forces of world wrenches: ``Q_j = ω_j · m + v_j · F`` over the subtree of ``j``.
 
@@ -90,13 +85,13 @@ def wrench_forces(bodies, kinematics: dict, wrenches: dict, index: dict, n: int)
         own = wrenches.get(b.name)
         below = total.get(b.name)
         if own is not None and below is not None:
-            total[b.name] = [_held(own[0] + below[0]), _held(own[1] + below[1])]
+            total[b.name] = [hold_entries(own[0] + below[0]), hold_entries(own[1] + below[1])]
         elif own is not None:
-            total[b.name] = [_held(own[0]), _held(own[1])]
+            total[b.name] = [hold_entries(own[0]), hold_entries(own[1])]
         if b.name in total and b.parent != "world":
             up = total.get(b.parent)
             total[b.parent] = (list(total[b.name]) if up is None
-                               else [_held(up[0] + total[b.name][0]), _held(up[1] + total[b.name][1])])
+                               else [hold_entries(up[0] + total[b.name][0]), hold_entries(up[1] + total[b.name][1])])
     Q = sp.zeros(n, 1)
     for b in bodies:
         if b.name not in total:

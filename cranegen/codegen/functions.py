@@ -181,7 +181,6 @@ class FunctionSet:
         self.registered.append(Registered(role, description, tuple(inputs), tuple(outputs), fn))
 
     def _register_all(self):
-        n = self.D.n
         q, qd, t, p = self.q, self.qd, self.t, self.p
         Pq, Pqd, Pt, Pp = self.port_q, self.port_qd, self.port_t, self.port_p
         coords = tuple(self.coords)

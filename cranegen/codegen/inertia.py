@@ -38,9 +38,9 @@ from dataclasses import dataclass
 import sympy as sp
 
 from ..spec.model import Body
-from .kinematics import FrameKinematics, Symbols, body_kinematics, twist_matrix
 from .crba import mass_matrix
-from .lower import hold
+from .kinematics import FrameKinematics, Symbols, body_kinematics, twist_matrix
+from .lower import hold, hold_entries
 from .recursive import bias_forces
 
 _ZERO4 = sp.zeros(4, 4)
@@ -112,9 +112,9 @@ def _subtree_sums(bodies: tuple[Body, ...], own: dict) -> dict:
     """
     total: dict = {}
     for b in reversed(bodies):
-        total[b.name] = (own.get(b.name, _ZERO4) + total.get(b.name, _ZERO4)).applyfunc(hold)
+        total[b.name] = hold_entries(own.get(b.name, _ZERO4) + total.get(b.name, _ZERO4))
         if b.parent != "world":
-            total[b.parent] = (total.get(b.parent, _ZERO4) + total[b.name]).applyfunc(hold)
+            total[b.parent] = hold_entries(total.get(b.parent, _ZERO4) + total[b.name])
     return total
 
 

@@ -36,7 +36,7 @@ import sympy as sp
 
 from ..spec.model import Body
 from ..spec.transforms import constant_transform, exact, joint_transform
-from .lower import hold
+from .lower import hold_entries
 
 _ZERO4 = sp.zeros(4, 4)
 
@@ -111,11 +111,6 @@ def twist_bracket(a: tuple, b: tuple) -> tuple[sp.Matrix, sp.Matrix]:
     return wa.cross(wb), wa.cross(vb) - wb.cross(va)
 
 
-def _held(m: sp.Matrix) -> sp.Matrix:
-    """``m`` with each entry's sum or product held (:func:`.lower.hold`)."""
-    return m.applyfunc(hold)
-
-
 def body_kinematics(bodies: tuple[Body, ...], sym: Symbols) -> dict[str, FrameKinematics]:
     """Kinematics of every body frame, parents first (module docstring).
 
@@ -130,16 +125,16 @@ def body_kinematics(bodies: tuple[Body, ...], sym: Symbols) -> dict[str, FrameKi
     out: dict[str, FrameKinematics] = {}
     for b in bodies:
         parent = world if b.parent == "world" else out[b.parent]
-        T = _held(parent.T * constant_transform(b.constant, sym.expr))
+        T = hold_entries(parent.T * constant_transform(b.constant, sym.expr))
         twists, V, A = dict(parent.twists), parent.velocity, parent.bias
         for j in b.joints:
             W = world_twist(T, j.kind)
             qd = qds[j.coordinate]
             bw, bv = twist_bracket(V, W)
-            A = (_held(A[0] + bw * qd), _held(A[1] + bv * qd))
-            V = (_held(V[0] + W[0] * qd), _held(V[1] + W[1] * qd))
+            A = (hold_entries(A[0] + bw * qd), hold_entries(A[1] + bv * qd))
+            V = (hold_entries(V[0] + W[0] * qd), hold_entries(V[1] + W[1] * qd))
             twists[j.coordinate] = W
-            T = _held(T * joint_transform(j.kind, qs[j.coordinate]))
+            T = hold_entries(T * joint_transform(j.kind, qs[j.coordinate]))
         out[b.name] = FrameKinematics(T, twists, V, A)
     return out
 
@@ -169,10 +164,10 @@ def relative_transform(bodies: tuple[Body, ...], frame: str, body: str, sym: Sym
 
 def point_position(fk: FrameKinematics, r: list) -> sp.Matrix:
     """World position ``p = (T r̃)[:3]`` (m) of the body point ``r``, held (module docstring)."""
-    return _held((fk.T * sp.Matrix([*r, 1]))[:3, 0])
+    return hold_entries((fk.T * sp.Matrix([*r, 1]))[:3, 0])
 
 
 def point_velocity(fk: FrameKinematics, p: sp.Matrix) -> sp.Matrix:
     """``ṗ = (V p̃)[:3]`` (m/s) of a point at ``p`` (world, m) fixed in the body of ``fk``."""
     w, v = fk.velocity
-    return _held(w.cross(p) + v)
+    return hold_entries(w.cross(p) + v)

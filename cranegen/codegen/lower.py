@@ -65,6 +65,11 @@ def hold(x: sp.Expr) -> sp.Expr:
     return c * rest
 
 
+def hold_entries(m: sp.Matrix) -> sp.Matrix:
+    """``m`` with each entry held (:func:`hold`)."""
+    return m.applyfunc(hold)
+
+
 class SympyToCasadi:
     """Translate SymPy expressions into CasADi ``SX`` over fixed inputs.
 

@@ -20,7 +20,7 @@ import sympy as sp
 from ..spec.model import Model
 from .forces import ForceContribution, point_wrench
 from .kinematics import FrameKinematics, Symbols, point_position, point_velocity
-from .lower import hold
+from .lower import hold_entries
 
 
 def rope_forces(model: Model, kin: dict[str, FrameKinematics], sym: Symbols) -> ForceContribution:
@@ -40,7 +40,7 @@ def rope_forces(model: Model, kin: dict[str, FrameKinematics], sym: Symbols) -> 
         length = sp.sqrt((dvec.T * dvec)[0, 0])
         # u and the force N u are held: SymPy would flatten their products into
         # every product that uses them (ℓ̇, the moments p × F) and repeat them there
-        u = (dvec / length).applyfunc(hold)
+        u = hold_entries(dvec / length)
         ldot = (u.T * (point_velocity(fa, pa) - point_velocity(fb, pb)))[0, 0]
         l0 = sym.expr(rope.length)
         k_ax = P[rope.axial_stiffness] / l0
@@ -49,7 +49,7 @@ def rope_forces(model: Model, kin: dict[str, FrameKinematics], sym: Symbols) -> 
         N = sp.Piecewise((n_lin, sp.And(stretch > 0, n_lin > 0)), (0, True))
         elastic = sp.Piecewise((k_ax * stretch, stretch > 0), (0, True))
         N_static = k_ax * stretch  # two-sided while solving statics
-        pull, pull_static = (N * u).applyfunc(hold), (N_static * u).applyfunc(hold)
+        pull, pull_static = hold_entries(N * u), hold_entries(N_static * u)
         for body, p, sign in ((pa_.body, pa, -1), (pb_.body, pb, 1)):
             out.wrenches.append(point_wrench(body, p, sign * pull))
             out.wrenches_static.append(point_wrench(body, p, sign * pull_static))

@@ -6,14 +6,16 @@ so a changed source, compiler, flag set or CPU never reuses a stale library,
 and an unchanged one is built once.
 
 The libraries are built for the machine that runs them (``-march=native``
-where the compiler takes it), which cuts the box's RK4 step by a fifth
-(10.5 -> 8.4 µs, ``benchmarks/profile_step.py``).  ``-ffp-contract=off``
+where the compiler takes it): the box's RK4 step takes 4.1 µs instead of
+6.5 µs at the compiler's default target (``benchmarks/profile_step.py``).
+``-ffp-contract=off``
 keeps every operation rounded as written: fused multiply-adds would save
 another tenth but round differently on CPUs with and without them, and
 the compiled code would no longer agree bit for bit with CasADi's own
 evaluation of the same graph (the no-compiler back end) — results would
 depend on the machine.  ``CRANEGEN_PORTABLE=1`` builds for the compiler's
 default target instead, for a cache shared by different machines.
+
 Builds take an exclusive file lock per key and publish the library with an
 atomic rename, so two processes importing at once neither corrupt the cache
 nor compile twice.  Beside each library a ``.sha256`` file records its hash:
@@ -116,11 +118,20 @@ def unit_flags(optimization: str = "-O2") -> tuple[str, ...]:
     return tuple(optimization if f == "-O2" else f for f in compile_flags()[0])
 
 
+def library_name(c_file: Path, optimization: str = "-O2", compiler: str | None = None) -> str:
+    """The cache's file name of ``c_file``'s library: its stem and cache key.
+
+    ``compiler``: the identity to key by, if not the one :func:`find_compiler`
+    finds (a wrapper ``$CC`` that runs it, whose version text is the same).
+    """
+    found, version = find_compiler()
+    key = cache_key(c_file.read_bytes(), compiler or found, version, unit_flags(optimization), compile_flags()[1])
+    return f"{c_file.stem}-{key[:24]}.so"
+
+
 def library_path(c_file: Path, optimization: str = "-O2") -> Path:
     """Where the compiled library of ``c_file`` is (or will be) cached."""
-    compiler, version = find_compiler()
-    key = cache_key(c_file.read_bytes(), compiler, version, unit_flags(optimization), compile_flags()[1])
-    return cache_dir() / f"{c_file.stem}-{key[:24]}.so"
+    return cache_dir() / library_name(c_file, optimization)
 
 
 def _digest(path: Path) -> str:

@@ -30,7 +30,7 @@ from typing import Callable
 import numpy as np
 
 from .backends import EDGE
-from .integrate import Run, RunStatus, _diagnose, _progress_bar
+from .integrate import Run, _progress_bar, record_blocks
 from .statics import solve_statics
 
 #: the four RK4 stage times of a step, as fractions of h from the step's start
@@ -135,42 +135,27 @@ def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np
     phi = slice(*module.OUTPUT_SLICES["Phi"])
     out_names = list(module.OUTPUTS)
     y0 = np.asarray(stepper.outputs(x, reference(np.array(t0)), p)).ravel()
-    rows_x, rows_y = [x[None, :]], [y0[None, :]]
     per_block = max(1, BLOCK_STEPS // substeps)
     bar = _progress_bar(n_total, f"{module.VARIANT} driven h={h:g}s") if progress else None
-    done, failure, status = 0, None, RunStatus.COMPLETE
-    try:
-        while done < n_total:
-            k = min(per_block, n_total - done)
-            n_steps = k * substeps
-            T = stage_times(t0, h, n_steps, first=done * substeps)  # (n_steps, 4)
-            U = reference(T)  # (n_steps, 4, nu)
-            U = np.ascontiguousarray(U.transpose(2, 0, 1).reshape(stepper.nu, 4 * n_steps))
-            X = np.asarray(stepper.steps(n_steps)(x, U, h, p))[:, substeps - 1::substeps].T  # (k, nx)
-            t_rec = t0 + (done + 1 + np.arange(k)) * rec
-            Y = np.asarray(stepper.recorded(k)(X.T, reference(t_rec).T, p)).T
-            ok = np.isfinite(X).all(axis=1) & (np.abs(Y[:, phi]) <= max_residual).all(axis=1)
-            got = k if ok.all() else int(np.argmin(ok))
-            rows_x.append(X[:got])
-            rows_y.append(Y[:got])
-            done += got
-            if bar:
-                bar.update(got)
-            if got < k:
-                failure = _diagnose(X[got], Y[got], list(module.STATE), out_names, phi, t0 + (done + 1) * rec,
-                                    max_residual)
-                status = RunStatus.DIVERGED
-                rows_x.append(X[got:got + 1])
-                rows_y.append(Y[got:got + 1])
-                done += 1
-                break
-            x = X[-1].copy()
-    except KeyboardInterrupt:
-        status = RunStatus.INTERRUPTED
-        failure = f"interrupted by the user at t = {t0 + done * rec:.3f} s"
-    finally:
-        if bar:
-            bar.close()
+    current = x
+
+    def advance(done: int, k: int):
+        nonlocal current
+        n_steps = k * substeps
+        T = stage_times(t0, h, n_steps, first=done * substeps)  # (n_steps, 4)
+        U = reference(T)  # (n_steps, 4, nu)
+        U = np.ascontiguousarray(U.transpose(2, 0, 1).reshape(stepper.nu, 4 * n_steps))
+        X = np.asarray(stepper.steps(n_steps)(current, U, h, p))[:, substeps - 1::substeps].T  # (k, nx)
+        t_rec = t0 + (done + 1 + np.arange(k)) * rec
+        Y = np.asarray(stepper.recorded(k)(X.T, reference(t_rec).T, p)).T
+        ok = np.isfinite(X).all(axis=1) & (np.abs(Y[:, phi]) <= max_residual).all(axis=1)
+        current = X[-1].copy()
+        return (k if ok.all() else int(np.argmin(ok))), X, Y
+
+    rows_x, rows_y, done, status, failure = record_blocks(advance, n_total, per_block, lambda i: t0 + i * rec, module,
+                                                          max_residual, bar)
+    rows_x.insert(0, x[None, :])
+    rows_y.insert(0, y0[None, :])
     return Run(
         variant=module.VARIANT, step=h, t=t0 + np.arange(done + 1) * rec, X=np.vstack(rows_x),
         Y=np.vstack(rows_y), state_names=list(module.STATE), output_names=out_names,

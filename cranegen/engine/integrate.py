@@ -19,6 +19,7 @@ import enum
 import math
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -121,38 +122,21 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
     wall0 = time.perf_counter()
     st = solve_statics(module, p)
     n = len(module.COORDINATES)
-    x = np.concatenate([st.q, np.zeros(n), [0.0, 0.0]])
-    y0 = module.outputs(x, 0.0, p)
+    x0 = np.concatenate([st.q, np.zeros(n), [0.0, 0.0]])
+    y0 = module.outputs(x0, 0.0, p)
     out_names = list(module.OUTPUTS)
     phi = slice(*module.OUTPUT_SLICES["Phi"])
-    rows_x, rows_y = [x.copy()[None, :]], [y0[None, :]]
-    done, failure, status = 0, None, RunStatus.COMPLETE
     per_block = max(1, int(round(BLOCK_SECONDS / rec)))
     bar = _progress_bar(n_total, f"{module.VARIANT} h={h:g}s") if progress else None
-    try:
-        while done < n_total:
-            k = min(per_block, n_total - done)
-            got, X, Y = module.rk4_block(x, 0.0, done * substeps, h, substeps, k, p, max_residual)
-            rows_x.append(X[:got])
-            rows_y.append(Y[:got])
-            done += got
-            if bar:
-                bar.update(got)
-            if got < k:
-                failure = _diagnose(X[got], Y[got], list(module.STATE), out_names, phi, (done + 1) * rec,
-                                    max_residual)
-                status = RunStatus.DIVERGED
-                # keep the offending row too: it shows what went wrong
-                rows_x.append(X[got:got + 1])
-                rows_y.append(Y[got:got + 1])
-                done += 1
-                break
-    except KeyboardInterrupt:
-        status = RunStatus.INTERRUPTED
-        failure = f"interrupted by the user at t = {done * rec:.3f} s"
-    finally:
-        if bar:
-            bar.close()
+    x = x0.copy()
+
+    def advance(done: int, k: int):
+        return module.rk4_block(x, 0.0, done * substeps, h, substeps, k, p, max_residual)  # x in place
+
+    rows_x, rows_y, done, status, failure = record_blocks(advance, n_total, per_block, lambda i: i * rec, module,
+                                                          max_residual, bar)
+    rows_x.insert(0, x0[None, :])
+    rows_y.insert(0, y0[None, :])
     wall = time.perf_counter() - wall0
     return Run(
         variant=module.VARIANT, step=h, t=np.arange(done + 1) * rec, X=np.vstack(rows_x), Y=np.vstack(rows_y),
@@ -161,6 +145,47 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
         wall_time=wall, status=status, failure=failure, phi_columns=(phi.start, phi.stop),
         extra={"backend": module.compiled.backend.name, "substeps": substeps, "steps": done * substeps},
     )
+
+
+def record_blocks(advance: Callable, n_total: int, per_block: int, time_of: Callable[[int], float], module,
+                  max_residual: float, bar=None) -> tuple[list, list, int, RunStatus, str | None]:
+    """Record ``n_total`` intervals, ``per_block`` at a time, until done, diverged or Ctrl-C.
+
+    ``advance(done, k) -> (got, X, Y)`` advances ``k`` recording intervals
+    after the ``done`` recorded so far and returns the state and output rows
+    (``got < k``: row ``got`` is non-finite or its constraint residual exceeds
+    ``max_residual``); ``time_of(i)`` is the time of record ``i`` (s).
+    Returns the rows of every block (without the start row), the number of
+    intervals recorded (a diverged run keeps its offending row: it shows what
+    went wrong), the status and the failure's text.
+    """
+    phi = slice(*module.OUTPUT_SLICES["Phi"])
+    rows_x, rows_y = [], []
+    done, failure, status = 0, None, RunStatus.COMPLETE
+    try:
+        while done < n_total:
+            k = min(per_block, n_total - done)
+            got, X, Y = advance(done, k)
+            rows_x.append(X[:got])
+            rows_y.append(Y[:got])
+            done += got
+            if bar:
+                bar.update(got)
+            if got < k:
+                failure = _diagnose(X[got], Y[got], list(module.STATE), list(module.OUTPUTS), phi, time_of(done + 1),
+                                    max_residual)
+                status = RunStatus.DIVERGED
+                rows_x.append(X[got:got + 1])
+                rows_y.append(Y[got:got + 1])
+                done += 1
+                break
+    except KeyboardInterrupt:
+        status = RunStatus.INTERRUPTED
+        failure = f"interrupted by the user at t = {time_of(done):.3f} s"
+    finally:
+        if bar:
+            bar.close()
+    return rows_x, rows_y, done, status, failure
 
 
 def _diagnose(x, y, state_names, out_names, phi: slice, t, limit) -> str:

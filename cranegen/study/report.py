@@ -3,7 +3,7 @@
 Three stages, each a function: :func:`run_cases` (the independent runs, in a
 process pool sized to the machine's cores), :func:`tabulate` (indicators and
 the paper's eq. (7) deviations as table records) and :func:`draw` (the
-figures); :func:`run_report` chains them and writes ``summary.json``.
+figures, in the same pool); :func:`run_report` chains them and writes ``summary.json``.
 Everything in the tables except the lumped-mass 1000 kg maxima (the
 calibration target of the phase windows) is a prediction of the model.
 """
@@ -38,9 +38,9 @@ def _run_case(args) -> dict:
             "complete": run.complete, "failure": run.failure}
 
 
-def run_cases(out_dir: Path, scenario: Scenario, variants, masses, jobs: int, step: float | None = None,
+def run_cases(out_dir: Path, scenario: Scenario, variants, masses, step: float | None = None,
               pool: ProcessPoolExecutor | None = None) -> dict:
-    """Simulate every (variant, mass) case; write each run's files under ``out_dir/runs``.
+    """Simulate every (variant, mass) case, in ``pool`` if given; write each run's files under ``out_dir/runs``.
 
     Returns ``{(variant, mass): case}`` with the time grid, the load's kinetic
     energy, the drive coordinates (SI) and the run summary.
@@ -55,13 +55,7 @@ def run_cases(out_dir: Path, scenario: Scenario, variants, masses, jobs: int, st
     # the longest runs first, so the pool finishes together
     cases = sorted(((v, m) for v in variants for m in masses), key=lambda c: c[0] == "lumped")
     args = [(v, m, scenario.data, scenario.source, str(out_dir), step) for v, m in cases]
-    if pool is not None:
-        results = list(pool.map(_run_case, args))
-    elif jobs > 1:
-        with ProcessPoolExecutor(max_workers=min(jobs, len(args))) as own:
-            results = list(own.map(_run_case, args))
-    else:
-        results = [_run_case(a) for a in args]
+    results = list(pool.map(_run_case, args)) if pool is not None else [_run_case(a) for a in args]
     failed = [r for r in results if not r["complete"]]
     if failed:
         msg = "; ".join(f"{r['variant']} {r['mass']:g} kg: {r['failure']}" for r in failed)
@@ -144,7 +138,7 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
     cases = len(variants) * len(masses)
     # one pool for the runs and the figures (its processes fork once)
     with ProcessPoolExecutor(max_workers=min(jobs, cases)) if jobs > 1 else nullcontext() as pool:
-        by = run_cases(out_dir, scenario, variants, masses, jobs, step, pool)  # stage 1: run
+        by = run_cases(out_dir, scenario, variants, masses, step, pool)  # stage 1: run
         wall = time.perf_counter() - t0
         records = tabulate(by, variants, masses)  # stage 2: tabulate
         written = [str(p) for p in tables.write_tables(records, out_dir)]
