@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from cranegen.engine.variant import load_variant  # noqa: E402
-from cranegen.study.scenario import default_scenario  # noqa: E402
+from cranegen.study.cycle.scenario import default_scenario  # noqa: E402
 from cranegen.engine.statics import solve_statics  # noqa: E402
 
 

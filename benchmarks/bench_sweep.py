@@ -4,8 +4,8 @@ Measures, in one run:
 
 * an in-process loop over 200 lumped runs (``load_mass`` from 500 to 2500 kg),
   each run simulated and condensed into its row exactly as a worker does
-  (:func:`cranegen.study.sweep_worker.run_one`): the baseline;
-* the same 200 runs through :func:`cranegen.study.sweep.run_sweep` on a local
+  (:func:`cranegen.study.sweep.worker.run_one`): the baseline;
+* the same 200 runs through :func:`cranegen.study.sweep.run.run_sweep` on a local
   dask cluster with 1 and with 2 workers: runs/s from the first submission to
   the last result (``compute``), and over the whole command (with the
   cluster's start and stop, the planning and the consolidation);
@@ -36,9 +36,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from cranegen.study.sweep import run_sweep  # noqa: E402
-from cranegen.study.sweep_spec import load_sweep  # noqa: E402
-from cranegen.study.sweep_worker import run_one, warm  # noqa: E402
+from cranegen.study.sweep.run import run_sweep  # noqa: E402
+from cranegen.study.sweep.spec import load_sweep  # noqa: E402
+from cranegen.study.sweep.worker import run_one, warm  # noqa: E402
 
 
 def sweep_text(n: int) -> str:

@@ -111,7 +111,7 @@ def profile(variant: str) -> dict:
         # the hot unit (rhs, outputs, RK4 block) in the harness; the other units linked beside it
         c.write_text(f'#include "{ROOT / "generated" / (variant + ".c")}"\n' + src)
         exe = Path(tmp) / "harness"
-        from cranegen.engine.compile import compile_flags
+        from cranegen.engine.compiler import compile_flags
 
         # the flags of the engine's libraries (the target CPU too), as an executable
         flags = [f for f in compile_flags()[0] if f not in ("-fPIC", "-shared")]

@@ -6,7 +6,7 @@ Exit codes: 0 success, 1 ``build --check`` found differences, 2 bad input
 internal error (a bug: one line, the traceback with ``CRANEGEN_DEBUG=1``).
 
 Every input is checked before any long computation starts: options by
-argparse types, the scenario by :func:`cranegen.study.scenario.validate`,
+argparse types, the scenario by :func:`cranegen.study.cycle.scenario.validate`,
 output folders by creating them and writing a probe file.  So a bad input
 costs a second, not a whole run, and never ends in a traceback.
 """
@@ -24,7 +24,7 @@ from pathlib import Path
 from . import __version__
 from .errors import INTERNAL_ERROR_EXIT, NumericalFailure, UserError
 from .generated import VARIANTS  # data only: no CasADi, no SymPy
-from .io import to_json, writable_dir
+from .files import to_json, writable_dir
 
 
 class _Parser(argparse.ArgumentParser):
@@ -260,7 +260,7 @@ def _scenario_options(parser):
 
 def _scenario(args):
     """The scenario of a command: the file (or the default), then --mass and --set on top."""
-    from .study.scenario import default_scenario, load_scenario
+    from .study.cycle.scenario import default_scenario, load_scenario
 
     sc = load_scenario(args.scenario) if args.scenario else default_scenario()
     changes, options = {}, []
@@ -348,8 +348,8 @@ def _simulate_json(summary: dict, out: Path) -> dict:
 
 def cmd_simulate(args) -> int:
     _select_package(args)
-    from .study.results import write_run
-    from .study.simulation import simulate
+    from .study.cycle.results import write_run
+    from .study.cycle.simulation import simulate
 
     sc = _scenario(args)
     sc.check_parameters_for(args.variant)
@@ -396,7 +396,7 @@ def cmd_report(args) -> int:
     _select_package(args)
     sc = _scenario(args)
     writable_dir(args.out, "-o/--out")
-    from .study.report import run_report  # after the checks: it imports matplotlib
+    from .study.paper.report import run_report  # after the checks: it imports matplotlib
 
     t0 = time.perf_counter()
     s = run_report(args.out, sc, jobs=args.jobs, log=lambda text: _say(args, text))
@@ -409,7 +409,7 @@ def cmd_report(args) -> int:
 
 def cmd_scenario(args) -> int:
     _select_package(args)
-    from .study.scenario import default_scenario, load_scenario
+    from .study.cycle.scenario import default_scenario, load_scenario
 
     if args.check:
         load_scenario(args.check)
@@ -420,7 +420,7 @@ def cmd_scenario(args) -> int:
 
 
 def cmd_calibrate(args) -> int:
-    from .study.calibrate import calibrate
+    from .study.paper.calibrate import calibrate
 
     sc = _scenario(args)
     if args.out.is_dir():
@@ -428,14 +428,14 @@ def cmd_calibrate(args) -> int:
                         f"(e.g. {str(args.out / 'calibration.json')!r})")
     writable_dir(args.out.parent, f"-o/--out {str(args.out)!r}: its folder")
     if args.timing:
-        from .study.calibrate import calibrate_timing
+        from .study.paper.calibrate import calibrate_timing
 
         result = calibrate_timing(sc, samples=args.samples, out=args.out, jobs=args.jobs, scheduler=args.scheduler,
                                   log=(lambda *a: None) if (args.quiet or args.json) else print)
         if args.json:
             _print_json({k: v for k, v in result.items() if k != "history"})
         return 0
-    from .study.calibrate import committed_durations
+    from .study.paper.calibrate import committed_durations
 
     seeds = [d for d in [committed_durations()] if d]
     result = calibrate(sc, grid=args.grid, beam=args.beam, jobs=args.jobs, out=args.out, seeds=seeds,
@@ -448,7 +448,7 @@ def cmd_calibrate(args) -> int:
 
 def cmd_convergence(args) -> int:
     _select_package(args)
-    from .study.convergence import convergence_study, format_study
+    from .study.paper.convergence import convergence_study, format_study
 
     sc = _scenario(args)
     sc.check_parameters_for(args.variant)
@@ -467,7 +467,7 @@ def cmd_convergence(args) -> int:
 
 def cmd_sweep(args) -> int:
     _select_package(args)
-    from .study.sweep import format_summary, run_sweep
+    from .study.sweep.run import format_summary, run_sweep
 
     quiet = args.quiet or args.json
     try:  # the sweep file is read before -o/--out is created: a bad file leaves no folder behind
@@ -493,7 +493,7 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_robustness(args) -> int:
-    from .study.robustness import robustness
+    from .study.robustness.study import robustness
 
     sc = _scenario(args)
     writable_dir(args.out, "-o/--out")
@@ -513,8 +513,8 @@ def cmd_robustness(args) -> int:
 
 
 def cmd_optimize(args) -> int:
-    from .study import antisway
-    from .study.antisway_report import write_study
+    from .study.antisway import optimize as antisway
+    from .study.antisway.report import write_study
 
     phases = antisway.drive_phases()
     if args.phase != "all" and args.phase not in phases:

@@ -61,7 +61,7 @@ def _model_digest(model_path: Path) -> tuple[str, str]:
 def package_for_model(model_path: str | Path, log=None) -> Path:
     """The folder of the package built from ``model_path``: from the cache, or built into it now."""
     from .codegen.build import build
-    from .engine.compile import cache_dir
+    from .engine.compiler import cache_dir
 
     model_path = Path(model_path)
     name, digest = _model_digest(model_path)

@@ -207,7 +207,7 @@ def warm_cache(cache: Path, module, compiler: Path | None = None) -> list[Path]:
     import shutil
 
     from cranegen.engine.backends import RUN_ROLES, optimization_of
-    from cranegen.engine.compile import compile_library, library_name
+    from cranegen.engine.compiler import compile_library, library_name
 
     cache.mkdir(parents=True, exist_ok=True)
     folder = Path(module.__file__).parent
@@ -233,7 +233,7 @@ def coarse_scenario(base=None):
     accuracy: at 0.5 ms the box's phase maxima of the default cycle agree with
     the default 0.1 ms to 1e-10 relative (measured), in a fifth of the time.
     """
-    from cranegen.study.scenario import default_scenario
+    from cranegen.study.cycle.scenario import default_scenario
 
     base = base or default_scenario()
     return base.with_changes({"integration": {"step_sphere_s": COARSE_RIGID_STEP,

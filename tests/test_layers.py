@@ -1,4 +1,4 @@
-"""The layers point one way: spec ← codegen ← generated ← engine ← study ← cli.
+"""The layers point one way: spec ← codegen ← generated ← engine ← study ← cli; the study's rooms too.
 
 Every ``.py`` file under ``cranegen/`` and ``generated/`` (the package
 ``cranegen.generated``) is read with :mod:`ast`; every import in it — at
@@ -9,7 +9,9 @@ that points up, from a lower layer to a higher one, fails the test, as does
 an engine or study module that imports SymPy, the model (``cranegen.spec``)
 or the code generator (``cranegen.codegen``): the generated module is the one
 contract between them.  The few deliberate exceptions are listed, with their
-reason, in :data:`ALLOWED`.
+reason, in :data:`ALLOWED`.  Inside the study, every module sits in a room
+(``cranegen.study.<room>``) and a room imports only the rooms of :data:`ROOMS`
+it builds on.
 
 The checker is a handful of plain functions below; the ``test_checker_*``
 tests run it on small synthetic trees, so a checker that sees nothing cannot
@@ -39,11 +41,11 @@ PACKAGE_DIRS = {"cranegen": "cranegen", "generated": "cranegen.generated"}
 LAYERS = ("shared", "spec", "codegen", "generated", "engine", "study", "cli")
 
 #: ``cranegen.<first component>`` → layer.  ``cranegen`` itself (the package
-#: ``__init__``: the version), ``cranegen.errors`` and ``cranegen.io`` are the
+#: ``__init__``: the version), ``cranegen.errors`` and ``cranegen.files`` are the
 #: shared bottom modules anyone may import; they import only each other.
 LAYER_OF = {
     "errors": "shared",
-    "io": "shared",
+    "files": "shared",
     "spec": "spec",
     "codegen": "codegen",
     "generated": "generated",
@@ -52,6 +54,18 @@ LAYER_OF = {
     "cli": "cli",
     "packages": "cli",
     "__main__": "cli",
+}
+
+#: the study's rooms (``cranegen.study.<room>``) → the rooms each may import besides itself.
+#: ``cycle`` (one run: machine, scenario, simulation, indicators, results, drive profiles) is the
+#: floor; ``sweep`` runs many cycles; ``paper`` (report, tables, figures, calibration, step study)
+#: uses sweeps for its calibration; ``robustness`` re-runs the calibration; ``antisway`` only cycles.
+ROOMS = {
+    "cycle": (),
+    "sweep": ("cycle",),
+    "paper": ("cycle", "sweep"),
+    "robustness": ("cycle", "sweep", "paper"),
+    "antisway": ("cycle",),
 }
 
 #: layers that run the generated code and must not reach back past it
@@ -208,6 +222,16 @@ def _is_under(module: str, package: str) -> bool:
     return module == package or module.startswith(package + ".")
 
 
+def room_of(module: str) -> str | None:
+    """The room of a ``cranegen.study`` module (``"?"`` if it is in none); ``None`` outside the study."""
+    parts = module.split(".")
+    if parts[:2] != ["cranegen", "study"]:
+        return None
+    if len(parts) == 2:
+        return ""  # the study package itself: it holds no code
+    return parts[2] if parts[2] in ROOMS else "?"
+
+
 def scan(root: Path) -> list[Import]:
     """All imports of every scanned file under ``root``."""
     files = source_files(root)
@@ -218,20 +242,32 @@ def scan(root: Path) -> list[Import]:
 def violations(root: Path, allowed=ALLOWED) -> list[tuple[str, str]]:
     """``(kind, message)`` for every import that breaks the layering.
 
-    ``kind`` is ``"unassigned"`` (a module in no layer), ``"upward"`` (a lower
-    layer imports a higher one) or ``"reach-back"`` (the engine or the study
-    imports SymPy, the model or the generator).
+    ``kind`` is ``"unassigned"`` (a module in no layer, or a study module in
+    no room), ``"upward"`` (a lower layer imports a higher one), ``"reach-back"``
+    (the engine or the study imports SymPy, the model or the generator) or
+    ``"room"`` (a study room imports a room it does not build on, see :data:`ROOMS`).
     """
     out: list[tuple[str, str]] = []
     for path in source_files(root):
         module = module_name(root, path)
+        rel = path.relative_to(root).as_posix()
         if layer_of(module) == "?":
-            out.append(("unassigned", f"{path.relative_to(root).as_posix()}: module {module} is in no layer "
+            out.append(("unassigned", f"{rel}: module {module} is in no layer "
                                       f"(add cranegen.{module.split('.')[1]} to LAYER_OF in tests/test_layers.py)"))
+        elif room_of(module) == "?":
+            out.append(("unassigned", f"{rel}: study module {module} is in no room "
+                                      f"(put it in one of {', '.join(ROOMS)}, or add a room to ROOMS in "
+                                      f"tests/test_layers.py)"))
     uses = {a: 0 for a in allowed}
     for imp in scan(root):
         src, dst = layer_of(imp.importer), layer_of(imp.target)
         where = f"{imp.path}:{imp.line}: `{imp.statement}`"
+        src_room, dst_room = room_of(imp.importer), room_of(imp.target)
+        if src_room and dst_room and src_room != "?" and dst_room != "?" and dst_room != src_room \
+                and dst_room not in ROOMS[src_room]:
+            out.append(("room", f"{where} — study room '{src_room}' ({imp.importer}) imports room '{dst_room}' "
+                                f"({imp.target}); '{src_room}' builds on {', '.join(ROOMS[src_room]) or 'no other room'}"))
+            continue
         if dst == "?":
             out.append(("unassigned", f"{where} imports {imp.target}, which is in no layer"))
             continue
@@ -293,6 +329,17 @@ def test_engine_and_study_read_only_the_generated_module():
     assert not [m for k, m in found if k == "reach-back"], _report(found, {"reach-back"})
 
 
+def test_study_rooms_import_only_the_rooms_they_build_on():
+    found = violations(REPO)
+    assert not [m for k, m in found if k == "room"], _report(found, {"room"})
+
+
+def test_every_study_room_exists():
+    """Each room of :data:`ROOMS` is a package of the real tree (a renamed room fails here, not silently)."""
+    for room in ROOMS:
+        assert (REPO / "cranegen" / "study" / room / "__init__.py").is_file(), room
+
+
 @pytest.mark.slow
 def test_simulate_imports_no_sympy(tmp_path):
     """A whole ``cranegen simulate`` loads neither SymPy nor the model nor the generator."""
@@ -316,7 +363,7 @@ def test_simulate_imports_no_sympy(tmp_path):
 
 def _tree(root: Path, files: dict[str, str]) -> Path:
     """A fake source tree: the packages' ``__init__.py`` files plus ``files``."""
-    base = {f"cranegen/{p}/__init__.py": "" for p in ("spec", "codegen", "engine", "study")}
+    base = {f"cranegen/{p}/__init__.py": "" for p in ("spec", "codegen", "engine", "study", *(f"study/{r}" for r in ROOMS))}
     base |= {"cranegen/__init__.py": "__version__ = '0'\n", "cranegen/errors.py": "", "generated/__init__.py": "",
              "cranegen/engine/variant.py": "", "cranegen/engine/integrate.py": "", "cranegen/spec/model.py": "",
              "cranegen/codegen/build.py": "", "cranegen/cli.py": ""}
@@ -346,7 +393,9 @@ def test_checker_accepts_a_clean_tree(tmp_path):
         "cranegen/engine/integrate.py": "import importlib\nfrom .variant import y\n"
                                         "def load(v):\n    return importlib.import_module(f'cranegen.generated.{v}')\n",
         "cranegen/engine/backends.py": "def fallback():\n    from ..codegen import build\n",
-        "cranegen/study/report.py": "from ..engine.integrate import simulate\nfrom ..errors import E\n",
+        "cranegen/study/paper/report.py": "from ...engine.integrate import simulate\nfrom ...errors import E\n"
+                                          "from ..cycle.simulation import s\nfrom ..sweep import run\n",
+        "cranegen/study/cycle/simulation.py": "from . import indicators\n",
         "cranegen/cli.py": "def f():\n    from .spec.model import m\n    from .codegen import build\n",
         "cranegen/__main__.py": "from .cli import main\n",
     })
@@ -359,8 +408,8 @@ def test_checker_accepts_a_clean_tree(tmp_path):
                  id="shared module imports a layer"),
     pytest.param({"cranegen/spec/x.py": "from cranegen import engine\n"}, "upward",
                  ["cranegen/spec/x.py:1", "'engine' (cranegen.engine)"], id="from package import subpackage"),
-    pytest.param({"cranegen/engine/integrate.py": "import numpy\n\n\ndef run():\n    from ..study.scenario import s\n"},
-                 "upward", ["cranegen/engine/integrate.py:5", "layer 'engine'", "'study' (cranegen.study.scenario)"],
+    pytest.param({"cranegen/engine/integrate.py": "import numpy\n\n\ndef run():\n    from ..study.cycle.scenario import s\n"},
+                 "upward", ["cranegen/engine/integrate.py:5", "layer 'engine'", "'study' (cranegen.study.cycle.scenario)"],
                  id="lazy import inside a function"),
     pytest.param({"cranegen/codegen/build.py": "import importlib\n"
                                                "m = importlib.import_module(f'cranegen.engine.{1}')\n"},
@@ -368,8 +417,17 @@ def test_checker_accepts_a_clean_tree(tmp_path):
     pytest.param({"generated/lumped.py": "from cranegen.engine.integrate import simulate\n"}, "upward",
                  ["generated/lumped.py:1", "layer 'generated' (cranegen.generated.lumped)", "'engine'"],
                  id="generated imports more than the binder"),
-    pytest.param({"cranegen/study/plots.py": "import sympy.printing\n"}, "reach-back",
-                 ["cranegen/study/plots.py:1", "imports sympy"], id="study imports sympy"),
+    pytest.param({"cranegen/study/paper/plots.py": "import sympy.printing\n"}, "reach-back",
+                 ["cranegen/study/paper/plots.py:1", "imports sympy"], id="study imports sympy"),
+    pytest.param({"cranegen/study/cycle/simulation.py": "def f():\n    from ..paper.plots import p\n"}, "room",
+                 ["cranegen/study/cycle/simulation.py:2", "room 'cycle'", "imports room 'paper'",
+                  "builds on no other room"], id="cycle imports a room above it"),
+    pytest.param({"cranegen/study/antisway/optimize.py": "from ..sweep.run import r\n"}, "room",
+                 ["cranegen/study/antisway/optimize.py:1", "room 'antisway'", "room 'sweep'"],
+                 id="room imports a room it does not build on"),
+    pytest.param({"cranegen/study/loose.py": "from .cycle import machine\n"}, "unassigned",
+                 ["cranegen/study/loose.py: study module cranegen.study.loose is in no room"],
+                 id="study module outside the rooms"),
     pytest.param({"cranegen/engine/statics.py": "def f():\n    from cranegen.spec.model import VARIANTS\n"},
                  "reach-back", ["cranegen/engine/statics.py:2", "layer 'spec' (cranegen.spec.model)"],
                  id="engine imports the model"),
@@ -379,8 +437,8 @@ def test_checker_accepts_a_clean_tree(tmp_path):
     pytest.param({"cranegen/engine/backends.py": "def f():\n    from ..codegen import build\n"
                                                  "def g():\n    from ..codegen import emit\n"},
                  "reach-back", ["cranegen/engine/backends.py:4", "covers 1 import"], id="second lazy fallback import"),
-    pytest.param({"cranegen/study/x.py": "from ..cli import main\n"}, "upward", ["'study'", "'cli' (cranegen.cli)"],
-                 id="study imports the command line"),
+    pytest.param({"cranegen/study/cycle/x.py": "from ...cli import main\n"}, "upward",
+                 ["'study'", "'cli' (cranegen.cli)"], id="study imports the command line"),
     pytest.param({"cranegen/runtime.py": "from .errors import E\n"}, "unassigned",
                  ["cranegen/runtime.py: module cranegen.runtime is in no layer"], id="module in no layer"),
 ])

@@ -34,10 +34,10 @@ from ..spec.model import Model
 from .constraints import constraint_equations, cut_joint_residuals
 from .drives import drive_reference
 from .forces import AppliedForces, add_contribution, wrench_forces
-from .inertia import crane_inertial_terms, inertial_terms
+from .energies import crane_inertial_terms, inertial_terms
 from .kinematics import Symbols
 from .ropes import rope_forces
-from .statics import statics_residual
+from .statics_residual import statics_residual
 from .supports import support_forces
 
 

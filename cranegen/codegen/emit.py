@@ -28,7 +28,8 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from .. import __version__, io
+from .. import __version__
+from ..files import write_atomic as _write_atomic
 from ..spec.describe import describe, fingerprint
 from .functions import FunctionSet
 
@@ -192,9 +193,9 @@ def module_source(fs: FunctionSet, source_sha: dict) -> str:
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """Write via a temporary file and rename (:func:`cranegen.io.write_atomic`), creating the folder."""
+    """Write via a temporary file and rename (:func:`cranegen.files.write_atomic`), creating the folder."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    io.write_atomic(path, text)
+    _write_atomic(path, text)
 
 
 def emit(fs: FunctionSet, out_dir: Path) -> list[Path]:

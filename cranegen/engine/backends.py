@@ -1,7 +1,7 @@
 """The two ways of evaluating a generated unit: compiled C, or CasADi's own virtual machine.
 
 * :class:`CBackend` — the variant's C sources compiled into the content-keyed
-  cache (:mod:`cranegen.engine.compile`), the units a run needs at once and in
+  cache (:mod:`cranegen.engine.compiler`), the units a run needs at once and in
   parallel, the inspection unit on first use.  Single calls go through
   ``casadi.external`` on the library; the RK4 block is called through
   ``ctypes``, so a whole block of steps costs one call.  A cached library
@@ -33,8 +33,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from ..io import write_atomic
-from . import compile as cc
+from ..files import write_atomic
+from . import compiler as cc
 
 _P_DOUBLE = ctypes.POINTER(ctypes.c_double)
 
@@ -49,7 +49,7 @@ EDGE = 1e-9
 #: the roles a run needs: the units holding them are compiled when the back end opens
 RUN_ROLES = ("rhs", "outputs", "statics")
 #: roles a run calls a few times (the statics solve, inspection): a unit holding only these is
-#: compiled without optimisation (:data:`cranegen.engine.compile.OPTIMIZATION_LEVELS`)
+#: compiled without optimisation (:data:`cranegen.engine.compiler.OPTIMIZATION_LEVELS`)
 COLD_ROLES = ("statics", "mass_matrix", "dynamics", "coriolis", "constraints", "accelerations", "energy")
 
 

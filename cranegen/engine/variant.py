@@ -206,7 +206,7 @@ def use_package(directory: str | Path | None = None):
     """
     global _active, _active_dir
     pkg = import_package(directory)
-    if "cranegen.study.machine" in sys.modules and pkg.__name__ != _active:
+    if "cranegen.study.cycle.machine" in sys.modules and pkg.__name__ != _active:
         raise UserError("use_package() must come before cranegen.study is imported (the study has already "
                         f"read the machine of {_active_dir or 'the built-in package'})")
     _active = pkg.__name__

@@ -2,7 +2,7 @@
 
 One formula, written over any number type that has ``+ - * /``: floats
 (:mod:`cranegen.spec.describe` evaluates it at the parameter defaults) and
-SymPy expressions (:mod:`cranegen.codegen.inertia` builds the mass matrix
+SymPy expressions (:mod:`cranegen.codegen.energies` builds the mass matrix
 from it).  Sharing it keeps the description and the derivation from
 drifting apart.
 """

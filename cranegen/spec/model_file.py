@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import UserError
-from ..io import read_toml
+from ..files import read_toml
 from . import expressions, sections
 from .model import (DRIVE_LAWS, Body, CutJoint, Drive, Inertia, Joint, Model, Parameter, Phase, Point, Rope,
                     Support)

@@ -1,0 +1,299 @@
+"""Drive profiles as data: spline and shaped profiles, evaluated and written to files.
+
+A profile moves one drive from ``start`` to ``end`` (SI: m or rad) and holds
+it before and after.  Two kinds:
+
+* **spline** — ``r(t) = start + (end − start) s(τ)``, ``τ = (t − t_start)/T``,
+  with ``s`` a clamped B-spline of degree 5 in τ; its first and last three
+  coefficients are 0 and 1, so ``s``, ``s'``, ``s''`` are 0 at τ = 0 and
+  (1, 0, 0) at τ = 1: zero velocity and acceleration at both ends.  Its
+  acceleration ``s''`` is a cubic B-spline — the optimiser's parametrisation.
+* **shaped** — an input shaper's: ``r(t) = start + (end − start) Σ A_i s_law((t − t_start − t_i)/T_b)``
+  with impulses ``(t_i, A_i)``, ``Σ A_i = 1``, on a base profile of the
+  paper's laws (cycloidal, harmonic, polynomial5) of duration ``T_b``.  One
+  impulse ``(0, 1)`` is the plain law.
+
+A profile file (JSON, ``cranegen-drives/1``) maps drive names (``d1`` …) to
+profiles; ``cranegen simulate --drives FILE`` runs it, and ``cranegen
+optimize`` writes one per profile it compares.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import UserError
+
+FORMAT = "cranegen-drives/1"
+DEGREE = 5
+LAWS = ("cycloidal", "harmonic", "polynomial5")  # the names of the generated DRIVE_LAWS
+
+
+# -- the paper's laws ------------------------------------------------------------
+
+def law(name: str, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Normalised profile ``s``, ``s'``, ``s''`` of a law at ``τ`` (clamped: 0 before 0, 1 after 1).
+
+    cycloidal ``s = τ − sin(2πτ)/(2π)``; harmonic ``s = (1 − cos πτ)/2``;
+    polynomial5 ``s = 10τ³ − 15τ⁴ + 6τ⁵`` — the laws of the generated
+    ``drive_reference`` (spec section 7), with its half-open window.
+    """
+    tau = np.asarray(tau, dtype=float)
+    x = np.clip(tau, 0.0, 1.0)
+    if name == "cycloidal":
+        w = 2 * math.pi
+        s, sd, sdd = x - np.sin(w * x) / w, 1 - np.cos(w * x), w * np.sin(w * x)
+    elif name == "harmonic":
+        s, sd, sdd = (1 - np.cos(math.pi * x)) / 2, math.pi / 2 * np.sin(math.pi * x), \
+            math.pi**2 / 2 * np.cos(math.pi * x)
+    elif name == "polynomial5":
+        s, sd, sdd = 10 * x**3 - 15 * x**4 + 6 * x**5, 30 * x**2 - 60 * x**3 + 30 * x**4, \
+            60 * x - 180 * x**2 + 120 * x**3
+    else:
+        raise ValueError(f"unknown law {name!r}")
+    inside = (tau >= 0.0) & (tau < 1.0)
+    s = np.where(tau < 0.0, 0.0, np.where(tau >= 1.0, 1.0, s))
+    return s, np.where(inside, sd, 0.0), np.where(inside, sdd, 0.0)
+
+
+# -- B-splines -------------------------------------------------------------------
+
+def clamped_knots(n_coefficients: int, degree: int = DEGREE) -> np.ndarray:
+    """Uniform clamped knots on [0, 1] for ``n_coefficients`` basis functions of ``degree``."""
+    n_inner = n_coefficients - degree - 1
+    if n_inner < 0:
+        raise ValueError(f"a degree-{degree} B-spline needs at least {degree + 1} coefficients")
+    inner = np.linspace(0.0, 1.0, n_inner + 2)[1:-1]
+    return np.concatenate([np.zeros(degree + 1), inner, np.ones(degree + 1)])
+
+
+def basis(knots: np.ndarray, degree: int, tau: np.ndarray, derivative: int = 0) -> np.ndarray:
+    """B-spline basis ``N_j^(derivative)(τ)``, shape ``(len(τ), n)`` (Cox–de Boor).
+
+    Derivatives by ``N'_{j,k} = k/(t_{j+k} − t_j) N_{j,k−1} − k/(t_{j+k+1} − t_{j+1}) N_{j+1,k−1}``.
+    τ = 1 belongs to the last interval; outside [0, 1] the basis is 0.
+    """
+    t = np.asarray(knots, dtype=float)
+    x = np.atleast_1d(np.asarray(tau, dtype=float))
+    n_int = len(t) - 1
+    last = max(i for i in range(n_int) if t[i] < t[i + 1])
+    # degree 0: the indicator of [t_i, t_i+1), the last non-empty one closed
+    N = np.zeros((x.size, n_int))
+    for i in range(n_int):
+        if t[i] < t[i + 1]:
+            N[:, i] = (x >= t[i]) & ((x < t[i + 1]) | ((i == last) & (x == t[i + 1])))
+    for k in range(1, degree + 1):
+        d = degree - k < derivative  # differentiate at the top `derivative` levels
+        M = np.zeros((x.size, n_int - k))
+        for j in range(n_int - k):
+            a, b = t[j + k] - t[j], t[j + k + 1] - t[j + 1]
+            if d:
+                left = k / a * N[:, j] if a > 0 else 0.0
+                right = k / b * N[:, j + 1] if b > 0 else 0.0
+            else:
+                left = (x - t[j]) / a * N[:, j] if a > 0 else 0.0
+                right = (t[j + k + 1] - x) / b * N[:, j + 1] if b > 0 else 0.0
+            M[:, j] = left - right if d else left + right
+        N = M
+    return N
+
+
+# -- profiles ----------------------------------------------------------------------
+
+@dataclass
+class Profile:
+    """One drive's motion from ``start`` to ``end`` (SI) in ``[t_start, t_end)``.
+
+    ``kind`` "spline": ``coefficients`` of ``s(τ)`` on ``knots`` (degree 5);
+    "shaped": ``law``, ``base_duration`` (s) and ``impulses`` ``[(t_i, A_i)]``.
+    """
+
+    drive: str
+    kind: str
+    t_start: float
+    start: float
+    end: float
+    t_end: float = math.nan
+    knots: list = field(default_factory=list)
+    coefficients: list = field(default_factory=list)
+    law: str = "cycloidal"
+    base_duration: float = math.nan
+    impulses: list = field(default_factory=list)
+    label: str = ""
+
+    def __post_init__(self):
+        if self.kind == "shaped":
+            self.t_end = self.t_start + self.base_duration + max(t for t, _ in self.impulses)
+
+    @property
+    def duration(self) -> float:
+        return self.t_end - self.t_start
+
+    def normalised(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``s``, ``ds/dt`` (1/s), ``d²s/dt²`` (1/s²) at times ``t`` (s)."""
+        t = np.asarray(t, dtype=float)
+        if self.kind == "spline":
+            T = self.duration
+            tau = ((t - self.t_start) / T).ravel()
+            c = np.asarray(self.coefficients)
+            inside = (tau >= 0.0) & (tau < 1.0)
+            s = np.where(tau < 0.0, 0.0, np.where(tau >= 1.0, 1.0, basis(self.knots, DEGREE, np.clip(tau, 0, 1)) @ c))
+            sd = np.where(inside, basis(self.knots, DEGREE, np.clip(tau, 0, 1), 1) @ c / T, 0.0)
+            sdd = np.where(inside, basis(self.knots, DEGREE, np.clip(tau, 0, 1), 2) @ c / T**2, 0.0)
+            return s.reshape(t.shape), sd.reshape(t.shape), sdd.reshape(t.shape)
+        Tb = self.base_duration
+        s, sd, sdd = np.zeros_like(t), np.zeros_like(t), np.zeros_like(t)
+        for ti, A in self.impulses:
+            a, ad, add = law(self.law, (t - self.t_start - ti) / Tb)
+            s, sd, sdd = s + A * a, sd + A * ad / Tb, sdd + A * add / Tb**2
+        return s, sd, sdd
+
+    def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``r``, ``ṙ``, ``r̈`` (SI) at times ``t`` (s)."""
+        s, sd, sdd = self.normalised(t)
+        delta = self.end - self.start
+        return self.start + delta * s, delta * sd, delta * sdd
+
+    def to_dict(self) -> dict:
+        out = {"kind": self.kind, "t_start": self.t_start, "t_end": self.t_end, "start": self.start,
+               "end": self.end}
+        if self.kind == "spline":
+            out.update(degree=DEGREE, knots=list(map(float, self.knots)),
+                       coefficients=list(map(float, self.coefficients)))
+        else:
+            out.update(law=self.law, base_duration=self.base_duration,
+                       impulses=[[float(t), float(a)] for t, a in self.impulses])
+        if self.label:
+            out["label"] = self.label
+        return out
+
+
+def law_profile(drive: str, law_name: str, t_start: float, t_end: float, start: float, end: float) -> Profile:
+    """The plain law over a window: a shaped profile with the single impulse (0, 1)."""
+    return Profile(drive, "shaped", t_start, start, end, law=law_name, base_duration=t_end - t_start,
+                   impulses=[(0.0, 1.0)], label=law_name)
+
+
+def spline_profile(drive: str, t_start: float, t_end: float, start: float, end: float,
+                   free: np.ndarray, label: str = "optimized") -> Profile:
+    """A spline profile from its free coefficients (the middle ones; three 0 before, three 1 after)."""
+    c = np.concatenate([np.zeros(3), np.asarray(free, dtype=float), np.ones(3)])
+    return Profile(drive, "spline", t_start, start, end, t_end=t_end, knots=list(clamped_knots(c.size)),
+                   coefficients=list(c), label=label)
+
+
+# -- files -------------------------------------------------------------------------
+
+def write_profiles(path: Path, profiles: list[Profile], **meta) -> Path:
+    """A profile file: ``{"format", "drives": {name: profile}, ...meta}`` (sorted keys, SI)."""
+    data = {"format": FORMAT, **meta, "drives": {p.drive: p.to_dict() for p in profiles}}
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+    return path
+
+
+def _number(d: dict, key: str, where: str) -> float:
+    v = d.get(key)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise UserError(f"{where}: '{key}' must be a finite number (SI), got {v!r}")
+    return float(v)
+
+
+def read_profiles(path: str | Path, drives: dict) -> dict[str, Profile]:
+    """Read and check a profile file; ``drives`` is the module's ``DRIVE_RECORDS``.
+
+    Raises
+    ------
+    UserError
+        One line naming the file, the drive and the field: unknown drive,
+        missing or non-numeric field, a window that ends before it starts, a
+        spline whose coefficients do not fit its knots or do not start at 0
+        and end at 1 (three each), shaper amplitudes that do not sum to 1, or
+        a stroke outside the drive's limits.
+    """
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise UserError(f"{path}: no such drive profile file") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise UserError(f"{path}: not a JSON drive profile file ({err})") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise UserError(f"{path}: 'format' must be {FORMAT!r} (a file written by `cranegen optimize`)")
+    entries = data.get("drives")
+    if not isinstance(entries, dict) or not entries:
+        raise UserError(f"{path}: 'drives' must map drive names ({', '.join(drives)}) to profiles")
+    out = {}
+    for name, d in entries.items():
+        where = f"{path}: drives.{name}"
+        if name not in drives:
+            raise UserError(f"{where}: unknown drive; the model's drives are {', '.join(drives)}")
+        if not isinstance(d, dict):
+            raise UserError(f"{where}: must be a table of fields")
+        kind = d.get("kind")
+        t0, r0, r1 = (_number(d, k, where) for k in ("t_start", "start", "end"))
+        lo, hi = (drives[name].get("limits") or (None, None))
+        for key, v in (("start", r0), ("end", r1)):
+            if lo is not None and not lo - 1e-12 <= v <= hi + 1e-12:
+                raise UserError(f"{where}: '{key}' = {v:g} is outside the drive's limits [{lo:g}, {hi:g}]")
+        if kind == "spline":
+            t1 = _number(d, "t_end", where)
+            if not t1 > t0:
+                raise UserError(f"{where}: 't_end' = {t1:g} must be after 't_start' = {t0:g}")
+            c, knots = d.get("coefficients"), d.get("knots")
+            if not isinstance(c, list) or not isinstance(knots, list) or len(knots) != len(c) + DEGREE + 1:
+                raise UserError(f"{where}: a degree-{DEGREE} spline needs 'knots' with len(coefficients) + "
+                                f"{DEGREE + 1} entries")
+            c = [_number({"c": v}, "c", f"{where}.coefficients") for v in c]
+            knots = [_number({"k": v}, "k", f"{where}.knots") for v in knots]
+            if np.any(np.diff(knots) < 0) or knots[0] != 0.0 or knots[-1] != 1.0:
+                raise UserError(f"{where}: 'knots' must rise from 0 to 1")
+            if c[:3] != [0.0] * 3 or c[-3:] != [1.0] * 3:
+                raise UserError(f"{where}: the first three coefficients must be 0 and the last three 1 "
+                                f"(zero velocity and acceleration at both ends)")
+            out[name] = Profile(name, "spline", t0, r0, r1, t_end=t1, knots=knots, coefficients=c,
+                                label=str(d.get("label", "")))
+        elif kind == "shaped":
+            lname = d.get("law")
+            if lname not in LAWS:
+                raise UserError(f"{where}: 'law' must be one of {', '.join(LAWS)}, got {lname!r}")
+            Tb = _number(d, "base_duration", where)
+            imp = d.get("impulses")
+            if Tb <= 0 or not isinstance(imp, list) or not imp or not all(
+                    isinstance(i, list) and len(i) == 2 for i in imp):
+                raise UserError(f"{where}: needs 'base_duration' > 0 s and 'impulses' [[t_i, A_i], ...]")
+            imp = [(_number({"t": t}, "t", f"{where}.impulses"), _number({"A": a}, "A", f"{where}.impulses"))
+                   for t, a in imp]
+            if abs(sum(a for _, a in imp) - 1.0) > 1e-9 or min(t for t, _ in imp) < 0:
+                raise UserError(f"{where}: the impulse amplitudes must sum to 1 and their times be >= 0")
+            out[name] = Profile(name, "shaped", t0, r0, r1, law=lname, base_duration=Tb, impulses=imp,
+                                label=str(d.get("label", "")))
+        else:
+            raise UserError(f"{where}: 'kind' must be 'spline' or 'shaped', got {kind!r}")
+    return out
+
+
+def profile_reference(profiles: dict[str, Profile], drive_names: list[str], law_reference):
+    """``u = [r; ṙ; r̈]`` at times ``t``: each profiled drive from its profile, the others from the law.
+
+    ``law_reference`` is :func:`cranegen.engine.driven.law_reference` of the
+    run's module and parameters.
+    """
+    nd = len(drive_names)
+    cols = {name: k for k, name in enumerate(drive_names)}
+
+    def reference(times: np.ndarray) -> np.ndarray:
+        u = law_reference(times)
+        for name, prof in profiles.items():
+            r, rd, rdd = prof.evaluate(np.asarray(times, dtype=float))
+            k = cols[name]
+            u[..., k], u[..., nd + k], u[..., 2 * nd + k] = r, rd, rdd
+        return u
+
+    return reference

@@ -1,0 +1,96 @@
+"""The files of one run: ``timeseries.csv``, ``timeseries.npz`` and ``summary.json``.
+
+Columns: ``t``, the coordinates ``q``, their rates ``q̇`` and every recorded
+output, each with its unit in the CSV header (``name [unit]``).  Every file
+is written atomically (:mod:`cranegen.files`), so an interrupted write never
+leaves half a file; ``summary.json`` is strict JSON (NaN becomes null).
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from ...files import write_atomic, write_json, writable_dir
+from .simulation import CycleRun
+
+
+def columns(run: CycleRun) -> tuple[list[str], list[str], np.ndarray]:
+    """``(names, units, data)`` of the time series, one row per recorded sample."""
+    n = len(run.coordinate_units)
+    names = ["t"] + run.state_names[:2 * n] + run.output_names
+    units = ["s"] + run.coordinate_units + [u + "/s" for u in run.coordinate_units] + run.output_units
+    data = np.column_stack([run.t, run.X[:, :2 * n], run.Y])
+    return names, units, data
+
+
+def write_npz(path: str | Path, names: list[str], units: list[str], data: np.ndarray,
+              compress: bool = True) -> Path:
+    """Time series (:func:`columns`) as an ``.npz`` of ``data``, ``names``, ``units``, atomically.
+
+    The archive is what ``numpy.savez_compressed`` (``compress``) or
+    ``numpy.savez`` writes (``np.load`` reads either), deflated at level 1
+    instead of 6: half the time (0.18 s against 0.31 s for a cycle's
+    16,669 × 70 samples) for a file 0.6 % larger.  Doubles compress little
+    (6.3 MB against 9.3 MB), so a run that writes the CSV beside it stores
+    the arrays as they are (0.04 s); a sweep's time series, the only copy
+    and one file per run, are compressed.
+    """
+    arrays = {"data": data, "names": np.array(names), "units": np.array(units)}
+    method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
+
+    def save(tmp):
+        with zipfile.ZipFile(tmp, "w", compression=method, compresslevel=1 if compress else None) as archive:
+            for key, array in arrays.items():
+                with archive.open(f"{key}.npy", "w", force_zip64=True) as fh:
+                    np.lib.format.write_array(fh, np.asanyarray(array), allow_pickle=False)
+
+    return write_atomic(path, save)
+
+
+def write_csv(path: str | Path, names: list[str], units: list[str], data: np.ndarray) -> Path:
+    """Time series (:func:`columns`) as CSV, a header row ``name [unit]``, atomically.
+
+    Written by pyarrow's CSV writer (C++), every number in its shortest form
+    that reads back to the same double: lossless, and in half the time of
+    ``numpy.savetxt`` at ten digits.
+    """
+    import pyarrow as pa
+    from pyarrow import csv
+
+    table = pa.table({f"{n} [{u}]": data[:, k] for k, (n, u) in enumerate(zip(names, units))})
+    return write_atomic(path, lambda tmp: csv.write_csv(table, tmp))
+
+
+def summary(run: CycleRun) -> dict:
+    """What a person (or a script) wants to know about a run, JSON-ready."""
+    return {
+        "variant": run.variant,
+        "mass_kg": run.scenario.mass,
+        "step_s": run.step,
+        "record_interval_s": run.scenario.record_interval,
+        "status": run.status.value,
+        "complete": run.complete,
+        "failure": run.failure,
+        "simulated_s": float(run.t[-1]),
+        "wall_time_s": run.wall_time,
+        "backend": run.extra.get("backend"),
+        "rk4_steps": run.extra.get("steps"),
+        "statics": run.statics,
+        "audit": run.audit(),
+        "phases": run.indicators(),
+        "scenario": run.scenario.data,
+    }
+
+
+def write_run(run: CycleRun, out_dir: str | Path) -> dict:
+    """Write ``timeseries.csv``, ``timeseries.npz`` and ``summary.json`` into ``out_dir``; return the summary."""
+    out_dir = writable_dir(Path(out_dir), "output folder")
+    names, units, data = columns(run)
+    write_csv(out_dir / "timeseries.csv", names, units, data)
+    write_npz(out_dir / "timeseries.npz", names, units, data, compress=False)  # the CSV holds them too
+    s = summary(run)
+    write_json(out_dir / "summary.json", s)
+    return s

@@ -1,0 +1,434 @@
+"""The work cycle and run settings as data: the default scenario and TOML files.
+
+A scenario holds the five phase windows, the drive strokes, the profile law,
+the integration settings, the load mass and any override of a generated
+runtime parameter.  Every field is validated (type, unit, range); unknown
+keys are rejected with the closest valid name.  A scenario file need only
+name what it changes — everything else keeps its default::
+
+    [load]
+    mass_kg = 2000.0
+
+    [cycle]
+    law = "cycloidal"
+    lifting = [0.0, 2.1]          # phase window [start, end] in s
+    ...
+
+    [strokes]
+    d2_cylinder1_m = [0.38, 0.68]  # [start, end] of each drive
+
+    [integration]
+    step_box_s = 1e-4
+
+    [parameters]
+    outrigger_kz = 3.0e6           # any runtime parameter, SI units
+
+``cranegen scenario --print-default`` writes the full default to start from.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ...errors import UserError
+from ...files import read_toml
+from . import machine
+
+PHASE_NAMES = machine.PHASE_NAMES
+# Calibrated phase windows (spec section 9), as the generated code declares them; see docs/calibration.md.
+CALIBRATED_WINDOWS = machine.DEFAULT_WINDOWS
+# stroke key -> drive (its record in machine.DRIVES has the coordinate, units, phase and limits)
+STROKES = {rec["key"]: name for name, rec in machine.DRIVES.items()}
+# A sanity bound (100 t), far above what the booms carry: it catches a slip of units (g for kg).
+MAX_LOAD_KG = 1e5
+
+
+def _default_dict() -> dict:
+    return {
+        "load": {"mass_kg": machine.DEFAULT_LOAD_MASS},
+        "cycle": {"law": machine.DEFAULT_LAW, **{k: list(v) for k, v in CALIBRATED_WINDOWS.items()}},
+        "strokes": {rec["key"]: [rec["display_start"], rec["display_end"]] for rec in machine.DRIVES.values()},
+        "integration": {**{f"step_{v}_s": machine.default_step(v) for v in machine.VARIANTS},
+                        "record_interval_s": 1e-3, "max_constraint_residual": 1e-6},
+        "parameters": {},
+    }
+
+
+@dataclass
+class Scenario:
+    """A validated scenario (SI units inside)."""
+
+    data: dict = field(default_factory=_default_dict)
+    source: str = "built-in default"
+
+    # -- views ----------------------------------------------------------------
+    @property
+    def mass(self) -> float:
+        return float(self.data["load"]["mass_kg"])
+
+    @property
+    def windows(self) -> list[tuple[str, float, float]]:
+        return [(name, float(self.data["cycle"][name][0]), float(self.data["cycle"][name][1]))
+                for name in PHASE_NAMES]
+
+    @property
+    def t_end(self) -> float:
+        return self.windows[-1][2]
+
+    @property
+    def record_interval(self) -> float:
+        return float(self.data["integration"]["record_interval_s"])
+
+    @property
+    def max_residual(self) -> float:
+        return float(self.data["integration"]["max_constraint_residual"])
+
+    def step(self, variant: str) -> float:
+        return float(self.data["integration"][f"step_{variant}_s"])
+
+    def checked_step(self, step: float, where: str = "--step") -> float:
+        """``step`` (s) checked like the scenario's own steps: finite, > 0, shorter than every
+        phase, dividing the recording interval; a UserError names ``where`` otherwise."""
+        h = _number(step, f"{where} (s)", positive=True, allow_zero=False)
+        return _check_step(h, where, self.data["cycle"], self.record_interval)
+
+    def check_parameters_for(self, variant: str) -> None:
+        """Raise a UserError if [parameters] names a parameter ``variant`` does not have.
+
+        A report or a calibration applies one scenario to every variant, so
+        validation accepts the parameters of any variant; a run of one
+        variant must not silently ignore one meant for it.
+        """
+        table = _parameter_table()
+        for name in self.data["parameters"]:
+            owners = table.get(name, (None, ()))[1]
+            if not owners:  # a Scenario built from unvalidated data
+                raise UserError(f"{self.source}: unknown parameter {name!r}{_suggest(name, table)}")
+            if variant not in owners:
+                raise UserError(f"{self.source}: parameter {name!r} belongs to the {' and '.join(owners)} "
+                                f"variant{'s' if len(owners) > 1 else ''}, not to {variant!r}")
+
+    def parameter_overrides(self) -> dict:
+        """Runtime parameters this scenario sets, by name (SI)."""
+        out = {"load_mass": self.mass, "drive_law": float(machine.DRIVE_LAWS.index(self.data["cycle"]["law"]))}
+        win = {name: (a, b) for name, a, b in self.windows}
+        for key, drive in STROKES.items():
+            rec = machine.DRIVES[drive]
+            a, b = self.data["strokes"][key]
+            out[f"{drive}_start"] = a * rec["display_factor"]
+            out[f"{drive}_end"] = b * rec["display_factor"]
+            t0, t1 = win[rec["phase"]]
+            out[f"{drive}_t_start"] = t0
+            out[f"{drive}_t_end"] = t1
+        out.update({k: float(v) for k, v in self.data["parameters"].items()})
+        return out
+
+    def drive_limits(self, drive: str) -> tuple[float, float] | None:
+        """``[drive_limits]`` of ``drive`` in SI (max |ṙ|, max |r̈|), or None where the scenario sets none."""
+        rec = machine.DRIVES[drive]
+        value = self.data.get("drive_limits", {}).get(rec["key"])
+        return None if value is None else (value[0] * rec["display_factor"], value[1] * rec["display_factor"])
+
+    def with_changes(self, changes: dict, where: str = "command line") -> "Scenario":
+        """A new scenario with ``changes`` (same layout as the TOML) merged and validated."""
+        data = copy.deepcopy(self.data)
+        _merge(data, changes, where)
+        return validate(data, where if self.source == "built-in default" else f"{self.source} + {where}")
+
+    def to_toml(self) -> str:
+        return to_toml(self.data)
+
+
+def _merge(base: dict, changes: dict, where: str, path: str = "") -> None:
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(base.get(key), dict) and key != "parameters":
+            _merge(base[key], value, where, f"{path}{key}.")
+        elif key == "parameters" and isinstance(value, dict):
+            base.setdefault("parameters", {}).update(value)
+        else:
+            base[key] = value
+
+
+def _suggest(name: str, allowed) -> str:
+    close = difflib.get_close_matches(name, list(allowed), n=1, cutoff=0.5)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def _number(value, where: str, low=None, high=None, positive=False, allow_zero=True) -> float:
+    """``value`` as a finite float, or a UserError that names ``where`` and what is allowed.
+
+    ``positive`` asks for ``>= 0`` (``> 0`` without ``allow_zero``); ``low`` and
+    ``high`` bound it inclusively.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise UserError(f"{where}: expected a number, got {type(value).__name__} {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise UserError(f"{where}: {value!r} is not a finite number (allowed: finite numbers"
+                        f"{' > 0' if positive and not allow_zero else ' >= 0' if positive else ''})")
+    if positive and (v < 0 or (v == 0 and not allow_zero)):
+        raise UserError(f"{where}: must be {'> 0' if not allow_zero else '>= 0'}, got {v:g}")
+    if (low is not None and v < low) or (high is not None and v > high):
+        lo = "-inf" if low is None else f"{low:g}"
+        hi = "inf" if high is None else f"{high:g}"
+        raise UserError(f"{where}: {v:g} is outside the allowed range [{lo}, {hi}]")
+    return v
+
+
+def _pair(value, where: str) -> list[float]:
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise UserError(f"{where}: expected a pair [start, end], got {value!r}")
+    return [_number(value[0], f"{where}[0]"), _number(value[1], f"{where}[1]")]
+
+
+def _parameter_table() -> dict:
+    """Runtime parameters of all variants: name -> (unit, variants that have it)."""
+    return machine.parameter_table()
+
+
+# Parameters a scenario sets through its own sections, not [parameters].
+_MANAGED = {"load_mass", "drive_law"} | {f"{d}_{s}" for d in machine.DRIVES
+                                         for s in ("start", "end", "t_start", "t_end")}
+
+
+def _parameter_lower_bound(name: str, unit: str) -> tuple[str, str] | None:
+    """The sign rule of a runtime parameter: ``(">" or ">=", why)``, or None for any sign.
+
+    Positions (unit m: centres of mass) may be negative; lengths, masses,
+    gravity and rope stiffness must be positive because the statics and the
+    rope law divide by them or need them to hold the load; every other
+    physical constant (inertia, stiffness, damping, gains) must not be negative.
+    """
+    if name == "gravity":
+        return ">", "the statics are scaled by the weight"
+    if name.endswith("_mass"):
+        return ">", "every body has mass"
+    if name.endswith(("_length", "_radius")) or name.startswith("box_size_"):
+        return ">", "it is a length"
+    if name.endswith("_EA"):
+        return ">", "a rope with no axial stiffness cannot hold the load"
+    if unit in ("m", "-"):
+        return None
+    return ">=", "a negative inertia, stiffness, damping or gain is unphysical"
+
+
+def _check_step(h: float, label: str, cycle: dict, rec: float) -> float:
+    """Check an RK4 step ``h`` against the phases and the recording interval ``rec``.
+
+    The step must be shorter than every phase (a phase must contain whole
+    steps to be resolved at all) and divide ``rec`` exactly, because the
+    compiled loop records after a whole number of steps.
+    """
+    shortest = min(PHASE_NAMES, key=lambda n: cycle[n][1] - cycle[n][0])
+    length = cycle[shortest][1] - cycle[shortest][0]
+    if h > length:
+        raise UserError(f"{label} = {h:g} s is longer than the shortest phase, {shortest} ({length:g} s); "
+                        f"allowed: a step that divides the recording interval {rec:g} s, e.g. {rec:g}, "
+                        f"{rec / 2:g}, {rec / 10:g}")
+    ratio = rec / h
+    if h > rec * (1 + 1e-12) or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise UserError(f"{label} = {h:g} s must divide the recording interval {rec:g} s into a whole number of "
+                        f"steps (allowed e.g. {rec:g}, {rec / 2:g}, {rec / 4:g}, {rec / 10:g})")
+    return h
+
+
+def _check_sections(data: dict, where: str, default: dict) -> None:
+    """Reject anything that is not a known section holding known keys, with the closest valid name."""
+    for section, table in data.items():
+        if section == "drive_limits":
+            continue  # optional, checked by _validate_drive_limits
+        if section not in default:
+            # a key written above every [section] header lands at the top level
+            home = [s for s, keys in default.items() if isinstance(keys, dict) and section in keys]
+            if home and not isinstance(table, dict):
+                raise UserError(f"{where}: {section!r} must be inside its section: write it under [{home[0]}]")
+            raise UserError(f"{where}: unknown section [{section}]{_suggest(section, default)} "
+                            f"(allowed: {', '.join(f'[{s}]' for s in default)})")
+        if not isinstance(table, dict):
+            raise UserError(f"{where}: [{section}] must be a table of key = value lines, got {table!r}")
+        if section == "parameters":
+            continue  # checked by name against the generated parameters, below
+        for key in table:
+            if key not in default[section]:
+                raise UserError(f"{where}: unknown key {section}.{key}{_suggest(key, default[section])} "
+                                f"(allowed in [{section}]: {', '.join(default[section])})")
+
+
+def _validate_load(load: dict, where: str) -> None:
+    load["mass_kg"] = _number(load["mass_kg"], f"{where}: load.mass_kg (kg)", positive=True, allow_zero=False)
+    if load["mass_kg"] > MAX_LOAD_KG:
+        raise UserError(f"{where}: load.mass_kg = {load['mass_kg']:g} kg is beyond this crane "
+                        f"(allowed: (0, {MAX_LOAD_KG:g}] kg)")
+
+
+def _validate_cycle(cycle: dict, where: str) -> None:
+    """The profile law, and the phase windows: each [start, end] with 0 <= start < end, in order, no overlap."""
+    laws = machine.DRIVE_LAWS
+    if not isinstance(cycle["law"], str) or cycle["law"] not in laws:
+        raise UserError(f"{where}: cycle.law = {cycle['law']!r} is not a profile law"
+                        f"{_suggest(str(cycle['law']), laws)} (allowed: {', '.join(laws)})")
+    prev = None
+    for name in PHASE_NAMES:
+        a, b = _pair(cycle[name], f"{where}: cycle.{name} (s)")
+        if a < 0:
+            raise UserError(f"{where}: cycle.{name} starts at {a:g} s (allowed: phases start at t >= 0)")
+        if not b > a:
+            raise UserError(f"{where}: cycle.{name} = [{a:g}, {b:g}] s: the end must be after the start")
+        if prev is not None:
+            p_name, p_a, p_b = prev
+            order = ", ".join(PHASE_NAMES)
+            if a < p_a:
+                raise UserError(f"{where}: cycle.{name} = [{a:g}, {b:g}] s starts before cycle.{p_name} = "
+                                f"[{p_a:g}, {p_b:g}] s; the phases run in the order {order}")
+            if a < p_b - 1e-12:
+                raise UserError(f"{where}: cycle.{name} = [{a:g}, {b:g}] s overlaps cycle.{p_name} = "
+                                f"[{p_a:g}, {p_b:g}] s; a phase may start at the earliest when the previous "
+                                f"one ends ({p_b:g} s)")
+        prev = (name, a, b)
+        cycle[name] = [a, b]
+
+
+def _validate_strokes(strokes: dict, where: str) -> None:
+    """Each drive's [start, end] in its display unit, inside the drive's limits where it has any."""
+    for key, drive in STROKES.items():
+        rec = machine.DRIVES[drive]
+        coord, unit = rec["coordinate"], rec["display_unit"]
+        a, b = _pair(strokes[key], f"{where}: strokes.{key} ({unit})")
+        if rec["limits"] is not None:
+            lo, hi = (x / rec["display_factor"] for x in rec["limits"])
+            for v, which in ((a, "start"), (b, "end")):
+                if not lo <= v <= hi:
+                    raise UserError(f"{where}: strokes.{key} {which} {v:g} {unit} is beyond the stroke of {coord} "
+                                    f"(allowed: [{lo:g}, {hi:g}] {unit})")
+        strokes[key] = [a, b]
+
+
+def _validate_drive_limits(limits, where: str) -> None:
+    """``[drive_limits]``: stroke key -> [max |velocity|, max |acceleration|] in its display unit per s, per s²."""
+    if not isinstance(limits, dict):
+        raise UserError(f"{where}: [drive_limits] must be a table of key = [velocity, acceleration] lines")
+    for key, value in limits.items():
+        if key not in STROKES:
+            raise UserError(f"{where}: unknown key drive_limits.{key}{_suggest(key, STROKES)} "
+                            f"(allowed in [drive_limits]: {', '.join(STROKES)})")
+        unit = machine.DRIVES[STROKES[key]]["display_unit"]
+        v, a = _pair(value, f"{where}: drive_limits.{key} ([{unit}/s, {unit}/s^2])")
+        if not (v > 0 and a > 0):
+            raise UserError(f"{where}: drive_limits.{key} = [{v:g}, {a:g}]: both limits must be > 0 "
+                            f"({unit}/s and {unit}/s^2)")
+        limits[key] = [v, a]
+
+
+def _validate_integration(integ: dict, cycle: dict, where: str) -> None:
+    rec = _number(integ["record_interval_s"], f"{where}: integration.record_interval_s (s)", positive=True,
+                  allow_zero=False)
+    for v in machine.VARIANTS:
+        key = f"step_{v}_s"
+        h = _number(integ[key], f"{where}: integration.{key} (s)", positive=True, allow_zero=False)
+        integ[key] = _check_step(h, f"{where}: integration.{key}", cycle, rec)
+    integ["record_interval_s"] = rec
+    integ["max_constraint_residual"] = _number(integ["max_constraint_residual"],
+                                               f"{where}: integration.max_constraint_residual (m or rad)",
+                                               positive=True, allow_zero=False)
+
+
+def _validate_parameters(parameters: dict, where: str) -> None:
+    """Known runtime parameters only, not those the sections manage, finite, with the sign their unit allows."""
+    table = _parameter_table()
+    for name, value in parameters.items():
+        if name not in table:
+            raise UserError(f"{where}: unknown parameter {name!r}{_suggest(name, table)} "
+                            f"(`cranegen describe <variant> --json` lists them)")
+        if name in _MANAGED:
+            raise UserError(f"{where}: parameter {name!r} is set by the scenario's own sections "
+                            f"([load], [cycle], [strokes]); set it there")
+        unit = table[name][0]
+        rule = _parameter_lower_bound(name, unit)
+        allowed = f"finite numbers {rule[0]} 0; {rule[1]}" if rule else "finite numbers"
+        label = f"{where}: parameters.{name} ({unit})"
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isfinite(value):
+            raise UserError(f"{label}: {value!r} is not a finite number (allowed: {allowed})")
+        v = _number(value, label)
+        if rule and (v <= 0 if rule[0] == ">" else v < 0):
+            raise UserError(f"{where}: parameters.{name} = {v:g} {unit} (allowed: {allowed})")
+        parameters[name] = v
+
+
+def validate(data: dict, where: str) -> Scenario:
+    """Check every field of ``data`` and return the scenario it describes.
+
+    Parameters
+    ----------
+    data : scenario in the TOML layout; missing sections and keys keep their defaults
+    where : location named in every message (a file name, "--set", ...)
+
+    Raises
+    ------
+    UserError
+        The first field that is wrong: its location, the value, and what is allowed.
+    """
+    default = _default_dict()
+    _check_sections(data, where, default)
+    out = _default_dict()
+    _merge(out, data, where)
+    _validate_load(out["load"], where)
+    _validate_cycle(out["cycle"], where)
+    _validate_strokes(out["strokes"], where)
+    _validate_integration(out["integration"], out["cycle"], where)
+    _validate_parameters(out["parameters"], where)
+    if "drive_limits" in out:
+        _validate_drive_limits(out["drive_limits"], where)
+    return Scenario(out, where)
+
+
+def default_scenario() -> Scenario:
+    return Scenario(_default_dict(), "built-in default")
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a TOML scenario file.
+
+    Raises
+    ------
+    UserError
+        The file is missing or unreadable, is not TOML (with line and column),
+        or a field is wrong (named with the file).
+    """
+    data = read_toml(path, "scenario file")
+    return validate(data, str(path))
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, str):
+        return f'"{v}"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+_COMMENTS = {
+    "load": "load mass in kg (same geometry, the density changes)",
+    "cycle": "phase windows [start, end] in s, ordered, not overlapping; law: " + ", ".join(machine.DRIVE_LAWS),
+    "strokes": "each drive's [start, end]; d1 in degrees, cylinders and telescope in m",
+    "integration": "RK4 step per variant (s), divides the recording interval; a run stops with exit code 3 "
+                   "if |Phi| exceeds max_constraint_residual",
+    "parameters": "any runtime parameter of the generated code, by name, SI units "
+                  "(`cranegen describe <variant> --json`), e.g. outrigger_kz = 3.0e6",
+}
+
+
+def to_toml(data: dict) -> str:
+    lines = ["# cranegen scenario (spec section 7); values in SI unless the key names a unit", ""]
+    for section, table in data.items():
+        lines.append(f"# {_COMMENTS[section]}")
+        lines.append(f"[{section}]")
+        for key, value in table.items():
+            lines.append(f"{key} = {_toml_value(value)}")
+        lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,91 @@
+"""One run of a scenario's work cycle: the scenario becomes parameters, the engine integrates.
+
+:func:`simulate` is what the commands, the report, the calibration and the
+sweeps call.  Its :class:`CycleRun` is the engine's :class:`~cranegen.engine.integrate.Run`
+plus the scenario, which gives the phase windows for the indicators.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from ...engine.integrate import Run, integrate
+from ...engine.variant import load_variant
+from ...errors import UserError
+from . import indicators as ind
+from .scenario import Scenario, default_scenario
+
+
+@dataclass
+class CycleRun(Run):
+    """A :class:`~cranegen.engine.integrate.Run` of a scenario's work cycle."""
+
+    scenario: Scenario | None = None
+
+    def indicators(self) -> list[dict]:
+        """``E_max``, ``E_mean``, ``E_dev`` (J) of every phase the run reached the end of."""
+        windows = [(n, a, b) for n, a, b in self.scenario.windows if b <= self.t[-1] + 1e-9]
+        if not windows:  # stopped before the first phase ended
+            return []
+        return ind.phase_indicators(self.t, self.load_energy, windows)
+
+
+def run_parameters(module, scenario: Scenario, parameters: dict | None = None):
+    """The parameter vector of ``module`` for ``scenario``, then ``parameters`` (SI) applied last."""
+    # A scenario may set parameters of other variants (one file serves the
+    # whole report); validation has already checked that each belongs to one.
+    overrides = {k: v for k, v in scenario.parameter_overrides().items() if k in module.PARAMETERS}
+    overrides.update(parameters or {})
+    try:
+        return module.parameters(**overrides)
+    except KeyError as err:
+        raise UserError(str(err.args[0])) from None
+
+
+def simulate(variant: str, scenario: Scenario | None = None, step: float | None = None,
+             progress: bool = False, t_end: float | None = None, parameters: dict | None = None,
+             drives: str | Path | None = None) -> CycleRun:
+    """Run the work cycle of ``scenario`` for ``variant``.
+
+    Parameters
+    ----------
+    variant : a variant of the generated package ("lumped", "sphere", "box")
+    scenario : validated scenario (default: the built-in calibrated cycle)
+    step : RK4 step in s (default: the scenario's step for the variant)
+    progress : show a progress bar on stderr
+    t_end : stop earlier than the end of the last phase (s)
+    parameters : extra runtime parameter overrides (SI), applied last
+    drives : a drive profile file (:mod:`cranegen.study.cycle.profiles`, as
+        ``cranegen optimize`` writes them): its drives follow their profiles
+        (start and end strokes included), the others the scenario's law; the
+        run goes on until the last phase and the last profile have ended
+
+    Returns
+    -------
+    CycleRun
+        ``status`` says whether it completed; a diverged or interrupted run
+        keeps the part computed so far.
+    """
+    scenario = scenario or default_scenario()
+    module = load_variant(variant)
+    h = scenario.checked_step(step, "step") if step is not None else scenario.step(variant)
+    p = run_parameters(module, scenario, parameters)
+    end = scenario.t_end if t_end is None else float(t_end)
+    if drives is None:
+        run = integrate(module, p, h, scenario.record_interval, end, scenario.max_residual, progress)
+        return CycleRun(**vars(run), scenario=scenario)
+    from ...engine.driven import integrate_driven, law_reference
+    from .profiles import profile_reference, read_profiles
+
+    profiles = read_profiles(drives, module.DRIVE_RECORDS)
+    names = list(module.PARAMETERS)
+    for name, prof in profiles.items():  # the statics and the held values follow the profile's strokes
+        p[names.index(f"{name}_start")], p[names.index(f"{name}_end")] = prof.start, prof.end
+    if t_end is None:
+        end = max(end, *(prof.t_end for prof in profiles.values()))
+    ref = profile_reference(profiles, list(module.DRIVE_RECORDS), law_reference(module, p))
+    run = integrate_driven(module, p, ref, h, scenario.record_interval, end, max_residual=scenario.max_residual,
+                           progress=progress)
+    run.extra["drives_file"] = Path(drives).name
+    return CycleRun(**vars(run), scenario=scenario)

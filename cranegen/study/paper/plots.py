@@ -1,0 +1,486 @@
+"""Figures of the study: drives, load kinetic energy and the indicators.
+
+The functions reproduce the paper's Figures 3-8:
+
+* :func:`plot_drives` — the drive histories (Fig. 3);
+* :func:`plot_kinetic_energy` — load kinetic energy of the variants (Fig. 4);
+* :func:`plot_mean_illustration` — how Ē is read off a curve (Fig. 5);
+* :func:`plot_deviation_illustration` — how Ê is read off a curve (Fig. 6);
+* :func:`plot_per_phase` — indicators per phase as grouped bars (Figs. 7, 8).
+
+Every figure shades the phase windows and labels them (1 lifting,
+2 telescoping, ...), is saved at 120 dpi and closed, so that a batch run
+does not accumulate open figures. Energies come in J and are plotted in kJ,
+the unit of the paper's tables.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+
+import matplotlib
+
+# Figures are written to files from scripts and tests, often without a
+# display; Agg must be chosen before pyplot is imported.
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
+
+from ...files import write_atomic  # noqa: E402
+from ..cycle import machine  # noqa: E402
+from ..cycle.indicators import INDICATOR_KEYS, window_samples  # noqa: E402
+
+__all__ = [
+    "plot_drives",
+    "plot_kinetic_energy",
+    "plot_mean_illustration",
+    "plot_deviation_illustration",
+    "plot_per_phase",
+]
+
+DPI = 120
+
+# One light colour per phase, the same in every figure, so a reader can match
+# phases between figures at a glance.
+_PHASE_COLOURS = ("#4c72b0", "#55a868", "#c44e52", "#8172b2", "#ccb974")
+_PHASE_ALPHA = 0.10
+
+# Fixed style per load variant: the curves often lie on top of each other, so
+# they differ in dash pattern as well as colour.
+_VARIANT_STYLES = {
+    "lumped": {"color": "black", "linestyle": "-"},
+    "sphere": {"color": "tab:blue", "linestyle": "--"},
+    "box": {"color": "tab:red", "linestyle": ":"},
+}
+
+# Value labels sit on top of curves; a translucent white box keeps them legible.
+_LABEL_BOX = {
+    "boxstyle": "round,pad=0.15", "facecolor": "white", "edgecolor": "none", "alpha": 0.8,
+}
+
+_QUANTITY_SYMBOLS = {
+    "E_max": r"$E_{max}$",
+    "E_mean": r"$\bar{E}$",
+    "E_dev": r"$\hat{E}$",
+}
+_QUANTITY_NAMES = {
+    "E_max": "maximum",
+    "E_mean": "integral mean",
+    "E_dev": "average deviation from the integral mean",
+}
+
+
+def _shade_phases(ax, windows: Sequence, label: bool = True) -> None:
+    """Shade each phase window and, optionally, write its number and name.
+
+    The labels sit inside the top of the axes, over headroom added above the
+    data, so that they never hide a curve.
+    """
+    for index, (name, t_start, t_end) in enumerate(windows):
+        colour = _PHASE_COLOURS[index % len(_PHASE_COLOURS)]
+        ax.axvspan(t_start, t_end, color=colour, alpha=_PHASE_ALPHA, linewidth=0, zorder=0)
+        ax.axvline(t_start, color="0.6", linewidth=0.6, zorder=0.5)
+    if windows:
+        ax.axvline(windows[-1][2], color="0.6", linewidth=0.6, zorder=0.5)
+    if not label:
+        return
+    low, high = ax.get_ylim()
+    ax.set_ylim(low, high + 0.22 * (high - low))
+    for index, (name, t_start, t_end) in enumerate(windows):
+        # x in data units, y in axes units: the label stays at the top
+        # whatever the data range.
+        ax.text(
+            0.5 * (t_start + t_end),
+            0.985,
+            f"{index + 1}\n{name}",
+            transform=ax.get_xaxis_transform(),
+            ha="center",
+            va="top",
+            fontsize=8,
+            color="0.25",
+        )
+
+
+def _as_time(t) -> np.ndarray:
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        raise ValueError(f"t must be a 1-D array of at least 2 times, got shape {t.shape}")
+    return t
+
+
+def _as_series(t: np.ndarray, values, what: str) -> np.ndarray:
+    values = np.asarray(values, dtype=float)
+    if values.shape != t.shape:
+        raise ValueError(f"{what} has shape {values.shape} but t has shape {t.shape}")
+    return values
+
+
+@contextmanager
+def _closing(fig):
+    """Close ``fig`` when the block ends, also when it raises.
+
+    pyplot keeps every figure alive until closed; a batch of runs, or one bad
+    input, must not leave figures behind.
+    """
+    try:
+        yield fig
+    finally:
+        plt.close(fig)
+
+
+def _save(fig, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # atomic, like every result file; the format is named because the temporary file has no .png suffix
+    return write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=DPI, format=path.suffix.lstrip(".") or "png"))
+
+
+def _variant_style(variant: str, index: int) -> dict:
+    """Line style of a variant; unknown variants take the next default colour."""
+    style = {"color": f"C{index % 10}", "linestyle": "-"} | _VARIANT_STYLES.get(variant, {})
+    return style | {"label": machine.variant_label(variant) if variant in machine.VARIANTS else variant}
+
+
+def _variant_rank(variant: str) -> tuple:
+    # The paper's order first, any other variant after them alphabetically.
+    order = machine.VARIANTS
+    known = order.index(variant) if variant in order else len(order)
+    return (known, variant)
+
+
+def _bar_colour(variant: str, index: int) -> str:
+    # Black bars swallow the white hatching; the reference is grey instead.
+    return "0.35" if variant == "lumped" else _variant_style(variant, index)["color"]
+
+
+def plot_drives(t, drives: Mapping[str, tuple], windows: Sequence, path) -> Path:
+    """Plot the drive histories, one subplot per drive (paper's Fig. 3).
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Time in s.
+    drives : mapping of str to (array_like, str, str)
+        Drive name (e.g. ``"d1"``) -> ``(values, unit, label)``: the history
+        in ``unit`` (e.g. deg for the column angle d1, m for the strokes
+        d2-d4) and a description used in the legend.
+    windows : sequence of (str, float, float)
+        Phase windows ``(name, t_start, t_end)`` in s.
+    path : str or os.PathLike
+        PNG file to write.
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+    """
+    t = _as_time(t)
+    if not drives:
+        raise ValueError("drives is empty: nothing to plot")
+    fig, axes = plt.subplots(
+        len(drives), 1, sharex=True, figsize=(9, 2.0 + 1.9 * len(drives)),
+        layout="constrained", squeeze=False,
+    )
+    with _closing(fig):
+        axes = axes[:, 0]
+        for index, (ax, (name, (values, unit, label))) in enumerate(zip(axes, drives.items())):
+            values = _as_series(t, values, f"drive {name!r}")
+            ax.plot(t, values, color=f"C{index}", linewidth=1.6, label=f"{name}: {label}")
+            ax.set_ylabel(f"{name} [{unit}]")
+            ax.grid(True, linewidth=0.4, alpha=0.6)
+            # Phase names only on the top subplot; the shading below repeats the
+            # windows without repeating the words.
+            _shade_phases(ax, windows, label=(index == 0))
+            ax.legend(loc="best", fontsize=8, framealpha=0.9)
+        axes[-1].set_xlabel("time t [s]")
+        axes[-1].set_xlim(t[0], t[-1])
+        fig.suptitle("Drive histories over the work cycle")
+        return _save(fig, path)
+
+
+def plot_kinetic_energy(
+    t,
+    energies: Mapping[str, Iterable],
+    windows: Sequence,
+    path,
+    title: str = "Kinetic energy of the load",
+) -> Path:
+    """Plot the load kinetic energy of each variant against time (Fig. 4).
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Time in s.
+    energies : mapping of str to array_like
+        Variant name (``"lumped"``, ``"sphere"``, ``"box"`` or any other)
+        -> kinetic energy in J at the times ``t``. Plotted in kJ.
+    windows : sequence of (str, float, float)
+        Phase windows ``(name, t_start, t_end)`` in s.
+    path : str or os.PathLike
+        PNG file to write.
+    title : str, optional
+        Figure title.
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+    """
+    t = _as_time(t)
+    if not energies:
+        raise ValueError("energies is empty: nothing to plot")
+    fig, ax = plt.subplots(figsize=(10, 4.8), layout="constrained")
+    with _closing(fig):
+        for index, (variant, energy) in enumerate(energies.items()):
+            energy = _as_series(t, energy, f"energy of {variant!r}")
+            ax.plot(t, energy / 1000.0, linewidth=1.3, **_variant_style(variant, index))
+        ax.set_xlim(t[0], t[-1])
+        ax.set_ylim(bottom=0.0)
+        ax.set_xlabel("time t [s]")
+        ax.set_ylabel("kinetic energy E [kJ]")
+        ax.set_title(title)
+        ax.grid(True, linewidth=0.4, alpha=0.6)
+        _shade_phases(ax, windows)
+        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), title="load model")
+        return _save(fig, path)
+
+
+def plot_mean_illustration(
+    t, energy, windows: Sequence, indicators: Sequence[Mapping], path
+) -> Path:
+    """Show how the integral mean Ē is read off an energy curve (Fig. 5).
+
+    In every phase the area under the curve, ``∫ E dt`` over ``[t_i, t_f]``,
+    is filled, and a horizontal line is drawn at
+    ``Ē = (1/(t_f − t_i)) ∫ E dt``: the rectangle under that line has the
+    same area as the filled region.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Time in s.
+    energy : array_like, shape (N,)
+        Load kinetic energy in J; plotted in kJ.
+    windows : sequence of (str, float, float)
+        Phase windows ``(name, t_start, t_end)`` in s.
+    indicators : sequence of dict
+        Output of :func:`cranegen.study.cycle.indicators.phase_indicators` for
+        this curve; ``t_start``, ``t_end`` and ``E_mean`` are used.
+    path : str or os.PathLike
+        PNG file to write.
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+    """
+    t = _as_time(t)
+    energy_kj = _as_series(t, energy, "energy") / 1000.0
+    fig, ax = plt.subplots(figsize=(10, 4.8), layout="constrained")
+    with _closing(fig):
+        ax.plot(t, energy_kj, color="black", linewidth=1.2, label="E(t)")
+        for index, row in enumerate(indicators):
+            part = window_samples(t, row["t_start"], row["t_end"])
+            ax.fill_between(
+                t[part], 0.0, energy_kj[part], color="tab:blue", alpha=0.25, linewidth=0,
+                label=r"area $\int E\,dt$ of the phase" if index == 0 else None,
+            )
+            mean_kj = row["E_mean"] / 1000.0
+            ax.hlines(
+                mean_kj, row["t_start"], row["t_end"], color="tab:orange", linewidth=2.2,
+                label=r"$\bar{E}$ of the phase" if index == 0 else None,
+            )
+            ax.annotate(
+                f"{mean_kj:.3f}", xy=(0.5 * (row["t_start"] + row["t_end"]), mean_kj),
+                xytext=(0, 3), textcoords="offset points", ha="center", va="bottom",
+                fontsize=8, color="tab:orange", bbox=_LABEL_BOX, zorder=5,
+            )
+        ax.set_xlim(t[0], t[-1])
+        ax.set_ylim(bottom=0.0)
+        ax.set_xlabel("time t [s]")
+        ax.set_ylabel("kinetic energy E [kJ]")
+        ax.set_title(
+            r"How the integral mean is read off: $\bar{E} = \int E\,dt\;/\;(t_f - t_i)$"
+            " per phase (values in kJ)"
+        )
+        ax.grid(True, linewidth=0.4, alpha=0.6)
+        _shade_phases(ax, windows)
+        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
+        return _save(fig, path)
+
+
+def plot_deviation_illustration(
+    t, energy, windows: Sequence, indicators: Sequence[Mapping], path
+) -> Path:
+    """Show how the average deviation Ê is read off an energy curve (Fig. 6).
+
+    In every phase the band between the curve and its integral mean Ē is
+    filled — its height at each sample is ``|E(t_j) − Ē|`` — and dashed lines
+    mark ``Ē ± Ê`` with ``Ê = (1/n) Σ_j |E(t_j) − Ē|``, the mean height of
+    the band.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Time in s.
+    energy : array_like, shape (N,)
+        Load kinetic energy in J; plotted in kJ.
+    windows : sequence of (str, float, float)
+        Phase windows ``(name, t_start, t_end)`` in s.
+    indicators : sequence of dict
+        Output of :func:`cranegen.study.cycle.indicators.phase_indicators` for
+        this curve; ``t_start``, ``t_end``, ``E_mean`` and ``E_dev`` are used.
+    path : str or os.PathLike
+        PNG file to write.
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+    """
+    t = _as_time(t)
+    energy_kj = _as_series(t, energy, "energy") / 1000.0
+    fig, ax = plt.subplots(figsize=(10, 4.8), layout="constrained")
+    with _closing(fig):
+        ax.plot(t, energy_kj, color="black", linewidth=1.2, label="E(t)", zorder=3)
+        for index, row in enumerate(indicators):
+            first = index == 0
+            part = window_samples(t, row["t_start"], row["t_end"])
+            mean_kj = row["E_mean"] / 1000.0
+            dev_kj = row["E_dev"] / 1000.0
+            ax.fill_between(
+                t[part], mean_kj, energy_kj[part], color="tab:purple", alpha=0.25, linewidth=0,
+                label=r"deviation $|E - \bar{E}|$" if first else None,
+            )
+            ax.hlines(
+                mean_kj, row["t_start"], row["t_end"], color="tab:orange", linewidth=2.0,
+                label=r"$\bar{E}$ of the phase" if first else None, zorder=4,
+            )
+            ax.hlines(
+                [mean_kj - dev_kj, mean_kj + dev_kj], row["t_start"], row["t_end"],
+                color="tab:green", linewidth=1.4, linestyles="--",
+                label=r"$\bar{E} \pm \hat{E}$" if first else None, zorder=4,
+            )
+            ax.annotate(
+                rf"$\hat{{E}}$={dev_kj:.3f}",
+                xy=(0.5 * (row["t_start"] + row["t_end"]), mean_kj + dev_kj),
+                xytext=(0, 3), textcoords="offset points", ha="center", va="bottom",
+                fontsize=8, color="tab:green", bbox=_LABEL_BOX, zorder=5,
+            )
+        ax.axhline(0.0, color="0.3", linewidth=0.6)
+        ax.set_xlim(t[0], t[-1])
+        ax.set_xlabel("time t [s]")
+        ax.set_ylabel("kinetic energy E [kJ]")
+        ax.set_title(
+            r"How the average deviation is read off: "
+            r"$\hat{E} = \Sigma_j\,|E(t_j) - \bar{E}|\;/\;n$ per phase (values in kJ)"
+        )
+        ax.grid(True, linewidth=0.4, alpha=0.6)
+        _shade_phases(ax, windows)
+        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
+        return _save(fig, path)
+
+
+def plot_per_phase(
+    records: Iterable[Mapping], quantity: str, path, title: str | None = None
+) -> Path:
+    """Grouped bar chart of one indicator per phase (paper's Figs. 7 and 8).
+
+    One group of bars per phase, one bar per (load mass, variant): colour
+    gives the variant, hatching the load mass. Values are in kJ.
+
+    Parameters
+    ----------
+    records : iterable of dict
+        Records as for :func:`cranegen.study.paper.tables.write_tables`; keys
+        ``mass_kg``, ``variant``, ``phase`` and ``quantity`` are used.
+    quantity : {"E_mean", "E_dev", "E_max"}
+        Indicator to plot, in J in the records.
+    path : str or os.PathLike
+        PNG file to write.
+    title : str, optional
+        Figure title; by default one is made from the quantity.
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+
+    Raises
+    ------
+    ValueError
+        If ``quantity`` is not an indicator or ``records`` is empty.
+    """
+    if quantity not in INDICATOR_KEYS:
+        raise ValueError(f"quantity must be one of {INDICATOR_KEYS}, got {quantity!r}")
+    records = list(records)
+    if not records:
+        raise ValueError("records is empty: nothing to plot")
+
+    values = {
+        (float(r["mass_kg"]), r["variant"], int(r["phase"])): float(r[quantity]) / 1000.0
+        for r in records
+    }
+    phases = sorted({key[2] for key in values})
+    masses = sorted({key[0] for key in values})
+    variants = sorted({key[1] for key in values}, key=_variant_rank)
+    # Bars grouped mass-major within a phase (1000 kg: lumped, sphere, box;
+    # then 2000 kg ...), with a small gap between the mass sub-groups.
+    series = [(mass, variant) for mass in masses for variant in variants]
+    bar_width = 0.8 / (len(series) + 0.5 * (len(masses) - 1))
+    offsets = []
+    position = -0.4
+    for index, (mass, _) in enumerate(series):
+        if index > 0 and mass != series[index - 1][0]:
+            position += 0.5 * bar_width
+        offsets.append(position + 0.5 * bar_width)
+        position += bar_width
+
+    hatches = ["", "///", "...", "xx"]
+    fig, ax = plt.subplots(figsize=(10, 5), layout="constrained")
+    with _closing(fig):
+        x = np.arange(len(phases), dtype=float)
+        for (mass, variant), offset in zip(series, offsets):
+            heights = np.array([values.get((mass, variant, p), np.nan) for p in phases])
+            bars = ax.bar(
+                x + offset, heights, width=bar_width,
+                color=_bar_colour(variant, variants.index(variant)),
+                alpha=0.85, edgecolor="white", linewidth=0.5,
+                hatch=hatches[masses.index(mass) % len(hatches)],
+            )
+            # Phases differ tenfold in energy; printed values keep the small bars
+            # readable without a log axis.
+            ax.bar_label(bars, fmt="%.3f", rotation=90, padding=2, fontsize=6.5)
+
+        ax.set_xticks(x, [f"{p} {machine.PHASE_NUMBERS.get(p, '')}".strip() for p in phases])
+        ax.set_xlabel("phase")
+        symbol = _QUANTITY_SYMBOLS[quantity]
+        ax.set_ylabel(f"{symbol} [kJ]")
+        ax.set_ylim(0.0, 1.18 * np.nanmax(list(values.values()) + [1e-12]))
+        ax.grid(True, axis="y", linewidth=0.4, alpha=0.6)
+        ax.set_axisbelow(True)
+        ax.set_title(
+            title
+            or f"{symbol}: {_QUANTITY_NAMES[quantity]} of the load kinetic energy per phase"
+        )
+        # Two short legends instead of one long one: colour = variant,
+        # hatching = load mass.
+        variant_handles = [
+            Patch(
+                facecolor=_bar_colour(v, i), alpha=0.85, label=_variant_style(v, i)["label"],
+            )
+            for i, v in enumerate(variants)
+        ]
+        mass_handles = [
+            Patch(facecolor="white", edgecolor="0.3", hatch=hatches[i % len(hatches)],
+                  label=f"{mass:g} kg")
+            for i, mass in enumerate(masses)
+        ]
+        # Figure-level "outside" legends, so the constrained layout makes room
+        # for both instead of clipping one.
+        fig.legend(handles=variant_handles, title="load model", loc="outside right upper")
+        fig.legend(handles=mass_handles, title="load mass", loc="outside right lower")
+        return _save(fig, path)

@@ -1,0 +1,162 @@
+"""The study: six cases (three load variants × 1000 kg and 2000 kg) → Tables 2–4, Figs. 3–8.
+
+Three stages, each a function: :func:`run_cases` (the independent runs, in a
+process pool sized to the machine's cores), :func:`tabulate` (indicators and
+the paper's eq. (7) deviations as table records) and :func:`draw` (the
+figures, in the same pool); :func:`run_report` chains them and writes ``summary.json``.
+Everything in the tables except the lumped-mass 1000 kg maxima (the
+calibration target of the phase windows) is a prediction of the model.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import nullcontext
+from pathlib import Path
+
+
+from ...errors import NumericalFailure
+from ...files import write_json, writable_dir
+from ..cycle import indicators as ind
+from ..cycle import machine
+from . import plots, tables
+from ..cycle.results import write_run
+from ..cycle.scenario import Scenario, default_scenario
+from ..cycle.simulation import simulate
+
+MASSES = (1000.0, 2000.0)
+
+
+def _run_case(args) -> dict:
+    variant, mass, scenario_data, source, out_dir, step = args
+    scenario = Scenario(scenario_data, source).with_changes({"load": {"mass_kg": mass}}, "report")
+    run = simulate(variant, scenario, step=step)
+    s = write_run(run, Path(out_dir) / "runs" / f"{variant}_{int(mass)}kg")
+    drives = {name: run.column(rec["coordinate"]) for name, rec in machine.DRIVES.items()}
+    return {"variant": variant, "mass": mass, "t": run.t, "E": run.load_energy, "summary": s, "drives": drives,
+            "complete": run.complete, "failure": run.failure}
+
+
+def run_cases(out_dir: Path, scenario: Scenario, variants, masses, step: float | None = None,
+              pool: ProcessPoolExecutor | None = None) -> dict:
+    """Simulate every (variant, mass) case, in ``pool`` if given; write each run's files under ``out_dir/runs``.
+
+    Returns ``{(variant, mass): case}`` with the time grid, the load's kinetic
+    energy, the drive coordinates (SI) and the run summary.
+
+    Raises
+    ------
+    NumericalFailure
+        A case did not complete (its partial files are kept).
+    """
+    for v in variants:  # compile (or fetch from the cache) before forking
+        machine.module(v).compiled.load()
+    # the longest runs first, so the pool finishes together
+    cases = sorted(((v, m) for v in variants for m in masses), key=lambda c: c[0] == "lumped")
+    args = [(v, m, scenario.data, scenario.source, str(out_dir), step) for v, m in cases]
+    results = list(pool.map(_run_case, args)) if pool is not None else [_run_case(a) for a in args]
+    failed = [r for r in results if not r["complete"]]
+    if failed:
+        msg = "; ".join(f"{r['variant']} {r['mass']:g} kg: {r['failure']}" for r in failed)
+        raise NumericalFailure(f"report incomplete: {msg} (partial runs in {out_dir / 'runs'})")
+    return {(r["variant"], r["mass"]): r for r in results}
+
+
+def tabulate(by: dict, variants, masses) -> list[dict]:
+    """Table records ``{mass_kg, variant, phase, name, E_max, E_mean, E_dev, delta_*}`` (J, %).
+
+    δ by the paper's eq. (7) against the lumped mass, when it is among the variants.
+    """
+    records = []
+    for mass in masses:
+        per_variant = {v: by[(v, mass)]["summary"]["phases"] for v in variants}
+        compared = ind.compare_to_reference(per_variant) if "lumped" in variants else per_variant
+        for v in variants:
+            for row in compared[v]:
+                records.append({"mass_kg": mass, "variant": v, **row})
+    return records
+
+
+def _draw_one(job) -> Path:
+    function, args, kwargs = job
+    return function(*args, **kwargs)
+
+
+def draw(by: dict, records: list[dict], windows, variants, masses, out_dir: Path,
+         pool: ProcessPoolExecutor | None = None) -> list[Path]:
+    """Figs. 3–8 of the paper (and Fig. 4 for every further mass) as PNG files in ``out_dir``.
+
+    Each figure is one job; with a ``pool`` they are drawn in parallel (a
+    figure takes 0.3–0.6 s, most of it matplotlib's layout and PNG encoding).
+    """
+    ref = by[(variants[0], masses[0])]
+    t = ref["t"]
+    drives = {}
+    for name, rec in machine.DRIVES.items():
+        # SI → the unit a person reads (degrees for the column)
+        drives[name] = (ref["drives"][name] / rec["display_factor"], rec["display_unit"], rec["label"])
+    jobs = [(plots.plot_drives, (t, drives, windows, out_dir / "fig3_drives.png"), {})]
+    for mass in masses:
+        energies = {v: by[(v, mass)]["E"] for v in variants}
+        name = "fig4_kinetic_energy.png" if mass == masses[0] else f"fig4_kinetic_energy_{int(mass)}kg.png"
+        jobs.append((plots.plot_kinetic_energy, (t, energies, windows, out_dir / name),
+                     {"title": f"Kinetic energy of the load, {mass:g} kg"}))
+    lump = by[("lumped", masses[0])] if "lumped" in variants else ref
+    lump_ind = lump["summary"]["phases"]
+    jobs.append((plots.plot_mean_illustration, (lump["t"], lump["E"], windows, lump_ind, out_dir / "fig5_mean.png"),
+                 {}))
+    jobs.append((plots.plot_deviation_illustration,
+                 (lump["t"], lump["E"], windows, lump_ind, out_dir / "fig6_deviation.png"), {}))
+    jobs.append((plots.plot_per_phase, (records, "E_mean", out_dir / "fig7_mean_per_phase.png",
+                                        "Integral mean of the load kinetic energy per phase"), {}))
+    jobs.append((plots.plot_per_phase, (records, "E_dev", out_dir / "fig8_deviation_per_phase.png",
+                                        "Average deviation from the integral mean per phase"), {}))
+    return list(pool.map(_draw_one, jobs)) if pool is not None else [_draw_one(j) for j in jobs]
+
+
+def _mass_ratios(by: dict, variants, masses) -> dict:
+    """Per variant and phase, each indicator at the second mass over the first."""
+    if len(masses) != 2:
+        return {}
+    out = {}
+    for v in variants:
+        a, b = by[(v, masses[0])]["summary"]["phases"], by[(v, masses[1])]["summary"]["phases"]
+        out[v] = [{"phase": x["phase"], **{k: (y[k] / x[k] if x[k] else None) for k in ind.INDICATOR_KEYS}}
+                  for x, y in zip(a, b)]
+    return out
+
+
+def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | None = None,
+               variants=None, masses=MASSES, step: float | None = None, log=print) -> dict:
+    """Run every case and write tables, figures and ``summary.json`` into ``out_dir``."""
+    scenario = scenario or default_scenario()
+    variants = tuple(variants or machine.VARIANTS)
+    out_dir = writable_dir(Path(out_dir), "output folder")
+    jobs = jobs or os.cpu_count() or 1
+    t0 = time.perf_counter()
+    cases = len(variants) * len(masses)
+    # one pool for the runs and the figures (its processes fork once)
+    with ProcessPoolExecutor(max_workers=min(jobs, cases)) if jobs > 1 else nullcontext() as pool:
+        by = run_cases(out_dir, scenario, variants, masses, step, pool)  # stage 1: run
+        wall = time.perf_counter() - t0
+        records = tabulate(by, variants, masses)  # stage 2: tabulate
+        written = [str(p) for p in tables.write_tables(records, out_dir)]
+        figs = draw(by, records, scenario.windows, variants, masses, out_dir, pool)  # stage 3: draw
+    summary = {
+        "scenario": scenario.data,
+        "masses_kg": list(masses),
+        "variants": list(variants),
+        "records": records,
+        "mass_ratio_2000_over_1000": _mass_ratios(by, variants, masses),
+        "runs": {f"{v}_{int(m)}kg": {k: case["summary"][k] for k in
+                                     ("wall_time_s", "step_s", "rk4_steps", "audit", "statics", "backend")}
+                 for (v, m), case in by.items()},
+        "wall_time_s": wall,
+        "jobs": jobs,
+        "files": written + [str(f) for f in figs],
+    }
+    write_json(out_dir / "summary.json", summary)
+    log(tables.format_tables_text(records))
+    return summary

@@ -1,0 +1,486 @@
+"""How far the load-model deviations δ of Tables 2–4 move under what the paper does not tell.
+
+``cranegen robustness -o DIR`` runs three studies on the sweep engine
+(:func:`cranegen.study.sweep.run.run_sweep`, Dask), each a sweep of its own under
+``DIR/<study>/`` (resumable like any sweep), and condenses them:
+
+* **timing** — the cycle's timing freedoms that Fig. 3 of the paper may hide:
+  the five phase durations, rest gaps between the phases and the drive law
+  (:func:`timing_candidates`: Latin hypercubes near and far from the
+  calibrated timing, per law).  Every timing whose lumped
+  1000 kg ``E_max`` row is within the best worst-phase error found
+  + :data:`TIMING_MARGIN` (2 percentage points) is kept, and the rigid loads
+  are run with each kept timing at both masses.
+* **parameters** — the numbers the spec had to assume: rope and sling EA,
+  damping and lengths, the load sizes, the supports' stiffness and damping,
+  each within ±20 % (:data:`UNCERTAIN`, :data:`SPREAD`), a Latin hypercube of
+  ``samples`` points at the calibrated timing; every point runs every
+  variant at both masses, so each δ compares a rigid load with the lumped
+  mass under the same assumptions.
+* **tornado** — each uncertain parameter alone at −20 % and +20 %
+  (1000 kg), to say which one moves δ most.
+
+δ is the paper's eq. (7), ``(X_variant − X_lumped)/X_variant · 100 %``, for
+``E_max`` (Table 2), ``Ē`` (Table 3) and ``Ê`` (Table 4).  Written:
+``robustness.csv`` (every cell: min, median, max of δ over both studies),
+``robustness_timing.csv``, ``robustness_parameters.csv`` (the same per
+study), ``tornado.csv``, ``robustness.md`` (which qualitative conclusions of
+the nominal tables hold over the whole range) and the figures
+``robustness_table2.png`` … ``robustness_table4.png`` and ``tornado.png``.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import NumericalFailure, UserError
+from ...files import write_atomic, write_json
+from ..cycle import machine
+from ..cycle.indicators import relative_deviation
+from ..cycle.scenario import PHASE_NAMES, Scenario, default_scenario
+from ..sweep.spec import SweepPlan, build_run, classify, latin_hypercube
+
+#: the assumed numbers varied, where a variant has them (spec sections 3–4).  ``hang_depth``
+#: stands for the rope and sling lengths together (see :func:`lengths`).
+UNCERTAIN = ("hang_depth", "rope_EA", "rope_damping", "sling_EA", "sling_damping",
+             "sphere_radius", "box_size_x", "box_size_y", "box_size_z",
+             "outrigger_kxy", "outrigger_kz", "outrigger_cxy", "outrigger_cz",
+             "wheel_kxy", "wheel_kz", "wheel_cxy", "wheel_cz")
+
+SPREAD = 0.20  # ±20 % of the default
+MASSES = (1000.0, 2000.0)
+REFERENCE = "lumped"
+TABLES = {2: "E_max", 3: "E_mean", 4: "E_dev"}
+TIMING_MARGIN = 0.02  # keep timings within the best worst-phase error + 2 percentage points
+MAX_KEPT = 30  # of those, at most this many (spread out) run every variant
+CSV_COLUMNS = ("table", "mass_kg", "variant", "phase", "delta_min", "delta_median", "delta_max", "n")
+
+
+@dataclass
+class Study:
+    """A sweep plan and what each of its keys means: key -> run_id."""
+
+    name: str
+    plan: SweepPlan
+    ids: dict  # (sample, variant, mass) -> run_id
+
+
+def uncertain_parameters() -> list[str]:
+    """The names of :data:`UNCERTAIN` that some variant of the active package has."""
+    table = machine.parameter_table()
+    return [n for n in UNCERTAIN if n in table or (n == "hang_depth" and "rope_length" in table)]
+
+
+def lengths(variant: str, values: dict, defaults: dict) -> dict:
+    """The rope or sling lengths that hang ``variant``'s centre of mass ``hang_depth`` below the hook.
+
+    The paper's three loads hang their centres equally deep (the lumped rope's
+    length, 1.615 m), so the load models are compared at one geometry; an
+    uncertain length moves all three together, and a changed load size keeps
+    the depth: the lumped rope is the depth, the sphere's rope the depth less
+    its radius, and each of the box's slings reaches a top corner,
+    ``ℓ = √((D − c/2)² + (a/2)² + (b/2)²)``.  Depth and sizes come from
+    ``values`` where sampled, else the defaults (for which these formulas give
+    the defaults: 1.615, 1.215 and, scaled to the spec's rounded value, 1.4997 m).
+    Other variants keep their lengths.
+    """
+    geometry = ("hang_depth", "sphere_radius", "box_size_x", "box_size_y", "box_size_z")
+    if not any(n in values for n in geometry) or "hang_depth" not in defaults:
+        return {}
+    get = lambda n: values.get(n, defaults.get(n))  # noqa: E731
+    D = get("hang_depth")
+    if variant == "lumped":
+        return {"rope_length": D}
+    if variant == "sphere" and get("sphere_radius") is not None:
+        return {"rope_length": D - get("sphere_radius")}
+    if variant == "box" and get("box_size_x") is not None:
+        def reach(depth, a, b, c):
+            return math.sqrt((depth - c / 2) ** 2 + (a / 2) ** 2 + (b / 2) ** 2)
+
+        sizes = ("box_size_x", "box_size_y", "box_size_z")
+        # scaled so that the defaults give the model's own sling length exactly (1.4997 m, rounded in the spec)
+        ratio = reach(D, *(get(n) for n in sizes)) / reach(defaults["hang_depth"], *(defaults[n] for n in sizes))
+        return {"sling_length": defaults["sling_length"] * ratio}
+    return {}
+
+
+def _variant_point(variant: str, point: dict, defaults: dict) -> dict:
+    """``point`` with ``hang_depth`` turned into ``variant``'s own lengths."""
+    out = {k: v for k, v in point.items() if k != "hang_depth"}
+    out.update(lengths(variant, point, defaults))
+    return out
+
+
+def _defaults() -> dict:
+    out = {}
+    for v in machine.VARIANTS:
+        for name, (default, _u, _d) in machine.module(v).PARAMETERS.items():
+            out.setdefault(name, float(default))
+    if REFERENCE in machine.VARIANTS and "rope_length" in machine.module(REFERENCE).PARAMETERS:
+        out["hang_depth"] = float(machine.module(REFERENCE).PARAMETERS["rope_length"][0])
+    return out
+
+
+def _plan(name: str, base: Scenario, variants, points) -> Study:
+    """A sweep plan of explicit points ``(key, variant, {varied name: value})``."""
+    names = []
+    for _key, _variant, point in points:
+        names += [n for n in point if n not in names]
+    quantities = [classify(n, tuple(variants), f"robustness {name}") for n in names]
+    plan = SweepPlan(Path(f"robustness-{name}"), tuple(variants), base, quantities, [], 0)
+    ids, seen = {}, set()
+    for key, variant, point in points:
+        run = build_run(plan, variant, point)
+        plan.expanded += 1
+        ids[key] = run.run_id
+        if run.run_id not in seen:
+            seen.add(run.run_id)
+            plan.runs.append(run)
+    return Study(name, plan, ids)
+
+
+# -- the three studies ----------------------------------------------------------------------
+
+def timing_candidates(base: Scenario, samples: int, seed: int) -> list[dict]:
+    """:func:`cranegen.study.paper.calibrate.timing_candidates` for the active machine."""
+    from ..paper.calibrate import timing_candidates as candidates
+
+    driven = {rec["phase"] for rec in machine.DRIVES.values()}
+    return candidates(base, samples, seed, machine.DRIVE_LAWS, driven)
+
+
+def _spread(indices: list[int], candidates: list[dict], errors: list[float], limit: int) -> list[int]:
+    """At most ``limit`` of ``indices``: the best, then repeatedly the one farthest from those taken.
+
+    Distance is between timing vectors (durations and gaps, s) — a law change
+    counts as far — so the kept timings cover the range of equally good ones.
+    """
+    from ..paper.calibrate import timing_vector
+
+    if len(indices) <= limit:
+        return sorted(indices, key=lambda k: errors[k])
+    vec = {k: np.array(timing_vector(candidates[k]["cycle"])) for k in indices}
+    taken = [min(indices, key=lambda k: errors[k])]
+
+    def distance(k):
+        return min((np.linalg.norm(vec[k] - vec[j]) + (10.0 if candidates[k]["law"] != candidates[j]["law"] else 0.0))
+                   for j in taken)
+
+    while len(taken) < limit:
+        taken.append(max((k for k in indices if k not in taken), key=distance))
+    return taken
+
+
+def _timing_point(candidate: dict, mass: float) -> dict:
+    return {**{n: candidate["cycle"][n] for n in PHASE_NAMES}, "law": candidate["law"], "load_mass": mass}
+
+
+def timing_search_study(base: Scenario, samples: int, seed: int) -> tuple[Study, list[dict]]:
+    candidates = timing_candidates(base, samples, seed)
+    points = [((k, REFERENCE, MASSES[0]), REFERENCE, _timing_point(c, MASSES[0])) for k, c in enumerate(candidates)]
+    return _plan("timing-search", base, (REFERENCE,), points), candidates
+
+
+def timing_cases_study(base: Scenario, kept: list[dict]) -> Study:
+    points = [((k, v, m), v, _timing_point(c, m)) for k, c in enumerate(kept) for v in machine.VARIANTS
+              for m in MASSES]
+    return _plan("timing", base, machine.VARIANTS, points)
+
+
+def parameter_study(base: Scenario, samples: int, seed: int) -> Study:
+    defaults = _defaults()
+    names = uncertain_parameters()
+    ranges = {n: (defaults[n] * (1 - SPREAD), defaults[n] * (1 + SPREAD)) for n in names}
+    # the nominal point (every default) first: the δ the conclusions are read from
+    points = [(("nominal", v, m), v, {"load_mass": m}) for v in machine.VARIANTS for m in MASSES]
+    for k, point in enumerate(latin_hypercube(ranges, samples, seed)):
+        for v in machine.VARIANTS:
+            for m in MASSES:
+                points.append(((k, v, m), v, {**_variant_point(v, point, defaults), "load_mass": m}))
+    return _plan("parameters", base, machine.VARIANTS, points)
+
+
+def tornado_study(base: Scenario, names=None) -> Study:
+    defaults = _defaults()
+    points = []
+    for v in machine.VARIANTS:
+        points.append(((("nominal", 1.0), v, MASSES[0]), v, {"load_mass": MASSES[0]}))
+    for n in names or uncertain_parameters():
+        for factor in (1 - SPREAD, 1 + SPREAD):
+            for v in machine.VARIANTS:
+                point = _variant_point(v, {n: defaults[n] * factor}, defaults)
+                points.append((((n, factor), v, MASSES[0]), v, {**point, "load_mass": MASSES[0]}))
+    return _plan("tornado", base, machine.VARIANTS, points)
+
+
+# -- reading results ------------------------------------------------------------------------
+
+def _rows(out: Path) -> dict:
+    import pyarrow.parquet as pq
+
+    path = out / "runs.parquet"
+    if not path.is_file():
+        return {}
+    return {r["run_id"]: r for r in pq.read_table(path).to_pylist()}
+
+
+def _value(row, key: str, phase: str) -> float:
+    if row is None or row.get("status") != "ok":
+        return math.nan
+    v = row.get(f"{key}_{phase}")
+    return math.nan if v is None else float(v)
+
+
+def _delta(study: Study, rows: dict, sample, variant: str, mass: float, key: str, phase: str) -> float:
+    """δ (%) of ``variant`` against the lumped mass at one sample, mass and phase (NaN if either failed)."""
+    a = _value(rows.get(study.ids.get((sample, variant, mass))), key, phase)
+    ref = _value(rows.get(study.ids.get((sample, REFERENCE, mass))), key, phase)
+    return relative_deviation(a, ref) if math.isfinite(a) and math.isfinite(ref) and a != 0 else math.nan
+
+
+def deltas(study: Study, rows: dict, samples) -> dict:
+    """``{(table, mass, variant, phase): [δ per sample]}`` (%) for every non-reference variant."""
+    out: dict = {}
+    for table, key in TABLES.items():
+        for m in MASSES:
+            for v in machine.VARIANTS:
+                if v == REFERENCE:
+                    continue
+                for p, phase in enumerate(PHASE_NAMES, 1):
+                    vals = [_delta(study, rows, s, v, m, key, phase) for s in samples]
+                    out[(table, m, v, p)] = [d for d in vals if math.isfinite(d)]
+    return out
+
+
+def summary_rows(cells: dict) -> list[dict]:
+    rows = []
+    for (table, m, v, p), vals in cells.items():
+        rows.append({"table": table, "mass_kg": m, "variant": v, "phase": p,
+                     "delta_min": min(vals) if vals else math.nan,
+                     "delta_median": statistics.median(vals) if vals else math.nan,
+                     "delta_max": max(vals) if vals else math.nan, "n": len(vals)})
+    return rows
+
+
+def write_csv(path: Path, rows: list[dict], columns=CSV_COLUMNS) -> Path:
+    def fmt(x):
+        if isinstance(x, float):
+            return "" if not math.isfinite(x) else (f"{x:g}" if x.is_integer() else f"{x:.6g}")
+        return str(x)
+
+    text = ",".join(columns) + "\n" + "".join(",".join(fmt(r[c]) for c in columns) + "\n" for r in rows)
+    return write_atomic(path, text)
+
+
+def _worst_error(row) -> float:
+    """The worst phase error of a lumped 1000 kg row against the paper's (:func:`calibrate.worst`)."""
+    from ..paper.calibrate import worst
+
+    return worst([_value(row, "E_max", ph) / 1e3 for ph in PHASE_NAMES])
+
+
+# -- the command ----------------------------------------------------------------------------
+
+def robustness(out: str | Path, scenario: Scenario | None = None, samples: int = 200, timing_samples: int = 100,
+               refine_iterations: int = 150, seed: int = 1, workers: int | None = None, scheduler: str | None = None,
+               client=None, tornado_parameters=None, max_kept: int = MAX_KEPT, progress: bool = True,
+               log=print) -> dict:
+    """Run the three studies into ``out`` and write the tables, the figures and the conclusions."""
+    from ..sweep.run import run_sweep
+
+    out = Path(out)
+    base = scenario or default_scenario()
+    if REFERENCE not in machine.VARIANTS or len(machine.VARIANTS) < 2:
+        raise UserError(f"robustness compares load models with the lumped mass: the model needs a variant "
+                        f"{REFERENCE!r} and at least one other (it has {', '.join(machine.VARIANTS)})")
+    from ..sweep.run import dask_client
+
+    with dask_client(workers, scheduler, client) as cluster:  # one cluster for the four sweeps
+        sweep = dict(client=cluster, progress=progress, log=log)
+
+        log(f"robustness 1/4: timing search, {len(machine.DRIVE_LAWS)} laws x {timing_samples} cycles "
+            f"(lumped {MASSES[0]:g} kg)")
+        search, candidates = timing_search_study(base, timing_samples, seed)
+        run_sweep(search.plan, out / "timing-search", **sweep)
+        rows = _rows(out / "timing-search")
+        errors = [_worst_error(rows.get(search.ids[(k, REFERENCE, MASSES[0])])) for k in range(len(candidates))]
+        if not any(math.isfinite(e) for e in errors):
+            raise NumericalFailure("robustness: no timing of the search completed a lumped 1000 kg cycle")
+        # refine from each law's best (Nelder–Mead on durations and gaps); every point it tries is a candidate
+        from ..paper.calibrate import refine_timing, worst
+
+        starts = []
+        for law in machine.DRIVE_LAWS:
+            idx = [k for k, cand in enumerate(candidates) if cand["law"] == law and math.isfinite(errors[k])]
+            if idx:
+                k = min(idx, key=lambda i: errors[i])
+                starts.append((candidates[k]["cycle"], law))
+        refined = refine_timing(base, starts, refine_iterations, client=cluster, log=log)
+        for windows, law, emax in refined["history"]:
+            candidates.append({"cycle": windows, "law": law})
+            errors.append(worst(emax))
+        best = min(errors)
+        within = [k for k, e in enumerate(errors) if e <= best + TIMING_MARGIN]
+        kept = [candidates[k] for k in _spread(within, candidates, errors, max_kept)]
+        best_candidate = candidates[errors.index(best)]
+        log(f"robustness: best worst-phase error {100 * best:.2f} % ({best_candidate['law']}); "
+            f"{len(within)} timings within +{100 * TIMING_MARGIN:g} pp, {len(kept)} of them run")
+
+        log(f"robustness 2/4: the {len(kept)} kept timings, every variant at "
+            f"{', '.join(f'{m:g}' for m in MASSES)} kg")
+        timing = timing_cases_study(base, kept)
+        run_sweep(timing.plan, out / "timing", **sweep)
+        log(f"robustness 3/4: {samples} samples of {len(uncertain_parameters())} parameters within "
+            f"±{100 * SPREAD:g} %, every variant at both masses")
+        params = parameter_study(base, samples, seed)
+        run_sweep(params.plan, out / "parameters", **sweep)
+        log("robustness 4/4: one parameter at a time, ±20 %, 1000 kg")
+        tornado = tornado_study(base, tornado_parameters)
+        run_sweep(tornado.plan, out / "tornado", **sweep)
+
+    d_timing = deltas(timing, _rows(out / "timing"), range(len(kept)))
+    d_params = deltas(params, _rows(out / "parameters"), range(samples))
+    d_all = {k: d_timing[k] + d_params[k] for k in d_timing}
+    nominal = deltas(params, _rows(out / "parameters"), ["nominal"])
+    files = {
+        "robustness.csv": write_csv(out / "robustness.csv", summary_rows(d_all)),
+        "robustness_timing.csv": write_csv(out / "robustness_timing.csv", summary_rows(d_timing)),
+        "robustness_parameters.csv": write_csv(out / "robustness_parameters.csv", summary_rows(d_params)),
+    }
+    tor = tornado_rows(tornado, _rows(out / "tornado"), tornado_parameters or uncertain_parameters())
+    files["tornado.csv"] = write_csv(out / "tornado.csv", tor, TORNADO_COLUMNS)
+    conclusions = check_conclusions(nominal, d_all, params, _rows(out / "parameters"), range(samples))
+    summary = {
+        "best_timing": {"worst_error_percent": round(100 * best, 3), "law": best_candidate["law"],
+                        "windows_s": best_candidate["cycle"]},
+        "nominal_worst_error_percent": round(100 * errors[0], 3),
+        "timings_kept": len(kept), "timings_within_margin": len(within), "timing_candidates": len(candidates),
+        "parameter_samples": samples, "parameters": uncertain_parameters(), "spread": SPREAD,
+        "conclusions": conclusions,
+    }
+    write_json(out / "robustness.json", summary)
+    write_atomic(out / "robustness.md", markdown(summary, d_timing, d_params, nominal))
+    from .figures import draw_ranges, draw_tornado
+
+    for t in TABLES:
+        files[f"robustness_table{t}.png"] = draw_ranges(out / f"robustness_table{t}.png", t, d_timing, d_params,
+                                                        nominal)
+    files["tornado.png"] = draw_tornado(out / "tornado.png", tor)
+    summary["files"] = sorted(files)
+    return summary
+
+
+TORNADO_COLUMNS = ("parameter", "variant", "phase", "delta_low", "delta_nominal", "delta_high", "swing")
+
+
+def tornado_rows(study: Study, rows: dict, names) -> list[dict]:
+    """Per parameter and rigid variant, the phase where δ(E_max) swings most between −20 % and +20 %."""
+    out = []
+    nominal = deltas(study, rows, [("nominal", 1.0)])
+    for n in names:
+        lo = deltas(study, rows, [(n, 1 - SPREAD)])
+        hi = deltas(study, rows, [(n, 1 + SPREAD)])
+        for v in machine.VARIANTS:
+            own = machine.module(v).PARAMETERS.keys() | machine.module(REFERENCE).PARAMETERS.keys()
+            if v == REFERENCE or (n not in own and n != "hang_depth"):
+                continue  # the parameter changes neither this load nor the lumped reference
+            best = None
+            for p in range(1, len(PHASE_NAMES) + 1):
+                key = (2, MASSES[0], v, p)
+                if not (lo[key] and hi[key] and nominal[key]):
+                    continue
+                swing = abs(hi[key][0] - lo[key][0])
+                if best is None or swing > best["swing"]:
+                    best = {"parameter": n, "variant": v, "phase": p, "delta_low": lo[key][0],
+                            "delta_nominal": nominal[key][0], "delta_high": hi[key][0], "swing": swing}
+            if best is not None:
+                out.append(best)
+    return sorted(out, key=lambda r: (r["variant"], -r["swing"]))
+
+
+def check_conclusions(nominal: dict, cells: dict, params: Study, rows: dict, samples) -> list[dict]:
+    """Which statements the nominal tables make still hold over every run of the studies."""
+    out = []
+    rigid = [v for v in machine.VARIANTS if v != REFERENCE]
+    # 1. the sign of δ in every cell
+    for (table, m, v, p), vals in sorted(cells.items()):
+        nom = nominal.get((table, m, v, p)) or []
+        if not nom or not vals or abs(nom[0]) < 0.5:
+            continue  # a nominal |δ| below 0.5 % makes no claim about its sign
+        holds = all(np.sign(x) == np.sign(nom[0]) for x in vals)
+        out.append({"statement": f"Table {table}, {m:g} kg, {v}, phase {p}: δ is "
+                                 f"{'positive' if nom[0] > 0 else 'negative'} ({nom[0]:+.2f} %)",
+                    "holds": bool(holds), "range": [min(vals), max(vals)], "n": len(vals)})
+    # 2. the box deviates more than the sphere (same sample, same mass)
+    if {"sphere", "box"} <= set(rigid):
+        for table, key in TABLES.items():
+            for p, phase in enumerate(PHASE_NAMES, 1):
+                nom_s, nom_b = nominal.get((table, MASSES[0], "sphere", p)), nominal.get((table, MASSES[0], "box", p))
+                if not nom_s or not nom_b or max(abs(nom_s[0]), abs(nom_b[0])) < 0.5:
+                    continue  # below 0.5 % both: no claim about which is larger
+                claim = abs(nom_b[0]) > abs(nom_s[0])
+                per = []
+                for s in samples:
+                    for m in MASSES:
+                        ds = _delta(params, rows, s, "sphere", m, key, phase)
+                        db = _delta(params, rows, s, "box", m, key, phase)
+                        if math.isfinite(ds) and math.isfinite(db):
+                            per.append((abs(db) > abs(ds)) == claim)
+                out.append({"statement": f"Table {table}, phase {p}: the box deviates "
+                                         f"{'more' if claim else 'less'} than the sphere",
+                            "holds": bool(per) and all(per), "fraction": sum(per) / len(per) if per else math.nan,
+                            "n": len(per)})
+    # 3. δ hardly depends on the load mass (|δ(2000 kg) − δ(1000 kg)| ≤ 1 pp, same sample, every phase)
+    for table, key in TABLES.items():
+        for v in rigid:
+            changes = []
+            for s in samples:
+                for phase in PHASE_NAMES:
+                    a, b = (_delta(params, rows, s, v, m, key, phase) for m in MASSES)
+                    if math.isfinite(a) and math.isfinite(b):
+                        changes.append(abs(b - a))
+            if changes:
+                out.append({"statement": f"Table {table}, {v}: δ changes by at most 1 percentage point from "
+                                         f"{MASSES[0]:g} to {MASSES[1]:g} kg", "holds": bool(max(changes) <= 1.0),
+                            "largest_change_pp": max(changes), "n": len(changes)})
+    return out
+
+
+def markdown(summary: dict, d_timing: dict, d_params: dict, nominal: dict) -> str:
+    lines = ["# Robustness of the load-model deviations δ", "",
+             f"δ = (X_variant − X_lumped)/X_variant · 100 % (eq. (7)), over the timing study "
+             f"({summary['timings_kept']} timings, spread out among the {summary['timings_within_margin']} of "
+             f"{summary['timing_candidates']} tried that are within {100 * TIMING_MARGIN:g} pp of the best lumped "
+             f"1000 kg E_max error, {summary['best_timing']['worst_error_percent']:.2f} %) and "
+             f"{summary['parameter_samples']} samples of {len(summary['parameters'])} assumed parameters within "
+             f"±{100 * SPREAD:g} %; the nominal δ is the default scenario's "
+             f"({summary['nominal_worst_error_percent']:.2f} % worst error).", ""]
+    lines += ["## δ per cell: nominal [min, max] over both studies, %", ""]
+    for table in TABLES:
+        lines += [f"**Table {table}** ({TABLES[table]})", "",
+                  "| mass, kg | model | " + " | ".join(f"{p} {n}" for p, n in enumerate(PHASE_NAMES, 1)) + " |",
+                  "| ---: | :--- |" + " ---: |" * len(PHASE_NAMES)]
+        for m in MASSES:
+            for v in machine.VARIANTS:
+                if v == REFERENCE:
+                    continue
+                cells = []
+                for p in range(1, len(PHASE_NAMES) + 1):
+                    vals = d_timing[(table, m, v, p)] + d_params[(table, m, v, p)]
+                    nom = nominal.get((table, m, v, p)) or [math.nan]
+                    cells.append(f"{nom[0]:+.2f} [{min(vals):+.2f}, {max(vals):+.2f}]" if vals else "–")
+                lines.append(f"| {m:g} | {v} | " + " | ".join(cells) + " |")
+        lines.append("")
+    lines += ["## Conclusions of the nominal tables, over the whole range", "",
+              "| statement | holds | over |", "| :--- | :---: | :--- |"]
+    for c in summary["conclusions"]:
+        over = (f"δ in [{c['range'][0]:+.2f}, {c['range'][1]:+.2f}] %" if "range" in c else
+                f"{100 * c['fraction']:.0f} % of {c['n']} sample pairs" if "fraction" in c else
+                f"largest change {c['largest_change_pp']:.2f} pp")
+        lines.append(f"| {c['statement']} | {'yes' if c['holds'] else '**no**'} | {over} |")
+    return "\n".join(lines) + "\n"

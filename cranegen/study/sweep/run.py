@@ -1,0 +1,354 @@
+"""``cranegen sweep``: many runs of the work cycle on a dask cluster, results on disk as they arrive.
+
+The pipeline, one stage per line of :func:`run_sweep`:
+
+1. read the sweep file and expand it into runs, each with its ``run_id``
+   (:mod:`cranegen.study.sweep.spec`);
+2. open the results folder and drop the runs it already holds
+   (:mod:`cranegen.study.sweep.store`);
+3. record the runs the scenario rejected as ``bad_input`` rows;
+4. compile the variants' code once, on the client, before any worker starts;
+5. start a ``LocalCluster`` (or connect to ``--scheduler``) and load the
+   generated code in every worker (:class:`~cranegen.study.sweep.task.WarmUp`);
+6. pack the runs into batches of about :data:`BATCH_SECONDS` of work and
+   submit them, longest first;
+7. write each finished batch as a part file, consolidate ``runs.parquet`` /
+   ``runs.csv`` every :data:`CONSOLIDATE_SECONDS` and at the end.
+
+Nothing is lost: a worker process that dies costs its batch a retry (dask
+reschedules it), a run appears once however often it was computed (the
+consolidation keeps one row per ``run_id``), and an interrupted sweep,
+started again into the same folder, runs only what is missing.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import logging
+import math
+import os
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from ...errors import UserError
+from .spec import RunSpec, SweepPlan, load_sweep
+from .store import ResultStore
+from ...engine.variant import active_directory
+from .task import WarmUp, run_batch
+from .worker import warm
+
+#: target work per task (s): long enough that scheduling (~ms per task) is noise,
+#: short enough that a killed worker loses little and the progress bar moves
+BATCH_SECONDS = 1.5
+#: rebuild runs.parquet / runs.csv at least this often while a sweep runs (s)
+CONSOLIDATE_SECONDS = 30.0
+#: rough cost of one RK4 step with the compiled code (s); only the batch sizes depend on it
+_SECONDS_PER_STEP = 12e-6
+# at least this many batches per worker, so the last ones finish together
+_BATCHES_PER_WORKER = 4
+
+
+@dataclass
+class Batch:
+    key: str
+    runs: list[RunSpec]
+    cost: float  # estimated seconds of work
+
+
+def estimated_seconds(run: RunSpec) -> float:
+    """Rough wall time of one run (s): RK4 steps over the cycle times the cost of a step."""
+    cycle = run.scenario_data["cycle"]
+    t_end = max(float(w[1]) for k, w in cycle.items() if k != "law")
+    return t_end / run.step * _SECONDS_PER_STEP
+
+
+def make_batches(runs: list[RunSpec], workers: int, batch_seconds: float = BATCH_SECONDS) -> list[Batch]:
+    """Pack ``runs`` into batches of one variant and about ``batch_seconds`` of work, longest first.
+
+    A batch never holds more than ``len(runs) / (4 · workers)`` runs, so a small
+    sweep still keeps every worker busy until near its end.
+    """
+    cap = max(1, math.ceil(len(runs) / (_BATCHES_PER_WORKER * max(1, workers))))
+    by_variant: dict[str, list[RunSpec]] = {}
+    for r in runs:
+        by_variant.setdefault(r.variant, []).append(r)
+    batches = []
+    for variant_runs in by_variant.values():
+        current, cost = [], 0.0
+        for r in variant_runs:
+            c = estimated_seconds(r)
+            if current and (cost + c > batch_seconds or len(current) >= cap):
+                batches.append(_batch(current, cost))
+                current, cost = [], 0.0
+            current.append(r)
+            cost += c
+        if current:
+            batches.append(_batch(current, cost))
+    return sorted(batches, key=lambda b: -b.cost)
+
+
+def _batch(runs: list[RunSpec], cost: float) -> Batch:
+    digest = hashlib.sha256("".join(r.run_id for r in runs).encode()).hexdigest()[:16]
+    return Batch(f"cranegen-sweep-{digest}", runs, cost)
+
+
+# -- progress --------------------------------------------------------------------------
+
+class Progress:
+    """Runs done, failed, runs/s and time left: a tqdm bar on a terminal, else a log line now and then."""
+
+    def __init__(self, total: int, enabled: bool, log):
+        self.total, self.done, self.failed = total, 0, 0
+        self.t0 = time.perf_counter()
+        self.log = log
+        self.enabled = enabled and total > 0
+        self.bar = None
+        self._last_line = self.t0
+        if self.enabled and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, unit="run", desc="sweep", file=sys.stderr, dynamic_ncols=True)
+
+    def update(self, done: int, failed: int) -> None:
+        self.done += done
+        self.failed += failed
+        if not self.enabled:
+            return
+        if self.bar is not None:
+            self.bar.set_postfix(failed=self.failed, refresh=False)
+            self.bar.update(done)
+            return
+        now = time.perf_counter()
+        if now - self._last_line >= 30.0 or self.done == self.total:
+            self._last_line = now
+            self.log(self.line())
+
+    def line(self) -> str:
+        elapsed = time.perf_counter() - self.t0
+        rate = self.done / elapsed if elapsed > 0 else 0.0
+        left = (self.total - self.done) / rate if rate > 0 else math.inf
+        eta = f"~{left:.0f} s left" if math.isfinite(left) else "time left unknown"
+        return (f"sweep: {self.done}/{self.total} runs, {self.failed} failed, {rate:.2f} runs/s, {eta}")
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+# -- the cluster -------------------------------------------------------------------------
+
+def default_workers() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+@contextlib.contextmanager
+def dask_client(workers: int | None = None, scheduler: str | None = None, client=None):
+    """A dask ``Client``: ``client`` as given, one to ``scheduler``, or a LocalCluster started and closed here."""
+    if client is not None:
+        yield client
+        return
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            c = Client(scheduler, timeout="20s")
+        except (OSError, TimeoutError) as err:
+            raise UserError(f"--scheduler {scheduler!r}: cannot connect ({err}); start one with `dask scheduler` "
+                            f"and workers with `dask worker {scheduler}`, or leave --scheduler out for a local "
+                            f"cluster") from None
+        with c:
+            yield c
+        return
+    n = workers or default_workers()
+    # Ctrl-C reaches the whole process group; the client handles it and closes the cluster, so the
+    # workers ignore it (a worker inherits SIG_IGN through its start; WarmUp keeps it after a restart)
+    with _sigint_ignored():
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                               silence_logs=logging.ERROR)
+    with cluster, Client(cluster) as c:
+        yield c
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    try:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread: nothing to do
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _n_workers(client) -> int:
+    """Worker threads the cluster has now (at least 1: on a batch system workers may still be queued)."""
+    return max(1, sum(client.nthreads().values()))
+
+
+# -- the sweep ------------------------------------------------------------------------------
+
+def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | None = None,
+              scheduler: str | None = None, client=None, keep_timeseries: bool = False,
+              progress: bool = True, log=None, batch_seconds: float = BATCH_SECONDS,
+              consolidate_seconds: float = CONSOLIDATE_SECONDS, on_result=None) -> dict:
+    """Run every run of the sweep file ``spec`` that ``out`` does not hold yet.
+
+    Parameters
+    ----------
+    spec : sweep file (or an already read :class:`SweepPlan`)
+    out : results folder (created); see :mod:`cranegen.study.sweep.store`
+    workers : processes of the local cluster (default: the cores available)
+    scheduler : address of a running dask scheduler, instead of a local cluster
+    client : a ``distributed.Client`` to use as it is (neither started nor closed here)
+    keep_timeseries : also write ``timeseries/<run_id>.npz`` per run (workers write it: ``out`` must be
+        visible to them)
+    progress : show progress on stderr (a bar on a terminal, else a line every 30 s)
+    log : where messages go (default: stderr)
+    batch_seconds : target work per dask task (s)
+    consolidate_seconds : rebuild runs.parquet / runs.csv at least this often (s)
+    on_result : called with the summary so far after every batch that reached disk
+
+    Returns
+    -------
+    dict
+        Counts (``runs``, ``skipped``, ``executed``, ``ok``, ``diverged``, ``bad_input``, ``missing``,
+        ``internal_errors``), ``errors`` (first few), times and rates.
+
+    A KeyboardInterrupt (Ctrl-C) cancels the batches in flight, keeps and
+    consolidates everything recorded, and propagates; running the same
+    command again resumes.
+    """
+    log = log or (lambda text: print(text, file=sys.stderr))
+    t_start = time.perf_counter()
+    plan = spec if isinstance(spec, SweepPlan) else load_sweep(spec)  # 1. the runs
+    if plan.runs and all(r.status == "bad_input" for r in plan.runs):  # the file is wrong, not one value
+        raise UserError(f"every run of the sweep is rejected, e.g. {plan.runs[0].message}")
+    for note in plan.notes:
+        if progress:
+            log(f"sweep: {note}")
+    with ResultStore(out, plan) as store:
+        done = store.done_ids()                                           # 2. what the folder holds
+        todo = [r for r in plan.runs if r.run_id not in done]
+        rejected = [r for r in todo if r.status == "bad_input"]
+        todo = [r for r in todo if r.status != "bad_input"]
+        store.append([_bad_input_row(r) for r in rejected])               # 3. rejected runs are results
+        summary = {"out": str(store.out), "runs": len(plan.runs), "expanded": plan.expanded,
+                   "skipped": len(plan.runs) - len(todo) - len(rejected), "executed": 0,
+                   "recorded_now": len(rejected), "internal_errors": 0, "lost_batches": 0, "errors": []}
+        if todo:
+            for v in sorted({r.variant for r in todo}):                   # 4. compile once, here
+                warm(v)
+            ts_dir = None
+            if keep_timeseries:
+                ts_dir = store.out / "timeseries"
+                ts_dir.mkdir(exist_ok=True)
+            package = active_directory()  # the machine the workers run (None: the built-in crane)
+            with dask_client(workers, scheduler, client) as c:            # 5. the cluster
+                c.register_plugin(WarmUp(sorted({r.variant for r in todo}), package,
+                                         ignore_sigint=client is None and not scheduler), name=WarmUp.name)
+                n = _n_workers(c)
+                batches = make_batches(todo, n, batch_seconds)            # 6. the tasks
+                summary.update(workers=n, batches=len(batches))
+                t0 = time.perf_counter()
+                try:
+                    _collect(c, batches, store, summary, Progress(len(todo), progress, log),
+                             consolidate_seconds, on_result, None if ts_dir is None else str(ts_dir.resolve()),
+                             package)
+                finally:
+                    summary["compute_wall_s"] = time.perf_counter() - t0
+                    _finish(store, plan, summary)                          # 7. the tables, also after Ctrl-C
+        else:
+            _finish(store, plan, summary)
+    summary["wall_time_s"] = time.perf_counter() - t_start
+    if summary.get("compute_wall_s"):
+        summary["runs_per_s"] = summary["executed"] / summary["compute_wall_s"]
+    return summary
+
+
+def _bad_input_row(run: RunSpec) -> dict:
+    return {"run_id": run.run_id, "status": "bad_input", "message": run.message, "variant": run.variant,
+            **run.values}
+
+
+def _collect(client, batches: list[Batch], store: ResultStore, summary: dict, bar: Progress,
+             consolidate_seconds: float, on_result, ts_dir: str | None, package: str | None) -> None:
+    """Submit ``batches`` and write each result as it arrives."""
+    from distributed import as_completed
+
+    futures = {client.submit(run_batch, package, [r.task() for r in b.runs], ts_dir, key=b.key, pure=False): b
+               for b in batches}
+    last = time.perf_counter()
+    try:
+        for fut in as_completed(list(futures)):
+            batch = futures.pop(fut)
+            if fut.status != "finished":  # lost more often than dask allows (KilledWorker), or cancelled
+                summary["lost_batches"] += 1
+                err = fut.exception() if fut.status == "error" else None
+                reason = f"{type(err).__name__}: {err}" if err is not None else fut.status
+                _note_error(summary, f"batch of {len(batch.runs)} {batch.runs[0].variant} runs: {reason}")
+                bar.update(len(batch.runs), len(batch.runs))
+                continue
+            result = fut.result()
+            fut.release()
+            store.append(result["rows"])
+            summary["executed"] += len(result["rows"]) + len(result["errors"])
+            summary["recorded_now"] += len(result["rows"])
+            summary["internal_errors"] += len(result["errors"])
+            for e in result["errors"]:
+                _note_error(summary, f"run {e['run_id'][:12]} ({e['variant']}): {e['error']}")
+            failed = sum(r["status"] != "ok" for r in result["rows"]) + len(result["errors"])
+            bar.update(len(result["rows"]) + len(result["errors"]), failed)
+            if time.perf_counter() - last >= consolidate_seconds:
+                store.consolidate()
+                last = time.perf_counter()
+            if on_result is not None:
+                on_result(dict(summary))
+    except BaseException:
+        client.cancel(list(futures))
+        raise
+    finally:
+        bar.close()
+
+
+def _note_error(summary: dict, text: str) -> None:
+    if len(summary["errors"]) < 5:
+        summary["errors"].append(text)
+
+
+def _finish(store: ResultStore, plan: SweepPlan, summary: dict) -> None:
+    """Consolidate and count this sweep's runs by status."""
+    table = store.consolidate()
+    ids = {r.run_id for r in plan.runs}
+    counts = {"ok": 0, "diverged": 0, "bad_input": 0}
+    messages: list[str] = []
+    if table is not None:
+        for rid, status, message in zip(*(table.column(c).to_pylist() for c in ("run_id", "status", "message"))):
+            if rid in ids:
+                counts[status] = counts.get(status, 0) + 1
+                if status != "ok" and message and message not in messages and len(messages) < 3:
+                    messages.append(message)
+    summary.update(counts)
+    summary["missing"] = len(plan.runs) - sum(counts.values())
+    summary["failure_messages"] = messages
+
+
+def format_summary(summary: dict) -> str:
+    """The closing lines of ``cranegen sweep`` for a person."""
+    rate = f", {summary['runs_per_s']:.2f} runs/s on {summary.get('workers')} workers" \
+        if summary.get("runs_per_s") else ""
+    lines = [f"sweep: {summary['runs']} runs: {summary['ok']} ok, {summary['diverged']} diverged, "
+             f"{summary['bad_input']} bad input, {summary['missing']} missing "
+             f"({summary['skipped']} were already in {summary['out']}/, {summary['executed']} ran now{rate}; "
+             f"{summary['wall_time_s']:.1f} s)"]
+    lines += [f"  e.g. {m}" for m in summary.get("failure_messages", [])]
+    lines.append(f"wrote {summary['out']}/runs.parquet and runs.csv")
+    return "\n".join(lines)

@@ -1,0 +1,88 @@
+"""The robustness study: consistent geometry, δ from paired runs, the files it writes."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import pytest
+
+from cranegen.study.robustness import study as rb
+from cranegen.study.cycle.indicators import relative_deviation
+from cranegen.study.cycle.scenario import default_scenario
+
+from conftest import coarse_scenario
+
+
+def test_lengths_keep_every_load_hanging_at_one_depth():
+    d = rb._defaults()
+    assert d["hang_depth"] == 1.615
+    # the defaults give the model's own lengths
+    assert rb.lengths("lumped", {"hang_depth": 1.615}, d) == {"rope_length": 1.615}
+    assert rb.lengths("sphere", {"hang_depth": 1.615}, d)["rope_length"] == pytest.approx(1.215, abs=1e-12)
+    assert rb.lengths("box", {"hang_depth": 1.615}, d)["sling_length"] == pytest.approx(1.4997, abs=1e-12)
+    # a deeper hang or a bigger load moves the lengths so the centre stays at the depth
+    D, R = 1.9, 0.45
+    assert rb.lengths("sphere", {"hang_depth": D, "sphere_radius": R}, d)["rope_length"] == pytest.approx(D - R)
+    a, b, c = 1.3, 0.7, 0.5
+    sling = rb.lengths("box", {"hang_depth": D, "box_size_x": a, "box_size_y": b, "box_size_z": c}, d)["sling_length"]
+    exact = math.sqrt((D - c / 2) ** 2 + (a / 2) ** 2 + (b / 2) ** 2)
+    # the lengths are scaled by 1.4997/1.49974 (the spec rounds the default sling): 2.8e-5 relative
+    assert sling == pytest.approx(exact * 1.4997 / math.sqrt((1.615 - 0.3) ** 2 + 0.6 ** 2 + 0.4 ** 2), rel=1e-12)
+    assert rb.lengths("lumped", {"rope_EA": 1.0}, d) == {}
+
+
+def test_timing_windows_keep_durations_and_gaps():
+    from cranegen.study.paper.calibrate import timing_vector, windows_from_timing
+
+    w = windows_from_timing([2.0, 2.1, 4.2, 6.9, 3.3] + [0.25, 0.0, 0.5, 1.0])
+    assert timing_vector(w) == pytest.approx([2.0, 2.1, 4.2, 6.9, 3.3, 0.25, 0.0, 0.5, 1.0])
+    assert w["lifting"] == [0.0, 2.0] and w["telescoping"] == [2.25, 4.35]
+    assert w["lowering"] == [4.35, 8.55] and w["rotation"] == [9.05, 15.95] and w["swinging"] == [16.95, 20.25]
+
+
+def test_the_parameter_study_pairs_every_variant_at_one_sample():
+    study = rb.parameter_study(default_scenario(), samples=3, seed=2)
+    keys = set(study.ids)
+    for s in ["nominal", 0, 1, 2]:
+        for v in ("lumped", "sphere", "box"):
+            for m in rb.MASSES:
+                assert (s, v, m) in keys
+    by_id = {r.run_id: r for r in study.plan.runs}
+    box, lumped = by_id[study.ids[(1, "box", 1000.0)]], by_id[study.ids[(1, "lumped", 1000.0)]]
+    # the support stiffness of sample 1 is the same for both; the box has no rope
+    assert box.values["outrigger_kz"] == lumped.values["outrigger_kz"]
+    assert "rope_length" in lumped.values and "sling_length" in box.values and "rope_length" not in box.values
+    assert len(study.plan.runs) == 4 * 3 * 2
+
+
+@pytest.mark.slow
+def test_a_small_study_end_to_end(tmp_path):
+    """Two samples, one timing per law, one tornado parameter: the files, and the nominal δ of Table 2."""
+    from distributed import Client, LocalCluster
+
+    scenario = coarse_scenario()
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
+            Client(cluster) as client:
+        s = rb.robustness(tmp_path, scenario, samples=2, timing_samples=1, refine_iterations=1, client=client,
+                          tornado_parameters=("hang_depth",), max_kept=2, progress=False, log=lambda *a: None)
+    for name in ("robustness.csv", "robustness_timing.csv", "robustness_parameters.csv", "tornado.csv",
+                 "robustness.md", "robustness.json", "robustness_table2.png", "tornado.png"):
+        assert (tmp_path / name).is_file(), name
+    with open(tmp_path / "robustness.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert tuple(rows[0]) == rb.CSV_COLUMNS
+    assert len(rows) == 3 * 2 * 2 * 5  # tables x masses x rigid variants x phases
+    cell = next(r for r in rows if r["table"] == "2" and r["mass_kg"] == "1000" and r["variant"] == "box"
+                and r["phase"] == "4")
+    assert int(cell["n"]) == s["timings_kept"] + 2
+    assert float(cell["delta_min"]) <= float(cell["delta_median"]) <= float(cell["delta_max"])
+    # the nominal δ equals the one of two plain simulations
+    from cranegen.study.cycle.simulation import simulate
+
+    e = {v: simulate(v, scenario).indicators()[3]["E_max"] for v in ("lumped", "box")}
+    summary = json.loads((tmp_path / "robustness.json").read_text())
+    stated = next(c for c in summary["conclusions"] if c["statement"].startswith("Table 2, 1000 kg, box, phase 4"))
+    assert f"({relative_deviation(e['box'], e['lumped']):+.2f} %)" in stated["statement"]
+    assert s["best_timing"]["worst_error_percent"] <= summary["nominal_worst_error_percent"]
