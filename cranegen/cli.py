@@ -72,19 +72,17 @@ def _model_options(parser, generated=True):
                             help="a package written by `cranegen build --model FILE -o DIR`")
 
 
-def _select_package(args) -> tuple[str, ...]:
-    """Make the package of --model/--generated the one the study runs; return its variants.
-
-    Comes before anything imports :mod:`cranegen.study`.
-    """
-    from .engine.variant import use_package
+def _machine(args):
+    """The machine the command runs: the package of --model/--generated, else the built-in crane;
+    the variant argument checked against its variants."""
     from .packages import resolve
+    from .study.cycle.machine import Machine
 
     folder = resolve(getattr(args, "model", None), getattr(args, "generated", None),
                      log=lambda text: _say(args, text))
-    pkg = use_package(folder)
-    _check_variant(args, tuple(pkg.VARIANTS))
-    return tuple(pkg.VARIANTS)
+    machine = Machine.load(folder)
+    _check_variant(args, machine.variants)
+    return machine
 
 
 def _positive(unit: str):
@@ -258,11 +256,11 @@ def _scenario_options(parser):
                         help="override a runtime parameter (SI), repeatable; e.g. --set outrigger_kz=2e6")
 
 
-def _scenario(args):
-    """The scenario of a command: the file (or the default), then --mass and --set on top."""
+def _scenario(args, machine):
+    """The scenario of a command for ``machine``: the file (or the default), then --mass and --set on top."""
     from .study.cycle.scenario import default_scenario, load_scenario
 
-    sc = load_scenario(args.scenario) if args.scenario else default_scenario()
+    sc = load_scenario(args.scenario, machine) if args.scenario else default_scenario(machine)
     changes, options = {}, []
     if getattr(args, "mass", None) is not None:
         changes["load"] = {"mass_kg": args.mass}
@@ -347,11 +345,11 @@ def _simulate_json(summary: dict, out: Path) -> dict:
 
 
 def cmd_simulate(args) -> int:
-    _select_package(args)
+    machine = _machine(args)
     from .study.cycle.results import write_run
     from .study.cycle.simulation import simulate
 
-    sc = _scenario(args)
+    sc = _scenario(args, machine)
     sc.check_parameters_for(args.variant)
     step = sc.checked_step(args.step, "--step") if args.step is not None else None
     out = writable_dir(args.out or Path("results") / f"{args.variant}_{sc.mass:g}kg", "-o/--out")
@@ -393,8 +391,7 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_report(args) -> int:
-    _select_package(args)
-    sc = _scenario(args)
+    sc = _scenario(args, _machine(args))
     writable_dir(args.out, "-o/--out")
     from .study.paper.report import run_report  # after the checks: it imports matplotlib
 
@@ -408,21 +405,21 @@ def cmd_report(args) -> int:
 
 
 def cmd_scenario(args) -> int:
-    _select_package(args)
+    machine = _machine(args)
     from .study.cycle.scenario import default_scenario, load_scenario
 
     if args.check:
-        load_scenario(args.check)
+        load_scenario(args.check, machine)
         _say(args, f"{args.check}: valid")
         return 0
-    sys.stdout.write(default_scenario().to_toml())
+    sys.stdout.write(default_scenario(machine).to_toml())
     return 0
 
 
 def cmd_calibrate(args) -> int:
     from .study.paper.calibrate import calibrate
 
-    sc = _scenario(args)
+    sc = _scenario(args, _machine(args))
     if args.out.is_dir():
         raise UserError(f"-o/--out {str(args.out)!r} is a folder; calibrate writes one JSON file "
                         f"(e.g. {str(args.out / 'calibration.json')!r})")
@@ -447,10 +444,10 @@ def cmd_calibrate(args) -> int:
 
 
 def cmd_convergence(args) -> int:
-    _select_package(args)
+    machine = _machine(args)
     from .study.paper.convergence import convergence_study, format_study
 
-    sc = _scenario(args)
+    sc = _scenario(args, machine)
     sc.check_parameters_for(args.variant)
     steps = [sc.checked_step(h, "--steps") for h in args.steps]
     study = convergence_study(args.variant, sc, steps, log=(lambda *a: None) if args.quiet or args.json else
@@ -466,13 +463,13 @@ def cmd_convergence(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    _select_package(args)
+    machine = _machine(args)
     from .study.sweep.run import format_summary, run_sweep
 
     quiet = args.quiet or args.json
     try:  # the sweep file is read before -o/--out is created: a bad file leaves no folder behind
         s = run_sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
-                      keep_timeseries=args.keep_timeseries, progress=not quiet)
+                      keep_timeseries=args.keep_timeseries, progress=not quiet, machine=machine)
     except KeyboardInterrupt:
         if args.out.is_dir():
             print(f"cranegen: the runs finished so far are in {args.out}/; run the same command again to resume",
@@ -495,7 +492,7 @@ def cmd_sweep(args) -> int:
 def cmd_robustness(args) -> int:
     from .study.robustness.study import robustness
 
-    sc = _scenario(args)
+    sc = _scenario(args, _machine(args))
     writable_dir(args.out, "-o/--out")
     quiet = args.quiet or args.json
     s = robustness(args.out, sc, samples=args.samples, timing_samples=args.timing_samples, seed=args.seed,
@@ -516,19 +513,20 @@ def cmd_optimize(args) -> int:
     from .study.antisway import optimize as antisway
     from .study.antisway.report import write_study
 
-    phases = antisway.drive_phases()
+    machine = _machine(args)
+    phases = antisway.drive_phases(machine)
     if args.phase != "all" and args.phase not in phases:
         raise UserError(f"optimize: unknown phase {args.phase!r} (allowed: {', '.join(phases)}, all)")
     for v in [args.design, *(args.evaluate or [])]:
-        if v not in VARIANTS:
-            raise UserError(f"optimize: unknown load model {v!r} (allowed: {', '.join(VARIANTS)})")
+        if v not in machine.variants:
+            raise UserError(f"optimize: unknown load model {v!r} (allowed: {', '.join(machine.variants)})")
     if args.bound is not None and args.objective != "time":
         raise UserError("optimize: --bound is for --objective time")
-    sc = _scenario(args)
+    sc = _scenario(args, machine)
     out = writable_dir(args.out, "-o/--out")
     quiet = args.quiet or args.json
     log = (lambda *a: None) if quiet else (lambda text: print(text, file=sys.stderr))
-    studies = [antisway.study_phase(ph, args.design, tuple(args.evaluate or VARIANTS), sc, args.objective,
+    studies = [antisway.study_phase(ph, args.design, tuple(args.evaluate or machine.variants), sc, args.objective,
                                     args.bound, args.max_iter, log)
                for ph in (phases if args.phase == "all" else (args.phase,))]
     summary = write_study(studies, out, {"scenario": sc.source, "objective": args.objective})

@@ -8,7 +8,8 @@
 
 Each returns the package with its modules as attributes (``pkg.lumped``).
 The command line's ``--model FILE`` and ``--generated DIR`` go through
-:func:`resolve` and make the package the one the study runs.  This module
+:func:`resolve`; the study runs the package's
+:class:`~cranegen.study.cycle.machine.Machine` (``Machine.load(folder)``).  This module
 sits with the command line, above every layer: it is the one place that
 may both build (codegen) and run (engine).
 """
@@ -112,11 +113,3 @@ def load(path: str | Path | None = None):
         raise UserError(f"model file {str(path)!r} does not exist")
     return import_package(path)
 
-
-def use(path: str | Path | None = None):
-    """Like :func:`load`, and make the package the one :mod:`cranegen.study` runs (call before importing it)."""
-    from .engine.variant import use_package
-
-    if path is not None and Path(path).is_file():
-        return use_package(package_for_model(path))
-    return use_package(path)

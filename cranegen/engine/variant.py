@@ -155,8 +155,6 @@ def bind_module(namespace: dict) -> None:
 
 
 BUILTIN_PACKAGE = "cranegen.generated"
-_active = BUILTIN_PACKAGE  # the package variants() and load_variant() read (see use_package)
-_active_dir: str | None = None  # its folder, None for the built-in one
 
 
 def import_package(directory: str | Path | None = None):
@@ -166,6 +164,8 @@ def import_package(directory: str | Path | None = None):
     under a private name derived from its absolute path, so that two
     packages never meet in ``sys.modules``; its modules are attributes of the
     returned package (``pkg.lumped``).  A UserError says what is missing.
+    Which package a run uses is always said by the caller: there is no
+    process-wide "active" package.
     """
     if directory is None:
         pkg = importlib.import_module(BUILTIN_PACKAGE)
@@ -197,36 +197,9 @@ def import_package(directory: str | Path | None = None):
     return pkg
 
 
-def use_package(directory: str | Path | None = None):
-    """Make the package in ``directory`` (default: the built-in one) the one the study runs; return it.
-
-    The study reads the machine's facts (variants, phases, drives) when it
-    is first imported, so this comes first: the command line calls it
-    before it imports :mod:`cranegen.study`.
-    """
-    global _active, _active_dir
-    pkg = import_package(directory)
-    if "cranegen.study.cycle.machine" in sys.modules and pkg.__name__ != _active:
-        raise UserError("use_package() must come before cranegen.study is imported (the study has already "
-                        f"read the machine of {_active_dir or 'the built-in package'})")
-    _active = pkg.__name__
-    _active_dir = None if directory is None else str(Path(directory).resolve())
-    return pkg
-
-
-def active_directory() -> str | None:
-    """The folder of the active package (None: the built-in ``cranegen.generated``)."""
-    return _active_dir
-
-
-def active_package():
-    """The package the study runs (see :func:`use_package`)."""
-    return importlib.import_module(_active)
-
-
-def variants() -> tuple[str, ...]:
-    """The variants of the active generated package (``VARIANTS`` of its ``__init__``)."""
-    return tuple(active_package().VARIANTS)
+def variants(package=None) -> tuple[str, ...]:
+    """The variants of ``package`` (an imported generated package; default: the built-in one)."""
+    return tuple((package or importlib.import_module(BUILTIN_PACKAGE)).VARIANTS)
 
 
 def _import_variant(package: str, variant: str):
@@ -236,9 +209,11 @@ def _import_variant(package: str, variant: str):
         raise UserError(f"no generated code for variant {variant!r} ({err}); run `cranegen build`") from None
 
 
-def load_variant(variant: str):
-    """The generated module of ``variant`` in the active package; a UserError names the allowed ones."""
-    allowed = variants()
+def load_variant(variant: str, package=None):
+    """The generated module of ``variant`` in ``package`` (default: the built-in one); a UserError names
+    the allowed ones."""
+    package = package or importlib.import_module(BUILTIN_PACKAGE)
+    allowed = variants(package)
     if variant not in allowed:
         raise UserError(f"unknown variant {variant!r} (allowed: {', '.join(allowed)})")
-    return _import_variant(_active, variant)
+    return _import_variant(package.__name__, variant)

@@ -14,8 +14,8 @@ import pytest
 
 from cranegen import cli
 from cranegen.errors import UserError
-from cranegen.study.cycle.scenario import (PHASE_NAMES, STROKES, default_scenario, load_scenario, to_toml,
-                                       validate)
+from cranegen.study.cycle.machine import builtin_machine
+from cranegen.study.cycle.scenario import default_scenario, load_scenario, to_toml, validate
 
 
 def write(tmp_path, text: str, name: str = "case.toml"):
@@ -247,5 +247,5 @@ def test_unreadable_files_name_the_file(tmp_path, make, fragment):
 def test_tables_describe_every_stroke_and_phase():
     """The key lists the messages offer as "allowed" are the sections' real keys."""
     default = default_scenario().data
-    assert set(default["strokes"]) == set(STROKES)
-    assert set(default["cycle"]) == {"law", *PHASE_NAMES}
+    assert set(default["strokes"]) == set(builtin_machine().strokes)
+    assert set(default["cycle"]) == {"law", *builtin_machine().phase_names}

@@ -26,7 +26,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from cranegen import cli
-from cranegen.study.cycle.scenario import PHASE_NAMES, default_scenario
+from cranegen.study.cycle.machine import builtin_machine
+from cranegen.study.cycle.scenario import default_scenario
 from cranegen.study.sweep.run import estimated_seconds, make_batches, run_sweep
 from cranegen.study.sweep.spec import latin_hypercube, load_sweep
 from cranegen.study.sweep.store import ResultStore
@@ -158,7 +159,7 @@ def test_durations_shift_the_later_phases(tmp_path):
     assert cycle["lifting"] == base["lifting"]
     assert cycle["telescoping"] == [base["telescoping"][0], round(base["telescoping"][0] + 3.0, 9)]
     shift = cycle["telescoping"][1] - base["telescoping"][1]
-    for name in PHASE_NAMES[2:]:
+    for name in builtin_machine().phase_names[2:]:
         assert cycle[name] == pytest.approx([base[name][0] + shift, base[name][1] + shift], abs=1e-9)
 
 

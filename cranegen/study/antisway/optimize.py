@@ -43,10 +43,9 @@ import numpy as np
 
 from ...engine.driven import DrivenStepper, integrate_driven, stage_times
 from ...engine.statics import solve_statics
-from ...engine.variant import load_variant
 from ...errors import UserError
 from ..cycle import profiles as dp
-from ..cycle import machine
+from ..cycle.machine import Machine, machine_of
 from ..cycle.scenario import Scenario, default_scenario
 from ..cycle.simulation import run_parameters
 
@@ -58,10 +57,11 @@ CONSTRAINT_SAMPLES = 201  # points of the window where the limits are imposed
 PROFILES = ("cycloidal", "zv", "zvd", "optimized")
 
 
-def drive_phases() -> tuple[str, ...]:
-    """The phases in which a drive moves, in cycle order."""
-    moving = {rec["phase"] for rec in machine.DRIVES.values()}
-    return tuple(ph for ph in machine.PHASE_NAMES if ph in moving)
+def drive_phases(machine: Machine | None = None) -> tuple[str, ...]:
+    """The phases in which a drive of ``machine`` (default: the built-in crane) moves, in cycle order."""
+    machine = machine_of(machine)
+    moving = {rec["phase"] for rec in machine.drives.values()}
+    return tuple(ph for ph in machine.phase_names if ph in moving)
 
 
 # -- one phase on one model --------------------------------------------------------
@@ -112,21 +112,24 @@ class PhaseSetup:
         return reference
 
 
-def _phase_drive(phase: str) -> str:
-    names = [name for name, rec in machine.DRIVES.items() if rec["phase"] == phase]
+def _phase_drive(phase: str, machine: Machine) -> str:
+    names = [name for name, rec in machine.drives.items() if rec["phase"] == phase]
     if not names:
-        raise UserError(f"phase {phase!r} moves no drive (allowed: {', '.join(drive_phases())})")
+        raise UserError(f"phase {phase!r} moves no drive (allowed: {', '.join(drive_phases(machine))})")
     return names[0]
 
 
-def phase_setup(variant: str, phase: str, scenario: Scenario | None = None) -> PhaseSetup:
-    """Equilibria before and after the move of ``phase`` for load model ``variant``."""
-    scenario = scenario or default_scenario()
-    module = load_variant(variant)
+def phase_setup(variant: str, phase: str, scenario: Scenario | None = None,
+                machine: Machine | None = None) -> PhaseSetup:
+    """Equilibria before and after the move of ``phase`` for load model ``variant`` of ``machine`` (default:
+    the scenario's; without one, the built-in crane)."""
+    machine = machine_of(machine, scenario)
+    scenario = scenario or default_scenario(machine)
+    module = machine.module(variant)
     p = run_parameters(module, scenario)
     names = list(module.DRIVE_RECORDS)
     windows = {n: (a, b) for n, a, b in scenario.windows}
-    drive = _phase_drive(phase)
+    drive = _phase_drive(phase, machine)
     t0, t1 = windows[phase]
     P = list(module.PARAMETERS)
     val = lambda key: float(p[P.index(key)])
@@ -412,11 +415,13 @@ def _with_window(scenario: Scenario, phase: str, duration: float) -> Scenario:
 
 def optimize_phase(phase: str, design: str = "lumped", scenario: Scenario | None = None,
                    objective: str = "residual", bound: float | None = None, max_iter: int = 40,
-                   log=lambda text: None) -> tuple[PhaseSetup, ResidualProblem, dict]:
+                   log=lambda text: None, machine: Machine | None = None) -> tuple[PhaseSetup, ResidualProblem, dict]:
     """The optimised spline of ``phase`` on ``design``: minimal residual energy in the scenario's window,
     or (``objective="time"``) the shortest window whose optimum is at most ``bound`` J (default: 1 % of
-    the cycloid's residual in the scenario's window), found by bisection on the window's length."""
-    scenario = scenario or default_scenario()
+    the cycloid's residual in the scenario's window), found by bisection on the window's length.  ``machine``:
+    the scenario's by default; without a scenario, the built-in crane."""
+    machine = machine_of(machine, scenario)
+    scenario = scenario or default_scenario(machine)
     setup = phase_setup(design, phase, scenario)
     problem = ResidualProblem(setup)
     result = problem.solve(max_iter=max_iter)
@@ -452,9 +457,11 @@ def optimize_phase(phase: str, design: str = "lumped", scenario: Scenario | None
 
 def study_phase(phase: str, design: str = "lumped", evaluate_on: tuple[str, ...] = ("lumped", "sphere", "box"),
                 scenario: Scenario | None = None, objective: str = "residual", bound: float | None = None,
-                max_iter: int = 40, log=lambda text: None) -> PhaseStudy:
-    """Optimise ``phase`` on ``design``, build the baselines there, and run every profile on every model."""
-    scenario = scenario or default_scenario()
+                max_iter: int = 40, log=lambda text: None, machine: Machine | None = None) -> PhaseStudy:
+    """Optimise ``phase`` on ``design``, build the baselines there, and run every profile on every model
+    (of ``machine``: the scenario's by default; without a scenario, the built-in crane)."""
+    machine = machine_of(machine, scenario)
+    scenario = scenario or default_scenario(machine)
     wall = time.perf_counter()
     setup, problem, result = optimize_phase(phase, design, scenario, objective, bound, max_iter, log)
     # The baselines move in the scenario's window; the optimised spline in its own, which is the same

@@ -24,6 +24,10 @@ name what it changes — everything else keeps its default::
     outrigger_kz = 3.0e6           # any runtime parameter, SI units
 
 ``cranegen scenario --print-default`` writes the full default to start from.
+
+A scenario is made for one machine (:class:`~cranegen.study.cycle.machine.Machine`:
+its phases, drives, laws and parameters) and holds it; the built-in crane's
+when none is given.
 """
 
 from __future__ import annotations
@@ -36,23 +40,19 @@ from pathlib import Path
 
 from ...errors import UserError
 from ...files import read_toml
-from . import machine
+from .machine import Machine, machine_of
 
-PHASE_NAMES = machine.PHASE_NAMES
-# Calibrated phase windows (spec section 9), as the generated code declares them; see docs/calibration.md.
-CALIBRATED_WINDOWS = machine.DEFAULT_WINDOWS
-# stroke key -> drive (its record in machine.DRIVES has the coordinate, units, phase and limits)
-STROKES = {rec["key"]: name for name, rec in machine.DRIVES.items()}
 # A sanity bound (100 t), far above what the booms carry: it catches a slip of units (g for kg).
 MAX_LOAD_KG = 1e5
 
 
-def _default_dict() -> dict:
+def _default_dict(machine: Machine) -> dict:
+    # the phase windows are the calibrated ones the generated code declares (docs/calibration.md)
     return {
-        "load": {"mass_kg": machine.DEFAULT_LOAD_MASS},
-        "cycle": {"law": machine.DEFAULT_LAW, **{k: list(v) for k, v in CALIBRATED_WINDOWS.items()}},
-        "strokes": {rec["key"]: [rec["display_start"], rec["display_end"]] for rec in machine.DRIVES.values()},
-        "integration": {**{f"step_{v}_s": machine.default_step(v) for v in machine.VARIANTS},
+        "load": {"mass_kg": machine.default_load_mass},
+        "cycle": {"law": machine.default_law, **{k: list(v) for k, v in machine.default_windows.items()}},
+        "strokes": {rec["key"]: [rec["display_start"], rec["display_end"]] for rec in machine.drives.values()},
+        "integration": {**{f"step_{v}_s": machine.default_step(v) for v in machine.variants},
                         "record_interval_s": 1e-3, "max_constraint_residual": 1e-6},
         "parameters": {},
     }
@@ -60,10 +60,17 @@ def _default_dict() -> dict:
 
 @dataclass
 class Scenario:
-    """A validated scenario (SI units inside)."""
+    """A validated scenario (SI units inside) for ``machine`` (default: the built-in crane's)."""
 
-    data: dict = field(default_factory=_default_dict)
+    data: dict | None = None
     source: str = "built-in default"
+    machine: Machine | None = field(default=None, repr=False)
+
+    def __post_init__(self):
+        if self.machine is None:
+            self.machine = machine_of()
+        if self.data is None:
+            self.data = _default_dict(self.machine)
 
     # -- views ----------------------------------------------------------------
     @property
@@ -73,7 +80,7 @@ class Scenario:
     @property
     def windows(self) -> list[tuple[str, float, float]]:
         return [(name, float(self.data["cycle"][name][0]), float(self.data["cycle"][name][1]))
-                for name in PHASE_NAMES]
+                for name in self.machine.phase_names]
 
     @property
     def t_end(self) -> float:
@@ -94,7 +101,7 @@ class Scenario:
         """``step`` (s) checked like the scenario's own steps: finite, > 0, shorter than every
         phase, dividing the recording interval; a UserError names ``where`` otherwise."""
         h = _number(step, f"{where} (s)", positive=True, allow_zero=False)
-        return _check_step(h, where, self.data["cycle"], self.record_interval)
+        return _check_step(h, where, self.data["cycle"], self.record_interval, self.machine.phase_names)
 
     def check_parameters_for(self, variant: str) -> None:
         """Raise a UserError if [parameters] names a parameter ``variant`` does not have.
@@ -103,7 +110,7 @@ class Scenario:
         validation accepts the parameters of any variant; a run of one
         variant must not silently ignore one meant for it.
         """
-        table = _parameter_table()
+        table = self.machine.parameter_table()
         for name in self.data["parameters"]:
             owners = table.get(name, (None, ()))[1]
             if not owners:  # a Scenario built from unvalidated data
@@ -114,10 +121,11 @@ class Scenario:
 
     def parameter_overrides(self) -> dict:
         """Runtime parameters this scenario sets, by name (SI)."""
-        out = {"load_mass": self.mass, "drive_law": float(machine.DRIVE_LAWS.index(self.data["cycle"]["law"]))}
+        m = self.machine
+        out = {"load_mass": self.mass, "drive_law": float(m.drive_laws.index(self.data["cycle"]["law"]))}
         win = {name: (a, b) for name, a, b in self.windows}
-        for key, drive in STROKES.items():
-            rec = machine.DRIVES[drive]
+        for key, drive in m.strokes.items():
+            rec = m.drives[drive]
             a, b = self.data["strokes"][key]
             out[f"{drive}_start"] = a * rec["display_factor"]
             out[f"{drive}_end"] = b * rec["display_factor"]
@@ -129,7 +137,7 @@ class Scenario:
 
     def drive_limits(self, drive: str) -> tuple[float, float] | None:
         """``[drive_limits]`` of ``drive`` in SI (max |ṙ|, max |r̈|), or None where the scenario sets none."""
-        rec = machine.DRIVES[drive]
+        rec = self.machine.drives[drive]
         value = self.data.get("drive_limits", {}).get(rec["key"])
         return None if value is None else (value[0] * rec["display_factor"], value[1] * rec["display_factor"])
 
@@ -137,10 +145,11 @@ class Scenario:
         """A new scenario with ``changes`` (same layout as the TOML) merged and validated."""
         data = copy.deepcopy(self.data)
         _merge(data, changes, where)
-        return validate(data, where if self.source == "built-in default" else f"{self.source} + {where}")
+        return validate(data, where if self.source == "built-in default" else f"{self.source} + {where}",
+                        self.machine)
 
     def to_toml(self) -> str:
-        return to_toml(self.data)
+        return to_toml(self.data, self.machine)
 
 
 def _merge(base: dict, changes: dict, where: str, path: str = "") -> None:
@@ -185,14 +194,9 @@ def _pair(value, where: str) -> list[float]:
     return [_number(value[0], f"{where}[0]"), _number(value[1], f"{where}[1]")]
 
 
-def _parameter_table() -> dict:
-    """Runtime parameters of all variants: name -> (unit, variants that have it)."""
-    return machine.parameter_table()
-
-
-# Parameters a scenario sets through its own sections, not [parameters].
-_MANAGED = {"load_mass", "drive_law"} | {f"{d}_{s}" for d in machine.DRIVES
-                                         for s in ("start", "end", "t_start", "t_end")}
+def _managed(machine: Machine) -> set[str]:
+    """Parameters a scenario sets through its own sections, not [parameters]."""
+    return {"load_mass", "drive_law"} | {f"{d}_{s}" for d in machine.drives for s in ("start", "end", "t_start", "t_end")}
 
 
 def _parameter_lower_bound(name: str, unit: str) -> tuple[str, str] | None:
@@ -216,14 +220,14 @@ def _parameter_lower_bound(name: str, unit: str) -> tuple[str, str] | None:
     return ">=", "a negative inertia, stiffness, damping or gain is unphysical"
 
 
-def _check_step(h: float, label: str, cycle: dict, rec: float) -> float:
+def _check_step(h: float, label: str, cycle: dict, rec: float, phase_names) -> float:
     """Check an RK4 step ``h`` against the phases and the recording interval ``rec``.
 
     The step must be shorter than every phase (a phase must contain whole
     steps to be resolved at all) and divide ``rec`` exactly, because the
     compiled loop records after a whole number of steps.
     """
-    shortest = min(PHASE_NAMES, key=lambda n: cycle[n][1] - cycle[n][0])
+    shortest = min(phase_names, key=lambda n: cycle[n][1] - cycle[n][0])
     length = cycle[shortest][1] - cycle[shortest][0]
     if h > length:
         raise UserError(f"{label} = {h:g} s is longer than the shortest phase, {shortest} ({length:g} s); "
@@ -265,14 +269,14 @@ def _validate_load(load: dict, where: str) -> None:
                         f"(allowed: (0, {MAX_LOAD_KG:g}] kg)")
 
 
-def _validate_cycle(cycle: dict, where: str) -> None:
+def _validate_cycle(cycle: dict, where: str, machine: Machine) -> None:
     """The profile law, and the phase windows: each [start, end] with 0 <= start < end, in order, no overlap."""
-    laws = machine.DRIVE_LAWS
+    laws = machine.drive_laws
     if not isinstance(cycle["law"], str) or cycle["law"] not in laws:
         raise UserError(f"{where}: cycle.law = {cycle['law']!r} is not a profile law"
                         f"{_suggest(str(cycle['law']), laws)} (allowed: {', '.join(laws)})")
     prev = None
-    for name in PHASE_NAMES:
+    for name in machine.phase_names:
         a, b = _pair(cycle[name], f"{where}: cycle.{name} (s)")
         if a < 0:
             raise UserError(f"{where}: cycle.{name} starts at {a:g} s (allowed: phases start at t >= 0)")
@@ -280,7 +284,7 @@ def _validate_cycle(cycle: dict, where: str) -> None:
             raise UserError(f"{where}: cycle.{name} = [{a:g}, {b:g}] s: the end must be after the start")
         if prev is not None:
             p_name, p_a, p_b = prev
-            order = ", ".join(PHASE_NAMES)
+            order = ", ".join(machine.phase_names)
             if a < p_a:
                 raise UserError(f"{where}: cycle.{name} = [{a:g}, {b:g}] s starts before cycle.{p_name} = "
                                 f"[{p_a:g}, {p_b:g}] s; the phases run in the order {order}")
@@ -292,10 +296,10 @@ def _validate_cycle(cycle: dict, where: str) -> None:
         cycle[name] = [a, b]
 
 
-def _validate_strokes(strokes: dict, where: str) -> None:
+def _validate_strokes(strokes: dict, where: str, machine: Machine) -> None:
     """Each drive's [start, end] in its display unit, inside the drive's limits where it has any."""
-    for key, drive in STROKES.items():
-        rec = machine.DRIVES[drive]
+    for key, drive in machine.strokes.items():
+        rec = machine.drives[drive]
         coord, unit = rec["coordinate"], rec["display_unit"]
         a, b = _pair(strokes[key], f"{where}: strokes.{key} ({unit})")
         if rec["limits"] is not None:
@@ -307,15 +311,16 @@ def _validate_strokes(strokes: dict, where: str) -> None:
         strokes[key] = [a, b]
 
 
-def _validate_drive_limits(limits, where: str) -> None:
+def _validate_drive_limits(limits, where: str, machine: Machine) -> None:
     """``[drive_limits]``: stroke key -> [max |velocity|, max |acceleration|] in its display unit per s, per s²."""
     if not isinstance(limits, dict):
         raise UserError(f"{where}: [drive_limits] must be a table of key = [velocity, acceleration] lines")
+    strokes = machine.strokes
     for key, value in limits.items():
-        if key not in STROKES:
-            raise UserError(f"{where}: unknown key drive_limits.{key}{_suggest(key, STROKES)} "
-                            f"(allowed in [drive_limits]: {', '.join(STROKES)})")
-        unit = machine.DRIVES[STROKES[key]]["display_unit"]
+        if key not in strokes:
+            raise UserError(f"{where}: unknown key drive_limits.{key}{_suggest(key, strokes)} "
+                            f"(allowed in [drive_limits]: {', '.join(strokes)})")
+        unit = machine.drives[strokes[key]]["display_unit"]
         v, a = _pair(value, f"{where}: drive_limits.{key} ([{unit}/s, {unit}/s^2])")
         if not (v > 0 and a > 0):
             raise UserError(f"{where}: drive_limits.{key} = [{v:g}, {a:g}]: both limits must be > 0 "
@@ -323,27 +328,28 @@ def _validate_drive_limits(limits, where: str) -> None:
         limits[key] = [v, a]
 
 
-def _validate_integration(integ: dict, cycle: dict, where: str) -> None:
+def _validate_integration(integ: dict, cycle: dict, where: str, machine: Machine) -> None:
     rec = _number(integ["record_interval_s"], f"{where}: integration.record_interval_s (s)", positive=True,
                   allow_zero=False)
-    for v in machine.VARIANTS:
+    for v in machine.variants:
         key = f"step_{v}_s"
         h = _number(integ[key], f"{where}: integration.{key} (s)", positive=True, allow_zero=False)
-        integ[key] = _check_step(h, f"{where}: integration.{key}", cycle, rec)
+        integ[key] = _check_step(h, f"{where}: integration.{key}", cycle, rec, machine.phase_names)
     integ["record_interval_s"] = rec
     integ["max_constraint_residual"] = _number(integ["max_constraint_residual"],
                                                f"{where}: integration.max_constraint_residual (m or rad)",
                                                positive=True, allow_zero=False)
 
 
-def _validate_parameters(parameters: dict, where: str) -> None:
+def _validate_parameters(parameters: dict, where: str, machine: Machine) -> None:
     """Known runtime parameters only, not those the sections manage, finite, with the sign their unit allows."""
-    table = _parameter_table()
+    table = machine.parameter_table()
+    managed = _managed(machine)
     for name, value in parameters.items():
         if name not in table:
             raise UserError(f"{where}: unknown parameter {name!r}{_suggest(name, table)} "
                             f"(`cranegen describe <variant> --json` lists them)")
-        if name in _MANAGED:
+        if name in managed:
             raise UserError(f"{where}: parameter {name!r} is set by the scenario's own sections "
                             f"([load], [cycle], [strokes]); set it there")
         unit = table[name][0]
@@ -358,38 +364,42 @@ def _validate_parameters(parameters: dict, where: str) -> None:
         parameters[name] = v
 
 
-def validate(data: dict, where: str) -> Scenario:
+def validate(data: dict, where: str, machine: Machine | None = None) -> Scenario:
     """Check every field of ``data`` and return the scenario it describes.
 
     Parameters
     ----------
     data : scenario in the TOML layout; missing sections and keys keep their defaults
     where : location named in every message (a file name, "--set", ...)
+    machine : the machine it is for (default: the built-in crane's)
 
     Raises
     ------
     UserError
         The first field that is wrong: its location, the value, and what is allowed.
     """
-    default = _default_dict()
+    machine = machine_of(machine)
+    default = _default_dict(machine)
     _check_sections(data, where, default)
-    out = _default_dict()
+    out = _default_dict(machine)
     _merge(out, data, where)
     _validate_load(out["load"], where)
-    _validate_cycle(out["cycle"], where)
-    _validate_strokes(out["strokes"], where)
-    _validate_integration(out["integration"], out["cycle"], where)
-    _validate_parameters(out["parameters"], where)
+    _validate_cycle(out["cycle"], where, machine)
+    _validate_strokes(out["strokes"], where, machine)
+    _validate_integration(out["integration"], out["cycle"], where, machine)
+    _validate_parameters(out["parameters"], where, machine)
     if "drive_limits" in out:
-        _validate_drive_limits(out["drive_limits"], where)
-    return Scenario(out, where)
+        _validate_drive_limits(out["drive_limits"], where, machine)
+    return Scenario(out, where, machine)
 
 
-def default_scenario() -> Scenario:
-    return Scenario(_default_dict(), "built-in default")
+def default_scenario(machine: Machine | None = None) -> Scenario:
+    """The default scenario of ``machine`` (default: the built-in crane's)."""
+    machine = machine_of(machine)
+    return Scenario(_default_dict(machine), "built-in default", machine)
 
 
-def load_scenario(path: str | Path) -> Scenario:
+def load_scenario(path: str | Path, machine: Machine | None = None) -> Scenario:
     """Read and validate a TOML scenario file.
 
     Raises
@@ -399,7 +409,7 @@ def load_scenario(path: str | Path) -> Scenario:
         or a field is wrong (named with the file).
     """
     data = read_toml(path, "scenario file")
-    return validate(data, str(path))
+    return validate(data, str(path), machine)
 
 
 def _toml_value(v) -> str:
@@ -414,7 +424,7 @@ def _toml_value(v) -> str:
 
 _COMMENTS = {
     "load": "load mass in kg (same geometry, the density changes)",
-    "cycle": "phase windows [start, end] in s, ordered, not overlapping; law: " + ", ".join(machine.DRIVE_LAWS),
+    "cycle": "phase windows [start, end] in s, ordered, not overlapping; law: {laws}",
     "strokes": "each drive's [start, end]; d1 in degrees, cylinders and telescope in m",
     "integration": "RK4 step per variant (s), divides the recording interval; a run stops with exit code 3 "
                    "if |Phi| exceeds max_constraint_residual",
@@ -423,10 +433,12 @@ _COMMENTS = {
 }
 
 
-def to_toml(data: dict) -> str:
+def to_toml(data: dict, machine: Machine | None = None) -> str:
+    """``data`` as a scenario file; the comments name ``machine``'s laws (default: the built-in crane's)."""
+    laws = ", ".join(machine_of(machine).drive_laws)
     lines = ["# cranegen scenario (spec section 7); values in SI unless the key names a unit", ""]
     for section, table in data.items():
-        lines.append(f"# {_COMMENTS[section]}")
+        lines.append(f"# {_COMMENTS[section].format(laws=laws)}")
         lines.append(f"[{section}]")
         for key, value in table.items():
             lines.append(f"{key} = {_toml_value(value)}")

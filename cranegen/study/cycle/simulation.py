@@ -11,9 +11,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ...engine.integrate import Run, integrate
-from ...engine.variant import load_variant
 from ...errors import UserError
 from . import indicators as ind
+from .machine import Machine, machine_of
 from .scenario import Scenario, default_scenario
 
 
@@ -45,13 +45,13 @@ def run_parameters(module, scenario: Scenario, parameters: dict | None = None):
 
 def simulate(variant: str, scenario: Scenario | None = None, step: float | None = None,
              progress: bool = False, t_end: float | None = None, parameters: dict | None = None,
-             drives: str | Path | None = None) -> CycleRun:
+             drives: str | Path | None = None, machine: Machine | None = None) -> CycleRun:
     """Run the work cycle of ``scenario`` for ``variant``.
 
     Parameters
     ----------
-    variant : a variant of the generated package ("lumped", "sphere", "box")
-    scenario : validated scenario (default: the built-in calibrated cycle)
+    variant : a variant of the machine's package ("lumped", "sphere", "box")
+    scenario : validated scenario (default: the machine's calibrated cycle)
     step : RK4 step in s (default: the scenario's step for the variant)
     progress : show a progress bar on stderr
     t_end : stop earlier than the end of the last phase (s)
@@ -60,6 +60,7 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
         ``cranegen optimize`` writes them): its drives follow their profiles
         (start and end strokes included), the others the scenario's law; the
         run goes on until the last phase and the last profile have ended
+    machine : the machine to run (default: the scenario's; without a scenario, the built-in crane)
 
     Returns
     -------
@@ -67,8 +68,9 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
         ``status`` says whether it completed; a diverged or interrupted run
         keeps the part computed so far.
     """
-    scenario = scenario or default_scenario()
-    module = load_variant(variant)
+    machine = machine_of(machine, scenario)
+    scenario = scenario or default_scenario(machine)
+    module = machine.module(variant)
     h = scenario.checked_step(step, "step") if step is not None else scenario.step(variant)
     p = run_parameters(module, scenario, parameters)
     end = scenario.t_end if t_end is None else float(t_end)

@@ -43,7 +43,8 @@ from pathlib import Path
 import numpy as np
 
 from ...files import write_atomic, write_json
-from ..cycle.scenario import PHASE_NAMES, Scenario
+from ..cycle.machine import Machine, machine_of
+from ..cycle.scenario import Scenario
 
 # The committed calibration ships inside the package (docs/calibration.md describes it).
 COMMITTED = Path(__file__).resolve().parent / "calibration.json"
@@ -62,22 +63,22 @@ def committed_durations() -> list | None:
         return None
 
 
-def windows_from_durations(durations) -> dict:
+def windows_from_durations(durations, machine: Machine | None = None) -> dict:
     t, out = 0.0, {}
-    for name, d in zip(PHASE_NAMES, durations):
+    for name, d in zip(machine_of(machine).phase_names, durations):
         out[name] = [round(t, 6), round(t + float(d), 6)]
         t += float(d)
     return out
 
 
-def _init(scenario_data, source):
+def _init(scenario_data, source, machine: Machine | None = None):
     global _SCENARIO
-    _SCENARIO = Scenario(scenario_data, source)
+    _SCENARIO = Scenario(scenario_data, source, machine)
 
 
-def evaluate_in(scenario_data: dict, source: str, durations) -> list[float]:
+def evaluate_in(scenario_data: dict, source: str, durations, machine: Machine | None = None) -> list[float]:
     """:func:`evaluate` under the scenario ``scenario_data`` (a task of a dask worker: plain data in and out)."""
-    _init(scenario_data, source)
+    _init(scenario_data, source, machine)
     return evaluate(durations)
 
 
@@ -94,7 +95,7 @@ class _DaskPool:
             return []
         n = len(items)
         futures = self.client.map(evaluate_in, [self.scenario.data] * n, [self.scenario.source] * n, items,
-                                  pure=False)
+                                  [self.scenario.machine] * n, pure=False)
         return self.client.gather(futures)
 
 
@@ -109,7 +110,7 @@ def evaluate(durations) -> list[float]:
 
     k = len(durations)
     full = list(durations) + list(FIRST_GUESS[k:])
-    sc = _SCENARIO.with_changes({"cycle": windows_from_durations(full), "load": {"mass_kg": 1000.0}},
+    sc = _SCENARIO.with_changes({"cycle": windows_from_durations(full, _SCENARIO.machine), "load": {"mass_kg": 1000.0}},
                                 "calibration")
     run = simulate("lumped", sc, t_end=sum(float(d) for d in durations))
     phases = run.indicators()[:k] if run.complete else []
@@ -293,12 +294,11 @@ def calibrate(scenario: Scenario, grid: int = 61, beam: int = 10, samples: int =
     """
     guess = np.array(FIRST_GUESS)
     lower, upper = guess * BOX[0], guess * BOX[1]
-    from ..cycle.machine import module
     from ..sweep.run import dask_client
 
-    lumped = module("lumped")
+    lumped = scenario.machine.module("lumped")
     lumped.compiled.load()  # compile before the workers start
-    _init(scenario.data, scenario.source)
+    _init(scenario.data, scenario.source, scenario.machine)
     # the runs go to the sweep's engine: a local dask cluster of ``jobs`` workers (default: one per core),
     # or ``scheduler``/``client``; ``jobs=1`` runs them in this process
     stack = contextlib.ExitStack()
@@ -325,7 +325,7 @@ def calibrate(scenario: Scenario, grid: int = 61, beam: int = 10, samples: int =
     x_best, _ = min(full, key=lambda h: worst(h[1]))
     # windows on the 1 ms recording grid; the reported errors are of these rounded durations
     x_best = [round(float(d), 3) for d in x_best]
-    _init(scenario.data, scenario.source)
+    _init(scenario.data, scenario.source, scenario.machine)
     e_best = evaluate(x_best)
     err = errors(e_best)
     result = {
@@ -333,7 +333,7 @@ def calibrate(scenario: Scenario, grid: int = 61, beam: int = 10, samples: int =
         "target_E_max_kJ": list(TARGET_KJ),
         "first_guess_durations_s": list(FIRST_GUESS),
         "durations_s": x_best,
-        "windows_s": windows_from_durations(x_best),
+        "windows_s": windows_from_durations(x_best, scenario.machine),
         "E_max_kJ": [float(e) for e in e_best],
         "error_percent": [round(100 * e, 3) for e in err],
         "worst_error_percent": round(100 * float(np.max(np.abs(err))), 3),
@@ -357,11 +357,12 @@ def calibrate(scenario: Scenario, grid: int = 61, beam: int = 10, samples: int =
 GAP_BOUNDS = (0.0, 2.0)  # rest gaps between phases, s
 
 
-def windows_from_timing(x) -> dict:
+def windows_from_timing(x, machine: Machine | None = None) -> dict:
     """Phase windows from ``x = [d_1 … d_5, g_1 … g_4]``: durations and the rest gaps between phases (s)."""
-    n = len(PHASE_NAMES)
+    phase_names = machine_of(machine).phase_names
+    n = len(phase_names)
     out, t = {}, 0.0
-    for k, name in enumerate(PHASE_NAMES):
+    for k, name in enumerate(phase_names):
         a = t + (float(x[n + k - 1]) if k > 0 else 0.0)
         b = a + float(x[k])
         out[name] = [round(a, 3), round(b, 3)]
@@ -369,18 +370,18 @@ def windows_from_timing(x) -> dict:
     return out
 
 
-def timing_vector(windows: dict) -> list[float]:
+def timing_vector(windows: dict, machine: Machine | None = None) -> list[float]:
     """The inverse of :func:`windows_from_timing`."""
-    w = [windows[name] for name in PHASE_NAMES]
+    w = [windows[name] for name in machine_of(machine).phase_names]
     return [b - a for a, b in w] + [w[k][0] - w[k - 1][1] for k in range(1, len(w))]
 
 
-def evaluate_timing_in(scenario_data: dict, source: str, x, law: str) -> list[float]:
+def evaluate_timing_in(scenario_data: dict, source: str, x, law: str, machine: Machine | None = None) -> list[float]:
     """E_max per phase (kJ) of the lumped mass, 1000 kg, for the timing ``x`` with drive law ``law``."""
     from ..cycle.simulation import simulate
 
-    sc = Scenario(scenario_data, source).with_changes(
-        {"cycle": {**windows_from_timing(x), "law": law}, "load": {"mass_kg": 1000.0}}, "calibration")
+    sc = Scenario(scenario_data, source, machine).with_changes(
+        {"cycle": {**windows_from_timing(x, machine), "law": law}, "load": {"mass_kg": 1000.0}}, "calibration")
     run = simulate("lumped", sc)
     phases = run.indicators() if run.complete else []
     return [ph["E_max"] / 1e3 for ph in phases] if len(phases) == len(TARGET_KJ) else [math.nan] * len(TARGET_KJ)
@@ -396,9 +397,11 @@ def refine_timing(scenario: Scenario, starts: list[tuple[dict, str]], iterations
     "evaluations"}`` found, starts included, and under ``"history"`` every evaluated
     ``(windows, law, E_max)``.
     """
+    machine = scenario.machine
+    n_phases = len(machine.phase_names)
     guess = np.array(FIRST_GUESS)
-    lower = np.concatenate([guess * BOX[0], np.full(len(PHASE_NAMES) - 1, GAP_BOUNDS[0])])
-    upper = np.concatenate([guess * BOX[1], np.full(len(PHASE_NAMES) - 1, GAP_BOUNDS[1])])
+    lower = np.concatenate([guess * BOX[0], np.full(n_phases - 1, GAP_BOUNDS[0])])
+    upper = np.concatenate([guess * BOX[1], np.full(n_phases - 1, GAP_BOUNDS[1])])
     best, evaluations, history = None, 0, []
     for k, (windows, law) in enumerate(starts):
         def f_batch(batch, law=law):
@@ -406,16 +409,16 @@ def refine_timing(scenario: Scenario, starts: list[tuple[dict, str]], iterations
             xs = [[round(float(v), 3) for v in x] for x in batch]
             evaluations += len(xs)
             if client is None:
-                out = [evaluate_timing_in(scenario.data, scenario.source, x, law) for x in xs]
+                out = [evaluate_timing_in(scenario.data, scenario.source, x, law, machine) for x in xs]
             else:
                 n = len(xs)
                 out = client.gather(client.map(evaluate_timing_in, [scenario.data] * n, [scenario.source] * n, xs,
-                                               [law] * n, pure=False))
-            history.extend((windows_from_timing(x), law, e) for x, e in zip(xs, out))
+                                               [law] * n, [machine] * n, pure=False))
+            history.extend((windows_from_timing(x, machine), law, e) for x, e in zip(xs, out))
             return out
 
-        x0 = np.array(timing_vector(windows))
-        scale = np.concatenate([0.03 * x0[: len(PHASE_NAMES)], np.full(len(PHASE_NAMES) - 1, 0.1)])
+        x0 = np.array(timing_vector(windows, machine))
+        scale = np.concatenate([0.03 * x0[:n_phases], np.full(n_phases - 1, 0.1)])
         x, _value = nelder_mead(f_batch, x0, scale, iterations, lower, upper, objective=worst)
         x = [round(float(v), 3) for v in x]
         e = f_batch([x])[0]  # the errors of the windows as rounded to the 1 ms grid
@@ -424,7 +427,7 @@ def refine_timing(scenario: Scenario, starts: list[tuple[dict, str]], iterations
             best = (list(x), e, law)
     x, e, law = best
     err = errors(e)
-    return {"windows_s": windows_from_timing(x), "law": law, "E_max_kJ": [float(v) for v in e],
+    return {"windows_s": windows_from_timing(x, machine), "law": law, "E_max_kJ": [float(v) for v in e],
             "error_percent": [round(100 * v, 3) for v in err],
             "worst_error_percent": round(100 * float(np.max(np.abs(err))), 3), "evaluations": evaluations,
             "history": history}
@@ -450,12 +453,13 @@ def timing_candidates(base: Scenario, samples: int, seed: int, laws, driven_phas
     """
     from ..sweep.spec import latin_hypercube
 
+    phase_names = base.machine.phase_names
     nominal = [b - a for _n, a, b in base.windows]
     law0 = base.data["cycle"]["law"]
-    out = [{"cycle": {n: list(base.data["cycle"][n]) for n in PHASE_NAMES}, "law": law0}]
+    out = [{"cycle": {n: list(base.data["cycle"][n]) for n in phase_names}, "law": law0}]
     for law_index, law in enumerate(laws):
         ratio = PEAK_OVER_MEAN.get(law, 2.0) / PEAK_OVER_MEAN.get(law0, 2.0)
-        scale = [ratio if name in driven_phases else 1.0 for name in PHASE_NAMES]
+        scale = [ratio if name in driven_phases else 1.0 for name in phase_names]
         for part, (spread, max_gap, n) in enumerate(((LOCAL_SPREAD, LOCAL_MAX_GAP_S, samples - samples // 2),
                                                      (WIDE_SPREAD, WIDE_MAX_GAP_S, samples // 2))):
             if n <= 0:
@@ -465,7 +469,7 @@ def timing_candidates(base: Scenario, samples: int, seed: int, laws, driven_phas
             for point in latin_hypercube(ranges, n, seed + 10 * law_index + part):
                 durations = [nominal[k] * scale[k] * point[f"d{k}"] for k in range(len(nominal))]
                 gaps = [point[f"g{k}"] for k in range(len(nominal) - 1)]
-                out.append({"cycle": windows_from_timing(durations + gaps), "law": law})
+                out.append({"cycle": windows_from_timing(durations + gaps, base.machine), "law": law})
     return out
 
 
@@ -480,20 +484,20 @@ def calibrate_timing(scenario: Scenario, samples: int = 100, seed: int = 1, iter
     the sweep's engine (a local dask cluster, ``scheduler`` or ``client``).
     Writes and returns the best timing with its errors.
     """
-    from ..cycle import machine
     from ..sweep.run import dask_client
 
+    machine = scenario.machine
     machine.module("lumped").compiled.load()
-    driven = {rec["phase"] for rec in machine.DRIVES.values()}
-    cands = timing_candidates(scenario, samples, seed, machine.DRIVE_LAWS, driven)
+    driven = {rec["phase"] for rec in machine.drives.values()}
+    cands = timing_candidates(scenario, samples, seed, machine.drive_laws, driven)
     with dask_client(jobs, scheduler, client) as c:
         log(f"timing search: {len(cands)} timings ({samples} per law, durations, rest gaps and law)")
         n = len(cands)
-        xs = [timing_vector(cand["cycle"]) for cand in cands]
+        xs = [timing_vector(cand["cycle"], machine) for cand in cands]
         emax = c.gather(c.map(evaluate_timing_in, [scenario.data] * n, [scenario.source] * n, xs,
-                              [cand["law"] for cand in cands], pure=False))
+                              [cand["law"] for cand in cands], [machine] * n, pure=False))
         starts = []
-        for law in machine.DRIVE_LAWS:
+        for law in machine.drive_laws:
             idx = [k for k, cand in enumerate(cands) if cand["law"] == law]
             if idx:
                 k = min(idx, key=lambda i: worst(emax[i]))

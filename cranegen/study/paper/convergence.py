@@ -12,13 +12,15 @@ from __future__ import annotations
 
 
 from ..cycle.indicators import INDICATOR_KEYS as KEYS
+from ..cycle.machine import Machine, machine_of
 from ..cycle.scenario import Scenario, default_scenario
 from ..cycle.simulation import simulate
 
 
 def convergence_study(variant: str, scenario: Scenario | None = None,
-                      steps=(1e-3, 5e-4, 2e-4, 1e-4, 5e-5), log=print) -> dict:
-    scenario = scenario or default_scenario()
+                      steps=(1e-3, 5e-4, 2e-4, 1e-4, 5e-5), log=print, machine: Machine | None = None) -> dict:
+    machine = machine_of(machine, scenario)
+    scenario = scenario or default_scenario(machine)
     rows = []
     for h in steps:
         run = simulate(variant, scenario, step=h)

@@ -30,7 +30,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
 from ...files import write_atomic  # noqa: E402
-from ..cycle import machine  # noqa: E402
+from ..cycle.machine import Machine, machine_of  # noqa: E402
 from ..cycle.indicators import INDICATOR_KEYS, window_samples  # noqa: E402
 
 __all__ = [
@@ -138,22 +138,22 @@ def _save(fig, path) -> Path:
     return write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=DPI, format=path.suffix.lstrip(".") or "png"))
 
 
-def _variant_style(variant: str, index: int) -> dict:
+def _variant_style(variant: str, index: int, machine: Machine) -> dict:
     """Line style of a variant; unknown variants take the next default colour."""
     style = {"color": f"C{index % 10}", "linestyle": "-"} | _VARIANT_STYLES.get(variant, {})
-    return style | {"label": machine.variant_label(variant) if variant in machine.VARIANTS else variant}
+    return style | {"label": machine.variant_label(variant) if variant in machine.variants else variant}
 
 
-def _variant_rank(variant: str) -> tuple:
+def _variant_rank(variant: str, machine: Machine) -> tuple:
     # The paper's order first, any other variant after them alphabetically.
-    order = machine.VARIANTS
+    order = machine.variants
     known = order.index(variant) if variant in order else len(order)
     return (known, variant)
 
 
-def _bar_colour(variant: str, index: int) -> str:
+def _bar_colour(variant: str, index: int, machine: Machine) -> str:
     # Black bars swallow the white hatching; the reference is grey instead.
-    return "0.35" if variant == "lumped" else _variant_style(variant, index)["color"]
+    return "0.35" if variant == "lumped" else _variant_style(variant, index, machine)["color"]
 
 
 def plot_drives(t, drives: Mapping[str, tuple], windows: Sequence, path) -> Path:
@@ -207,6 +207,7 @@ def plot_kinetic_energy(
     windows: Sequence,
     path,
     title: str = "Kinetic energy of the load",
+    machine: Machine | None = None,
 ) -> Path:
     """Plot the load kinetic energy of each variant against time (Fig. 4).
 
@@ -223,12 +224,15 @@ def plot_kinetic_energy(
         PNG file to write.
     title : str, optional
         Figure title.
+    machine : Machine, optional
+        Names the variants (default: the built-in crane's).
 
     Returns
     -------
     pathlib.Path
         The written file.
     """
+    machine = machine_of(machine)
     t = _as_time(t)
     if not energies:
         raise ValueError("energies is empty: nothing to plot")
@@ -236,7 +240,7 @@ def plot_kinetic_energy(
     with _closing(fig):
         for index, (variant, energy) in enumerate(energies.items()):
             energy = _as_series(t, energy, f"energy of {variant!r}")
-            ax.plot(t, energy / 1000.0, linewidth=1.3, **_variant_style(variant, index))
+            ax.plot(t, energy / 1000.0, linewidth=1.3, **_variant_style(variant, index, machine))
         ax.set_xlim(t[0], t[-1])
         ax.set_ylim(bottom=0.0)
         ax.set_xlabel("time t [s]")
@@ -385,7 +389,7 @@ def plot_deviation_illustration(
 
 
 def plot_per_phase(
-    records: Iterable[Mapping], quantity: str, path, title: str | None = None
+    records: Iterable[Mapping], quantity: str, path, title: str | None = None, machine: Machine | None = None
 ) -> Path:
     """Grouped bar chart of one indicator per phase (paper's Figs. 7 and 8).
 
@@ -403,6 +407,8 @@ def plot_per_phase(
         PNG file to write.
     title : str, optional
         Figure title; by default one is made from the quantity.
+    machine : Machine, optional
+        Orders and names the variants and phases (default: the built-in crane's).
 
     Returns
     -------
@@ -414,6 +420,7 @@ def plot_per_phase(
     ValueError
         If ``quantity`` is not an indicator or ``records`` is empty.
     """
+    machine = machine_of(machine)
     if quantity not in INDICATOR_KEYS:
         raise ValueError(f"quantity must be one of {INDICATOR_KEYS}, got {quantity!r}")
     records = list(records)
@@ -426,7 +433,7 @@ def plot_per_phase(
     }
     phases = sorted({key[2] for key in values})
     masses = sorted({key[0] for key in values})
-    variants = sorted({key[1] for key in values}, key=_variant_rank)
+    variants = sorted({key[1] for key in values}, key=lambda v: _variant_rank(v, machine))
     # Bars grouped mass-major within a phase (1000 kg: lumped, sphere, box;
     # then 2000 kg ...), with a small gap between the mass sub-groups.
     series = [(mass, variant) for mass in masses for variant in variants]
@@ -447,7 +454,7 @@ def plot_per_phase(
             heights = np.array([values.get((mass, variant, p), np.nan) for p in phases])
             bars = ax.bar(
                 x + offset, heights, width=bar_width,
-                color=_bar_colour(variant, variants.index(variant)),
+                color=_bar_colour(variant, variants.index(variant), machine),
                 alpha=0.85, edgecolor="white", linewidth=0.5,
                 hatch=hatches[masses.index(mass) % len(hatches)],
             )
@@ -455,7 +462,7 @@ def plot_per_phase(
             # readable without a log axis.
             ax.bar_label(bars, fmt="%.3f", rotation=90, padding=2, fontsize=6.5)
 
-        ax.set_xticks(x, [f"{p} {machine.PHASE_NUMBERS.get(p, '')}".strip() for p in phases])
+        ax.set_xticks(x, [f"{p} {machine.phase_numbers.get(p, '')}".strip() for p in phases])
         ax.set_xlabel("phase")
         symbol = _QUANTITY_SYMBOLS[quantity]
         ax.set_ylabel(f"{symbol} [kJ]")
@@ -470,7 +477,7 @@ def plot_per_phase(
         # hatching = load mass.
         variant_handles = [
             Patch(
-                facecolor=_bar_colour(v, i), alpha=0.85, label=_variant_style(v, i)["label"],
+                facecolor=_bar_colour(v, i, machine), alpha=0.85, label=_variant_style(v, i, machine)["label"],
             )
             for i, v in enumerate(variants)
         ]

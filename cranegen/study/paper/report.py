@@ -20,7 +20,7 @@ from pathlib import Path
 from ...errors import NumericalFailure
 from ...files import write_json, writable_dir
 from ..cycle import indicators as ind
-from ..cycle import machine
+from ..cycle.machine import Machine, machine_of
 from . import plots, tables
 from ..cycle.results import write_run
 from ..cycle.scenario import Scenario, default_scenario
@@ -30,11 +30,11 @@ MASSES = (1000.0, 2000.0)
 
 
 def _run_case(args) -> dict:
-    variant, mass, scenario_data, source, out_dir, step = args
-    scenario = Scenario(scenario_data, source).with_changes({"load": {"mass_kg": mass}}, "report")
+    variant, mass, scenario_data, source, machine, out_dir, step = args
+    scenario = Scenario(scenario_data, source, machine).with_changes({"load": {"mass_kg": mass}}, "report")
     run = simulate(variant, scenario, step=step)
     s = write_run(run, Path(out_dir) / "runs" / f"{variant}_{int(mass)}kg")
-    drives = {name: run.column(rec["coordinate"]) for name, rec in machine.DRIVES.items()}
+    drives = {name: run.column(rec["coordinate"]) for name, rec in machine.drives.items()}
     return {"variant": variant, "mass": mass, "t": run.t, "E": run.load_energy, "summary": s, "drives": drives,
             "complete": run.complete, "failure": run.failure}
 
@@ -51,11 +51,12 @@ def run_cases(out_dir: Path, scenario: Scenario, variants, masses, step: float |
     NumericalFailure
         A case did not complete (its partial files are kept).
     """
+    machine = scenario.machine
     for v in variants:  # compile (or fetch from the cache) before forking
         machine.module(v).compiled.load()
     # the longest runs first, so the pool finishes together
     cases = sorted(((v, m) for v in variants for m in masses), key=lambda c: c[0] == "lumped")
-    args = [(v, m, scenario.data, scenario.source, str(out_dir), step) for v, m in cases]
+    args = [(v, m, scenario.data, scenario.source, machine, str(out_dir), step) for v, m in cases]
     results = list(pool.map(_run_case, args)) if pool is not None else [_run_case(a) for a in args]
     failed = [r for r in results if not r["complete"]]
     if failed:
@@ -85,16 +86,18 @@ def _draw_one(job) -> Path:
 
 
 def draw(by: dict, records: list[dict], windows, variants, masses, out_dir: Path,
-         pool: ProcessPoolExecutor | None = None) -> list[Path]:
+         pool: ProcessPoolExecutor | None = None, machine: Machine | None = None) -> list[Path]:
     """Figs. 3–8 of the paper (and Fig. 4 for every further mass) as PNG files in ``out_dir``.
 
     Each figure is one job; with a ``pool`` they are drawn in parallel (a
-    figure takes 0.3–0.6 s, most of it matplotlib's layout and PNG encoding).
+    figure takes 0.3–0.6 s, most of it matplotlib's layout and PNG encoding).  ``machine`` names the
+    drives and the variants (default: the built-in crane's).
     """
+    machine = machine_of(machine)
     ref = by[(variants[0], masses[0])]
     t = ref["t"]
     drives = {}
-    for name, rec in machine.DRIVES.items():
+    for name, rec in machine.drives.items():
         # SI → the unit a person reads (degrees for the column)
         drives[name] = (ref["drives"][name] / rec["display_factor"], rec["display_unit"], rec["label"])
     jobs = [(plots.plot_drives, (t, drives, windows, out_dir / "fig3_drives.png"), {})]
@@ -102,7 +105,7 @@ def draw(by: dict, records: list[dict], windows, variants, masses, out_dir: Path
         energies = {v: by[(v, mass)]["E"] for v in variants}
         name = "fig4_kinetic_energy.png" if mass == masses[0] else f"fig4_kinetic_energy_{int(mass)}kg.png"
         jobs.append((plots.plot_kinetic_energy, (t, energies, windows, out_dir / name),
-                     {"title": f"Kinetic energy of the load, {mass:g} kg"}))
+                     {"title": f"Kinetic energy of the load, {mass:g} kg", "machine": machine}))
     lump = by[("lumped", masses[0])] if "lumped" in variants else ref
     lump_ind = lump["summary"]["phases"]
     jobs.append((plots.plot_mean_illustration, (lump["t"], lump["E"], windows, lump_ind, out_dir / "fig5_mean.png"),
@@ -110,9 +113,9 @@ def draw(by: dict, records: list[dict], windows, variants, masses, out_dir: Path
     jobs.append((plots.plot_deviation_illustration,
                  (lump["t"], lump["E"], windows, lump_ind, out_dir / "fig6_deviation.png"), {}))
     jobs.append((plots.plot_per_phase, (records, "E_mean", out_dir / "fig7_mean_per_phase.png",
-                                        "Integral mean of the load kinetic energy per phase"), {}))
+                                        "Integral mean of the load kinetic energy per phase"), {"machine": machine}))
     jobs.append((plots.plot_per_phase, (records, "E_dev", out_dir / "fig8_deviation_per_phase.png",
-                                        "Average deviation from the integral mean per phase"), {}))
+                                        "Average deviation from the integral mean per phase"), {"machine": machine}))
     return list(pool.map(_draw_one, jobs)) if pool is not None else [_draw_one(j) for j in jobs]
 
 
@@ -129,10 +132,13 @@ def _mass_ratios(by: dict, variants, masses) -> dict:
 
 
 def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | None = None,
-               variants=None, masses=MASSES, step: float | None = None, log=print) -> dict:
-    """Run every case and write tables, figures and ``summary.json`` into ``out_dir``."""
-    scenario = scenario or default_scenario()
-    variants = tuple(variants or machine.VARIANTS)
+               variants=None, masses=MASSES, step: float | None = None, log=print,
+               machine: Machine | None = None) -> dict:
+    """Run every case of ``machine`` (default: the scenario's; without one, the built-in crane) and write
+    tables, figures and ``summary.json`` into ``out_dir``."""
+    machine = machine_of(machine, scenario)
+    scenario = scenario or default_scenario(machine)
+    variants = tuple(variants or machine.variants)
     out_dir = writable_dir(Path(out_dir), "output folder")
     jobs = jobs or os.cpu_count() or 1
     t0 = time.perf_counter()
@@ -142,8 +148,8 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
         by = run_cases(out_dir, scenario, variants, masses, step, pool)  # stage 1: run
         wall = time.perf_counter() - t0
         records = tabulate(by, variants, masses)  # stage 2: tabulate
-        written = [str(p) for p in tables.write_tables(records, out_dir)]
-        figs = draw(by, records, scenario.windows, variants, masses, out_dir, pool)  # stage 3: draw
+        written = [str(p) for p in tables.write_tables(records, out_dir, machine)]
+        figs = draw(by, records, scenario.windows, variants, masses, out_dir, pool, machine)  # stage 3: draw
     summary = {
         "scenario": scenario.data,
         "masses_kg": list(masses),
@@ -158,5 +164,5 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
         "files": written + [str(f) for f in figs],
     }
     write_json(out_dir / "summary.json", summary)
-    log(tables.format_tables_text(records))
+    log(tables.format_tables_text(records, machine))
     return summary

@@ -23,7 +23,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from ...files import write_atomic
-from ..cycle import machine
+from ..cycle.machine import Machine, machine_of
 from ..cycle.indicators import INDICATOR_KEYS
 
 __all__ = ["TABLES", "write_tables", "format_tables_text"]
@@ -51,16 +51,16 @@ _REQUIRED_KEYS = ("mass_kg", "variant", "phase") + INDICATOR_KEYS
 _EQ7 = "δ = (X_variant − X_lumped)/X_variant · 100 % (eq. (7))"
 
 
-def _sort_key(record: Mapping) -> tuple:
+def _sort_key(record: Mapping, machine: Machine) -> tuple:
     variant = record["variant"]
     # Unknown variants go after the paper's three, alphabetically, rather
     # than being rejected: a new load model should still get a table.
-    order = machine.VARIANTS
+    order = machine.variants
     rank = order.index(variant) if variant in order else len(order)
     return (float(record["mass_kg"]), rank, variant, int(record["phase"]))
 
 
-def _checked_sorted(records: Iterable[Mapping]) -> list[Mapping]:
+def _checked_sorted(records: Iterable[Mapping], machine: Machine) -> list[Mapping]:
     """Validate the records and return them in table order."""
     records = list(records)
     if not records:
@@ -77,7 +77,7 @@ def _checked_sorted(records: Iterable[Mapping]) -> list[Mapping]:
                 f"phase {key[2]}"
             )
         seen.add(key)
-    return sorted(records, key=_sort_key)
+    return sorted(records, key=lambda record: _sort_key(record, machine))
 
 
 def _format_mass(mass_kg) -> str:
@@ -107,7 +107,7 @@ def _format_cell(record: Mapping, indicator: str) -> str:
     return f"{value} ({delta:.2f} %)"
 
 
-def _layout(records: list[Mapping], indicator: str) -> tuple[str, list[str], list[list[str]]]:
+def _layout(records: list[Mapping], indicator: str, machine: Machine) -> tuple[str, list[str], list[list[str]]]:
     """Caption, column headers and body rows of one paper-style table.
 
     Rows are (load mass, variant); columns are the phases found in the
@@ -120,7 +120,7 @@ def _layout(records: list[Mapping], indicator: str) -> tuple[str, list[str], lis
     )
     phases = sorted({int(record["phase"]) for record in records})
     header = ["Load mass, kg", "Load model"] + [
-        f"{phase} {machine.PHASE_NUMBERS.get(phase, '')}".strip() for phase in phases
+        f"{phase} {machine.phase_numbers.get(phase, '')}".strip() for phase in phases
     ]
 
     rows: list[list[str]] = []
@@ -132,7 +132,7 @@ def _layout(records: list[Mapping], indicator: str) -> tuple[str, list[str], lis
         cells_by_row[row_key][int(record["phase"])] = _format_cell(record, indicator)
     for (mass_kg, variant), cells in cells_by_row.items():
         rows.append(
-            [_format_mass(mass_kg), machine.variant_label(variant) if variant in machine.VARIANTS else variant]
+            [_format_mass(mass_kg), machine.variant_label(variant) if variant in machine.variants else variant]
             + [cells.get(phase, "–") for phase in phases]
         )
     return caption, header, rows
@@ -164,7 +164,7 @@ def _render_text(caption: str, header: list[str], rows: list[list[str]]) -> str:
     return "\n".join([*wrapped, line(header), rule, *(line(row) for row in rows)])
 
 
-def format_tables_text(records: Iterable[Mapping]) -> str:
+def format_tables_text(records: Iterable[Mapping], machine: Machine | None = None) -> str:
     """The paper's Tables 2-4 as plain text for a terminal.
 
     Same content and layout as ``tables.md`` written by :func:`write_tables`:
@@ -183,11 +183,12 @@ def format_tables_text(records: Iterable[Mapping]) -> str:
     str
         The three tables separated by blank lines, without a trailing newline.
     """
-    ordered = _checked_sorted(records)
-    return "\n\n".join(_render_text(*_layout(ordered, key)) for key in INDICATOR_KEYS)
+    machine = machine_of(machine)
+    ordered = _checked_sorted(records, machine)
+    return "\n\n".join(_render_text(*_layout(ordered, key, machine)) for key in INDICATOR_KEYS)
 
 
-def write_tables(records: Iterable[Mapping], out_dir) -> list[Path]:
+def write_tables(records: Iterable[Mapping], out_dir, machine: Machine | None = None) -> list[Path]:
     """Write the paper's Tables 2-4 as CSV files and as Markdown.
 
     Files written in ``out_dir`` (created if needed):
@@ -224,7 +225,8 @@ def write_tables(records: Iterable[Mapping], out_dir) -> list[Path]:
         If ``records`` is empty, a record lacks a required key, or a
         (mass, variant, phase) appears twice.
     """
-    ordered = _checked_sorted(records)
+    machine = machine_of(machine)
+    ordered = _checked_sorted(records, machine)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
 
@@ -248,7 +250,7 @@ def write_tables(records: Iterable[Mapping], out_dir) -> list[Path]:
             )
         written.append(write_atomic(path, stream.getvalue()))
 
-    markdown = "\n\n".join(_render_markdown(*_layout(ordered, key)) for key in INDICATOR_KEYS)
+    markdown = "\n\n".join(_render_markdown(*_layout(ordered, key, machine)) for key in INDICATOR_KEYS)
     written.append(write_atomic(out_dir / "tables.md",
                                 "# Load kinetic-energy indicators per phase\n\n" + markdown + "\n"))
     return written

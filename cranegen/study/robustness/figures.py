@@ -18,9 +18,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from ...files import write_atomic  # noqa: E402
-from ..cycle import machine  # noqa: E402
-from .study import MASSES, REFERENCE, SPREAD  # noqa: E402
-from ..cycle.scenario import PHASE_NAMES  # noqa: E402
+from ..cycle.machine import Machine  # noqa: E402
 
 _COLORS = {"sphere": "tab:blue", "box": "tab:red"}
 _QUANTITY = {2: "E_max", 3: "Ē (integral mean)", 4: "Ê (average deviation)"}
@@ -32,27 +30,30 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def draw_ranges(path: Path, table: int, d_timing: dict, d_params: dict, nominal: dict) -> Path:
-    """Per-phase bars of the nominal δ with the parameter and timing ranges (module docstring)."""
-    rigid = [v for v in machine.VARIANTS if v != REFERENCE]
-    series = [(v, m) for v in rigid for m in MASSES]
+def draw_ranges(path: Path, table: int, d_timing: dict, d_params: dict, nominal: dict, *, machine: Machine,
+                masses, reference: str, spread: float) -> Path:
+    """Per-phase bars of the nominal δ with the parameter and timing ranges (module docstring); the
+    variants other than ``reference`` of ``machine``, at ``masses``, parameters ±``spread``."""
+    phase_names = machine.phase_names
+    rigid = [v for v in machine.variants if v != reference]
+    series = [(v, m) for v in rigid for m in masses]
     width = 0.8 / len(series)
     fig, ax = plt.subplots(figsize=(10, 4.8))
     for k, (v, m) in enumerate(series):
         color = _COLORS.get(v, f"C{k}")
-        for p in range(1, len(PHASE_NAMES) + 1):
+        for p in range(1, len(phase_names) + 1):
             x = p - 0.4 + width * (k + 0.5)
             nom = (nominal.get((table, m, v, p)) or [math.nan])[0]
-            ax.bar(x, nom, width * 0.9, color=color, alpha=0.35 if m == MASSES[1] else 0.7,
+            ax.bar(x, nom, width * 0.9, color=color, alpha=0.35 if m == masses[1] else 0.7,
                    label=f"{v}, {m:g} kg" if p == 1 else None)
             for values, lw, dx in ((d_params[(table, m, v, p)], 3.0, -width * 0.15),
                                    (d_timing[(table, m, v, p)], 1.2, width * 0.15)):
                 if values:
                     ax.plot([x + dx, x + dx], [min(values), max(values)], color="black", lw=lw)
-    ax.plot([], [], color="black", lw=3.0, label=f"range, parameters ±{100 * SPREAD:g} %")
+    ax.plot([], [], color="black", lw=3.0, label=f"range, parameters ±{100 * spread:g} %")
     ax.plot([], [], color="black", lw=1.2, label="range, timings")
     ax.axhline(0.0, color="grey", lw=0.8)
-    ax.set_xticks(range(1, len(PHASE_NAMES) + 1), [f"{p} {n}" for p, n in enumerate(PHASE_NAMES, 1)])
+    ax.set_xticks(range(1, len(phase_names) + 1), [f"{p} {n}" for p, n in enumerate(phase_names, 1)])
     ax.set_ylabel(f"δ {_QUANTITY[table]}, %")
     ax.set_title(f"Table {table}: deviation of the rigid loads from the lumped mass, nominal and ranges")
     ax.legend(fontsize=8, ncol=2)
@@ -60,9 +61,10 @@ def draw_ranges(path: Path, table: int, d_timing: dict, d_params: dict, nominal:
     return _save(fig, path)
 
 
-def draw_tornado(path: Path, rows: list[dict]) -> Path:
-    """One panel per rigid model: δ(E_max) at −20 % and +20 % of each parameter, largest swing on top."""
-    rigid = [v for v in machine.VARIANTS if v != REFERENCE]
+def draw_tornado(path: Path, rows: list[dict], *, machine: Machine, masses, reference: str) -> Path:
+    """One panel per rigid model (the variants of ``machine`` other than ``reference``): δ(E_max) at −20 %
+    and +20 % of each parameter at ``masses[0]``, largest swing on top."""
+    rigid = [v for v in machine.variants if v != reference]
     fig, axes = plt.subplots(1, len(rigid), figsize=(6 * len(rigid), 0.35 * max(6, len(rows) / len(rigid)) + 1.5),
                              squeeze=False)
     for ax, v in zip(axes[0], rigid):
@@ -76,7 +78,7 @@ def draw_tornado(path: Path, rows: list[dict]) -> Path:
         ax.set_yticks(range(len(mine)), [f"{r['parameter']} (phase {r['phase']})" for r in mine], fontsize=8)
         ax.axvline(0.0, color="grey", lw=0.8)
         ax.set_xlabel("δ E_max, % (in the phase where the parameter moves it most)")
-        ax.set_title(f"{v}, {MASSES[0]:g} kg")
+        ax.set_title(f"{v}, {masses[0]:g} kg")
         ax.legend(fontsize=8)
     fig.tight_layout()
     return _save(fig, path)

@@ -40,9 +40,9 @@ import numpy as np
 
 from ...errors import NumericalFailure, UserError
 from ...files import write_atomic, write_json
-from ..cycle import machine
+from ..cycle.machine import Machine, machine_of
 from ..cycle.indicators import relative_deviation
-from ..cycle.scenario import PHASE_NAMES, Scenario, default_scenario
+from ..cycle.scenario import Scenario, default_scenario
 from ..sweep.spec import SweepPlan, build_run, classify, latin_hypercube
 
 #: the assumed numbers varied, where a variant has them (spec sections 3–4).  ``hang_depth``
@@ -68,11 +68,12 @@ class Study:
     name: str
     plan: SweepPlan
     ids: dict  # (sample, variant, mass) -> run_id
+    machine: Machine  # the machine of the plan's base scenario
 
 
-def uncertain_parameters() -> list[str]:
-    """The names of :data:`UNCERTAIN` that some variant of the active package has."""
-    table = machine.parameter_table()
+def uncertain_parameters(machine: Machine | None = None) -> list[str]:
+    """The names of :data:`UNCERTAIN` that some variant of ``machine`` (default: the built-in crane) has."""
+    table = machine_of(machine).parameter_table()
     return [n for n in UNCERTAIN if n in table or (n == "hang_depth" and "rope_length" in table)]
 
 
@@ -116,12 +117,13 @@ def _variant_point(variant: str, point: dict, defaults: dict) -> dict:
     return out
 
 
-def _defaults() -> dict:
+def _defaults(machine: Machine | None = None) -> dict:
+    machine = machine_of(machine)
     out = {}
-    for v in machine.VARIANTS:
+    for v in machine.variants:
         for name, (default, _u, _d) in machine.module(v).PARAMETERS.items():
             out.setdefault(name, float(default))
-    if REFERENCE in machine.VARIANTS and "rope_length" in machine.module(REFERENCE).PARAMETERS:
+    if REFERENCE in machine.variants and "rope_length" in machine.module(REFERENCE).PARAMETERS:
         out["hang_depth"] = float(machine.module(REFERENCE).PARAMETERS["rope_length"][0])
     return out
 
@@ -131,7 +133,7 @@ def _plan(name: str, base: Scenario, variants, points) -> Study:
     names = []
     for _key, _variant, point in points:
         names += [n for n in point if n not in names]
-    quantities = [classify(n, tuple(variants), f"robustness {name}") for n in names]
+    quantities = [classify(n, tuple(variants), f"robustness {name}", base.machine) for n in names]
     plan = SweepPlan(Path(f"robustness-{name}"), tuple(variants), base, quantities, [], 0)
     ids, seen = {}, set()
     for key, variant, point in points:
@@ -141,17 +143,18 @@ def _plan(name: str, base: Scenario, variants, points) -> Study:
         if run.run_id not in seen:
             seen.add(run.run_id)
             plan.runs.append(run)
-    return Study(name, plan, ids)
+    return Study(name, plan, ids, base.machine)
 
 
 # -- the three studies ----------------------------------------------------------------------
 
 def timing_candidates(base: Scenario, samples: int, seed: int) -> list[dict]:
-    """:func:`cranegen.study.paper.calibrate.timing_candidates` for the active machine."""
+    """:func:`cranegen.study.paper.calibrate.timing_candidates` for the machine of ``base``."""
     from ..paper.calibrate import timing_candidates as candidates
 
-    driven = {rec["phase"] for rec in machine.DRIVES.values()}
-    return candidates(base, samples, seed, machine.DRIVE_LAWS, driven)
+    machine = base.machine
+    driven = {rec["phase"] for rec in machine.drives.values()}
+    return candidates(base, samples, seed, machine.drive_laws, driven)
 
 
 def _spread(indices: list[int], candidates: list[dict], errors: list[float], limit: int) -> list[int]:
@@ -176,46 +179,50 @@ def _spread(indices: list[int], candidates: list[dict], errors: list[float], lim
     return taken
 
 
-def _timing_point(candidate: dict, mass: float) -> dict:
-    return {**{n: candidate["cycle"][n] for n in PHASE_NAMES}, "law": candidate["law"], "load_mass": mass}
+def _timing_point(candidate: dict, mass: float, machine: Machine) -> dict:
+    return {**{n: candidate["cycle"][n] for n in machine.phase_names}, "law": candidate["law"], "load_mass": mass}
 
 
 def timing_search_study(base: Scenario, samples: int, seed: int) -> tuple[Study, list[dict]]:
     candidates = timing_candidates(base, samples, seed)
-    points = [((k, REFERENCE, MASSES[0]), REFERENCE, _timing_point(c, MASSES[0])) for k, c in enumerate(candidates)]
+    points = [((k, REFERENCE, MASSES[0]), REFERENCE, _timing_point(c, MASSES[0], base.machine))
+              for k, c in enumerate(candidates)]
     return _plan("timing-search", base, (REFERENCE,), points), candidates
 
 
 def timing_cases_study(base: Scenario, kept: list[dict]) -> Study:
-    points = [((k, v, m), v, _timing_point(c, m)) for k, c in enumerate(kept) for v in machine.VARIANTS
+    machine = base.machine
+    points = [((k, v, m), v, _timing_point(c, m, machine)) for k, c in enumerate(kept) for v in machine.variants
               for m in MASSES]
-    return _plan("timing", base, machine.VARIANTS, points)
+    return _plan("timing", base, machine.variants, points)
 
 
 def parameter_study(base: Scenario, samples: int, seed: int) -> Study:
-    defaults = _defaults()
-    names = uncertain_parameters()
+    machine = base.machine
+    defaults = _defaults(machine)
+    names = uncertain_parameters(machine)
     ranges = {n: (defaults[n] * (1 - SPREAD), defaults[n] * (1 + SPREAD)) for n in names}
     # the nominal point (every default) first: the δ the conclusions are read from
-    points = [(("nominal", v, m), v, {"load_mass": m}) for v in machine.VARIANTS for m in MASSES]
+    points = [(("nominal", v, m), v, {"load_mass": m}) for v in machine.variants for m in MASSES]
     for k, point in enumerate(latin_hypercube(ranges, samples, seed)):
-        for v in machine.VARIANTS:
+        for v in machine.variants:
             for m in MASSES:
                 points.append(((k, v, m), v, {**_variant_point(v, point, defaults), "load_mass": m}))
-    return _plan("parameters", base, machine.VARIANTS, points)
+    return _plan("parameters", base, machine.variants, points)
 
 
 def tornado_study(base: Scenario, names=None) -> Study:
-    defaults = _defaults()
+    machine = base.machine
+    defaults = _defaults(machine)
     points = []
-    for v in machine.VARIANTS:
+    for v in machine.variants:
         points.append(((("nominal", 1.0), v, MASSES[0]), v, {"load_mass": MASSES[0]}))
-    for n in names or uncertain_parameters():
+    for n in names or uncertain_parameters(machine):
         for factor in (1 - SPREAD, 1 + SPREAD):
-            for v in machine.VARIANTS:
+            for v in machine.variants:
                 point = _variant_point(v, {n: defaults[n] * factor}, defaults)
                 points.append((((n, factor), v, MASSES[0]), v, {**point, "load_mass": MASSES[0]}))
-    return _plan("tornado", base, machine.VARIANTS, points)
+    return _plan("tornado", base, machine.variants, points)
 
 
 # -- reading results ------------------------------------------------------------------------
@@ -245,13 +252,14 @@ def _delta(study: Study, rows: dict, sample, variant: str, mass: float, key: str
 
 def deltas(study: Study, rows: dict, samples) -> dict:
     """``{(table, mass, variant, phase): [δ per sample]}`` (%) for every non-reference variant."""
+    machine = study.machine
     out: dict = {}
     for table, key in TABLES.items():
         for m in MASSES:
-            for v in machine.VARIANTS:
+            for v in machine.variants:
                 if v == REFERENCE:
                     continue
-                for p, phase in enumerate(PHASE_NAMES, 1):
+                for p, phase in enumerate(machine.phase_names, 1):
                     vals = [_delta(study, rows, s, v, m, key, phase) for s in samples]
                     out[(table, m, v, p)] = [d for d in vals if math.isfinite(d)]
     return out
@@ -277,11 +285,11 @@ def write_csv(path: Path, rows: list[dict], columns=CSV_COLUMNS) -> Path:
     return write_atomic(path, text)
 
 
-def _worst_error(row) -> float:
+def _worst_error(row, machine: Machine) -> float:
     """The worst phase error of a lumped 1000 kg row against the paper's (:func:`calibrate.worst`)."""
     from ..paper.calibrate import worst
 
-    return worst([_value(row, "E_max", ph) / 1e3 for ph in PHASE_NAMES])
+    return worst([_value(row, "E_max", ph) / 1e3 for ph in machine.phase_names])
 
 
 # -- the command ----------------------------------------------------------------------------
@@ -289,33 +297,36 @@ def _worst_error(row) -> float:
 def robustness(out: str | Path, scenario: Scenario | None = None, samples: int = 200, timing_samples: int = 100,
                refine_iterations: int = 150, seed: int = 1, workers: int | None = None, scheduler: str | None = None,
                client=None, tornado_parameters=None, max_kept: int = MAX_KEPT, progress: bool = True,
-               log=print) -> dict:
-    """Run the three studies into ``out`` and write the tables, the figures and the conclusions."""
+               log=print, machine: Machine | None = None) -> dict:
+    """Run the three studies of ``machine`` (default: the scenario's; without one, the built-in crane) into
+    ``out`` and write the tables, the figures and the conclusions."""
     from ..sweep.run import run_sweep
 
     out = Path(out)
-    base = scenario or default_scenario()
-    if REFERENCE not in machine.VARIANTS or len(machine.VARIANTS) < 2:
+    machine = machine_of(machine, scenario)
+    base = scenario or default_scenario(machine)
+    if REFERENCE not in machine.variants or len(machine.variants) < 2:
         raise UserError(f"robustness compares load models with the lumped mass: the model needs a variant "
-                        f"{REFERENCE!r} and at least one other (it has {', '.join(machine.VARIANTS)})")
+                        f"{REFERENCE!r} and at least one other (it has {', '.join(machine.variants)})")
     from ..sweep.run import dask_client
 
     with dask_client(workers, scheduler, client) as cluster:  # one cluster for the four sweeps
         sweep = dict(client=cluster, progress=progress, log=log)
 
-        log(f"robustness 1/4: timing search, {len(machine.DRIVE_LAWS)} laws x {timing_samples} cycles "
+        log(f"robustness 1/4: timing search, {len(machine.drive_laws)} laws x {timing_samples} cycles "
             f"(lumped {MASSES[0]:g} kg)")
         search, candidates = timing_search_study(base, timing_samples, seed)
         run_sweep(search.plan, out / "timing-search", **sweep)
         rows = _rows(out / "timing-search")
-        errors = [_worst_error(rows.get(search.ids[(k, REFERENCE, MASSES[0])])) for k in range(len(candidates))]
+        errors = [_worst_error(rows.get(search.ids[(k, REFERENCE, MASSES[0])]), machine)
+                  for k in range(len(candidates))]
         if not any(math.isfinite(e) for e in errors):
             raise NumericalFailure("robustness: no timing of the search completed a lumped 1000 kg cycle")
         # refine from each law's best (Nelder–Mead on durations and gaps); every point it tries is a candidate
         from ..paper.calibrate import refine_timing, worst
 
         starts = []
-        for law in machine.DRIVE_LAWS:
+        for law in machine.drive_laws:
             idx = [k for k, cand in enumerate(candidates) if cand["law"] == law and math.isfinite(errors[k])]
             if idx:
                 k = min(idx, key=lambda i: errors[i])
@@ -335,7 +346,7 @@ def robustness(out: str | Path, scenario: Scenario | None = None, samples: int =
             f"{', '.join(f'{m:g}' for m in MASSES)} kg")
         timing = timing_cases_study(base, kept)
         run_sweep(timing.plan, out / "timing", **sweep)
-        log(f"robustness 3/4: {samples} samples of {len(uncertain_parameters())} parameters within "
+        log(f"robustness 3/4: {samples} samples of {len(uncertain_parameters(machine))} parameters within "
             f"±{100 * SPREAD:g} %, every variant at both masses")
         params = parameter_study(base, samples, seed)
         run_sweep(params.plan, out / "parameters", **sweep)
@@ -352,7 +363,7 @@ def robustness(out: str | Path, scenario: Scenario | None = None, samples: int =
         "robustness_timing.csv": write_csv(out / "robustness_timing.csv", summary_rows(d_timing)),
         "robustness_parameters.csv": write_csv(out / "robustness_parameters.csv", summary_rows(d_params)),
     }
-    tor = tornado_rows(tornado, _rows(out / "tornado"), tornado_parameters or uncertain_parameters())
+    tor = tornado_rows(tornado, _rows(out / "tornado"), tornado_parameters or uncertain_parameters(machine))
     files["tornado.csv"] = write_csv(out / "tornado.csv", tor, TORNADO_COLUMNS)
     conclusions = check_conclusions(nominal, d_all, params, _rows(out / "parameters"), range(samples))
     summary = {
@@ -360,17 +371,19 @@ def robustness(out: str | Path, scenario: Scenario | None = None, samples: int =
                         "windows_s": best_candidate["cycle"]},
         "nominal_worst_error_percent": round(100 * errors[0], 3),
         "timings_kept": len(kept), "timings_within_margin": len(within), "timing_candidates": len(candidates),
-        "parameter_samples": samples, "parameters": uncertain_parameters(), "spread": SPREAD,
+        "parameter_samples": samples, "parameters": uncertain_parameters(machine), "spread": SPREAD,
         "conclusions": conclusions,
     }
     write_json(out / "robustness.json", summary)
-    write_atomic(out / "robustness.md", markdown(summary, d_timing, d_params, nominal))
+    write_atomic(out / "robustness.md", markdown(summary, d_timing, d_params, nominal, machine))
     from .figures import draw_ranges, draw_tornado
 
     for t in TABLES:
         files[f"robustness_table{t}.png"] = draw_ranges(out / f"robustness_table{t}.png", t, d_timing, d_params,
-                                                        nominal)
-    files["tornado.png"] = draw_tornado(out / "tornado.png", tor)
+                                                        nominal, machine=machine, masses=MASSES,
+                                                        reference=REFERENCE, spread=SPREAD)
+    files["tornado.png"] = draw_tornado(out / "tornado.png", tor, machine=machine, masses=MASSES,
+                                        reference=REFERENCE)
     summary["files"] = sorted(files)
     return summary
 
@@ -380,17 +393,18 @@ TORNADO_COLUMNS = ("parameter", "variant", "phase", "delta_low", "delta_nominal"
 
 def tornado_rows(study: Study, rows: dict, names) -> list[dict]:
     """Per parameter and rigid variant, the phase where δ(E_max) swings most between −20 % and +20 %."""
+    machine = study.machine
     out = []
     nominal = deltas(study, rows, [("nominal", 1.0)])
     for n in names:
         lo = deltas(study, rows, [(n, 1 - SPREAD)])
         hi = deltas(study, rows, [(n, 1 + SPREAD)])
-        for v in machine.VARIANTS:
+        for v in machine.variants:
             own = machine.module(v).PARAMETERS.keys() | machine.module(REFERENCE).PARAMETERS.keys()
             if v == REFERENCE or (n not in own and n != "hang_depth"):
                 continue  # the parameter changes neither this load nor the lumped reference
             best = None
-            for p in range(1, len(PHASE_NAMES) + 1):
+            for p in range(1, len(machine.phase_names) + 1):
                 key = (2, MASSES[0], v, p)
                 if not (lo[key] and hi[key] and nominal[key]):
                     continue
@@ -405,8 +419,9 @@ def tornado_rows(study: Study, rows: dict, names) -> list[dict]:
 
 def check_conclusions(nominal: dict, cells: dict, params: Study, rows: dict, samples) -> list[dict]:
     """Which statements the nominal tables make still hold over every run of the studies."""
+    machine = params.machine
     out = []
-    rigid = [v for v in machine.VARIANTS if v != REFERENCE]
+    rigid = [v for v in machine.variants if v != REFERENCE]
     # 1. the sign of δ in every cell
     for (table, m, v, p), vals in sorted(cells.items()):
         nom = nominal.get((table, m, v, p)) or []
@@ -419,7 +434,7 @@ def check_conclusions(nominal: dict, cells: dict, params: Study, rows: dict, sam
     # 2. the box deviates more than the sphere (same sample, same mass)
     if {"sphere", "box"} <= set(rigid):
         for table, key in TABLES.items():
-            for p, phase in enumerate(PHASE_NAMES, 1):
+            for p, phase in enumerate(machine.phase_names, 1):
                 nom_s, nom_b = nominal.get((table, MASSES[0], "sphere", p)), nominal.get((table, MASSES[0], "box", p))
                 if not nom_s or not nom_b or max(abs(nom_s[0]), abs(nom_b[0])) < 0.5:
                     continue  # below 0.5 % both: no claim about which is larger
@@ -440,7 +455,7 @@ def check_conclusions(nominal: dict, cells: dict, params: Study, rows: dict, sam
         for v in rigid:
             changes = []
             for s in samples:
-                for phase in PHASE_NAMES:
+                for phase in machine.phase_names:
                     a, b = (_delta(params, rows, s, v, m, key, phase) for m in MASSES)
                     if math.isfinite(a) and math.isfinite(b):
                         changes.append(abs(b - a))
@@ -451,7 +466,8 @@ def check_conclusions(nominal: dict, cells: dict, params: Study, rows: dict, sam
     return out
 
 
-def markdown(summary: dict, d_timing: dict, d_params: dict, nominal: dict) -> str:
+def markdown(summary: dict, d_timing: dict, d_params: dict, nominal: dict, machine: Machine | None = None) -> str:
+    machine = machine_of(machine)
     lines = ["# Robustness of the load-model deviations δ", "",
              f"δ = (X_variant − X_lumped)/X_variant · 100 % (eq. (7)), over the timing study "
              f"({summary['timings_kept']} timings, spread out among the {summary['timings_within_margin']} of "
@@ -463,14 +479,14 @@ def markdown(summary: dict, d_timing: dict, d_params: dict, nominal: dict) -> st
     lines += ["## δ per cell: nominal [min, max] over both studies, %", ""]
     for table in TABLES:
         lines += [f"**Table {table}** ({TABLES[table]})", "",
-                  "| mass, kg | model | " + " | ".join(f"{p} {n}" for p, n in enumerate(PHASE_NAMES, 1)) + " |",
-                  "| ---: | :--- |" + " ---: |" * len(PHASE_NAMES)]
+                  "| mass, kg | model | " + " | ".join(f"{p} {n}" for p, n in enumerate(machine.phase_names, 1)) + " |",
+                  "| ---: | :--- |" + " ---: |" * len(machine.phase_names)]
         for m in MASSES:
-            for v in machine.VARIANTS:
+            for v in machine.variants:
                 if v == REFERENCE:
                     continue
                 cells = []
-                for p in range(1, len(PHASE_NAMES) + 1):
+                for p in range(1, len(machine.phase_names) + 1):
                     vals = d_timing[(table, m, v, p)] + d_params[(table, m, v, p)]
                     nom = nominal.get((table, m, v, p)) or [math.nan]
                     cells.append(f"{nom[0]:+.2f} [{min(vals):+.2f}, {max(vals):+.2f}]" if vals else "–")

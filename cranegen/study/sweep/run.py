@@ -9,7 +9,7 @@ The pipeline, one stage per line of :func:`run_sweep`:
 3. record the runs the scenario rejected as ``bad_input`` rows;
 4. compile the variants' code once, on the client, before any worker starts;
 5. start a ``LocalCluster`` (or connect to ``--scheduler``) and load the
-   generated code in every worker (:class:`~cranegen.study.sweep.task.WarmUp`);
+   generated code in every worker (:class:`~cranegen.study.sweep.worker.WarmUp`);
 6. pack the runs into batches of about :data:`BATCH_SECONDS` of work and
    submit them, longest first;
 7. write each finished batch as a part file, consolidate ``runs.parquet`` /
@@ -37,9 +37,7 @@ from pathlib import Path
 from ...errors import UserError
 from .spec import RunSpec, SweepPlan, load_sweep
 from .store import ResultStore
-from ...engine.variant import active_directory
-from .task import WarmUp, run_batch
-from .worker import warm
+from .worker import WarmUp, run_package_batch, warm
 
 #: target work per task (s): long enough that scheduling (~ms per task) is noise,
 #: short enough that a killed worker loses little and the progress bar moves
@@ -199,7 +197,7 @@ def _n_workers(client) -> int:
 def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | None = None,
               scheduler: str | None = None, client=None, keep_timeseries: bool = False,
               progress: bool = True, log=None, batch_seconds: float = BATCH_SECONDS,
-              consolidate_seconds: float = CONSOLIDATE_SECONDS, on_result=None) -> dict:
+              consolidate_seconds: float = CONSOLIDATE_SECONDS, on_result=None, machine=None) -> dict:
     """Run every run of the sweep file ``spec`` that ``out`` does not hold yet.
 
     Parameters
@@ -216,6 +214,8 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
     batch_seconds : target work per dask task (s)
     consolidate_seconds : rebuild runs.parquet / runs.csv at least this often (s)
     on_result : called with the summary so far after every batch that reached disk
+    machine : the :class:`~cranegen.study.cycle.machine.Machine` a sweep file is read for (default: the
+        built-in crane); a :class:`SweepPlan` holds its own (its base scenario's)
 
     Returns
     -------
@@ -229,7 +229,8 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
     """
     log = log or (lambda text: print(text, file=sys.stderr))
     t_start = time.perf_counter()
-    plan = spec if isinstance(spec, SweepPlan) else load_sweep(spec)  # 1. the runs
+    plan = spec if isinstance(spec, SweepPlan) else load_sweep(spec, machine)  # 1. the runs
+    machine = plan.base.machine
     if plan.runs and all(r.status == "bad_input" for r in plan.runs):  # the file is wrong, not one value
         raise UserError(f"every run of the sweep is rejected, e.g. {plan.runs[0].message}")
     for note in plan.notes:
@@ -246,12 +247,12 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
                    "recorded_now": len(rejected), "internal_errors": 0, "lost_batches": 0, "errors": []}
         if todo:
             for v in sorted({r.variant for r in todo}):                   # 4. compile once, here
-                warm(v)
+                warm(v, machine)
             ts_dir = None
             if keep_timeseries:
                 ts_dir = store.out / "timeseries"
                 ts_dir.mkdir(exist_ok=True)
-            package = active_directory()  # the machine the workers run (None: the built-in crane)
+            package = machine.directory  # the machine the workers run (None: the built-in crane)
             with dask_client(workers, scheduler, client) as c:            # 5. the cluster
                 c.register_plugin(WarmUp(sorted({r.variant for r in todo}), package,
                                          ignore_sigint=client is None and not scheduler), name=WarmUp.name)
@@ -284,7 +285,8 @@ def _collect(client, batches: list[Batch], store: ResultStore, summary: dict, ba
     """Submit ``batches`` and write each result as it arrives."""
     from distributed import as_completed
 
-    futures = {client.submit(run_batch, package, [r.task() for r in b.runs], ts_dir, key=b.key, pure=False): b
+    futures = {client.submit(run_package_batch, package, [r.task() for r in b.runs], ts_dir, key=b.key,
+                             pure=False): b
                for b in batches}
     last = time.perf_counter()
     try:

@@ -59,8 +59,8 @@ import numpy as np
 
 from ...errors import UserError
 from ...files import read_toml
-from ..cycle import machine
-from ..cycle.scenario import PHASE_NAMES, STROKES, Scenario, default_scenario, load_scenario
+from ..cycle.machine import Machine, machine_of
+from ..cycle.scenario import Scenario, default_scenario, load_scenario
 
 TOP_LEVEL = ("variants", "scenario", "grid", "sample", "runs")
 BLOCKS = ("grid", "sample", "runs")
@@ -91,6 +91,7 @@ class Quantity:
     name: str
     kind: str  # a key of KINDS
     variants: tuple[str, ...]  # the sweep's variants it applies to
+    choices: tuple[str, ...] = ()  # the names a "law" may take
 
 
 @dataclass
@@ -156,44 +157,48 @@ def _is_pair(v) -> bool:
     return isinstance(v, list) and len(v) == 2 and all(_is_number(x) for x in v)
 
 
-def _allowed_names(variants) -> str:
+def _allowed_names(variants, machine: Machine) -> str:
     return (f"a runtime parameter of {' or '.join(variants)} (`cranegen describe VARIANT --json` lists them), "
-            f"load_mass, a phase window {' '.join(PHASE_NAMES)} or <phase>_duration, law, a stroke "
-            f"{' '.join(STROKES)}, step")
+            f"load_mass, a phase window {' '.join(machine.phase_names)} or <phase>_duration, law, a stroke "
+            f"{' '.join(machine.strokes)}, step")
 
 
-def classify(name: str, variants: tuple[str, ...], where: str) -> Quantity:
-    """The :class:`Quantity` that ``name`` varies for a sweep of ``variants``, or a UserError."""
+def classify(name: str, variants: tuple[str, ...], where: str, machine: Machine | None = None) -> Quantity:
+    """The :class:`Quantity` that ``name`` varies for a sweep of ``variants`` of ``machine`` (default: the
+    built-in crane), or a UserError."""
+    machine = machine_of(machine)
+    phase_names, strokes = machine.phase_names, machine.strokes
     if name in ("variant", "variants"):
         raise UserError(f"{where}: the variants are not varied here: list them at the top, variants = "
                         f"[{', '.join(repr(v) for v in variants)}] (a [[runs]] table may name one variant)")
     if name == "load_mass":
         return Quantity(name, "load_mass", variants)
-    if name in PHASE_NAMES:
+    if name in phase_names:
         return Quantity(name, "window", variants)
-    if name.endswith("_duration") and name[: -len("_duration")] in PHASE_NAMES:
+    if name.endswith("_duration") and name[: -len("_duration")] in phase_names:
         return Quantity(name, "duration", variants)
     if name == "law":
-        return Quantity(name, "law", variants)
-    if name in STROKES:
+        return Quantity(name, "law", variants, machine.drive_laws)
+    if name in strokes:
         return Quantity(name, "stroke", variants)
     if name == "step":
         return Quantity(name, "step", variants)
     table = machine.parameter_table()
     if name in table:
-        managed = default_scenario().parameter_overrides()  # what the scenario's own sections set
+        managed = default_scenario(machine).parameter_overrides()  # what the scenario's own sections set
         if name in managed:
             raise UserError(f"{where}: {name!r} is set by the scenario's own fields: vary law, a phase window "
-                            f"({', '.join(PHASE_NAMES)}) or a stroke ({', '.join(STROKES)}) instead")
+                            f"({', '.join(phase_names)}) or a stroke ({', '.join(strokes)}) instead")
         owners = table[name][1]
         applies = tuple(v for v in variants if v in owners)
         if not applies:
             raise UserError(f"{where}: parameter {name!r} belongs to {' and '.join(owners)}, none of the sweep's "
                             f"variants ({', '.join(variants)}); add one of them to variants or drop {name!r}")
         return Quantity(name, "parameter", applies)
-    candidates = ["load_mass", "law", "step", *PHASE_NAMES, *(f"{p}_duration" for p in PHASE_NAMES),
-                  *STROKES, *table]
-    raise UserError(f"{where}: unknown name {name!r}{_suggest(name, candidates)} (allowed: {_allowed_names(variants)})")
+    candidates = ["load_mass", "law", "step", *phase_names, *(f"{p}_duration" for p in phase_names),
+                  *strokes, *table]
+    raise UserError(f"{where}: unknown name {name!r}{_suggest(name, candidates)} "
+                    f"(allowed: {_allowed_names(variants, machine)})")
 
 
 def _check_value(q: Quantity, value, where: str):
@@ -204,15 +209,15 @@ def _check_value(q: Quantity, value, where: str):
         return float(value)
     if q.kind == "law":
         if not isinstance(value, str):
-            raise UserError(f"{where}: expected a law name ({', '.join(machine.DRIVE_LAWS)}), got {value!r}")
+            raise UserError(f"{where}: expected a law name ({', '.join(q.choices)}), got {value!r}")
         return value
     if not _is_pair(value):
         raise UserError(f"{where}: expected {KINDS[q.kind]}, got {value!r}")
     return [float(value[0]), float(value[1])]
 
 
-def _variants(data: dict, f: str) -> tuple[str, ...]:
-    allowed = machine.VARIANTS
+def _variants(data: dict, f: str, machine: Machine) -> tuple[str, ...]:
+    allowed = machine.variants
     value = data.get("variants")
     if value is None:
         raise UserError(f"{f}: variants is missing; write e.g. variants = [\"lumped\", \"sphere\"] "
@@ -231,16 +236,16 @@ def _variants(data: dict, f: str) -> tuple[str, ...]:
     return tuple(value)
 
 
-def _base_scenario(data: dict, path: Path, f: str) -> Scenario:
+def _base_scenario(data: dict, path: Path, f: str, machine: Machine) -> Scenario:
     if "scenario" not in data:
-        return default_scenario()
+        return default_scenario(machine)
     value = data["scenario"]
     if not isinstance(value, str) or not value:
         raise UserError(f"{f}: scenario must be the path of a scenario file (relative to the sweep file), "
                         f"got {value!r}")
     target = Path(value) if Path(value).is_absolute() else path.parent / value
     try:
-        return load_scenario(target)
+        return load_scenario(target, machine)
     except UserError as err:
         raise UserError(f"{f}: scenario = {value!r}: {err}") from None
 
@@ -337,8 +342,8 @@ def _runs(value, f: str, quantity, variants) -> list[dict]:
     raise UserError(f"{f}: runs must be [runs] (name = [one value per run]) or [[runs]] tables, got {value!r}")
 
 
-def load_sweep(path: str | Path) -> SweepPlan:
-    """Read and check a sweep file and expand it into its runs.
+def load_sweep(path: str | Path, machine: Machine | None = None) -> SweepPlan:
+    """Read and check a sweep file of ``machine`` (default: the built-in crane) and expand it into its runs.
 
     Raises
     ------
@@ -346,6 +351,7 @@ def load_sweep(path: str | Path) -> SweepPlan:
         The file is missing, not TOML, or a field is wrong: the file, the
         field, and what is allowed.
     """
+    machine = machine_of(machine)
     path = Path(path)
     f = str(path)
     data = read_toml(path, "sweep file")
@@ -355,8 +361,8 @@ def load_sweep(path: str | Path) -> SweepPlan:
             hint = f"; to vary it, write it under {home}" if home else ""
             raise UserError(f"{f}: unknown key {key!r}{_suggest(key, TOP_LEVEL)}{hint} "
                             f"(allowed at the top: {', '.join(TOP_LEVEL)})")
-    variants = _variants(data, f)
-    base = _base_scenario(data, path, f)
+    variants = _variants(data, f, machine)
+    base = _base_scenario(data, path, f, machine)
 
     quantities: dict[str, Quantity] = {}
     block_of: dict[str, str] = {}
@@ -368,7 +374,7 @@ def load_sweep(path: str | Path) -> SweepPlan:
                                 f"in one of [grid], [sample], [runs] only")
             block_of[name] = block
             if name not in quantities:
-                quantities[name] = classify(name, variants, where)
+                quantities[name] = classify(name, variants, where, machine)
             return quantities[name]
         return quantity
 
@@ -420,14 +426,14 @@ def load_sweep(path: str | Path) -> SweepPlan:
 
 # -- one run ---------------------------------------------------------------------------
 
-def windows_with_durations(cycle: dict, durations: dict[str, float]) -> dict:
+def windows_with_durations(cycle: dict, durations: dict[str, float], phase_names) -> dict:
     """The phase windows of ``cycle`` with some phases' lengths changed (s).
 
     A phase keeps its start; every later phase shifts by the change, so the
     gaps between phases (none in the default cycle) are kept.
     """
     out, shift = {}, 0.0
-    for name in PHASE_NAMES:
+    for name in phase_names:
         a, b = (float(x) + shift for x in cycle[name])
         if name in durations:
             new_b = a + durations[name]
@@ -466,7 +472,8 @@ def build_run(plan: SweepPlan, variant: str, point: dict) -> RunSpec:
         elif k == "step":
             step = value
     if durations:
-        changes.setdefault("cycle", {}).update(windows_with_durations(plan.base.data["cycle"], durations))
+        changes.setdefault("cycle", {}).update(windows_with_durations(plan.base.data["cycle"], durations,
+                                                                          plan.base.machine.phase_names))
     where = f"{plan.path} run [{variant}{', ' + _label(values) if values else ''}]"
     try:
         scenario = plan.base.with_changes(changes, where) if changes else plan.base
@@ -474,7 +481,7 @@ def build_run(plan: SweepPlan, variant: str, point: dict) -> RunSpec:
     except UserError as err:
         spec = {"variant": variant, "base": plan.base.data, "changes": changes, "step": step}
         return RunSpec(run_id(spec), variant, values, None, where, step, "bad_input", str(err))
-    module = machine.module(variant)
+    module = plan.base.machine.module(variant)
     parameters = {k: v for k, v in scenario.parameter_overrides().items() if k in module.PARAMETERS}
     data = copy.deepcopy(scenario.data)
     spec = {"variant": variant, "scenario": data, "parameters": parameters, "step": h}

@@ -31,7 +31,6 @@ import pyarrow.parquet as pq
 from ... import __version__
 from ...errors import UserError
 from ...files import write_atomic, write_json, writable_dir
-from ..cycle import machine
 from .spec import SweepPlan
 from .worker import result_columns
 
@@ -50,7 +49,7 @@ def row_schema(plan: SweepPlan) -> pa.Schema:
     fields = [pa.field("run_id", pa.string()), pa.field("status", pa.string()), pa.field("message", pa.string()),
               pa.field("variant", pa.string())]
     fields += [pa.field(q.name, _ARROW_TYPES[q.kind]) for q in plan.quantities]
-    fields += [pa.field(c, pa.float64()) for c in result_columns()]
+    fields += [pa.field(c, pa.float64()) for c in result_columns(plan.base.machine)]
     return pa.schema(fields)
 
 
@@ -89,6 +88,7 @@ class ResultStore:
     def _check_models(self) -> None:
         """Refuse to mix rows of two different generated models in one folder (run_id does not hold the model)."""
         manifest = self.out / "sweep.json"
+        machine = self.plan.base.machine
         models = {v: machine.module(v).MODEL_FINGERPRINT for v in self.plan.variants}
         old = {}
         if manifest.exists():
