@@ -324,8 +324,8 @@ def cmd_describe(args) -> int:
         raise UserError("give --model FILE or --generated DIR, not both")
     path = args.model
     if args.generated is not None:
-        from .codegen.build import package_model
         from .engine.variant import import_package
+        from .spec.model_file import package_model
 
         import_package(args.generated)  # a folder that is no package is reported as such
         path = package_model(args.generated)

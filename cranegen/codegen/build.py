@@ -27,14 +27,13 @@ from pathlib import Path
 
 from ..errors import GeneratedCodeMismatch, UserError
 from ..spec.describe import describe, fingerprint as description_fingerprint
-from ..spec.model_file import ModelFile, builtin_path, extended_file, read_model_file
+from ..spec.model_file import MODEL_COPY, ModelFile, builtin_path, extended_file, package_model, read_model_file
 from .derive import derive
 from .emit import emit, emit_package_init, serialized
 from .functions import FunctionSet
 
 REPO_GENERATED = Path(__file__).resolve().parents[2] / "generated"
 GENERATED_SUFFIXES = (".py", ".c", ".toml")
-MODEL_COPY = "model.toml"  # the model file a package was built from, unless it is the built-in one
 
 
 def default_output_dir() -> Path:
@@ -52,12 +51,6 @@ def default_output_dir() -> Path:
 def model_fingerprint(model) -> str:
     """The fingerprint a generated module of ``model`` declares (``MODEL_FINGERPRINT``)."""
     return description_fingerprint(describe(model))
-
-
-def package_model(directory: Path) -> Path:
-    """The model file a generated package was built from: its ``model.toml``, else the built-in one."""
-    copy = Path(directory) / MODEL_COPY
-    return copy if copy.is_file() else builtin_path()
 
 
 def function_set(variant: str, model: ModelFile | None = None) -> FunctionSet:

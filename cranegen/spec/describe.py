@@ -13,31 +13,80 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from fractions import Fraction
 
-import sympy as sp
-
+from . import expressions
 from .inertia import pseudo_inertia
 from .model import Model
-from .transforms import constant_transform, exact
+
+# The numbers of the description are exact where the model's are: a constant transform of numbers and
+# rotations by multiples of 90° is a product of rationals and 0, ±1, computed here in Fractions and rounded
+# once to the nearest float — what SymPy's exact arithmetic gives, bit for bit (the fingerprint of every
+# generated module is a hash of this description).  An entry written as an expression in parameter names,
+# or a rotation by another angle, takes SymPy's route (imported then, not before): a light command such as
+# `cranegen describe` of the paper's crane never loads SymPy.
 
 
 def _evaluator(model: Model):
-    values = {p.name: sp.Float(p.default, 17) for p in model.parameters}
+    defaults = {p.name: p.default for p in model.parameters}
+    values = None
 
     def value(x) -> float:
-        if isinstance(x, str):
+        nonlocal values
+        if not isinstance(x, str):
+            return float(x)
+        try:
+            return expressions.at_defaults(x, defaults)
+        except expressions.NeedsSymPy:
+            import sympy as sp
+
+            if values is None:
+                values = {name: sp.Float(v, 17) for name, v in defaults.items()}
             return float(sp.parse_expr(x, local_dict=values))
-        return float(x)
 
     return value
 
 
-def _constant_number(value):
-    """An entry of ``B`` for the description: numbers exactly, expressions at the defaults."""
-    return lambda x: sp.Float(value(x), 17) if isinstance(x, str) else exact(x)
+def _fraction(x) -> Fraction:
+    """A model number exactly as :func:`cranegen.spec.transforms.exact` reads it (its decimal repr)."""
+    f = float(x)
+    return Fraction(int(f)) if f.is_integer() else Fraction(repr(f))
 
 
-def _matrix(m: sp.Matrix) -> list[list[float]]:
+_QUARTER = {0: (1, 0), 1: (0, 1), 2: (-1, 0), 3: (0, -1)}  # (cos, sin) of k·90°
+
+
+def _exact_constant(ops) -> list[list[float]] | None:
+    """``B`` of numbers and quarter turns as floats (exact, rounded once), or None if it needs SymPy."""
+    B = [[Fraction(int(i == j)) for j in range(4)] for i in range(4)]
+    for op in ops:
+        if any(isinstance(v, str) for v in op[1:]):
+            return None
+        T = [[Fraction(int(i == j)) for j in range(4)] for i in range(4)]
+        if op[0] == "Tr":
+            for i in range(3):
+                T[i][3] = _fraction(op[1 + i])
+        else:
+            turns = _fraction(op[1]) / 90
+            if turns.denominator != 1:
+                return None
+            c, s = _QUARTER[turns.numerator % 4]
+            i, j = {"x": (1, 2), "y": (2, 0), "z": (0, 1)}[op[0][1].lower()]
+            T[i][i], T[j][j], T[i][j], T[j][i] = Fraction(c), Fraction(c), Fraction(-s), Fraction(s)
+        B = [[sum(B[i][k] * T[k][j] for k in range(4)) for j in range(4)] for i in range(4)]
+    return [[float(x) for x in row] for row in B]
+
+
+def _constant(ops, value) -> list[list[float]]:
+    """``B`` as floats: exactly (:func:`_exact_constant`), or by SymPy with expressions at the defaults."""
+    exact_B = _exact_constant(ops)
+    if exact_B is not None:
+        return exact_B
+    import sympy as sp
+
+    from .transforms import constant_transform, exact
+
+    m = constant_transform(ops, lambda x: sp.Float(value(x), 17) if isinstance(x, str) else exact(x))
     return [[float(m[i, j]) for j in range(m.shape[1])] for i in range(m.shape[0])]
 
 
@@ -59,7 +108,7 @@ def describe(model: Model) -> dict:
             "name": b.name,
             "label": b.label,
             "parent": b.parent,
-            "B": _matrix(constant_transform(b.constant, _constant_number(value))),
+            "B": _constant(b.constant, value),
             "B_ops": [list(op) for op in b.constant],
             "joints": [
                 {"coordinate": j.coordinate, "kind": j.kind, "type": "hinge" if j.kind[0] == "R" else "slide",

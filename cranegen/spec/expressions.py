@@ -6,7 +6,8 @@ A model number may be written as a string of arithmetic in parameter names,
 attributes), so a model file cannot run code.  :func:`names` returns the
 names an expression uses, :func:`constant` evaluates an expression of
 numbers only in double precision (for a parameter's default such as
-``"1.615 - 0.40"``).  The derivation turns checked expressions into SymPy
+``"1.615 - 0.40"``), :func:`at_defaults` one with names as the description
+has always evaluated it (SymPy's 17-digit arithmetic, without SymPy).  The derivation turns checked expressions into SymPy
 (:meth:`cranegen.codegen.kinematics.Symbols.expr`).
 """
 
@@ -78,3 +79,95 @@ def constant(text: str) -> float:
         return a ** b
 
     return float(value(node))
+
+
+class NeedsSymPy(Exception):
+    """:func:`at_defaults` cannot reproduce SymPy's value of this expression without SymPy."""
+
+
+def at_defaults(text: str, defaults: dict[str, float]) -> float:
+    """The value of ``text`` with every name at ``defaults``, bit for bit as SymPy computes it.
+
+    The description of a model (and so the fingerprint of every generated
+    module) has always evaluated expressions in SymPy: each name a 17-digit
+    ``Float`` (60 bits), integer literals exact, every operation of Python's
+    evaluation order rounded to the larger precision of its operands, the
+    result rounded once to a double.  This does the same with mpmath's
+    number layer, without importing SymPy.  A float literal or a
+    non-integer power raises :class:`NeedsSymPy`: the caller then asks SymPy.
+    """
+    from fractions import Fraction
+
+    from mpmath import libmp
+
+    rnd = libmp.round_nearest
+    prec60 = libmp.dps_to_prec(17)
+
+    # a value is a Fraction (SymPy's Integer and Rational) or a pair (mpf, prec) (SymPy's Float)
+    def as_mpf(x, prec):
+        if isinstance(x, Fraction):
+            return libmp.from_rational(x.numerator, x.denominator, prec, rnd)
+        return x[0]
+
+    def float_op(op, a, b):  # Float on the left, as Float.__add__ & co. compute it
+        prec = max(a[1], b[1]) if isinstance(b, tuple) else a[1]
+        return op(a[0], as_mpf(b, prec), prec, rnd), prec
+
+    def zero_is_integer(x):  # Float._new gives SymPy's Integer zero for a zero result
+        return Fraction(0) if isinstance(x, tuple) and x[0] == libmp.fzero else x
+
+    def binary(kind, a, b):
+        if isinstance(a, Fraction) and isinstance(b, Fraction):
+            if kind == "Pow":
+                if b.denominator != 1:
+                    raise NeedsSymPy(text)
+                return a ** int(b)
+            if kind == "Add":
+                return a + b
+            if kind == "Sub":
+                return a - b
+            return a * b if kind == "Mult" else a / b
+        if kind == "Pow":
+            if not (isinstance(b, Fraction) and b.denominator == 1) or isinstance(a, Fraction):
+                raise NeedsSymPy(text)
+            e = int(b)
+            if e == 0:
+                return Fraction(1)
+            if e == 1:
+                return a
+            return zero_is_integer((libmp.mpf_pow_int(a[0], e, a[1], rnd), a[1]))
+        if isinstance(a, tuple):
+            op = {"Add": libmp.mpf_add, "Sub": libmp.mpf_sub, "Mult": libmp.mpf_mul, "Div": libmp.mpf_div}[kind]
+            return zero_is_integer(float_op(op, a, b))
+        # a rational on the left of a Float: Rational.__add__ & co. hand the operation to the Float
+        if kind == "Add":
+            return binary("Add", b, a)
+        if kind == "Mult":
+            return binary("Mult", b, a)
+        if kind == "Sub":  # -other + self
+            return binary("Add", (libmp.mpf_neg(b[0]), b[1]), a)
+        inverse = zero_is_integer((libmp.mpf_pow_int(b[0], -1, b[1], rnd), b[1]))  # self*(1/other)
+        return binary("Mult", inverse, a) if isinstance(inverse, tuple) else a * inverse
+
+    def value(n: ast.expr):
+        if isinstance(n, ast.Constant):
+            if isinstance(n.value, float):
+                raise NeedsSymPy(text)
+            return Fraction(n.value)
+        if isinstance(n, ast.Name):
+            return libmp.from_float(float(defaults[n.id]), prec60, rnd), prec60
+        if isinstance(n, ast.UnaryOp):
+            v = value(n.operand)
+            if isinstance(n.op, ast.UAdd):
+                return v
+            return -v if isinstance(v, Fraction) else zero_is_integer((libmp.mpf_neg(v[0]), v[1]))
+        return binary(type(n.op).__name__, value(n.left), value(n.right))
+
+    try:
+        result = value(_tree(text))
+    except ZeroDivisionError:
+        raise NeedsSymPy(text) from None
+    if isinstance(result, Fraction):
+        return libmp.to_float(libmp.from_rational(result.numerator, result.denominator, 53, rnd))
+    sign, man, exp, bc = result[0]
+    return libmp.to_float(libmp.normalize(sign, man, exp, bc, 53, rnd) if man else result[0])

@@ -72,6 +72,16 @@ def builtin_path(name: str = BUILTIN_MODEL) -> Path:
     return MODELS_DIR / f"{name}.toml"
 
 
+#: the model file a generated package was built from, copied into it (unless it is the built-in one)
+MODEL_COPY = "model.toml"
+
+
+def package_model(directory: str | Path) -> Path:
+    """The model file a generated package was built from: its ``model.toml``, else the built-in one."""
+    copy = Path(directory) / MODEL_COPY
+    return copy if copy.is_file() else builtin_path()
+
+
 def builtin_names() -> tuple[str, ...]:
     return tuple(sorted(p.stem for p in MODELS_DIR.glob("*.toml")))
 

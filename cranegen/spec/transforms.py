@@ -7,13 +7,18 @@ multiples of 90° (written in degrees), ``D`` an elementary joint ``Rx Ry Rz``
 decimal model numbers become rationals, ``sp.rad`` keeps 90° exact, so the
 same model always gives the same expressions.
 
-Both the description (which evaluates ``B`` to floats) and the derivation
-(which multiplies symbolic transforms along the tree) read these.
+The derivation multiplies these symbolic transforms along the tree; the
+description evaluates ``B`` to floats (exactly, without SymPy, for numbers
+and quarter turns; through :func:`constant_transform` otherwise).  SymPy is
+imported by the functions, not by this module: the model as data stays light.
 """
 
 from __future__ import annotations
 
-import sympy as sp
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # pragma: no cover
+    import sympy as sp
 
 
 def exact(x) -> sp.Expr:
@@ -22,6 +27,8 @@ def exact(x) -> sp.Expr:
     ``0.35`` becomes ``7/20``, ``2`` and ``2.0`` become ``Integer(2)``; a
     SymPy expression passes through unchanged.
     """
+    import sympy as sp
+
     if isinstance(x, (int, float)):
         return sp.Rational(repr(float(x))) if not float(x).is_integer() else sp.Integer(int(x))
     return x
@@ -29,6 +36,8 @@ def exact(x) -> sp.Expr:
 
 def rotation(axis: str, angle) -> sp.Matrix:
     """``Rx``, ``Ry`` or ``Rz`` (``axis`` "x", "y", "z") by ``angle`` (rad), 4×4."""
+    import sympy as sp
+
     c, s = sp.cos(angle), sp.sin(angle)
     if axis == "x":
         R = [[1, 0, 0], [0, c, -s], [0, s, c]]
@@ -43,6 +52,8 @@ def rotation(axis: str, angle) -> sp.Matrix:
 
 def translation(x, y, z) -> sp.Matrix:
     """``Tr(x, y, z)`` (m), 4×4."""
+    import sympy as sp
+
     T = sp.eye(4)
     T[0, 3], T[1, 3], T[2, 3] = x, y, z
     return T
@@ -57,6 +68,8 @@ def constant_transform(ops: tuple[tuple, ...], number=exact) -> sp.Matrix:
     every entry into SymPy — :func:`exact` for numbers only; the derivation
     passes its parameter symbols, the description the parameter defaults.
     """
+    import sympy as sp
+
     B = sp.eye(4)
     for op in ops:
         if op[0] == "Tr":
