@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from . import __version__
-from .errors import INTERNAL_ERROR_EXIT, NumericalFailure, UserError
+from .errors import INTERNAL_ERROR_EXIT, NumericalFailure, UserError, did_you_mean
 from .generated import VARIANTS  # data only: no CasADi, no SymPy
 from .files import to_json, writable_dir
 
@@ -39,10 +39,7 @@ class _Parser(argparse.ArgumentParser):
             hint = f"; a value that starts with '-' must be attached: write {opt}=VALUE"
         m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
         if m:  # a mistyped command: name the closest one
-            import difflib
-
-            close = difflib.get_close_matches(m.group(1), re.findall(r"'([^']*)'", m.group(2)), n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
+            hint = did_you_mean(m.group(1), re.findall(r"'([^']*)'", m.group(2)))
         raise UserError(f"{self.prog}: {message}{hint} (see `{self.prog} --help`)")
 
 
@@ -56,11 +53,8 @@ def _check_variant(args, allowed) -> None:
     """The variant argument against the variants of the package the command runs."""
     value = getattr(args, "variant", None)
     if value is not None and value not in allowed:
-        import difflib
-
-        close = difflib.get_close_matches(value, allowed, n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise UserError(f"cranegen {args.command}: argument variant: unknown variant {value!r}{hint} "
+        raise UserError(f"cranegen {args.command}: argument variant: unknown variant {value!r}"
+                        f"{did_you_mean(value, allowed)} "
                         f"(allowed: {', '.join(allowed)})")
 
 

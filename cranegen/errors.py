@@ -45,3 +45,15 @@ class NumericalFailure(Exception):
 
 #: exit code of an internal error (a bug in cranegen), as EX_SOFTWARE in sysexits.h
 INTERNAL_ERROR_EXIT = 70
+
+
+def did_you_mean(name, allowed, cutoff: float = 0.6) -> str:
+    """``"; did you mean 'x'?"`` for the closest of ``allowed`` to ``name`` (difflib), or ``""``.
+
+    The one suggestion every "unknown ..." message of cranegen appends; ``cutoff`` is difflib's
+    (0..1, higher asks for a closer match).
+    """
+    import difflib
+
+    close = difflib.get_close_matches(str(name), [str(a) for a in allowed], n=1, cutoff=cutoff)
+    return f"; did you mean {close[0]!r}?" if close else ""

@@ -33,12 +33,11 @@ when none is given.
 from __future__ import annotations
 
 import copy
-import difflib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ...errors import UserError
+from ...errors import UserError, did_you_mean
 from ...files import read_toml
 from .machine import Machine, machine_of
 
@@ -163,8 +162,8 @@ def _merge(base: dict, changes: dict, where: str, path: str = "") -> None:
 
 
 def _suggest(name: str, allowed) -> str:
-    close = difflib.get_close_matches(name, list(allowed), n=1, cutoff=0.5)
-    return f"; did you mean {close[0]!r}?" if close else ""
+    # a scenario's names are short (section and key names): a looser match than elsewhere still helps
+    return did_you_mean(name, allowed, cutoff=0.5)
 
 
 def _number(value, where: str, low=None, high=None, positive=False, allow_zero=True) -> float:

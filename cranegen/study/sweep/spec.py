@@ -48,7 +48,6 @@ one computation, whichever sweep file asked for it.
 from __future__ import annotations
 
 import copy
-import difflib
 import hashlib
 import itertools
 import json
@@ -57,7 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import UserError
+from ...errors import UserError, did_you_mean
 from ...files import read_toml
 from ..cycle.machine import Machine, machine_of
 from ..cycle.scenario import Scenario, default_scenario, load_scenario
@@ -144,11 +143,6 @@ def run_id(spec: dict) -> str:
 
 # -- reading the file ----------------------------------------------------------------
 
-def _suggest(name: str, allowed) -> str:
-    close = difflib.get_close_matches(name, list(allowed), n=1, cutoff=0.6)
-    return f"; did you mean {close[0]!r}?" if close else ""
-
-
 def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
@@ -197,7 +191,7 @@ def classify(name: str, variants: tuple[str, ...], where: str, machine: Machine 
         return Quantity(name, "parameter", applies)
     candidates = ["load_mass", "law", "step", *phase_names, *(f"{p}_duration" for p in phase_names),
                   *strokes, *table]
-    raise UserError(f"{where}: unknown name {name!r}{_suggest(name, candidates)} "
+    raise UserError(f"{where}: unknown name {name!r}{did_you_mean(name, candidates)} "
                     f"(allowed: {_allowed_names(variants, machine)})")
 
 
@@ -229,7 +223,7 @@ def _variants(data: dict, f: str, machine: Machine) -> tuple[str, ...]:
                         f"got {value!r}")
     for v in value:
         if v not in allowed:
-            raise UserError(f"{f}: variants: unknown variant {v!r}{_suggest(v, allowed)} "
+            raise UserError(f"{f}: variants: unknown variant {v!r}{did_you_mean(v, allowed)} "
                             f"(allowed: {', '.join(allowed)})")
     if len(set(value)) != len(value):
         raise UserError(f"{f}: variants names a variant twice: {value!r}")
@@ -270,16 +264,18 @@ def latin_hypercube(ranges: dict[str, tuple[float, float]], n: int, seed: int) -
 
     Each range is cut into ``n`` equal strata; every stratum holds exactly one
     point, at a uniform position inside it, and the strata are paired at
-    random across names.  Names are drawn in sorted order, so the points do
-    not depend on the order of the lines in the file.
+    random across names (:class:`scipy.stats.qmc.LatinHypercube`).  The names
+    are the sampler's axes in sorted order, so the points do not depend on the
+    order of the lines in the file.
     """
-    rng = np.random.default_rng(seed)
-    columns = {}
-    for name in sorted(ranges):
-        lo, hi = ranges[name]
-        u = (rng.permutation(n) + rng.random(n)) / n
-        columns[name] = lo + u * (hi - lo)
-    return [{name: float(columns[name][i]) for name in sorted(ranges)} for i in range(n)]
+    from scipy.stats import qmc  # only when sampling: scipy.stats takes a while to import
+
+    names = sorted(ranges)
+    if not names:
+        return [{} for _ in range(n)]
+    u = qmc.LatinHypercube(d=len(names), rng=np.random.default_rng(seed)).random(n)
+    return [{name: float(ranges[name][0] + u[i, k] * (ranges[name][1] - ranges[name][0]))
+             for k, name in enumerate(names)} for i in range(n)]
 
 
 def _sample(table, f: str, quantity) -> list[dict]:
@@ -359,7 +355,7 @@ def load_sweep(path: str | Path, machine: Machine | None = None) -> SweepPlan:
         if key not in TOP_LEVEL:
             home = "[grid]" if not isinstance(data[key], dict) else None
             hint = f"; to vary it, write it under {home}" if home else ""
-            raise UserError(f"{f}: unknown key {key!r}{_suggest(key, TOP_LEVEL)}{hint} "
+            raise UserError(f"{f}: unknown key {key!r}{did_you_mean(key, TOP_LEVEL)}{hint} "
                             f"(allowed at the top: {', '.join(TOP_LEVEL)})")
     variants = _variants(data, f, machine)
     base = _base_scenario(data, path, f, machine)
