@@ -501,8 +501,20 @@ def test_report_json_is_strict_json(capsys, tmp_path):
     rc, out, err = cranegen(capsys, "report", "--scenario", path, "-o", tmp_path / "report", "--json", "--jobs", "2")
     assert rc == 0, err
     result = json.loads(out, parse_constant=_no_nan)
-    assert result["out"] == str(tmp_path / "report") and result["files"]
-    assert all(Path(f).exists() for f in result["files"])
+    assert result["out"] == str(tmp_path / "report") and result["wall_time_s"] > 0
+    assert sorted(Path(f).name for f in result["files"]) == sorted(
+        ["table2.csv", "table3.csv", "table4.csv", "tables.md", "fig3_drives.png", "fig4_kinetic_energy.png",
+         "fig4_kinetic_energy_2000kg.png", "fig5_mean.png", "fig6_deviation.png", "fig7_mean_per_phase.png",
+         "fig8_deviation_per_phase.png"])
+    # the tables are the runs' indicators (tests/study/test_report.py checks them against simulate)
+    summary = json.loads((tmp_path / "report" / "summary.json").read_text(), parse_constant=_no_nan)
+    assert len(summary["records"]) == 3 * 2 * 5
+    for r in summary["records"]:
+        run = json.loads((tmp_path / "report" / "runs" / f"{r['variant']}_{int(r['mass_kg'])}kg" /
+                          "summary.json").read_text())
+        assert r["E_max"] == run["phases"][r["phase"] - 1]["E_max"]
+    table2 = (tmp_path / "report" / "table2.csv").read_text().splitlines()
+    assert table2[0] == "mass_kg,variant,phase,value_kJ,delta_percent" and len(table2) == 31
 
 
 def test_convergence_json_is_strict_json(capsys, tmp_path, compiled_lumped):

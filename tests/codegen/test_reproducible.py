@@ -81,9 +81,14 @@ def _build_check(capsys, *argv):
 
 def test_cli_build_check_on_the_committed_tree_is_up_to_date(capsys, check_against_the_session_build):
     """The documented CI gate (generated/__init__.py, build.py): ``cranegen build --check`` exits 0."""
+    import time
+
+    t0 = time.perf_counter()
     code, result, err = _build_check(capsys)
+    elapsed = time.perf_counter() - t0
     assert (code, result["up_to_date"], result["differ"]) == (0, True, []), err
-    assert result["seconds"] >= 0
+    # the reported time is the build's: positive (a fresh build in a temporary folder) and within the call
+    assert 0 < result["seconds"] <= elapsed
 
 
 @pytest.mark.parametrize("damage", ["edited", "missing", "extra"])

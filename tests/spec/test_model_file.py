@@ -167,7 +167,19 @@ def test_simulate_and_report_a_model_file(tmp_path):
     assert summary["audit"]["max_constraint_residual"] < 1e-8
     r = _cli("report", "--model", str(ARM_BALL), "-o", str(tmp_path / "report"), "-q", env=env)
     assert r.returncode == 0, r.stderr
-    assert (tmp_path / "report").is_dir()
+    # the report ran every load of the file, in the file's phases, and its lumped 1000 kg row is the run
+    # `simulate --mass 1000` gives
+    report = json.loads((tmp_path / "report" / "summary.json").read_text())
+    assert report["variants"] == ["lumped", "ball"]
+    assert {(r["variant"], r["mass_kg"], r["name"]) for r in report["records"]} == {
+        (v, m, ph) for v in ("lumped", "ball") for m in (1000.0, 2000.0) for ph in ("slewing", "settling")}
+    r = _cli("simulate", "lumped", "--model", str(ARM_BALL), "--mass", "1000", "-o", str(tmp_path / "sim1000"),
+             "--json", env=env)
+    assert r.returncode == 0, r.stderr
+    one = json.loads(r.stdout)["phases"]
+    rows = [r for r in report["records"] if r["variant"] == "lumped" and r["mass_kg"] == 1000.0]
+    assert [(r["E_max"], r["E_mean"], r["E_dev"]) for r in rows] == [(p["E_max"], p["E_mean"], p["E_dev"])
+                                                                       for p in one]
 
 
 @pytest.mark.slow

@@ -26,6 +26,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from cranegen import cli
+from cranegen.errors import UserError
 from cranegen.study.cycle.machine import builtin_machine
 from cranegen.study.cycle.scenario import default_scenario
 from cranegen.study.sweep.run import estimated_seconds, make_batches, run_sweep
@@ -258,7 +259,7 @@ def test_consolidation_keeps_each_run_once(tmp_path):
 def test_a_second_sweep_into_a_busy_folder_is_refused(tmp_path):
     plan = load_sweep(sweep_file(tmp_path, 'variants = ["lumped"]\n'))
     with ResultStore(tmp_path / "out", plan):
-        with pytest.raises(Exception, match="in use by another sweep"):
+        with pytest.raises(UserError, match="in use by another sweep"):
             with ResultStore(tmp_path / "out", plan):
                 pass
 
