@@ -53,7 +53,7 @@ bench: $(STAMP)
 bench-sweep: $(STAMP)
 	$(BIN)/python benchmarks/bench_sweep.py $(BENCH_FLAGS)
 
-## re-run the calibration of the phase durations (spec section 9)
+## re-run the calibration of the phase durations (docs/spec.md §9)
 calibrate: $(STAMP)
 	$(BIN)/cranegen calibrate -o results/calibration.json
 

@@ -96,7 +96,7 @@ class ReferenceModel:
         self.applied_forces = ca.Function("Q", [q, qd], [self._applied_forces(massive)])
 
     def _applied_forces(self, massive) -> ca.SX:
-        """Generalized applied forces ``Q`` from the description alone (spec §3–5).
+        """Generalized applied forces ``Q`` from the description alone (docs/spec.md §3–5).
 
         Gravity ``−∂V/∂q`` with ``V = g Σ m z_c``; each support
         ``Jᵀ(−K δ − C δ̇)`` with ``δ = p(q) − p(0)`` and ``p(0)`` its base-frame

@@ -1,4 +1,4 @@
-"""Constraints: cut joints and drives, their Jacobian and acceleration right-hand side (spec section 5).
+"""Constraints: cut joints and drives, their Jacobian and acceleration right-hand side (docs/spec.md §5).
 
 Rows of ``Φ(q, t) = 0``: for each cut joint the chosen components of
 ``r_a − r_b`` (m), both points expressed in the cut joint's frame, then one

@@ -1,4 +1,4 @@
-"""Mass matrix by the composite-rigid-body algorithm in body-local frames (spec section 5).
+"""Mass matrix by the composite-rigid-body algorithm in body-local frames (docs/spec.md §5).
 
 The frames, steps and spatial vectors are those of :mod:`.spatial`
 (Featherstone's convention as pairs of 3-vectors), as in :mod:`.recursive`.  A spatial inertia in a

@@ -1,4 +1,4 @@
-"""Stage 2 — derive the equations of motion with SymPy (spec sections 5–6).
+"""Stage 2 — derive the equations of motion with SymPy (docs/spec.md §5–6).
 
 Joint coordinates with homogeneous transformation matrices, in the paper's
 block form

@@ -1,4 +1,4 @@
-"""Drives: the prescribed motion of d1..d4 (spec section 7).
+"""Drives: the prescribed motion of d1..d4 (docs/spec.md §7).
 
 A drive holds its coordinate at ``r(t)``: ``start`` before ``t_start``,
 ``end`` from ``t_end`` on, and in the window ``[t_start, t_end)``

@@ -1,4 +1,4 @@
-"""Inertia and gravity by composite bodies in world twists (spec section 5).
+"""Inertia and gravity by composite bodies in world twists (docs/spec.md §5).
 
 For every body ``i`` with pseudo-inertia ``H_i`` (kg·m², kg·m, kg), world
 transform ``T_i`` and world pseudo-inertia ``Ĥ_i = T_i H_i T_iᵀ``, and the

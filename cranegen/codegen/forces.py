@@ -1,4 +1,4 @@
-"""Generalized forces of force elements, and how they add up (spec section 5).
+"""Generalized forces of force elements, and how they add up (docs/spec.md §5).
 
 A force element (a support, a rope) acting at points ``p_a(q)`` with force
 ``F`` contributes ``Q_j = Σ Fᵀ ∂p/∂q_j`` (N | N·m) to the generalized

@@ -1,4 +1,4 @@
-"""Kinematics along the tree in world twists: transforms, velocities, points (spec section 1).
+"""Kinematics along the tree in world twists: transforms, velocities, points (docs/spec.md §1).
 
 Every body frame has ``T_i = T_parent · B_i · D(q_i)`` (4×4, m).  Each
 elementary joint ``j`` contributes its *world twist*

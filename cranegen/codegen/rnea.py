@@ -1,4 +1,4 @@
-"""Bias forces by the recursive Newton–Euler algorithm in body-local frames (spec section 5).
+"""Bias forces by the recursive Newton–Euler algorithm in body-local frames (docs/spec.md §5).
 
 Lagrange's terms at ``q̈ = 0``, ``e = C(q, q̇) q̇`` (N | N·m), are the joint
 forces of an inverse-dynamics pass with zero joint accelerations.  Every

@@ -1,4 +1,4 @@
-"""Ropes and slings: tension-only Kelvin–Voigt elements (spec section 4).
+"""Ropes and slings: tension-only Kelvin–Voigt elements (docs/spec.md §4).
 
 Between points ``p_a(q)`` and ``p_b(q)``, length ``ℓ = |p_a − p_b|`` (m),
 unstretched length ``ℓ0``, stiffness ``k = EA/ℓ0`` (N/m), damping ``c``

@@ -1,4 +1,4 @@
-"""The structured solve of the paper's block system for ``q̈``, ``λj``, ``λd`` (spec section 5).
+"""The structured solve of the paper's block system for ``q̈``, ``λj``, ``λd`` (docs/spec.md §5).
 
 ``M q̈ + Cᵀλ = f``, ``C q̈ = d`` with ``M = diag(M_c, M_l)`` block-diagonal and
 constraints on the crane only, solved numerically inside the generated code

@@ -1,4 +1,4 @@
-"""Spatial vectors in body-local frames, and the rigid steps between frames (spec section 1).
+"""Spatial vectors in body-local frames, and the rigid steps between frames (docs/spec.md §1).
 
 Shared by the recursions of :mod:`.recursive` (``e``) and :mod:`.crba` (``M``).
 Featherstone's convention, written as pairs of 3-vectors (tuples of three

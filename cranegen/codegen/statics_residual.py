@@ -1,4 +1,4 @@
-"""Statics: the residual whose root is the initial equilibrium (spec section 6).
+"""Statics: the residual whose root is the initial equilibrium (docs/spec.md §6).
 
 Unknowns ``z = [q; λ]``; at rest (``q̇ = 0``, ``t = 0``)
 

@@ -1,4 +1,4 @@
-"""Supports: linear spring-dampers between the base and the ground (spec section 3).
+"""Supports: linear spring-dampers between the base and the ground (docs/spec.md §3).
 
 Each support point ``p(q)`` of the base is tied to its rest point ``p(0)``
 along the inertial x, y, z axes:

@@ -1,4 +1,4 @@
-"""One run from rest: statics, then RK4 at a constant step (spec sections 6–7).
+"""One run from rest: statics, then RK4 at a constant step (docs/spec.md §6–7).
 
 The state ``x = [q; q̇; W_constraint; W_dissipated]`` starts from the static
 equilibrium at rest.  The compiled RK4 block advances it in recording

@@ -1,4 +1,4 @@
-"""Static equilibrium by Newton–Raphson on the generated residual (spec section 6).
+"""Static equilibrium by Newton–Raphson on the generated residual (docs/spec.md §6).
 
 With ``q̇ = q̈ = 0`` the equations of motion reduce to
 

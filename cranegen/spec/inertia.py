@@ -1,4 +1,4 @@
-"""The pseudo-inertia matrix of a rigid body (spec section 2).
+"""The pseudo-inertia matrix of a rigid body (docs/spec.md §2).
 
 One formula, written over any number type that has ``+ - * /``: floats
 (:mod:`cranegen.spec.describe` evaluates it at the parameter defaults) and

@@ -1,4 +1,4 @@
-"""The vocabulary of a crane model: plain, frozen data types (spec sections 1–4).
+"""The vocabulary of a crane model: plain, frozen data types (docs/spec.md §1–4).
 
 Nothing in here computes dynamics, and nothing in here is a number of a
 particular machine: a model file (:mod:`cranegen.spec.model_file`; the

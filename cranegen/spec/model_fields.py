@@ -27,7 +27,7 @@ SECTION_SHAPES = {"rhs": ("b", "h", "t"), "chs": ("d", "t"), "cs": ("d",)}
 # Display units of a drive's stroke: factor to the coordinate's SI unit.
 STROKE_UNITS = {"rad": {"rad": 1.0, "deg": math.pi / 180.0}, "m": {"m": 1.0, "mm": 1e-3}}
 SECTION_INERTIA = "section inertia"  # a [parameters] entry that places a body's section parameters
-# Parameters the generated code refers to by name (spec sections 5–7).
+# Parameters the generated code refers to by name (docs/spec.md §5–7).
 REQUIRED_MACHINE_PARAMETERS = ("gravity", "baumgarte_alpha", "baumgarte_beta", "drive_law")
 REQUIRED_LOAD_PARAMETERS = ("load_mass",)
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")

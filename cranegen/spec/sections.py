@@ -1,4 +1,4 @@
-"""Mass properties of the crane's links from their cross-sections (spec section 2).
+"""Mass properties of the crane's links from their cross-sections (docs/spec.md §2).
 
 Every link is a straight steel prism of length ``L`` along its link axis,
 running from 0 to ``L`` from its frame origin.  The first section dimension

@@ -1,4 +1,4 @@
-"""Exact elementary transforms of the model (spec section 1), in SymPy.
+"""Exact elementary transforms of the model (docs/spec.md §1), in SymPy.
 
 A body's transform is ``T_i = T_parent · B_i · D(q)``: ``B_i`` is a product
 of constant translations ``Tr(x, y, z)`` (m) and rotations ``Rx Ry Rz`` by

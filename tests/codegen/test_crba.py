@@ -1,4 +1,4 @@
-"""The composite-rigid-body mass matrix in body-local frames against the world-frame composite sums (spec section 5).
+"""The composite-rigid-body mass matrix in body-local frames against the world-frame composite sums (docs/spec.md §5).
 
 The generated code takes ``M`` from :func:`cranegen.codegen.crba.mass_matrix`
 (the crane's block and the load's block, as :mod:`cranegen.codegen.derive`

@@ -1,4 +1,4 @@
-"""The generated equations of motion against independent routes (spec section 5–6).
+"""The generated equations of motion against independent routes (docs/spec.md §5–6).
 
 * ``M``, ``e``, ``Q`` and the kinetic energies against a forward kinematics
   written here in CasADi from ``describe()`` alone (``conftest.ReferenceModel``):
@@ -86,7 +86,7 @@ def test_coriolis_is_Mdot_qd_minus_dEk_dq(case):
         assert rel_err(e, e_ref) <= 1e-9
         # the load block on its own scale (it is much smaller than the crane's)
         if mod.VARIANT == "lumped":
-            assert np.all(e[ncr:] == 0.0), "a point mass has no Coriolis terms (spec §5: e(l) = 0)"
+            assert np.all(e[ncr:] == 0.0), "a point mass has no Coriolis terms (docs/spec.md §5: e(l) = 0)"
         else:
             assert rel_err(e[ncr:], e_ref[ncr:]) <= 1e-9
 
@@ -149,7 +149,7 @@ def test_constraint_jacobian_equals_finite_differences(case):
 
 def test_constraint_rate_and_acceleration_rhs_along_a_path(case):
     """Along q(τ) = q + q̇τ (q̈ = 0), t + τ: Φ̇ = dΦ/dτ and, with α = β = 0,
-    d = C q̈ − Φ̈ = −d²Φ/dτ² (the definition of d, spec §5)."""
+    d = C q̈ − Φ̈ = −d²Φ/dτ² (the definition of d, docs/spec.md §5)."""
     mod, _, states = case
     p = mod.parameters(baumgarte_alpha=0.0, baumgarte_beta=0.0)
     h = 1e-4
@@ -199,7 +199,7 @@ def test_statics_jacobian_equals_finite_differences(case):
 
 
 def test_statics_residual_is_static_balance(case):
-    """Spec §6: residual = [f(q, 0) − Cᵀλ; Φ(q, t=0)] (ropes taut here, so the
+    """docs/spec.md §6: residual = [f(q, 0) − Cᵀλ; Φ(q, t=0)] (ropes taut here, so the
     two-sided ropes of the statics equal the tension-only ones)."""
     mod, _, states = case
     n = len(mod.COORDINATES)

@@ -1,4 +1,4 @@
-"""The body-frame Newton–Euler recursion against the world-frame composite sums (spec section 5).
+"""The body-frame Newton–Euler recursion against the world-frame composite sums (docs/spec.md §5).
 
 The generated code takes the Coriolis, gyroscopic and centrifugal terms
 ``e`` from :func:`cranegen.codegen.rnea.bias_forces`; the route it

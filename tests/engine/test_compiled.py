@@ -1,7 +1,7 @@
 """The compiled generated modules: geometry of the initial pose, structure of
 the block system, the two evaluation backends, and the compile cache.
 
-Spec sections 1 and 5; ``cranegen.engine.compiler`` and ``cranegen.engine.variant``.
+docs/spec.md §1 and §5; ``cranegen.engine.compiler`` and ``cranegen.engine.variant``.
 """
 
 import math
@@ -40,7 +40,7 @@ def _rot(axis, deg):
     return elementary(f"R{axis}", math.radians(deg))
 
 
-# spec section 1: body -> (parent, B, joint kind, coordinate)
+# docs/spec.md §1: body -> (parent, B, joint kind, coordinate)
 SPEC_TREE = {
     "column": ("base", _tr(0, 0, 1.50), "Rz", "psi1"),
     "boom1": ("column", _tr(0.35, 0, 1.56) @ _rot("x", 90), "Rz", "psi2"),
@@ -116,7 +116,7 @@ def test_cut_joint_loops_close_at_spec_initial_values(mod):
     ("z8", 0.42, "psi3", -50.0),  # cylinder 2 1.12 -> 0.42 m folds boom 2 down by 50.0°
 ])
 def test_single_drive_strokes_move_the_booms_as_the_spec_says(drive, stroke, coordinate, change_deg):
-    """Spec §1: moving each drive alone from the initial pose (to the spec's 0.1°)."""
+    """docs/spec.md §1: moving each drive alone from the initial pose (to the spec's 0.1°)."""
     mod = generated("lumped")
     q0, passive = _close_loops(mod)
     q = q0.copy()
@@ -153,7 +153,7 @@ def test_cut_joint_rows_are_in_plane_point_differences(mod, reference):
 
 
 def test_hook_at_spec_position(mod, reference):
-    """Spec §1: at the initial joint values the hook is at (0, 5.797, 2.365) m."""
+    """docs/spec.md §1: at the initial joint values the hook is at (0, 5.797, 2.365) m."""
     ref = reference(mod.VARIANT)
     for q in (np.array(mod.INITIAL_GUESS, dtype=float), _close_loops(mod)[0]):
         hook = ref.point("hook", q)

@@ -1,4 +1,4 @@
-"""Link masses and pseudo-inertias from the cross-sections (spec section 2).
+"""Link masses and pseudo-inertias from the cross-sections (docs/spec.md §2).
 
 The expected values are recomputed here from the spec's own formulas and
 dimensions, not taken from :mod:`cranegen.spec.sections`.
@@ -15,7 +15,7 @@ from cranegen.spec.model_file import build_model
 
 RHO = 7850.0
 
-# spec section 2, "mass, kg (sharp corners)"
+# docs/spec.md §2, "mass, kg (sharp corners)"
 SPEC_MASSES = {
     "column": 156.7,
     "boom1": 144.9,
@@ -27,7 +27,7 @@ SPEC_MASSES = {
     "cyl2_rod": 9.9,
 }
 
-# link -> (L, section kind, dimensions in m), spec section 2
+# link -> (L, section kind, dimensions in m), docs/spec.md §2
 SPEC_LINKS = {
     "column": (1.56, "RHS", (0.360, 0.300, 0.010)),
     "boom1": (2.45, "RHS", (0.360, 0.280, 0.006)),
@@ -116,7 +116,7 @@ def test_pseudo_inertia_consistent_with_mass_com_inertia(desc):
 
 
 def test_base_pseudo_inertia_from_spec():
-    """Base: m = 9000 kg, c = (−1.5, 0, 0.9), Ixx, Iyy, Izz = 5770, 28080, 31690 (spec §2)."""
+    """Base: m = 9000 kg, c = (−1.5, 0, 0.9), Ixx, Iyy, Izz = 5770, 28080, 31690 (docs/spec.md §2)."""
     H = np.array(body(describe(build_model("lumped")), "base")["pseudo_inertia"])
     m, c, I = 9000.0, np.array([-1.5, 0.0, 0.9]), np.array([5770.0, 28080.0, 31690.0])
     second = [(I.sum() - 2 * I[k]) / 2 for k in range(3)]  # ∫x'² dm = (Iyy + Izz − Ixx)/2
@@ -129,7 +129,7 @@ def test_base_pseudo_inertia_from_spec():
 
 @pytest.mark.parametrize("variant", ["sphere", "box"])
 def test_rigid_load_pseudo_inertia(variant):
-    """Solid sphere R = 0.4: ∫x² dm = mR²/5; solid box a×b×c: ∫x² dm = m a²/12 (spec §4)."""
+    """Solid sphere R = 0.4: ∫x² dm = mR²/5; solid box a×b×c: ∫x² dm = m a²/12 (docs/spec.md §4)."""
     H = np.array(body(describe(build_model(variant)), "load")["pseudo_inertia"])
     m = 1000.0
     diag = [m * 0.4**2 / 5] * 3 if variant == "sphere" else [m * s**2 / 12 for s in (1.2, 0.8, 0.6)]
@@ -171,11 +171,11 @@ def _in_plane_axis(desc, link):
 
 @pytest.mark.parametrize("link", ["column", "boom1", "boom2", "telescope"])
 def test_first_section_dimension_lies_in_the_boom_plane(desc, link):
-    """Spec §2: 'The first cross-section dimension lies in the boom plane; the
-    second lies along the joint axis direction'.  So ∫u² dm = ρL·J_u (J_u from
-    the first dimension) belongs to the body axis that is in the boom plane
-    and normal to the link, found here from the kinematics, not from the
-    spec's shortcut '(local x for links along z)'."""
+    """docs/spec.md §2: 'The first dimension of a cross-section lies in the boom plane, the
+    second along the joint axes'.  So ∫u² dm = ρL·J_u (J_u from the first
+    dimension) belongs to the body axis that is in the boom plane and normal
+    to the link, found here from the kinematics, not from the spec's list of
+    which local axis that is for each frame."""
     L, kind, dims = SPEC_LINKS[link]
     A, Ju, Jv = section(kind, dims)
     u, local_normal = _in_plane_axis(desc, link)

@@ -1,4 +1,4 @@
-"""Analytic checks of the per-phase kinetic-energy indicators (spec section 8)."""
+"""Analytic checks of the per-phase kinetic-energy indicators (docs/spec.md §8)."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""Kinetic-energy indicators of the work-cycle phases (spec section 8).
+"""Kinetic-energy indicators of the work-cycle phases (docs/spec.md §8).
 
 For every phase of the work cycle the load kinetic energy ``E(t)`` recorded
 on a time grid is condensed into three numbers, as in the paper's Tables 2-4:

@@ -41,7 +41,7 @@ def law(name: str, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
 
     cycloidal ``s = τ − sin(2πτ)/(2π)``; harmonic ``s = (1 − cos πτ)/2``;
     polynomial5 ``s = 10τ³ − 15τ⁴ + 6τ⁵`` — the laws of the generated
-    ``drive_reference`` (spec section 7), with its half-open window.
+    ``drive_reference`` (docs/spec.md §7), with its half-open window.
     """
     tau = np.asarray(tau, dtype=float)
     x = np.clip(tau, 0.0, 1.0)

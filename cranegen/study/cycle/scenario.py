@@ -435,7 +435,7 @@ _COMMENTS = {
 def to_toml(data: dict, machine: Machine | None = None) -> str:
     """``data`` as a scenario file; the comments name ``machine``'s laws (default: the built-in crane's)."""
     laws = ", ".join(machine_of(machine).drive_laws)
-    lines = ["# cranegen scenario (spec section 7); values in SI unless the key names a unit", ""]
+    lines = ["# cranegen scenario (docs/spec.md §7); values in SI unless the key names a unit", ""]
     for section, table in data.items():
         lines.append(f"# {_COMMENTS[section].format(laws=laws)}")
         lines.append(f"[{section}]")

@@ -1,4 +1,4 @@
-"""Calibrate the phase durations to the paper's lumped-mass maxima (spec section 9).
+"""Calibrate the phase durations to the paper's lumped-mass maxima (docs/spec.md §9).
 
 Only the five phase *durations* are tuned (the phases stay contiguous from
 t = 0); masses, sizes, stiffnesses, strokes and everything else keep their
@@ -49,7 +49,7 @@ from ..cycle.scenario import Scenario
 # The committed calibration ships inside the package (docs/calibration.md describes it).
 COMMITTED = Path(__file__).resolve().parent / "calibration.json"
 TARGET_KJ = (1.661, 0.106, 1.907, 2.805, 0.227)  # paper, lumped mass 1000 kg, E_max per phase
-FIRST_GUESS = (2.1, 2.5, 3.9, 8.3, 8.0)  # spec section 7 windows as durations, s
+FIRST_GUESS = (2.1, 2.5, 3.9, 8.3, 8.0)  # docs/spec.md §7 windows as durations, s
 BOX = (0.25, 4.0)  # search box as factors of the first guess
 
 _SCENARIO: Scenario | None = None

@@ -45,7 +45,7 @@ from ..cycle.indicators import relative_deviation
 from ..cycle.scenario import Scenario, default_scenario
 from ..sweep.spec import SweepPlan, build_run, classify, latin_hypercube
 
-#: the assumed numbers varied, where a variant has them (spec sections 3–4).  ``hang_depth``
+#: the assumed numbers varied, where a variant has them (docs/spec.md §3–4).  ``hang_depth``
 #: stands for the rope and sling lengths together (see :func:`lengths`).
 UNCERTAIN = ("hang_depth", "rope_EA", "rope_damping", "sling_EA", "sling_damping",
              "sphere_radius", "box_size_x", "box_size_y", "box_size_z",
