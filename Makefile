@@ -53,9 +53,9 @@ bench: $(STAMP)
 bench-sweep: $(STAMP)
 	$(BIN)/python benchmarks/bench_sweep.py $(BENCH_FLAGS)
 
-## re-run the calibration of the phase durations (docs/spec.md §9)
+## the cycle fitted to the paper's 30 lumped-mass numbers (docs/calibration.md; resumable): results/calibration/
 calibrate: $(STAMP)
-	$(BIN)/cranegen calibrate -o results/calibration.json
+	$(BIN)/cranegen calibrate -o results/calibration --write-model results/calibration/paper-crane-calibrated.toml
 
 convergence: $(STAMP)
 	$(BIN)/cranegen convergence box

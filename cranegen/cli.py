@@ -186,22 +186,30 @@ def build_parser() -> argparse.ArgumentParser:
     _model_options(sc)
     _common(sc, json_flag=False)
 
-    c = sub.add_parser("calibrate", help="tune the phase durations to the paper's lumped 1000 kg maxima")
-    _scenario_options(c)
-    c.add_argument("--grid", type=_count(minimum=2), default=61, metavar="N",
-                   help="durations tried per phase in the global beam search, at least 2 (default 61)")
-    c.add_argument("--beam", type=_count(), default=10, metavar="N",
-                   help="best phase prefixes kept from phase to phase, at least 1 (default 10)")
-    c.add_argument("--jobs", type=_count(), metavar="N",
-                   help="workers of the local dask cluster, at least 1 (default: number of cores; 1: no cluster)")
+    c = sub.add_parser("calibrate", help="fit the cycle's unknowns to the paper's lumped-mass numbers (Tables 2-4)")
+    _model_options(c)
+    c.add_argument("--targets", metavar="LIST", default="all",
+                   help="which of the paper's 30 numbers: comma-separated filters E_max|E_mean|E_dev, 1000|2000, "
+                        "p1..p5 or phase names (default all)")
+    c.add_argument("--samples", type=_count(), default=128, metavar="N",
+                   help="Sobol cycles of the space-filling stage (default 128)")
+    c.add_argument("--starts", type=_count(), default=3, metavar="N",
+                   help="least-squares refinements, from the committed calibration and the best samples (default 3)")
+    c.add_argument("--iterations", type=_count(), default=15, metavar="N",
+                   help="least-squares evaluations per pass (default 15)")
+    c.add_argument("--rounds", type=_count(), default=3, metavar="N",
+                   help="joint passes: the first unweighted, then towards the worst error (default 3)")
+    c.add_argument("--band-fits", type=_count(), default=8, metavar="N",
+                   help="fits the sphere and box are run through for the prediction band (default 8)")
+    c.add_argument("--seed", type=int, default=1, help="seed of the Sobol sample (default 1)")
+    c.add_argument("--workers", "--jobs", dest="workers", type=_count(), metavar="N",
+                   help="workers of the local dask cluster (default: one per core; 1: in this process)")
     c.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler instead of a local cluster")
-    c.add_argument("--timing", action="store_true",
-                   help="tune the whole timing: durations, rest gaps between phases and the drive law "
-                        "(a Latin hypercube per law, then Nelder-Mead), instead of the durations only")
-    c.add_argument("--samples", type=_count(), default=100, metavar="N",
-                   help="with --timing: timings tried per drive law before the local search (default 100)")
-    c.add_argument("-o", "--out", type=Path, default=Path("results/calibration.json"), metavar="FILE",
-                   help="result file (default results/calibration.json)")
+    c.add_argument("--write-model", type=Path, metavar="FILE",
+                   help="also write the calibrated model file for the best fit (cranegen/spec/models/"
+                        "paper-crane-calibrated.toml makes it the default; then `cranegen build`)")
+    c.add_argument("-o", "--out", type=Path, default=Path("results/calibration"), metavar="DIR",
+                   help="output folder; a rerun into it reuses its runs (default results/calibration)")
     _common(c)
 
     cv = sub.add_parser("convergence", help="indicators at h = 1e-3 ... 5e-5: which step does a question need")
@@ -231,8 +239,6 @@ def build_parser() -> argparse.ArgumentParser:
                     help="results folder (one resumable sweep per study inside it)")
     rb.add_argument("--samples", type=_count(minimum=2), default=200, metavar="N",
                     help="Latin-hypercube samples of the assumed parameters, at least 2 (default 200)")
-    rb.add_argument("--timing-samples", type=_count(), default=100, metavar="N",
-                    help="timings tried per drive law, at least 1 (default 100)")
     rb.add_argument("--seed", type=_count(minimum=0), default=1, metavar="N", help="random seed (default 1)")
     where = rb.add_mutually_exclusive_group()
     where.add_argument("--workers", type=_count(), metavar="N",
@@ -413,27 +419,28 @@ def cmd_scenario(args) -> int:
 def cmd_calibrate(args) -> int:
     from .study.paper.calibrate import calibrate
 
-    sc = _scenario(args, _machine(args))
-    if args.out.is_dir():
-        raise UserError(f"-o/--out {str(args.out)!r} is a folder; calibrate writes one JSON file "
-                        f"(e.g. {str(args.out / 'calibration.json')!r})")
-    writable_dir(args.out.parent, f"-o/--out {str(args.out)!r}: its folder")
-    if args.timing:
-        from .study.paper.calibrate import calibrate_timing
+    machine = _machine(args)
+    if args.out.exists() and not args.out.is_dir():
+        raise UserError(f"-o/--out {str(args.out)!r} is a file; calibrate writes a folder of results "
+                        f"(e.g. {str(args.out.with_suffix(''))!r})")
+    writable_dir(args.out, "-o/--out")
+    if args.write_model is not None:
+        writable_dir(args.write_model.parent, f"--write-model {str(args.write_model)!r}: its folder")
+    log = (lambda *a: None) if (args.quiet or args.json) else (lambda *a: print(*a, flush=True))
+    result = calibrate(args.out, machine, targets=args.targets, samples=args.samples, starts=args.starts,
+                       iterations=args.iterations, rounds=args.rounds, seed=args.seed, band_fits=args.band_fits,
+                       workers=args.workers, scheduler=args.scheduler, log=log)
+    if args.write_model is not None:
+        from .files import write_atomic
+        from .spec.calibrated import calibrated_model_text
+        from .spec.model_file import NOMINAL_MODEL, builtin_path
 
-        result = calibrate_timing(sc, samples=args.samples, out=args.out, jobs=args.jobs, scheduler=args.scheduler,
-                                  log=(lambda *a: None) if (args.quiet or args.json) else print)
-        if args.json:
-            _print_json({k: v for k, v in result.items() if k != "history"})
-        return 0
-    from .study.paper.calibrate import committed_durations
-
-    seeds = [d for d in [committed_durations()] if d]
-    result = calibrate(sc, grid=args.grid, beam=args.beam, jobs=args.jobs, out=args.out, seeds=seeds,
-                       scheduler=args.scheduler,
-                       log=(lambda *a: None) if (args.quiet or args.json) else print)
+        names = {rec["key"]: name for name, rec in machine.drives.items()}
+        text = calibrated_model_text(builtin_path(NOMINAL_MODEL).read_text(), result["scenario"], names)
+        write_atomic(args.write_model, text)
+        log(f"calibrate: wrote the calibrated model {args.write_model}")
     if args.json:
-        _print_json(result)
+        _print_json({k: v for k, v in result.items() if k not in ("prediction_band", "band_fits")})
     return 0
 
 
@@ -489,15 +496,15 @@ def cmd_robustness(args) -> int:
     sc = _scenario(args, _machine(args))
     writable_dir(args.out, "-o/--out")
     quiet = args.quiet or args.json
-    s = robustness(args.out, sc, samples=args.samples, timing_samples=args.timing_samples, seed=args.seed,
+    s = robustness(args.out, sc, samples=args.samples, seed=args.seed,
                    workers=args.workers, scheduler=args.scheduler, progress=not quiet,
                    log=(lambda *a: None) if quiet else (lambda text: print(text, file=sys.stderr)))
     if args.json:
         _print_json(s)
         return 0
     held = sum(c["holds"] for c in s["conclusions"])
-    _say(args, f"best timing: worst phase error {s['best_timing']['worst_error_percent']:.2f} % "
-               f"({s['best_timing']['law']}), {s['timings_kept']} timings kept; {held} of {len(s['conclusions'])} "
+    _say(args, f"calibration: worst error {s['calibration']['worst_error_percent']:.2f} % over the paper's lumped "
+               f"numbers, {s['timings_kept']} equally good fits run; {held} of {len(s['conclusions'])} "
                f"conclusions of the nominal tables hold over the whole range")
     _say(args, f"wrote {', '.join(s['files'])}, robustness.md and robustness.json to {args.out}/")
     return 0

@@ -12,13 +12,13 @@ Element order of every array
 ----------------------------
 box_mass_matrix: mass matrix M(q), M_jk = sum_i tr(T_i,j H_i T_i,k^T)
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
-  in  p (SI): [82] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
   out M (kg | kg*m | kg*m^2): [20x20] rows x cols as in q and the constraint list
 box_dynamics: the paper's block form: M qdd + C^T lambda = f, C qdd = d
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
   in  t (s): [1] t
-  in  p (SI): [82] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
   out M (kg | kg*m | kg*m^2): [20x20] rows x cols as in q and the constraint list
   out f (N | N*m): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   out C (-): [8x20] rows x cols as in q and the constraint list
@@ -26,19 +26,19 @@ box_dynamics: the paper's block form: M qdd + C^T lambda = f, C qdd = d
 box_coriolis: Coriolis, gyroscopic and centrifugal terms e and applied forces Q (f = Q - e)
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
-  in  p (SI): [82] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
   out e (N | N*m): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   out Q (N | N*m): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
 box_constraints: constraint residual Phi(q, t) and its rate Phi_dot
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
   in  t (s): [1] t
-  in  p (SI): [82] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
   out Phi (m | rad): [8] loop1_x, loop1_z, loop2_x, loop2_y, d1, d2, d3, d4
   out Phi_dot (m/s | rad/s): [8] loop1_x, loop1_z, loop2_x, loop2_y, d1, d2, d3, d4
 box_drive_reference: reference r, r_dot, r_ddot of the drives d1..d4
   in  t (s): [1] t
-  in  p (SI): [82] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
   out r: [4] d1, d2, d3, d4
   out r_dot: [4] d1, d2, d3, d4
   out r_ddot: [4] d1, d2, d3, d4
@@ -46,44 +46,44 @@ box_accelerations: structured solve of the block system for qdd, lambda_j, lambd
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
   in  t (s): [1] t
-  in  p (SI): [82] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
   out qdd (m/s^2 | rad/s^2): [20] base_x_ddot, base_y_ddot, base_z_ddot, base_psi_ddot, base_theta_ddot, base_phi_ddot, ..., load_phi_ddot
   out lambda_j (N): [4] loop1_x, loop1_z, loop2_x, loop2_y
   out lambda_d (N*m | N): [4] d1, d2, d3, d4
 box_rhs: state derivative x_dot = [qd; qdd; P_constraint; P_dissipated]
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  t (s): [1] t
-  in  p (SI): [82] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
   out x_dot: [42] d/dt base_x, d/dt base_y, d/dt base_z, d/dt base_psi, d/dt base_theta, d/dt base_phi, ..., d/dt W_dissipated
 box_outputs: recorded quantities (energies J, powers W, multipliers, tensions N, residuals)
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  t (s): [1] t
-  in  p (SI): [82] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
   out y (see OUTPUT_UNITS): [38] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
 box_energy: kinetic energy of the whole system and of the load alone, J
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
-  in  p (SI): [82] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
   out E_kinetic (J): [1] E_kinetic
   out E_load (J): [1] E_load
 box_rhs_driven: x_dot of rhs with the drive reference u = [r; r_dot; r_ddot] as an input
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
-  in  p (SI): [82] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
   out x_dot: [42] d/dt base_x, d/dt base_y, d/dt base_z, d/dt base_psi, d/dt base_theta, d/dt base_phi, ..., d/dt W_dissipated
 box_outputs_driven: outputs with the drive reference u = [r; r_dot; r_ddot] as an input
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
-  in  p (SI): [82] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
   out y (see OUTPUT_UNITS): [38] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
 box_mechanical_energy: E_mechanical = E_kinetic + V_gravity + V_elastic and E_load (J) of a state
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
-  in  p (SI): [82] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
   out E_mechanical (J): [1] E_mechanical
   out E_load (J): [1] E_load
 box_statics: statics residual [f(q,0) - C^T lambda; Phi(q,0)] and its Jacobian w.r.t. z = [q; lambda]
   in  z: [28] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., lambda_d4
-  in  p (SI): [82] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
   out residual: [28] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., lambda_d4
   out jacobian: [28x28] rows x cols as in q and the constraint list
 """
@@ -93,7 +93,7 @@ from cranegen.engine.variant import bind_module as _bind_module
 VARIANT = 'box'
 #: the load variant as a person reads it, and a short id of the machine
 VARIANT_LABEL = 'box'
-MODEL_NAME = 'paper-crane'
+MODEL_NAME = 'paper-crane-calibrated'
 
 #: generalized coordinates q, in order (m or rad)
 COORDINATES = ('base_x',
@@ -231,13 +231,13 @@ DRIVE_RECORDS = {'d1': {'coordinate': 'psi1',
         'display_end': 0.92,
         'limits': (0.0, 2.25)}}
 #: default phase windows (name, start s, end s), in order
-PHASES = (('lifting', 0.0, 1.649),
- ('telescoping', 1.777, 3.487),
- ('lowering', 3.825, 7.063),
- ('rotation', 7.311, 13.067),
- ('swinging', 13.074, 16.668))
+PHASES = (('lifting', 0.0, 2.3),
+ ('telescoping', 2.3, 4.6),
+ ('lowering', 4.6, 8.5),
+ ('rotation', 8.5, 15.0),
+ ('swinging', 15.0, 19.0))
 #: drive profile laws; the parameter drive_law is the index into this tuple
-DRIVE_LAWS = ('cycloidal', 'harmonic', 'polynomial5')
+DRIVE_LAWS = ('cycloidal', 'harmonic', 'polynomial5', 'ramped')
 #: the RK4 step of this variant, s
 DEFAULT_STEP = 0.0001
 #: constraint rows: cut-joint components, then drives
@@ -363,30 +363,53 @@ PARAMETERS = {'gravity': (9.81, 'm/s^2', 'gravitational acceleration along -z'),
  'wheel_cz': (8000.0, 'N*s/m', 'wheel damping along z'),
  'baumgarte_alpha': (20.0, '1/s', 'Baumgarte velocity gain alpha (d gets -2*alpha*dPhi/dt)'),
  'baumgarte_beta': (20.0, '1/s', 'Baumgarte position gain beta (d gets -beta^2*Phi)'),
- 'drive_law': (1.0, '-', 'drive profile: 0 cycloidal, 1 harmonic, 2 quintic polynomial'),
+ 'drive_law': (0.0, '-', 'drive profile: 0 cycloidal, 1 harmonic, 2 quintic polynomial'),
+ 'd1_law': (3.0, '-', 'profile law of drive d1: 3 ramped (calibrated)'),
+ 'd1_ramp': (0.45,
+             '-',
+             'fraction of the move of drive d1 spent accelerating, and again decelerating '
+             '(calibrated)'),
+ 'd2_law': (3.0, '-', 'profile law of drive d2: 3 ramped (calibrated)'),
+ 'd2_ramp': (0.45,
+             '-',
+             'fraction of the move of drive d2 spent accelerating, and again decelerating '
+             '(calibrated)'),
+ 'd3_law': (3.0, '-', 'profile law of drive d3: 3 ramped (calibrated)'),
+ 'd3_ramp': (0.45,
+             '-',
+             'fraction of the move of drive d3 spent accelerating, and again decelerating '
+             '(calibrated)'),
+ 'd4_law': (3.0, '-', 'profile law of drive d4: 3 ramped (calibrated)'),
+ 'd4_ramp': (0.45,
+             '-',
+             'fraction of the move of drive d4 spent accelerating, and again decelerating '
+             '(calibrated)'),
+ 'hang_depth': (1.615,
+                'm',
+                'depth of the load centre below the hook; the column mount follows it '
+                '(calibrated)'),
  'd1_start': (1.5707963267948966, 'rad', 'drive d1 (psi1) value before its phase'),
  'd1_end': (0.0, 'rad', 'drive d1 (psi1) value after its phase'),
- 'd1_t_start': (7.311, 's', 'drive d1 starts moving (rotation)'),
- 'd1_t_end': (13.067, 's', 'drive d1 stops moving (rotation)'),
+ 'd1_t_start': (8.6, 's', 'drive d1 starts moving (rotation)'),
+ 'd1_t_end': (14.9, 's', 'drive d1 stops moving (rotation)'),
  'd2_start': (0.38, 'm', 'drive d2 (z6) value before its phase'),
  'd2_end': (0.68, 'm', 'drive d2 (z6) value after its phase'),
- 'd2_t_start': (0.0, 's', 'drive d2 starts moving (lifting)'),
- 'd2_t_end': (1.649, 's', 'drive d2 stops moving (lifting)'),
+ 'd2_t_start': (0.1, 's', 'drive d2 starts moving (lifting)'),
+ 'd2_t_end': (2.2, 's', 'drive d2 stops moving (lifting)'),
  'd3_start': (1.12, 'm', 'drive d3 (z8) value before its phase'),
  'd3_end': (0.42, 'm', 'drive d3 (z8) value after its phase'),
- 'd3_t_start': (3.825, 's', 'drive d3 starts moving (lowering)'),
- 'd3_t_end': (7.063, 's', 'drive d3 stops moving (lowering)'),
+ 'd3_t_start': (4.7, 's', 'drive d3 starts moving (lowering)'),
+ 'd3_t_end': (8.4, 's', 'drive d3 stops moving (lowering)'),
  'd4_start': (1.42, 'm', 'drive d4 (z4) value before its phase'),
  'd4_end': (0.92, 'm', 'drive d4 (z4) value after its phase'),
- 'd4_t_start': (1.777, 's', 'drive d4 starts moving (telescoping)'),
- 'd4_t_end': (3.487, 's', 'drive d4 stops moving (telescoping)'),
+ 'd4_t_start': (2.4, 's', 'drive d4 starts moving (telescoping)'),
+ 'd4_t_end': (4.5, 's', 'drive d4 stops moving (telescoping)'),
  'load_mass': (1000.0, 'kg', 'mass of the load'),
  'box_size_x': (1.2, 'm', 'box length along its local x'),
  'box_size_y': (0.8, 'm', 'box width along its local y'),
  'box_size_z': (0.6, 'm', 'box height along its local z'),
  'sling_EA': (6000000.0, 'N', 'axial stiffness EA of each sling'),
- 'sling_damping': (1000.0, 'N*s/m', 'damping of each sling'),
- 'sling_length': (1.4997, 'm', 'unstretched length of each sling')}
+ 'sling_damping': (1000.0, 'N*s/m', 'damping of each sling')}
 #: the integrated state x = [q; qd; W_constraint; W_dissipated]
 STATE = ('base_x',
  'base_y',
@@ -529,7 +552,7 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'mechanical_energy': (('x', 'p'), ('E_mechanical', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
-MODEL_FINGERPRINT = '4b31b006e5d16871b30bc9bb25b40c28efa73a4ea10aeee798f0b536abfaa7ab'
+MODEL_FINGERPRINT = '643410714130b00862f4a7dcf894bca097d9750c051ba4cd1a8e15be27c33f65'
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = {'box.c': ('rhs', 'outputs'),
  'box_statics.c': ('statics',),
@@ -539,10 +562,10 @@ C_UNITS = {'box.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'box_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'box.c': 'da3892e0086e7dbaf6ec09cd0a820ea5016f0a29ee6edbbdc0c45e9b3bdc1aa1',
- 'box_statics.c': 'c31cf32d27372d4e5b70dece50e7e19feb8e7cf38708aeb4fb9a0786bffffba5',
- 'box_driven.c': '3da2f83155047707bcbd6f051d89c6a2a4e2136b54fc78c145c031e14e05e243',
- 'box_adjoint.c': '8561c422be6b1766601103e4395df09bf6fc9a92cb514dc053e3d7c8a07fbc45',
- 'box_inspect.c': 'b35a45c9972a0e35de8534199ae8397b9bea02cc786081310b12a29f4a0d0128'}
+SOURCE_SHA256 = {'box.c': 'c6269756626098274d9ca03be86c30110fe008a4a9d26dcf4b5f9443b9e8b8b2',
+ 'box_statics.c': 'c64b33b82cc869b8f5f9c738969a8027fdf7e0b22dbff84ebdbc5a4b8eb46fe9',
+ 'box_driven.c': '255a61a4aa4894ffde74ae1d7c56789862b9dcc8419548f8c150025271ef8637',
+ 'box_adjoint.c': '791651ba2355199b86476723773a8a36a6cf90d8ce720748a73702cb5f7346a6',
+ 'box_inspect.c': '9793855c0e3c489667f68733facecceb6cedd823d92b85b6ce8f2caef4a00dcc'}
 
 _bind_module(globals())

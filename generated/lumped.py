@@ -12,13 +12,13 @@ Element order of every array
 ----------------------------
 lumped_mass_matrix: mass matrix M(q), M_jk = sum_i tr(T_i,j H_i T_i,k^T)
   in  q (m | rad): [17] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_z
-  in  p (SI): [79] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [87] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_damping
   out M (kg | kg*m | kg*m^2): [17x17] rows x cols as in q and the constraint list
 lumped_dynamics: the paper's block form: M qdd + C^T lambda = f, C qdd = d
   in  q (m | rad): [17] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_z
   in  qd (m/s | rad/s): [17] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_z_dot
   in  t (s): [1] t
-  in  p (SI): [79] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [87] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_damping
   out M (kg | kg*m | kg*m^2): [17x17] rows x cols as in q and the constraint list
   out f (N | N*m): [17] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_z
   out C (-): [8x17] rows x cols as in q and the constraint list
@@ -26,19 +26,19 @@ lumped_dynamics: the paper's block form: M qdd + C^T lambda = f, C qdd = d
 lumped_coriolis: Coriolis, gyroscopic and centrifugal terms e and applied forces Q (f = Q - e)
   in  q (m | rad): [17] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_z
   in  qd (m/s | rad/s): [17] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_z_dot
-  in  p (SI): [79] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [87] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_damping
   out e (N | N*m): [17] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_z
   out Q (N | N*m): [17] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_z
 lumped_constraints: constraint residual Phi(q, t) and its rate Phi_dot
   in  q (m | rad): [17] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_z
   in  qd (m/s | rad/s): [17] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_z_dot
   in  t (s): [1] t
-  in  p (SI): [79] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [87] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_damping
   out Phi (m | rad): [8] loop1_x, loop1_z, loop2_x, loop2_y, d1, d2, d3, d4
   out Phi_dot (m/s | rad/s): [8] loop1_x, loop1_z, loop2_x, loop2_y, d1, d2, d3, d4
 lumped_drive_reference: reference r, r_dot, r_ddot of the drives d1..d4
   in  t (s): [1] t
-  in  p (SI): [79] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [87] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_damping
   out r: [4] d1, d2, d3, d4
   out r_dot: [4] d1, d2, d3, d4
   out r_ddot: [4] d1, d2, d3, d4
@@ -46,44 +46,44 @@ lumped_accelerations: structured solve of the block system for qdd, lambda_j, la
   in  q (m | rad): [17] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_z
   in  qd (m/s | rad/s): [17] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_z_dot
   in  t (s): [1] t
-  in  p (SI): [79] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [87] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_damping
   out qdd (m/s^2 | rad/s^2): [17] base_x_ddot, base_y_ddot, base_z_ddot, base_psi_ddot, base_theta_ddot, base_phi_ddot, ..., load_z_ddot
   out lambda_j (N): [4] loop1_x, loop1_z, loop2_x, loop2_y
   out lambda_d (N*m | N): [4] d1, d2, d3, d4
 lumped_rhs: state derivative x_dot = [qd; qdd; P_constraint; P_dissipated]
   in  x (state): [36] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  t (s): [1] t
-  in  p (SI): [79] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [87] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_damping
   out x_dot: [36] d/dt base_x, d/dt base_y, d/dt base_z, d/dt base_psi, d/dt base_theta, d/dt base_phi, ..., d/dt W_dissipated
 lumped_outputs: recorded quantities (energies J, powers W, multipliers, tensions N, residuals)
   in  x (state): [36] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  t (s): [1] t
-  in  p (SI): [79] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [87] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_damping
   out y (see OUTPUT_UNITS): [35] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
 lumped_energy: kinetic energy of the whole system and of the load alone, J
   in  q (m | rad): [17] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_z
   in  qd (m/s | rad/s): [17] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_z_dot
-  in  p (SI): [79] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [87] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_damping
   out E_kinetic (J): [1] E_kinetic
   out E_load (J): [1] E_load
 lumped_rhs_driven: x_dot of rhs with the drive reference u = [r; r_dot; r_ddot] as an input
   in  x (state): [36] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
-  in  p (SI): [79] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [87] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_damping
   out x_dot: [36] d/dt base_x, d/dt base_y, d/dt base_z, d/dt base_psi, d/dt base_theta, d/dt base_phi, ..., d/dt W_dissipated
 lumped_outputs_driven: outputs with the drive reference u = [r; r_dot; r_ddot] as an input
   in  x (state): [36] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
-  in  p (SI): [79] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [87] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_damping
   out y (see OUTPUT_UNITS): [35] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
 lumped_mechanical_energy: E_mechanical = E_kinetic + V_gravity + V_elastic and E_load (J) of a state
   in  x (state): [36] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
-  in  p (SI): [79] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [87] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_damping
   out E_mechanical (J): [1] E_mechanical
   out E_load (J): [1] E_load
 lumped_statics: statics residual [f(q,0) - C^T lambda; Phi(q,0)] and its Jacobian w.r.t. z = [q; lambda]
   in  z: [25] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., lambda_d4
-  in  p (SI): [79] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [87] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_damping
   out residual: [25] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., lambda_d4
   out jacobian: [25x25] rows x cols as in q and the constraint list
 """
@@ -93,7 +93,7 @@ from cranegen.engine.variant import bind_module as _bind_module
 VARIANT = 'lumped'
 #: the load variant as a person reads it, and a short id of the machine
 VARIANT_LABEL = 'lumped mass'
-MODEL_NAME = 'paper-crane'
+MODEL_NAME = 'paper-crane-calibrated'
 
 #: generalized coordinates q, in order (m or rad)
 COORDINATES = ('base_x',
@@ -222,13 +222,13 @@ DRIVE_RECORDS = {'d1': {'coordinate': 'psi1',
         'display_end': 0.92,
         'limits': (0.0, 2.25)}}
 #: default phase windows (name, start s, end s), in order
-PHASES = (('lifting', 0.0, 1.649),
- ('telescoping', 1.777, 3.487),
- ('lowering', 3.825, 7.063),
- ('rotation', 7.311, 13.067),
- ('swinging', 13.074, 16.668))
+PHASES = (('lifting', 0.0, 2.3),
+ ('telescoping', 2.3, 4.6),
+ ('lowering', 4.6, 8.5),
+ ('rotation', 8.5, 15.0),
+ ('swinging', 15.0, 19.0))
 #: drive profile laws; the parameter drive_law is the index into this tuple
-DRIVE_LAWS = ('cycloidal', 'harmonic', 'polynomial5')
+DRIVE_LAWS = ('cycloidal', 'harmonic', 'polynomial5', 'ramped')
 #: the RK4 step of this variant, s
 DEFAULT_STEP = 0.001
 #: constraint rows: cut-joint components, then drives
@@ -354,27 +354,50 @@ PARAMETERS = {'gravity': (9.81, 'm/s^2', 'gravitational acceleration along -z'),
  'wheel_cz': (8000.0, 'N*s/m', 'wheel damping along z'),
  'baumgarte_alpha': (20.0, '1/s', 'Baumgarte velocity gain alpha (d gets -2*alpha*dPhi/dt)'),
  'baumgarte_beta': (20.0, '1/s', 'Baumgarte position gain beta (d gets -beta^2*Phi)'),
- 'drive_law': (1.0, '-', 'drive profile: 0 cycloidal, 1 harmonic, 2 quintic polynomial'),
+ 'drive_law': (0.0, '-', 'drive profile: 0 cycloidal, 1 harmonic, 2 quintic polynomial'),
+ 'd1_law': (3.0, '-', 'profile law of drive d1: 3 ramped (calibrated)'),
+ 'd1_ramp': (0.45,
+             '-',
+             'fraction of the move of drive d1 spent accelerating, and again decelerating '
+             '(calibrated)'),
+ 'd2_law': (3.0, '-', 'profile law of drive d2: 3 ramped (calibrated)'),
+ 'd2_ramp': (0.45,
+             '-',
+             'fraction of the move of drive d2 spent accelerating, and again decelerating '
+             '(calibrated)'),
+ 'd3_law': (3.0, '-', 'profile law of drive d3: 3 ramped (calibrated)'),
+ 'd3_ramp': (0.45,
+             '-',
+             'fraction of the move of drive d3 spent accelerating, and again decelerating '
+             '(calibrated)'),
+ 'd4_law': (3.0, '-', 'profile law of drive d4: 3 ramped (calibrated)'),
+ 'd4_ramp': (0.45,
+             '-',
+             'fraction of the move of drive d4 spent accelerating, and again decelerating '
+             '(calibrated)'),
+ 'hang_depth': (1.615,
+                'm',
+                'depth of the load centre below the hook; the column mount follows it '
+                '(calibrated)'),
  'd1_start': (1.5707963267948966, 'rad', 'drive d1 (psi1) value before its phase'),
  'd1_end': (0.0, 'rad', 'drive d1 (psi1) value after its phase'),
- 'd1_t_start': (7.311, 's', 'drive d1 starts moving (rotation)'),
- 'd1_t_end': (13.067, 's', 'drive d1 stops moving (rotation)'),
+ 'd1_t_start': (8.6, 's', 'drive d1 starts moving (rotation)'),
+ 'd1_t_end': (14.9, 's', 'drive d1 stops moving (rotation)'),
  'd2_start': (0.38, 'm', 'drive d2 (z6) value before its phase'),
  'd2_end': (0.68, 'm', 'drive d2 (z6) value after its phase'),
- 'd2_t_start': (0.0, 's', 'drive d2 starts moving (lifting)'),
- 'd2_t_end': (1.649, 's', 'drive d2 stops moving (lifting)'),
+ 'd2_t_start': (0.1, 's', 'drive d2 starts moving (lifting)'),
+ 'd2_t_end': (2.2, 's', 'drive d2 stops moving (lifting)'),
  'd3_start': (1.12, 'm', 'drive d3 (z8) value before its phase'),
  'd3_end': (0.42, 'm', 'drive d3 (z8) value after its phase'),
- 'd3_t_start': (3.825, 's', 'drive d3 starts moving (lowering)'),
- 'd3_t_end': (7.063, 's', 'drive d3 stops moving (lowering)'),
+ 'd3_t_start': (4.7, 's', 'drive d3 starts moving (lowering)'),
+ 'd3_t_end': (8.4, 's', 'drive d3 stops moving (lowering)'),
  'd4_start': (1.42, 'm', 'drive d4 (z4) value before its phase'),
  'd4_end': (0.92, 'm', 'drive d4 (z4) value after its phase'),
- 'd4_t_start': (1.777, 's', 'drive d4 starts moving (telescoping)'),
- 'd4_t_end': (3.487, 's', 'drive d4 stops moving (telescoping)'),
+ 'd4_t_start': (2.4, 's', 'drive d4 starts moving (telescoping)'),
+ 'd4_t_end': (4.5, 's', 'drive d4 stops moving (telescoping)'),
  'load_mass': (1000.0, 'kg', 'mass of the load'),
  'rope_EA': (12000000.0, 'N', 'axial stiffness EA of the main rope'),
- 'rope_damping': (2000.0, 'N*s/m', 'damping of the main rope'),
- 'rope_length': (1.615, 'm', 'unstretched length of the main rope')}
+ 'rope_damping': (2000.0, 'N*s/m', 'damping of the main rope')}
 #: the integrated state x = [q; qd; W_constraint; W_dissipated]
 STATE = ('base_x',
  'base_y',
@@ -505,7 +528,7 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'mechanical_energy': (('x', 'p'), ('E_mechanical', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
-MODEL_FINGERPRINT = '92983a82fad57ea406d44ca790905c78aa6afdeb0b97762e9aff95944d369f95'
+MODEL_FINGERPRINT = '9190a62cdc7a82595175a0ff13dd36ccfb71bdc66726b73870d5d3661979f1f0'
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = {'lumped.c': ('rhs', 'outputs'),
  'lumped_statics.c': ('statics',),
@@ -520,10 +543,10 @@ C_UNITS = {'lumped.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'lumped_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'lumped.c': 'd0a084e4e5f69f39839be538f3aa08f6e9eebf37f3a4b80b6f943a1d28823b30',
- 'lumped_statics.c': 'aaa8597895d45b1d56a77fb57bce847b7ad82b2c0359e128b17a981c4dc55a75',
- 'lumped_driven.c': 'a3f51606417eb27b2ff80074d3cac6b2005a5f49bc8605b78bab371184eb6fed',
- 'lumped_adjoint.c': 'eb66763cb35eb26862664825f2a0b0861eb35c1fa955d1a2c94e189b20f95a17',
- 'lumped_inspect.c': '4260e6d1f5c0af6cb38458d773631fe3afdee2c7fa5f7329694734b090a6cb9a'}
+SOURCE_SHA256 = {'lumped.c': '6f0b8e3de493594628c0ef944e28db0b90dbb609bc878815d1eead7840fb3d5c',
+ 'lumped_statics.c': '47969b4413cef12a1afb857a3535e05ed684369325a25d86bc8055f60f9f52a5',
+ 'lumped_driven.c': '5ee044560881ebfb938c3c70a3a62fb9259f072572b1392cb649fdaf59d75720',
+ 'lumped_adjoint.c': 'ac60d9c52c2cc390dc7454c45432f84239295d54867652b7f95f0e883392db95',
+ 'lumped_inspect.c': 'e585d9db991ae3f56bb42269dbe170e419df8864cc6e10bbf1751236ad1ad354'}
 
 _bind_module(globals())

@@ -12,13 +12,13 @@ Element order of every array
 ----------------------------
 sphere_mass_matrix: mass matrix M(q), M_jk = sum_i tr(T_i,j H_i T_i,k^T)
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
-  in  p (SI): [80] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
   out M (kg | kg*m | kg*m^2): [20x20] rows x cols as in q and the constraint list
 sphere_dynamics: the paper's block form: M qdd + C^T lambda = f, C qdd = d
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
   in  t (s): [1] t
-  in  p (SI): [80] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
   out M (kg | kg*m | kg*m^2): [20x20] rows x cols as in q and the constraint list
   out f (N | N*m): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   out C (-): [8x20] rows x cols as in q and the constraint list
@@ -26,19 +26,19 @@ sphere_dynamics: the paper's block form: M qdd + C^T lambda = f, C qdd = d
 sphere_coriolis: Coriolis, gyroscopic and centrifugal terms e and applied forces Q (f = Q - e)
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
-  in  p (SI): [80] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
   out e (N | N*m): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   out Q (N | N*m): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
 sphere_constraints: constraint residual Phi(q, t) and its rate Phi_dot
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
   in  t (s): [1] t
-  in  p (SI): [80] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
   out Phi (m | rad): [8] loop1_x, loop1_z, loop2_x, loop2_y, d1, d2, d3, d4
   out Phi_dot (m/s | rad/s): [8] loop1_x, loop1_z, loop2_x, loop2_y, d1, d2, d3, d4
 sphere_drive_reference: reference r, r_dot, r_ddot of the drives d1..d4
   in  t (s): [1] t
-  in  p (SI): [80] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
   out r: [4] d1, d2, d3, d4
   out r_dot: [4] d1, d2, d3, d4
   out r_ddot: [4] d1, d2, d3, d4
@@ -46,44 +46,44 @@ sphere_accelerations: structured solve of the block system for qdd, lambda_j, la
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
   in  t (s): [1] t
-  in  p (SI): [80] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
   out qdd (m/s^2 | rad/s^2): [20] base_x_ddot, base_y_ddot, base_z_ddot, base_psi_ddot, base_theta_ddot, base_phi_ddot, ..., load_phi_ddot
   out lambda_j (N): [4] loop1_x, loop1_z, loop2_x, loop2_y
   out lambda_d (N*m | N): [4] d1, d2, d3, d4
 sphere_rhs: state derivative x_dot = [qd; qdd; P_constraint; P_dissipated]
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  t (s): [1] t
-  in  p (SI): [80] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
   out x_dot: [42] d/dt base_x, d/dt base_y, d/dt base_z, d/dt base_psi, d/dt base_theta, d/dt base_phi, ..., d/dt W_dissipated
 sphere_outputs: recorded quantities (energies J, powers W, multipliers, tensions N, residuals)
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  t (s): [1] t
-  in  p (SI): [80] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
   out y (see OUTPUT_UNITS): [35] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
 sphere_energy: kinetic energy of the whole system and of the load alone, J
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
-  in  p (SI): [80] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
   out E_kinetic (J): [1] E_kinetic
   out E_load (J): [1] E_load
 sphere_rhs_driven: x_dot of rhs with the drive reference u = [r; r_dot; r_ddot] as an input
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
-  in  p (SI): [80] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
   out x_dot: [42] d/dt base_x, d/dt base_y, d/dt base_z, d/dt base_psi, d/dt base_theta, d/dt base_phi, ..., d/dt W_dissipated
 sphere_outputs_driven: outputs with the drive reference u = [r; r_dot; r_ddot] as an input
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
-  in  p (SI): [80] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
   out y (see OUTPUT_UNITS): [35] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
 sphere_mechanical_energy: E_mechanical = E_kinetic + V_gravity + V_elastic and E_load (J) of a state
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
-  in  p (SI): [80] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
   out E_mechanical (J): [1] E_mechanical
   out E_load (J): [1] E_load
 sphere_statics: statics residual [f(q,0) - C^T lambda; Phi(q,0)] and its Jacobian w.r.t. z = [q; lambda]
   in  z: [28] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., lambda_d4
-  in  p (SI): [80] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_length
+  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
   out residual: [28] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., lambda_d4
   out jacobian: [28x28] rows x cols as in q and the constraint list
 """
@@ -93,7 +93,7 @@ from cranegen.engine.variant import bind_module as _bind_module
 VARIANT = 'sphere'
 #: the load variant as a person reads it, and a short id of the machine
 VARIANT_LABEL = 'sphere'
-MODEL_NAME = 'paper-crane'
+MODEL_NAME = 'paper-crane-calibrated'
 
 #: generalized coordinates q, in order (m or rad)
 COORDINATES = ('base_x',
@@ -231,13 +231,13 @@ DRIVE_RECORDS = {'d1': {'coordinate': 'psi1',
         'display_end': 0.92,
         'limits': (0.0, 2.25)}}
 #: default phase windows (name, start s, end s), in order
-PHASES = (('lifting', 0.0, 1.649),
- ('telescoping', 1.777, 3.487),
- ('lowering', 3.825, 7.063),
- ('rotation', 7.311, 13.067),
- ('swinging', 13.074, 16.668))
+PHASES = (('lifting', 0.0, 2.3),
+ ('telescoping', 2.3, 4.6),
+ ('lowering', 4.6, 8.5),
+ ('rotation', 8.5, 15.0),
+ ('swinging', 15.0, 19.0))
 #: drive profile laws; the parameter drive_law is the index into this tuple
-DRIVE_LAWS = ('cycloidal', 'harmonic', 'polynomial5')
+DRIVE_LAWS = ('cycloidal', 'harmonic', 'polynomial5', 'ramped')
 #: the RK4 step of this variant, s
 DEFAULT_STEP = 0.0001
 #: constraint rows: cut-joint components, then drives
@@ -363,28 +363,51 @@ PARAMETERS = {'gravity': (9.81, 'm/s^2', 'gravitational acceleration along -z'),
  'wheel_cz': (8000.0, 'N*s/m', 'wheel damping along z'),
  'baumgarte_alpha': (20.0, '1/s', 'Baumgarte velocity gain alpha (d gets -2*alpha*dPhi/dt)'),
  'baumgarte_beta': (20.0, '1/s', 'Baumgarte position gain beta (d gets -beta^2*Phi)'),
- 'drive_law': (1.0, '-', 'drive profile: 0 cycloidal, 1 harmonic, 2 quintic polynomial'),
+ 'drive_law': (0.0, '-', 'drive profile: 0 cycloidal, 1 harmonic, 2 quintic polynomial'),
+ 'd1_law': (3.0, '-', 'profile law of drive d1: 3 ramped (calibrated)'),
+ 'd1_ramp': (0.45,
+             '-',
+             'fraction of the move of drive d1 spent accelerating, and again decelerating '
+             '(calibrated)'),
+ 'd2_law': (3.0, '-', 'profile law of drive d2: 3 ramped (calibrated)'),
+ 'd2_ramp': (0.45,
+             '-',
+             'fraction of the move of drive d2 spent accelerating, and again decelerating '
+             '(calibrated)'),
+ 'd3_law': (3.0, '-', 'profile law of drive d3: 3 ramped (calibrated)'),
+ 'd3_ramp': (0.45,
+             '-',
+             'fraction of the move of drive d3 spent accelerating, and again decelerating '
+             '(calibrated)'),
+ 'd4_law': (3.0, '-', 'profile law of drive d4: 3 ramped (calibrated)'),
+ 'd4_ramp': (0.45,
+             '-',
+             'fraction of the move of drive d4 spent accelerating, and again decelerating '
+             '(calibrated)'),
+ 'hang_depth': (1.615,
+                'm',
+                'depth of the load centre below the hook; the column mount follows it '
+                '(calibrated)'),
  'd1_start': (1.5707963267948966, 'rad', 'drive d1 (psi1) value before its phase'),
  'd1_end': (0.0, 'rad', 'drive d1 (psi1) value after its phase'),
- 'd1_t_start': (7.311, 's', 'drive d1 starts moving (rotation)'),
- 'd1_t_end': (13.067, 's', 'drive d1 stops moving (rotation)'),
+ 'd1_t_start': (8.6, 's', 'drive d1 starts moving (rotation)'),
+ 'd1_t_end': (14.9, 's', 'drive d1 stops moving (rotation)'),
  'd2_start': (0.38, 'm', 'drive d2 (z6) value before its phase'),
  'd2_end': (0.68, 'm', 'drive d2 (z6) value after its phase'),
- 'd2_t_start': (0.0, 's', 'drive d2 starts moving (lifting)'),
- 'd2_t_end': (1.649, 's', 'drive d2 stops moving (lifting)'),
+ 'd2_t_start': (0.1, 's', 'drive d2 starts moving (lifting)'),
+ 'd2_t_end': (2.2, 's', 'drive d2 stops moving (lifting)'),
  'd3_start': (1.12, 'm', 'drive d3 (z8) value before its phase'),
  'd3_end': (0.42, 'm', 'drive d3 (z8) value after its phase'),
- 'd3_t_start': (3.825, 's', 'drive d3 starts moving (lowering)'),
- 'd3_t_end': (7.063, 's', 'drive d3 stops moving (lowering)'),
+ 'd3_t_start': (4.7, 's', 'drive d3 starts moving (lowering)'),
+ 'd3_t_end': (8.4, 's', 'drive d3 stops moving (lowering)'),
  'd4_start': (1.42, 'm', 'drive d4 (z4) value before its phase'),
  'd4_end': (0.92, 'm', 'drive d4 (z4) value after its phase'),
- 'd4_t_start': (1.777, 's', 'drive d4 starts moving (telescoping)'),
- 'd4_t_end': (3.487, 's', 'drive d4 stops moving (telescoping)'),
+ 'd4_t_start': (2.4, 's', 'drive d4 starts moving (telescoping)'),
+ 'd4_t_end': (4.5, 's', 'drive d4 stops moving (telescoping)'),
  'load_mass': (1000.0, 'kg', 'mass of the load'),
  'rope_EA': (12000000.0, 'N', 'axial stiffness EA of the main rope'),
  'rope_damping': (2000.0, 'N*s/m', 'damping of the main rope'),
- 'sphere_radius': (0.4, 'm', 'radius of the solid sphere'),
- 'rope_length': (1.2149999999999999, 'm', 'unstretched length of the main rope')}
+ 'sphere_radius': (0.4, 'm', 'radius of the solid sphere')}
 #: the integrated state x = [q; qd; W_constraint; W_dissipated]
 STATE = ('base_x',
  'base_y',
@@ -521,7 +544,7 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'mechanical_energy': (('x', 'p'), ('E_mechanical', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
-MODEL_FINGERPRINT = 'b7873c355df1860e58e8040466e406a92e14eb46b735ead08a19a63467239fdc'
+MODEL_FINGERPRINT = '2915ec6e956af312b1a0d46d35d3a141a5c11dcc596e665a0694d987d248d29d'
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = {'sphere.c': ('rhs', 'outputs'),
  'sphere_statics.c': ('statics',),
@@ -536,10 +559,10 @@ C_UNITS = {'sphere.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'sphere_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'sphere.c': '6bb55568fedc2487c075e9958a2daae60b47483b7edd84589c1212a2e95fc0fa',
- 'sphere_statics.c': '45ee19ccc3016dda236d6e6e8bcafaec82ccf228993fdace38378f6dc914e9ef',
- 'sphere_driven.c': '4e0446dba25f96b4de32b4ff380122128c2c30fe37ed905b802c445524f0bfb7',
- 'sphere_adjoint.c': 'd0e94b754e8ac4290041c08a4677e55f4882c003f90cb9e097fea9b6ffe6658c',
- 'sphere_inspect.c': '9f4a1f8afa85e9242652fe699888b2592c21e95da2d42c585ec0009f31e3b947'}
+SOURCE_SHA256 = {'sphere.c': '001ec08ddfd91184264da59cf42e397c3a6c8843eaf3ace623a89ff775b5c70e',
+ 'sphere_statics.c': '8e69ef5c245f20d03c5786e0158e5cb5e2f3a8238463e8c904c2a8164e1618d9',
+ 'sphere_driven.c': '3f18a1809487068efbab61595fcdfd2875c4acc7022da1dd804180cbfcf756b9',
+ 'sphere_adjoint.c': '49741c8634f1556b42f35a6cf7c3a7179573a1d28cc8385ef718fb90319ad128',
+ 'sphere_inspect.c': '183bb8e845d20a07977bb3739ef96f7114451843338a78fe5248d50ceae4bb06'}
 
 _bind_module(globals())

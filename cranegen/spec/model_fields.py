@@ -19,7 +19,11 @@ from .model import Body, Point
 
 FORMAT = 1
 MODELS_DIR = Path(__file__).resolve().parent / "models"
-BUILTIN_MODEL = "paper-crane"  # the default machine everywhere
+# The default machine everywhere: the paper's crane with the cycle calibrated to the paper's lumped rows
+# (made from the nominal "paper-crane" by spec/calibrated.py; docs/calibration.md).  "paper-crane" is the
+# spec's nominal machine and cycle, available by name.
+BUILTIN_MODEL = "paper-crane-calibrated"
+NOMINAL_MODEL = "paper-crane"
 
 JOINT_KINDS = ("Tx", "Ty", "Tz", "Rx", "Ry", "Rz")
 CONSTANT_OPS = ("Tr", "Rx", "Ry", "Rz")

@@ -33,10 +33,16 @@ from ..errors import UserError, did_you_mean
 from ..files import read_toml
 from .model import DRIVE_LAWS, Model, Parameter, Rope
 # the file's constants live with the field readers; they are importable from here as before
-from .model_fields import (BUILTIN_MODEL, CONSTANT_OPS, FORMAT, JOINT_KINDS, MODELS_DIR,  # noqa: F401
+from .model_fields import (BUILTIN_MODEL, NOMINAL_MODEL, CONSTANT_OPS, FORMAT, JOINT_KINDS, MODELS_DIR,  # noqa: F401
                            REQUIRED_LOAD_PARAMETERS, REQUIRED_MACHINE_PARAMETERS, SECTION_INERTIA, SECTION_SHAPES,
                            STROKE_UNITS, _evaluate, _known)
 from .model_machine import MachineSections
+
+
+def drive_laws(params, drives) -> tuple[str, ...]:
+    """The model's profile laws: the shared three, and the ramped law where a drive has a ``<drive>_ramp``."""
+    names = {p.name for p in params}
+    return DRIVE_LAWS + (("ramped",) if any(f"{d.name}_ramp" in names for d in drives) else ())
 
 
 @dataclass(frozen=True)
@@ -263,7 +269,7 @@ class _Reader(MachineSections):
         bodies = tuple(machine["bodies"]) + (body,)
         return Model(
             name=self.model_name, variant=name, variant_label=label, default_step=float(step),
-            drive_laws=DRIVE_LAWS, bodies=bodies, points=tuple(machine["points"] + points),
+            drive_laws=drive_laws(params, machine["drives"]), bodies=bodies, points=tuple(machine["points"] + points),
             cut_joints=tuple(machine["cut_joints"]), drives=tuple(machine["drives"]),
             supports=tuple(machine["supports"]), ropes=tuple(ropes), parameters=tuple(params),
             phases=machine["phases"], crane_bodies=tuple(crane_bodies), load_body=body.name,

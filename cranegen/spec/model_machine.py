@@ -342,6 +342,15 @@ class MachineSections(FieldReader):
         self.unique([c.name for c in out], "cut_joints", "cut joint")
         return out
 
+    def _rest(self, value, where: str, phase) -> tuple[float, float]:
+        """A drive's ``rest = [before, after]`` (s): still at the start and the end of its phase window."""
+        before, after = (float(self.number(v, f"{where}[{k}]")) for k, v in enumerate(self.array(value, where, 2)))
+        length = phase.end - phase.start
+        if before < 0 or after < 0 or not before + after < length:
+            self.fail(where, f"[{before:g}, {after:g}] s leaves no move in the {phase.name} window of {length:g} s "
+                             f"(allowed: rests >= 0 adding up to less than the window)")
+        return before, after
+
     def _drives(self, entries, bodies: list[Body], phases) -> tuple[list[Drive], list[Parameter]]:
         joints = {j.coordinate: j for b in bodies for j in b.joints}
         phase = {ph.name: ph for ph in phases}
@@ -349,7 +358,7 @@ class MachineSections(FieldReader):
         for i, entry in enumerate(self.array(entries, "drives")):
             where = f"drives[{i}]"
             self.keys(entry, where, ("name", "coordinate", "phase", "stroke"),
-                      ("label", "key", "stroke_unit", "limits"))
+                      ("label", "key", "stroke_unit", "limits", "rest"))
             name = self.name(entry["name"], f"{where}.name")
             coord = entry["coordinate"]
             self.known(coord, joints, f"{where}.coordinate", "coordinate",
@@ -378,11 +387,13 @@ class MachineSections(FieldReader):
             key = self.name(entry.get("key", f"{name}_{coord}_{unit}"), f"{where}.key")
             d = Drive(name, coord, ph, si, label, key, unit, factor, a, b, limits)
             out.append(d)
+            before, after = self._rest(entry.get("rest", [0.0, 0.0]), f"{where}.rest", phase[ph])
             params += [
                 Parameter(f"{name}_start", d.start, si, f"drive {name} ({coord}) value before its phase"),
                 Parameter(f"{name}_end", d.end, si, f"drive {name} ({coord}) value after its phase"),
-                Parameter(f"{name}_t_start", phase[ph].start, "s", f"drive {name} starts moving ({ph})"),
-                Parameter(f"{name}_t_end", phase[ph].end, "s", f"drive {name} stops moving ({ph})"),
+                Parameter(f"{name}_t_start", round(phase[ph].start + before, 9), "s",
+                          f"drive {name} starts moving ({ph})"),
+                Parameter(f"{name}_t_end", round(phase[ph].end - after, 9), "s", f"drive {name} stops moving ({ph})"),
             ]
         self.unique([d.name for d in out], "drives", "drive")
         self.unique([d.coordinate for d in out], "drives", "driven coordinate")

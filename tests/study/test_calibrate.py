@@ -1,4 +1,5 @@
-"""The calibration search machinery on problems with known answers, and the committed result."""
+"""The calibration to the paper's lumped rows: targets, unknowns, the search on a problem with a known
+answer, a tiny end-to-end run (in process and on Dask, resumed), and the committed result."""
 
 from __future__ import annotations
 
@@ -9,94 +10,140 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cranegen.study.paper import calibrate as cal
+from cranegen.errors import UserError
+from cranegen.study.cycle.machine import builtin_machine
 from cranegen.study.cycle.scenario import default_scenario
+from cranegen.study.paper import calibrate as cal
+from cranegen.study.paper.search import Problem, refine, worst
+from cranegen.study.paper.targets import all_targets, select
+from cranegen.study.paper.unknowns import Space
 
 ROOT = Path(__file__).resolve().parents[2]
+PHASES = ("lifting", "telescoping", "lowering", "rotation", "swinging")
 
 
-def test_windows_are_contiguous_from_zero():
-    w = cal.windows_from_durations([2.0, 1.5, 3.25, 4.0, 5.0])
-    assert w["lifting"] == [0.0, 2.0]
-    assert w["telescoping"] == [2.0, 3.5]
-    assert w["swinging"] == [10.75, 15.75]
+def test_the_thirty_targets_and_their_filters():
+    t = all_targets()
+    assert len(t) == 30 and len({x.key for x in t}) == 30
+    assert [x.key for x in select("E_max,1000", PHASES)] == [f"E_max_p{k}_1000kg" for k in range(1, 6)]
+    assert {x.phase for x in select("E_mean,telescoping,p5", PHASES)} == {2, 5}
+    assert {x.indicator for x in select("E_mean,telescoping,p5", PHASES)} == {"E_mean"}
+    # the paper's 2000 kg row is about twice the 1000 kg one: a check that the file was read as printed
+    for a in select("1000", PHASES):
+        b = next(x for x in t if (x.indicator, x.phase, x.mass) == (a.indicator, a.phase, 2000.0))
+        assert 1.9 < b.value / a.value < 2.1
+    with pytest.raises(UserError, match="'E_maxx' is not a target filter; did you mean 'E_max'"):
+        select("E_maxx", PHASES)
 
 
-def test_worst_error_is_relative_to_the_target_prefix():
-    t = cal.TARGET_KJ
-    assert cal.worst([t[0] * 1.1]) == pytest.approx(0.1)
-    assert cal.worst([t[0], t[1] * 0.8]) == pytest.approx(0.2)
-    assert cal.worst([float("nan")]) == float("inf")
+def test_a_point_of_the_unknowns_is_a_scenario_and_back():
+    space = Space(builtin_machine())
+    base = default_scenario()
+    values = space.values_of(base)
+    assert set(values) == set(space.names) and len(space) == 22
+    rng = np.random.default_rng(3)
+    point = space.from_unit(rng.random(len(space)))
+    changes = space.changes(point)
+    # only the cycle, the motion, the strokes and the hang depth move: masses, steps, the load's start do not
+    assert set(changes) == {"cycle", "motion", "strokes", "parameters"} and set(changes["parameters"]) == {"hang_depth"}
+    sc = base.with_changes(changes, "test")
+    back = space.values_of(sc)
+    assert all(back[n] == pytest.approx(point[n], abs=2e-6) for n in space.names)
+    w = sc.windows
+    assert w[0][1] == 0.0 and all(a[2] == pytest.approx(b[1]) for a, b in zip(w, w[1:]))  # contiguous from 0
+    assert sc.data["integration"] == base.data["integration"] and sc.mass == base.mass
 
 
-def _batch(fun):
-    return lambda xs: [fun(np.asarray(x, dtype=float)) for x in xs]
+class _Synthetic:
+    """An evaluator whose 'runs' are a causal analytic function with a known best point.
+
+    Phase k's indicators depend on the unknowns of phases 1…k only (as in the crane); each is the paper's
+    value times exp of a linear form of the miss from ``best``.
+    """
+
+    def __init__(self, space, best):
+        self.space, self.best, self.calls = space, best, 0
+        rng = np.random.default_rng(0)
+        self.A = rng.normal(size=(30, len(space))) / 3
+        for k, t in enumerate(all_targets()):  # causality: no unknown of a later phase acts on phase t.phase
+            for j, name in enumerate(space.names):
+                if space.phase_of(name) > t.phase and not (t.phase == 4 and space.phase_of(name) == 5):
+                    self.A[k, j] = 0.0
+
+    def __call__(self, points, masses, variant="lumped", upto=None):
+        self.calls += len(points)
+        out = []
+        for p in points:
+            miss = self.space.to_unit(p) - self.space.to_unit(self.best)
+            rows = {}
+            for k, t in enumerate(all_targets()):
+                rows.setdefault((t.mass, t.phase), {"phase": t.phase})[t.indicator] = t.value * math.exp(self.A[k] @ miss)
+            out.append([[rows[(m, ph)] for ph in range(1, 6) if upto is None or ph <= upto] for m in masses])
+        return out
 
 
-def test_nelder_mead_finds_the_minimum_of_a_log_quadratic():
-    # E_k = target_k * exp(x_k - c_k): smooth objective Σ (x_k − c_k)², minimum at c
-    c = np.array([1.0, 2.0, 0.5, 3.0, 1.5])
-    f = _batch(lambda x: list(np.array(cal.TARGET_KJ) * np.exp(x - c)))
-    x, v = cal.nelder_mead(f, np.zeros(5) + 1.0, np.full(5, 0.3), 600, np.full(5, -10.0), np.full(5, 10.0))
-    assert v < 1e-8
-    assert np.allclose(x, c, atol=1e-3)
-
-
-def test_beam_search_exploits_causality():
-    """Phase k's energy depends on durations 1..k only; the beam finds the exact grid point."""
-    best = np.array([2.0, 3.0, 1.0, 4.0, 2.5])
-
-    def causal(x):
-        k = len(x)
-        # each phase's energy is off by the squared miss of its own and earlier durations
-        return [cal.TARGET_KJ[i] * (1 + np.sum((np.asarray(x[: i + 1]) - best[: i + 1]) ** 2)) for i in range(k)]
-
-    final = cal.beam_search(_batch(causal), np.full(5, 0.0), np.full(5, 5.0), grid=11, beam=3, log=lambda *a: None)
-    x, e = final[0]
-    assert np.allclose(x, best)
-    assert cal.worst(e) == pytest.approx(0.0)
-
-
-def test_default_scenario_uses_the_committed_calibration():
-    result = json.loads((ROOT / "cranegen" / "study" / "paper" / "calibration.json").read_text())
-    sc = default_scenario()
-    windows = {name: [a, b] for name, a, b in sc.windows}
-    assert windows == result["windows_s"] and sc.data["cycle"]["law"] == result["law"]
-    assert result["tuned"].startswith("the timing only")
-    assert cal.windows_from_timing(result["durations_s"] + result["gaps_s"]) == result["windows_s"]
+def test_the_search_finds_a_known_optimum():
+    space = Space(builtin_machine())
+    rng = np.random.default_rng(1)
+    best = space.from_unit(0.2 + 0.6 * rng.random(len(space)))
+    start = space.from_unit(np.clip(space.to_unit(best) + 0.1 * rng.normal(size=len(space)), 0, 1))
+    problem = Problem(space, all_targets(), _Synthetic(space, best))
+    problem.evaluate([start])
+    before = worst(problem.best()[1])
+    refine(problem, start, iterations=30, rounds=2, log=lambda *a: None)
+    assert before > 0.05 and worst(problem.best()[1]) < 1e-3
 
 
 @pytest.mark.slow
-def test_committed_calibration_reproduces_its_errors():
-    """Re-running the calibrated cycle gives the errors the docs report."""
-    result = json.loads((ROOT / "cranegen" / "study" / "paper" / "calibration.json").read_text())
-    sc = default_scenario()
-    x = cal.timing_vector(result["windows_s"])
-    emax = cal.evaluate_timing_in(sc.data, sc.source, x, result["law"])
-    assert np.allclose(emax, result["E_max_kJ"], rtol=1e-6)
-    assert np.allclose(100 * cal.errors(emax), result["error_percent"], atol=1e-3)
-    assert result["worst_error_percent"] <= 5.0  # the spec's target is met
-    # and the durations-only calibration it replaced, with the cycloidal law, is still what it says
-    old = result["durations_only"]
-    cal._init(sc.with_changes({"cycle": {"law": "cycloidal"}}, "test").data, sc.source)
-    assert np.allclose(100 * cal.errors(cal.evaluate(old["durations_s"])), old["error_percent"], atol=1e-2)
+def test_calibration_end_to_end_in_process_on_dask_and_resumed(tmp_path):
+    kw = dict(targets="E_max,1000,p1", samples=2, starts=1, iterations=1, rounds=1, band_fits=1, log=lambda *a: None)
+    local = cal.calibrate(tmp_path / "local", workers=1, **kw)
+    assert {p.name for p in (tmp_path / "local").iterdir()} >= {"calibration.json", "fit.csv", "unknowns.csv",
+                                                                 "predictions.csv", "evaluations.jsonl"}
+    # the best point's error is that of a run of its scenario
+    sc = default_scenario().with_changes({**local["scenario"], "load": {"mass_kg": 1000.0}}, "test")
+    from cranegen.study.cycle.simulation import simulate
 
-
-@pytest.mark.slow
-def test_calibration_runs_on_the_sweep_engine(tmp_path):
-    """The calibration's runs go to a dask cluster and give the same numbers as in this process."""
+    e_max = simulate("lumped", sc).indicators()[0]["E_max"]
+    assert local["fit"][0]["model_J"] == pytest.approx(e_max, rel=1e-12)
+    # resumed: everything comes from the store, nothing is run again
+    again = cal.calibrate(tmp_path / "local", workers=1, **kw)
+    assert again["search"]["runs_made"] == 0 and again["values"] == local["values"]
+    # on a dask cluster: the same numbers
     from distributed import Client, LocalCluster
 
-    from cranegen.study.paper import calibrate as cal
-    from cranegen.study.cycle.scenario import default_scenario
-
-    sc = default_scenario()
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
-        result = cal.calibrate(sc, grid=2, beam=1, samples=1, starts=1, local_iterations=1, client=client,
-                               out=tmp_path / "calibration.json", log=lambda *a: None)
-        remote = cal._DaskPool(client, sc).map(cal.evaluate, [[2.0, 2.1]])[0]
-    cal._init(sc.data, sc.source)
-    assert remote == cal.evaluate([2.0, 2.1])
-    assert result["evaluations"] > 5 and math.isfinite(result["worst_error_percent"])
-    assert (tmp_path / "calibration.json").is_file()
+        remote = cal.calibrate(tmp_path / "dask", client=client, **kw)
+    assert remote["values"] == local["values"] and remote["fit"] == local["fit"]
+
+
+@pytest.mark.slow
+def test_the_default_cycle_is_the_committed_calibration_and_meets_the_paper():
+    """The default scenario reproduces the committed fit, and that fit meets the issue's bounds."""
+    record = cal.committed()
+    sc = default_scenario()
+    space = Space(sc.machine)
+    assert space.values_of(sc) == pytest.approx(record["values"], abs=2e-6)
+    from cranegen.study.cycle.simulation import simulate
+
+    by_mass = {m: simulate("lumped", sc.with_changes({"load": {"mass_kg": m}}, "test")).indicators()
+               for m in (1000.0, 2000.0)}
+    errors = []
+    for row in record["fit"]:
+        model = by_mass[row["mass_kg"]][row["phase"] - 1][row["indicator"]]
+        assert model == pytest.approx(row["model_J"], rel=1e-9)
+        errors.append(model / row["paper_J"] - 1)
+    assert len(errors) == 30 and max(abs(e) for e in errors) == pytest.approx(record["worst_error"], rel=1e-9)
+    assert record["worst_error"] <= 0.10
+    assert max(abs(r["error"]) for r in record["fit"] if r["indicator"] == "E_max") <= 0.03
+
+
+def test_the_calibrated_model_file_is_the_nominal_one_with_the_committed_cycle():
+    from cranegen.spec.calibrated import calibrated_model_text
+    from cranegen.spec.model_file import builtin_path
+
+    record = cal.committed()
+    names = {rec["key"]: name for name, rec in builtin_machine().drives.items()}
+    text = calibrated_model_text(builtin_path("paper-crane").read_text(), record["scenario"], names)
+    assert text == builtin_path("paper-crane-calibrated").read_text()

@@ -16,8 +16,9 @@ from conftest import coarse_scenario
 
 
 def test_lengths_keep_every_load_hanging_at_one_depth():
-    d = rb._defaults()
-    assert d["hang_depth"] == 1.615
+    """A machine with rope lengths of its own (the nominal crane): the depth becomes each load's lengths."""
+    d = {"hang_depth": 1.615, "sphere_radius": 0.4, "box_size_x": 1.2, "box_size_y": 0.8, "box_size_z": 0.6,
+         "sling_length": 1.4997, "_hang_is_parameter": False}
     # the defaults give the model's own lengths
     assert rb.lengths("lumped", {"hang_depth": 1.615}, d) == {"rope_length": 1.615}
     assert rb.lengths("sphere", {"hang_depth": 1.615}, d)["rope_length"] == pytest.approx(1.215, abs=1e-12)
@@ -33,13 +34,29 @@ def test_lengths_keep_every_load_hanging_at_one_depth():
     assert rb.lengths("lumped", {"rope_EA": 1.0}, d) == {}
 
 
-def test_timing_windows_keep_durations_and_gaps():
-    from cranegen.study.paper.calibrate import timing_vector, windows_from_timing
+def test_the_calibrated_crane_varies_its_hang_depth_as_a_parameter():
+    """The default machine declares hang_depth (its ropes and its column mount follow): it is varied as is."""
+    d = rb._defaults()
+    assert d["_hang_is_parameter"] and "rope_length" not in d
+    assert rb._variant_point("box", {"hang_depth": 1.9}, d) == {"hang_depth": 1.9}
 
-    w = windows_from_timing([2.0, 2.1, 4.2, 6.9, 3.3] + [0.25, 0.0, 0.5, 1.0])
-    assert timing_vector(w) == pytest.approx([2.0, 2.1, 4.2, 6.9, 3.3, 0.25, 0.0, 0.5, 1.0])
-    assert w["lifting"] == [0.0, 2.0] and w["telescoping"] == [2.25, 4.35]
-    assert w["lowering"] == [4.35, 8.55] and w["rotation"] == [9.05, 15.95] and w["swinging"] == [16.95, 20.25]
+
+def test_the_timing_study_runs_every_variant_through_each_calibration_fit():
+    from cranegen.study.paper.calibrate import committed
+    from cranegen.study.paper.unknowns import Space
+
+    base = default_scenario()
+    space = Space(base.machine)
+    fits = [rb._fit_changes(space, v) for v in committed()["band_fits"][:2]]
+    study = rb.timing_cases_study(base, fits)
+    by_id = {r.run_id: r for r in study.plan.runs}
+    for k, changes in enumerate(fits):
+        for v in base.machine.variants:
+            for m in rb.MASSES:
+                run = by_id[study.ids[(k, v, m)]]
+                assert run.scenario_data["cycle"] == base.with_changes(changes, "test").data["cycle"]
+                assert run.scenario_data["load"]["mass_kg"] == m
+    assert len(study.plan.runs) == len(fits) * len(base.machine.variants) * len(rb.MASSES)
 
 
 def test_the_parameter_study_pairs_every_variant_at_one_sample():
@@ -53,20 +70,20 @@ def test_the_parameter_study_pairs_every_variant_at_one_sample():
     box, lumped = by_id[study.ids[(1, "box", 1000.0)]], by_id[study.ids[(1, "lumped", 1000.0)]]
     # the support stiffness of sample 1 is the same for both; the box has no rope
     assert box.values["outrigger_kz"] == lumped.values["outrigger_kz"]
-    assert "rope_length" in lumped.values and "sling_length" in box.values and "rope_length" not in box.values
+    assert box.values["hang_depth"] == lumped.values["hang_depth"]  # one depth for every load
     assert len(study.plan.runs) == 4 * 3 * 2
 
 
 @pytest.mark.slow
 def test_a_small_study_end_to_end(tmp_path):
-    """Two samples, one timing per law, one tornado parameter: the files, and the nominal δ of Table 2."""
+    """Two samples, two calibration fits, one tornado parameter: the files, and the nominal δ of Table 2."""
     from distributed import Client, LocalCluster
 
     scenario = coarse_scenario()
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
-        s = rb.robustness(tmp_path, scenario, samples=2, timing_samples=1, refine_iterations=1, client=client,
-                          tornado_parameters=("hang_depth",), max_kept=2, progress=False, log=lambda *a: None)
+        s = rb.robustness(tmp_path, scenario, samples=2, client=client, tornado_parameters=("hang_depth",),
+                          max_kept=2, progress=False, log=lambda *a: None)
     for name in ("robustness.csv", "robustness_timing.csv", "robustness_parameters.csv", "tornado.csv",
                  "robustness.md", "robustness.json", "robustness_table2.png", "tornado.png"):
         assert (tmp_path / name).is_file(), name
@@ -85,4 +102,4 @@ def test_a_small_study_end_to_end(tmp_path):
     summary = json.loads((tmp_path / "robustness.json").read_text())
     stated = next(c for c in summary["conclusions"] if c["statement"].startswith("Table 2, 1000 kg, box, phase 4"))
     assert f"({relative_deviation(e['box'], e['lumped']):+.2f} %)" in stated["statement"]
-    assert s["best_timing"]["worst_error_percent"] <= summary["nominal_worst_error_percent"]
+    assert s["timings_kept"] == 2 and summary["calibration"]["worst_error_percent"] > 0

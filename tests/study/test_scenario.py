@@ -111,9 +111,24 @@ def test_parameter_overrides_carry_strokes_and_windows_in_si():
     sc = validate({"strokes": {"d1_column_deg": [90.0, 45.0]}, "cycle": {"law": "polynomial5"}}, "x")
     p = sc.parameter_overrides()
     assert p["d1_start"] == pytest.approx(math.pi / 2) and p["d1_end"] == pytest.approx(math.pi / 4)
-    assert [p["d2_t_start"], p["d2_t_end"]] == sc.data["cycle"]["lifting"], "d2 moves in the lifting phase"
-    assert [p["d1_t_start"], p["d1_t_end"]] == sc.data["cycle"]["rotation"], "d1 moves in the rotation phase"
+    for drive, key, phase in (("d2", "d2_cylinder1_m", "lifting"), ("d1", "d1_column_deg", "rotation")):
+        a, b = sc.data["cycle"][phase]
+        mo = sc.data["motion"][key]
+        # the drive moves inside its phase, after its rest before and until its rest after
+        assert [p[f"{drive}_t_start"], p[f"{drive}_t_end"]] == [a + mo["rest_before"], b - mo["rest_after"]]
+        assert p[f"{drive}_law"] == float(sc.machine.drive_laws.index(mo["law"])) and p[f"{drive}_ramp"] == mo["ramp"]
     assert p["drive_law"] == 2.0 and p["load_mass"] == 1000.0
+
+
+def test_motion_moves_a_drive_inside_its_phase_with_its_own_law():
+    sc = validate({"motion": {"d4_telescope_m": {"rest_before": 0.25, "ramp": 0.3}}}, "x")
+    a, b = sc.data["cycle"]["telescoping"]
+    p = sc.parameter_overrides()
+    assert p["d4_t_start"] == a + 0.25 and p["d4_ramp"] == 0.3
+    # the other fields of the entry keep their defaults
+    default = default_scenario().data["motion"]["d4_telescope_m"]
+    assert sc.data["motion"]["d4_telescope_m"]["rest_after"] == default["rest_after"]
+    assert p["d4_t_end"] == b - default["rest_after"]
 
 
 # --- every error path of validate names its location -------------------------------------
@@ -152,8 +167,9 @@ ERRORS = {
     "recording interval zero": ("[integration]\nrecord_interval_s = 0.0\n",
                                 ["integration.record_interval_s (s)", "must be > 0"]),
     "step negative": ("[integration]\nstep_box_s = -1e-4\n", ["integration.step_box_s (s)", "must be > 0"]),
-    "step longer than a phase": ("[cycle]\ntelescoping = [2.1, 2.1005]\n[integration]\nrecord_interval_s = 1e-3\n"
-                                 "step_lumped_s = 1e-3\n",
+    "step longer than a phase": ("[cycle]\nlifting = [0.0, 2.1]\ntelescoping = [2.1, 2.1005]\n"
+                                 "[motion]\nd4_telescope_m = { rest_before = 0.0, rest_after = 0.0 }\n"
+                                 "[integration]\nrecord_interval_s = 1e-3\nstep_lumped_s = 1e-3\n",
                                  ["integration.step_lumped_s = 0.001 s is longer than the shortest phase, "
                                   "telescoping"]),
     "step not dividing": ("[integration]\nstep_lumped_s = 4e-4\n",
@@ -173,6 +189,19 @@ ERRORS = {
     "body mass zero": ("[parameters]\nbase_mass = 0.0\n", ["parameters.base_mass = 0 kg", "> 0"]),
     "length zero": ("[parameters]\nsphere_radius = 0.0\n", ["parameters.sphere_radius = 0 m", "it is a length"]),
     "gravity negative": ("[parameters]\ngravity = -9.81\n", ["parameters.gravity", "> 0"]),
+    "motion of an unknown drive": ("[motion]\nd9 = { rest_before = 0.1 }\n", ["unknown key motion.d9"]),
+    "motion not a table": ("[motion]\nd2_cylinder1_m = 0.1\n", ["motion.d2_cylinder1_m must be an inline table"]),
+    "motion unknown key": ("[motion]\nd2_cylinder1_m = { rest = 0.1 }\n",
+                           ["motion.d2_cylinder1_m: unknown key 'rest'", "allowed: rest_before, rest_after, law, ramp"]),
+    "motion rest negative": ("[motion]\nd2_cylinder1_m = { rest_after = -0.1 }\n",
+                             ["motion.d2_cylinder1_m.rest_after (s)", "must be >= 0"]),
+    "motion rests fill the phase": ("[motion]\nd3_cylinder2_m = { rest_before = 50.0 }\n",
+                                    ["motion.d3_cylinder2_m: rests 50 +", "leave no move in the lowering window"]),
+    "motion ramp too long": ("[motion]\nd1_column_deg = { ramp = 0.7 }\n",
+                             ["motion.d1_column_deg.ramp = 0.7", "allowed: 0 < ramp <= 0.5"]),
+    "motion ramp zero": ("[motion]\nd1_column_deg = { ramp = 0.0 }\n", ["motion.d1_column_deg.ramp = 0"]),
+    "motion law unknown": ('[motion]\nd1_column_deg = { law = "sine" }\n',
+                           ["motion.d1_column_deg.law = 'sine' is not a profile law", "ramped"]),
 }
 
 

@@ -39,6 +39,7 @@ from pathlib import Path
 
 from ...errors import UserError, did_you_mean
 from ...files import read_toml
+from .motion import default_motion, managed_parameters, motion_overrides, validate_motion
 from .machine import Machine, machine_of
 
 # A sanity bound (100 t), far above what the booms carry: it catches a slip of units (g for kg).
@@ -51,6 +52,7 @@ def _default_dict(machine: Machine) -> dict:
         "load": {"mass_kg": machine.default_load_mass},
         "cycle": {"law": machine.default_law, **{k: list(v) for k, v in machine.default_windows.items()}},
         "strokes": {rec["key"]: [rec["display_start"], rec["display_end"]] for rec in machine.drives.values()},
+        "motion": default_motion(machine),
         "integration": {**{f"step_{v}_s": machine.default_step(v) for v in machine.variants},
                         "record_interval_s": 1e-3, "max_constraint_residual": 1e-6},
         "parameters": {},
@@ -131,6 +133,7 @@ class Scenario:
             t0, t1 = win[rec["phase"]]
             out[f"{drive}_t_start"] = t0
             out[f"{drive}_t_end"] = t1
+        out.update(motion_overrides(self.data["motion"], win, m))
         out.update({k: float(v) for k, v in self.data["parameters"].items()})
         return out
 
@@ -195,7 +198,8 @@ def _pair(value, where: str) -> list[float]:
 
 def _managed(machine: Machine) -> set[str]:
     """Parameters a scenario sets through its own sections, not [parameters]."""
-    return {"load_mass", "drive_law"} | {f"{d}_{s}" for d in machine.drives for s in ("start", "end", "t_start", "t_end")}
+    return ({"load_mass", "drive_law"} | {f"{d}_{s}" for d in machine.drives for s in ("start", "end", "t_start", "t_end")}
+            | managed_parameters(machine))
 
 
 def _parameter_lower_bound(name: str, unit: str) -> tuple[str, str] | None:
@@ -384,6 +388,7 @@ def validate(data: dict, where: str, machine: Machine | None = None) -> Scenario
     _merge(out, data, where)
     _validate_load(out["load"], where)
     _validate_cycle(out["cycle"], where, machine)
+    validate_motion(out["motion"], out["cycle"], where, machine, _number)
     _validate_strokes(out["strokes"], where, machine)
     _validate_integration(out["integration"], out["cycle"], where, machine)
     _validate_parameters(out["parameters"], where, machine)
@@ -418,6 +423,8 @@ def _toml_value(v) -> str:
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, float):
         return repr(v)
+    if isinstance(v, dict):  # an inline table ([motion] entries)
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
     return str(v)
 
 
@@ -425,6 +432,8 @@ _COMMENTS = {
     "load": "load mass in kg (same geometry, the density changes)",
     "cycle": "phase windows [start, end] in s, ordered, not overlapping; law: {laws}",
     "strokes": "each drive's [start, end]; d1 in degrees, cylinders and telescope in m",
+    "motion": "each drive's rests (s) inside its phase window before and after its move; where the drive has "
+              "its own law: law ({laws}) and ramp (fraction of the move accelerating, 0 < ramp <= 0.5)",
     "integration": "RK4 step per variant (s), divides the recording interval; a run stops with exit code 3 "
                    "if |Phi| exceeds max_constraint_residual",
     "parameters": "any runtime parameter of the generated code, by name, SI units "

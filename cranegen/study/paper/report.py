@@ -11,6 +11,7 @@ calibration target of the phase windows) is a prediction of the model.
 from __future__ import annotations
 
 import os
+import statistics
 import time
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import nullcontext
@@ -22,6 +23,7 @@ from ...files import write_json, writable_dir
 from ..cycle import indicators as ind
 from ..cycle.machine import Machine, machine_of
 from . import plots, tables
+from .targets import all_targets
 from ..cycle.results import write_run
 from ..cycle.scenario import Scenario, default_scenario
 from ..cycle.simulation import simulate
@@ -131,6 +133,21 @@ def _mass_ratios(by: dict, variants, masses) -> dict:
     return out
 
 
+def paper_fit(records: list[dict]) -> dict:
+    """Relative error of the lumped-mass indicators against the paper's numbers they have (target key -> error)."""
+    have = {(r["mass_kg"], r["phase"]): r for r in records if r["variant"] == "lumped"}
+    return {t.key: have[(t.mass, t.phase)][t.indicator] / t.value - 1.0
+            for t in all_targets() if (t.mass, t.phase) in have}
+
+
+def fit_line(errors: dict) -> str:
+    """One line: how the lumped runs meet the paper's numbers (worst error and where, median)."""
+    worst_key = max(errors, key=lambda k: abs(errors[k]))
+    median = statistics.median(abs(e) for e in errors.values())
+    return (f"lumped fit to the paper's {len(errors)} numbers (Tables 2-4): worst {100 * abs(errors[worst_key]):.1f} % "
+            f"({worst_key}), median {100 * median:.1f} %")
+
+
 def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | None = None,
                variants=None, masses=MASSES, step: float | None = None, log=print,
                machine: Machine | None = None) -> dict:
@@ -159,10 +176,13 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
         "runs": {f"{v}_{int(m)}kg": {k: case["summary"][k] for k in
                                      ("wall_time_s", "step_s", "rk4_steps", "audit", "statics", "backend")}
                  for (v, m), case in by.items()},
+        "paper_fit": paper_fit(records),
         "wall_time_s": wall,
         "jobs": jobs,
         "files": written + [str(f) for f in figs],
     }
     write_json(out_dir / "summary.json", summary)
     log(tables.format_tables_text(records, machine))
+    if summary["paper_fit"]:
+        log(fit_line(summary["paper_fit"]))
     return summary

@@ -4,17 +4,15 @@
 (:func:`cranegen.study.sweep.run.run_sweep`, Dask), each a sweep of its own under
 ``DIR/<study>/`` (resumable like any sweep), and condenses them:
 
-* **timing** — the cycle's timing freedoms that Fig. 3 of the paper may hide:
-  the five phase durations, rest gaps between the phases and the drive law
-  (:func:`timing_candidates`: Latin hypercubes near and far from the
-  calibrated timing, per law).  Every timing whose lumped
-  1000 kg ``E_max`` row is within the best worst-phase error found
-  + :data:`TIMING_MARGIN` (2 percentage points) is kept, and the rigid loads
-  are run with each kept timing at both masses.
+* **timing** — the cycles that fit the paper's lumped rows equally well:
+  the calibration's spread-out fits within one point of its best worst error
+  (``band_fits`` of ``calibration.json``, :mod:`cranegen.study.paper.calibrate`),
+  each run with every variant at both masses.  Where the calibration left an
+  unknown free, this is how far the predictions move with it.
 * **parameters** — the numbers the spec had to assume: rope and sling EA,
   damping and lengths, the load sizes, the supports' stiffness and damping,
   each within ±20 % (:data:`UNCERTAIN`, :data:`SPREAD`), a Latin hypercube of
-  ``samples`` points at the calibrated timing; every point runs every
+  ``samples`` points around the calibrated cycle; every point runs every
   variant at both masses, so each δ compares a rigid load with the lumped
   mass under the same assumptions.
 * **tornado** — each uncertain parameter alone at −20 % and +20 %
@@ -56,8 +54,7 @@ SPREAD = 0.20  # ±20 % of the default
 MASSES = (1000.0, 2000.0)
 REFERENCE = "lumped"
 TABLES = {2: "E_max", 3: "E_mean", 4: "E_dev"}
-TIMING_MARGIN = 0.02  # keep timings within the best worst-phase error + 2 percentage points
-MAX_KEPT = 30  # of those, at most this many (spread out) run every variant
+MAX_KEPT = 30  # at most this many of the calibration's fits run every variant
 CSV_COLUMNS = ("table", "mass_kg", "variant", "phase", "delta_min", "delta_median", "delta_max", "n")
 
 
@@ -111,7 +108,10 @@ def lengths(variant: str, values: dict, defaults: dict) -> dict:
 
 
 def _variant_point(variant: str, point: dict, defaults: dict) -> dict:
-    """``point`` with ``hang_depth`` turned into ``variant``'s own lengths."""
+    """``point`` with ``hang_depth`` turned into ``variant``'s own lengths (unless the machine has
+    ``hang_depth`` as a parameter, as the calibrated crane does: its ropes take their lengths from it)."""
+    if defaults.get("_hang_is_parameter"):
+        return dict(point)
     out = {k: v for k, v in point.items() if k != "hang_depth"}
     out.update(lengths(variant, point, defaults))
     return out
@@ -123,7 +123,9 @@ def _defaults(machine: Machine | None = None) -> dict:
     for v in machine.variants:
         for name, (default, _u, _d) in machine.module(v).PARAMETERS.items():
             out.setdefault(name, float(default))
-    if REFERENCE in machine.variants and "rope_length" in machine.module(REFERENCE).PARAMETERS:
+    out["_hang_is_parameter"] = "hang_depth" in out
+    if not out["_hang_is_parameter"] and REFERENCE in machine.variants and \
+            "rope_length" in machine.module(REFERENCE).PARAMETERS:
         out["hang_depth"] = float(machine.module(REFERENCE).PARAMETERS["rope_length"][0])
     return out
 
@@ -148,53 +150,19 @@ def _plan(name: str, base: Scenario, variants, points) -> Study:
 
 # -- the three studies ----------------------------------------------------------------------
 
-def timing_candidates(base: Scenario, samples: int, seed: int) -> list[dict]:
-    """:func:`cranegen.study.paper.calibrate.timing_candidates` for the machine of ``base``."""
-    from ..paper.calibrate import timing_candidates as candidates
-
+def timing_cases_study(base: Scenario, fits: list[dict]) -> Study:
+    """Every variant at both masses through each of ``fits`` (scenario changes, as the calibration
+    records them in ``band_fits``), key ``(fit, variant, mass)``."""
     machine = base.machine
-    driven = {rec["phase"] for rec in machine.drives.values()}
-    return candidates(base, samples, seed, machine.drive_laws, driven)
-
-
-def _spread(indices: list[int], candidates: list[dict], errors: list[float], limit: int) -> list[int]:
-    """At most ``limit`` of ``indices``: the best, then repeatedly the one farthest from those taken.
-
-    Distance is between timing vectors (durations and gaps, s) — a law change
-    counts as far — so the kept timings cover the range of equally good ones.
-    """
-    from ..paper.calibrate import timing_vector
-
-    if len(indices) <= limit:
-        return sorted(indices, key=lambda k: errors[k])
-    vec = {k: np.array(timing_vector(candidates[k]["cycle"])) for k in indices}
-    taken = [min(indices, key=lambda k: errors[k])]
-
-    def distance(k):
-        return min((np.linalg.norm(vec[k] - vec[j]) + (10.0 if candidates[k]["law"] != candidates[j]["law"] else 0.0))
-                   for j in taken)
-
-    while len(taken) < limit:
-        taken.append(max((k for k in indices if k not in taken), key=distance))
-    return taken
-
-
-def _timing_point(candidate: dict, mass: float, machine: Machine) -> dict:
-    return {**{n: candidate["cycle"][n] for n in machine.phase_names}, "law": candidate["law"], "load_mass": mass}
-
-
-def timing_search_study(base: Scenario, samples: int, seed: int) -> tuple[Study, list[dict]]:
-    candidates = timing_candidates(base, samples, seed)
-    points = [((k, REFERENCE, MASSES[0]), REFERENCE, _timing_point(c, MASSES[0], base.machine))
-              for k, c in enumerate(candidates)]
-    return _plan("timing-search", base, (REFERENCE,), points), candidates
-
-
-def timing_cases_study(base: Scenario, kept: list[dict]) -> Study:
-    machine = base.machine
-    points = [((k, v, m), v, _timing_point(c, m, machine)) for k, c in enumerate(kept) for v in machine.variants
-              for m in MASSES]
-    return _plan("timing", base, machine.variants, points)
+    study = _plan("timing", base, machine.variants, [])
+    for k, changes in enumerate(fits):
+        fit_base = base.with_changes(changes, f"calibration fit {k}")
+        one = _plan("timing", fit_base, machine.variants,
+                    [((k, v, m), v, {"load_mass": m}) for v in machine.variants for m in MASSES])
+        study.ids.update(one.ids)
+        study.plan.runs += [r for r in one.plan.runs if r.run_id not in {x.run_id for x in study.plan.runs}]
+        study.plan.expanded += one.plan.expanded
+    return study
 
 
 def parameter_study(base: Scenario, samples: int, seed: int) -> Study:
@@ -223,6 +191,11 @@ def tornado_study(base: Scenario, names=None) -> Study:
                 point = _variant_point(v, {n: defaults[n] * factor}, defaults)
                 points.append((((n, factor), v, MASSES[0]), v, {**point, "load_mass": MASSES[0]}))
     return _plan("tornado", base, machine.variants, points)
+
+
+def _fit_changes(space, values: dict) -> dict:
+    """A calibration fit (values of the unknowns) as scenario changes."""
+    return space.changes(space.clip(values))
 
 
 # -- reading results ------------------------------------------------------------------------
@@ -285,17 +258,9 @@ def write_csv(path: Path, rows: list[dict], columns=CSV_COLUMNS) -> Path:
     return write_atomic(path, text)
 
 
-def _worst_error(row, machine: Machine) -> float:
-    """The worst phase error of a lumped 1000 kg row against the paper's (:func:`calibrate.worst`)."""
-    from ..paper.calibrate import worst
-
-    return worst([_value(row, "E_max", ph) / 1e3 for ph in machine.phase_names])
-
-
 # -- the command ----------------------------------------------------------------------------
 
-def robustness(out: str | Path, scenario: Scenario | None = None, samples: int = 200, timing_samples: int = 100,
-               refine_iterations: int = 150, seed: int = 1, workers: int | None = None, scheduler: str | None = None,
+def robustness(out: str | Path, scenario: Scenario | None = None, samples: int = 200, seed: int = 1, workers: int | None = None, scheduler: str | None = None,
                client=None, tornado_parameters=None, max_kept: int = MAX_KEPT, progress: bool = True,
                log=print, machine: Machine | None = None) -> dict:
     """Run the three studies of ``machine`` (default: the scenario's; without one, the built-in crane) into
@@ -310,51 +275,34 @@ def robustness(out: str | Path, scenario: Scenario | None = None, samples: int =
                         f"{REFERENCE!r} and at least one other (it has {', '.join(machine.variants)})")
     from ..sweep.run import dask_client
 
+    from ..paper.unknowns import Space
+
+    space = Space(machine)
     with dask_client(workers, scheduler, client) as cluster:  # one cluster for the four sweeps
         sweep = dict(client=cluster, progress=progress, log=log)
 
-        log(f"robustness 1/4: timing search, {len(machine.drive_laws)} laws x {timing_samples} cycles "
-            f"(lumped {MASSES[0]:g} kg)")
-        search, candidates = timing_search_study(base, timing_samples, seed)
-        run_sweep(search.plan, out / "timing-search", **sweep)
-        rows = _rows(out / "timing-search")
-        errors = [_worst_error(rows.get(search.ids[(k, REFERENCE, MASSES[0])]), machine)
-                  for k in range(len(candidates))]
-        if not any(math.isfinite(e) for e in errors):
-            raise NumericalFailure("robustness: no timing of the search completed a lumped 1000 kg cycle")
-        # refine from each law's best (Nelder–Mead on durations and gaps); every point it tries is a candidate
-        from ..paper.calibrate import refine_timing, worst
+        from ..paper.calibrate import committed
 
-        starts = []
-        for law in machine.drive_laws:
-            idx = [k for k, cand in enumerate(candidates) if cand["law"] == law and math.isfinite(errors[k])]
-            if idx:
-                k = min(idx, key=lambda i: errors[i])
-                starts.append((candidates[k]["cycle"], law))
-        refined = refine_timing(base, starts, refine_iterations, client=cluster, log=log)
-        for windows, law, emax in refined["history"]:
-            candidates.append({"cycle": windows, "law": law})
-            errors.append(worst(emax))
-        best = min(errors)
-        within = [k for k, e in enumerate(errors) if e <= best + TIMING_MARGIN]
-        kept = [candidates[k] for k in _spread(within, candidates, errors, max_kept)]
-        best_candidate = candidates[errors.index(best)]
-        log(f"robustness: best worst-phase error {100 * best:.2f} % ({best_candidate['law']}); "
-            f"{len(within)} timings within +{100 * TIMING_MARGIN:g} pp, {len(kept)} of them run")
-
-        log(f"robustness 2/4: the {len(kept)} kept timings, every variant at "
-            f"{', '.join(f'{m:g}' for m in MASSES)} kg")
-        timing = timing_cases_study(base, kept)
+        record = committed()
+        fits = [_fit_changes(space, v) for v in record["band_fits"]] if record else []
+        if not fits:
+            raise UserError("robustness: the committed calibration (cranegen/study/paper/calibration.json) has no "
+                            "fits to run; rerun `cranegen calibrate`")
+        fits = fits[:max_kept]
+        log(f"robustness 1/3: the calibration's {len(fits)} spread-out fits within "
+            f"{100 * record['tolerance']:g} point(s) of its best ({100 * record['worst_error']:.2f} %), every "
+            f"variant at {', '.join(f'{m:g}' for m in MASSES)} kg")
+        timing = timing_cases_study(base, fits)
         run_sweep(timing.plan, out / "timing", **sweep)
-        log(f"robustness 3/4: {samples} samples of {len(uncertain_parameters(machine))} parameters within "
+        log(f"robustness 2/3: {samples} samples of {len(uncertain_parameters(machine))} parameters within "
             f"±{100 * SPREAD:g} %, every variant at both masses")
         params = parameter_study(base, samples, seed)
         run_sweep(params.plan, out / "parameters", **sweep)
-        log("robustness 4/4: one parameter at a time, ±20 %, 1000 kg")
+        log("robustness 3/3: one parameter at a time, ±20 %, 1000 kg")
         tornado = tornado_study(base, tornado_parameters)
         run_sweep(tornado.plan, out / "tornado", **sweep)
 
-    d_timing = deltas(timing, _rows(out / "timing"), range(len(kept)))
+    d_timing = deltas(timing, _rows(out / "timing"), range(len(fits)))
     d_params = deltas(params, _rows(out / "parameters"), range(samples))
     d_all = {k: d_timing[k] + d_params[k] for k in d_timing}
     nominal = deltas(params, _rows(out / "parameters"), ["nominal"])
@@ -367,10 +315,10 @@ def robustness(out: str | Path, scenario: Scenario | None = None, samples: int =
     files["tornado.csv"] = write_csv(out / "tornado.csv", tor, TORNADO_COLUMNS)
     conclusions = check_conclusions(nominal, d_all, params, _rows(out / "parameters"), range(samples))
     summary = {
-        "best_timing": {"worst_error_percent": round(100 * best, 3), "law": best_candidate["law"],
-                        "windows_s": best_candidate["cycle"]},
-        "nominal_worst_error_percent": round(100 * errors[0], 3),
-        "timings_kept": len(kept), "timings_within_margin": len(within), "timing_candidates": len(candidates),
+        "calibration": {"worst_error_percent": round(100 * record["worst_error"], 3),
+                        "tolerance_points": 100 * record["tolerance"], "fits_within_tolerance":
+                        record["fits_within_tolerance"]},
+        "timings_kept": len(fits),
         "parameter_samples": samples, "parameters": uncertain_parameters(machine), "spread": SPREAD,
         "conclusions": conclusions,
     }
@@ -470,12 +418,11 @@ def markdown(summary: dict, d_timing: dict, d_params: dict, nominal: dict, machi
     machine = machine_of(machine)
     lines = ["# Robustness of the load-model deviations δ", "",
              f"δ = (X_variant − X_lumped)/X_variant · 100 % (eq. (7)), over the timing study "
-             f"({summary['timings_kept']} timings, spread out among the {summary['timings_within_margin']} of "
-             f"{summary['timing_candidates']} tried that are within {100 * TIMING_MARGIN:g} pp of the best lumped "
-             f"1000 kg E_max error, {summary['best_timing']['worst_error_percent']:.2f} %) and "
+             f"({summary['timings_kept']} spread-out fits of the calibration, within "
+             f"{summary['calibration']['tolerance_points']:g} point(s) of its best worst error over the paper's "
+             f"lumped numbers, {summary['calibration']['worst_error_percent']:.2f} %) and "
              f"{summary['parameter_samples']} samples of {len(summary['parameters'])} assumed parameters within "
-             f"±{100 * SPREAD:g} %; the nominal δ is the default scenario's "
-             f"({summary['nominal_worst_error_percent']:.2f} % worst error).", ""]
+             f"±{100 * SPREAD:g} % around the calibrated cycle; the nominal δ is the default scenario's.", ""]
     lines += ["## δ per cell: nominal [min, max] over both studies, %", ""]
     for table in TABLES:
         lines += [f"**Table {table}** ({TABLES[table]})", "",

@@ -1,0 +1,111 @@
+"""The calibrated paper crane: the nominal model file with the calibration's cycle written into it.
+
+``paper-crane.toml`` holds the paper's machine with the spec's nominal
+cycle (cycloidal law, first-guess windows, the paper's strokes).
+``paper-crane-calibrated.toml`` — the default machine — is made from it by
+:func:`calibrated_model_text`, never by hand: the same file with
+
+* a law and a ramp of its own for every drive (``<drive>_law`` = ramped,
+  ``<drive>_ramp``), and the rests inside each phase (``rest``);
+* the calibrated phase windows and strokes;
+* the hang depth as a parameter ``hang_depth``: the ropes and slings take
+  their lengths from it, and the column's mount rises with it, so that the
+  load starts where the paper puts it (0.75 m above the ground).
+
+Each edit finds its anchor in the nominal text exactly once, or fails
+naming it, so a changed nominal file cannot silently give a wrong model.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+from ..errors import UserError
+
+NAME = "paper-crane-calibrated"
+# nominal: the hook stands 1.615 m above the load's start with the column's foot 1.50 m up
+NOMINAL_HANG, NOMINAL_MOUNT = 1.615, 1.50
+
+
+def _fmt(x: float) -> str:
+    return repr(round(float(x), 9))
+
+
+def _once(text: str, old: str, new: str, what: str) -> str:
+    n = text.count(old)
+    if n != 1:
+        raise UserError(f"calibrated model: the nominal model file has {n} places for {what} ({old!r}); expected 1")
+    return text.replace(old, new)
+
+
+def calibrated_model_text(nominal: str, scenario: dict, drive_names: dict) -> str:
+    """The calibrated model file's text from the nominal one and the calibration's scenario changes.
+
+    Parameters
+    ----------
+    nominal : text of ``paper-crane.toml``
+    scenario : the calibration's ``scenario`` record: ``cycle`` (phase windows, s), ``motion`` (per stroke key:
+        rest_before, rest_after, law, ramp), ``strokes`` (per stroke key, display units) and, if calibrated,
+        ``parameters.hang_depth`` (m)
+    drive_names : stroke key -> drive name (``d2_cylinder1_m`` -> ``d2``)
+    """
+    text = _once(nominal, 'name = "paper-crane"\n', f'name = "{NAME}"\n', "the model name")
+    text = re.sub(r'^title = "([^"]*)"$', r'title = "\1, calibrated cycle (docs/calibration.md)"', text, count=1,
+                  flags=re.M)
+    header = ("# Written by `cranegen calibrate --write-model` from paper-crane.toml and the calibration\n"
+              "# (cranegen/study/paper/calibration.json); do not edit: rerun the calibration.\n")
+    text = header + text
+    lines = []
+    for key, mo in scenario["motion"].items():
+        d = drive_names[key]
+        lines.append(f'{d}_law = {{ default = 3.0, unit = "-", description = "profile law of drive {d}: '
+                     f'3 ramped (calibrated)" }}\n')
+        lines.append(f'{d}_ramp = {{ default = {_fmt(mo["ramp"])}, unit = "-", description = "fraction of the '
+                     f'move of drive {d} spent accelerating, and again decelerating (calibrated)" }}\n')
+    hang = scenario.get("parameters", {}).get("hang_depth")
+    if hang is not None:
+        lines.append(f'hang_depth = {{ default = {_fmt(hang)}, unit = "m", description = "depth of the load centre '
+                     f'below the hook; the column mount follows it (calibrated)" }}\n')
+    anchor = re.search(r"^drive_law = .*\n", text, flags=re.M)
+    if anchor is None:
+        raise UserError("calibrated model: the nominal model file has no drive_law parameter line")
+    text = text[: anchor.end()] + "".join(lines) + text[anchor.end():]
+    for phase, (a, b) in scenario["cycle"].items():
+        text, n = re.subn(rf"^{phase} = \[[^\]]*\]$", f"{phase} = [{_fmt(a)}, {_fmt(b)}]", text, count=1, flags=re.M)
+        if n != 1:
+            raise UserError(f"calibrated model: no [phases] line for {phase!r} in the nominal model file")
+    for key, (s0, s1) in scenario["strokes"].items():
+        mo = scenario["motion"][key]
+        pattern = rf'(key = "{key}"\nstroke = )\[[^\]]*\]\n'
+        new = rf"\g<1>[{_fmt(s0)}, {_fmt(s1)}]\nrest = [{_fmt(mo['rest_before'])}, {_fmt(mo['rest_after'])}]\n"
+        text, n = re.subn(pattern, new, text, count=1)
+        if n != 1:
+            raise UserError(f"calibrated model: no drive with key {key!r} followed by its stroke in the nominal file")
+    if hang is not None:
+        text = _once(text, 'B = [["Tr", 0, 0, 1.50]]', f'B = [["Tr", 0, 0, "hang_depth - {NOMINAL_HANG - NOMINAL_MOUNT:.3f}"]]',
+                     "the column's mount")
+        text = _hang_from_parameter(text)
+    return text
+
+
+def _hang_from_parameter(text: str) -> str:
+    """Ropes and slings of the three loads with lengths from ``hang_depth`` (their own length parameters go)."""
+    for line in ('rope_length = { default = 1.615, unit = "m", description = "unstretched length of the main rope" }\n',
+                 'rope_length = { default = "1.615 - 0.40", unit = "m", description = "unstretched length of the main rope" }\n',
+                 'sling_length = { default = 1.4997, unit = "m", description = "unstretched length of each sling" }\n'):
+        text = _once(text, line, "", "a rope length parameter")
+    # each sling of the box runs from the hook to a top corner: sqrt((D − c/2)² + (a/2)² + (b/2)²)
+    lengths = {"lumped": '"hang_depth"', "sphere": '"hang_depth - sphere_radius"',
+               "box": '"((hang_depth - box_size_z/2)**2 + (box_size_x/2)**2 + (box_size_y/2)**2)**0.5"'}
+    done = []
+
+    def one(m):
+        done.append(m.group(2))
+        return m.group(1) + lengths[m.group(2)]
+
+    text = re.sub(r'(\[\[loads\.(lumped|sphere|box)\.ropes\]\][^\[]*?\nlength = )"(?:rope|sling)_length"', one, text)
+    if sorted(done) != sorted(["lumped", "sphere", "box", "box", "box", "box"]):
+        raise UserError(f"calibrated model: expected one lumped rope, one sphere rope and four box slings of the "
+                        f"nominal lengths, found {', '.join(done) or 'none'}")
+    return text
