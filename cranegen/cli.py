@@ -187,6 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
     _common(sc, json_flag=False)
 
     c = sub.add_parser("calibrate", help="fit the cycle's unknowns to the paper's lumped-mass numbers (Tables 2-4)")
+    _scenario_options(c)
     _model_options(c)
     c.add_argument("--targets", metavar="LIST", default="all",
                    help="which of the paper's 30 numbers: comma-separated filters E_max|E_mean|E_dev, 1000|2000, "
@@ -202,6 +203,10 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--band-fits", type=_count(), default=8, metavar="N",
                    help="fits the sphere and box are run through for the prediction band (default 8)")
     c.add_argument("--seed", type=int, default=1, help="seed of the Sobol sample (default 1)")
+    c.add_argument("--emphasis", type=_assignment, action="append", default=[], metavar="INDICATOR=W",
+                   help="start the joint pass with weight W on the targets of E_max, E_mean or E_dev (default 1)")
+    c.add_argument("--joint-only", action="store_true",
+                   help="refine the starts jointly only, without the causal pass (e.g. from a good calibration)")
     c.add_argument("--workers", "--jobs", dest="workers", type=_count(), metavar="N",
                    help="workers of the local dask cluster (default: one per core; 1: in this process)")
     c.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler instead of a local cluster")
@@ -420,6 +425,7 @@ def cmd_calibrate(args) -> int:
     from .study.paper.calibrate import calibrate
 
     machine = _machine(args)
+    sc = _scenario(args, machine)
     if args.out.exists() and not args.out.is_dir():
         raise UserError(f"-o/--out {str(args.out)!r} is a file; calibrate writes a folder of results "
                         f"(e.g. {str(args.out.with_suffix(''))!r})")
@@ -427,7 +433,13 @@ def cmd_calibrate(args) -> int:
     if args.write_model is not None:
         writable_dir(args.write_model.parent, f"--write-model {str(args.write_model)!r}: its folder")
     log = (lambda *a: None) if (args.quiet or args.json) else (lambda *a: print(*a, flush=True))
-    result = calibrate(args.out, machine, targets=args.targets, samples=args.samples, starts=args.starts,
+    emphasis = {}
+    for name, value in args.emphasis:
+        if name not in ("E_max", "E_mean", "E_dev") or not value > 0:
+            raise UserError(f"--emphasis {name}={value:g}: give E_max, E_mean or E_dev = a weight > 0")
+        emphasis[name] = value
+    result = calibrate(args.out, machine, scenario=sc, targets=args.targets, emphasis=emphasis,
+                       causal=not args.joint_only, samples=args.samples, starts=args.starts,
                        iterations=args.iterations, rounds=args.rounds, seed=args.seed, band_fits=args.band_fits,
                        workers=args.workers, scheduler=args.scheduler, log=log)
     if args.write_model is not None:

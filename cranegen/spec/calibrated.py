@@ -18,7 +18,6 @@ naming it, so a changed nominal file cannot silently give a wrong model.
 
 from __future__ import annotations
 
-import math
 import re
 
 from ..errors import UserError
@@ -57,7 +56,8 @@ def calibrated_model_text(nominal: str, scenario: dict, drive_names: dict) -> st
               "# (cranegen/study/paper/calibration.json); do not edit: rerun the calibration.\n")
     text = header + text
     lines = []
-    for key, mo in scenario["motion"].items():
+    # in the order of the drives' names, whatever order the record lists them in: the parameter vector's order
+    for key, mo in sorted(scenario["motion"].items(), key=lambda item: drive_names[item[0]]):
         d = drive_names[key]
         lines.append(f'{d}_law = {{ default = 3.0, unit = "-", description = "profile law of drive {d}: '
                      f'3 ramped (calibrated)" }}\n')

@@ -102,8 +102,11 @@ OPTION_CASES = {
                                            ["--steps = 0.0007 s must divide the recording interval"]),
     "--jobs 0": (["report", "--jobs", "0"], ["--jobs", "must be at least 1, got 0"]),
     "--jobs not a number": (["report", "--jobs", "many"], ["--jobs", "expected a whole number"]),
-    "--grid 1": (["calibrate", "--grid", "1"], ["--grid", "must be at least 2, got 1"]),
-    "--beam 0": (["calibrate", "--beam", "0"], ["--beam", "must be at least 1, got 0"]),
+    "--samples 0": (["calibrate", "--samples", "0"], ["--samples", "must be at least 1, got 0"]),
+    "--starts 0": (["calibrate", "--starts", "0"], ["--starts", "must be at least 1, got 0"]),
+    "--targets unknown": (["calibrate", "--targets", "E_max,E_maxi"],
+                          ["--targets: 'E_maxi' is not a target filter", "did you mean 'E_max'", "allowed: E_max"]),
+    "--targets none": (["calibrate", "--targets", "E_max,p9"], ["'p9' is not a target filter"]),
     "scenario with no flag": (["scenario"], ["one of the arguments --print-default --check is required"]),
     "scenario with both flags": (["scenario", "--print-default", "--check", "x.toml"], ["not allowed with"]),
     "missing scenario file": (["simulate", "lumped", "--scenario", "nowhere.toml"],
@@ -201,8 +204,10 @@ def test_output_folder_that_is_a_file(capsys, tmp_path):
         expect(capsys, argv, 2, "-o/--out 'plain' is a file, not a folder")
 
 
-def test_calibration_file_that_is_a_folder(capsys, tmp_path):
-    expect(capsys, ["calibrate", "-o", tmp_path], 2, "is a folder; calibrate writes one JSON file")
+def test_calibration_output_that_is_a_file(capsys, tmp_path):
+    (tmp_path / "calibration.json").write_text("{}")
+    expect(capsys, ["calibrate", "-o", tmp_path / "calibration.json"], 2, "is a file; calibrate writes a folder")
+    assert (tmp_path / "calibration.json").read_text() == "{}"  # nothing was overwritten
 
 
 def test_output_checked_before_the_run(capsys, tmp_path, monkeypatch):

@@ -3,7 +3,6 @@ answer, a tiny end-to-end run (in process and on Dask, resumed), and the committ
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 

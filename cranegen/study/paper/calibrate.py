@@ -29,13 +29,11 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
-
 from ...files import write_atomic, write_json, writable_dir
 from ..cycle.scenario import default_scenario
 from . import identifiability as ident
 from .evaluate import REFERENCE, Evaluator
-from .search import Problem, _Block, refine, rms_log, sample, worst
+from .search import Problem, Block, refine, rms_log, sample, worst
 from .targets import MASSES, select
 from .unknowns import Space
 
@@ -52,15 +50,19 @@ def committed() -> dict | None:
         return None
 
 
-def calibrate(out: str | Path, machine=None, *, targets: str | None = None, samples: int = 128, starts: int = 3,
+def calibrate(out: str | Path, machine=None, *, scenario=None, targets: str | None = None, samples: int = 128, starts: int = 3,
               iterations: int = 15, rounds: int = 3, seed: int = 1, band_fits: int = 8, tolerance: float = 0.01,
-              workers: int | None = None, scheduler: str | None = None, client=None, seeds=(), log=print) -> dict:
+              workers: int | None = None, scheduler: str | None = None, client=None, seeds=(), log=print,
+              emphasis: dict | None = None, causal: bool = True) -> dict:
     """Search the unknowns for the cycle that best meets ``targets``; write and return the result.
 
     Parameters
     ----------
     out : output folder (created); a rerun into it reuses every run it already made
-    machine : the machine calibrated (default: the built-in crane, which declares the unknowns' parameters)
+    machine : the machine calibrated (default: the scenario's, else the built-in crane, which declares the
+        unknowns' parameters)
+    scenario : the base scenario whose cycle the unknowns replace (default: the machine's default scenario);
+        its integration settings and parameters are kept
     targets : filters of the paper's numbers (:func:`~.targets.select`; default all 30)
     samples : Sobol points of stage 1
     starts : refinements of stage 2, from the best samples and the ``seeds``
@@ -72,6 +74,9 @@ def calibrate(out: str | Path, machine=None, *, targets: str | None = None, samp
         ``workers=1`` and no scheduler: in this process)
     seeds : starting points (values by unknown name) added to the best samples; the committed
         calibration is always one, so a rerun can only improve on it
+    emphasis : starting weight of the targets of an indicator in the joint pass (e.g. ``{"E_max": 4}``;
+        default 1 for every target)
+    causal : run the causal pass before the joint one (off: refine the starts jointly only)
 
     Returns
     -------
@@ -81,7 +86,7 @@ def calibrate(out: str | Path, machine=None, *, targets: str | None = None, samp
     from ..sweep.run import dask_client
 
     t0 = time.perf_counter()
-    base = default_scenario(machine)
+    base = scenario or default_scenario(machine)
     machine = base.machine
     space = Space(machine)
     chosen = select(targets, machine.phase_names)
@@ -94,7 +99,7 @@ def calibrate(out: str | Path, machine=None, *, targets: str | None = None, samp
         client = stack.enter_context(dask_client(workers, scheduler, client))
     with stack:
         ev = Evaluator(space, base, client, out / "evaluations.jsonl")
-        problem = Problem(space, chosen, ev)
+        problem = Problem(space, chosen, ev, emphasis)
         log(f"calibrate: {len(chosen)} targets, {len(space)} unknowns; stage 1: {samples} Sobol cycles "
             f"({len(ev.cache)} runs already in {out / 'evaluations.jsonl'})")
         sample(problem, samples, seed, log)
@@ -103,12 +108,12 @@ def calibrate(out: str | Path, machine=None, *, targets: str | None = None, samp
         start_points += [v for v, _e in ranked[: max(0, starts - len(start_points))]]
         for k, start in enumerate(start_points, 1):
             log(f"stage 2: refinement {k}/{len(start_points)}")
-            refine(problem, start, iterations, rounds, log)
+            refine(problem, start, iterations, rounds, log, causal)
         best, err = problem.best()
         log(f"best: worst error {100 * worst(err):.2f} %, rms log-ratio {rms_log(err):.4f}")
         fits = ident.near_best(problem, tolerance)
         log(f"stage 3: {len(fits)} fits within {100 * tolerance:g} point(s) of the best")
-        block = _Block(problem, space.names, problem.targets, best)
+        block = Block(problem, space.names, problem.targets, best)
         sigma = ident.local_std(problem, best, block.jac(space.to_unit(best)))
         unknown_rows = ident.spreads(problem, fits, sigma)
         band_points = ident.spread_out(space, fits, band_fits)
@@ -118,6 +123,7 @@ def calibrate(out: str | Path, machine=None, *, targets: str | None = None, samp
     record = {
         "what": "the cycle's unknowns fitted to the paper's lumped-mass numbers (docs/calibration.md)",
         "objective": "reported: worst |X/X* - 1|; searched: sum of w_i ln(X_i/X*_i)^2 with Lawson's weights",
+        "emphasis": emphasis or {},
         "targets": [t.key for t in chosen],
         "worst_error": worst(err),
         "rms_log_ratio": rms_log(err),

@@ -44,8 +44,10 @@ FAILED = math.log(10.0)  # the residual of a run that could not be made: "ten ti
 class Problem:
     """Residuals of the chosen targets for points of the unknowns, evaluated through ``evaluator``."""
 
-    def __init__(self, space, targets, evaluator):
+    def __init__(self, space, targets, evaluator, emphasis: dict | None = None):
         self.space, self.targets, self.ev = space, tuple(targets), evaluator
+        #: the starting weight of each target in the joint pass: ``emphasis[indicator]`` (default 1)
+        self.weights = np.array([float((emphasis or {}).get(t.indicator, 1.0)) for t in self.targets])
         self.masses = tuple(sorted({t.mass for t in targets}))
         self.mass_index = {m: k for k, m in enumerate(self.masses)}
         self.history: list[tuple[dict, np.ndarray]] = []  # full-cycle evaluations: (values, errors)
@@ -99,7 +101,7 @@ def sample(problem: Problem, n: int, seed: int, log) -> None:
             f"{100 * worst(problem.best()[1]):.1f} %")
 
 
-class _Block:
+class Block:
     """The least-squares problem of some unknowns against some targets, others held at ``base``."""
 
     def __init__(self, problem: Problem, names, targets, base: dict, upto=None, weights=None):
@@ -138,7 +140,7 @@ class _Block:
         return self.point(res.x), self._batch([res.x])[0]
 
 
-def refine(problem: Problem, start: dict, iterations: int, rounds: int, log) -> dict:
+def refine(problem: Problem, start: dict, iterations: int, rounds: int, log, causal: bool = True) -> dict:
     """Stage 2 from ``start``: the causal pass, then the joint pass with Lawson's reweighting.
 
     The causal pass fits the unknowns of two consecutive phases to the targets of those two phases, on
@@ -149,7 +151,7 @@ def refine(problem: Problem, start: dict, iterations: int, rounds: int, log) -> 
     """
     space, m = problem.space, problem.space.machine
     values = dict(start)
-    driven = list(space.driven)
+    driven = list(space.driven) if causal else []
     for k in range(len(driven)):
         phases = driven[k:k + 2] if k < len(driven) - 1 else driven[k:] + list(space.free)
         numbers = [m.phase_names.index(ph) + 1 for ph in phases]
@@ -160,13 +162,13 @@ def refine(problem: Problem, start: dict, iterations: int, rounds: int, log) -> 
         if not targets or not names:
             continue
         upto = None if phases[-1] in space.free else numbers[-1]
-        block = _Block(problem, names, targets, values, upto=upto)
+        block = Block(problem, names, targets, values, upto=upto)
         values, _r = block.solve(space.to_unit(values)[[space.names.index(n) for n in names]], iterations)
     full = problem.evaluate([values])[0]  # the whole cycle after the causal pass (cached if the last block ran it)
-    log(f"    causal pass: worst error {100 * worst(np.expm1(full)):.2f} %")
-    weights = np.ones(len(problem.targets))
+    log(f"    {'causal pass' if causal else 'start'}: worst error {100 * worst(np.expm1(full)):.2f} %")
+    weights = problem.weights.copy()
     for rnd in range(rounds):
-        block = _Block(problem, space.names, problem.targets, values, weights=weights)
+        block = Block(problem, space.names, problem.targets, values, weights=weights)
         values, r = block.solve(space.to_unit(values), iterations)
         a = np.abs(r)
         weights = weights * a / max(float(np.mean(weights * a)), 1e-12)

@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import NumericalFailure, UserError
+from ...errors import UserError
 from ...files import write_atomic, write_json
 from ..cycle.machine import Machine, machine_of
 from ..cycle.indicators import relative_deviation
