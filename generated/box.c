@@ -1550,7 +1550,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a350=(a350-a351);
   a352=(a349-a346);
   a353=(a350/a352);
-  a354=arg[2]? arg[2][65] : 0;
+  a354=arg[2]? arg[2][59] : 0;
   a355=2.5000000000000000e+00;
   a356=(a354<a355);
   a357=(a354<a062);
@@ -1596,7 +1596,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a362=(a356?a362:0);
   a368=(!a356);
   a373=(a361/a352);
-  a378=arg[2]? arg[2][66] : 0;
+  a378=arg[2]? arg[2][60] : 0;
   a380=(a373<a378);
   a381=(a358-a378);
   a382=(a062/a381);
@@ -1762,7 +1762,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a354=(a354-a369);
   a371=(a363-a381);
   a372=(a354/a371);
-  a375=arg[2]? arg[2][59] : 0;
+  a375=arg[2]? arg[2][61] : 0;
   a361=(a375<a355);
   a035=(a375<a062);
   a346=(a359/a371);
@@ -1800,7 +1800,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a349=(a361?a349:0);
   a388=(!a361);
   a393=(a351/a371);
-  a397=arg[2]? arg[2][60] : 0;
+  a397=arg[2]? arg[2][62] : 0;
   a399=(a393<a397);
   a400=(a358-a397);
   a401=(a062/a400);
@@ -2162,7 +2162,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a369=(a369-a395);
   a363=(a414-a411);
   a404=(a369/a363);
-  a408=arg[2]? arg[2][61] : 0;
+  a408=arg[2]? arg[2][65] : 0;
   a355=(a408<a355);
   a401=(a408<a062);
   a391=(a359/a363);
@@ -2200,7 +2200,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a396=(a355?a396:0);
   a394=(!a355);
   a370=(a382/a363);
-  a376=arg[2]? arg[2][62] : 0;
+  a376=arg[2]? arg[2][66] : 0;
   a418=(a370<a376);
   a412=(a358-a376);
   a407=(a062/a412);
@@ -8971,7 +8971,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a127=(a127-a324);
   a265=(a160-a201);
   a151=(a127/a265);
-  a042=arg[2]? arg[2][65] : 0;
+  a042=arg[2]? arg[2][59] : 0;
   a106=2.5000000000000000e+00;
   a071=(a042<a106);
   a207=(a042<a000);
@@ -9016,7 +9016,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a009=(a071?a009:0);
   a334=(!a071);
   a339=(a327/a265);
-  a344=arg[2]? arg[2][66] : 0;
+  a344=arg[2]? arg[2][60] : 0;
   a346=(a339<a344);
   a347=(a227-a344);
   a348=(a000/a347);
@@ -9182,7 +9182,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a042=(a042-a335);
   a337=(a263-a347);
   a338=(a042/a337);
-  a341=arg[2]? arg[2][59] : 0;
+  a341=arg[2]? arg[2][61] : 0;
   a327=(a341<a106);
   a201=(a341<a000);
   a324=(a159/a337);
@@ -9220,7 +9220,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a348=(a327?a348:0);
   a345=(!a327);
   a361=(a160/a337);
-  a365=arg[2]? arg[2][60] : 0;
+  a365=arg[2]? arg[2][62] : 0;
   a367=(a361<a365);
   a368=(a227-a365);
   a369=(a000/a368);
@@ -9582,7 +9582,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a347=(a347-a363);
   a376=(a384-a381);
   a369=(a347/a376);
-  a375=arg[2]? arg[2][61] : 0;
+  a375=arg[2]? arg[2][65] : 0;
   a106=(a375<a106);
   a361=(a375<a000);
   a339=(a159/a376);
@@ -9620,7 +9620,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a374=(a106?a374:0);
   a362=(!a106);
   a336=(a354/a376);
-  a342=arg[2]? arg[2][62] : 0;
+  a342=arg[2]? arg[2][66] : 0;
   a366=(a336<a342);
   a364=(a227-a342);
   a379=(a000/a364);

@@ -91,7 +91,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=1.;
   a008=(a006?a007:0);
   a006=(!a006);
-  a009=arg[1]? arg[1][65] : 0;
+  a009=arg[1]? arg[1][59] : 0;
   a010=2.5000000000000000e+00;
   a011=(a009<a010);
   a012=5.0000000000000000e-01;
@@ -144,7 +144,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a021=(a021+a028);
   a021=(a011?a021:0);
   a028=(!a011);
-  a033=arg[1]? arg[1][66] : 0;
+  a033=arg[1]? arg[1][60] : 0;
   a039=(a016<a033);
   a041=(a012/a015);
   a041=(a041*a014);
@@ -197,7 +197,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a041=(a021<=a001);
   a050=(a041?a007:0);
   a041=(!a041);
-  a051=arg[1]? arg[1][59] : 0;
+  a051=arg[1]? arg[1][61] : 0;
   a042=(a051<a010);
   a052=(a051<a012);
   a053=(a001-a003);
@@ -240,7 +240,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a058=(a058+a062);
   a058=(a042?a058:0);
   a062=(!a042);
-  a066=arg[1]? arg[1][60] : 0;
+  a066=arg[1]? arg[1][62] : 0;
   a070=(a055<a066);
   a072=(a012/a054);
   a072=(a072*a053);
@@ -389,7 +389,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a103=(a089<=a001);
   a112=(a103?a007:0);
   a103=(!a103);
-  a113=arg[1]? arg[1][61] : 0;
+  a113=arg[1]? arg[1][65] : 0;
   a010=(a113<a010);
   a104=(a113<a012);
   a114=(a001-a050);
@@ -432,7 +432,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a119=(a119+a122);
   a119=(a010?a119:0);
   a122=(!a010);
-  a030=arg[1]? arg[1][62] : 0;
+  a030=arg[1]? arg[1][66] : 0;
   a037=(a116<a030);
   a129=(a012/a115);
   a129=(a129*a114);

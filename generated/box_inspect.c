@@ -4853,7 +4853,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a027=(a027-a016);
   a063=(a316-a172);
   a056=(a027/a063);
-  a203=arg[3]? arg[3][65] : 0;
+  a203=arg[3]? arg[3][59] : 0;
   a158=2.5000000000000000e+00;
   a045=(a203<a158);
   a123=(a203<a119);
@@ -4898,7 +4898,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a134=(a045?a134:0);
   a159=(!a045);
   a200=(a214/a063);
-  a320=arg[3]? arg[3][66] : 0;
+  a320=arg[3]? arg[3][60] : 0;
   a106=(a200<a320);
   a156=(a064-a320);
   a144=(a119/a156);
@@ -5046,7 +5046,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a045=(a045-a159);
   a106=(a027-a078);
   a046=(a045/a106);
-  a062=arg[3]? arg[3][59] : 0;
+  a062=arg[3]? arg[3][61] : 0;
   a320=(a062<a158);
   a006=(a062<a119);
   a156=(a044/a106);
@@ -5084,7 +5084,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a122=(a320?a122:0);
   a147=(!a320);
   a067=(a227/a106);
-  a134=arg[3]? arg[3][60] : 0;
+  a134=arg[3]? arg[3][62] : 0;
   a220=(a067<a134);
   a120=(a064-a134);
   a144=(a119/a120);
@@ -5400,7 +5400,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a134=(a134-a026);
   a078=(a320-a310);
   a316=(a134/a078);
-  a096=arg[3]? arg[3][61] : 0;
+  a096=arg[3]? arg[3][65] : 0;
   a158=(a096<a158);
   a156=(a096<a119);
   a046=(a044/a078);
@@ -5438,7 +5438,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a200=(a158?a200:0);
   a203=(!a158);
   a008=(a159/a078);
-  a286=arg[3]? arg[3][62] : 0;
+  a286=arg[3]? arg[3][66] : 0;
   a006=(a008<a286);
   a062=(a064-a286);
   a120=(a119/a062);
@@ -8529,7 +8529,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a027=1.;
   a028=(a026?a027:0);
   a026=(!a026);
-  a029=arg[3]? arg[3][65] : 0;
+  a029=arg[3]? arg[3][59] : 0;
   a030=2.5000000000000000e+00;
   a031=(a029<a030);
   a032=5.0000000000000000e-01;
@@ -8582,7 +8582,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a040=(a040+a046);
   a040=(a031?a040:0);
   a046=(!a031);
-  a051=arg[3]? arg[3][66] : 0;
+  a051=arg[3]? arg[3][60] : 0;
   a057=(a036<a051);
   a059=(a032/a035);
   a059=(a059*a034);
@@ -8637,7 +8637,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a040=(a011<=a022);
   a059=(a040?a027:0);
   a040=(!a040);
-  a051=arg[3]? arg[3][59] : 0;
+  a051=arg[3]? arg[3][61] : 0;
   a067=(a051<a030);
   a060=(a051<a032);
   a065=(a022-a024);
@@ -8680,7 +8680,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a070=(a070+a073);
   a070=(a067?a070:0);
   a073=(!a067);
-  a077=arg[3]? arg[3][60] : 0;
+  a077=arg[3]? arg[3][62] : 0;
   a081=(a068<a077);
   a083=(a032/a034);
   a083=(a083*a065);
@@ -8834,7 +8834,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a107=(a059<=a022);
   a101=(a107?a027:0);
   a107=(!a107);
-  a115=arg[3]? arg[3][61] : 0;
+  a115=arg[3]? arg[3][65] : 0;
   a030=(a115<a030);
   a108=(a115<a032);
   a113=(a022-a083);
@@ -8877,7 +8877,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a117=(a117+a119);
   a117=(a030?a117:0);
   a119=(!a030);
-  a048=arg[3]? arg[3][62] : 0;
+  a048=arg[3]? arg[3][66] : 0;
   a055=(a116<a048);
   a126=(a032/a089);
   a126=(a126*a113);
@@ -10697,7 +10697,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a330=(a330-a331);
   a332=(a329-a326);
   a333=(a330/a332);
-  a334=arg[3]? arg[3][65] : 0;
+  a334=arg[3]? arg[3][59] : 0;
   a335=2.5000000000000000e+00;
   a336=(a334<a335);
   a337=(a334<a042);
@@ -10743,7 +10743,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a342=(a336?a342:0);
   a348=(!a336);
   a353=(a341/a332);
-  a358=arg[3]? arg[3][66] : 0;
+  a358=arg[3]? arg[3][60] : 0;
   a360=(a353<a358);
   a361=(a338-a358);
   a362=(a042/a361);
@@ -10909,7 +10909,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a334=(a334-a349);
   a351=(a343-a361);
   a352=(a334/a351);
-  a355=arg[3]? arg[3][59] : 0;
+  a355=arg[3]? arg[3][61] : 0;
   a341=(a355<a335);
   a015=(a355<a042);
   a326=(a339/a351);
@@ -10947,7 +10947,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a329=(a341?a329:0);
   a368=(!a341);
   a372=(a331/a351);
-  a376=arg[3]? arg[3][60] : 0;
+  a376=arg[3]? arg[3][62] : 0;
   a378=(a372<a376);
   a379=(a338-a376);
   a380=(a042/a379);
@@ -11309,7 +11309,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a349=(a349-a374);
   a343=(a393-a390);
   a383=(a349/a343);
-  a387=arg[3]? arg[3][61] : 0;
+  a387=arg[3]? arg[3][65] : 0;
   a335=(a387<a335);
   a380=(a387<a042);
   a367=(a339/a343);
@@ -11347,7 +11347,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a375=(a335?a375:0);
   a373=(!a335);
   a350=(a369/a343);
-  a356=arg[3]? arg[3][62] : 0;
+  a356=arg[3]? arg[3][66] : 0;
   a397=(a350<a356);
   a391=(a338-a356);
   a386=(a042/a391);

@@ -1301,7 +1301,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a369=(a359<=a365);
   a370=(a369?a183:0);
   a369=(!a369);
-  a371=arg[1]? arg[1][65] : 0;
+  a371=arg[1]? arg[1][59] : 0;
   a372=2.5000000000000000e+00;
   a373=(a371<a372);
   a374=(a371<a075);
@@ -1352,7 +1352,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a377=(a373?a377:0);
   a373=(!a373);
   a374=(-a378);
-  a382=arg[1]? arg[1][66] : 0;
+  a382=arg[1]? arg[1][60] : 0;
   a374=(a374<a382);
   a371=(a040*a366);
   a371=(a371/a359);
@@ -1409,7 +1409,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a377=(a046<=a365);
   a373=(a377?a183:0);
   a377=(!a377);
-  a371=arg[1]? arg[1][59] : 0;
+  a371=arg[1]? arg[1][61] : 0;
   a374=(a371<a372);
   a388=(a371<a075);
   a385=(a376*a368);
@@ -1452,7 +1452,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a385=(a374?a385:0);
   a374=(!a374);
   a388=(-a366);
-  a378=arg[1]? arg[1][60] : 0;
+  a378=arg[1]? arg[1][62] : 0;
   a388=(a388<a378);
   a371=(a040*a368);
   a371=(a371/a046);
@@ -1607,7 +1607,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a381=(a370<=a365);
   a388=(a381?a183:0);
   a381=(!a381);
-  a371=arg[1]? arg[1][61] : 0;
+  a371=arg[1]? arg[1][65] : 0;
   a372=(a371<a372);
   a391=(a371<a075);
   a376=(a376*a377);
@@ -1650,7 +1650,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a376=(a372?a376:0);
   a372=(!a372);
   a391=(-a390);
-  a386=arg[1]? arg[1][62] : 0;
+  a386=arg[1]? arg[1][66] : 0;
   a391=(a391<a386);
   a371=(a040*a377);
   a371=(a371/a370);

@@ -1261,7 +1261,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a287=(a287-a288);
   a289=(a286-a283);
   a290=(a287/a289);
-  a291=arg[2]? arg[2][65] : 0;
+  a291=arg[2]? arg[2][59] : 0;
   a292=2.5000000000000000e+00;
   a293=(a291<a292);
   a294=5.0000000000000000e-01;
@@ -1308,7 +1308,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a300=(a293?a300:0);
   a306=(!a293);
   a311=(a299/a289);
-  a316=arg[2]? arg[2][66] : 0;
+  a316=arg[2]? arg[2][60] : 0;
   a318=(a311<a316);
   a319=(a296-a316);
   a320=(a294/a319);
@@ -1475,7 +1475,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a291=(a291-a307);
   a309=(a301-a319);
   a310=(a291/a309);
-  a313=arg[2]? arg[2][59] : 0;
+  a313=arg[2]? arg[2][61] : 0;
   a299=(a313<a292);
   a024=(a313<a294);
   a283=(a297/a309);
@@ -1513,7 +1513,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a286=(a299?a286:0);
   a326=(!a299);
   a332=(a288/a309);
-  a336=arg[2]? arg[2][60] : 0;
+  a336=arg[2]? arg[2][62] : 0;
   a338=(a332<a336);
   a339=(a296-a336);
   a340=(a294/a339);
@@ -1875,7 +1875,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a307=(a307-a334);
   a301=(a353-a350);
   a343=(a307/a301);
-  a347=arg[2]? arg[2][61] : 0;
+  a347=arg[2]? arg[2][65] : 0;
   a292=(a347<a292);
   a340=(a347<a294);
   a330=(a297/a301);
@@ -1913,7 +1913,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a335=(a292?a335:0);
   a333=(!a292);
   a308=(a325/a301);
-  a314=arg[2]? arg[2][62] : 0;
+  a314=arg[2]? arg[2][66] : 0;
   a357=(a308<a314);
   a351=(a296-a314);
   a346=(a294/a351);
@@ -7734,7 +7734,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a114=(a114-a309);
   a091=(a239-a165);
   a156=(a114/a091);
-  a007=arg[2]? arg[2][65] : 0;
+  a007=arg[2]? arg[2][59] : 0;
   a231=2.5000000000000000e+00;
   a041=(a007<a231);
   a142=(a007<a000);
@@ -7779,7 +7779,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a208=(a041?a208:0);
   a319=(!a041);
   a324=(a312/a091);
-  a329=arg[2]? arg[2][66] : 0;
+  a329=arg[2]? arg[2][60] : 0;
   a331=(a324<a329);
   a332=(a188-a329);
   a333=(a000/a332);
@@ -7945,7 +7945,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=(a007-a320);
   a322=(a119-a332);
   a323=(a007/a322);
-  a326=arg[2]? arg[2][59] : 0;
+  a326=arg[2]? arg[2][61] : 0;
   a312=(a326<a231);
   a165=(a326<a000);
   a309=(a108/a322);
@@ -7983,7 +7983,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a333=(a312?a333:0);
   a330=(!a312);
   a346=(a239/a322);
-  a350=arg[2]? arg[2][60] : 0;
+  a350=arg[2]? arg[2][62] : 0;
   a352=(a346<a350);
   a353=(a188-a350);
   a354=(a000/a353);
@@ -8345,7 +8345,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a332=(a332-a348);
   a361=(a369-a366);
   a354=(a332/a361);
-  a360=arg[2]? arg[2][61] : 0;
+  a360=arg[2]? arg[2][65] : 0;
   a231=(a360<a231);
   a346=(a360<a000);
   a324=(a108/a361);
@@ -8383,7 +8383,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a359=(a231?a359:0);
   a347=(!a231);
   a321=(a339/a361);
-  a327=arg[2]? arg[2][62] : 0;
+  a327=arg[2]? arg[2][66] : 0;
   a351=(a321<a327);
   a349=(a188-a327);
   a364=(a000/a349);

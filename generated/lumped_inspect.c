@@ -4139,7 +4139,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a027=(a027-a264);
   a063=(a260-a157);
   a056=(a027/a063);
-  a008=arg[3]? arg[3][65] : 0;
+  a008=arg[3]? arg[3][59] : 0;
   a158=2.5000000000000000e+00;
   a045=(a008<a158);
   a122=5.0000000000000000e-01;
@@ -4185,7 +4185,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a011=(a045?a011:0);
   a081=(!a045);
   a164=(a147/a063);
-  a123=arg[3]? arg[3][66] : 0;
+  a123=arg[3]? arg[3][60] : 0;
   a144=(a164<a123);
   a117=(a101-a123);
   a110=(a122/a117);
@@ -4334,7 +4334,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a045=(a045-a081);
   a144=(a027-a103);
   a155=(a045/a144);
-  a126=arg[3]? arg[3][59] : 0;
+  a126=arg[3]? arg[3][61] : 0;
   a123=(a126<a158);
   a010=(a126<a122);
   a117=(a007/a144);
@@ -4372,7 +4372,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a162=(a123?a162:0);
   a026=(!a123);
   a067=(a140/a144);
-  a011=arg[3]? arg[3][60] : 0;
+  a011=arg[3]? arg[3][62] : 0;
   a004=(a067<a011);
   a141=(a101-a011);
   a050=(a122/a141);
@@ -4688,7 +4688,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a011=(a011-a097);
   a103=(a123-a254);
   a260=(a011/a103);
-  a152=arg[3]? arg[3][61] : 0;
+  a152=arg[3]? arg[3][65] : 0;
   a158=(a152<a158);
   a117=(a152<a122);
   a155=(a007/a103);
@@ -4726,7 +4726,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a164=(a158?a164:0);
   a008=(!a158);
   a127=(a081/a103);
-  a060=arg[3]? arg[3][62] : 0;
+  a060=arg[3]? arg[3][66] : 0;
   a010=(a127<a060);
   a126=(a101-a060);
   a141=(a122/a126);
@@ -7186,7 +7186,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a027=1.;
   a028=(a026?a027:0);
   a026=(!a026);
-  a029=arg[3]? arg[3][65] : 0;
+  a029=arg[3]? arg[3][59] : 0;
   a030=2.5000000000000000e+00;
   a031=(a029<a030);
   a032=5.0000000000000000e-01;
@@ -7239,7 +7239,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a040=(a040+a046);
   a040=(a031?a040:0);
   a046=(!a031);
-  a051=arg[3]? arg[3][66] : 0;
+  a051=arg[3]? arg[3][60] : 0;
   a057=(a036<a051);
   a059=(a032/a035);
   a059=(a059*a034);
@@ -7294,7 +7294,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a040=(a011<=a022);
   a059=(a040?a027:0);
   a040=(!a040);
-  a051=arg[3]? arg[3][59] : 0;
+  a051=arg[3]? arg[3][61] : 0;
   a067=(a051<a030);
   a060=(a051<a032);
   a065=(a022-a024);
@@ -7337,7 +7337,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a070=(a070+a073);
   a070=(a067?a070:0);
   a073=(!a067);
-  a077=arg[3]? arg[3][60] : 0;
+  a077=arg[3]? arg[3][62] : 0;
   a081=(a068<a077);
   a083=(a032/a034);
   a083=(a083*a065);
@@ -7491,7 +7491,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a107=(a059<=a022);
   a101=(a107?a027:0);
   a107=(!a107);
-  a115=arg[3]? arg[3][61] : 0;
+  a115=arg[3]? arg[3][65] : 0;
   a030=(a115<a030);
   a108=(a115<a032);
   a113=(a022-a083);
@@ -7534,7 +7534,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a117=(a117+a119);
   a117=(a030?a117:0);
   a119=(!a030);
-  a048=arg[3]? arg[3][62] : 0;
+  a048=arg[3]? arg[3][66] : 0;
   a055=(a116<a048);
   a126=(a032/a089);
   a126=(a126*a113);
@@ -9069,7 +9069,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a276=(a276-a277);
   a278=(a275-a272);
   a279=(a276/a278);
-  a280=arg[3]? arg[3][65] : 0;
+  a280=arg[3]? arg[3][59] : 0;
   a281=2.5000000000000000e+00;
   a282=(a280<a281);
   a283=5.0000000000000000e-01;
@@ -9116,7 +9116,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a289=(a282?a289:0);
   a295=(!a282);
   a300=(a288/a278);
-  a305=arg[3]? arg[3][66] : 0;
+  a305=arg[3]? arg[3][60] : 0;
   a307=(a300<a305);
   a308=(a285-a305);
   a309=(a283/a308);
@@ -9283,7 +9283,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a280=(a280-a296);
   a298=(a290-a308);
   a299=(a280/a298);
-  a302=arg[3]? arg[3][59] : 0;
+  a302=arg[3]? arg[3][61] : 0;
   a288=(a302<a281);
   a007=(a302<a283);
   a272=(a286/a298);
@@ -9321,7 +9321,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a275=(a288?a275:0);
   a315=(!a288);
   a320=(a277/a298);
-  a324=arg[3]? arg[3][60] : 0;
+  a324=arg[3]? arg[3][62] : 0;
   a326=(a320<a324);
   a327=(a285-a324);
   a328=(a283/a327);
@@ -9683,7 +9683,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a296=(a296-a322);
   a290=(a341-a338);
   a331=(a296/a290);
-  a335=arg[3]? arg[3][61] : 0;
+  a335=arg[3]? arg[3][65] : 0;
   a281=(a335<a281);
   a328=(a335<a283);
   a318=(a286/a290);
@@ -9721,7 +9721,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a323=(a281?a323:0);
   a321=(!a281);
   a297=(a309/a290);
-  a303=arg[3]? arg[3][62] : 0;
+  a303=arg[3]? arg[3][66] : 0;
   a345=(a297<a303);
   a339=(a285-a303);
   a334=(a283/a339);

@@ -981,7 +981,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a276=(a266<=a272);
   a277=(a276?a120:0);
   a276=(!a276);
-  a278=arg[1]? arg[1][65] : 0;
+  a278=arg[1]? arg[1][59] : 0;
   a279=2.5000000000000000e+00;
   a280=(a278<a279);
   a281=5.0000000000000000e-01;
@@ -1034,7 +1034,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a285=(a280?a285:0);
   a280=(!a280);
   a282=(-a286);
-  a291=arg[1]? arg[1][66] : 0;
+  a291=arg[1]? arg[1][60] : 0;
   a282=(a282<a291);
   a278=(a288*a273);
   a278=(a278/a266);
@@ -1091,7 +1091,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a285=(a008<=a272);
   a280=(a285?a120:0);
   a285=(!a285);
-  a278=arg[1]? arg[1][59] : 0;
+  a278=arg[1]? arg[1][61] : 0;
   a282=(a278<a279);
   a297=(a278<a281);
   a294=(a284*a275);
@@ -1134,7 +1134,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a294=(a282?a294:0);
   a282=(!a282);
   a297=(-a273);
-  a286=arg[1]? arg[1][60] : 0;
+  a286=arg[1]? arg[1][62] : 0;
   a297=(a297<a286);
   a278=(a288*a275);
   a278=(a278/a008);
@@ -1289,7 +1289,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a290=(a277<=a272);
   a297=(a290?a120:0);
   a290=(!a290);
-  a278=arg[1]? arg[1][61] : 0;
+  a278=arg[1]? arg[1][65] : 0;
   a279=(a278<a279);
   a300=(a278<a281);
   a284=(a284*a285);
@@ -1332,7 +1332,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a284=(a279?a284:0);
   a279=(!a279);
   a300=(-a299);
-  a295=arg[1]? arg[1][62] : 0;
+  a295=arg[1]? arg[1][66] : 0;
   a300=(a300<a295);
   a278=(a288*a285);
   a278=(a278/a277);

@@ -1346,7 +1346,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a312=(a312-a313);
   a314=(a311-a308);
   a315=(a312/a314);
-  a316=arg[2]? arg[2][65] : 0;
+  a316=arg[2]? arg[2][59] : 0;
   a317=2.5000000000000000e+00;
   a318=(a316<a317);
   a319=5.0000000000000000e-01;
@@ -1393,7 +1393,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a325=(a318?a325:0);
   a331=(!a318);
   a336=(a324/a314);
-  a341=arg[2]? arg[2][66] : 0;
+  a341=arg[2]? arg[2][60] : 0;
   a343=(a336<a341);
   a344=(a321-a341);
   a345=(a319/a344);
@@ -1560,7 +1560,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a316=(a316-a332);
   a334=(a326-a344);
   a335=(a316/a334);
-  a338=arg[2]? arg[2][59] : 0;
+  a338=arg[2]? arg[2][61] : 0;
   a324=(a338<a317);
   a028=(a338<a319);
   a308=(a322/a334);
@@ -1598,7 +1598,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a311=(a324?a311:0);
   a351=(!a324);
   a357=(a313/a334);
-  a361=arg[2]? arg[2][60] : 0;
+  a361=arg[2]? arg[2][62] : 0;
   a363=(a357<a361);
   a364=(a321-a361);
   a365=(a319/a364);
@@ -1960,7 +1960,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a332=(a332-a359);
   a326=(a378-a375);
   a368=(a332/a326);
-  a372=arg[2]? arg[2][61] : 0;
+  a372=arg[2]? arg[2][65] : 0;
   a317=(a372<a317);
   a365=(a372<a319);
   a355=(a322/a326);
@@ -1998,7 +1998,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a360=(a317?a360:0);
   a358=(!a317);
   a333=(a350/a326);
-  a339=arg[2]? arg[2][62] : 0;
+  a339=arg[2]? arg[2][66] : 0;
   a382=(a333<a339);
   a376=(a321-a339);
   a371=(a319/a376);
@@ -8281,7 +8281,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a122=(a122-a310);
   a177=(a158-a009);
   a069=(a122/a177);
-  a033=arg[2]? arg[2][65] : 0;
+  a033=arg[2]? arg[2][59] : 0;
   a156=2.5000000000000000e+00;
   a063=(a033<a156);
   a012=(a033<a000);
@@ -8326,7 +8326,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a151=(a063?a151:0);
   a320=(!a063);
   a325=(a313/a177);
-  a330=arg[2]? arg[2][66] : 0;
+  a330=arg[2]? arg[2][60] : 0;
   a332=(a325<a330);
   a333=(a218-a330);
   a334=(a000/a333);
@@ -8492,7 +8492,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a033=(a033-a321);
   a323=(a160-a333);
   a324=(a033/a323);
-  a327=arg[2]? arg[2][59] : 0;
+  a327=arg[2]? arg[2][61] : 0;
   a313=(a327<a156);
   a009=(a327<a000);
   a310=(a198/a323);
@@ -8530,7 +8530,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a334=(a313?a334:0);
   a331=(!a313);
   a347=(a158/a323);
-  a351=arg[2]? arg[2][60] : 0;
+  a351=arg[2]? arg[2][62] : 0;
   a353=(a347<a351);
   a354=(a218-a351);
   a355=(a000/a354);
@@ -8892,7 +8892,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a333=(a333-a349);
   a362=(a370-a367);
   a355=(a333/a362);
-  a361=arg[2]? arg[2][61] : 0;
+  a361=arg[2]? arg[2][65] : 0;
   a156=(a361<a156);
   a347=(a361<a000);
   a325=(a198/a362);
@@ -8930,7 +8930,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a360=(a156?a360:0);
   a348=(!a156);
   a322=(a340/a362);
-  a328=arg[2]? arg[2][62] : 0;
+  a328=arg[2]? arg[2][66] : 0;
   a352=(a322<a328);
   a350=(a218-a328);
   a365=(a000/a350);

@@ -4470,7 +4470,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a027=(a027-a137);
   a063=(a287-a092);
   a056=(a027/a063);
-  a059=arg[3]? arg[3][65] : 0;
+  a059=arg[3]? arg[3][59] : 0;
   a158=2.5000000000000000e+00;
   a045=(a059<a158);
   a113=5.0000000000000000e-01;
@@ -4516,7 +4516,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a099=(a045?a099:0);
   a194=(!a045);
   a118=(a193/a063);
-  a090=arg[3]? arg[3][66] : 0;
+  a090=arg[3]? arg[3][60] : 0;
   a147=(a118<a090);
   a156=(a180-a090);
   a154=(a113/a156);
@@ -4665,7 +4665,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a045=(a045-a194);
   a147=(a027-a096);
   a116=(a045/a147);
-  a141=arg[3]? arg[3][59] : 0;
+  a141=arg[3]? arg[3][61] : 0;
   a090=(a141<a158);
   a129=(a141<a113);
   a156=(a054/a147);
@@ -4703,7 +4703,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a102=(a090?a102:0);
   a026=(!a090);
   a067=(a144/a147);
-  a099=arg[3]? arg[3][60] : 0;
+  a099=arg[3]? arg[3][62] : 0;
   a148=(a067<a099);
   a176=(a180-a099);
   a151=(a113/a176);
@@ -5019,7 +5019,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a099=(a099-a103);
   a096=(a090-a281);
   a287=(a099/a096);
-  a159=arg[3]? arg[3][61] : 0;
+  a159=arg[3]? arg[3][65] : 0;
   a158=(a159<a158);
   a156=(a159<a113);
   a116=(a054/a096);
@@ -5057,7 +5057,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a118=(a158?a118:0);
   a059=(!a158);
   a257=(a194/a096);
-  a060=arg[3]? arg[3][62] : 0;
+  a060=arg[3]? arg[3][66] : 0;
   a129=(a257<a060);
   a141=(a180-a060);
   a176=(a113/a141);
@@ -7777,7 +7777,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a027=1.;
   a028=(a026?a027:0);
   a026=(!a026);
-  a029=arg[3]? arg[3][65] : 0;
+  a029=arg[3]? arg[3][59] : 0;
   a030=2.5000000000000000e+00;
   a031=(a029<a030);
   a032=5.0000000000000000e-01;
@@ -7830,7 +7830,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a040=(a040+a046);
   a040=(a031?a040:0);
   a046=(!a031);
-  a051=arg[3]? arg[3][66] : 0;
+  a051=arg[3]? arg[3][60] : 0;
   a057=(a036<a051);
   a059=(a032/a035);
   a059=(a059*a034);
@@ -7885,7 +7885,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a040=(a011<=a022);
   a059=(a040?a027:0);
   a040=(!a040);
-  a051=arg[3]? arg[3][59] : 0;
+  a051=arg[3]? arg[3][61] : 0;
   a067=(a051<a030);
   a060=(a051<a032);
   a065=(a022-a024);
@@ -7928,7 +7928,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a070=(a070+a073);
   a070=(a067?a070:0);
   a073=(!a067);
-  a077=arg[3]? arg[3][60] : 0;
+  a077=arg[3]? arg[3][62] : 0;
   a081=(a068<a077);
   a083=(a032/a034);
   a083=(a083*a065);
@@ -8082,7 +8082,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a107=(a059<=a022);
   a101=(a107?a027:0);
   a107=(!a107);
-  a115=arg[3]? arg[3][61] : 0;
+  a115=arg[3]? arg[3][65] : 0;
   a030=(a115<a030);
   a108=(a115<a032);
   a113=(a022-a083);
@@ -8125,7 +8125,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a117=(a117+a119);
   a117=(a030?a117:0);
   a119=(!a030);
-  a048=arg[3]? arg[3][62] : 0;
+  a048=arg[3]? arg[3][66] : 0;
   a055=(a116<a048);
   a126=(a032/a089);
   a126=(a126*a113);
@@ -9742,7 +9742,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a301=(a301-a302);
   a303=(a300-a297);
   a304=(a301/a303);
-  a305=arg[3]? arg[3][65] : 0;
+  a305=arg[3]? arg[3][59] : 0;
   a306=2.5000000000000000e+00;
   a307=(a305<a306);
   a308=5.0000000000000000e-01;
@@ -9789,7 +9789,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a314=(a307?a314:0);
   a320=(!a307);
   a325=(a313/a303);
-  a330=arg[3]? arg[3][66] : 0;
+  a330=arg[3]? arg[3][60] : 0;
   a332=(a325<a330);
   a333=(a310-a330);
   a334=(a308/a333);
@@ -9956,7 +9956,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a305=(a305-a321);
   a323=(a315-a333);
   a324=(a305/a323);
-  a327=arg[3]? arg[3][59] : 0;
+  a327=arg[3]? arg[3][61] : 0;
   a313=(a327<a306);
   a008=(a327<a308);
   a297=(a311/a323);
@@ -9994,7 +9994,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a300=(a313?a300:0);
   a340=(!a313);
   a345=(a302/a323);
-  a349=arg[3]? arg[3][60] : 0;
+  a349=arg[3]? arg[3][62] : 0;
   a351=(a345<a349);
   a352=(a310-a349);
   a353=(a308/a352);
@@ -10356,7 +10356,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a321=(a321-a347);
   a315=(a366-a363);
   a356=(a321/a315);
-  a360=arg[3]? arg[3][61] : 0;
+  a360=arg[3]? arg[3][65] : 0;
   a306=(a360<a306);
   a353=(a360<a308);
   a343=(a311/a315);
@@ -10394,7 +10394,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a348=(a306?a348:0);
   a346=(!a306);
   a322=(a334/a315);
-  a328=arg[3]? arg[3][62] : 0;
+  a328=arg[3]? arg[3][66] : 0;
   a370=(a322<a328);
   a364=(a310-a328);
   a359=(a308/a364);

@@ -1089,7 +1089,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a307=(a297<=a303);
   a308=(a307?a136:0);
   a307=(!a307);
-  a309=arg[1]? arg[1][65] : 0;
+  a309=arg[1]? arg[1][59] : 0;
   a310=2.5000000000000000e+00;
   a311=(a309<a310);
   a312=5.0000000000000000e-01;
@@ -1142,7 +1142,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a316=(a311?a316:0);
   a311=(!a311);
   a313=(-a317);
-  a322=arg[1]? arg[1][66] : 0;
+  a322=arg[1]? arg[1][60] : 0;
   a313=(a313<a322);
   a309=(a319*a304);
   a309=(a309/a297);
@@ -1199,7 +1199,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a316=(a009<=a303);
   a311=(a316?a136:0);
   a316=(!a316);
-  a309=arg[1]? arg[1][59] : 0;
+  a309=arg[1]? arg[1][61] : 0;
   a313=(a309<a310);
   a328=(a309<a312);
   a325=(a315*a306);
@@ -1242,7 +1242,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a325=(a313?a325:0);
   a313=(!a313);
   a328=(-a304);
-  a317=arg[1]? arg[1][60] : 0;
+  a317=arg[1]? arg[1][62] : 0;
   a328=(a328<a317);
   a309=(a319*a306);
   a309=(a309/a009);
@@ -1397,7 +1397,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a321=(a308<=a303);
   a328=(a321?a136:0);
   a321=(!a321);
-  a309=arg[1]? arg[1][61] : 0;
+  a309=arg[1]? arg[1][65] : 0;
   a310=(a309<a310);
   a331=(a309<a312);
   a315=(a315*a316);
@@ -1440,7 +1440,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a315=(a310?a315:0);
   a310=(!a310);
   a331=(-a330);
-  a326=arg[1]? arg[1][62] : 0;
+  a326=arg[1]? arg[1][66] : 0;
   a331=(a331<a326);
   a309=(a319*a316);
   a309=(a309/a308);

@@ -110,7 +110,8 @@ def calibrate(out: str | Path, machine=None, *, scenario=None, targets: str | No
             log(f"stage 2: refinement {k}/{len(start_points)}")
             refine(problem, start, iterations, rounds, log, causal)
         best, err = problem.best()
-        log(f"best: worst error {100 * worst(err):.2f} %, rms log-ratio {rms_log(err):.4f}")
+        log(f"best: worst error {100 * worst(err):.2f} % (E_max {100 * worst(_of(chosen, err, 'E_max')):.2f} %), "
+            f"merit {100 * problem.merit(err):.2f} %, rms log-ratio {rms_log(err):.4f}")
         fits = ident.near_best(problem, tolerance)
         log(f"stage 3: {len(fits)} fits within {100 * tolerance:g} point(s) of the best")
         block = Block(problem, space.names, problem.targets, best)
@@ -126,6 +127,7 @@ def calibrate(out: str | Path, machine=None, *, scenario=None, targets: str | No
         "emphasis": emphasis or {},
         "targets": [t.key for t in chosen],
         "worst_error": worst(err),
+        "merit": problem.merit(err),
         "rms_log_ratio": rms_log(err),
         "values": best,
         "scenario": space.changes(best),
@@ -148,6 +150,10 @@ def calibrate(out: str | Path, machine=None, *, scenario=None, targets: str | No
     log(f"calibrate: {out / 'calibration.json'}, fit.csv, unknowns.csv, predictions.csv "
         f"({runs} runs made, {record['search']['seconds']:.0f} s)")
     return record
+
+
+def _of(targets, errors, indicator: str) -> list[float]:
+    return [e for t, e in zip(targets, errors) if t.indicator == indicator] or [0.0]
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:

@@ -1,7 +1,9 @@
 """What the paper's numbers pin down, and how far the predictions move between equally good fits.
 
-*Fits*: every full cycle the search evaluated whose worst relative error is
-within ``tolerance`` (default 1 percentage point) of the best.  For each
+*Fits*: every full cycle the search evaluated whose figure of merit (the
+worst relative error, or with an emphasis its weighted counterpart
+:meth:`~.search.Problem.merit`) is within ``tolerance`` (default 1
+percentage point) of the best.  For each
 unknown, the spread of its value over the fits says whether the targets
 pin it: a value that ranges over much of its interval among equally good
 fits is not determined by them.  A local measure complements it: with the
@@ -22,18 +24,17 @@ from __future__ import annotations
 import numpy as np
 
 from ..cycle.indicators import relative_deviation
-from .search import worst
 
 INDICATORS = ("E_max", "E_mean", "E_dev")
 
 
 def near_best(problem, tolerance: float = 0.01) -> list[tuple[dict, np.ndarray]]:
     """The fits: distinct evaluated points within ``tolerance`` of the best worst error, best first."""
-    best = worst(problem.best()[1])
+    best = problem.merit(problem.best()[1])
     seen, out = set(), []
-    for values, err in sorted(problem.history, key=lambda h: worst(h[1])):
+    for values, err in sorted(problem.history, key=lambda h: problem.merit(h[1])):
         key = tuple(sorted(values.items()))
-        if worst(err) <= best + tolerance and key not in seen:
+        if problem.merit(err) <= best + tolerance and key not in seen:
             seen.add(key)
             out.append((values, err))
     return out

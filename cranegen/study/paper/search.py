@@ -72,9 +72,15 @@ class Problem:
             self.history += [(p, np.expm1(x)) for p, x in zip(points, full)]
         return r
 
+    def merit(self, errors) -> float:
+        """The figure the result is chosen by: ``max_i √w_i |X_i/X*_i − 1|`` with the starting weights
+        (the minimax counterpart of the weighted least squares); with no emphasis, the worst error."""
+        e = np.asarray(errors, dtype=float)
+        return float(np.max(np.sqrt(self.weights) * np.abs(e))) if np.all(np.isfinite(e)) else math.inf
+
     def best(self) -> tuple[dict, np.ndarray]:
-        """The evaluated point with the smallest worst relative error, and its errors."""
-        return min(self.history, key=lambda h: worst(h[1]))
+        """The evaluated full cycle with the smallest :meth:`merit`, and its errors."""
+        return min(self.history, key=lambda h: self.merit(h[1]))
 
 
 def worst(errors) -> float:
@@ -98,7 +104,7 @@ def sample(problem: Problem, n: int, seed: int, log) -> None:
     for k in range(0, len(points), 64):  # batches, so progress shows and a kill loses little
         problem.evaluate(points[k:k + 64])
         log(f"  sample: {min(k + 64, len(points))}/{len(points)} cycles, best worst error so far "
-            f"{100 * worst(problem.best()[1]):.1f} %")
+            f"{100 * min(worst(h[1]) for h in problem.history):.1f} %")
 
 
 class Block:
