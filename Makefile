@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed-test
 # machine's (~/.cache): what a run or a test finds there, the repository made.
 export CRANEGEN_CACHE ?= $(CURDIR)/$(VENV)/cranegen-cache
 
-.PHONY: install report test test-fast build check bench bench-sweep calibrate convergence clean
+.PHONY: install report test test-fast audit build check bench bench-sweep calibrate convergence clean
 
 # The tests include the MuJoCo peer's (mass-matrix agreement), so they install
 # the optional `bench` extra too.
@@ -29,13 +29,18 @@ report: $(STAMP)
 # its module fixtures (a model built, a study run) are made once.
 TEST_WORKERS ?= auto
 
-## the whole test suite (compiles the generated C on first use)
+## the test suite (compiles the generated C on first use); the physics-grade audits are `make audit`
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not audit"
+
+## the physics-grade audits and long end-to-end studies (energy balance, swing periods, example machines,
+## byte-identical rebuilds, the robustness, calibration and anti-sway studies); CI runs them after `make test`
+audit: $(STAMP)
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m audit
 
 ## the fast loop: no compiling, no full work cycles
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not slow"
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not slow and not audit"
 
 ## regenerate generated/ from the model
 build: $(STAMP)

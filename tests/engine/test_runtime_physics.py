@@ -16,6 +16,9 @@ from cranegen.engine.variant import load_variant
 from cranegen.study.cycle.scenario import default_scenario
 from cranegen.study.cycle.simulation import simulate
 
+# physics-grade: `make audit` and CI run these, `make test` leaves them out (pyproject markers)
+pytestmark = pytest.mark.audit
+
 VARIANTS = ("lumped", "sphere", "box")
 
 

@@ -42,6 +42,9 @@ import pytest
 from cranegen.spec.describe import describe
 from cranegen.spec.model_file import build_model, read_model_file
 
+# physics-grade: `make audit` and CI run these, `make test` leaves them out (pyproject markers)
+pytestmark = pytest.mark.audit
+
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLES = REPO / "examples" / "models"
 FILES = {"extra": EXAMPLES / "paper-crane-extra-loads.toml", "luffing": EXAMPLES / "luffing-crane.toml"}

@@ -161,6 +161,7 @@ def test_shapers_from_the_pendulum_mode_cut_the_rotation_swing():
 
 # -- the command --------------------------------------------------------------------------------
 
+@pytest.mark.audit
 def test_optimize_lifting_then_simulate_the_profile(tmp_path, capsys):
     scenario = tmp_path / "limits.toml"
     scenario.write_text("[drive_limits]\nd2_cylinder1_m = [1.5, 3.0]\n")

@@ -83,6 +83,7 @@ def test_committed_calibration_reproduces_its_errors():
 
 
 @pytest.mark.slow
+@pytest.mark.audit
 def test_calibration_runs_on_the_sweep_engine(tmp_path):
     """The calibration's runs go to a dask cluster and give the same numbers as in this process."""
     from distributed import Client, LocalCluster

@@ -58,6 +58,7 @@ def test_the_parameter_study_pairs_every_variant_at_one_sample():
 
 
 @pytest.mark.slow
+@pytest.mark.audit
 def test_a_small_study_end_to_end(tmp_path):
     """Two samples, one timing per law, one tornado parameter: the files, and the nominal δ of Table 2."""
     from distributed import Client, LocalCluster
