@@ -94,6 +94,7 @@ def test_the_search_finds_a_known_optimum():
 
 
 @pytest.mark.slow
+@pytest.mark.audit
 def test_calibration_end_to_end_in_process_on_dask_and_resumed(tmp_path):
     kw = dict(targets="E_max,1000,p1", samples=2, starts=1, iterations=1, rounds=1, band_fits=1, log=lambda *a: None)
     local = cal.calibrate(tmp_path / "local", workers=1, **kw)
