@@ -201,9 +201,19 @@ def _solimp(impedance: float) -> str:
 # the drives' reference laws
 # ---------------------------------------------------------------------------
 
-def _law(index: float, tau):
-    """``s, s', s''`` of the drive law ``index`` (0 cycloidal, 1 harmonic, 2 quintic), written here afresh."""
+def _law(index: float, tau, ramp: float = 0.5):
+    """``s, s', s''`` of the drive law ``index`` (0 cycloidal, 1 harmonic, 2 quintic, 3 ramped with ramp
+    fraction ``ramp``), written here afresh."""
     two_pi = 2.0 * math.pi
+    if index >= 2.5:  # cycloidal ramps of fraction r around a constant speed v = 1/(1 − r)
+        v, k, u = 1.0 / (1.0 - ramp), math.pi / ramp, 1.0 - tau
+        s = np.where(tau < ramp, v * (tau / 2 - np.sin(k * tau) / (2 * k)),
+                     np.where(tau < 1 - ramp, v * (ramp / 2 + tau - ramp), 1 - v * (u / 2 - np.sin(k * u) / (2 * k))))
+        sd = np.where(tau < ramp, v * (1 - np.cos(k * tau)) / 2,
+                      np.where(tau < 1 - ramp, v, v * (1 - np.cos(k * u)) / 2))
+        sdd = np.where(tau < ramp, v * k / 2 * np.sin(k * tau),
+                       np.where(tau < 1 - ramp, 0.0, -v * k / 2 * np.sin(k * u)))
+        return s, sd, sdd
     if index < 0.5:
         return tau - np.sin(two_pi * tau) / two_pi, 1.0 - np.cos(two_pi * tau), two_pi * np.sin(two_pi * tau)
     if index < 1.5:
@@ -222,15 +232,20 @@ def drive_reference(description: dict, t):
     ``start`` before it and ``end`` from ``t_end`` on.  ``t`` may be an array:
     the results then have shape ``(len(t), n_drives)``.
     """
-    law = _parameter(description, "drive_law")
+    shared = _parameter(description, "drive_law")
+    names = {p["name"] for p in description["parameters"]}
     t = np.asarray(t, dtype=float)
     cols = []
     for dr in description["drives"]:
         r0, r1, t0, t1 = dr["start"], dr["end"], dr["t_start"], dr["t_end"]
+        # a drive with a law of its own (<drive>_law, <drive>_ramp) follows it, the others the shared one
+        own = f"{dr['name']}_law" in names
+        law = _parameter(description, f"{dr['name']}_law") if own else shared
+        ramp = _parameter(description, f"{dr['name']}_ramp") if f"{dr['name']}_ramp" in names else 0.5
         T = t1 - t0
         tau = np.clip((t - t0) / T, 0.0, 1.0)
         inside = (t >= t0) & (t < t1)
-        s_, sd_, sdd_ = _law(law, tau)
+        s_, sd_, sdd_ = _law(law, tau, ramp)
         s = np.where(t < t0, 0.0, np.where(t >= t1, 1.0, s_))
         sd = np.where(inside, sd_, 0.0)
         sdd = np.where(inside, sdd_, 0.0)

@@ -12,13 +12,13 @@ Element order of every array
 ----------------------------
 box_mass_matrix: mass matrix M(q), M_jk = sum_i tr(T_i,j H_i T_i,k^T)
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
-  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
+  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
   out M (kg | kg*m | kg*m^2): [20x20] rows x cols as in q and the constraint list
 box_dynamics: the paper's block form: M qdd + C^T lambda = f, C qdd = d
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
   in  t (s): [1] t
-  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
+  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
   out M (kg | kg*m | kg*m^2): [20x20] rows x cols as in q and the constraint list
   out f (N | N*m): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   out C (-): [8x20] rows x cols as in q and the constraint list
@@ -26,19 +26,19 @@ box_dynamics: the paper's block form: M qdd + C^T lambda = f, C qdd = d
 box_coriolis: Coriolis, gyroscopic and centrifugal terms e and applied forces Q (f = Q - e)
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
-  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
+  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
   out e (N | N*m): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   out Q (N | N*m): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
 box_constraints: constraint residual Phi(q, t) and its rate Phi_dot
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
   in  t (s): [1] t
-  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
+  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
   out Phi (m | rad): [8] loop1_x, loop1_z, loop2_x, loop2_y, d1, d2, d3, d4
   out Phi_dot (m/s | rad/s): [8] loop1_x, loop1_z, loop2_x, loop2_y, d1, d2, d3, d4
 box_drive_reference: reference r, r_dot, r_ddot of the drives d1..d4
   in  t (s): [1] t
-  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
+  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
   out r: [4] d1, d2, d3, d4
   out r_dot: [4] d1, d2, d3, d4
   out r_ddot: [4] d1, d2, d3, d4
@@ -46,44 +46,44 @@ box_accelerations: structured solve of the block system for qdd, lambda_j, lambd
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
   in  t (s): [1] t
-  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
+  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
   out qdd (m/s^2 | rad/s^2): [20] base_x_ddot, base_y_ddot, base_z_ddot, base_psi_ddot, base_theta_ddot, base_phi_ddot, ..., load_phi_ddot
   out lambda_j (N): [4] loop1_x, loop1_z, loop2_x, loop2_y
   out lambda_d (N*m | N): [4] d1, d2, d3, d4
 box_rhs: state derivative x_dot = [qd; qdd; P_constraint; P_dissipated]
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  t (s): [1] t
-  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
+  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
   out x_dot: [42] d/dt base_x, d/dt base_y, d/dt base_z, d/dt base_psi, d/dt base_theta, d/dt base_phi, ..., d/dt W_dissipated
 box_outputs: recorded quantities (energies J, powers W, multipliers, tensions N, residuals)
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  t (s): [1] t
-  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
+  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
   out y (see OUTPUT_UNITS): [38] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
 box_energy: kinetic energy of the whole system and of the load alone, J
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
-  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
+  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
   out E_kinetic (J): [1] E_kinetic
   out E_load (J): [1] E_load
 box_rhs_driven: x_dot of rhs with the drive reference u = [r; r_dot; r_ddot] as an input
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
-  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
+  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
   out x_dot: [42] d/dt base_x, d/dt base_y, d/dt base_z, d/dt base_psi, d/dt base_theta, d/dt base_phi, ..., d/dt W_dissipated
 box_outputs_driven: outputs with the drive reference u = [r; r_dot; r_ddot] as an input
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
-  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
+  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
   out y (see OUTPUT_UNITS): [38] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
 box_mechanical_energy: E_mechanical = E_kinetic + V_gravity + V_elastic and E_load (J) of a state
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
-  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
+  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
   out E_mechanical (J): [1] E_mechanical
   out E_load (J): [1] E_load
 box_statics: statics residual [f(q,0) - C^T lambda; Phi(q,0)] and its Jacobian w.r.t. z = [q; lambda]
   in  z: [28] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., lambda_d4
-  in  p (SI): [90] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_damping
+  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
   out residual: [28] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., lambda_d4
   out jacobian: [28x28] rows x cols as in q and the constraint list
 """
@@ -409,7 +409,10 @@ PARAMETERS = {'gravity': (9.81, 'm/s^2', 'gravitational acceleration along -z'),
  'box_size_y': (0.8, 'm', 'box width along its local y'),
  'box_size_z': (0.6, 'm', 'box height along its local z'),
  'sling_EA': (6000000.0, 'N', 'axial stiffness EA of each sling'),
- 'sling_damping': (1000.0, 'N*s/m', 'damping of each sling')}
+ 'sling_damping': (1000.0, 'N*s/m', 'damping of each sling'),
+ 'sling_length': (1.512165678,
+                  'm',
+                  'unstretched length of each sling: the reach to a top corner at hang_depth')}
 #: the integrated state x = [q; qd; W_constraint; W_dissipated]
 STATE = ('base_x',
  'base_y',
@@ -552,7 +555,7 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'mechanical_energy': (('x', 'p'), ('E_mechanical', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
-MODEL_FINGERPRINT = '5f50b8d15e1bd696b4840e53019d8b12ce8716f41f9a1b5539179776e1ea404a'
+MODEL_FINGERPRINT = 'fdca57b67dfc550d562dc531ff8f3c6daa978e07e4cf2a4c4e8e0a53814dea60'
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = {'box.c': ('rhs', 'outputs'),
  'box_statics.c': ('statics',),
@@ -562,10 +565,10 @@ C_UNITS = {'box.c': ('rhs', 'outputs'),
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'box_adjoint.c'
 #: sha256 of each C file
-SOURCE_SHA256 = {'box.c': 'c6269756626098274d9ca03be86c30110fe008a4a9d26dcf4b5f9443b9e8b8b2',
- 'box_statics.c': 'c64b33b82cc869b8f5f9c738969a8027fdf7e0b22dbff84ebdbc5a4b8eb46fe9',
- 'box_driven.c': '255a61a4aa4894ffde74ae1d7c56789862b9dcc8419548f8c150025271ef8637',
- 'box_adjoint.c': '791651ba2355199b86476723773a8a36a6cf90d8ce720748a73702cb5f7346a6',
- 'box_inspect.c': '9793855c0e3c489667f68733facecceb6cedd823d92b85b6ce8f2caef4a00dcc'}
+SOURCE_SHA256 = {'box.c': 'b2929a4b261d52c63c57e9099644db6e6e182e3b5b0d9f62a58b35b31e86419b',
+ 'box_statics.c': 'b4f0481d39448dbb062d6ca06e0385165a640ce1dce31ace6c635cc172a7c0dc',
+ 'box_driven.c': '532f1585f4840f8492410e68d6af22cc035feef5d927b32a69cad5449675ce19',
+ 'box_adjoint.c': 'bbe93195c85e8cda3e0bfc51b31e68c4d3d1e97dca44f3f7cd29c5c5fdc781f3',
+ 'box_inspect.c': 'f0ff2215edd255b311872ca98a7aed2915d9361020fdbaa1835372044d2488d2'}
 
 _bind_module(globals())

@@ -528,7 +528,7 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'mechanical_energy': (('x', 'p'), ('E_mechanical', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
-MODEL_FINGERPRINT = '9c1a6124b419b554fde0a3477929d260c8a6163b499c4533b9b02d95f1523a6a'
+MODEL_FINGERPRINT = 'eb8b0ae28602376617b3b35e8ccf4631fc9540f0b0bcbc14c617fe2129ec5108'
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = {'lumped.c': ('rhs', 'outputs'),
  'lumped_statics.c': ('statics',),

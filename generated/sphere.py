@@ -544,7 +544,7 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'mechanical_energy': (('x', 'p'), ('E_mechanical', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
-MODEL_FINGERPRINT = 'd813fe51b5c6a390bd46b6bb8e066442ec0642af57fa63fbe61121098156e7fd'
+MODEL_FINGERPRINT = '088f156b5ecb5d8af2cac4f773dfb538e520f8b8be4efcc92a27f1b234606a4a'
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = {'sphere.c': ('rhs', 'outputs'),
  'sphere_statics.c': ('statics',),

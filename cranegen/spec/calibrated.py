@@ -8,9 +8,10 @@ cycle (cycloidal law, first-guess windows, the paper's strokes).
 * a law and a ramp of its own for every drive (``<drive>_law`` = ramped,
   ``<drive>_ramp``), and the rests inside each phase (``rest``);
 * the calibrated phase windows and strokes;
-* the hang depth as a parameter ``hang_depth``: the ropes and slings take
-  their lengths from it, and the column's mount rises with it, so that the
-  load starts where the paper puts it (0.75 m above the ground).
+* the hang depth as a parameter ``hang_depth``: the lumped and sphere ropes
+  take their lengths from it, the box's slings their default (the reach to a
+  top corner), and the column's mount rises with it, so that the load starts
+  where the paper puts it (0.75 m above the ground).
 
 Each edit finds its anchor in the nominal text exactly once, or fails
 naming it, so a changed nominal file cannot silently give a wrong model.
@@ -18,13 +19,12 @@ naming it, so a changed nominal file cannot silently give a wrong model.
 
 from __future__ import annotations
 
+import math
 import re
 
 from ..errors import UserError
 
 NAME = "paper-crane-calibrated"
-# nominal: the hook stands 1.615 m above the load's start with the column's foot 1.50 m up
-NOMINAL_HANG, NOMINAL_MOUNT = 1.615, 1.50
 
 
 def _fmt(x: float) -> str:
@@ -83,29 +83,40 @@ def calibrated_model_text(nominal: str, scenario: dict, drive_names: dict) -> st
         if n != 1:
             raise UserError(f"calibrated model: no drive with key {key!r} followed by its stroke in the nominal file")
     if hang is not None:
-        text = _once(text, 'B = [["Tr", 0, 0, 1.50]]', f'B = [["Tr", 0, 0, "hang_depth - {NOMINAL_HANG - NOMINAL_MOUNT:.3f}"]]',
+        # 23/200 = 0.115 m, the spec's hang depth less its mount height (a fraction: no float literal, so the
+        # description evaluates it without SymPy)
+        text = _once(text, 'B = [["Tr", 0, 0, 1.50]]', 'B = [["Tr", 0, 0, "hang_depth - 23/200"]]',
                      "the column's mount")
-        text = _hang_from_parameter(text)
+        text = _hang_from_parameter(text, hang)
     return text
 
 
-def _hang_from_parameter(text: str) -> str:
-    """Ropes and slings of the three loads with lengths from ``hang_depth`` (their own length parameters go)."""
+def sling_reach(depth: float, a: float, b: float, c: float) -> float:
+    """Length (m) of a sling from the hook to a top corner of an a × b × c box whose centre hangs ``depth``
+    below the hook: ``√((D − c/2)² + (a/2)² + (b/2)²)``."""
+    return math.sqrt((depth - c / 2) ** 2 + (a / 2) ** 2 + (b / 2) ** 2)
+
+
+def _hang_from_parameter(text: str, hang: float) -> str:
+    """The lumped and sphere ropes with lengths from ``hang_depth``; the box's slings keep their parameter,
+    whose default becomes the reach at the calibrated depth (a square root the description would need SymPy
+    for; the calibration sets it with the depth)."""
     for line in ('rope_length = { default = 1.615, unit = "m", description = "unstretched length of the main rope" }\n',
-                 'rope_length = { default = "1.615 - 0.40", unit = "m", description = "unstretched length of the main rope" }\n',
-                 'sling_length = { default = 1.4997, unit = "m", description = "unstretched length of each sling" }\n'):
+                 'rope_length = { default = "1.615 - 0.40", unit = "m", description = "unstretched length of the main rope" }\n'):
         text = _once(text, line, "", "a rope length parameter")
-    # each sling of the box runs from the hook to a top corner: sqrt((D − c/2)² + (a/2)² + (b/2)²)
-    lengths = {"lumped": '"hang_depth"', "sphere": '"hang_depth - sphere_radius"',
-               "box": '"((hang_depth - box_size_z/2)**2 + (box_size_x/2)**2 + (box_size_y/2)**2)**0.5"'}
+    text = _once(text, 'sling_length = { default = 1.4997, unit = "m", description = "unstretched length of each sling" }',
+                 f'sling_length = {{ default = {_fmt(sling_reach(hang, 1.2, 0.8, 0.6))}, unit = "m", description = '
+                 f'"unstretched length of each sling: the reach to a top corner at hang_depth" }}',
+                 "the box's sling length")
+    lengths = {"lumped": '"hang_depth"', "sphere": '"hang_depth - sphere_radius"'}
     done = []
 
     def one(m):
         done.append(m.group(2))
         return m.group(1) + lengths[m.group(2)]
 
-    text = re.sub(r'(\[\[loads\.(lumped|sphere|box)\.ropes\]\][^\[]*?\nlength = )"(?:rope|sling)_length"', one, text)
-    if sorted(done) != sorted(["lumped", "sphere", "box", "box", "box", "box"]):
-        raise UserError(f"calibrated model: expected one lumped rope, one sphere rope and four box slings of the "
-                        f"nominal lengths, found {', '.join(done) or 'none'}")
+    text = re.sub(r'(\[\[loads\.(lumped|sphere)\.ropes\]\][^\[]*?\nlength = )"rope_length"', one, text)
+    if sorted(done) != ["lumped", "sphere"]:
+        raise UserError(f"calibrated model: expected one lumped and one sphere rope of length rope_length, "
+                        f"found {', '.join(done) or 'none'}")
     return text

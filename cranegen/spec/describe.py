@@ -56,9 +56,19 @@ def _fraction(x) -> Fraction:
 _QUARTER = {0: (1, 0), 1: (0, 1), 2: (-1, 0), 3: (0, -1)}  # (cos, sin) of k·90°
 
 
-def _exact_constant(ops) -> list[list[float]] | None:
-    """``B`` of numbers and quarter turns as floats (exact, rounded once), or None if it needs SymPy."""
+def _exact_constant(ops, value=None) -> list[list[float]] | None:
+    """``B`` of numbers and quarter turns as floats (exact, rounded once), or None if it needs SymPy.
+
+    A lone translation may hold expressions (``[["Tr", 0, 0, "hang_depth - 23/200"]]``): each entry is then
+    the expression's value at the defaults alone, which is what SymPy's route gives bit for bit (a 60-bit
+    Float of that double, added to nothing).
+    """
     B = [[Fraction(int(i == j)) for j in range(4)] for i in range(4)]
+    if value is not None and len(ops) == 1 and ops[0][0] == "Tr" and any(isinstance(v, str) for v in ops[0][1:]):
+        for i in range(3):
+            x = ops[0][1 + i]
+            B[i][3] = Fraction(value(x)) if isinstance(x, str) else _fraction(x)
+        return [[float(x) for x in row] for row in B]
     for op in ops:
         if any(isinstance(v, str) for v in op[1:]):
             return None
@@ -79,7 +89,7 @@ def _exact_constant(ops) -> list[list[float]] | None:
 
 def _constant(ops, value) -> list[list[float]]:
     """``B`` as floats: exactly (:func:`_exact_constant`), or by SymPy with expressions at the defaults."""
-    exact_B = _exact_constant(ops)
+    exact_B = _exact_constant(ops, value)
     if exact_B is not None:
         return exact_B
     import sympy as sp

@@ -78,8 +78,8 @@ OPTION_CASES = {
     "zero body mass": (["simulate", "lumped", "--set", "boom1_mass=0"],
                        ["parameters.boom1_mass = 0 kg", "allowed: finite numbers > 0"]),
     "zero gravity": (["simulate", "lumped", "--set", "gravity=0"], ["parameters.gravity", "> 0"]),
-    "negative rope length": (["simulate", "lumped", "--set", "rope_length=-1"],
-                             ["parameters.rope_length = -1 m", "> 0; it is a length"]),
+    "negative hang depth": (["simulate", "lumped", "--set", "hang_depth=-1"],
+                            ["parameters.hang_depth = -1 m", "> 0; it is a length"]),
     "unknown parameter via --set": (["simulate", "lumped", "--set", "outriger_kz=2e6"],
                                     ["--set", "unknown parameter 'outriger_kz'", "did you mean 'outrigger_kz'"]),
     "parameter of another variant": (["simulate", "lumped", "--set", "sphere_radius=0.3"],
@@ -496,6 +496,12 @@ d1_column_deg = [90.0, 89.0]
 d2_cylinder1_m = [0.38, 0.385]
 d3_cylinder2_m = [1.12, 1.115]
 d4_telescope_m = [1.42, 1.415]
+
+[motion]
+d1_column_deg = { rest_before = 0.0, rest_after = 0.0 }
+d2_cylinder1_m = { rest_before = 0.0, rest_after = 0.0 }
+d3_cylinder2_m = { rest_before = 0.0, rest_after = 0.0 }
+d4_telescope_m = { rest_before = 0.0, rest_after = 0.0 }
 """
 
 

@@ -69,7 +69,12 @@ def test_tree_matches_spec_table(variant, reference):
     assert base["parent"] == "world" and np.array_equal(base["B"], np.eye(4))
     assert [(j["kind"], j["coordinate"]) for j in base["joints"]] == list(
         zip(("Tx", "Ty", "Tz", "Rz", "Ry", "Rx"), ("base_x", "base_y", "base_z", "base_psi", "base_theta", "base_phi")))
+    # the calibrated crane's column foot stands hang_depth − 0.115 m up, so the load starts at the paper's
+    # 0.75 m whatever the hang depth: docs/spec.md §1's 1.50 m at the spec's 1.615 m
+    shift = _hang_shift(variant)
     for name, (parent, B, kind, coord) in SPEC_TREE.items():
+        if name == "column":
+            B = _tr(0, 0, 1.50 + shift)
         b = bodies[name]
         assert b["parent"] == parent, name
         np.testing.assert_allclose(b["B"], np.array(ca.DM(B)), rtol=0, atol=1e-15, err_msg=name)
@@ -153,11 +158,20 @@ def test_cut_joint_rows_are_in_plane_point_differences(mod, reference):
 
 
 def test_hook_at_spec_position(mod, reference):
-    """docs/spec.md §1: at the initial joint values the hook is at (0, 5.797, 2.365) m."""
+    """docs/spec.md §1: at the initial joint values the hook is at (0, 5.797, 2.365) m — raised by the
+    calibrated hang depth's excess over the spec's 1.615 m, with the column's mount."""
     ref = reference(mod.VARIANT)
     for q in (np.array(mod.INITIAL_GUESS, dtype=float), _close_loops(mod)[0]):
         hook = ref.point("hook", q)
-        np.testing.assert_allclose(hook, [0.0, 5.797, 2.365], rtol=0, atol=1e-3)
+        np.testing.assert_allclose(hook, [0.0, 5.797, 2.365 + _hang_shift(mod.VARIANT)], rtol=0, atol=1e-3)
+
+
+def _hang_shift(variant: str) -> float:
+    """How far the default machine's column mount (and so the hook) stands above the spec's: D − 1.615 m."""
+    import importlib
+
+    params = importlib.import_module(f"cranegen.generated.{variant}").PARAMETERS
+    return float(params["hang_depth"][0]) - 1.615 if "hang_depth" in params else 0.0
 
 
 # --- structure of the block system ------------------------------------------------

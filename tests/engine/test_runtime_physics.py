@@ -243,12 +243,13 @@ def test_small_swing_period(variant):
     period = _period(t, X[:, n + ix])
     names = list(m.PARAMETERS)
     g = p[names.index("gravity")]
-    L = p[names.index("rope_length")]
+    # the calibrated crane gives its ropes their lengths from the hang depth D (lumped: D; sphere: D − R)
+    D = p[names.index("hang_depth")]
     if variant == "lumped":
-        expected = 2 * math.pi * math.sqrt(L / g)
+        expected = 2 * math.pi * math.sqrt(D / g)
     else:
         R = p[names.index("sphere_radius")]
-        d = L + R  # hook to the centre of the sphere
+        d = D  # hook to the centre of the sphere
         Ic = 0.4 * R**2  # per unit mass
         expected = 2 * math.pi * math.sqrt((Ic + d**2) / (g * d))
     assert period == pytest.approx(expected, rel=5e-3)

@@ -23,7 +23,7 @@ import pytest
 
 import cranegen
 from cranegen.cli import main
-from cranegen.spec.model_file import build_model, read_model_file
+from cranegen.spec.model_file import builtin_path, build_model, read_model_file
 
 MODELS = Path(__file__).resolve().parent / "models"
 ARM = MODELS / "slewing-arm.toml"
@@ -42,9 +42,10 @@ def arm_ball_package(tmp_path_factory) -> Path:
     return out
 
 
-def test_the_paper_crane_is_the_default_model_file():
+def test_the_calibrated_paper_crane_is_the_default_model_file():
     mf = read_model_file()
-    assert mf.name == "paper-crane" and mf.variants == ("lumped", "sphere", "box")
+    assert mf.name == "paper-crane-calibrated" and mf.variants == ("lumped", "sphere", "box")
+    assert read_model_file(builtin_path("paper-crane")).name == "paper-crane"  # the nominal one, by name
     box = mf.model("box")
     assert len(box.coordinates) == 20 and len(box.ropes) == 4 and box.load_body == "load"
     assert build_model("lumped") == mf.model("lumped")
@@ -98,7 +99,7 @@ def test_load_returns_the_modules(arm_ball_package):
     assert pkg.ball.VARIANT == "ball" and pkg.ball.MODEL_NAME == "slewing-arm-ball"
     assert cranegen.load(arm_ball_package) is pkg  # imported once
     assert cranegen.load().VARIANTS == ("lumped", "sphere", "box")
-    assert cranegen.load().lumped.MODEL_NAME == "paper-crane"
+    assert cranegen.load().lumped.MODEL_NAME == "paper-crane-calibrated"
 
 
 def test_load_of_a_model_file_builds_once_into_the_cache(tmp_path, monkeypatch):

@@ -41,8 +41,9 @@ def test_numpy_laws_equal_the_generated_drive_reference():
     from cranegen.generated import lumped
 
     t = np.linspace(6.9, 13.5, 157)
-    for index, name in enumerate(lumped.DRIVE_LAWS):
-        p = lumped.parameters(drive_law=float(index))
+    for index, name in enumerate(lumped.DRIVE_LAWS[:3]):  # the shared laws (ramped is a drive's own: profiles.py)
+        # d1 of the calibrated crane has a law of its own: set it, not the shared drive_law
+        p = lumped.parameters(**{"d1_law" if "d1_law" in lumped.PARAMETERS else "drive_law": float(index)})
         P = list(lumped.PARAMETERS)
         t0, t1 = p[P.index("d1_t_start")], p[P.index("d1_t_end")]
         a, b = p[P.index("d1_start")], p[P.index("d1_end")]
@@ -151,7 +152,7 @@ def test_shapers_from_the_pendulum_mode_cut_the_rotation_swing():
     setup = antisway.phase_setup("lumped", "rotation")
     mode = antisway.pendulum_mode(setup)
     P = list(lumped.PARAMETERS)
-    L = setup.p[P.index("rope_length")]
+    L = setup.p[P.index("hang_depth")]  # the calibrated crane's lumped rope is the hang depth long
     assert mode["period_s"] == pytest.approx(2 * np.pi * np.sqrt(L / setup.p[P.index("gravity")]), rel=0.01)
     res = {name: antisway.evaluate(setup, prof, name).residual_energy_J
            for name, prof in antisway.baselines(setup, mode).items()}

@@ -23,6 +23,9 @@ SHORT = {"cycle": {"lifting": [0.0, 0.05], "telescoping": [0.05, 0.1], "lowering
                    "rotation": [0.15, 0.2], "swinging": [0.2, 0.25]},
          "strokes": {"d1_column_deg": [90.0, 89.0], "d2_cylinder1_m": [0.38, 0.385],
                      "d3_cylinder2_m": [1.12, 1.115], "d4_telescope_m": [1.42, 1.415]},
+         # the moves fill their short phases: no rests
+         "motion": {k: {"rest_before": 0.0, "rest_after": 0.0}
+                    for k in ("d1_column_deg", "d2_cylinder1_m", "d3_cylinder2_m", "d4_telescope_m")},
          "integration": {"step_box_s": 5e-4}}
 VARIANTS = ("lumped", "box")
 MASSES = (1000.0, 1500.0)

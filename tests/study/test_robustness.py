@@ -38,7 +38,9 @@ def test_the_calibrated_crane_varies_its_hang_depth_as_a_parameter():
     """The default machine declares hang_depth (its ropes and its column mount follow): it is varied as is."""
     d = rb._defaults()
     assert d["_hang_is_parameter"] and "rope_length" not in d
-    assert rb._variant_point("box", {"hang_depth": 1.9}, d) == {"hang_depth": 1.9}
+    assert rb._variant_point("lumped", {"hang_depth": 1.9}, d) == {"hang_depth": 1.9}
+    box = rb._variant_point("box", {"hang_depth": 1.9}, d)
+    assert box["sling_length"] == pytest.approx(math.sqrt((1.9 - 0.3) ** 2 + 0.6 ** 2 + 0.4 ** 2), rel=1e-15)
 
 
 def test_the_timing_study_runs_every_variant_through_each_calibration_fit():
@@ -71,6 +73,7 @@ def test_the_parameter_study_pairs_every_variant_at_one_sample():
     # the support stiffness of sample 1 is the same for both; the box has no rope
     assert box.values["outrigger_kz"] == lumped.values["outrigger_kz"]
     assert box.values["hang_depth"] == lumped.values["hang_depth"]  # one depth for every load
+    assert "sling_length" in box.values and "sling_length" not in lumped.values
     assert len(study.plan.runs) == 4 * 3 * 2
 
 

@@ -130,11 +130,13 @@ def phase_setup(variant: str, phase: str, scenario: Scenario | None = None,
     names = list(module.DRIVE_RECORDS)
     windows = {n: (a, b) for n, a, b in scenario.windows}
     drive = _phase_drive(phase, machine)
-    t0, t1 = windows[phase]
     P = list(module.PARAMETERS)
     val = lambda key: float(p[P.index(key)])
-    held = {d: val(f"{d}_end") if windows[module.DRIVE_RECORDS[d]["phase"]][1] <= t0 + 1e-12 else val(f"{d}_start")
-            for d in names}
+    # the move's window: the phase window less the drive's rests ([motion]); the phase window itself where
+    # the drive has none
+    t0, t1 = val(f"{drive}_t_start"), val(f"{drive}_t_end")
+    held = {d: val(f"{d}_end") if windows[module.DRIVE_RECORDS[d]["phase"]][1] <= windows[phase][0] + 1e-12
+            else val(f"{d}_start") for d in names}
     p_start = p.copy()
     for d in names:  # the statics read the drives at t = 0: put every one where this phase finds it
         p_start[P.index(f"{d}_start")] = held[d]

@@ -214,7 +214,7 @@ def _parameter_lower_bound(name: str, unit: str) -> tuple[str, str] | None:
         return ">", "the statics are scaled by the weight"
     if name.endswith("_mass"):
         return ">", "every body has mass"
-    if name.endswith(("_length", "_radius")) or name.startswith("box_size_"):
+    if name.endswith(("_length", "_radius", "_depth")) or name.startswith("box_size_"):
         return ">", "it is a length"
     if name.endswith("_EA"):
         return ">", "a rope with no axial stiffness cannot hold the load"

@@ -26,6 +26,7 @@ a rest inside a phase, where the paper's indicators see it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,6 +61,12 @@ class Unknown:
 
     def from_unit(self, u: float) -> float:
         return self.low + (self.high - self.low) * u
+
+
+def sling_reach(depth: float, a: float, b: float, c: float) -> float:
+    """Length (m) of a sling from the hook to a top corner of an a × b × c box whose centre hangs ``depth``
+    below it: ``√((D − c/2)² + (a/2)² + (b/2)²)`` (the same formula as the model writer's, spec layer)."""
+    return math.sqrt((depth - c / 2) ** 2 + (a / 2) ** 2 + (b / 2) ** 2)
 
 
 class Space:
@@ -145,8 +152,18 @@ class Space:
         cycle[free] = [round(t, 6), round(t + values[f"{free}_s"], 6)]
         out = {"cycle": cycle, "motion": motion, "strokes": strokes}
         if self.hang:
-            out["parameters"] = {"hang_depth": values["hang_depth_m"]}
+            # the box's slings reach its top corners from the hook (its sizes as the scenario has them)
+            D = values["hang_depth_m"]
+            out["parameters"] = {"hang_depth": D, **self._sling(D)}
         return out
+
+    def _sling(self, depth: float) -> dict:
+        table = self.machine.parameter_table()
+        if "sling_length" not in table:
+            return {}
+        p = self.machine.module(table["sling_length"][1][0]).PARAMETERS
+        a, b, c = (float(p[f"box_size_{k}"][0]) for k in "xyz")
+        return {"sling_length": round(sling_reach(depth, a, b, c), 12)}
 
     def values_of(self, scenario) -> dict:
         """The unknowns a scenario of this machine realises (the inverse of :meth:`changes`)."""

@@ -41,6 +41,7 @@ from ...files import write_atomic, write_json
 from ..cycle.machine import Machine, machine_of
 from ..cycle.indicators import relative_deviation
 from ..cycle.scenario import Scenario, default_scenario
+from ..paper.unknowns import sling_reach
 from ..sweep.spec import SweepPlan, build_run, classify, latin_hypercube
 
 #: the assumed numbers varied, where a variant has them (docs/spec.md §3–4).  ``hang_depth``
@@ -111,7 +112,15 @@ def _variant_point(variant: str, point: dict, defaults: dict) -> dict:
     """``point`` with ``hang_depth`` turned into ``variant``'s own lengths (unless the machine has
     ``hang_depth`` as a parameter, as the calibrated crane does: its ropes take their lengths from it)."""
     if defaults.get("_hang_is_parameter"):
-        return dict(point)
+        # the machine moves its ropes and column with hang_depth itself; the box's slings are set to reach
+        # the top corners at the depth and sizes of the point
+        out = dict(point)
+        if variant == "box" and "sling_length" in defaults and any(
+                n in point for n in ("hang_depth", "box_size_x", "box_size_y", "box_size_z")):
+            get = lambda n: point.get(n, defaults[n])  # noqa: E731
+            out["sling_length"] = sling_reach(get("hang_depth"), get("box_size_x"), get("box_size_y"),
+                                              get("box_size_z"))
+        return out
     out = {k: v for k, v in point.items() if k != "hang_depth"}
     out.update(lengths(variant, point, defaults))
     return out
