@@ -346,7 +346,7 @@ def cmd_simulate(args) -> int:
     sc = _scenario(args, machine)
     sc.check_parameters_for(args.variant)
     step = sc.checked_step(args.step, "--step") if args.step is not None else None
-    out = writable_dir(args.out or Path("results") / f"{args.variant}_{sc.mass:g}kg", "-o/--out")
+    out = writable_dir(args.out or Path("results") / f"{args.variant}_{sc.mass_of(args.variant):g}kg", "-o/--out")
     try:
         run = simulate(args.variant, sc, step=step, progress=not args.quiet and not args.json, drives=args.drives)
     except NumericalFailure as err:
@@ -368,7 +368,7 @@ def cmd_simulate(args) -> int:
         _print_json(_simulate_json(s, out))
         return 0
     st = s["statics"]
-    _say(args, f"{args.variant}, {sc.mass:g} kg, h = {run.step:g} s: {s['rk4_steps']} RK4 steps in "
+    _say(args, f"{args.variant}, {sc.mass_of(args.variant):g} kg, h = {run.step:g} s: {s['rk4_steps']} RK4 steps in "
                f"{run.wall_time:.2f} s ({run.extra['backend']})")
     _say(args, f"statics: {st['iterations']} Newton iterations, scaled residual {st['residual_norm_scaled']:.1e}, "
                f"base sag {st['base_sag_m'] * 1e3:.2f} mm, tensions "

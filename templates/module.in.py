@@ -33,7 +33,7 @@ LOAD_BODY = ${load_body}
 INITIAL_GUESS = ${initial_guess}
 #: coordinates held at their initial value in the statics solve (neutral directions)
 NEUTRAL_COORDINATES = ${neutral_coordinates}
-#: drives d1..d4 and the index of the coordinate each one prescribes
+#: drives ${drive_span} and the index of the coordinate each one prescribes
 DRIVES = ${drives}
 #: drive name -> coordinate, its index in q, phase, SI unit, label, scenario stroke
 #: key, display unit and factor (display value * factor = SI), default stroke in

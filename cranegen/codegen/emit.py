@@ -31,7 +31,7 @@ import sympy as sp
 from .. import __version__
 from ..files import write_atomic as _write_atomic
 from ..spec.describe import describe, fingerprint
-from .functions import FunctionSet
+from .functions import FunctionSet, drive_span
 
 TEMPLATES = Path(__file__).resolve().parents[2] / "templates"
 if not TEMPLATES.is_dir():  # installed package: templates ship inside it
@@ -175,6 +175,7 @@ def module_source(fs: FunctionSet, source_sha: dict) -> str:
         load_coordinates=_literal(tuple(model.load_coordinates)),
         initial_guess=_literal(tuple(model.initial_guess)),
         neutral_coordinates=_literal(tuple(model.neutral_coordinates)),
+        drive_span=drive_span(d.name for d in model.drives),
         drives=_literal({d.name: (d.coordinate, model.coordinates.index(d.coordinate), d.phase, d.unit)
                          for d in model.drives}),
         constraints=_literal(fs.constraint_names),

@@ -19,6 +19,23 @@ from .lower import SympyToCasadi
 from .solve import structured_accelerations
 
 
+def drive_span(names) -> str:
+    """The model's drives as a docstring names them: ``d1..d4`` for a run of numbered names, else listed.
+
+    >>> drive_span(("d1", "d2", "d3", "d4")), drive_span(("slew", "hoist")), drive_span(())
+    ('d1..d4', 'slew, hoist', '(none)')
+    """
+    names = tuple(names)
+    if not names:
+        return "(none)"
+    head = names[0].rstrip("0123456789")
+    numbered = [n[len(head):] for n in names if n.startswith(head) and n[len(head):].isdigit()]
+    if len(names) > 2 and len(numbered) == len(names) and \
+            [int(k) for k in numbered] == list(range(int(numbered[0]), int(numbered[0]) + len(names))):
+        return f"{names[0]}..{names[-1]}"
+    return ", ".join(names)
+
+
 @dataclass(frozen=True)
 class Port:
     """A named input or output and the names of its elements, in order."""
@@ -205,7 +222,7 @@ class FunctionSet:
                  [Pq, Pqd, Pt, Pp], [q, qd, t, p],
                  [Port("Phi", self.constraint_names, "m | rad"), Port("Phi_dot", self.constraint_names, "m/s | rad/s")],
                  [self.Phi, self.Phi_dot])
-        self.add("drive_reference", "reference r, r_dot, r_ddot of the drives d1..d4",
+        self.add("drive_reference", f"reference r, r_dot, r_ddot of the drives {drive_span(self.drive_names)}",
                  [Pt, Pp], [t, p], [Port("r", self.drive_names), Port("r_dot", self.drive_names),
                                      Port("r_ddot", self.drive_names)],
                  [self.ref[:, 0], self.ref[:, 1], self.ref[:, 2]])

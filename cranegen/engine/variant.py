@@ -131,7 +131,7 @@ def bind_module(namespace: dict) -> None:
         return tuple(cv.call("constraints", q, qd, t, cv.parameters(p)))
 
     def drive_reference(t, p=None):
-        """``(r, ṙ, r̈)`` of the drives d1..d4 at time ``t`` (s)."""
+        """``(r, ṙ, r̈)`` of the model's drives (``DRIVES``, in order) at time ``t`` (s)."""
         return tuple(cv.call("drive_reference", t, cv.parameters(p)))
 
     def energy(q, qd, p=None):

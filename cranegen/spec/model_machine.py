@@ -117,14 +117,15 @@ class MachineSections(FieldReader):
             if name in taken:
                 self.fail(f"{where}.name", f"duplicate body name {name!r} (the machine has it)")
         parents = {}
-        for where, name, entry in raw:
+        for k, (where, name, entry) in enumerate(raw):
             parent = entry.get("parent", parent_default)
             if parent is None:
                 self.fail(f"{where}.parent", "missing (required: \"world\" or the name of another body)")
             self.string(parent, f"{where}.parent")
             if parent != "world" and parent not in names:
+                # a parent must come first, so only the bodies listed before this one may be named
                 self.fail(f"{where}.parent", f"unknown parent {parent!r}{did_you_mean(parent, names)} "
-                                             f"(allowed: {', '.join(['world'] + [n for n in names if n != name])})")
+                                             f"(allowed: {', '.join(['world'] + names[:k])})")
             parents[name] = parent
         for where, name, _e in raw:  # a cycle never reaches the world
             chain, node = [name], parents[name]

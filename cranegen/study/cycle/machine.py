@@ -76,6 +76,10 @@ class Machine:
         """The generated module of ``variant`` (a UserError names the allowed ones)."""
         return load_variant(variant, self.package)
 
+    def load_mass(self, variant: str) -> float:
+        """The variant's own ``load_mass`` default (kg): what it runs at unless a scenario sets the mass."""
+        return float(self.module(variant).PARAMETERS["load_mass"][0])
+
     def default_step(self, variant: str) -> float:
         """The variant's default RK4 step (s)."""
         return float(self.module(variant).DEFAULT_STEP)

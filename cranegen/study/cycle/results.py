@@ -68,7 +68,7 @@ def summary(run: CycleRun) -> dict:
     """What a person (or a script) wants to know about a run, JSON-ready."""
     return {
         "variant": run.variant,
-        "mass_kg": run.scenario.mass,
+        "mass_kg": run.scenario.mass_of(run.variant),
         "step_s": run.step,
         "record_interval_s": run.scenario.record_interval,
         "status": run.status.value,

@@ -41,8 +41,15 @@ from ...errors import UserError, did_you_mean
 from ...files import read_toml
 from .machine import Machine, machine_of
 
-# A sanity bound (100 t), far above what the booms carry: it catches a slip of units (g for kg).
-MAX_LOAD_KG = 1e5
+# A sanity bound on the load mass, relative to the model: a scenario's mass may be up to this many
+# times the largest default load mass of the machine's variants (1000 kg -> 100 t for the paper's
+# crane).  It catches a slip of units (g for kg is a factor 1000) without a limit the model does not imply.
+MASS_BOUND_FACTOR = 100.0
+
+
+def max_load_kg(machine: Machine) -> float:
+    """The largest load mass a scenario may set (kg): :data:`MASS_BOUND_FACTOR` x the largest default."""
+    return MASS_BOUND_FACTOR * max(machine.load_mass(v) for v in machine.variants)
 
 
 def _default_dict(machine: Machine) -> dict:
@@ -64,6 +71,9 @@ class Scenario:
     data: dict | None = None
     source: str = "built-in default"
     machine: Machine | None = field(default=None, repr=False)
+    #: True once a file, --mass or a change has set [load] mass_kg; until then every variant
+    #: runs at its own load_mass default (a package's loads may differ in mass)
+    mass_given: bool = False
 
     def __post_init__(self):
         if self.machine is None:
@@ -74,7 +84,14 @@ class Scenario:
     # -- views ----------------------------------------------------------------
     @property
     def mass(self) -> float:
+        """The scenario's load mass (kg): the one set, or the first variant's default."""
         return float(self.data["load"]["mass_kg"])
+
+    def mass_of(self, variant: str | None) -> float:
+        """The load mass ``variant`` runs at (kg): the scenario's if it sets one, else the variant's own."""
+        if self.mass_given or variant is None or variant not in self.machine.variants:
+            return self.mass
+        return self.machine.load_mass(variant)
 
     @property
     def windows(self) -> list[tuple[str, float, float]]:
@@ -118,10 +135,10 @@ class Scenario:
                 raise UserError(f"{self.source}: parameter {name!r} belongs to the {' and '.join(owners)} "
                                 f"variant{'s' if len(owners) > 1 else ''}, not to {variant!r}")
 
-    def parameter_overrides(self) -> dict:
-        """Runtime parameters this scenario sets, by name (SI)."""
+    def parameter_overrides(self, variant: str | None = None) -> dict:
+        """Runtime parameters this scenario sets for ``variant``, by name (SI)."""
         m = self.machine
-        out = {"load_mass": self.mass, "drive_law": float(m.drive_laws.index(self.data["cycle"]["law"]))}
+        out = {"load_mass": self.mass_of(variant), "drive_law": float(m.drive_laws.index(self.data["cycle"]["law"]))}
         win = {name: (a, b) for name, a, b in self.windows}
         for key, drive in m.strokes.items():
             rec = m.drives[drive]
@@ -144,11 +161,12 @@ class Scenario:
         """A new scenario with ``changes`` (same layout as the TOML) merged and validated."""
         data = copy.deepcopy(self.data)
         _merge(data, changes, where)
+        given = self.mass_given or "mass_kg" in (changes.get("load") or {})
         return validate(data, where if self.source == "built-in default" else f"{self.source} + {where}",
-                        self.machine)
+                        self.machine, mass_given=given)
 
     def to_toml(self) -> str:
-        return to_toml(self.data, self.machine)
+        return to_toml(self.data, self.machine, mass_given=self.mass_given)
 
 
 def _merge(base: dict, changes: dict, where: str, path: str = "") -> None:
@@ -261,11 +279,12 @@ def _check_sections(data: dict, where: str, default: dict) -> None:
                                 f"(allowed in [{section}]: {', '.join(default[section])})")
 
 
-def _validate_load(load: dict, where: str) -> None:
+def _validate_load(load: dict, where: str, machine: Machine) -> None:
     load["mass_kg"] = _number(load["mass_kg"], f"{where}: load.mass_kg (kg)", positive=True, allow_zero=False)
-    if load["mass_kg"] > MAX_LOAD_KG:
+    bound = max_load_kg(machine)
+    if load["mass_kg"] > bound:
         raise UserError(f"{where}: load.mass_kg = {load['mass_kg']:g} kg is beyond this crane "
-                        f"(allowed: (0, {MAX_LOAD_KG:g}] kg)")
+                        f"(allowed: (0, {bound:g}] kg, {MASS_BOUND_FACTOR:g} x its largest default load mass)")
 
 
 def _validate_cycle(cycle: dict, where: str, machine: Machine) -> None:
@@ -363,7 +382,7 @@ def _validate_parameters(parameters: dict, where: str, machine: Machine) -> None
         parameters[name] = v
 
 
-def validate(data: dict, where: str, machine: Machine | None = None) -> Scenario:
+def validate(data: dict, where: str, machine: Machine | None = None, mass_given: bool | None = None) -> Scenario:
     """Check every field of ``data`` and return the scenario it describes.
 
     Parameters
@@ -371,6 +390,8 @@ def validate(data: dict, where: str, machine: Machine | None = None) -> Scenario
     data : scenario in the TOML layout; missing sections and keys keep their defaults
     where : location named in every message (a file name, "--set", ...)
     machine : the machine it is for (default: the built-in crane's)
+    mass_given : whether the load mass is the user's (default: whether ``data`` has ``load.mass_kg``);
+        if not, each variant runs at its own default load mass
 
     Raises
     ------
@@ -382,14 +403,16 @@ def validate(data: dict, where: str, machine: Machine | None = None) -> Scenario
     _check_sections(data, where, default)
     out = _default_dict(machine)
     _merge(out, data, where)
-    _validate_load(out["load"], where)
+    _validate_load(out["load"], where, machine)
     _validate_cycle(out["cycle"], where, machine)
     _validate_strokes(out["strokes"], where, machine)
     _validate_integration(out["integration"], out["cycle"], where, machine)
     _validate_parameters(out["parameters"], where, machine)
     if "drive_limits" in out:
         _validate_drive_limits(out["drive_limits"], where, machine)
-    return Scenario(out, where, machine)
+    if mass_given is None:
+        mass_given = isinstance(data.get("load"), dict) and "mass_kg" in data["load"]
+    return Scenario(out, where, machine, mass_given)
 
 
 def default_scenario(machine: Machine | None = None) -> Scenario:
@@ -424,7 +447,7 @@ def _toml_value(v) -> str:
 _COMMENTS = {
     "load": "load mass in kg (same geometry, the density changes)",
     "cycle": "phase windows [start, end] in s, ordered, not overlapping; law: {laws}",
-    "strokes": "each drive's [start, end]; d1 in degrees, cylinders and telescope in m",
+    "strokes": "each drive's [start, end] in its stroke unit: {strokes}",
     "integration": "RK4 step per variant (s), divides the recording interval; a run stops with exit code 3 "
                    "if |Phi| exceeds max_constraint_residual",
     "parameters": "any runtime parameter of the generated code, by name, SI units "
@@ -432,14 +455,25 @@ _COMMENTS = {
 }
 
 
-def to_toml(data: dict, machine: Machine | None = None) -> str:
-    """``data`` as a scenario file; the comments name ``machine``'s laws (default: the built-in crane's)."""
-    laws = ", ".join(machine_of(machine).drive_laws)
-    lines = ["# cranegen scenario (docs/spec.md §7); values in SI unless the key names a unit", ""]
+def to_toml(data: dict, machine: Machine | None = None, mass_given: bool = True) -> str:
+    """``data`` as a scenario file; the comments name ``machine``'s laws and drives (default: the built-in
+    crane's).  An unset load mass is written as a comment when the variants' defaults differ (written
+    out, it would make every variant run at the first one's mass)."""
+    machine = machine_of(machine)
+    laws = ", ".join(machine.drive_laws)
+    # the units are the model's: each drive's stroke unit, named with the drive and its coordinate
+    strokes = ", ".join(f"{name} ({rec['coordinate']}) in {rec['display_unit']}" for name, rec in machine.drives.items())
+    own = {v: machine.load_mass(v) for v in machine.variants}
+    lines = ["# cranegen scenario; values in SI unless the key names a unit", ""]
     for section, table in data.items():
-        lines.append(f"# {_COMMENTS[section].format(laws=laws)}")
+        lines.append(f"# {_COMMENTS[section].format(laws=laws, strokes=strokes)}")
         lines.append(f"[{section}]")
         for key, value in table.items():
+            if section == "load" and key == "mass_kg" and not mass_given and len(set(own.values())) > 1:
+                lines.append("# unset: each variant runs at its own load mass ("
+                             + ", ".join(f"{v} {m:g} kg" for v, m in own.items()) + "); set one for all:")
+                lines.append(f"# {key} = {_toml_value(value)}")
+                continue
             lines.append(f"{key} = {_toml_value(value)}")
         lines.append("")
     return "\n".join(lines)

@@ -35,7 +35,8 @@ def run_parameters(module, scenario: Scenario, parameters: dict | None = None):
     """The parameter vector of ``module`` for ``scenario``, then ``parameters`` (SI) applied last."""
     # A scenario may set parameters of other variants (one file serves the
     # whole report); validation has already checked that each belongs to one.
-    overrides = {k: v for k, v in scenario.parameter_overrides().items() if k in module.PARAMETERS}
+    overrides = {k: v for k, v in scenario.parameter_overrides(module.VARIANT).items()
+                 if k in module.PARAMETERS}
     overrides.update(parameters or {})
     try:
         return module.parameters(**overrides)

@@ -37,7 +37,7 @@ def convergence_study(variant: str, scenario: Scenario | None = None,
             r["relative_change_percent"] = [
                 {k: 100 * (a[k] - b[k]) / b[k] if b[k] else None for k in KEYS}
                 for a, b in zip(r["phases"], finest["phases"])]
-    return {"variant": variant, "mass_kg": scenario.mass, "reference_step_s": finest["step_s"] if finest else None,
+    return {"variant": variant, "mass_kg": scenario.mass_of(variant), "reference_step_s": finest["step_s"] if finest else None,
             "rows": rows}
 
 

@@ -478,7 +478,8 @@ def build_run(plan: SweepPlan, variant: str, point: dict) -> RunSpec:
         spec = {"variant": variant, "base": plan.base.data, "changes": changes, "step": step}
         return RunSpec(run_id(spec), variant, values, None, where, step, "bad_input", str(err))
     module = plan.base.machine.module(variant)
-    parameters = {k: v for k, v in scenario.parameter_overrides().items() if k in module.PARAMETERS}
+    parameters = {k: v for k, v in scenario.parameter_overrides(variant).items() if k in module.PARAMETERS}
     data = copy.deepcopy(scenario.data)
+    data["load"]["mass_kg"] = scenario.mass_of(variant)  # the worker's scenario sets the mass it runs at
     spec = {"variant": variant, "scenario": data, "parameters": parameters, "step": h}
     return RunSpec(run_id(spec), variant, values, data, scenario.source, h)

@@ -81,7 +81,7 @@ def run_one(task: tuple, timeseries_dir: str | None = None, machine: Machine | N
     rid, variant, values, data, source, step = task
     row = {"run_id": rid, "variant": variant, **values}
     t0 = time.perf_counter()
-    state, message, run = simulate_case(variant, Scenario(data, source, machine_of(machine)), step)
+    state, message, run = simulate_case(variant, Scenario(data, source, machine_of(machine), mass_given=True), step)
     if state == "interrupted":
         return None
     row["status"] = {"complete": "ok", "diverged": "diverged", "bad_input": "bad_input"}.get(state, "diverged")
