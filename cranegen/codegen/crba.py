@@ -116,6 +116,8 @@ def body_inertia(body: Body, sym: Symbols) -> SpatialInertia:
                 J[(a, a)] = I[a] + sp.Add(*[h[k] * c[k] for k in range(3) if k != a])
             else:
                 J[(a, b)] = -h[a] * c[b]
+                if inertia.has_products:  # the central tensor's off-diagonal entry
+                    J[(a, b)] += sym.expr(inertia.tensor_entry(a, b))
     return SpatialInertia(m, h, J)
 
 

@@ -80,10 +80,15 @@ def world_pseudo_inertia(T: sp.Matrix, body: Body, sym: Symbols) -> sp.Matrix:
     # m c_w,a c_w,b and D_k R_ak R_bk that uses them
     mcw = [hold(m * x) for x in cw]
     DR = [[hold(D[k] * R[a, k]) for k in range(3)] for a in range(3)]
+    # products of inertia: −I_kl (r_k r_lᵀ + r_l r_kᵀ) for k < l, only where the model writes them
+    P = ([((k, l), -sym.expr(inertia.tensor_entry(k, l))) for k in range(3) for l in range(k + 1, 3)]
+         if inertia.has_products else [])
     H = sp.zeros(4, 4)
     for a in range(3):
         for b in range(a, 3):
             val = sp.Add(*[DR[a][k] * R[b, k] for k in range(3)]) + mcw[a] * cw[b]
+            if P:
+                val += sp.Add(*[J * (R[a, k] * R[b, l] + R[a, l] * R[b, k]) for (k, l), J in P])
             H[a, b] = H[b, a] = val
         H[a, 3] = H[3, a] = mcw[a]
     H[3, 3] = m

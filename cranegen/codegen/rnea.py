@@ -54,8 +54,14 @@ def _body_wrench(body: Body, sym: Symbols, w: Vec, v: Vec, aw: Vec, av: Vec) -> 
     vc = held(add(v, cross(w, c)))
     ac = held(add(add(av, cross(aw, c)), cross(w, vc)))
     F = held(scale(m, ac))
-    Iw = tuple(I[k] * w[k] for k in range(3))
-    n = add(add(tuple(I[k] * aw[k] for k in range(3)), cross(w, Iw)), cross(c, F))
+    if inertia.has_products:  # the full central tensor: (I_c x)_k = Σ_l I_kl x_l
+        Ic = [[sym.expr(inertia.tensor_entry(k, l)) for l in range(3)] for k in range(3)]
+        Iw = tuple(sp.Add(*[Ic[k][l] * w[l] for l in range(3)]) for k in range(3))
+        Iaw = tuple(sp.Add(*[Ic[k][l] * aw[l] for l in range(3)]) for k in range(3))
+    else:
+        Iw = tuple(I[k] * w[k] for k in range(3))
+        Iaw = tuple(I[k] * aw[k] for k in range(3))
+    n = add(add(Iaw, cross(w, Iw)), cross(c, F))
     return held(n), F
 
 

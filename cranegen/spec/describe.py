@@ -120,10 +120,12 @@ def describe(model: Model) -> dict:
             m = value(b.inertia.mass)
             c = [value(v) for v in b.inertia.com]
             Ic = [value(v) for v in b.inertia.principal]
-            H = [[float(h) for h in row] for row in pseudo_inertia(m, c, Ic)]
+            Pc = [value(v) for v in b.inertia.products]
+            H = [[float(h) for h in row] for row in pseudo_inertia(m, c, Ic, Pc)]
             entry.update({
                 "mass": m, "com": c,
-                "inertia_com": [[Ic[i] if i == k else 0.0 for k in range(3)] for i in range(3)],
+                "inertia_com": [[float(value(b.inertia.tensor_entry(i, k))) if i != k else Ic[i] for k in range(3)]
+                                for i in range(3)],
                 "pseudo_inertia": H,
             })
         bodies.append(entry)

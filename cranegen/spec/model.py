@@ -63,12 +63,30 @@ class Inertia:
 
     ``com`` is the centre of mass in the body frame (m); ``principal`` are the
     moments of inertia about the centre of mass about axes parallel to the
-    body axes (kg·m²): the body's principal axes are aligned with its frame.
+    body axes (kg·m²), the diagonal of the central inertia tensor ``I_c``;
+    ``products`` its off-diagonal entries ``(I_xy, I_xz, I_yz)`` (kg·m²,
+    ``I_xy = −∫ x y dm`` about the centre of mass).  With ``products`` zero
+    (the default) the body's principal axes are aligned with its frame and
+    the derivation adds no product terms.
+
+    ``I_c = [[I_xx, I_xy, I_xz], [I_xy, I_yy, I_yz], [I_xz, I_yz, I_zz]]``
     """
 
     mass: Expr
     com: tuple[Expr, Expr, Expr]
     principal: tuple[Expr, Expr, Expr]
+    products: tuple[Expr, Expr, Expr] = (0, 0, 0)
+
+    @property
+    def has_products(self) -> bool:
+        """Whether any product of inertia is written (a nonzero number or an expression)."""
+        return any(isinstance(v, str) or v != 0 for v in self.products)
+
+    def tensor_entry(self, a: int, b: int) -> Expr:
+        """Entry ``(a, b)`` of ``I_c`` (0 = x, 1 = y, 2 = z), as written in the model."""
+        if a == b:
+            return self.principal[a]
+        return self.products[{(0, 1): 0, (0, 2): 1, (1, 2): 2}[(min(a, b), max(a, b))]]
 
 
 @dataclass(frozen=True)

@@ -247,11 +247,12 @@ class MachineSections(FieldReader):
             moments: list = [None, None, None]
             moments[a], moments[u], moments[v] = f"{body}_I_axial", f"{body}_I_u", f"{body}_I_v"
             return Inertia(f"{body}_mass", tuple(com), tuple(moments)), new
-        self.keys(entry, field, ("mass",), ("com", "principal"))
+        self.keys(entry, field, ("mass",), ("com", "principal", "products"))
         mass = entry["mass"]
         com = tuple(self.array(entry.get("com", [0, 0, 0]), f"{field}.com", 3))
         principal = tuple(self.array(entry.get("principal", [0, 0, 0]), f"{field}.principal", 3))
-        return Inertia(mass, com, principal), []
+        products = tuple(self.array(entry.get("products", [0, 0, 0]), f"{field}.products", 3))
+        return Inertia(mass, com, principal, products), []
 
     def _check_expressions_late(self, bodies: list[Body], names, field: str, single: bool = False) -> None:
         for i, b in enumerate(bodies):
@@ -265,6 +266,8 @@ class MachineSections(FieldReader):
                     self.expression(v, f"{where}.inertia.com[{k}]", names)
                 for k, v in enumerate(b.inertia.principal):
                     self.expression(v, f"{where}.inertia.principal[{k}]", names)
+                for k, v in enumerate(b.inertia.products):
+                    self.expression(v, f"{where}.inertia.products[{k}]", names)
 
     def _check_inertia_values(self, bodies: list[Body], values: dict, field: str, single: bool = False) -> None:
         """Mass > 0; central moments >= 0 and physical (each <= the sum of the others)."""
@@ -282,6 +285,9 @@ class MachineSections(FieldReader):
                 self.fail(f"{where}.principal", f"the central moments {I} kg*m^2 of body {b.name!r} are not a "
                                                 f"positive semi-definite physical inertia (allowed: each >= 0 "
                                                 f"and no more than the sum of the other two)")
+            if b.inertia.has_products:
+                P = [self.value(v, values, f"{where}.products[{k}]") for k, v in enumerate(b.inertia.products)]
+                self._check_tensor(I, P, b.name, f"{where}.products")
             # a rotation of a body that carries nothing else needs a moment about the joint axis,
             # which passes through the body frame's origin: I_c,a + m (c_b² + c_c²) (parallel axes)
             if any(other.parent == b.name for other in bodies):
@@ -296,6 +302,20 @@ class MachineSections(FieldReader):
                                                     f"central moment or a centre of mass off the axis)")
 
     # -- points, cut joints, drives, supports ------------------------------------------
+    def _check_tensor(self, I: list, P: list, body: str, field: str) -> None:
+        """The full central tensor is physical: its principal moments (eigenvalues) are >= 0 and obey the
+        triangle inequalities (each is ∫ of a sum of two squared distances, the other two's sum bounds it)."""
+        import numpy as np  # only for a model that writes products of inertia
+
+        T = np.array([[I[0], P[0], P[1]], [P[0], I[1], P[2]], [P[1], P[2], I[2]]], dtype=float)
+        lam = np.linalg.eigvalsh(T)
+        tol = 1e-12 * max(1.0, float(np.max(np.abs(T))))
+        if lam[0] < -tol or lam[2] > lam[0] + lam[1] + tol:
+            self.fail(field, f"the products {P} kg*m^2 with the moments {I} kg*m^2 of body {body!r} give the "
+                             f"principal moments {[float(f'{x:.6g}') for x in lam]} kg*m^2, not a physical inertia "
+                             f"(allowed: a tensor whose principal moments are >= 0 and each no more than the sum "
+                             f"of the other two)")
+
     def _points(self, table, field: str, bodies, names, default_body: str | None = None) -> list[Point]:
         out = []
         for name, entry in self.mapping(table, field).items():

@@ -21,6 +21,19 @@ CASES = {
     "unknown parent of the second body names the first": (
         edit(TWO, ('parent = "link"', 'parent = "lnk"')),
         "bodies[1].parent", ["unknown parent 'lnk'; did you mean 'link'? (allowed: world, link)"]),
+    # -- products of inertia
+    "impossible product of inertia": (  # eigenvalues of [[10, 40], [40, 20]] go negative
+        edit(TWO, ("principal = [0.1, 4.0, 4.0] }", "principal = [10, 20, 25], products = [40.0, 0, 0] }")),
+        "bodies[1].inertia.products", ["not a physical inertia", "principal moments are >= 0"]),
+    "products breaking the triangle inequality": (  # positive definite, but 1.991 > 0.909 + 1
+        edit(TWO, ("principal = [0.1, 4.0, 4.0] }", "principal = [1.0, 1.0, 1.9], products = [0, 0.3, 0] }")),
+        "bodies[1].inertia.products", ["principal moments [0.909167, 1.0, 1.99083]", "no more than the sum"]),
+    "products with an undefined parameter": (
+        edit(TWO, ("principal = [0.1, 4.0, 4.0] }", 'principal = [0.1, 4.0, 4.0], products = ["arm_Ixy", 0, 0] }')),
+        "bodies[1].inertia.products[0]", ["undefined parameter 'arm_Ixy'"]),
+    "products not three": (
+        edit(TWO, ("principal = [0.1, 4.0, 4.0] }", "principal = [0.1, 4.0, 4.0], products = [0, 0] }")),
+        "bodies[1].inertia.products", ["expected 3 entries, got 2"]),
 }
 
 
