@@ -30,6 +30,7 @@ from typing import Callable
 import numpy as np
 
 from .backends import EDGE
+from .initial import initial_state
 from .integrate import Run, _progress_bar, record_blocks
 from .statics import solve_statics
 
@@ -97,7 +98,7 @@ class DrivenStepper:
 def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np.ndarray], step: float,
                      record_interval: float, t_end: float, t0: float = 0.0, x0: np.ndarray | None = None,
                      max_residual: float = math.inf, progress: bool = False,
-                     stepper: DrivenStepper | None = None) -> Run:
+                     stepper: DrivenStepper | None = None, initial: dict | None = None) -> Run:
     """Statics (unless ``x0`` is given), then RK4 of ``rhs_driven`` from ``t0`` to ``t_end``.
 
     Parameters
@@ -112,6 +113,7 @@ def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np
     t0 : start time (s)
     x0 : start state ``[q; q̇; W; W]`` (default: the equilibrium at rest from ``p``)
     max_residual : a constraint residual above this stops the run as diverged (m or rad)
+    initial : {coordinate: (offset, velocity)} (SI) applied to the equilibrium (without ``x0`` only)
 
     Returns
     -------
@@ -127,8 +129,7 @@ def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np
     statics = {}
     if x0 is None:
         st = solve_statics(module, p)
-        n = len(module.COORDINATES)
-        x = np.concatenate([st.q, np.zeros(n), [0.0, 0.0]])
+        x = initial_state(module, p, st.q, initial or {})
         statics = st.report(module.COORDINATES)
     else:
         x = np.array(x0, dtype=float)

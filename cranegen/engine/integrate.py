@@ -1,7 +1,8 @@
 """One run from rest: statics, then RK4 at a constant step (docs/spec.md §6–7).
 
 The state ``x = [q; q̇; W_constraint; W_dissipated]`` starts from the static
-equilibrium at rest.  The compiled RK4 block advances it in recording
+equilibrium at rest, or from it moved by a scenario's ``[initial]``
+offsets and velocities (:mod:`.initial`).  The compiled RK4 block advances it in recording
 intervals (``substeps = interval / h`` steps each) and returns the state and
 the recorded outputs at the end of every interval, so every variant is
 recorded on the same grid whatever its step.
@@ -24,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .initial import initial_state
 from .statics import solve_statics
 
 BLOCK_SECONDS = 0.25  # simulated time per compiled call: progress and Ctrl-C granularity
@@ -92,8 +94,8 @@ class Run:
 
 
 def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end: float,
-              max_residual: float = math.inf, progress: bool = False) -> Run:
-    """Statics, then RK4 from rest up to ``t_end``.
+              max_residual: float = math.inf, progress: bool = False, initial: dict | None = None) -> Run:
+    """Statics, then RK4 from rest (or from ``initial``) up to ``t_end``.
 
     Parameters
     ----------
@@ -104,6 +106,8 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
     t_end : end time (s); the grid covers it
     max_residual : a constraint residual above this stops the run as diverged (m or rad)
     progress : show a progress bar on stderr (when it is a terminal)
+    initial : {coordinate: (offset, velocity)} (SI) applied to the equilibrium before the first step
+        (:func:`cranegen.engine.initial.initial_state`); default: start at rest
 
     Returns
     -------
@@ -122,7 +126,7 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
     wall0 = time.perf_counter()
     st = solve_statics(module, p)
     n = len(module.COORDINATES)
-    x0 = np.concatenate([st.q, np.zeros(n), [0.0, 0.0]])
+    x0 = initial_state(module, p, st.q, initial or {})
     y0 = module.outputs(x0, 0.0, p)
     out_names = list(module.OUTPUTS)
     phi = slice(*module.OUTPUT_SLICES["Phi"])

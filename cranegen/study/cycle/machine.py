@@ -97,6 +97,20 @@ class Machine:
                 table[name] = (unit0, owners + (v,))
         return table
 
+    @functools.cached_property
+    def _coordinate_table(self) -> dict[str, tuple[str, tuple[str, ...]]]:
+        table: dict = {}
+        for v in self.variants:
+            mod = self.module(v)
+            for name, unit in zip(mod.COORDINATES, mod.COORDINATE_UNITS):
+                unit0, owners = table.get(name, (unit, ()))
+                table[name] = (unit0, owners + (v,))
+        return table
+
+    def coordinate_table(self) -> dict[str, tuple[str, tuple[str, ...]]]:
+        """Coordinates of all variants: name -> (SI unit, variants that have it)."""
+        return self._coordinate_table
+
     def parameter_table(self) -> dict[str, tuple[str, tuple[str, ...]]]:
         """Runtime parameters of all variants: name -> (unit, variants that have it)."""
         return self._parameter_table

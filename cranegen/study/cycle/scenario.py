@@ -23,6 +23,9 @@ name what it changes — everything else keeps its default::
     [parameters]
     outrigger_kz = 3.0e6           # any runtime parameter, SI units
 
+    [initial]                      # optional: a start other than rest, applied after the statics
+    load_x = { offset = 0.087, velocity = 0.0 }   # SI: m and m/s (rad and rad/s for a rotation)
+
 ``cranegen scenario --print-default`` writes the full default to start from.
 
 A scenario is made for one machine (:class:`~cranegen.study.cycle.machine.Machine`:
@@ -119,13 +122,26 @@ class Scenario:
         h = _number(step, f"{where} (s)", positive=True, allow_zero=False)
         return _check_step(h, where, self.data["cycle"], self.record_interval, self.machine.phase_names)
 
+    def initial_for(self, variant: str) -> dict:
+        """``[initial]`` of the coordinates ``variant`` has: {coordinate: (offset, velocity)} (SI)."""
+        have = self.machine.coordinate_table()
+        return {c: (v["offset"], v["velocity"]) for c, v in self.data.get("initial", {}).items()
+                if variant in have.get(c, (None, ()))[1]}
+
     def check_parameters_for(self, variant: str) -> None:
-        """Raise a UserError if [parameters] names a parameter ``variant`` does not have.
+        """Raise a UserError if [parameters] or [initial] names a parameter or coordinate ``variant`` does not have.
 
         A report or a calibration applies one scenario to every variant, so
-        validation accepts the parameters of any variant; a run of one
-        variant must not silently ignore one meant for it.
+        validation accepts the parameters (and coordinates) of any variant; a
+        run of one variant must not silently ignore one meant for it.
         """
+        coords = self.machine.coordinate_table()
+        for name in self.data.get("initial", {}):
+            owners = coords.get(name, (None, ()))[1]
+            if variant not in owners:
+                raise UserError(f"{self.source}: initial.{name}: coordinate {name!r} belongs to the "
+                                f"{' and '.join(owners) or 'no'} variant{'s' if len(owners) > 1 else ''}, "
+                                f"not to {variant!r}")
         table = self.machine.parameter_table()
         for name in self.data["parameters"]:
             owners = table.get(name, (None, ()))[1]
@@ -260,15 +276,15 @@ def _check_step(h: float, label: str, cycle: dict, rec: float, phase_names) -> f
 def _check_sections(data: dict, where: str, default: dict) -> None:
     """Reject anything that is not a known section holding known keys, with the closest valid name."""
     for section, table in data.items():
-        if section == "drive_limits":
-            continue  # optional, checked by _validate_drive_limits
+        if section in _OPTIONAL:
+            continue  # optional, checked by _validate_drive_limits and _validate_initial
         if section not in default:
             # a key written above every [section] header lands at the top level
             home = [s for s, keys in default.items() if isinstance(keys, dict) and section in keys]
             if home and not isinstance(table, dict):
                 raise UserError(f"{where}: {section!r} must be inside its section: write it under [{home[0]}]")
-            raise UserError(f"{where}: unknown section [{section}]{_suggest(section, default)} "
-                            f"(allowed: {', '.join(f'[{s}]' for s in default)})")
+            raise UserError(f"{where}: unknown section [{section}]{_suggest(section, [*default, *_OPTIONAL])} "
+                            f"(allowed: {', '.join(f'[{s}]' for s in [*default, *_OPTIONAL])})")
         if not isinstance(table, dict):
             raise UserError(f"{where}: [{section}] must be a table of key = value lines, got {table!r}")
         if section == "parameters":
@@ -346,6 +362,40 @@ def _validate_drive_limits(limits, where: str, machine: Machine) -> None:
         limits[key] = [v, a]
 
 
+# sections a scenario may add to the default's
+_OPTIONAL = ("drive_limits", "initial")
+
+
+def _validate_initial(initial, where: str, machine: Machine) -> None:
+    """``[initial]``: coordinate -> { offset, velocity } (SI), coordinates of some variant that no drive moves.
+
+    Whether a closed loop involves the coordinate is known only to the
+    generated code: the run checks it (:func:`cranegen.engine.initial.initial_state`).
+    """
+    if not isinstance(initial, dict):
+        raise UserError(f"{where}: [initial] must be a table of coordinate = {{ offset = ..., velocity = ... }} lines")
+    coords = machine.coordinate_table()
+    driven = {rec["coordinate"]: name for name, rec in machine.drives.items()}
+    for name, entry in initial.items():
+        label = f"{where}: initial.{name}"
+        if name not in coords:
+            raise UserError(f"{label}: unknown coordinate {name!r}{_suggest(name, coords)} "
+                            f"(allowed: the coordinates of the variants, `cranegen describe <variant>` lists them)")
+        if name in driven:
+            raise UserError(f"{label}: coordinate {name!r} is prescribed by drive {driven[name]} (allowed: "
+                            f"coordinates no drive moves; change its stroke in [strokes] instead)")
+        unit = coords[name][0]
+        if not isinstance(entry, dict) or not entry:
+            raise UserError(f"{label}: expected a table {{ offset = ..., velocity = ... }} ({unit}, {unit}/s), "
+                            f"got {entry!r}")
+        for key in entry:
+            if key not in ("offset", "velocity"):
+                raise UserError(f"{label}.{key}: unknown key{_suggest(key, ('offset', 'velocity'))} "
+                                f"(allowed: offset ({unit}), velocity ({unit}/s))")
+        initial[name] = {"offset": _number(entry.get("offset", 0.0), f"{label}.offset ({unit})"),
+                         "velocity": _number(entry.get("velocity", 0.0), f"{label}.velocity ({unit}/s)")}
+
+
 def _validate_integration(integ: dict, cycle: dict, where: str, machine: Machine) -> None:
     rec = _number(integ["record_interval_s"], f"{where}: integration.record_interval_s (s)", positive=True,
                   allow_zero=False)
@@ -410,6 +460,8 @@ def validate(data: dict, where: str, machine: Machine | None = None, mass_given:
     _validate_parameters(out["parameters"], where, machine)
     if "drive_limits" in out:
         _validate_drive_limits(out["drive_limits"], where, machine)
+    if "initial" in out:
+        _validate_initial(out["initial"], where, machine)
     if mass_given is None:
         mass_given = isinstance(data.get("load"), dict) and "mass_kg" in data["load"]
     return Scenario(out, where, machine, mass_given)
@@ -439,6 +491,8 @@ def _toml_value(v) -> str:
         return f'"{v}"'
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
     if isinstance(v, float):
         return repr(v)
     return str(v)
@@ -452,6 +506,9 @@ _COMMENTS = {
                    "if |Phi| exceeds max_constraint_residual",
     "parameters": "any runtime parameter of the generated code, by name, SI units "
                   "(`cranegen describe <variant> --json`), e.g. outrigger_kz = 3.0e6",
+    "initial": "a start other than rest, added to the static equilibrium: coordinate = {{ offset, velocity }} "
+               "in SI (m, m/s; rad, rad/s)",
+    "drive_limits": "per stroke key: [max |velocity|, max |acceleration|] in its unit per s and per s^2",
 }
 
 

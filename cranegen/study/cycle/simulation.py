@@ -76,7 +76,8 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     p = run_parameters(module, scenario, parameters)
     end = scenario.t_end if t_end is None else float(t_end)
     if drives is None:
-        run = integrate(module, p, h, scenario.record_interval, end, scenario.max_residual, progress)
+        run = integrate(module, p, h, scenario.record_interval, end, scenario.max_residual, progress,
+                        initial=scenario.initial_for(variant))
         return CycleRun(**vars(run), scenario=scenario)
     from ...engine.driven import integrate_driven, law_reference
     from .profiles import profile_reference, read_profiles
@@ -89,6 +90,6 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
         end = max(end, *(prof.t_end for prof in profiles.values()))
     ref = profile_reference(profiles, list(module.DRIVE_RECORDS), law_reference(module, p))
     run = integrate_driven(module, p, ref, h, scenario.record_interval, end, max_residual=scenario.max_residual,
-                           progress=progress)
+                           progress=progress, initial=scenario.initial_for(variant))
     run.extra["drives_file"] = Path(drives).name
     return CycleRun(**vars(run), scenario=scenario)
