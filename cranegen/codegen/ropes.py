@@ -11,6 +11,16 @@ unstretched length ``ℓ0``, stiffness ``k = EA/ℓ0`` (N/m), damping ``c``
 
 The statics forces are two-sided, ``−k (ℓ − ℓ0) ∂ℓ/∂q``, so the residual is
 smooth for Newton's method.
+
+A rope on a winch (hoisting) has ``ℓ0 = L − R θ``, θ the drum's coordinate:
+the stiffness ``k = EA/ℓ0`` is the current free length's and the damper acts
+on the stretch rate ``ṡ = ℓ̇ − ℓ̇0`` (``ℓ̇0 = −R θ̇``), so a rope reeled in at
+constant speed carries no damper force.  ``V = EA s²/(2 ℓ0)`` (s = ℓ − ℓ0)
+now depends on θ too: the drum gets ``Q_θ = −∂V/∂θ − c ṡ ∂s/∂θ =
+−R (N + w)``, ``w = EA s²/(2 ℓ0²)`` the strain energy per metre of rope
+that the drum takes in.  With it ``E_mechanical`` (drum included) changes
+by exactly the winch drive's work minus the damper's: the drive's
+reaction is the winch torque and ``P_drive`` its power.
 """
 
 from __future__ import annotations
@@ -43,9 +53,14 @@ def rope_forces(model: Model, kin: dict[str, FrameKinematics], sym: Symbols) -> 
         u = hold_entries(dvec / length)
         ldot = (u.T * (point_velocity(fa, pa) - point_velocity(fb, pb)))[0, 0]
         l0 = sym.expr(rope.length)
+        rate = ldot  # the stretch rate
+        if rope.winch is not None:
+            theta, R = P[rope.winch.coordinate], sym.expr(rope.winch.radius)
+            l0 = l0 - R * theta
+            rate = ldot + R * P[f"{rope.winch.coordinate}_dot"]
         k_ax = P[rope.axial_stiffness] / l0
         stretch = length - l0
-        n_lin = k_ax * stretch + P[rope.damping] * ldot
+        n_lin = k_ax * stretch + P[rope.damping] * rate
         N = sp.Piecewise((n_lin, sp.And(stretch > 0, n_lin > 0)), (0, True))
         elastic = sp.Piecewise((k_ax * stretch, stretch > 0), (0, True))
         N_static = k_ax * stretch  # two-sided while solving statics
@@ -54,6 +69,10 @@ def rope_forces(model: Model, kin: dict[str, FrameKinematics], sym: Symbols) -> 
             out.wrenches.append(point_wrench(body, p, sign * pull))
             out.wrenches_static.append(point_wrench(body, p, sign * pull_static))
         out.potential.append(sp.Piecewise((k_ax * stretch**2 / 2, stretch > 0), (0, True)))
-        out.dissipation.append((N - elastic) * ldot)
+        out.dissipation.append((N - elastic) * rate)
         out.tensions.append(N)
+        if rope.winch is not None:  # the drum's share: −R (N + w), w the strain energy per metre taken in
+            w = P[rope.axial_stiffness] * stretch**2 / (2 * l0**2)
+            out.Q.append((rope.winch.coordinate, -R * (N + sp.Piecewise((w, stretch > 0), (0, True)))))
+            out.Q_static.append((rope.winch.coordinate, -R * (N_static + w)))
     return out

@@ -168,11 +168,20 @@ def describe(model: Model) -> dict:
                    "length": value(r.length),
                    "stiffness": lookup[r.axial_stiffness].default / value(r.length),
                    "law": "tension only: N = k (l - l0) + c dl/dt while l > l0 and N > 0, else 0"}
+                  | (_winch(r, value) if r.winch is not None else {})
                   for r in model.ropes],
         "parameters": [{"name": p.name, "default": p.default, "unit": p.unit, "description": p.description}
                        for p in model.parameters],
         "phases": [{"name": ph.name, "start": ph.start, "end": ph.end} for ph in model.phases],
     }
+
+
+def _winch(rope, value) -> dict:
+    """The keys a rope on a winch adds (a rope without one is described as before)."""
+    return {"winch": {"coordinate": rope.winch.coordinate, "radius": value(rope.winch.radius)},
+            "law": f"tension only, on a winch: l0 = length - radius * {rope.winch.coordinate}, k = EA/l0, "
+                   f"N = k (l - l0) + c d(l - l0)/dt while l > l0 and N > 0, else 0; "
+                   f"length and stiffness are at {rope.winch.coordinate} = 0"}
 
 
 def fingerprint(description: dict) -> str:
@@ -210,8 +219,11 @@ def format_text(d: dict) -> str:
                      f"c {_vec(s['damping'], '.3g')} N*s/m")
     lines.append("Ropes:")
     for r in d["ropes"]:
+        winch = (f", on winch {r['winch']['coordinate']} (radius {r['winch']['radius']:g} m: l0 at "
+                 f"{r['winch']['coordinate']} = 0)" if "winch" in r else "")
         lines.append(f"  {r['name']:<6} {r['point_a']} -> {r['point_b']}, l0 {r['length']:.4f} m, "
-                     f"EA {r['EA']:.3g} N (k {r['stiffness']:.4g} N/m), c {r['damping']:.3g} N*s/m, tension only")
+                     f"EA {r['EA']:.3g} N (k {r['stiffness']:.4g} N/m), c {r['damping']:.3g} N*s/m, tension only"
+                     + winch)
     lines.append(f"Parameters: {len(d['parameters'])} (see --json for all)")
     return "\n".join(lines)
 

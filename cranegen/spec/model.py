@@ -169,10 +169,25 @@ class Support:
 
 
 @dataclass(frozen=True)
+class Winch:
+    """A hoisting drum: the rope's unstretched length is ``ℓ0 = length − radius · θ``.
+
+    ``coordinate`` is the drum's turning coordinate θ (rad; a joint of the
+    machine, prescribed by a drive), ``radius`` the drum radius R (m, an
+    expression): turning the drum by +θ reels in R θ of rope.
+    """
+
+    coordinate: str
+    radius: Expr
+
+
+@dataclass(frozen=True)
 class Rope:
     """A tension-only Kelvin–Voigt element between two points.
 
-    ``N = (EA/ℓ0)(ℓ − ℓ0) + c ℓ̇`` while ``ℓ > ℓ0`` and ``N > 0``, else 0.
+    ``N = (EA/ℓ0)(ℓ − ℓ0) + c (ℓ̇ − ℓ̇0)`` while ``ℓ > ℓ0`` and ``N > 0``, else 0.
+    ``length`` is the unstretched length ℓ0, or with a ``winch`` the length
+    at drum angle 0 (then ``ℓ0 = length − R θ`` follows the drum).
     """
 
     name: str
@@ -180,7 +195,8 @@ class Rope:
     point_b: str
     axial_stiffness: str  # EA parameter, N
     damping: str  # c parameter, N·s/m
-    length: Expr  # unstretched length ℓ0, m
+    length: Expr  # unstretched length ℓ0 (at drum angle 0 with a winch), m
+    winch: Winch | None = None
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,7 @@ from pathlib import Path
 
 from ..errors import UserError, did_you_mean
 from ..files import read_toml
-from .model import DRIVE_LAWS, Model, Parameter, Rope
+from .model import DRIVE_LAWS, Model, Parameter, Rope, Winch
 # the file's constants live with the field readers; they are importable from here as before
 from .model_fields import (BUILTIN_MODEL, CONSTANT_OPS, FORMAT, JOINT_KINDS, MODELS_DIR,  # noqa: F401
                            REQUIRED_LOAD_PARAMETERS, REQUIRED_MACHINE_PARAMETERS, SECTION_INERTIA, SECTION_SHAPES,
@@ -254,7 +254,7 @@ class _Reader(MachineSections):
                 self.fail(f"{field}.points.{p.name}", f"duplicate point name {p.name!r} (the machine has it)")
         self.values_at_defaults([body], points, values, f"{field}.body", f"{field}.points", single=True)
         all_points = {p.name: p for p in machine["points"] + points}
-        ropes = self._ropes(entry["ropes"], f"{field}.ropes", all_points, body.name, names, values)
+        ropes = self._ropes(entry["ropes"], f"{field}.ropes", all_points, body.name, names, values, machine)
         neutral = tuple(self.array(entry.get("neutral", []), f"{field}.neutral"))
         for k, c in enumerate(neutral):
             if c not in [j.coordinate for j in body.joints]:
@@ -270,14 +270,14 @@ class _Reader(MachineSections):
             crane_parameters=tuple(p.name for p in machine["parameters"]), neutral_coordinates=neutral,
         )
 
-    def _ropes(self, entries, field: str, points: dict, load_body: str, names, values) -> list[Rope]:
+    def _ropes(self, entries, field: str, points: dict, load_body: str, names, values, machine) -> list[Rope]:
         out = []
         entries = self.array(entries, field)
         if not entries:
             self.fail(field, "no ropes: the load would fall (allowed: one or more ropes or slings)")
         for i, entry in enumerate(entries):
             where = f"{field}[{i}]"
-            self.keys(entry, where, ("name", "from", "to", "EA", "damping", "length"))
+            self.keys(entry, where, ("name", "from", "to", "EA", "damping", "length"), ("winch",))
             name = self.name(entry["name"], f"{where}.name")
             ends = []
             for key in ("from", "to"):
@@ -297,9 +297,38 @@ class _Reader(MachineSections):
             if not self.value(length, values, f"{where}.length") > 0:
                 self.fail(f"{where}.length", f"the unstretched length is {_evaluate(length, values):g} m at the "
                                              f"defaults (allowed: > 0)")
-            out.append(Rope(name, ends[0], ends[1], entry["EA"], entry["damping"], length))
+            winch = self._winch(entry["winch"], f"{where}.winch", length, names, values, machine) \
+                if "winch" in entry else None
+            out.append(Rope(name, ends[0], ends[1], entry["EA"], entry["damping"], length, winch))
         self.unique([r.name for r in out], field, "rope")
         return out
+
+    def _winch(self, entry, field: str, length, names, values, machine) -> Winch:
+        """A drum on a driven turning coordinate of the machine, radius > 0; rope left at both stroke ends."""
+        self.keys(entry, field, ("coordinate", "radius"))
+        joints = {j.coordinate: j for b in machine["bodies"] for j in b.joints}
+        coord = entry["coordinate"]
+        turning = [c for c, j in joints.items() if j.kind[0] == "R"]
+        self.known(coord, joints, f"{field}.coordinate", "coordinate",
+                   f"a turning coordinate of the machine: {', '.join(turning) or 'none'}")
+        if joints[coord].kind[0] != "R":
+            self.fail(f"{field}.coordinate", f"{coord!r} is a {joints[coord].kind} joint: a drum turns (allowed: "
+                                             f"{', '.join(turning) or 'no turning coordinate in this machine'})")
+        drive = next((d for d in machine["drives"] if d.coordinate == coord), None)
+        if drive is None:
+            self.fail(f"{field}.coordinate", f"the winch coordinate {coord!r} has no drive: nothing would hold "
+                                             f"the drum (allowed: a coordinate a [[drives]] entry prescribes)")
+        radius = self.expression(entry["radius"], f"{field}.radius", names)
+        R = self.value(radius, values, f"{field}.radius")
+        if not R > 0:
+            self.fail(f"{field}.radius", f"the drum radius is {R:g} m at the defaults (allowed: > 0)")
+        L = _evaluate(length, values)
+        for which, theta in (("start", drive.start), ("end", drive.end)):
+            if not L - R * theta > 0:
+                self.fail(f"{field}.coordinate", f"at the {which} of drive {drive.name} ({coord} = {theta:g} rad) "
+                                                 f"the rope's unstretched length would be {L - R * theta:g} m: "
+                                                 f"length - radius*{coord} (allowed: > 0 over the stroke)")
+        return Winch(coord, radius)
 
     def _assemble(self, name: str, machine: dict, loads: dict, variants) -> ModelFile:
         self.model_name = name

@@ -7,11 +7,16 @@ real command line, ``cranegen describe VARIANT --model FILE``.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from test_model_file_errors import ARM, _check_one_line, before, describe, edit, good_model
 
 G = good_model()
 TWO = before(G, "[points]\n", ARM)  # link, then arm on the link's tip
+# the tower crane: a slewing jib, a trolley and a hoist rope on a winch drum
+TOWER = (Path(__file__).resolve().parents[2] / "examples" / "models" / "tower-crane.toml").read_text()
+WINCH = 'winch = { coordinate = "winch", radius = "drum_radius" }'
 
 CASES = {
     # the allowed parents are the bodies listed before this one (a parent must come first)
@@ -34,6 +39,32 @@ CASES = {
     "products not three": (
         edit(TWO, ("principal = [0.1, 4.0, 4.0] }", "principal = [0.1, 4.0, 4.0], products = [0, 0] }")),
         "bodies[1].inertia.products", ["expected 3 entries, got 2"]),
+    # -- hoisting: a rope on a winch
+    "winch without a drive": (  # the d2 table taken out: the drum would spin free
+        edit(TOWER, ('[[drives]]\nname = "d2"\ncoordinate = "winch"\nphase = "hoisting"\n'
+                     'label = "winch drum angle"\nkey = "d2_winch_rad"\nstroke = [0.0, 16.6667]\n', '')),
+        "loads.lumped.ropes[0].winch.coordinate", ["the winch coordinate 'winch' has no drive",
+                                                   "nothing would hold the drum"]),
+    "negative drum radius": (
+        edit(TOWER, ('drum_radius = { default = 0.30,', 'drum_radius = { default = -0.30,')),
+        "loads.lumped.ropes[0].winch.radius", ["the drum radius is -0.3 m at the defaults (allowed: > 0)"]),
+    "winch on a sliding coordinate": (
+        edit(TOWER, (WINCH, 'winch = { coordinate = "trolley_x", radius = "drum_radius" }')),
+        "loads.lumped.ropes[0].winch.coordinate", ["'trolley_x' is a Tx joint: a drum turns",
+                                                   "allowed: slew, winch"]),
+    "winch on an unknown coordinate": (
+        edit(TOWER, (WINCH, 'winch = { coordinate = "wench", radius = "drum_radius" }')),
+        "loads.lumped.ropes[0].winch.coordinate", ["unknown coordinate 'wench'; did you mean 'winch'?"]),
+    "winch reeling the whole rope in": (
+        edit(TOWER, ("stroke = [0.0, 16.6667]", "stroke = [0.0, 60.0]")),
+        "loads.lumped.ropes[0].winch.coordinate", ["at the end of drive d2 (winch = 60 rad)",
+                                                   "would be -3 m", "allowed: > 0 over the stroke"]),
+    "winch with an unknown key": (
+        edit(TOWER, (WINCH, 'winch = { coordinate = "winch", radius = "drum_radius", inertia = 40 }')),
+        "loads.lumped.ropes[0].winch.inertia", ["unknown key", "(allowed: coordinate, radius)"]),
+    "winch radius naming no parameter": (
+        edit(TOWER, (WINCH, 'winch = { coordinate = "winch", radius = "drum_radus" }')),
+        "loads.lumped.ropes[0].winch.radius", ["undefined parameter 'drum_radus'", "did you mean 'drum_radius'?"]),
 }
 
 
