@@ -203,7 +203,7 @@ class _Reader(MachineSections):
 
     def _load(self, name: str, entry, machine: dict) -> Model:
         field = f"loads.{name}"
-        self.keys(entry, field, ("label", "step", "parameters", "body", "ropes"), ("points", "neutral"))
+        self.keys(entry, field, ("label", "step", "parameters", "body", "ropes"), ("points", "neutral", "bodies"))
         label = self.string(entry["label"], f"{field}.label")
         step = self.number(entry["step"], f"{field}.step", positive=True)
         machine_names = {p.name for p in machine["parameters"]}
@@ -225,18 +225,28 @@ class _Reader(MachineSections):
         crane_bodies = [b.name for b in machine["bodies"]]
         (body,), _none = self._bodies([body_entry], own, {}, f"{field}.body", set(crane_bodies),
                                       parent_default="world", single=True)
-        if body.inertia is None:
-            self.fail(f"{field}.body.inertia", "missing: a load needs its mass properties")
-        self._check_expressions_late([body], names, f"{field}.body", single=True)
-        for j in body.joints:
-            if j.coordinate in coords:
-                self.fail(f"{field}.body.joints", f"duplicate coordinate name {j.coordinate!r} (the machine has it)")
-            if j.coordinate in names:
-                self.fail(f"{field}.body.joints", f"coordinate {j.coordinate!r} has the name of a parameter")
-        self.unique([j.coordinate for j in body.joints], f"{field}.body.joints", "coordinate")
-        if not body.joints:
-            self.fail(f"{field}.body.joints", "a load needs coordinates (allowed: joints Tx..Rz or {free = ...})")
-        every = coords + [j.coordinate for j in body.joints]
+        # more bodies of the load (a hook block, a spreader), each hung by ropes: [[loads.<name>.bodies]]
+        extra_entries = self.array(entry.get("bodies", []), f"{field}.bodies")
+        for i, e in enumerate(extra_entries):
+            self.keys(e, f"{field}.bodies[{i}]", ("name", "joints", "inertia"), ("label",))
+        extra, _none = self._bodies(extra_entries, own, {}, f"{field}.bodies", set(crane_bodies) | {body.name},
+                                    parent_default="world")
+        load_bodies = [(body, f"{field}.body")] + [(b, f"{field}.bodies[{i}]") for i, b in enumerate(extra)]
+        seen_coords = list(coords)
+        for b, where in load_bodies:
+            if b.inertia is None:
+                self.fail(f"{where}.inertia", "missing: a load needs its mass properties")
+            self._check_expressions_late([b], names, where, single=True)
+            for j in b.joints:
+                if j.coordinate in seen_coords:
+                    self.fail(f"{where}.joints", f"duplicate coordinate name {j.coordinate!r} "
+                                                 f"({'the machine has it' if j.coordinate in coords else 'taken'})")
+                if j.coordinate in names:
+                    self.fail(f"{where}.joints", f"coordinate {j.coordinate!r} has the name of a parameter")
+                seen_coords.append(j.coordinate)
+            if not b.joints:
+                self.fail(f"{where}.joints", "a load needs coordinates (allowed: joints Tx..Rz or {free = ...})")
+        every = list(seen_coords)
         for c in every:  # the derivation names the velocity of coordinate c "c_dot"
             v = f"{c}_dot"
             if v in names or v in every:
@@ -245,22 +255,28 @@ class _Reader(MachineSections):
                 self.fail(where, f"{v!r} is the name of the velocity of coordinate {c!r} (allowed: a name other "
                                  f"than a coordinate's name followed by _dot)")
         values = {p.name: p.default for p in params}
-        self._check_inertia_values([body], values, f"{field}.body", single=True)
-        points = self._points(entry.get("points", {}), f"{field}.points", [body.name], names,
+        for b, where in load_bodies:
+            self._check_inertia_values([b], values, where, single=True)
+        load_names = [b.name for b, _w in load_bodies]
+        points = self._points(entry.get("points", {}), f"{field}.points", load_names, names,
                               default_body=body.name)
         machine_points = {p.name for p in machine["points"]}
         for p in points:
             if p.name in machine_points:
                 self.fail(f"{field}.points.{p.name}", f"duplicate point name {p.name!r} (the machine has it)")
-        self.values_at_defaults([body], points, values, f"{field}.body", f"{field}.points", single=True)
+        for b, where in load_bodies:
+            self.values_at_defaults([b], [], values, where, f"{field}.points", single=True)
+        self.values_at_defaults([], points, values, f"{field}.body", f"{field}.points", single=True)
         all_points = {p.name: p for p in machine["points"] + points}
-        ropes = self._ropes(entry["ropes"], f"{field}.ropes", all_points, body.name, names, values, machine)
+        ropes = self._ropes(entry["ropes"], f"{field}.ropes", all_points, load_names, names, values, machine)
+        self._hung(load_names, crane_bodies, ropes, all_points, field)
+        load_coords = [j.coordinate for b, _w in load_bodies for j in b.joints]
         neutral = tuple(self.array(entry.get("neutral", []), f"{field}.neutral"))
         for k, c in enumerate(neutral):
-            if c not in [j.coordinate for j in body.joints]:
+            if c not in load_coords:
                 self.fail(f"{field}.neutral[{k}]", f"{c!r} is not a coordinate of the load "
-                                                   f"(allowed: {', '.join(j.coordinate for j in body.joints)})")
-        bodies = tuple(machine["bodies"]) + (body,)
+                                                   f"(allowed: {', '.join(load_coords)})")
+        bodies = tuple(machine["bodies"]) + tuple(b for b, _w in load_bodies)
         return Model(
             name=self.model_name, variant=name, variant_label=label, default_step=float(step),
             drive_laws=DRIVE_LAWS, bodies=bodies, points=tuple(machine["points"] + points),
@@ -270,7 +286,30 @@ class _Reader(MachineSections):
             crane_parameters=tuple(p.name for p in machine["parameters"]), neutral_coordinates=neutral,
         )
 
-    def _ropes(self, entries, field: str, points: dict, load_body: str, names, values, machine) -> list[Rope]:
+    def _hung(self, load_bodies: list[str], crane_bodies: list[str], ropes: list[Rope], points: dict,
+              field: str) -> None:
+        """Every body of the load hangs from the machine through a chain of ropes (else it would fall)."""
+        links: dict[str, set] = {}
+        for r in ropes:
+            a, b = points[r.point_a].body, points[r.point_b].body
+            links.setdefault(a, set()).add(b)
+            links.setdefault(b, set()).add(a)
+        reached, todo = set(crane_bodies), list(crane_bodies)
+        while todo:
+            for nxt in links.get(todo.pop(), ()):
+                if nxt not in reached:
+                    reached.add(nxt)
+                    todo.append(nxt)
+        for b in load_bodies:
+            if b not in reached:
+                why = ("no rope reaches it" if b not in links
+                       else f"its ropes reach only {', '.join(sorted(links[b]))}, not the machine")
+                self.fail(f"{field}.ropes", f"load body {b!r} hangs from nothing: {why} (allowed: every body "
+                                            f"of the load hung from the machine by ropes, directly or through "
+                                            f"another load body)")
+
+    def _ropes(self, entries, field: str, points: dict, load_bodies: list[str], names, values,
+               machine) -> list[Rope]:
         out = []
         entries = self.array(entries, field)
         if not entries:
@@ -286,8 +325,13 @@ class _Reader(MachineSections):
                     self.fail(f"{where}.{key}", f"unknown point {p!r}{did_you_mean(p, points)} "
                                                 f"(allowed: {', '.join(points)})")
                 ends.append(p)
-            if (points[ends[0]].body == load_body) == (points[ends[1]].body == load_body):
-                self.fail(where, "a rope runs from a point of the machine to a point of the load")
+            ba, bb = points[ends[0]].body, points[ends[1]].body
+            if ba == bb:
+                self.fail(where, f"both ends are on body {ba!r}: a rope runs between two bodies "
+                                 f"(allowed: points of two different bodies)")
+            if ba not in load_bodies and bb not in load_bodies:
+                self.fail(where, f"both ends are on the machine ({ba}, {bb}): a load's rope holds a body of the "
+                                 f"load (allowed: at least one point of {', '.join(load_bodies)})")
             for key in ("EA", "damping"):
                 if not _known(entry[key], names):
                     self.fail(f"{where}.{key}", f"undefined parameter {entry[key]!r}{did_you_mean(entry[key], names)} "

@@ -449,7 +449,7 @@ CASES = {
         "loads.lumped.ropes[0].EA", ["(allowed: the name of a parameter, N)"]),
     "rope between two machine points": (
         edit(G, ('to = "load_attachment"', 'to = "tip"')),
-        "loads.lumped.ropes[0]", ["a rope runs from a point of the machine to a point of the load"]),
+        "loads.lumped.ropes[0]", ["both ends are on body 'link': a rope runs between two bodies"]),
     "neutral coordinate that is not the load's": (
         edit(G, ("step = 1e-3", 'step = 1e-3\nneutral = ["luff"]')),
         "loads.lumped.neutral[0]", ["'luff' is not a coordinate of the load (allowed: load_x, load_y, load_z)"]),
