@@ -87,3 +87,99 @@ def newton(residual: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], z0: 
         z = trial
     return NewtonResult(z=z, residual=R[free], converged=bool(np.isfinite(history[-1]) and history[-1] <= tol),
                         history=history)
+
+
+def pseudo_transient(residual: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], z0: np.ndarray,
+                     free: np.ndarray, scale: np.ndarray, relaxed: np.ndarray, tol: float, max_iter: int,
+                     dtau0: float = 1e-2) -> NewtonResult:
+    """Pseudo-transient continuation: Newton on ``R(z) = 0`` made a damped relaxation far from the root.
+
+    Each step solves ``(J − D/Δτ) Δ = −R`` on the free block, ``D = diag(scale)``
+    on the ``relaxed`` rows (the equilibrium rows: an implicit-Euler step of
+    the overdamped motion ``D ż = R``, which falls into a stable equilibrium
+    from anywhere it can reach), nothing on the others (the constraints are
+    met by every step as far as their linearisation allows).  ``Δτ`` starts at
+    ``dtau0`` and grows with the residual's decrease (switched evolution
+    relaxation, ``Δτ ← Δτ · ‖R_old‖/‖R_new‖``, at most ×10 a step), so the
+    last steps are Newton's and converge quadratically; a step that makes
+    the residual non-finite or ten times larger is retried with ``Δτ/4``.
+
+    Parameters
+    ----------
+    residual, z0, free, scale, tol, max_iter : as :func:`newton`
+    relaxed : bool per free unknown: whether its row gets the pseudo-time term
+    dtau0 : the first pseudo-time step (dimensionless: ``D`` carries the units)
+
+    Raises
+    ------
+    SingularJacobian
+        When the shifted matrix is singular.
+    """
+    z = np.array(z0, dtype=float)
+    R, J = residual(z)
+    norm = float(np.max(np.abs(R[free]) / scale))
+    history = [norm]
+    shift = np.where(relaxed, scale, 0.0)
+    dtau = float(dtau0)
+    it = 0
+    while np.isfinite(norm) and norm > tol and it < max_iter:
+        it += 1
+        A = J[np.ix_(free, free)] - np.diag(shift / dtau)
+        try:
+            step = np.linalg.solve(A, -R[free])
+        except np.linalg.LinAlgError:
+            raise SingularJacobian(len(history) - 1, norm, []) from None
+        cand = z.copy()
+        cand[free] += step
+        Rc, Jc = residual(cand)
+        nc = float(np.max(np.abs(Rc[free]) / scale))
+        if not np.isfinite(nc) or nc > 10.0 * norm:
+            dtau /= 4.0
+            continue
+        dtau = min(dtau * min(norm / nc if nc > 0 else 10.0, 10.0), 1e15)
+        z, R, J, norm = cand, Rc, Jc, nc
+        history.append(norm)
+    return NewtonResult(z=z, residual=R[free], converged=bool(np.isfinite(norm) and norm <= tol), history=history)
+
+
+def assemble(residual: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], z0: np.ndarray, coords: np.ndarray,
+             rows: np.ndarray, tol: float, max_iter: int) -> np.ndarray:
+    """Close the constraints ``R(z)[rows] = 0`` by moving ``z[coords]`` as little as possible (assembly).
+
+    Gauss–Newton with minimum-norm steps ``Δ = −C⁺ Φ`` (``C`` the Jacobian
+    block ``rows × coords``, ``C⁺`` its pseudo-inverse), halved until
+    ``max |Φ|`` decreases.  Returns the last iterate (the caller judges it).
+    """
+    z = np.array(z0, dtype=float)
+    R, J = residual(z)
+    norm = float(np.max(np.abs(R[rows]))) if rows.size else 0.0
+    for _ in range(max_iter):
+        if norm <= tol:
+            break
+        step = -np.linalg.pinv(J[np.ix_(rows, coords)]) @ R[rows]
+        alpha = 1.0
+        while alpha > 1e-3:
+            cand = z.copy()
+            cand[coords] += alpha * step
+            Rc, Jc = residual(cand)
+            nc = float(np.max(np.abs(Rc[rows])))
+            if np.isfinite(nc) and nc < norm:
+                break
+            alpha *= 0.5
+        else:
+            break  # no shorter step helps: as close as it gets
+        z, R, J, norm = cand, Rc, Jc, nc
+    return z
+
+
+def least_squares_multipliers(residual: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], z0: np.ndarray,
+                              rows: np.ndarray, multipliers: np.ndarray) -> np.ndarray:
+    """``z0`` with the multipliers that best balance the equilibrium ``rows`` (linear in them): least squares."""
+    z = np.array(z0, dtype=float)
+    if multipliers.size == 0:
+        return z
+    z[multipliers] = 0.0
+    R, J = residual(z)
+    z[multipliers] = np.linalg.lstsq(J[np.ix_(rows, multipliers)], -R[rows], rcond=None)[0]
+    return z
+

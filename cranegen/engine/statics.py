@@ -17,6 +17,24 @@ slack); the solution is checked to have every rope in tension.
 The yaw of a load hung from one point is a neutral direction (its row and
 column of the Jacobian vanish): it is held at its initial value, i.e. that
 unknown and its equation are removed.
+
+Globalisation.  Plain Newton from the model's initial guess is tried first,
+so a model that converged before gives the same numbers bit for bit.  Only
+when it fails (no convergence, a singular Jacobian, or a slack rope at its
+root) the solve starts again from the guess: first the closed loops and the
+drives are assembled (the constraints solved alone by minimum-norm
+Gauss–Newton steps, :func:`cranegen.engine.newton.assemble`: a changed
+length can leave the guess far from closing a loop), the multipliers are
+set by least squares, and then pseudo-transient continuation
+(:func:`cranegen.engine.newton.pseudo_transient`) runs: the
+equilibrium rows get a pseudo-time term, so far from the root each step is
+an implicit step of the overdamped motion ``W ż = R`` of the machine and
+its load (``W`` the weight, per metre or radian) — which falls into a stable
+equilibrium from a guess that is far off, e.g. a load placed under the old
+hook after a boom was lengthened — and near it the steps become Newton's.
+The result says which method found it (``method``) and the iterations of
+each.  A failure of both names the variant, the equation with the largest
+residual and both attempts.
 """
 
 from __future__ import annotations
@@ -26,7 +44,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import NumericalFailure
-from .newton import SingularJacobian, newton
+from .newton import SingularJacobian, assemble, least_squares_multipliers, newton, pseudo_transient
 
 
 @dataclass
@@ -39,10 +57,14 @@ class StaticsResult:
     history: list = field(default_factory=list)
     tensions: dict = field(default_factory=dict)  # rope name -> N
     base_sag: float = 0.0  # vertical displacement of the base origin (m, negative down)
+    method: str = "newton"  # "newton", or "pseudo-transient" after plain Newton failed
+    newton_iterations: int = 0  # of the plain Newton attempt (= iterations when it converged)
 
     def report(self, coordinates) -> dict:
         return {
             "iterations": self.iterations,
+            "method": self.method,
+            "newton_iterations": self.newton_iterations,
             "residual_norm_scaled": self.residual_norm,
             "residual_max_abs": self.residual_abs,
             "residual_history": self.history,
@@ -51,6 +73,12 @@ class StaticsResult:
             "q": dict(zip(coordinates, self.q.tolist())),
             "lambda": self.lambdas.tolist(),
         }
+
+
+#: iterations of the pseudo-transient continuation at most (each costs one residual and Jacobian)
+PSEUDO_TRANSIENT_ITERATIONS = 500
+#: the assembly (loops and drives alone) has failed if a constraint stays above this (m or rad)
+ASSEMBLY_TOLERANCE = 1e-6
 
 
 def solve_statics(module, p: np.ndarray, q0=None, tol: float = 1e-9, max_iter: int = 50) -> StaticsResult:
@@ -62,13 +90,14 @@ def solve_statics(module, p: np.ndarray, q0=None, tol: float = 1e-9, max_iter: i
     p : parameter vector (SI)
     q0 : starting coordinates, default ``module.INITIAL_GUESS``
     tol : convergence threshold on the scaled residual ``max |R_i| / s_i``
-    max_iter : Newton iterations before giving up
+    max_iter : plain Newton iterations before the globalised solve takes over
 
     Raises
     ------
     NumericalFailure
-        No convergence (with the residual, the worst equation and the
-        iteration count), a singular Jacobian, or a rope slack at equilibrium.
+        Neither plain Newton nor the pseudo-transient continuation converged
+        (the message names the variant, the worst equation, and both
+        attempts), or a rope is slack at the equilibrium found.
     """
     coords = list(module.COORDINATES)
     n = len(coords)
@@ -83,30 +112,71 @@ def solve_statics(module, p: np.ndarray, q0=None, tol: float = 1e-9, max_iter: i
     scale[:n] = weight
     scale = scale[free]
     unknowns = [*coords, *(f"constraint {c}" for c in module.CONSTRAINTS)]
+
+    def residual(z):
+        return module.statics(z, p)
+
+    def finish(sol, method: str, newton_iterations: int) -> StaticsResult:
+        q = sol.z[:n].copy()
+        res = StaticsResult(q=q, lambdas=sol.z[n:].copy(), iterations=sol.iterations, residual_norm=sol.norm,
+                            history=sol.history, residual_abs=float(np.max(np.abs(sol.residual))), method=method,
+                            newton_iterations=newton_iterations)
+        x = np.concatenate([q, np.zeros(n), [0.0, 0.0]])
+        y = module.outputs(x, 0.0, p)
+        start, _stop = module.OUTPUT_SLICES["tensions"]
+        res.tensions = {r: float(y[start + k]) for k, r in enumerate(module.ROPES)}
+        # a machine on a rigid base (no base_z coordinate) does not sag
+        res.base_sag = float(q[coords.index("base_z")]) if "base_z" in coords else 0.0
+        return res
+
+    def slack(res: StaticsResult) -> list[str]:
+        return [r for r, v in res.tensions.items() if not v > 0]
+
+    def worst(sol) -> str:
+        bad = np.abs(sol.residual) / scale
+        return unknowns[free[int(np.nanargmax(np.where(np.isfinite(bad), bad, np.inf)))]]
+
+    # 1. plain Newton from the guess: the path every model that converged before still takes
     try:
-        sol = newton(lambda z: module.statics(z, p), z, free, scale, tol, max_iter)
+        sol = newton(residual, z, free, scale, tol, max_iter)
+        first = (f"Newton: max |scaled residual| = {sol.norm:.3e} (largest in the {worst(sol)} equation) after "
+                 f"{sol.iterations} iterations")
+        if sol.converged:
+            res = finish(sol, "newton", sol.iterations)
+            if not slack(res):
+                return res
+            first = f"Newton: converged with rope(s) {', '.join(slack(res))} slack"
+        newton_iterations = sol.iterations
     except SingularJacobian as err:
         hint = f"; no equation depends on {', '.join(unknowns[i] for i in err.dead)}" if err.dead else ""
-        raise NumericalFailure(f"statics: singular Jacobian at iteration {err.iteration} "
-                               f"(max |scaled residual| = {err.norm:.3e}){hint}") from None
-    if not sol.converged:
-        bad = np.abs(sol.residual) / scale
-        worst = unknowns[free[int(np.nanargmax(np.where(np.isfinite(bad), bad, np.inf)))]]
+        first = f"Newton: singular Jacobian at iteration {err.iteration} (max |scaled residual| = {err.norm:.3e}){hint}"
+        newton_iterations = err.iteration
+    case = f"{module.VARIANT}: statics"
+    # 2. from the guess: close the loops and the drives (assembly), the multipliers by least squares,
+    # then pseudo-transient continuation (module docstring)
+    q_free, c_rows = free[free < n], free[free >= n]
+    start = assemble(residual, z, q_free, c_rows, 1e-12, max_iter)
+    R0, _J0 = residual(start)
+    if c_rows.size and np.max(np.abs(R0[c_rows])) > ASSEMBLY_TOLERANCE:
+        k = int(np.argmax(np.abs(R0[c_rows])))
         raise NumericalFailure(
-            f"statics did not converge: max |scaled residual| = {sol.norm:.3e} (largest in the {worst} equation) "
-            f"after {sol.iterations} Newton iterations (tolerance {tol:g}); residual history "
-            f"{', '.join(f'{h:.2e}' for h in sol.history[-5:])}")
-    q = sol.z[:n].copy()
-    res = StaticsResult(q=q, lambdas=sol.z[n:].copy(), iterations=sol.iterations, residual_norm=sol.norm,
-                        history=sol.history, residual_abs=float(np.max(np.abs(sol.residual))))
-    x = np.concatenate([q, np.zeros(n), [0.0, 0.0]])
-    y = module.outputs(x, 0.0, p)
-    start, _stop = module.OUTPUT_SLICES["tensions"]
-    res.tensions = {r: float(y[start + k]) for k, r in enumerate(module.ROPES)}
-    # a machine on a rigid base (no base_z coordinate) does not sag
-    res.base_sag = float(q[coords.index("base_z")]) if "base_z" in coords else 0.0
-    slack = [r for r, v in res.tensions.items() if not v > 0]
-    if slack:
-        raise NumericalFailure(f"statics: rope(s) {', '.join(slack)} are slack at equilibrium; "
+            f"{case}: the closed loops and drives cannot be assembled: max |Phi| = {np.max(np.abs(R0[c_rows])):.3e} "
+            f"(largest in the {unknowns[c_rows[k]].removeprefix('constraint ')} constraint) after minimum-norm "
+            f"Gauss-Newton from the guess: no configuration near it closes them (a link too short or too long "
+            f"for that loop or drive stroke?); before it, {first}")
+    start = least_squares_multipliers(residual, start, q_free, c_rows)
+    try:
+        sol = pseudo_transient(residual, start, free, scale, free < n, tol, PSEUDO_TRANSIENT_ITERATIONS)
+    except SingularJacobian as err:
+        raise NumericalFailure(f"{case}: singular Jacobian in the pseudo-transient continuation at iteration "
+                               f"{err.iteration} (max |scaled residual| = {err.norm:.3e}); before it, {first}") from None
+    if not sol.converged:
+        raise NumericalFailure(
+            f"{case} did not converge: max |scaled residual| = {sol.norm:.3e} (largest in the {worst(sol)} equation) "
+            f"after {sol.iterations} pseudo-transient iterations (tolerance {tol:g}); residual history "
+            f"{', '.join(f'{h:.2e}' for h in sol.history[-5:])}; before it, {first}")
+    res = finish(sol, "pseudo-transient", newton_iterations)
+    if slack(res):
+        raise NumericalFailure(f"{case}: rope(s) {', '.join(slack(res))} are slack at equilibrium; "
                                f"the load cannot hang from them")
     return res

@@ -15,7 +15,10 @@ from test_model_file_errors import ARM, _check_one_line, before, describe, edit,
 G = good_model()
 TWO = before(G, "[points]\n", ARM)  # link, then arm on the link's tip
 # the tower crane: a slewing jib, a trolley and a hoist rope on a winch drum
-TOWER = (Path(__file__).resolve().parents[2] / "examples" / "models" / "tower-crane.toml").read_text()
+TOWER_FILE = (Path(__file__).resolve().parents[2] / "examples" / "models" / "tower-crane.toml").read_text()
+TOWER = TOWER_FILE[:TOWER_FILE.index("\n# The hook block (150 kg)")]  # the machine and its lumped load
+# ... and the hook variant: a hook block on the hoist rope, a point load on a sling from it
+TOWER_HOOK = TOWER_FILE[:TOWER_FILE.index("\n# The hook block and a 2 t box")]
 WINCH = 'winch = { coordinate = "winch", radius = "drum_radius" }'
 
 CASES = {
@@ -65,6 +68,27 @@ CASES = {
     "winch radius naming no parameter": (
         edit(TOWER, (WINCH, 'winch = { coordinate = "winch", radius = "drum_radus" }')),
         "loads.lumped.ropes[0].winch.radius", ["undefined parameter 'drum_radus'", "did you mean 'drum_radius'?"]),
+    # -- hook blocks: more bodies in a load, ropes between any two bodies (the tower crane's hook variant)
+    "rope to itself": (
+        edit(TOWER_HOOK, ('from = "hook_eye"\nto = "load_eye"', 'from = "load_eye"\nto = "load_eye"')),
+        "loads.hook.ropes[1]", ["both ends are on body 'load': a rope runs between two bodies"]),
+    "hook body without a rope": (  # the sling hangs the load from the trolley, nothing holds the hook
+        edit(TOWER_HOOK, ('name = "hoist"\nfrom = "sheave"\nto = "hook_eye"', 'name = "hoist"\nfrom = "sheave"\nto = "load_eye"'),
+             ('name = "sling"\nfrom = "hook_eye"', 'name = "sling"\nfrom = "sheave"')),
+        "loads.hook.ropes", ["load body 'hook' hangs from nothing: no rope reaches it"]),
+    "hook and load hung only from each other": (
+        edit(TOWER_HOOK, ('name = "hoist"\nfrom = "sheave"\nto = "hook_eye"', 'name = "hoist"\nfrom = "load_eye"\nto = "hook_eye"')),
+        "loads.hook.ropes", ["load body 'load' hangs from nothing: its ropes reach only hook, not the machine"]),
+    "hook body with a parent": (
+        edit(TOWER_HOOK, ('name = "hook"\nlabel = "hook block"\n', 'name = "hook"\nlabel = "hook block"\nparent = "trolley"\n')),
+        "loads.hook.bodies[0].parent", ["unknown key", "(allowed: name, joints, inertia, label)"]),
+    "hook body with the load's name": (
+        edit(TOWER_HOOK, ('[[loads.hook.bodies]]\nname = "hook"', '[[loads.hook.bodies]]\nname = "load"')),
+        "loads.hook.bodies[0].name", ["duplicate body name 'load'"]),
+    "point on an unknown load body": (
+        edit(TOWER_HOOK, ('hook_eye = { body = "hook", position = [0, 0, 0] }\nload_eye',
+                          'hook_eye = { body = "hok", position = [0, 0, 0] }\nload_eye')),
+        "loads.hook.points.hook_eye.body", ["unknown body 'hok'; did you mean 'hook'? (allowed: load, hook)"]),
 }
 
 

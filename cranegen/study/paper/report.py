@@ -32,7 +32,10 @@ MASSES = (1000.0, 2000.0)
 def _run_case(args) -> dict:
     variant, mass, scenario_data, source, machine, out_dir, step = args
     scenario = Scenario(scenario_data, source, machine).with_changes({"load": {"mass_kg": mass}}, "report")
-    run = simulate(variant, scenario, step=step)
+    try:
+        run = simulate(variant, scenario, step=step)
+    except NumericalFailure as err:  # the statics, before t = 0: say which case of the report failed
+        raise NumericalFailure(f"report: {variant} {mass:g} kg, at t = 0 s (static equilibrium): {err}") from None
     s = write_run(run, Path(out_dir) / "runs" / f"{variant}_{int(mass)}kg")
     drives = {name: run.column(rec["coordinate"]) for name, rec in machine.drives.items()}
     return {"variant": variant, "mass": mass, "t": run.t, "E": run.load_energy, "summary": s, "drives": drives,
