@@ -136,12 +136,22 @@ def test_statics_is_an_equilibrium_checked_from_outside(variant, reference):
 
 
 @pytest.mark.slow
-def test_statics_failure_names_residual_and_iterations():
+def test_statics_failure_names_residual_and_iterations(monkeypatch):
+    from cranegen.engine import statics
     from cranegen.errors import NumericalFailure
 
     m = load_variant("lumped")
     p = m.parameters(**default_scenario().parameter_overrides())
-    with pytest.raises(NumericalFailure, match=r"after 1 Newton iterations"):
+    # one Newton iteration is not enough; the globalised solve takes over and finds the same equilibrium
+    # (to what its stopping rule, a residual of 1e-9 of the weight, implies: ~1e-8 m of the load's position)
+    st = solve_statics(m, p, max_iter=1)
+    assert st.method == "pseudo-transient" and st.newton_iterations == 1 and st.residual_norm <= 1e-9
+    assert np.max(np.abs(st.q - solve_statics(m, p).q)) <= 1e-7
+    # when both fail, the message names the variant, the worst equation and both attempts
+    monkeypatch.setattr(statics, "PSEUDO_TRANSIENT_ITERATIONS", 1)
+    with pytest.raises(NumericalFailure, match=r"^lumped: statics did not converge: .* \(largest in the \w+ equation\) "
+                                               r"after 1 pseudo-transient iterations.*before it, Newton: .* after 1 "
+                                               r"iterations"):
         solve_statics(m, p, max_iter=1)
 
 
