@@ -31,6 +31,9 @@ from cranegen.engine.driven import integrate_driven
 from cranegen.engine.integrate import integrate
 from cranegen.engine.statics import solve_statics
 
+# physics-grade, and each builds a model: `make audit` and CI run these, `make test` leaves them out
+pytestmark = pytest.mark.audit
+
 MODEL = Path(__file__).resolve().parents[2] / "examples" / "models" / "tower-crane.toml"
 G = 9.81
 M_LOAD = 2000.0

@@ -27,6 +27,9 @@ from cranegen.engine.statics import solve_statics
 from cranegen.spec.describe import describe
 from cranegen.spec.model_file import build_model
 
+# physics-grade, and each builds a model: `make audit` and CI run these, `make test` leaves them out
+pytestmark = pytest.mark.audit
+
 REPO = Path(__file__).resolve().parents[2]
 TOWER = REPO / "examples" / "models" / "tower-crane.toml"
 PAPER_HOOK = REPO / "examples" / "models" / "paper-crane-hook.toml"

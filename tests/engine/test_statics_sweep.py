@@ -42,6 +42,9 @@ from cranegen.spec import expressions
 from cranegen.spec.model import Parameter, Point
 from cranegen.spec.model_file import builtin_path, read_model_file
 
+# physics-grade, and each builds a model: `make audit` and CI run these, `make test` leaves them out
+pytestmark = pytest.mark.audit
+
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "models"
 FILES = {"paper-crane": builtin_path(), **{p.stem: p for p in sorted(EXAMPLES.glob("*.toml"))}}
 CASES = [(m, v) for m, path in FILES.items() for v in read_model_file(path).variants
