@@ -76,6 +76,10 @@ class Machine:
         """The generated module of ``variant`` (a UserError names the allowed ones)."""
         return load_variant(variant, self.package)
 
+    def load_mass(self, variant: str) -> float:
+        """The variant's own ``load_mass`` default (kg): what it runs at unless a scenario sets the mass."""
+        return float(self.module(variant).PARAMETERS["load_mass"][0])
+
     def default_step(self, variant: str) -> float:
         """The variant's default RK4 step (s)."""
         return float(self.module(variant).DEFAULT_STEP)
@@ -92,6 +96,20 @@ class Machine:
                 unit0, owners = table.get(name, (unit, ()))
                 table[name] = (unit0, owners + (v,))
         return table
+
+    @functools.cached_property
+    def _coordinate_table(self) -> dict[str, tuple[str, tuple[str, ...]]]:
+        table: dict = {}
+        for v in self.variants:
+            mod = self.module(v)
+            for name, unit in zip(mod.COORDINATES, mod.COORDINATE_UNITS):
+                unit0, owners = table.get(name, (unit, ()))
+                table[name] = (unit0, owners + (v,))
+        return table
+
+    def coordinate_table(self) -> dict[str, tuple[str, tuple[str, ...]]]:
+        """Coordinates of all variants: name -> (SI unit, variants that have it)."""
+        return self._coordinate_table
 
     def parameter_table(self) -> dict[str, tuple[str, tuple[str, ...]]]:
         """Runtime parameters of all variants: name -> (unit, variants that have it)."""

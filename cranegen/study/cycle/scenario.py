@@ -23,6 +23,9 @@ name what it changes — everything else keeps its default::
     [parameters]
     outrigger_kz = 3.0e6           # any runtime parameter, SI units
 
+    [initial]                      # optional: a start other than rest, applied after the statics
+    load_x = { offset = 0.087, velocity = 0.0 }   # SI: m and m/s (rad and rad/s for a rotation)
+
 ``cranegen scenario --print-default`` writes the full default to start from.
 
 A scenario is made for one machine (:class:`~cranegen.study.cycle.machine.Machine`:
@@ -42,8 +45,15 @@ from ...files import read_toml
 from .motion import default_motion, managed_parameters, motion_overrides, validate_motion
 from .machine import Machine, machine_of
 
-# A sanity bound (100 t), far above what the booms carry: it catches a slip of units (g for kg).
-MAX_LOAD_KG = 1e5
+# A sanity bound on the load mass, relative to the model: a scenario's mass may be up to this many
+# times the largest default load mass of the machine's variants (1000 kg -> 100 t for the paper's
+# crane).  It catches a slip of units (g for kg is a factor 1000) without a limit the model does not imply.
+MASS_BOUND_FACTOR = 100.0
+
+
+def max_load_kg(machine: Machine) -> float:
+    """The largest load mass a scenario may set (kg): :data:`MASS_BOUND_FACTOR` x the largest default."""
+    return MASS_BOUND_FACTOR * max(machine.load_mass(v) for v in machine.variants)
 
 
 def _default_dict(machine: Machine) -> dict:
@@ -66,6 +76,9 @@ class Scenario:
     data: dict | None = None
     source: str = "built-in default"
     machine: Machine | None = field(default=None, repr=False)
+    #: True once a file, --mass or a change has set [load] mass_kg; until then every variant
+    #: runs at its own load_mass default (a package's loads may differ in mass)
+    mass_given: bool = False
 
     def __post_init__(self):
         if self.machine is None:
@@ -76,7 +89,14 @@ class Scenario:
     # -- views ----------------------------------------------------------------
     @property
     def mass(self) -> float:
+        """The scenario's load mass (kg): the one set, or the first variant's default."""
         return float(self.data["load"]["mass_kg"])
+
+    def mass_of(self, variant: str | None) -> float:
+        """The load mass ``variant`` runs at (kg): the scenario's if it sets one, else the variant's own."""
+        if self.mass_given or variant is None or variant not in self.machine.variants:
+            return self.mass
+        return self.machine.load_mass(variant)
 
     @property
     def windows(self) -> list[tuple[str, float, float]]:
@@ -104,13 +124,26 @@ class Scenario:
         h = _number(step, f"{where} (s)", positive=True, allow_zero=False)
         return _check_step(h, where, self.data["cycle"], self.record_interval, self.machine.phase_names)
 
+    def initial_for(self, variant: str) -> dict:
+        """``[initial]`` of the coordinates ``variant`` has: {coordinate: (offset, velocity)} (SI)."""
+        have = self.machine.coordinate_table()
+        return {c: (v["offset"], v["velocity"]) for c, v in self.data.get("initial", {}).items()
+                if variant in have.get(c, (None, ()))[1]}
+
     def check_parameters_for(self, variant: str) -> None:
-        """Raise a UserError if [parameters] names a parameter ``variant`` does not have.
+        """Raise a UserError if [parameters] or [initial] names a parameter or coordinate ``variant`` does not have.
 
         A report or a calibration applies one scenario to every variant, so
-        validation accepts the parameters of any variant; a run of one
-        variant must not silently ignore one meant for it.
+        validation accepts the parameters (and coordinates) of any variant; a
+        run of one variant must not silently ignore one meant for it.
         """
+        coords = self.machine.coordinate_table()
+        for name in self.data.get("initial", {}):
+            owners = coords.get(name, (None, ()))[1]
+            if variant not in owners:
+                raise UserError(f"{self.source}: initial.{name}: coordinate {name!r} belongs to the "
+                                f"{' and '.join(owners) or 'no'} variant{'s' if len(owners) > 1 else ''}, "
+                                f"not to {variant!r}")
         table = self.machine.parameter_table()
         for name in self.data["parameters"]:
             owners = table.get(name, (None, ()))[1]
@@ -120,10 +153,10 @@ class Scenario:
                 raise UserError(f"{self.source}: parameter {name!r} belongs to the {' and '.join(owners)} "
                                 f"variant{'s' if len(owners) > 1 else ''}, not to {variant!r}")
 
-    def parameter_overrides(self) -> dict:
-        """Runtime parameters this scenario sets, by name (SI)."""
+    def parameter_overrides(self, variant: str | None = None) -> dict:
+        """Runtime parameters this scenario sets for ``variant``, by name (SI)."""
         m = self.machine
-        out = {"load_mass": self.mass, "drive_law": float(m.drive_laws.index(self.data["cycle"]["law"]))}
+        out = {"load_mass": self.mass_of(variant), "drive_law": float(m.drive_laws.index(self.data["cycle"]["law"]))}
         win = {name: (a, b) for name, a, b in self.windows}
         for key, drive in m.strokes.items():
             rec = m.drives[drive]
@@ -147,11 +180,12 @@ class Scenario:
         """A new scenario with ``changes`` (same layout as the TOML) merged and validated."""
         data = copy.deepcopy(self.data)
         _merge(data, changes, where)
+        given = self.mass_given or "mass_kg" in (changes.get("load") or {})
         return validate(data, where if self.source == "built-in default" else f"{self.source} + {where}",
-                        self.machine)
+                        self.machine, mass_given=given)
 
     def to_toml(self) -> str:
-        return to_toml(self.data, self.machine)
+        return to_toml(self.data, self.machine, mass_given=self.mass_given)
 
 
 def _merge(base: dict, changes: dict, where: str, path: str = "") -> None:
@@ -246,15 +280,15 @@ def _check_step(h: float, label: str, cycle: dict, rec: float, phase_names) -> f
 def _check_sections(data: dict, where: str, default: dict) -> None:
     """Reject anything that is not a known section holding known keys, with the closest valid name."""
     for section, table in data.items():
-        if section == "drive_limits":
-            continue  # optional, checked by _validate_drive_limits
+        if section in _OPTIONAL:
+            continue  # optional, checked by _validate_drive_limits and _validate_initial
         if section not in default:
             # a key written above every [section] header lands at the top level
             home = [s for s, keys in default.items() if isinstance(keys, dict) and section in keys]
             if home and not isinstance(table, dict):
                 raise UserError(f"{where}: {section!r} must be inside its section: write it under [{home[0]}]")
-            raise UserError(f"{where}: unknown section [{section}]{_suggest(section, default)} "
-                            f"(allowed: {', '.join(f'[{s}]' for s in default)})")
+            raise UserError(f"{where}: unknown section [{section}]{_suggest(section, [*default, *_OPTIONAL])} "
+                            f"(allowed: {', '.join(f'[{s}]' for s in [*default, *_OPTIONAL])})")
         if not isinstance(table, dict):
             raise UserError(f"{where}: [{section}] must be a table of key = value lines, got {table!r}")
         if section == "parameters":
@@ -265,11 +299,12 @@ def _check_sections(data: dict, where: str, default: dict) -> None:
                                 f"(allowed in [{section}]: {', '.join(default[section])})")
 
 
-def _validate_load(load: dict, where: str) -> None:
+def _validate_load(load: dict, where: str, machine: Machine) -> None:
     load["mass_kg"] = _number(load["mass_kg"], f"{where}: load.mass_kg (kg)", positive=True, allow_zero=False)
-    if load["mass_kg"] > MAX_LOAD_KG:
+    bound = max_load_kg(machine)
+    if load["mass_kg"] > bound:
         raise UserError(f"{where}: load.mass_kg = {load['mass_kg']:g} kg is beyond this crane "
-                        f"(allowed: (0, {MAX_LOAD_KG:g}] kg)")
+                        f"(allowed: (0, {bound:g}] kg, {MASS_BOUND_FACTOR:g} x its largest default load mass)")
 
 
 def _validate_cycle(cycle: dict, where: str, machine: Machine) -> None:
@@ -331,6 +366,40 @@ def _validate_drive_limits(limits, where: str, machine: Machine) -> None:
         limits[key] = [v, a]
 
 
+# sections a scenario may add to the default's
+_OPTIONAL = ("drive_limits", "initial")
+
+
+def _validate_initial(initial, where: str, machine: Machine) -> None:
+    """``[initial]``: coordinate -> { offset, velocity } (SI), coordinates of some variant that no drive moves.
+
+    Whether a closed loop involves the coordinate is known only to the
+    generated code: the run checks it (:func:`cranegen.engine.initial.initial_state`).
+    """
+    if not isinstance(initial, dict):
+        raise UserError(f"{where}: [initial] must be a table of coordinate = {{ offset = ..., velocity = ... }} lines")
+    coords = machine.coordinate_table()
+    driven = {rec["coordinate"]: name for name, rec in machine.drives.items()}
+    for name, entry in initial.items():
+        label = f"{where}: initial.{name}"
+        if name not in coords:
+            raise UserError(f"{label}: unknown coordinate {name!r}{_suggest(name, coords)} "
+                            f"(allowed: the coordinates of the variants, `cranegen describe <variant>` lists them)")
+        if name in driven:
+            raise UserError(f"{label}: coordinate {name!r} is prescribed by drive {driven[name]} (allowed: "
+                            f"coordinates no drive moves; change its stroke in [strokes] instead)")
+        unit = coords[name][0]
+        if not isinstance(entry, dict) or not entry:
+            raise UserError(f"{label}: expected a table {{ offset = ..., velocity = ... }} ({unit}, {unit}/s), "
+                            f"got {entry!r}")
+        for key in entry:
+            if key not in ("offset", "velocity"):
+                raise UserError(f"{label}.{key}: unknown key{_suggest(key, ('offset', 'velocity'))} "
+                                f"(allowed: offset ({unit}), velocity ({unit}/s))")
+        initial[name] = {"offset": _number(entry.get("offset", 0.0), f"{label}.offset ({unit})"),
+                         "velocity": _number(entry.get("velocity", 0.0), f"{label}.velocity ({unit}/s)")}
+
+
 def _validate_integration(integ: dict, cycle: dict, where: str, machine: Machine) -> None:
     rec = _number(integ["record_interval_s"], f"{where}: integration.record_interval_s (s)", positive=True,
                   allow_zero=False)
@@ -367,7 +436,7 @@ def _validate_parameters(parameters: dict, where: str, machine: Machine) -> None
         parameters[name] = v
 
 
-def validate(data: dict, where: str, machine: Machine | None = None) -> Scenario:
+def validate(data: dict, where: str, machine: Machine | None = None, mass_given: bool | None = None) -> Scenario:
     """Check every field of ``data`` and return the scenario it describes.
 
     Parameters
@@ -375,6 +444,8 @@ def validate(data: dict, where: str, machine: Machine | None = None) -> Scenario
     data : scenario in the TOML layout; missing sections and keys keep their defaults
     where : location named in every message (a file name, "--set", ...)
     machine : the machine it is for (default: the built-in crane's)
+    mass_given : whether the load mass is the user's (default: whether ``data`` has ``load.mass_kg``);
+        if not, each variant runs at its own default load mass
 
     Raises
     ------
@@ -386,7 +457,7 @@ def validate(data: dict, where: str, machine: Machine | None = None) -> Scenario
     _check_sections(data, where, default)
     out = _default_dict(machine)
     _merge(out, data, where)
-    _validate_load(out["load"], where)
+    _validate_load(out["load"], where, machine)
     _validate_cycle(out["cycle"], where, machine)
     validate_motion(out["motion"], out["cycle"], where, machine, _number)
     _validate_strokes(out["strokes"], where, machine)
@@ -394,7 +465,11 @@ def validate(data: dict, where: str, machine: Machine | None = None) -> Scenario
     _validate_parameters(out["parameters"], where, machine)
     if "drive_limits" in out:
         _validate_drive_limits(out["drive_limits"], where, machine)
-    return Scenario(out, where, machine)
+    if "initial" in out:
+        _validate_initial(out["initial"], where, machine)
+    if mass_given is None:
+        mass_given = isinstance(data.get("load"), dict) and "mass_kg" in data["load"]
+    return Scenario(out, where, machine, mass_given)
 
 
 def default_scenario(machine: Machine | None = None) -> Scenario:
@@ -421,34 +496,48 @@ def _toml_value(v) -> str:
         return f'"{v}"'
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
     if isinstance(v, float):
         return repr(v)
-    if isinstance(v, dict):  # an inline table ([motion] entries)
-        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
     return str(v)
 
 
 _COMMENTS = {
     "load": "load mass in kg (same geometry, the density changes)",
     "cycle": "phase windows [start, end] in s, ordered, not overlapping; law: {laws}",
-    "strokes": "each drive's [start, end]; d1 in degrees, cylinders and telescope in m",
+    "strokes": "each drive's [start, end] in its stroke unit: {strokes}",
     "motion": "each drive's rests (s) inside its phase window before and after its move; where the drive has "
               "its own law: law ({laws}) and ramp (fraction of the move accelerating, 0 < ramp <= 0.5)",
     "integration": "RK4 step per variant (s), divides the recording interval; a run stops with exit code 3 "
                    "if |Phi| exceeds max_constraint_residual",
     "parameters": "any runtime parameter of the generated code, by name, SI units "
                   "(`cranegen describe <variant> --json`), e.g. outrigger_kz = 3.0e6",
+    "initial": "a start other than rest, added to the static equilibrium: coordinate = {{ offset, velocity }} "
+               "in SI (m, m/s; rad, rad/s)",
+    "drive_limits": "per stroke key: [max |velocity|, max |acceleration|] in its unit per s and per s^2",
 }
 
 
-def to_toml(data: dict, machine: Machine | None = None) -> str:
-    """``data`` as a scenario file; the comments name ``machine``'s laws (default: the built-in crane's)."""
-    laws = ", ".join(machine_of(machine).drive_laws)
-    lines = ["# cranegen scenario (docs/spec.md §7); values in SI unless the key names a unit", ""]
+def to_toml(data: dict, machine: Machine | None = None, mass_given: bool = True) -> str:
+    """``data`` as a scenario file; the comments name ``machine``'s laws and drives (default: the built-in
+    crane's).  An unset load mass is written as a comment when the variants' defaults differ (written
+    out, it would make every variant run at the first one's mass)."""
+    machine = machine_of(machine)
+    laws = ", ".join(machine.drive_laws)
+    # the units are the model's: each drive's stroke unit, named with the drive and its coordinate
+    strokes = ", ".join(f"{name} ({rec['coordinate']}) in {rec['display_unit']}" for name, rec in machine.drives.items())
+    own = {v: machine.load_mass(v) for v in machine.variants}
+    lines = ["# cranegen scenario; values in SI unless the key names a unit", ""]
     for section, table in data.items():
-        lines.append(f"# {_COMMENTS[section].format(laws=laws)}")
+        lines.append(f"# {_COMMENTS[section].format(laws=laws, strokes=strokes)}")
         lines.append(f"[{section}]")
         for key, value in table.items():
+            if section == "load" and key == "mass_kg" and not mass_given and len(set(own.values())) > 1:
+                lines.append("# unset: each variant runs at its own load mass ("
+                             + ", ".join(f"{v} {m:g} kg" for v, m in own.items()) + "); set one for all:")
+                lines.append(f"# {key} = {_toml_value(value)}")
+                continue
             lines.append(f"{key} = {_toml_value(value)}")
         lines.append("")
     return "\n".join(lines)

@@ -35,7 +35,8 @@ def run_parameters(module, scenario: Scenario, parameters: dict | None = None):
     """The parameter vector of ``module`` for ``scenario``, then ``parameters`` (SI) applied last."""
     # A scenario may set parameters of other variants (one file serves the
     # whole report); validation has already checked that each belongs to one.
-    overrides = {k: v for k, v in scenario.parameter_overrides().items() if k in module.PARAMETERS}
+    overrides = {k: v for k, v in scenario.parameter_overrides(module.VARIANT).items()
+                 if k in module.PARAMETERS}
     overrides.update(parameters or {})
     try:
         return module.parameters(**overrides)
@@ -75,7 +76,8 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     p = run_parameters(module, scenario, parameters)
     end = scenario.t_end if t_end is None else float(t_end)
     if drives is None:
-        run = integrate(module, p, h, scenario.record_interval, end, scenario.max_residual, progress)
+        run = integrate(module, p, h, scenario.record_interval, end, scenario.max_residual, progress,
+                        initial=scenario.initial_for(variant))
         return CycleRun(**vars(run), scenario=scenario)
     from ...engine.driven import integrate_driven, law_reference
     from .profiles import profile_reference, read_profiles
@@ -88,6 +90,6 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
         end = max(end, *(prof.t_end for prof in profiles.values()))
     ref = profile_reference(profiles, list(module.DRIVE_RECORDS), law_reference(module, p))
     run = integrate_driven(module, p, ref, h, scenario.record_interval, end, max_residual=scenario.max_residual,
-                           progress=progress)
+                           progress=progress, initial=scenario.initial_for(variant))
     run.extra["drives_file"] = Path(drives).name
     return CycleRun(**vars(run), scenario=scenario)
