@@ -166,6 +166,26 @@ class Rope:
 
 
 @dataclass(frozen=True)
+class JointSpring:
+    """A linear spring-damper on one joint coordinate ``q`` (rotational or translational).
+
+    ``Q = F0 − k (q − q0) − c q̇`` on the coordinate's own row (N | N·m), with
+    stiffness ``k`` (N/m | N·m/rad) and damping ``c`` (N·s/m | N·m·s/rad) the
+    parameters named, ``q0`` the ``offset`` (m | rad: the coordinate where the
+    spring is relaxed) and ``F0`` the ``preload`` (N | N·m: the force it
+    exerts there), both expressions.  It stores ``V = ½ k (q − q0)² − F0 (q − q0)``
+    (J) and dissipates ``P = c q̇²`` (W).
+    """
+
+    name: str
+    coordinate: str
+    stiffness: str  # parameter name
+    damping: str  # parameter name
+    offset: Expr = 0
+    preload: Expr = 0
+
+
+@dataclass(frozen=True)
 class Phase:
     """A named window of the work cycle, ``start`` to ``end`` in s."""
 
@@ -201,6 +221,7 @@ class Model:
     load_body: str
     crane_parameters: tuple[str, ...]  # names of the crane's parameters (the rest is load); same in every variant
     neutral_coordinates: tuple[str, ...] = field(default=())  # held in statics
+    joint_springs: tuple[JointSpring, ...] = field(default=())  # spring-dampers on joint coordinates
 
     # -- convenient views -------------------------------------------------
     @property

@@ -36,6 +36,7 @@ from .model import DRIVE_LAWS, Model, Parameter, Rope
 from .model_fields import (BUILTIN_MODEL, CONSTANT_OPS, FORMAT, JOINT_KINDS, MODELS_DIR,  # noqa: F401
                            REQUIRED_LOAD_PARAMETERS, REQUIRED_MACHINE_PARAMETERS, SECTION_INERTIA, SECTION_SHAPES,
                            STROKE_UNITS, _evaluate, _known)
+from .model_file_flex import FlexReading
 from .model_machine import MachineSections
 
 
@@ -108,7 +109,7 @@ def read_model_file(path: str | Path | None = None) -> ModelFile:
 # Reading
 # ---------------------------------------------------------------------------
 
-class _Reader(MachineSections):
+class _Reader(MachineSections, FlexReading):
     """Reads one file: the format, an extension of another file, the machine, the loads; every ``fail`` is
     one line (file, field, what is wrong and what is allowed)."""
 
@@ -116,7 +117,7 @@ class _Reader(MachineSections):
         if "extends" in data:
             return self._read_extension(data)
         self.keys(data, "", ("format", "name", "parameters", "bodies", "phases", "loads"),
-                  ("title", "sections", "points", "cut_joints", "drives", "supports", "variants"))
+                  ("title", "sections", "points", "cut_joints", "drives", "supports", "variants", "springs"))
         self._format(data["format"])
         name = self.model_name_of(data["name"])
         self.string(data.get("title", "-"), "title")
@@ -157,6 +158,7 @@ class _Reader(MachineSections):
 
     # -- the machine ---------------------------------------------------------------
     def _machine(self, data: dict) -> dict:
+        self._flex_init()  # a base file's machine may be read twice (extends)
         secs = self._sections(data.get("sections", {}))
         params, placed = self._parameters(data["parameters"], "parameters")
         phases = self._phases(data["phases"])
@@ -198,8 +200,10 @@ class _Reader(MachineSections):
                                                     f"{'parameter' if p.name in names else 'coordinate'} "
                                                     f"(allowed: distinct names)")
         supports = self._supports(data.get("supports", []), body_names, names)
+        springs = self._joint_springs(data.get("springs", []), bodies, names, {p.name: p.default for p in ordered})
         return {"bodies": bodies, "points": points, "cut_joints": cut_joints, "drives": drives,
-                "supports": supports, "phases": phases, "parameters": ordered + drive_params}
+                "supports": supports, "phases": phases, "parameters": ordered + drive_params,
+                "joint_springs": springs}
 
     def _load(self, name: str, entry, machine: dict) -> Model:
         field = f"loads.{name}"
@@ -266,6 +270,7 @@ class _Reader(MachineSections):
             drive_laws=DRIVE_LAWS, bodies=bodies, points=tuple(machine["points"] + points),
             cut_joints=tuple(machine["cut_joints"]), drives=tuple(machine["drives"]),
             supports=tuple(machine["supports"]), ropes=tuple(ropes), parameters=tuple(params),
+            joint_springs=tuple(machine["joint_springs"]),
             phases=machine["phases"], crane_bodies=tuple(crane_bodies), load_body=body.name,
             crane_parameters=tuple(p.name for p in machine["parameters"]), neutral_coordinates=neutral,
         )

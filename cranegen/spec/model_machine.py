@@ -27,12 +27,12 @@ class MachineSections(FieldReader):
         out = {}
         for name, entry in self.mapping(table, "sections").items():
             field = f"sections.{name}"
-            shape = self.keys(entry, field, ("shape",), ("b", "h", "t", "d", "density"))["shape"]
+            shape = self.keys(entry, field, ("shape",), ("b", "h", "t", "d", "density", "E", "G"))["shape"]
             if not _known(shape, SECTION_SHAPES):
                 self.fail(f"{field}.shape", f"unknown shape {shape!r}{did_you_mean(shape, SECTION_SHAPES)} "
                                             f"(allowed: {', '.join(SECTION_SHAPES)})")
             dims = SECTION_SHAPES[shape]
-            self.keys(entry, field, ("shape",) + dims, ("density",))
+            self.keys(entry, field, ("shape",) + dims, ("density", "E", "G"))
             values = [self.number(entry[k], f"{field}.{k}", positive=True) for k in dims]
             if "t" in dims and shape == "rhs" and 2 * entry["t"] >= min(entry["b"], entry["h"]):
                 self.fail(f"{field}.t", f"wall {entry['t']:g} m is too thick for {entry['b']:g} x {entry['h']:g} m "
@@ -42,6 +42,7 @@ class MachineSections(FieldReader):
                                         f"(allowed: t < d/2)")
             density = self.number(entry.get("density", sections.STEEL_DENSITY), f"{field}.density", positive=True)
             out[name] = (getattr(sections, shape)(*values), float(density))
+            self._material(entry, field, shape, dict(zip(dims, values)))
         return out
 
     def _parameters(self, table, field: str, taken=()) -> tuple[dict, list]:
@@ -109,7 +110,7 @@ class MachineSections(FieldReader):
         raw = []
         for i, entry in enumerate(entries):
             where = field if single else f"{field}[{i}]"  # single: a load's one [loads.<name>.body] table
-            self.keys(entry, where, ("name",), ("label", "parent", "B", "joints", "inertia"))
+            self.keys(entry, where, ("name",), ("label", "parent", "B", "joints", "inertia") + self.SEGMENT_KEYS)
             raw.append((where, self.name(entry["name"], f"{where}.name"), entry))
         names = [n for _w, n, _e in raw]
         self.unique(names, field, "body")
@@ -143,14 +144,23 @@ class MachineSections(FieldReader):
             seen.add(name)
             label = self.string(entry.get("label", name), f"{where}.label")
             B = self._constant(entry.get("B", []), f"{where}.B")
+            parent, B = self._child_on_segment(parents[name], B, where)
             joints = self._joints(entry.get("joints", []), f"{where}.joints")
+            if "segments" in entry:  # a flexible link: n + 1 rigid elements (spec/flexible.py)
+                elements, section_params[name] = self._segment_link(name, label, parent, B, joints, entry, where,
+                                                                    params, secs)
+                bodies += elements
+                continue
+            for key in self.SEGMENT_KEYS[1:]:
+                if key in entry:
+                    self.fail(f"{where}.{key}", "only for a link in segments (allowed: with segments = n)")
             inertia, extra = None, []
             if "inertia" in entry:
                 inertia, extra = self._inertia(entry["inertia"], f"{where}.inertia", name, label, params, secs,
                                                joints)
             if extra:
                 section_params[name] = extra
-            bodies.append(Body(name, label, parents[name], B, joints, inertia))
+            bodies.append(Body(name, label, parent, B, joints, inertia))
         return bodies, section_params
 
     def _constant(self, ops, field: str) -> tuple[tuple, ...]:
@@ -308,6 +318,7 @@ class MachineSections(FieldReader):
                                            f"(allowed: {', '.join(bodies)})")
             pos = tuple(self.expression(v, f"{where}.position[{i}]", names)
                         for i, v in enumerate(self.array(entry["position"], f"{where}.position", 3)))
+            body, pos = self._on_segment(body, pos, f"{where}.position", "point")
             out.append(Point(name, body, pos))
         return out
 
@@ -400,6 +411,7 @@ class MachineSections(FieldReader):
                 self.fail(f"{where}.body", f"unknown body {body!r}{did_you_mean(body, bodies)}")
             pos = tuple(self.number(v, f"{where}.position[{k}]")
                         for k, v in enumerate(self.array(entry["position"], f"{where}.position", 3)))
+            body, pos = self._on_segment(body, pos, f"{where}.position", "support")
             refs = []
             for key in ("stiffness", "damping"):
                 row = self.array(entry[key], f"{where}.{key}", 3)
