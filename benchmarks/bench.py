@@ -5,6 +5,9 @@ Measures, on this machine and in this process tree:
 * µs per RK4 step for each variant (median of repeats of a block of steps
   from the static equilibrium, at the variant's default step);
 * wall time per simulated second;
+* the box's RK4 step on the crane with flexible booms
+  (``examples/models/paper-crane-flexible.toml``: booms in 4 parts as shipped,
+  and in 8 parts);
 * MuJoCo's RK4 step on the same box model (built from ``cranegen describe
   --json``), its mass matrix checked against cranegen's;
 * the wall time of ``cranegen build`` (clean, into a temporary folder), of the
@@ -41,12 +44,16 @@ from cranegen.engine.statics import solve_statics  # noqa: E402
 
 def step_us(variant: str, steps_per_repeat: int = 5000, repeats: int = 7) -> dict:
     """Median µs per RK4 step of the compiled block, from the static equilibrium."""
-    m = load_variant(variant)
+    return module_step_us(load_variant(variant), None, steps_per_repeat, repeats)
+
+
+def module_step_us(m, h: float | None = None, steps_per_repeat: int = 5000, repeats: int = 7) -> dict:
+    """Median µs per RK4 step of generated module ``m`` at step ``h`` (default: its own), from its equilibrium."""
     sc = default_scenario()
     p = m.parameters(**sc.parameter_overrides())
     st = solve_statics(m, p)
     n = len(m.COORDINATES)
-    h = m.DEFAULT_STEP
+    h = m.DEFAULT_STEP if h is None else h
     substeps = round(sc.record_interval / h)
     n_out = max(1, steps_per_repeat // substeps)
     samples = []
@@ -58,6 +65,29 @@ def step_us(variant: str, steps_per_repeat: int = 5000, repeats: int = 7) -> dic
     med = statistics.median(samples)
     return {"step_s": h, "median_us": med, "min_us": min(samples), "samples_us": samples,
             "wall_per_simulated_s": med * 1e-6 / h}
+
+
+FLEXIBLE = ROOT / "examples" / "models" / "paper-crane-flexible.toml"
+
+
+def flexible_box_steps() -> dict:
+    """µs per RK4 step of the box on the crane with flexible booms: as shipped (4 parts) and in 8 parts.
+
+    In 8 parts the highest element mode (~2.9e4 rad/s) is outside RK4's
+    stability limit at 1e-4 s, so that model steps at 5e-5 s; the cost of one
+    step does not depend on its length.  The 8-part model is built into the
+    cache once (minutes: its derivation is the largest of the project).
+    """
+    import cranegen
+
+    out = {"booms in 4 parts": module_step_us(cranegen.load(FLEXIBLE).box)}
+    with tempfile.TemporaryDirectory() as tmp:
+        text = FLEXIBLE.read_text()
+        assert text.count("segments = 4") == 2
+        path = Path(tmp) / "paper-crane-flexible-8.toml"
+        path.write_text(text.replace("segments = 4", "segments = 8"))
+        out["booms in 8 parts"] = module_step_us(cranegen.load(path).box, 5e-5)
+    return out
 
 
 def timed(cmd: list[str], env=None) -> float:
@@ -99,6 +129,11 @@ def main() -> int:
     for v, s in steps.items():
         print(f"cranegen RK4 {v:<7} h={s['step_s']:g}: {s['median_us']:.2f} us/step (median of "
               f"{len(s['samples_us'])}), {s['wall_per_simulated_s']:.3f} s wall per simulated s")
+
+    results["flexible_box"] = flexible_box_steps()
+    for label, s in results["flexible_box"].items():
+        print(f"cranegen RK4 box, {label:<22} h={s['step_s']:g}: {s['median_us']:.2f} us/step, "
+              f"{s['wall_per_simulated_s']:.3f} s wall per simulated s")
 
     try:
         from benchmarks import mujoco_peer

@@ -16,6 +16,7 @@ assembled from one module per contribution:
   (about a third of the operations of the world-frame composite sums);
 * :mod:`.supports`, :mod:`.ropes` — the force elements, as world wrenches (:mod:`.forces`);
 * :mod:`.joint_springs` — spring-dampers on joint coordinates (rigid finite elements);
+* :mod:`.wind` — drag on a load that declares wind;
 * :mod:`.drives` — the prescribed motion ``r(t)`` of d1..d4;
 * :mod:`.constraints` — ``Φ``, ``C``, ``Φ̇``, ``d`` with Baumgarte terms;
 * :mod:`.statics` — the residual of the initial equilibrium.
@@ -36,6 +37,7 @@ from .constraints import constraint_equations, cut_joint_residuals
 from .drives import drive_reference
 from .forces import AppliedForces, add_contribution, wrench_forces
 from .joint_springs import joint_spring_forces
+from .wind import wind_forces
 from .energies import crane_inertial_terms, inertial_terms
 from .kinematics import Symbols
 from .ropes import rope_forces
@@ -113,6 +115,8 @@ def derive(model: Model) -> Derivation:
     add_contribution(forces, rope_forces(model, kin, sym))
     if model.joint_springs:  # only where a model has them: the paper's generated code stays as it was
         add_contribution(forces, joint_spring_forces(model, sym))
+    if model.wind is not None:  # drag on a load that declares wind (its own parameters)
+        add_contribution(forces, wind_forces(model, kin, sym))
     bodies = tuple(model.bodies)
     forces.Q += wrench_forces(bodies, kin, forces.wrenches, index, n)
     forces.Q_static += wrench_forces(bodies, kin, forces.wrenches_static, index, n)

@@ -170,7 +170,26 @@ def describe(model: Model) -> dict:
         "parameters": [{"name": p.name, "default": p.default, "unit": p.unit, "description": p.description}
                        for p in model.parameters],
         "phases": [{"name": ph.name, "start": ph.start, "end": ph.end} for ph in model.phases],
-    }
+    } | _joint_springs(model, lookup, value) | _wind(model, value)
+
+
+def _wind(model: Model, value) -> dict:
+    """The load's drag, only in the description of a load that declares wind."""
+    if model.wind is None:
+        return {}
+    return {"wind": {"body": model.load_body, "shape": model.wind.shape,
+                     "dims": [value(d) for d in model.wind.dims],
+                     "law": "F = 1/2 rho C_d A |v_rel| v_rel at the centre of mass, v_rel = wind - v"}}
+
+
+def _joint_springs(model: Model, lookup: dict, value) -> dict:
+    """The joint spring-dampers, only in the description of a model that has them (the others' is as before)."""
+    if not model.joint_springs:
+        return {}
+    return {"joint_springs": [
+        {"name": s.name, "coordinate": s.coordinate, "stiffness": lookup[s.stiffness].default,
+         "damping": lookup[s.damping].default, "offset": value(s.offset), "preload": value(s.preload),
+         "law": "Q = F0 - k (q - q0) - c dq/dt on the coordinate"} for s in model.joint_springs]}
 
 
 def fingerprint(description: dict) -> str:

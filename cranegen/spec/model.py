@@ -186,6 +186,24 @@ class JointSpring:
 
 
 @dataclass(frozen=True)
+class Wind:
+    """Aerodynamic drag on the load body: ``F = ½ ρ C_d A |v_rel| v_rel`` at its centre of mass.
+
+    ``v_rel = w − v`` (m/s): the wind ``w = U (cos θ, sin θ, 0)`` (speed ``U``
+    and direction ``θ`` the parameters ``wind_speed``, ``wind_direction``) less
+    the velocity of the load's centre.  ``A`` (m²) is the area the load shows
+    the relative wind: ``shape`` "box" — the faces projected on it,
+    ``A |v_rel| = Σ_f A_f |n_f · v_rel|`` with ``dims`` the three edge lengths;
+    "sphere" — the disc ``π r²`` (``dims`` = (r,)); "lumped" — ``dims`` = (A,),
+    given.  ``ρ`` and ``C_d`` are the parameters ``air_density`` and
+    ``drag_coefficient``.
+    """
+
+    shape: str
+    dims: tuple[Expr, ...]
+
+
+@dataclass(frozen=True)
 class Phase:
     """A named window of the work cycle, ``start`` to ``end`` in s."""
 
@@ -222,6 +240,7 @@ class Model:
     crane_parameters: tuple[str, ...]  # names of the crane's parameters (the rest is load); same in every variant
     neutral_coordinates: tuple[str, ...] = field(default=())  # held in statics
     joint_springs: tuple[JointSpring, ...] = field(default=())  # spring-dampers on joint coordinates
+    wind: Wind | None = None  # drag on the load body, only for a load that declares it
 
     # -- convenient views -------------------------------------------------
     @property

@@ -37,6 +37,8 @@ from .model_fields import (BUILTIN_MODEL, CONSTANT_OPS, FORMAT, JOINT_KINDS, MOD
                            REQUIRED_LOAD_PARAMETERS, REQUIRED_MACHINE_PARAMETERS, SECTION_INERTIA, SECTION_SHAPES,
                            STROKE_UNITS, _evaluate, _known)
 from .model_file_flex import FlexReading
+from .model_file_flex import FlexReading
+from .model_file_wind import WindReading
 from .model_machine import MachineSections
 
 
@@ -109,7 +111,7 @@ def read_model_file(path: str | Path | None = None) -> ModelFile:
 # Reading
 # ---------------------------------------------------------------------------
 
-class _Reader(MachineSections, FlexReading):
+class _Reader(MachineSections, FlexReading, WindReading):
     """Reads one file: the format, an extension of another file, the machine, the loads; every ``fail`` is
     one line (file, field, what is wrong and what is allowed)."""
 
@@ -207,13 +209,14 @@ class _Reader(MachineSections, FlexReading):
 
     def _load(self, name: str, entry, machine: dict) -> Model:
         field = f"loads.{name}"
-        self.keys(entry, field, ("label", "step", "parameters", "body", "ropes"), ("points", "neutral"))
+        self.keys(entry, field, ("label", "step", "parameters", "body", "ropes"), ("points", "neutral", "wind"))
         label = self.string(entry["label"], f"{field}.label")
         step = self.number(entry["step"], f"{field}.step", positive=True)
         machine_names = {p.name for p in machine["parameters"]}
         own, _placed = self._parameters(entry["parameters"], f"{field}.parameters", taken=machine_names)
         if _placed and any(not isinstance(x, Parameter) for x in _placed):
             self.fail(f"{field}.parameters", f"{SECTION_INERTIA!r} is for the machine's bodies")
+        own.update(self._wind_parameters(entry, field, set(own) | machine_names))
         for req in REQUIRED_LOAD_PARAMETERS:
             if req not in own:
                 self.fail(f"{field}.parameters", f"missing parameter {req!r} (a scenario's load mass sets it)")
@@ -257,6 +260,7 @@ class _Reader(MachineSections, FlexReading):
             if p.name in machine_points:
                 self.fail(f"{field}.points.{p.name}", f"duplicate point name {p.name!r} (the machine has it)")
         self.values_at_defaults([body], points, values, f"{field}.body", f"{field}.points", single=True)
+        wind = self._wind(entry, field, names, values)
         all_points = {p.name: p for p in machine["points"] + points}
         ropes = self._ropes(entry["ropes"], f"{field}.ropes", all_points, body.name, names, values)
         neutral = tuple(self.array(entry.get("neutral", []), f"{field}.neutral"))
@@ -270,7 +274,7 @@ class _Reader(MachineSections, FlexReading):
             drive_laws=DRIVE_LAWS, bodies=bodies, points=tuple(machine["points"] + points),
             cut_joints=tuple(machine["cut_joints"]), drives=tuple(machine["drives"]),
             supports=tuple(machine["supports"]), ropes=tuple(ropes), parameters=tuple(params),
-            joint_springs=tuple(machine["joint_springs"]),
+            joint_springs=tuple(machine["joint_springs"]), wind=wind,
             phases=machine["phases"], crane_bodies=tuple(crane_bodies), load_body=body.name,
             crane_parameters=tuple(p.name for p in machine["parameters"]), neutral_coordinates=neutral,
         )

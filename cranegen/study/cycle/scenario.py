@@ -40,6 +40,7 @@ from pathlib import Path
 from ...errors import UserError, did_you_mean
 from ...files import read_toml
 from .machine import Machine, machine_of
+from .wind import check_variant_has_wind, validate_wind, wind_overrides
 
 # A sanity bound (100 t), far above what the booms carry: it catches a slip of units (g for kg).
 MAX_LOAD_KG = 1e5
@@ -110,6 +111,9 @@ class Scenario:
         variant must not silently ignore one meant for it.
         """
         table = self.machine.parameter_table()
+        if "wind" in self.data:
+            check_variant_has_wind([n for n, (_u, owners) in table.items() if variant in owners], variant,
+                                   self.source)
         for name in self.data["parameters"]:
             owners = table.get(name, (None, ()))[1]
             if not owners:  # a Scenario built from unvalidated data
@@ -132,6 +136,8 @@ class Scenario:
             out[f"{drive}_t_start"] = t0
             out[f"{drive}_t_end"] = t1
         out.update({k: float(v) for k, v in self.data["parameters"].items()})
+        if "wind" in self.data:
+            out.update(wind_overrides(self.data["wind"]))
         return out
 
     def drive_limits(self, drive: str) -> tuple[float, float] | None:
@@ -242,8 +248,8 @@ def _check_step(h: float, label: str, cycle: dict, rec: float, phase_names) -> f
 def _check_sections(data: dict, where: str, default: dict) -> None:
     """Reject anything that is not a known section holding known keys, with the closest valid name."""
     for section, table in data.items():
-        if section == "drive_limits":
-            continue  # optional, checked by _validate_drive_limits
+        if section in ("drive_limits", "wind"):
+            continue  # optional, checked by _validate_drive_limits and validate_wind
         if section not in default:
             # a key written above every [section] header lands at the top level
             home = [s for s, keys in default.items() if isinstance(keys, dict) and section in keys]
@@ -389,6 +395,8 @@ def validate(data: dict, where: str, machine: Machine | None = None) -> Scenario
     _validate_parameters(out["parameters"], where, machine)
     if "drive_limits" in out:
         _validate_drive_limits(out["drive_limits"], where, machine)
+    if "wind" in out:
+        out["wind"] = validate_wind(out["wind"], where)
     return Scenario(out, where, machine)
 
 
@@ -427,6 +435,7 @@ _COMMENTS = {
     "strokes": "each drive's [start, end]; d1 in degrees, cylinders and telescope in m",
     "integration": "RK4 step per variant (s), divides the recording interval; a run stops with exit code 3 "
                    "if |Phi| exceeds max_constraint_residual",
+    "wind": "steady wind on a load with wind: speed_m_s (>= 0), direction_deg (towards, about +z from +x)",
     "parameters": "any runtime parameter of the generated code, by name, SI units "
                   "(`cranegen describe <variant> --json`), e.g. outrigger_kz = 3.0e6",
 }

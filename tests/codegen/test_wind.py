@@ -1,0 +1,194 @@
+"""Wind on the load: the drag ½ ρ C_d A |v_rel| v_rel of a box, a sphere and a lumped load; the steady tilt.
+
+The drag is evaluated from the generator's own expressions
+(:func:`cranegen.codegen.wind.drag_force`, lowered to CasADi) on a small
+machine (the one-link crane of docs/model-format.md) whose load declares
+wind:
+
+* box: for the wind along each face normal — the box turned so that each of
+  its three axes in turn faces the wind — the force is that face's area
+  times ½ρC_d U², along the wind, to 1e-12;
+* sphere: π r²; lumped: the given area; a load moving with the wind feels none;
+* (slow) the lumped load's steady tilt in a steady wind, from the engine's
+  statics of the generated code: the rope leans by atan(F/(mg)) within 1e-6 rad.
+"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from cranegen.codegen.kinematics import Symbols
+from cranegen.codegen.energies import body_kinematics
+from cranegen.codegen.wind import drag_force
+from cranegen.spec.model_file import read_model_file
+from derivation_cases import _evaluator
+
+RHO, CD, U = 1.225, 1.05, 12.0
+
+BASE = '''\
+format = 1
+name = "windy"
+[parameters]
+gravity = { default = 9.81, unit = "m/s^2" }
+baumgarte_alpha = { default = 20.0, unit = "1/s" }
+baumgarte_beta = { default = 20.0, unit = "1/s" }
+drive_law = { default = 0, unit = "-" }
+[[bodies]]
+name = "link"
+parent = "world"
+B = [["Tr", 0, 0, 2.0], ["Rx", 90]]
+joints = [{ kind = "Rz", coordinate = "luff", initial_deg = 30, unit = "rad" }]
+inertia = { mass = 100.0, com = [1.5, 0, 0], principal = [0.5, 75.0, 75.0] }
+[points]
+tip = { body = "link", position = [3.0, 0, 0] }
+[phases]
+hold = [0.0, 1.0]
+[[drives]]
+name = "d1"
+coordinate = "luff"
+phase = "hold"
+stroke = [30, 30]
+stroke_unit = "deg"
+'''
+
+LOADS = {
+    "box": ('{ drag = 1.05, box = ["size_x", 0.8, 0.6] }', '{ free = "load", position = [2.598, 0, 2.0] }',
+            '{ mass = "load_mass", principal = [50.0, 80.0, 100.0] }', 'size_x = { default = 1.2, unit = "m" }\n'),
+    "sphere": ('{ drag = 1.05, sphere = "radius" }', '{ free = "load", position = [2.598, 0, 2.0] }',
+               '{ mass = "load_mass", principal = [64.0, 64.0, 64.0] }', 'radius = { default = 0.4, unit = "m" }\n'),
+    "lumped": ('{ drag = 1.05, area = 0.8 }', '''[
+    { kind = "Tx", coordinate = "load_x", initial = 2.598, unit = "m" },
+    { kind = "Ty", coordinate = "load_y", initial = 0.0, unit = "m" },
+    { kind = "Tz", coordinate = "load_z", initial = 2.495, unit = "m" },
+]''', '{ mass = "load_mass" }', ''),
+}
+
+
+def model_text(kind: str) -> str:
+    wind, joints, inertia, extra = LOADS[kind]
+    return BASE + f'''
+[loads.{kind}]
+label = "{kind} in the wind"
+step = 1e-4
+wind = {wind}
+
+[loads.{kind}.parameters]
+load_mass = {{ default = 1000.0, unit = "kg" }}
+rope_EA = {{ default = 1.2e7, unit = "N" }}
+rope_damping = {{ default = 1.0e3, unit = "N*s/m" }}
+{extra}
+[loads.{kind}.body]
+joints = {joints}
+inertia = {inertia}
+
+[loads.{kind}.points]
+attachment = {{ position = [0, 0, 0] }}
+
+[[loads.{kind}.ropes]]
+name = "rope"
+from = "tip"
+to = "attachment"
+EA = "rope_EA"
+damping = "rope_damping"
+length = 1.0
+'''
+
+
+def _drag(tmp_path, kind: str):
+    """``F(q, q̇, p)`` (N, world) of the load of ``kind`` and its model."""
+    path = tmp_path / f"{kind}.toml"
+    path.write_text(model_text(kind))
+    model = read_model_file(path).model(kind)
+    sym = Symbols(model.coordinates, [p.name for p in model.parameters])
+    load = tuple(b for b in model.bodies if b.name == model.load_body)
+    kin = body_kinematics(load, sym)
+    _p, F = drag_force(model, kin, sym)
+    f = _evaluator(SimpleNamespace(sym=sym), F)
+    return model, (lambda q, qd, p: f(q, qd, p)[0].ravel())
+
+
+def _state(model, **q):
+    x = np.array(model.initial_guess, dtype=float)
+    for name, v in q.items():
+        x[model.coordinates.index(name)] = v
+    return x
+
+
+def _params(model, **over):
+    values = {p.name: p.default for p in model.parameters}
+    values.update(over)
+    return np.array([values[p.name] for p in model.parameters])
+
+
+@pytest.mark.parametrize("turn, wind_dir, face", [
+    ({}, 0.0, 0.8 * 0.6),                                     # body x faces a wind along x
+    ({}, math.pi / 2, 1.2 * 0.6),                             # body y faces a wind along y
+    ({"load_theta": math.pi / 2}, 0.0, 1.2 * 0.8),            # Ry(90°): body z along world x faces it
+    ({"load_psi": math.pi / 2}, 0.0, 1.2 * 0.6),              # yawed: body y faces a wind along x
+    ({"load_psi": math.pi / 2}, math.pi, 1.2 * 0.6),          # and from the other side
+])
+def test_box_drag_along_each_face_normal(tmp_path, turn, wind_dir, face):
+    model, F = _drag(tmp_path, "box")
+    q = _state(model, **{"load_psi": 0.0, "load_theta": 0.0, "load_phi": 0.0, **turn})
+    got = F(q, np.zeros_like(q), _params(model, wind_speed=U, wind_direction=wind_dir))
+    want = 0.5 * RHO * CD * face * U**2 * np.array([math.cos(wind_dir), math.sin(wind_dir), 0.0])
+    assert np.max(np.abs(got - want)) <= 1e-12 * np.linalg.norm(want), (got, want)
+
+
+def test_box_drag_oblique_is_the_projected_faces(tmp_path):
+    model, F = _drag(tmp_path, "box")
+    q = _state(model, load_psi=0.0, load_theta=0.0, load_phi=0.0)
+    a = math.radians(30)
+    got = F(q, np.zeros_like(q), _params(model, wind_speed=U, wind_direction=a))
+    area = 0.8 * 0.6 * math.cos(a) + 1.2 * 0.6 * math.sin(a)
+    want = 0.5 * RHO * CD * area * U**2 * np.array([math.cos(a), math.sin(a), 0.0])
+    assert np.max(np.abs(got - want)) <= 1e-12 * np.linalg.norm(want)
+
+
+@pytest.mark.parametrize("kind, area", [("sphere", math.pi * 0.4**2), ("lumped", 0.8)])
+def test_sphere_and_lumped_drag(tmp_path, kind, area):
+    model, F = _drag(tmp_path, kind)
+    q = _state(model)
+    p = _params(model, wind_speed=U, wind_direction=2.0)
+    got = F(q, np.zeros_like(q), p)
+    want = 0.5 * RHO * CD * area * U**2 * np.array([math.cos(2.0), math.sin(2.0), 0.0])
+    assert np.max(np.abs(got - want)) <= 1e-12 * np.linalg.norm(want)
+    # moving with the wind: no relative wind, no force; moving against it: (2U)^2
+    qd = np.zeros_like(q)
+    ix = [model.coordinates.index(c) for c in ("load_x", "load_y")]
+    qd[ix[0]], qd[ix[1]] = U * math.cos(2.0), U * math.sin(2.0)
+    assert np.max(np.abs(F(q, qd, p))) <= 1e-12 * np.linalg.norm(want)
+    assert np.allclose(F(q, -qd, p), 4 * want, rtol=1e-12, atol=0)
+
+
+def test_calm_is_no_force(tmp_path):
+    model, F = _drag(tmp_path, "box")
+    q = _state(model)
+    assert np.all(F(q, np.zeros_like(q), _params(model)) == 0.0)  # the default wind speed is 0
+
+
+@pytest.mark.slow
+def test_steady_tilt_of_a_lumped_pendulum(tmp_path):
+    import cranegen
+    from cranegen.engine.statics import solve_statics
+
+    path = tmp_path / "lumped.toml"
+    path.write_text(model_text("lumped"))
+    m = cranegen.load(path).lumped
+    names = list(m.COORDINATES)
+    mass, g = 1000.0, 9.81
+    for speed, direction in ((12.0, 0.0), (25.0, 2.0)):
+        st = solve_statics(m, m.parameters(wind_speed=speed, wind_direction=direction))
+        luff = st.q[names.index("luff")]
+        tip = np.array([3.0 * math.cos(luff), 0.0, 2.0 + 3.0 * math.sin(luff)])
+        load = np.array([st.q[names.index(c)] for c in ("load_x", "load_y", "load_z")])
+        rope = tip - load
+        F = 0.5 * RHO * CD * 0.8 * speed**2
+        lean = math.atan2(math.hypot(rope[0], rope[1]), rope[2])
+        assert abs(lean - math.atan(F / (mass * g))) <= 1e-6, (lean, math.atan(F / (mass * g)))
+        # the load is blown downwind
+        assert np.dot(load[:2] - tip[:2], [math.cos(direction), math.sin(direction)]) > 0
