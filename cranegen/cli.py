@@ -179,6 +179,18 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--jobs", type=_count(), metavar="N", help="parallel runs, at least 1 (default: number of cores)")
     _common(r)
 
+    cm = sub.add_parser("compare", help="Tables 2-4 (eq. (7) deviations) between any runs, against a reference "
+                                         "you name")
+    cm.add_argument("runs", nargs="+", metavar="[LABEL=]DIR",
+                    help="run folders (cranegen simulate -o DIR, or a report's runs/<case>); LABEL names a run "
+                         "(default: its load variant)")
+    cm.add_argument("--reference", required=True, metavar="LABEL",
+                    help="the run (label) the deviations are taken from, in each load-mass group")
+    cm.add_argument("--any-cycle", action="store_true",
+                    help="compare runs of different cycles (phase windows, law, strokes) anyway")
+    cm.add_argument("-o", "--out", type=Path, metavar="DIR", help="also write table2-4.csv and tables.md here")
+    _common(cm)
+
     sc = sub.add_parser("scenario", help="the default scenario as TOML, to start a file from")
     what = sc.add_mutually_exclusive_group(required=True)
     what.add_argument("--print-default", action="store_true", help="write the default scenario to stdout")
@@ -398,6 +410,21 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_compare(args) -> int:
+    from .study.paper import compare, tables
+
+    runs = compare.labelled(args.runs)
+    compare.check_same_cycle(runs, args.any_cycle)
+    records = compare.table_records([(label, s) for label, _f, s in runs], args.reference)
+    if args.out is not None:
+        writable_dir(args.out, "-o/--out")
+        written = tables.write_tables(records, args.out, reference=args.reference)
+    if args.json:
+        _print_json({"records": records, "files": [str(p) for p in written] if args.out is not None else []})
+    _say(args, tables.format_tables_text(records, reference=args.reference))
+    return 0
+
+
 def cmd_scenario(args) -> int:
     machine = _machine(args)
     from .study.cycle.scenario import default_scenario, load_scenario
@@ -537,7 +564,7 @@ def cmd_optimize(args) -> int:
 
 COMMANDS = {"build": cmd_build, "describe": cmd_describe, "simulate": cmd_simulate, "report": cmd_report,
             "scenario": cmd_scenario, "calibrate": cmd_calibrate, "convergence": cmd_convergence,
-            "sweep": cmd_sweep, "robustness": cmd_robustness, "optimize": cmd_optimize}
+            "sweep": cmd_sweep, "robustness": cmd_robustness, "optimize": cmd_optimize, "compare": cmd_compare}
 
 
 def _silence_stdout() -> None:

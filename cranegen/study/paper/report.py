@@ -21,7 +21,7 @@ from ...errors import NumericalFailure
 from ...files import write_json, writable_dir
 from ..cycle import indicators as ind
 from ..cycle.machine import Machine, machine_of
-from . import plots, tables
+from . import compare, plots, tables
 from ..cycle.results import write_run
 from ..cycle.scenario import Scenario, default_scenario
 from ..cycle.simulation import simulate
@@ -70,14 +70,8 @@ def tabulate(by: dict, variants, masses) -> list[dict]:
 
     δ by the paper's eq. (7) against the lumped mass, when it is among the variants.
     """
-    records = []
-    for mass in masses:
-        per_variant = {v: by[(v, mass)]["summary"]["phases"] for v in variants}
-        compared = ind.compare_to_reference(per_variant) if "lumped" in variants else per_variant
-        for v in variants:
-            for row in compared[v]:
-                records.append({"mass_kg": mass, "variant": v, **row})
-    return records
+    runs = [(v, by[(v, mass)]["summary"]) for mass in masses for v in variants]
+    return compare.table_records(runs, "lumped" if "lumped" in variants else None)
 
 
 def _draw_one(job) -> Path:

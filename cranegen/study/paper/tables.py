@@ -107,7 +107,16 @@ def _format_cell(record: Mapping, indicator: str) -> str:
     return f"{value} ({delta:.2f} %)"
 
 
-def _layout(records: list[Mapping], indicator: str, machine: Machine) -> tuple[str, list[str], list[list[str]]]:
+def _reference_text(reference: str) -> str:
+    """Who the deviations are taken from: the paper's lumped mass, or the run a comparison names."""
+    if reference == "lumped":
+        return f"from the lumped mass of the same load mass, {_EQ7}"
+    return (f"from {reference!r} of the same load mass, δ = (X_run − X_{reference})/X_run · 100 % "
+            f"(eq. (7))")
+
+
+def _layout(records: list[Mapping], indicator: str, machine: Machine,
+            reference: str = "lumped") -> tuple[str, list[str], list[list[str]]]:
     """Caption, column headers and body rows of one paper-style table.
 
     Rows are (load mass, variant); columns are the phases found in the
@@ -116,7 +125,7 @@ def _layout(records: list[Mapping], indicator: str, machine: Machine) -> tuple[s
     number, description = TABLES[indicator]
     caption = (
         f"Table {number}. {description}; in parentheses the relative deviation "
-        f"from the lumped mass of the same load mass, {_EQ7}."
+        f"{_reference_text(reference)}."
     )
     phases = sorted({int(record["phase"]) for record in records})
     header = ["Load mass, kg", "Load model"] + [
@@ -164,7 +173,7 @@ def _render_text(caption: str, header: list[str], rows: list[list[str]]) -> str:
     return "\n".join([*wrapped, line(header), rule, *(line(row) for row in rows)])
 
 
-def format_tables_text(records: Iterable[Mapping], machine: Machine | None = None) -> str:
+def format_tables_text(records: Iterable[Mapping], machine: Machine | None = None, reference: str = "lumped") -> str:
     """The paper's Tables 2-4 as plain text for a terminal.
 
     Same content and layout as ``tables.md`` written by :func:`write_tables`:
@@ -185,10 +194,11 @@ def format_tables_text(records: Iterable[Mapping], machine: Machine | None = Non
     """
     machine = machine_of(machine)
     ordered = _checked_sorted(records, machine)
-    return "\n\n".join(_render_text(*_layout(ordered, key, machine)) for key in INDICATOR_KEYS)
+    return "\n\n".join(_render_text(*_layout(ordered, key, machine, reference)) for key in INDICATOR_KEYS)
 
 
-def write_tables(records: Iterable[Mapping], out_dir, machine: Machine | None = None) -> list[Path]:
+def write_tables(records: Iterable[Mapping], out_dir, machine: Machine | None = None,
+                 reference: str = "lumped") -> list[Path]:
     """Write the paper's Tables 2-4 as CSV files and as Markdown.
 
     Files written in ``out_dir`` (created if needed):
@@ -250,7 +260,7 @@ def write_tables(records: Iterable[Mapping], out_dir, machine: Machine | None = 
             )
         written.append(write_atomic(path, stream.getvalue()))
 
-    markdown = "\n\n".join(_render_markdown(*_layout(ordered, key, machine)) for key in INDICATOR_KEYS)
+    markdown = "\n\n".join(_render_markdown(*_layout(ordered, key, machine, reference)) for key in INDICATOR_KEYS)
     written.append(write_atomic(out_dir / "tables.md",
                                 "# Load kinetic-energy indicators per phase\n\n" + markdown + "\n"))
     return written

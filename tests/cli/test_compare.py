@@ -1,0 +1,118 @@
+"""``cranegen compare``: Tables 2–4 between any runs, the reference named by the user.
+
+Fast cases use small run folders written here (a ``summary.json`` each,
+the keys ``cranegen simulate`` writes): δ by eq. (7) against the named
+reference, per load-mass group; bad inputs end in exit 2 and one line.
+The slow case runs ``cranegen report`` and checks that ``compare`` on its
+six runs, reference ``lumped``, writes the report's Tables 2–4 byte for byte.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cranegen import cli
+
+REPO = Path(__file__).resolve().parents[2]
+CYCLE = {"law": "harmonic", "lifting": [0.0, 1.649], "telescoping": [1.777, 3.487]}
+STROKES = {"d2_cylinder1_m": [0.38, 0.68]}
+
+
+def _run(folder: Path, variant: str, mass: float, values, cycle=CYCLE) -> Path:
+    phases = [{"phase": k + 1, "name": name, "E_max": e, "E_mean": e / 2, "E_dev": e / 4}
+              for k, (name, e) in enumerate(zip(("lifting", "telescoping"), values))]
+    folder.mkdir(parents=True)
+    summary = {"variant": variant, "mass_kg": mass, "complete": True, "failure": None, "phases": phases,
+               "scenario": {"cycle": cycle, "strokes": STROKES}}
+    (folder / "summary.json").write_text(json.dumps(summary))
+    return folder
+
+
+def _cli(capsys, *argv):
+    code = cli.main([str(a) for a in argv])
+    cap = capsys.readouterr()
+    assert "Traceback" not in cap.err
+    return code, cap.out, cap.err
+
+
+def test_deviations_against_the_named_reference(tmp_path, capsys):
+    rigid = _run(tmp_path / "rigid", "box", 1000.0, [1000.0, 200.0])
+    flex = _run(tmp_path / "flex", "box", 1000.0, [1100.0, 150.0])
+    code, out, err = _cli(capsys, "compare", f"rigid={rigid}", f"flexible={flex}", "--reference", "rigid",
+                          "--json", "-o", tmp_path / "tables")
+    assert code == 0, err
+    records = {(r["variant"], r["phase"]): r for r in json.loads(out)["records"]}
+    # eq. (7): (X_run − X_ref)/X_run · 100 %, the compared run's value as the denominator
+    assert records[("flexible", 1)]["delta_E_max"] == pytest.approx((1100 - 1000) / 1100 * 100, rel=1e-14)
+    assert records[("flexible", 2)]["delta_E_dev"] == pytest.approx((37.5 - 50) / 37.5 * 100, rel=1e-14)
+    assert records[("rigid", 1)]["delta_E_max"] is None
+    md = (tmp_path / "tables" / "tables.md").read_text()
+    assert "from 'rigid' of the same load mass" in md and "1.100 (9.09 %)" in md
+    csv = (tmp_path / "tables" / "table2.csv").read_text().splitlines()
+    assert "1000,flexible,1,1.1000,9.09" in csv and "1000,rigid,1,1.0000," in csv
+
+
+def _bad(tmp_path):
+    a = _run(tmp_path / "a", "lumped", 1000.0, [1.0, 2.0])
+    other = copy.deepcopy(CYCLE)
+    other["telescoping"] = [1.8, 3.5]
+    b = _run(tmp_path / "b", "box", 1000.0, [1.0, 2.0], cycle=other)
+    c = _run(tmp_path / "c", "box", 1000.0, [1.5, 2.0])
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "broken").mkdir()
+    (tmp_path / "broken" / "summary.json").write_text("{not json")
+    return a, b, c
+
+
+BAD = {
+    "different cycles": (lambda a, b, c, t: [a, b, "--reference", "lumped"],
+                         ["is of another cycle", "[cycle] differs", "--any-cycle"]),
+    "no such reference": (lambda a, b, c, t: [a, c, "--reference", "sphere"],
+                          ["no run 'sphere' at 1000 kg", "runs there: lumped, box"]),
+    "two runs of one label": (lambda a, b, c, t: [a, c, f"box={a}", "--reference", "lumped"],
+                              ["are both 'box' at 1000 kg", "LABEL=DIR"]),
+    "not a run folder": (lambda a, b, c, t: [a, t / "empty", "--reference", "lumped"], ["no summary.json"]),
+    "unreadable summary": (lambda a, b, c, t: [a, t / "broken", "--reference", "lumped"],
+                           ["not a readable run summary"]),
+    "empty label": (lambda a, b, c, t: [a, f"={c}", "--reference", "lumped"], ["empty label"]),
+}
+
+
+@pytest.mark.parametrize("args, fragments", list(BAD.values()), ids=list(BAD))
+def test_bad_compare(tmp_path, capsys, args, fragments):
+    a, b, c = _bad(tmp_path)
+    code, _out, err = _cli(capsys, "compare", *args(a, b, c, tmp_path))
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    for f in fragments:
+        assert f in lines[0], lines[0]
+
+
+def test_any_cycle_compares_anyway(tmp_path, capsys):
+    a, b, _c = _bad(tmp_path)
+    code, out, err = _cli(capsys, "compare", a, b, "--reference", "lumped", "--any-cycle")
+    assert code == 0 and "Table 2." in out, err
+
+
+@pytest.mark.slow
+def test_compare_on_the_reports_runs_is_the_report(tmp_path):
+    env = dict(os.environ)
+    report = tmp_path / "report"
+    res = subprocess.run([sys.executable, "-m", "cranegen", "report", "-q", "-o", str(report)], capture_output=True,
+                         text=True, env=env, cwd=REPO, timeout=1800)
+    assert res.returncode == 0, res.stderr[-2000:]
+    runs = sorted((report / "runs").iterdir())
+    assert len(runs) == 6
+    res = subprocess.run([sys.executable, "-m", "cranegen", "compare", *map(str, runs), "--reference", "lumped",
+                          "-q", "-o", str(tmp_path / "compare")], capture_output=True, text=True, env=env, cwd=REPO)
+    assert res.returncode == 0, res.stderr
+    for name in ("table2.csv", "table3.csv", "table4.csv", "tables.md"):
+        assert (tmp_path / "compare" / name).read_bytes() == (report / name).read_bytes(), name
