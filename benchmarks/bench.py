@@ -83,9 +83,9 @@ def flexible_box_steps() -> dict:
     out = {"booms in 4 parts": module_step_us(cranegen.load(FLEXIBLE).box)}
     with tempfile.TemporaryDirectory() as tmp:
         text = FLEXIBLE.read_text()
-        assert text.count("segments = 4") == 2
+        assert text.count("\nsegments = 4\n") == 2
         path = Path(tmp) / "paper-crane-flexible-8.toml"
-        path.write_text(text.replace("segments = 4", "segments = 8"))
+        path.write_text(text.replace("\nsegments = 4\n", "\nsegments = 8\n"))
         out["booms in 8 parts"] = module_step_us(cranegen.load(path).box, 5e-5)
     return out
 
