@@ -1,4 +1,4 @@
-"""Spring-dampers on joint coordinates: the joints of rigid finite elements, and any other (spec section 5).
+"""Spring-dampers on joint coordinates: the joints of rigid finite elements, and any other (docs/spec.md §5).
 
 A spring-damper on coordinate ``q`` (a rotation in rad or a slide in m)
 acts on that coordinate's row alone, so it needs no kinematics:
