@@ -28,6 +28,7 @@ import cantilever  # noqa: E402
 
 
 @pytest.mark.slow
+@pytest.mark.audit
 def test_cantilever_in_eight_parts(tmp_path):
     row = cantilever.measure(8, tmp_path)
     ratio = row["deflection"] / row["deflection_EB"]

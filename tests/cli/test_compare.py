@@ -103,6 +103,7 @@ def test_any_cycle_compares_anyway(tmp_path, capsys):
 
 
 @pytest.mark.slow
+@pytest.mark.audit
 def test_compare_on_the_reports_runs_is_the_report(tmp_path):
     env = dict(os.environ)
     report = tmp_path / "report"

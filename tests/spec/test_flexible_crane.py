@@ -48,6 +48,7 @@ def test_the_flexible_crane_is_the_rigid_one_in_pieces(variant):
 
 
 @pytest.mark.slow
+@pytest.mark.audit
 @pytest.mark.parametrize("variant", ["lumped", "sphere", "box"])
 def test_flexible_crane_full_cycle(variant, tmp_path):
     res = subprocess.run([sys.executable, "-m", "cranegen", "simulate", variant, "--model", str(FLEX), "--json",
