@@ -36,6 +36,9 @@ from .model import DRIVE_LAWS, Model, Parameter, Rope, Winch
 from .model_fields import (BUILTIN_MODEL, NOMINAL_MODEL, CONSTANT_OPS, FORMAT, JOINT_KINDS, MODELS_DIR,  # noqa: F401
                            REQUIRED_LOAD_PARAMETERS, REQUIRED_MACHINE_PARAMETERS, SECTION_INERTIA, SECTION_SHAPES,
                            STROKE_UNITS, _evaluate, _known)
+from .model_file_flex import FlexReading
+from .model_file_flex import FlexReading
+from .model_file_wind import WindReading
 from .model_machine import MachineSections
 
 
@@ -114,7 +117,7 @@ def read_model_file(path: str | Path | None = None) -> ModelFile:
 # Reading
 # ---------------------------------------------------------------------------
 
-class _Reader(MachineSections):
+class _Reader(MachineSections, FlexReading, WindReading):
     """Reads one file: the format, an extension of another file, the machine, the loads; every ``fail`` is
     one line (file, field, what is wrong and what is allowed)."""
 
@@ -122,7 +125,7 @@ class _Reader(MachineSections):
         if "extends" in data:
             return self._read_extension(data)
         self.keys(data, "", ("format", "name", "parameters", "bodies", "phases", "loads"),
-                  ("title", "sections", "points", "cut_joints", "drives", "supports", "variants"))
+                  ("title", "sections", "points", "cut_joints", "drives", "supports", "variants", "springs"))
         self._format(data["format"])
         name = self.model_name_of(data["name"])
         self.string(data.get("title", "-"), "title")
@@ -163,6 +166,7 @@ class _Reader(MachineSections):
 
     # -- the machine ---------------------------------------------------------------
     def _machine(self, data: dict) -> dict:
+        self._flex_init()  # a base file's machine may be read twice (extends)
         secs = self._sections(data.get("sections", {}))
         params, placed = self._parameters(data["parameters"], "parameters")
         phases = self._phases(data["phases"])
@@ -204,18 +208,22 @@ class _Reader(MachineSections):
                                                     f"{'parameter' if p.name in names else 'coordinate'} "
                                                     f"(allowed: distinct names)")
         supports = self._supports(data.get("supports", []), body_names, names)
+        springs = self._joint_springs(data.get("springs", []), bodies, names, {p.name: p.default for p in ordered})
         return {"bodies": bodies, "points": points, "cut_joints": cut_joints, "drives": drives,
-                "supports": supports, "phases": phases, "parameters": ordered + drive_params}
+                "supports": supports, "phases": phases, "parameters": ordered + drive_params,
+                "joint_springs": springs}
 
     def _load(self, name: str, entry, machine: dict) -> Model:
         field = f"loads.{name}"
-        self.keys(entry, field, ("label", "step", "parameters", "body", "ropes"), ("points", "neutral", "bodies"))
+        self.keys(entry, field, ("label", "step", "parameters", "body", "ropes"),
+                  ("points", "neutral", "bodies", "wind"))
         label = self.string(entry["label"], f"{field}.label")
         step = self.number(entry["step"], f"{field}.step", positive=True)
         machine_names = {p.name for p in machine["parameters"]}
         own, _placed = self._parameters(entry["parameters"], f"{field}.parameters", taken=machine_names)
         if _placed and any(not isinstance(x, Parameter) for x in _placed):
             self.fail(f"{field}.parameters", f"{SECTION_INERTIA!r} is for the machine's bodies")
+        own.update(self._wind_parameters(entry, field, set(own) | machine_names))
         for req in REQUIRED_LOAD_PARAMETERS:
             if req not in own:
                 self.fail(f"{field}.parameters", f"missing parameter {req!r} (a scenario's load mass sets it)")
@@ -273,6 +281,7 @@ class _Reader(MachineSections):
         for b, where in load_bodies:
             self.values_at_defaults([b], [], values, where, f"{field}.points", single=True)
         self.values_at_defaults([], points, values, f"{field}.body", f"{field}.points", single=True)
+        wind = self._wind(entry, field, names, values)
         all_points = {p.name: p for p in machine["points"] + points}
         ropes = self._ropes(entry["ropes"], f"{field}.ropes", all_points, load_names, names, values, machine)
         self._hung(load_names, crane_bodies, ropes, all_points, field)
@@ -288,6 +297,7 @@ class _Reader(MachineSections):
             drive_laws=drive_laws(params, machine["drives"]), bodies=bodies, points=tuple(machine["points"] + points),
             cut_joints=tuple(machine["cut_joints"]), drives=tuple(machine["drives"]),
             supports=tuple(machine["supports"]), ropes=tuple(ropes), parameters=tuple(params),
+            joint_springs=tuple(machine["joint_springs"]), wind=wind,
             phases=machine["phases"], crane_bodies=tuple(crane_bodies), load_body=body.name,
             crane_parameters=tuple(p.name for p in machine["parameters"]), neutral_coordinates=neutral,
         )

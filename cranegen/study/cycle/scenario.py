@@ -44,6 +44,7 @@ from ...errors import UserError, did_you_mean
 from ...files import read_toml
 from .motion import default_motion, managed_parameters, motion_overrides, validate_motion
 from .machine import Machine, machine_of
+from .wind import check_variant_has_wind, validate_wind, wind_overrides
 
 # A sanity bound on the load mass, relative to the model: a scenario's mass may be up to this many
 # times the largest default load mass of the machine's variants (1000 kg -> 100 t for the paper's
@@ -145,6 +146,9 @@ class Scenario:
                                 f"{' and '.join(owners) or 'no'} variant{'s' if len(owners) > 1 else ''}, "
                                 f"not to {variant!r}")
         table = self.machine.parameter_table()
+        if "wind" in self.data:
+            check_variant_has_wind([n for n, (_u, owners) in table.items() if variant in owners], variant,
+                                   self.source)
         for name in self.data["parameters"]:
             owners = table.get(name, (None, ()))[1]
             if not owners:  # a Scenario built from unvalidated data
@@ -168,6 +172,8 @@ class Scenario:
             out[f"{drive}_t_end"] = t1
         out.update(motion_overrides(self.data["motion"], win, m))
         out.update({k: float(v) for k, v in self.data["parameters"].items()})
+        if "wind" in self.data:
+            out.update(wind_overrides(self.data["wind"]))
         return out
 
     def drive_limits(self, drive: str) -> tuple[float, float] | None:
@@ -281,7 +287,7 @@ def _check_sections(data: dict, where: str, default: dict) -> None:
     """Reject anything that is not a known section holding known keys, with the closest valid name."""
     for section, table in data.items():
         if section in _OPTIONAL:
-            continue  # optional, checked by _validate_drive_limits and _validate_initial
+            continue  # optional, checked by _validate_drive_limits, _validate_initial and validate_wind
         if section not in default:
             # a key written above every [section] header lands at the top level
             home = [s for s, keys in default.items() if isinstance(keys, dict) and section in keys]
@@ -367,7 +373,7 @@ def _validate_drive_limits(limits, where: str, machine: Machine) -> None:
 
 
 # sections a scenario may add to the default's
-_OPTIONAL = ("drive_limits", "initial")
+_OPTIONAL = ("drive_limits", "initial", "wind")
 
 
 def _validate_initial(initial, where: str, machine: Machine) -> None:
@@ -467,6 +473,8 @@ def validate(data: dict, where: str, machine: Machine | None = None, mass_given:
         _validate_drive_limits(out["drive_limits"], where, machine)
     if "initial" in out:
         _validate_initial(out["initial"], where, machine)
+    if "wind" in out:
+        out["wind"] = validate_wind(out["wind"], where)
     if mass_given is None:
         mass_given = isinstance(data.get("load"), dict) and "mass_kg" in data["load"]
     return Scenario(out, where, machine, mass_given)
@@ -511,6 +519,7 @@ _COMMENTS = {
               "its own law: law ({laws}) and ramp (fraction of the move accelerating, 0 < ramp <= 0.5)",
     "integration": "RK4 step per variant (s), divides the recording interval; a run stops with exit code 3 "
                    "if |Phi| exceeds max_constraint_residual",
+    "wind": "steady wind on a load with wind: speed_m_s (>= 0), direction_deg (towards, about +z from +x)",
     "parameters": "any runtime parameter of the generated code, by name, SI units "
                   "(`cranegen describe <variant> --json`), e.g. outrigger_kz = 3.0e6",
     "initial": "a start other than rest, added to the static equilibrium: coordinate = {{ offset, velocity }} "
