@@ -240,6 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
     _scenario_options(rb)
     _common(rb)
+    _see_parsers(sub)
     return p
 
 
@@ -535,9 +536,152 @@ def cmd_optimize(args) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------------
+# Seeing runs (issue 22): animate, view, plot
+# ---------------------------------------------------------------------------
+
+def _see_parsers(sub) -> None:
+    an = sub.add_parser("animate", help="the crane in motion: recorded runs overlaid in one offline HTML page")
+    an.add_argument("runs", nargs="+", type=Path, metavar="RUN",
+                    help="run folders (cranegen simulate -o DIR, or a report's runs/<case>)")
+    an.add_argument("-o", "--out", type=Path, required=True, metavar="FILE.html", help="the HTML file to write")
+    an.add_argument("--fps", type=_positive("frames per simulated second"), default=10.0, metavar="N",
+                    help="frames per simulated second (default 10; the file grows with it)")
+    _model_options(an)
+    _common(an)
+    vw = sub.add_parser("view", help="a model's geometry at its static equilibrium: HTML (names on hover) and PNG")
+    vw.add_argument("model_file", nargs="?", metavar="MODEL",
+                    help="a model file, or the name of a shipped one (default: the paper's crane)")
+    vw.add_argument("--generated", type=Path, metavar="DIR",
+                    help="a package written by `cranegen build --model FILE -o DIR` instead of MODEL")
+    vw.add_argument("--variant", action="append", metavar="VARIANT",
+                    help="a load variant to draw, repeatable (default: every variant, overlaid)")
+    vw.add_argument("-o", "--out", type=Path, metavar="FILE.html",
+                    help="the HTML file; the PNG goes beside it (default results/<model>/view.html)")
+    _common(vw)
+    pl = sub.add_parser("plot", help="figures of a run: load kinetic energy, sway, tensions, support and drive "
+                                     "forces, with the phases shaded")
+    pl.add_argument("runs", nargs="+", type=Path, metavar="RUN", help="run folders, overlaid")
+    pl.add_argument("--signal", action="append", metavar="NAME",
+                    help="plot these recorded columns instead (repeatable; names in docs/outputs.md)")
+    pl.add_argument("-o", "--out", type=Path, metavar="DIR",
+                    help="folder for the PNG files (default: the first run's folder)")
+    _model_options(pl)
+    _common(pl)
+
+
+def _package_model_file(folder: Path | None) -> Path | None:
+    """The model file a package was built from (None: the built-in crane's)."""
+    if folder is None:
+        return None
+    copy = Path(folder) / "model.toml"  # what `cranegen build --model FILE -o DIR` copies beside the code
+    return copy if copy.is_file() else None
+
+
+def _run_drawings(args, runs) -> list[dict]:
+    """The drawing of each run's variant, at its parameters, from the model of --model/--generated (or the built-in)."""
+    from .engine.variant import import_package
+    from .packages import resolve
+    from .spec.drawing import drawing
+
+    folder = resolve(args.model, args.generated, log=lambda text: _say(args, text))
+    pkg = import_package(folder)
+    model_file = _package_model_file(folder) if args.model is None else args.model
+    out = []
+    for run in runs:
+        if run.variant not in pkg.VARIANTS:
+            raise UserError(f"{run.folder}: a run of variant {run.variant!r}, which the model has not "
+                            f"(its variants: {', '.join(pkg.VARIANTS)}); give the run's --model/--generated")
+        recorded = (run.summary.get("model") or {}).get("fingerprint")
+        module = getattr(pkg, run.variant)
+        if recorded is not None and recorded != module.MODEL_FINGERPRINT:
+            raise UserError(f"{run.folder}: made by model {run.summary['model'].get('name')!r} "
+                            f"(fingerprint {recorded[:12]}…), not by {module.MODEL_NAME!r} "
+                            f"({module.MODEL_FINGERPRINT[:12]}…); give the run's --model FILE or --generated DIR")
+        out.append(drawing(model_file, run.variant, run.summary.get("parameters")
+                           or (run.summary.get("scenario") or {}).get("parameters")))
+    return out
+
+
+def cmd_animate(args) -> int:
+    from .study.view.runs import read_run
+
+    if args.out.suffix.lower() != ".html":
+        raise UserError(f"cranegen animate -o {args.out}: the output is one HTML file (allowed: a name ending .html)")
+    writable_dir(args.out.parent if str(args.out.parent) else Path("."), "-o/--out folder")
+    runs = [read_run(r) for r in args.runs]
+    drawings = _run_drawings(args, runs)
+    from .study.view.pictures import animate
+
+    info = animate(runs, drawings, args.out, fps=args.fps)
+    if args.json:
+        _print_json(info)
+    _say(args, f"wrote {info['html']} ({info['bytes'] / 1e6:.1f} MB, {info['frames']} frames at {info['fps']:g} "
+               f"per simulated second; open it in a browser, offline)")
+    return 0
+
+
+def cmd_view(args) -> int:
+    from .engine.statics import solve_statics
+    from .engine.variant import import_package
+    from .packages import resolve
+    from .spec.drawing import drawing
+    from .spec.model_file import builtin_names, builtin_path
+
+    model_file = args.model_file
+    if model_file is not None and args.generated is not None:
+        raise UserError("cranegen view: give MODEL or --generated DIR, not both")
+    if model_file is not None and model_file in builtin_names():
+        model_file = builtin_path(model_file)
+    elif model_file is not None and not Path(model_file).is_file():
+        raise UserError(f"cranegen view: model file {model_file!r} does not exist "
+                        f"(allowed: a model file, or a shipped model: {', '.join(builtin_names())})")
+    folder = resolve(model_file, args.generated, log=lambda text: _say(args, text))
+    if args.generated is not None:
+        model_file = _package_model_file(folder)
+    pkg = import_package(folder)
+    chosen = args.variant or list(pkg.VARIANTS)
+    for v in chosen:
+        if v not in pkg.VARIANTS:
+            raise UserError(f"cranegen view: argument --variant: unknown variant {v!r} "
+                            f"(allowed: {', '.join(pkg.VARIANTS)})")
+    name = getattr(pkg, chosen[0]).MODEL_NAME
+    out = args.out or Path("results") / name / "view.html"
+    if out.suffix.lower() != ".html":
+        raise UserError(f"cranegen view -o {out}: the output is one HTML file (allowed: a name ending .html)")
+    writable_dir(out.parent if str(out.parent) else Path("."), "-o/--out folder")
+    drawings, qs = [], []
+    for v in chosen:
+        module = getattr(pkg, v)
+        qs.append(solve_statics(module, module.parameters()).q)
+        drawings.append(drawing(model_file, v))
+    from .study.view.pictures import view
+
+    info = view(drawings, qs, out, out.with_suffix(".png"), f"{name}: {', '.join(chosen)} at static equilibrium")
+    if args.json:
+        _print_json(info)
+    _say(args, f"wrote {info['html']} and {info['png']}")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from .study.view.runs import read_run
+
+    runs = [read_run(r) for r in args.runs]
+    out = writable_dir(args.out or runs[0].folder, "-o/--out")
+    from .study.view.signals import plot_runs
+
+    files = plot_runs(runs, out, args.signal, None if args.signal else _run_drawings(args, runs))
+    if args.json:
+        _print_json({"files": [str(f) for f in files]})
+    _say(args, "wrote " + ", ".join(str(f) for f in files))
+    return 0
+
+
 COMMANDS = {"build": cmd_build, "describe": cmd_describe, "simulate": cmd_simulate, "report": cmd_report,
             "scenario": cmd_scenario, "calibrate": cmd_calibrate, "convergence": cmd_convergence,
-            "sweep": cmd_sweep, "robustness": cmd_robustness, "optimize": cmd_optimize}
+            "sweep": cmd_sweep, "robustness": cmd_robustness, "optimize": cmd_optimize,
+            "animate": cmd_animate, "view": cmd_view, "plot": cmd_plot}
 
 
 def _silence_stdout() -> None:

@@ -54,14 +54,28 @@ def names(text: str) -> list[str]:
 
 def constant(text: str) -> float:
     """The value of an expression of numbers only, in double precision (``"1.615 - 0.40"``)."""
-    node = _tree(text)
     used = names(text)
     if used:
         raise ExpressionError(f"{text!r} uses names ({', '.join(used)}); a default must be a number")
+    return evaluate(text, {})
+
+
+def evaluate(text: str, values: dict[str, float]) -> float:
+    """The value of a checked expression with its names bound to ``values``, in double precision.
+
+    Used where a model's geometry is needed as numbers without SymPy (the
+    drawing of :mod:`cranegen.spec.drawing`); a name missing from ``values``
+    is an :class:`ExpressionError` that names it.
+    """
+    node = _tree(text)
 
     def value(n: ast.expr) -> float:
         if isinstance(n, ast.Constant):
             return float(n.value)
+        if isinstance(n, ast.Name):
+            if n.id not in values:
+                raise ExpressionError(f"{text!r} uses {n.id!r}, which has no value")
+            return float(values[n.id])
         if isinstance(n, ast.UnaryOp):
             v = value(n.operand)
             return -v if isinstance(n.op, ast.USub) else v

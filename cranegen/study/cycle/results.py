@@ -13,16 +13,33 @@ from pathlib import Path
 
 import numpy as np
 
+from ...engine.variant import load_variant
 from ...files import write_atomic, write_json, writable_dir
 from .simulation import CycleRun
 
 
+def phase_numbers(t: np.ndarray, windows: list[tuple[str, float, float]]) -> np.ndarray:
+    """The phase of every sample: its number 1, 2, … in the cycle's order while in its window ``[start, end)``, 0 at rest.
+
+    The last phase's end belongs to it, as in the indicators (a window holds its end sample).
+    """
+    out = np.zeros(len(t))
+    for k, (_name, a, b) in enumerate(windows, 1):
+        inside = (t >= a - 1e-9) & ((t < b - 1e-9) if k < len(windows) else (t <= b + 1e-9))
+        out[inside & (out == 0)] = k
+    return out
+
+
 def columns(run: CycleRun) -> tuple[list[str], list[str], np.ndarray]:
-    """``(names, units, data)`` of the time series, one row per recorded sample."""
+    """``(names, units, data)`` of the time series, one row per recorded sample.
+
+    ``t``, the coordinates and their rates, every recorded output, and last
+    ``phase`` (:func:`phase_numbers`; docs/outputs.md lists every column).
+    """
     n = len(run.coordinate_units)
-    names = ["t"] + run.state_names[:2 * n] + run.output_names
-    units = ["s"] + run.coordinate_units + [u + "/s" for u in run.coordinate_units] + run.output_units
-    data = np.column_stack([run.t, run.X[:, :2 * n], run.Y])
+    names = ["t"] + run.state_names[:2 * n] + run.output_names + ["phase"]
+    units = ["s"] + run.coordinate_units + [u + "/s" for u in run.coordinate_units] + run.output_units + ["-"]
+    data = np.column_stack([run.t, run.X[:, :2 * n], run.Y, phase_numbers(run.t, run.scenario.windows)])
     return names, units, data
 
 
@@ -66,7 +83,12 @@ def write_csv(path: str | Path, names: list[str], units: list[str], data: np.nda
 
 def summary(run: CycleRun) -> dict:
     """What a person (or a script) wants to know about a run, JSON-ready."""
+    from ... import __version__
+
+    module = load_variant(run.variant)
     return {
+        "model": {"name": module.MODEL_NAME, "fingerprint": module.MODEL_FINGERPRINT},
+        "cranegen_version": __version__,
         "variant": run.variant,
         "mass_kg": run.scenario.mass,
         "step_s": run.step,
@@ -82,6 +104,7 @@ def summary(run: CycleRun) -> dict:
         "audit": run.audit(),
         "phases": run.indicators(),
         "scenario": run.scenario.data,
+        "parameters": run.extra.get("parameters"),
     }
 
 

@@ -76,6 +76,7 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     end = scenario.t_end if t_end is None else float(t_end)
     if drives is None:
         run = integrate(module, p, h, scenario.record_interval, end, scenario.max_residual, progress)
+        run.extra["parameters"] = dict(zip(module.PARAMETERS, map(float, p)))
         return CycleRun(**vars(run), scenario=scenario)
     from ...engine.driven import integrate_driven, law_reference
     from .profiles import profile_reference, read_profiles
@@ -90,4 +91,5 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     run = integrate_driven(module, p, ref, h, scenario.record_interval, end, max_residual=scenario.max_residual,
                            progress=progress)
     run.extra["drives_file"] = Path(drives).name
+    run.extra["parameters"] = dict(zip(module.PARAMETERS, map(float, p)))
     return CycleRun(**vars(run), scenario=scenario)

@@ -1,0 +1,1 @@
+"""Seeing runs: the crane drawn in a browser (animate, view) and plots of a run's signals."""
