@@ -18,9 +18,9 @@ SPHERE_RINGS, SPHERE_SEGMENTS = 7, 12
 def _box(size) -> tuple[np.ndarray, np.ndarray]:
     hx, hy, hz = (float(s) / 2.0 for s in size)
     v = np.array([[sx * hx, sy * hy, sz * hz] for sz in (-1, 1) for sy in (-1, 1) for sx in (-1, 1)])
-    # corner k = x + 2 y + 4 z (bits); two triangles per face
+    # corner k = x + 2 y + 4 z (bits); each face listed clockwise seen from outside, so its triangles reverse it
     faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
-    tri = [t for a, b, c, d in faces for t in ((a, b, c), (a, c, d))]
+    tri = [t for a, b, c, d in faces for t in ((a, c, b), (a, d, c))]  # outward: counter-clockwise seen from outside
     return v, np.array(tri)
 
 

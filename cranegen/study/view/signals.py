@@ -34,21 +34,17 @@ RUN_STYLES = ({"color": "black", "linestyle": "-"}, {"color": "tab:blue", "lines
 PHASE_SHADES = ("#e8f0fa", "#faf0e6")
 
 
-def sway_angle(run: RunFiles, drawing: dict) -> np.ndarray:
-    """The sway angle (rad) of every sample: the hook-to-load line against the downward vertical."""
-    q = run.coordinates(drawing["coordinates"])
+def sway_angle(drawing: dict, q: np.ndarray) -> np.ndarray:
+    """The sway angle (rad) for coordinates ``q`` ``(F, n)``: the hook-to-load line against the downward vertical."""
     poses = body_poses(drawing, q)
     hook = point_positions(drawing, poses)[drawing["ropes"][0]["a"]]
-    load = poses[drawing["load_body"]][:, :3, 3]
-    d = load - hook
+    d = poses[drawing["load_body"]][:, :3, 3] - hook
     return np.arctan2(np.hypot(d[:, 0], d[:, 1]), -d[:, 2])
 
 
-def support_forces(run: RunFiles, drawing: dict) -> dict[str, np.ndarray]:
-    """Vertical force (N) of every support on its body, for every sample."""
-    q = run.coordinates(drawing["coordinates"])
+def support_forces(drawing: dict, q: np.ndarray, t: np.ndarray) -> dict[str, np.ndarray]:
+    """Vertical force (N) of every support on its body for coordinates ``q`` ``(F, n)`` at times ``t`` (s)."""
     poses = body_poses(drawing, q)
-    t = run.t
     out = {}
     for s in drawing["supports"]:
         z = transform_points(poses[s["body"]], np.asarray(s["position"]))[:, 0, 2]
@@ -129,10 +125,10 @@ def _default_panels(runs: list[RunFiles], drawings: list[dict] | None) -> list:
 
     panels = [("E_load", "E_load (kJ)", lambda r, _d: {"E_load": r.column("E_load") / 1e3})]
     if drawings is not None:
-        panels.append(("sway", "sway angle (deg)", lambda r, d: {"sway": np.degrees(sway_angle(r, d))}))
+        panels.append(("sway", "sway angle (deg)", lambda r, d: {"sway": np.degrees(sway_angle(d, r.coordinates(d["coordinates"])))}))
     panels.append(("tensions", "rope tension (kN)", tensions))
     if drawings is not None:
         panels.append(("supports", "support F_z (kN)",
-                       lambda r, d: {k: v / 1e3 for k, v in support_forces(r, d).items()}))
+                       lambda r, d: {k: v / 1e3 for k, v in support_forces(d, r.coordinates(d["coordinates"]), r.t).items()}))
     panels.append(("drives", "λ_d (kN·m | kN)", drives))
     return panels

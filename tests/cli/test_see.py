@@ -1,0 +1,171 @@
+"""`cranegen animate`, `view` and `plot` end to end, and the animation in a real browser.
+
+The report's three 1000 kg runs are simulated once for the module.  The
+browser test drives Debian's headless Chromium (``/usr/bin/chromium``, or
+``$CRANEGEN_CHROMIUM``) with Playwright and is skipped, saying why, where
+either is missing.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cranegen.cli import main
+
+pytestmark = pytest.mark.slow
+
+MAX_BYTES = 8_000_000
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("see")
+    folders = []
+    for v in ("lumped", "sphere", "box"):
+        assert main(["simulate", v, "-q", "-o", str(root / f"{v}_1000kg")]) == 0
+        folders.append(root / f"{v}_1000kg")
+    return folders
+
+
+@pytest.fixture(scope="module")
+def animation(runs, tmp_path_factory):
+    out = tmp_path_factory.mktemp("html") / "three.html"
+    assert main(["animate", *map(str, runs), "-o", str(out), "-q"]) == 0
+    return out
+
+
+def _one_line_error(capsys, argv, *needles):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("cranegen: error:"), err
+    for n in needles:
+        assert n in err, err
+
+
+def test_summary_says_which_model_made_the_run_and_the_series_has_a_phase(runs):
+    from cranegen.generated import box
+
+    s = json.loads((runs[2] / "summary.json").read_text())
+    assert s["model"] == {"name": "paper-crane", "fingerprint": box.MODEL_FINGERPRINT}
+    assert s["cranegen_version"] and s["parameters"]["box_size_x"] == 1.2
+    with np.load(runs[2] / "timeseries.npz") as z:
+        names, data = list(z["names"]), z["data"]
+    phase = data[:, names.index("phase")]
+    t = data[:, 0]
+    for k, (name, (a, b)) in enumerate(((n, s["scenario"]["cycle"][n]) for n in
+                                        ("lifting", "telescoping", "lowering", "rotation", "swinging")), 1):
+        inside = (t > a + 1e-6) & (t < b - 1e-6)
+        assert np.all(phase[inside] == k), name
+    assert np.all(phase[(t > 1.649 + 1e-6) & (t < 1.777 - 1e-6)] == 0)
+
+
+def test_animation_of_the_three_runs_is_one_offline_file_under_8_MB(animation):
+    size = animation.stat().st_size
+    assert size <= MAX_BYTES, size
+    html = animation.read_text()
+    scripts = re.findall(r"<script\b[^>]*>", html)
+    assert all("src=" not in s for s in scripts), scripts  # the library is inside the page, not fetched
+    # the library's own source names URLs (SVG namespaces, map tiles it never loads here); the page around it none
+    library = max(re.findall(r"<script[^>]*>(.*?)</script>", html, flags=re.S), key=len)
+    assert "http" not in html.replace(library, "")
+
+
+def test_animate_and_plot_refuse_bad_input_in_one_line(capsys, runs, tmp_path):
+    _one_line_error(capsys, ["animate", str(tmp_path / "none"), "-o", str(tmp_path / "a.html")], "does not exist")
+    _one_line_error(capsys, ["animate", str(runs[0]), "-o", str(tmp_path / "a.png")], "ending .html")
+    other = tmp_path / "other"
+    shutil.copytree(runs[0], other)
+    s = json.loads((other / "summary.json").read_text())
+    s["model"] = {"name": "my-crane", "fingerprint": "0" * 64}
+    (other / "summary.json").write_text(json.dumps(s))
+    _one_line_error(capsys, ["animate", str(other), "-o", str(tmp_path / "a.html")], "my-crane", "--model")
+    _one_line_error(capsys, ["plot", str(runs[0]), "--signal", "E_lod"], "did you mean E_load")
+
+
+def test_plot_writes_the_default_panels_and_named_signals(runs, tmp_path):
+    assert main(["plot", *map(str, runs), "-o", str(tmp_path), "-q"]) == 0
+    assert main(["plot", str(runs[2]), "--signal", "tension_sling1", "-o", str(tmp_path), "-q"]) == 0
+    from matplotlib.image import imread
+
+    for name in ("signals.png", "signal_tension_sling1.png"):
+        img = imread(tmp_path / name)
+        assert img.shape[0] > 400 and img[..., :3].std() > 0.05, name
+
+
+def test_view_of_the_shipped_model_draws_every_variant(tmp_path):
+    out = tmp_path / "view.html"
+    assert main(["view", "paper-crane", "-o", str(out), "-q"]) == 0
+    assert out.with_suffix(".png").stat().st_size > 20_000
+    html = out.read_text()
+    for body in ("boom1", "cyl2_rod", "telescope"):
+        assert f"paper-crane" in html and body in html
+
+
+def _chromium() -> str | None:
+    path = os.environ.get("CRANEGEN_CHROMIUM") or shutil.which("chromium") or shutil.which("chromium-browser")
+    return path if path and Path(path).exists() else None
+
+
+@pytest.fixture(scope="module")
+def browser():
+    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed (the test extra)")
+    path = _chromium()
+    if path is None:
+        pytest.skip("no Chromium here (Debian: apt-get install -y chromium); the browser test did not run")
+    with sync_api.sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=path, args=["--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+                                                           "--ignore-gpu-blocklist"])
+        yield b
+        b.close()
+
+
+def _scene_pixels(page) -> np.ndarray:
+    from io import BytesIO
+
+    from matplotlib.image import imread
+
+    box = page.locator(".js-plotly-plot").first.bounding_box()  # the scene: the plot less the player below it
+    png = page.screenshot(clip={"x": box["x"], "y": box["y"] + 80, "width": box["width"], "height": box["height"] - 200})
+    return imread(BytesIO(png), format="png")[..., :3]
+
+
+def test_animation_plays_in_headless_chromium(browser, animation):
+    from cranegen.spec.drawing import drawing
+
+    page = browser.new_page(viewport={"width": 1100, "height": 760})
+    errors, requests = [], []
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.on("request", lambda r: requests.append(r.url))
+    page.goto(animation.as_uri())
+    page.wait_for_function("() => { const g = document.querySelector('.js-plotly-plot');"
+                           " return g && g._fullLayout && document.querySelector('.gl-container canvas'); }",
+                           timeout=120_000)
+    page.wait_for_timeout(1000)
+    first = _scene_pixels(page)
+    assert first.std() > 0.02  # not a blank canvas
+    # moving the slider: a click at 80 % of its rail jumps to that frame
+    rail = page.locator(".slider-rail-rect").first.bounding_box()
+    page.mouse.click(rail["x"] + 0.8 * rail["width"], rail["y"] + rail["height"] / 2)
+    page.wait_for_function("() => document.querySelector('.js-plotly-plot')._fullLayout.sliders[0].active > 100",
+                           timeout=60_000)
+    page.wait_for_timeout(1500)
+    later = _scene_pixels(page)
+    assert np.abs(later - first).max() > 0.2 and (np.abs(later - first).sum(axis=-1) > 0.1).mean() > 0.002
+    title = page.evaluate("() => document.querySelector('.js-plotly-plot')._fullLayout.title.text")
+    assert "phase: " in title and "t = " in title and "phase: lifting" not in title
+    drawn = page.evaluate("() => document.querySelector('.js-plotly-plot').data"
+                          ".filter(d => d.meta && d.meta.role === 'bodies').map(d => [d.meta.track, d.meta.bodies])")
+    for track, variant in zip(("lumped 1000 kg", "sphere 1000 kg", "box 1000 kg"), ("lumped", "sphere", "box")):
+        expected = sorted(b["name"] for b in drawing(None, variant)["bodies"] if b["shape"] is not None)
+        assert sorted(n for t, names in drawn if t == track for n in names) == expected
+    assert errors == []
+    assert requests == [animation.as_uri()]
+    page.close()
