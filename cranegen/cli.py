@@ -150,7 +150,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--drives", type=Path, metavar="FILE",
                    help="drive profile file (JSON, as `cranegen optimize` writes): its drives follow it, the "
                         "others the scenario's law")
-    s.add_argument("-o", "--out", type=Path, metavar="DIR", help="output folder (default results/<variant>_<mass>kg)")
+    s.add_argument("-o", "--out", type=Path, metavar="DIR",
+                   help="output folder (default results/<model>/<variant>_<mass>kg)")
+    s.add_argument("--plot", action="store_true", help="also draw DIR/signals.png (as `cranegen plot DIR`)")
     _common(s)
 
     op = sub.add_parser("optimize", help="anti-sway drive profiles: optimise a phase's drive on one load model "
@@ -174,9 +176,12 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("report", help="the six cases of the paper: tables 2-4 and figures 3-8")
     _model_options(r)
     _scenario_options(r)
-    r.add_argument("-o", "--out", type=Path, default=Path("results"), metavar="DIR",
-                   help="output folder (default results/)")
+    r.add_argument("-o", "--out", type=Path, metavar="DIR",
+                   help="output folder (default results/<model>/, e.g. results/paper-crane/)")
     r.add_argument("--jobs", type=_count(), metavar="N", help="parallel runs, at least 1 (default: number of cores)")
+    r.add_argument("--masses", type=_positive("kg"), nargs="+", metavar="KG",
+                   help="load masses to run, kg (default 1000 2000: the paper's)")
+    r.add_argument("--variants", nargs="+", metavar="VARIANT", help="load variants to run (default: every one)")
     _common(r)
 
     sc = sub.add_parser("scenario", help="the default scenario as TOML, to start a file from")
@@ -347,7 +352,7 @@ def cmd_simulate(args) -> int:
     sc = _scenario(args, machine)
     sc.check_parameters_for(args.variant)
     step = sc.checked_step(args.step, "--step") if args.step is not None else None
-    out = writable_dir(args.out or Path("results") / f"{args.variant}_{sc.mass:g}kg", "-o/--out")
+    out = writable_dir(args.out or _default_results(machine.module(args.variant)) / f"{args.variant}_{sc.mass:g}kg", "-o/--out")
     try:
         run = simulate(args.variant, sc, step=step, progress=not args.quiet and not args.json, drives=args.drives)
     except NumericalFailure as err:
@@ -382,16 +387,59 @@ def cmd_simulate(args) -> int:
         _say(args, f"{ph['phase']} {ph['name']:<12} {ph['E_max'] / 1e3:8.4f} {ph['E_mean'] / 1e3:10.4f} "
                    f"{ph['E_dev'] / 1e3:9.4f}")
     _say(args, f"wrote {out}/timeseries.csv, timeseries.npz, summary.json")
+    if args.plot:
+        _plot_after_simulate(args, out)
     return 0
 
 
+def _plot_after_simulate(args, out: Path) -> None:
+    """``simulate --plot``: the run's signals.png, drawn with the model the run used."""
+    from .study.view.runs import read_run
+    from .study.view.signals import plot_runs
+
+    run = read_run(out)
+    files = plot_runs([run], out, None, _run_drawings(args, [run]))
+    _say(args, "wrote " + ", ".join(map(str, files)))
+
+
+def _default_results(module) -> Path:
+    """``results/<model>`` for a generated module: runs of different model files never overwrite each other."""
+    return Path("results") / str(module.MODEL_NAME)
+
+
+def _report_cases(args, allowed: tuple[str, ...]) -> tuple[tuple[str, ...] | None, tuple[float, ...]]:
+    """The report's variants and masses: --variants/--masses, checked; a scenario's own mass is run or refused."""
+    from .files import read_toml
+
+    for v in args.variants or ():
+        if v not in allowed:
+            import difflib
+
+            close = difflib.get_close_matches(v, allowed, n=1)
+            raise UserError(f"cranegen report: argument --variants: unknown variant {v!r}"
+                            f"{f'; did you mean {close[0]!r}?' if close else ''} (allowed: {', '.join(allowed)})")
+    masses = tuple(args.masses) if args.masses else (1000.0, 2000.0)
+    if args.scenario is not None:
+        load = read_toml(args.scenario, "scenario file").get("load", {})
+        mass = load.get("mass_kg") if isinstance(load, dict) else None
+        if isinstance(mass, (int, float)) and float(mass) not in masses:
+            raise UserError(f"cranegen report: {args.scenario} sets load.mass_kg = {mass:g}, but the report runs "
+                            f"{' and '.join(f'{m:g}' for m in masses)} kg ("
+                            f"{'--masses' if args.masses else 'the paper’s masses'}); give --masses {mass:g} "
+                            f"(or --masses {mass:g} {2 * mass:g} for the mass ratio) to run it")
+    return (tuple(dict.fromkeys(args.variants)) if args.variants else None), tuple(dict.fromkeys(masses))
+
+
 def cmd_report(args) -> int:
-    sc = _scenario(args, _machine(args))
+    machine = _machine(args)
+    sc = _scenario(args, machine)
+    variants, masses = _report_cases(args, machine.variants)
+    args.out = args.out or _default_results(machine.module(machine.variants[0]))
     writable_dir(args.out, "-o/--out")
     from .study.paper.report import run_report  # after the checks: it imports matplotlib
 
     t0 = time.perf_counter()
-    s = run_report(args.out, sc, jobs=args.jobs, log=lambda text: _say(args, text))
+    s = run_report(args.out, sc, jobs=args.jobs, variants=variants, masses=masses, log=lambda text: _say(args, text))
     wall = time.perf_counter() - t0
     if args.json:
         _print_json({"out": str(args.out), "wall_time_s": wall, "files": s["files"]})

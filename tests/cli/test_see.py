@@ -29,9 +29,14 @@ def runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("see")
     folders = []
     for v in ("lumped", "sphere", "box"):
-        assert main(["simulate", v, "-q", "-o", str(root / f"{v}_1000kg")]) == 0
+        assert main(["simulate", v, "-q", "-o", str(root / f"{v}_1000kg")] + (["--plot"] if v == "lumped" else [])) == 0
         folders.append(root / f"{v}_1000kg")
     return folders
+
+
+def test_simulate_plot_draws_the_runs_signals(runs):
+    assert (runs[0] / "signals.png").stat().st_size > 50_000
+    assert not (runs[1] / "signals.png").exists()
 
 
 @pytest.fixture(scope="module")
@@ -169,3 +174,25 @@ def test_animation_plays_in_headless_chromium(browser, animation):
     assert errors == []
     assert requests == [animation.as_uri()]
     page.close()
+
+
+def test_report_runs_the_masses_and_variants_asked_and_refuses_a_scenario_mass_it_would_not_run(capsys, tmp_path):
+    sc = tmp_path / "heavy.toml"
+    sc.write_text("[load]\nmass_kg = 1500.0\n")
+    _one_line_error(capsys, ["report", "--scenario", str(sc), "-o", str(tmp_path / "r")], "mass_kg = 1500",
+                    "--masses 1500")
+    _one_line_error(capsys, ["report", "--variants", "boxx", "-o", str(tmp_path / "r")], "did you mean 'box'")
+    out = tmp_path / "r"
+    assert main(["report", "--scenario", str(sc), "--masses", "1500", "--variants", "lumped", "-o", str(out),
+                 "-q", "--jobs", "1"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["masses_kg"] == [1500.0] and s["variants"] == ["lumped"]
+    run = json.loads((out / "runs" / "lumped_1500kg" / "summary.json").read_text())
+    assert run["mass_kg"] == 1500.0 and run["parameters"]["load_mass"] == 1500.0
+
+
+def test_default_output_folder_names_the_model(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", "lumped", "--mass", "800", "-q"]) == 0
+    s = json.loads((tmp_path / "results" / "paper-crane" / "lumped_800kg" / "summary.json").read_text())
+    assert s["model"]["name"] == "paper-crane" and s["mass_kg"] == 800.0

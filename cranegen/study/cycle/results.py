@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ...engine.variant import load_variant
 from ...files import write_atomic, write_json, writable_dir
 from .simulation import CycleRun
 
@@ -85,9 +84,8 @@ def summary(run: CycleRun) -> dict:
     """What a person (or a script) wants to know about a run, JSON-ready."""
     from ... import __version__
 
-    module = load_variant(run.variant)
     return {
-        "model": {"name": module.MODEL_NAME, "fingerprint": module.MODEL_FINGERPRINT},
+        "model": run.extra.get("model"),
         "cranegen_version": __version__,
         "variant": run.variant,
         "mass_kg": run.scenario.mass,

@@ -76,7 +76,7 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     end = scenario.t_end if t_end is None else float(t_end)
     if drives is None:
         run = integrate(module, p, h, scenario.record_interval, end, scenario.max_residual, progress)
-        run.extra["parameters"] = dict(zip(module.PARAMETERS, map(float, p)))
+        _record_inputs(run, module, p)
         return CycleRun(**vars(run), scenario=scenario)
     from ...engine.driven import integrate_driven, law_reference
     from .profiles import profile_reference, read_profiles
@@ -91,5 +91,11 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     run = integrate_driven(module, p, ref, h, scenario.record_interval, end, max_residual=scenario.max_residual,
                            progress=progress)
     run.extra["drives_file"] = Path(drives).name
-    run.extra["parameters"] = dict(zip(module.PARAMETERS, map(float, p)))
+    _record_inputs(run, module, p)
     return CycleRun(**vars(run), scenario=scenario)
+
+
+def _record_inputs(run: Run, module, p) -> None:
+    """What made the run, for its summary: the model's name and fingerprint and every parameter (SI)."""
+    run.extra["model"] = {"name": module.MODEL_NAME, "fingerprint": module.MODEL_FINGERPRINT}
+    run.extra["parameters"] = dict(zip(module.PARAMETERS, map(float, p)))
