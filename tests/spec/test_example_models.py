@@ -408,3 +408,17 @@ def test_mujoco_mass_matrix(machine, load, packages, modules, descriptions):
     # the peer's own check, which reads the model file the package carries, agrees
     err = mp.mass_matrix_errors(load, n=3, seed=4, package=packages[machine])
     assert err["full"] <= 1e-12 and err["coupling_abs"] == 0.0, err
+
+
+# -- (e) the picture of every example (cranegen view) -----------------------------------------
+
+@pytest.mark.slow
+@pytest.mark.parametrize("machine", list(FILES))
+def test_view_draws_every_load_of_each_example_at_rest(machine, packages, tmp_path):
+    out = tmp_path / "view.html"
+    _cli("view", "--generated", packages[machine], "-o", out, "-q")
+    assert out.with_suffix(".png").stat().st_size > 20_000
+    html = out.read_text()
+    for load in read_model_file(FILES[machine]).variants:
+        label = build_model(load, FILES[machine]).variant_label
+        assert f"{label}: load" in html, (machine, load)
