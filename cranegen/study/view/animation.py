@@ -30,7 +30,7 @@ from .meshes import solid_mesh
 
 #: one colour per overlaid run, in order (colour-blind safe: Okabe–Ito)
 TRACK_COLOURS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
-MACHINE_OPACITY, LOAD_OPACITY = 0.55, 0.9
+MACHINE_OPACITY, LOAD_OPACITY = 0.55, 0.7  # loads of overlaid runs show through each other
 DEFAULT_FPS = 10.0
 SPEEDS = (0.25, 0.5, 1.0, 2.0)
 
@@ -120,7 +120,7 @@ def _track_geometry(track: Track) -> list[dict]:
     return elements
 
 
-def _trace(element: dict, frame: int, colour: str, label: str, first: bool) -> dict:
+def _trace(element: dict, frame: int, colour: str, label: str, first: bool, machine_colour: str | None = None) -> dict:
     """The plotly trace of one element at one frame (the full trace for frame 0, coordinates after)."""
     import plotly.graph_objects as go
 
@@ -134,7 +134,8 @@ def _trace(element: dict, frame: int, colour: str, label: str, first: bool) -> d
     common = {"legendgroup": label, "name": label, "showlegend": False}
     if element["kind"] == "mesh":
         tri = element["triangles"]
-        return go.Mesh3d(**coords, i=tri[:, 0], j=tri[:, 1], k=tri[:, 2], color=colour, flatshading=True,
+        shade = colour if element["load"] or machine_colour is None else machine_colour
+        return go.Mesh3d(**coords, i=tri[:, 0], j=tri[:, 1], k=tri[:, 2], color=shade, flatshading=True,
                          opacity=LOAD_OPACITY if element["load"] else MACHINE_OPACITY,
                          hovertext=element["hover"], hoverinfo="text",
                          meta={"role": "bodies", "bodies": element["bodies"], "track": label}, **common)
@@ -163,7 +164,8 @@ def _bounds(tracks_elements: list[list[dict]]) -> tuple[np.ndarray, np.ndarray]:
     return low - pad, high + pad
 
 
-def figure(tracks: list[Track], times: np.ndarray, captions: list[str], title: str, fps: float = DEFAULT_FPS):
+def figure(tracks: list[Track], times: np.ndarray, captions: list[str], title: str, fps: float = DEFAULT_FPS,
+           machine_colour: str | None = None):
     """The plotly figure of ``tracks`` overlaid: one frame per time, captions as frame titles.
 
     Parameters
@@ -173,6 +175,8 @@ def figure(tracks: list[Track], times: np.ndarray, captions: list[str], title: s
     captions : what each frame's title says (time and phase)
     title : the first line of every title
     fps : frames per simulated second, for the player's speeds
+    machine_colour : one colour for every track's machine (the loads keep their track's colour),
+        for tracks whose machines coincide, as the variants of one model at rest do
     """
     import plotly.graph_objects as go
 
@@ -181,7 +185,7 @@ def figure(tracks: list[Track], times: np.ndarray, captions: list[str], title: s
     for k, (track, elements) in enumerate(zip(tracks, geometry)):
         colour = TRACK_COLOURS[k % len(TRACK_COLOURS)]
         for e in elements:
-            data.append(_trace(e, 0, colour, track.label, True))
+            data.append(_trace(e, 0, colour, track.label, True, machine_colour))
         # the legend entry: the track's first trace
         first = len(data) - len(elements)
         data[first].showlegend = True

@@ -17,6 +17,8 @@ from .kinematics import body_poses, point_positions, transform_points
 from .meshes import solid_mesh
 from .runs import RunFiles, phase_at
 
+MACHINE_GREY = "#9a9a9a"
+
 
 def animate(runs: list[RunFiles], drawings: list[dict], out: str | Path, fps: float = DEFAULT_FPS,
             title: str | None = None) -> dict:
@@ -43,7 +45,9 @@ def view(drawings: list[dict], qs: list[np.ndarray], out_html: str | Path, out_p
          title: str) -> dict:
     """Write one frame of every drawing at its coordinates ``q`` (HTML, and a PNG unless ``out_png`` is None)."""
     tracks = [Track(d["variant_label"], d, np.atleast_2d(q)) for d, q in zip(drawings, qs)]
-    fig = figure(tracks, np.zeros(1), ["static equilibrium at the parameter defaults"], title)
+    # the variants' machines coincide at rest: one grey machine, each load in its colour, seen through
+    fig = figure(tracks, np.zeros(1), ["static equilibrium at the parameter defaults"], title,
+                 machine_colour=MACHINE_GREY)
     written = {"html": str(write_html(fig, out_html))}
     if out_png is not None:
         written["png"] = str(_png(tracks, out_png, title))
@@ -78,8 +82,9 @@ def _png(tracks: list[Track], path, title: str) -> Path:
                 low, high = np.minimum(low, c), np.maximum(high, c)
                 continue
             v = transform_points(poses[body["name"]], mesh[0])[0]
-            ax.add_collection3d(Poly3DCollection(v[mesh[1]], facecolor=colour, edgecolor="0.3", linewidth=0.2,
-                                                 alpha=0.9 if body["name"] == d["load_body"] else 0.45))
+            is_load = body["name"] == d["load_body"]
+            ax.add_collection3d(Poly3DCollection(v[mesh[1]], facecolor=colour if is_load else MACHINE_GREY,
+                                                 edgecolor="0.3", linewidth=0.2, alpha=0.5 if is_load else 0.35))
             low, high = np.minimum(low, v.min(axis=0)), np.maximum(high, v.max(axis=0))
         for r in d["ropes"]:
             a, b = points[r["a"]][0], points[r["b"]][0]
