@@ -153,6 +153,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-o", "--out", type=Path, metavar="DIR",
                    help="output folder (default results/<model>/<variant>_<mass>kg)")
     s.add_argument("--plot", action="store_true", help="also draw DIR/signals.png (as `cranegen plot DIR`)")
+    _keep_options(s)
     _common(s)
 
     op = sub.add_parser("optimize", help="anti-sway drive profiles: optimise a phase's drive on one load model "
@@ -182,6 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--masses", type=_positive("kg"), nargs="+", metavar="KG",
                    help="load masses to run, kg (default 1000 2000: the paper's)")
     r.add_argument("--variants", nargs="+", metavar="VARIANT", help="load variants to run (default: every one)")
+    _keep_options(r)
     _common(r)
 
     sc = sub.add_parser("scenario", help="the default scenario as TOML, to start a file from")
@@ -350,6 +352,8 @@ def cmd_simulate(args) -> int:
     from .study.cycle.simulation import simulate
 
     sc = _scenario(args, machine)
+    if args.plot and "npz" not in _kept(args):
+        raise UserError("cranegen simulate --plot draws from timeseries.npz: drop --no-timeseries, or add --keep npz")
     sc.check_parameters_for(args.variant)
     step = sc.checked_step(args.step, "--step") if args.step is not None else None
     out = writable_dir(args.out or _default_results(machine.module(args.variant)) / f"{args.variant}_{sc.mass:g}kg", "-o/--out")
@@ -369,7 +373,7 @@ def cmd_simulate(args) -> int:
             print(f"cranegen: {run.failure}; {kept}", file=sys.stderr)
             return 130
         raise NumericalFailure(f"{args.variant}, h = {run.step:g} s: {run.failure}; {kept}", partial_output=out)
-    s = write_run(run, out)
+    s = write_run(run, out, _kept(args))  # a failed run above keeps every file: they are what explains it
     if args.json:
         _print_json(_simulate_json(s, out))
         return 0
@@ -386,7 +390,8 @@ def cmd_simulate(args) -> int:
     for ph in s["phases"]:
         _say(args, f"{ph['phase']} {ph['name']:<12} {ph['E_max'] / 1e3:8.4f} {ph['E_mean'] / 1e3:10.4f} "
                    f"{ph['E_dev'] / 1e3:9.4f}")
-    _say(args, f"wrote {out}/timeseries.csv, timeseries.npz, summary.json")
+    written = [f"timeseries.{f}" for f in _kept(args)] + ["summary.json"]
+    _say(args, f"wrote {out}/" + ", ".join(written))
     if args.plot:
         _plot_after_simulate(args, out)
     return 0
@@ -439,7 +444,8 @@ def cmd_report(args) -> int:
     from .study.paper.report import run_report  # after the checks: it imports matplotlib
 
     t0 = time.perf_counter()
-    s = run_report(args.out, sc, jobs=args.jobs, variants=variants, masses=masses, log=lambda text: _say(args, text))
+    s = run_report(args.out, sc, jobs=args.jobs, variants=variants, masses=masses, keep=_kept(args),
+                   log=lambda text: _say(args, text))
     wall = time.perf_counter() - t0
     if args.json:
         _print_json({"out": str(args.out), "wall_time_s": wall, "files": s["files"]})
@@ -491,6 +497,8 @@ def cmd_convergence(args) -> int:
     from .study.paper.convergence import convergence_study, format_study
 
     sc = _scenario(args, machine)
+    if args.plot and "npz" not in _kept(args):
+        raise UserError("cranegen simulate --plot draws from timeseries.npz: drop --no-timeseries, or add --keep npz")
     sc.check_parameters_for(args.variant)
     steps = [sc.checked_step(h, "--steps") for h in args.steps]
     study = convergence_study(args.variant, sc, steps, log=(lambda *a: None) if args.quiet or args.json else
@@ -587,6 +595,18 @@ def cmd_optimize(args) -> int:
 # ---------------------------------------------------------------------------
 # Seeing runs (issue 22): animate, view, plot
 # ---------------------------------------------------------------------------
+
+def _keep_options(parser) -> None:
+    """--keep FORMAT / --no-timeseries: which time-series files a run writes beside its summary.json."""
+    keep = parser.add_mutually_exclusive_group()
+    keep.add_argument("--keep", choices=("csv", "npz"), action="append", metavar="FORMAT",
+                      help="time-series files to write: csv, npz (repeatable; default both)")
+    keep.add_argument("--no-timeseries", action="store_true", help="write no time series, only summary.json")
+
+
+def _kept(args) -> tuple[str, ...]:
+    return () if args.no_timeseries else tuple(dict.fromkeys(args.keep)) if args.keep else ("csv", "npz")
+
 
 def _see_parsers(sub) -> None:
     an = sub.add_parser("animate", help="the crane in motion: recorded runs overlaid in one offline HTML page")

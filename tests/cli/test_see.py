@@ -196,3 +196,14 @@ def test_default_output_folder_names_the_model(tmp_path, monkeypatch):
     assert main(["simulate", "lumped", "--mass", "800", "-q"]) == 0
     s = json.loads((tmp_path / "results" / "paper-crane" / "lumped_800kg" / "summary.json").read_text())
     assert s["model"]["name"] == "paper-crane" and s["mass_kg"] == 800.0
+
+
+def test_keep_and_no_timeseries_write_less(capsys, tmp_path):
+    assert main(["simulate", "lumped", "-q", "--keep", "npz", "-o", str(tmp_path / "npz")]) == 0
+    assert sorted(p.name for p in (tmp_path / "npz").iterdir()) == ["summary.json", "timeseries.npz"]
+    with np.load(tmp_path / "npz" / "timeseries.npz") as z:  # the only copy: compressed
+        assert z["data"].shape[0] > 16_000
+    assert main(["simulate", "lumped", "-q", "--no-timeseries", "-o", str(tmp_path / "none")]) == 0
+    assert [p.name for p in (tmp_path / "none").iterdir()] == ["summary.json"]
+    _one_line_error(capsys, ["simulate", "lumped", "--plot", "--no-timeseries", "-o", str(tmp_path / "x")],
+                    "--keep npz")

@@ -106,12 +106,23 @@ def summary(run: CycleRun) -> dict:
     }
 
 
-def write_run(run: CycleRun, out_dir: str | Path) -> dict:
-    """Write ``timeseries.csv``, ``timeseries.npz`` and ``summary.json`` into ``out_dir``; return the summary."""
+#: the time-series files a run can keep (``--keep``); none with ``--no-timeseries``
+TIMESERIES_FORMATS = ("csv", "npz")
+
+
+def write_run(run: CycleRun, out_dir: str | Path, keep: tuple[str, ...] = TIMESERIES_FORMATS) -> dict:
+    """Write ``summary.json`` and the time series in the formats ``keep`` into ``out_dir``; return the summary.
+
+    A cycle's CSV is about 20 MB and its npz 10 MB: ``keep=("npz",)`` writes
+    a third of that, ``keep=()`` only the summary (the report's tables and
+    figures do not read the files back).
+    """
     out_dir = writable_dir(Path(out_dir), "output folder")
     names, units, data = columns(run)
-    write_csv(out_dir / "timeseries.csv", names, units, data)
-    write_npz(out_dir / "timeseries.npz", names, units, data, compress=False)  # the CSV holds them too
+    if "csv" in keep:
+        write_csv(out_dir / "timeseries.csv", names, units, data)
+    if "npz" in keep:  # beside the CSV the arrays are stored as they are (it holds them too)
+        write_npz(out_dir / "timeseries.npz", names, units, data, compress="csv" not in keep)
     s = summary(run)
     write_json(out_dir / "summary.json", s)
     return s

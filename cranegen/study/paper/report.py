@@ -22,7 +22,7 @@ from ...files import write_json, writable_dir
 from ..cycle import indicators as ind
 from ..cycle.machine import Machine, machine_of
 from . import plots, tables
-from ..cycle.results import write_run
+from ..cycle.results import TIMESERIES_FORMATS, write_run
 from ..cycle.scenario import Scenario, default_scenario
 from ..cycle.simulation import simulate
 
@@ -30,17 +30,17 @@ MASSES = (1000.0, 2000.0)
 
 
 def _run_case(args) -> dict:
-    variant, mass, scenario_data, source, machine, out_dir, step = args
+    variant, mass, scenario_data, source, machine, out_dir, step, keep = args
     scenario = Scenario(scenario_data, source, machine).with_changes({"load": {"mass_kg": mass}}, "report")
     run = simulate(variant, scenario, step=step)
-    s = write_run(run, Path(out_dir) / "runs" / f"{variant}_{int(mass)}kg")
+    s = write_run(run, Path(out_dir) / "runs" / f"{variant}_{int(mass)}kg", keep)
     drives = {name: run.column(rec["coordinate"]) for name, rec in machine.drives.items()}
     return {"variant": variant, "mass": mass, "t": run.t, "E": run.load_energy, "summary": s, "drives": drives,
             "complete": run.complete, "failure": run.failure}
 
 
 def run_cases(out_dir: Path, scenario: Scenario, variants, masses, step: float | None = None,
-              pool: ProcessPoolExecutor | None = None) -> dict:
+              pool: ProcessPoolExecutor | None = None, keep: tuple[str, ...] = TIMESERIES_FORMATS) -> dict:
     """Simulate every (variant, mass) case, in ``pool`` if given; write each run's files under ``out_dir/runs``.
 
     Returns ``{(variant, mass): case}`` with the time grid, the load's kinetic
@@ -56,7 +56,7 @@ def run_cases(out_dir: Path, scenario: Scenario, variants, masses, step: float |
         machine.module(v).compiled.load()
     # the longest runs first, so the pool finishes together
     cases = sorted(((v, m) for v in variants for m in masses), key=lambda c: c[0] == "lumped")
-    args = [(v, m, scenario.data, scenario.source, machine, str(out_dir), step) for v, m in cases]
+    args = [(v, m, scenario.data, scenario.source, machine, str(out_dir), step, keep) for v, m in cases]
     results = list(pool.map(_run_case, args)) if pool is not None else [_run_case(a) for a in args]
     failed = [r for r in results if not r["complete"]]
     if failed:
@@ -133,9 +133,9 @@ def _mass_ratios(by: dict, variants, masses) -> dict:
 
 def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | None = None,
                variants=None, masses=MASSES, step: float | None = None, log=print,
-               machine: Machine | None = None) -> dict:
+               machine: Machine | None = None, keep: tuple[str, ...] = TIMESERIES_FORMATS) -> dict:
     """Run every case of ``machine`` (default: the scenario's; without one, the built-in crane) and write
-    tables, figures and ``summary.json`` into ``out_dir``."""
+    tables, figures and ``summary.json`` into ``out_dir``; each run's time series in the formats ``keep``."""
     machine = machine_of(machine, scenario)
     scenario = scenario or default_scenario(machine)
     variants = tuple(variants or machine.variants)
@@ -145,7 +145,7 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
     cases = len(variants) * len(masses)
     # one pool for the runs and the figures (its processes fork once)
     with ProcessPoolExecutor(max_workers=min(jobs, cases)) if jobs > 1 else nullcontext() as pool:
-        by = run_cases(out_dir, scenario, variants, masses, step, pool)  # stage 1: run
+        by = run_cases(out_dir, scenario, variants, masses, step, pool, keep)  # stage 1: run
         wall = time.perf_counter() - t0
         records = tabulate(by, variants, masses)  # stage 2: tabulate
         written = [str(p) for p in tables.write_tables(records, out_dir, machine)]
