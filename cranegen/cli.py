@@ -179,7 +179,8 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_options(r)
     r.add_argument("-o", "--out", type=Path, metavar="DIR",
                    help="output folder (default results/<model>/, e.g. results/paper-crane/)")
-    r.add_argument("--jobs", type=_count(), metavar="N", help="parallel runs, at least 1 (default: number of cores)")
+    r.add_argument("--workers", "--jobs", dest="jobs", type=_count(), metavar="N",
+                   help="parallel runs, at least 1 (default: number of cores; --jobs is the old spelling)")
     r.add_argument("--masses", type=_positive("kg"), nargs="+", metavar="KG",
                    help="load masses to run, kg (default 1000 2000: the paper's)")
     r.add_argument("--variants", nargs="+", metavar="VARIANT", help="load variants to run (default: every one)")
@@ -449,7 +450,10 @@ def cmd_report(args) -> int:
     wall = time.perf_counter() - t0
     if args.json:
         _print_json({"out": str(args.out), "wall_time_s": wall, "files": s["files"]})
-    _say(args, f"\nwrote tables and figures to {args.out}/ in {wall:.1f} s")
+    files = [Path(f) for f in s["files"]]
+    _say(args, f"\nwrote in {wall:.1f} s:\n  tables   " + ", ".join(str(f) for f in files if f.suffix in (".csv", ".md"))
+         + "\n  figures  " + ", ".join(str(f) for f in files if f.suffix == ".png")
+         + f"\n  runs     {args.out / 'runs'}/<variant>_<mass>kg/\n  summary  {args.out / 'summary.json'}")
     return 0
 
 
@@ -764,6 +768,30 @@ def _silence_stdout() -> None:
         pass
 
 
+def _sigterm_as_interrupt():
+    """Make SIGTERM (a scheduler's or a container's stop) end a command as Ctrl-C does: results kept, exit 130.
+
+    Only in the process that runs the command: a worker forked from it (a
+    process pool) is stopped by SIGTERM as usual.  Returns the previous
+    handler (None where signals cannot be set: not the main thread).
+    """
+    import signal
+
+    owner = os.getpid()
+
+    def handler(signum, frame):
+        if os.getpid() != owner:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            os.kill(os.getpid(), signal.SIGTERM)
+            return
+        raise KeyboardInterrupt("SIGTERM")
+
+    try:
+        return signal.signal(signal.SIGTERM, handler)
+    except ValueError:
+        return None
+
+
 def main(argv=None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); return the exit code.
 
@@ -771,6 +799,7 @@ def main(argv=None) -> int:
     (see the module docstring); a traceback only for an internal error
     with ``CRANEGEN_DEBUG=1``.
     """
+    previous = _sigterm_as_interrupt()
     try:
         args = build_parser().parse_args(argv)
         if not args.command:
@@ -783,7 +812,8 @@ def main(argv=None) -> int:
         print(f"cranegen: numerical failure: {err}", file=sys.stderr)
         return NumericalFailure.exit_code
     except KeyboardInterrupt:
-        print("cranegen: interrupted", file=sys.stderr)
+        print("cranegen: interrupted (Ctrl-C or SIGTERM); the files written before it are kept; "
+              "run the same command again to redo it (a sweep goes on where it stopped)", file=sys.stderr)
         return 130
     except BrokenPipeError:
         _silence_stdout()
@@ -800,3 +830,8 @@ def main(argv=None) -> int:
               f"  This is a bug in cranegen, not in your input. Rerun with CRANEGEN_DEBUG=1 for the traceback "
               f"and report it.", file=sys.stderr)
         return INTERNAL_ERROR_EXIT
+    finally:
+        if previous is not None:  # main() called from a script or a test leaves the handler as it was
+            import signal
+
+            signal.signal(signal.SIGTERM, previous)

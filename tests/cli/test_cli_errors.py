@@ -381,6 +381,19 @@ def test_subprocess_sigint_is_exit_130_with_valid_files(tmp_path, compiled_lumpe
     assert summary["complete"] is False
 
 
+def test_subprocess_sigterm_is_exit_130_with_valid_files_too(tmp_path, compiled_lumped):
+    out = tmp_path / "terminated"
+    script = INTERRUPT.replace("signal.SIGINT)", "signal.SIGTERM)")
+    assert script != INTERRUPT
+    res = subprocess.run([sys.executable, "-c", script, "simulate", "lumped", "-o", str(out)],
+                         capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert res.returncode == 130, res.stdout[-2000:] + res.stderr
+    assert "interrupted" in res.stderr and "Traceback" not in res.stderr
+    csv, summary = _read_partial(out)
+    assert 0 < csv[-1, 0] < summary["scenario"]["cycle"]["swinging"][1]
+    assert summary["complete"] is False
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("damage", ["garbled", "truncated"])
 def test_corrupted_compiled_cache_is_rebuilt(tmp_path, damage):

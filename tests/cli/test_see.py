@@ -183,8 +183,14 @@ def test_report_runs_the_masses_and_variants_asked_and_refuses_a_scenario_mass_i
                     "--masses 1500")
     _one_line_error(capsys, ["report", "--variants", "boxx", "-o", str(tmp_path / "r")], "did you mean 'box'")
     out = tmp_path / "r"
+    capsys.readouterr()
     assert main(["report", "--scenario", str(sc), "--masses", "1500", "--variants", "lumped", "-o", str(out),
-                 "-q", "--jobs", "1"]) == 0
+                 "--workers", "1"]) == 0
+    said = capsys.readouterr().out
+    lines = said.splitlines()
+    assert lines[0].startswith("report: 1 runs (lumped × 1500 kg) on 1 worker")  # before the first run
+    assert "run 1/1: lumped 1500 kg done" in lines[1]
+    assert f"summary  {out / 'summary.json'}" in said and "figures  " in said and "tables   " in said
     s = json.loads((out / "summary.json").read_text())
     assert s["masses_kg"] == [1500.0] and s["variants"] == ["lumped"]
     run = json.loads((out / "runs" / "lumped_1500kg" / "summary.json").read_text())

@@ -40,7 +40,8 @@ def _run_case(args) -> dict:
 
 
 def run_cases(out_dir: Path, scenario: Scenario, variants, masses, step: float | None = None,
-              pool: ProcessPoolExecutor | None = None, keep: tuple[str, ...] = TIMESERIES_FORMATS) -> dict:
+              pool: ProcessPoolExecutor | None = None, keep: tuple[str, ...] = TIMESERIES_FORMATS,
+              log=None) -> dict:
     """Simulate every (variant, mass) case, in ``pool`` if given; write each run's files under ``out_dir/runs``.
 
     Returns ``{(variant, mass): case}`` with the time grid, the load's kinetic
@@ -57,7 +58,12 @@ def run_cases(out_dir: Path, scenario: Scenario, variants, masses, step: float |
     # the longest runs first, so the pool finishes together
     cases = sorted(((v, m) for v in variants for m in masses), key=lambda c: c[0] == "lumped")
     args = [(v, m, scenario.data, scenario.source, machine, str(out_dir), step, keep) for v, m in cases]
-    results = list(pool.map(_run_case, args)) if pool is not None else [_run_case(a) for a in args]
+    results, t0 = [], time.perf_counter()
+    for r in (pool.map(_run_case, args) if pool is not None else map(_run_case, args)):
+        results.append(r)
+        if log:  # a line per finished case, so a report is never silent for long
+            log(f"  run {len(results)}/{len(args)}: {r['variant']} {r['mass']:g} kg "
+                f"{'done' if r['complete'] else 'FAILED'} ({time.perf_counter() - t0:.1f} s)")
     failed = [r for r in results if not r["complete"]]
     if failed:
         msg = "; ".join(f"{r['variant']} {r['mass']:g} kg: {r['failure']}" for r in failed)
@@ -145,7 +151,9 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
     cases = len(variants) * len(masses)
     # one pool for the runs and the figures (its processes fork once)
     with ProcessPoolExecutor(max_workers=min(jobs, cases)) if jobs > 1 else nullcontext() as pool:
-        by = run_cases(out_dir, scenario, variants, masses, step, pool, keep)  # stage 1: run
+        log(f"report: {cases} runs ({', '.join(variants)} × {', '.join(f'{m:g}' for m in masses)} kg) "
+            f"on {min(jobs, cases)} worker{'s' if min(jobs, cases) > 1 else ''} into {out_dir}/")
+        by = run_cases(out_dir, scenario, variants, masses, step, pool, keep, log)  # stage 1: run
         wall = time.perf_counter() - t0
         records = tabulate(by, variants, masses)  # stage 2: tabulate
         written = [str(p) for p in tables.write_tables(records, out_dir, machine)]
