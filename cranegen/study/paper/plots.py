@@ -253,7 +253,7 @@ def plot_kinetic_energy(
 
 
 def plot_mean_illustration(
-    t, energy, windows: Sequence, indicators: Sequence[Mapping], path
+    t, energy, windows: Sequence, indicators: Sequence[Mapping], path, case: str | None = None
 ) -> Path:
     """Show how the integral mean Ē is read off an energy curve (Fig. 5).
 
@@ -275,6 +275,8 @@ def plot_mean_illustration(
         this curve; ``t_start``, ``t_end`` and ``E_mean`` are used.
     path : str or os.PathLike
         PNG file to write.
+    case : str, optional
+        The run the curve is of ("lumped mass, 1000 kg"), named under the title.
 
     Returns
     -------
@@ -308,7 +310,7 @@ def plot_mean_illustration(
         ax.set_ylabel("kinetic energy E [kJ]")
         ax.set_title(
             r"How the integral mean is read off: $\bar{E} = \int E\,dt\;/\;(t_f - t_i)$"
-            " per phase (values in kJ)"
+            " per phase (values in kJ)" + (f"\n{case}" if case else "")
         )
         ax.grid(True, linewidth=0.4, alpha=0.6)
         _shade_phases(ax, windows)
@@ -317,7 +319,7 @@ def plot_mean_illustration(
 
 
 def plot_deviation_illustration(
-    t, energy, windows: Sequence, indicators: Sequence[Mapping], path
+    t, energy, windows: Sequence, indicators: Sequence[Mapping], path, case: str | None = None
 ) -> Path:
     """Show how the average deviation Ê is read off an energy curve (Fig. 6).
 
@@ -339,6 +341,8 @@ def plot_deviation_illustration(
         this curve; ``t_start``, ``t_end``, ``E_mean`` and ``E_dev`` are used.
     path : str or os.PathLike
         PNG file to write.
+    case : str, optional
+        The run the curve is of ("lumped mass, 1000 kg"), named under the title.
 
     Returns
     -------
@@ -381,6 +385,7 @@ def plot_deviation_illustration(
         ax.set_title(
             r"How the average deviation is read off: "
             r"$\hat{E} = \Sigma_j\,|E(t_j) - \bar{E}|\;/\;n$ per phase (values in kJ)"
+            + (f"\n{case}" if case else "")
         )
         ax.grid(True, linewidth=0.4, alpha=0.6)
         _shade_phases(ax, windows)

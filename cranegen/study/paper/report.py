@@ -22,6 +22,7 @@ from ...files import write_json, writable_dir
 from ..cycle import indicators as ind
 from ..cycle.machine import Machine, machine_of
 from . import plots, tables
+from .delta_figure import plot_delta
 from ..cycle.results import TIMESERIES_FORMATS, write_run
 from ..cycle.scenario import Scenario, default_scenario
 from ..cycle.simulation import simulate
@@ -114,10 +115,14 @@ def draw(by: dict, records: list[dict], windows, variants, masses, out_dir: Path
                      {"title": f"Kinetic energy of the load, {mass:g} kg", "machine": machine}))
     lump = by[("lumped", masses[0])] if "lumped" in variants else ref
     lump_ind = lump["summary"]["phases"]
+    case = f"{machine.variant_label(lump['variant'])}, {lump['mass']:g} kg"  # the figures name the run they read
     jobs.append((plots.plot_mean_illustration, (lump["t"], lump["E"], windows, lump_ind, out_dir / "fig5_mean.png"),
-                 {}))
+                 {"case": case}))
     jobs.append((plots.plot_deviation_illustration,
-                 (lump["t"], lump["E"], windows, lump_ind, out_dir / "fig6_deviation.png"), {}))
+                 (lump["t"], lump["E"], windows, lump_ind, out_dir / "fig6_deviation.png"), {"case": case}))
+    if "lumped" in variants and len(variants) > 1:
+        jobs.append((plot_delta, (records, out_dir / "fig9_delta.png", {v: machine.variant_label(v) for v in variants}),
+                     {}))
     jobs.append((plots.plot_per_phase, (records, "E_mean", out_dir / "fig7_mean_per_phase.png",
                                         "Integral mean of the load kinetic energy per phase"), {"machine": machine}))
     jobs.append((plots.plot_per_phase, (records, "E_dev", out_dir / "fig8_deviation_per_phase.png",

@@ -1,0 +1,30 @@
+"""The δ figure draws what Tables 2–4 hold: every rigid load's δ per phase and mass, the reference left out."""
+
+from __future__ import annotations
+
+import math
+
+from cranegen.study.paper.delta_figure import delta_bars, plot_delta
+
+
+def _records():
+    out = []
+    for mass in (1000.0, 2000.0):
+        for v, d in (("lumped", None), ("sphere", 1.0), ("box", 2.0)):
+            for ph, name in ((1, "lifting"), (2, "telescoping")):
+                delta = None if d is None else d * ph + mass / 1000
+                out.append({"mass_kg": mass, "variant": v, "phase": ph, "name": name, "delta_E_max": delta,
+                            "delta_E_mean": None if d is None else -delta, "delta_E_dev": delta})
+    return out
+
+
+def test_bars_are_the_tables_deltas_in_their_order(tmp_path):
+    phases, groups, values = delta_bars(_records())
+    assert phases == [(1, "lifting"), (2, "telescoping")]
+    assert groups == [(1000.0, "sphere"), (1000.0, "box"), (2000.0, "sphere"), (2000.0, "box")]
+    assert values["delta_E_max"][(2000.0, "box")] == [4.0, 6.0]
+    assert values["delta_E_mean"][(1000.0, "sphere")] == [-2.0, -3.0]
+    partial = [r for r in _records() if not (r["variant"] == "box" and r["phase"] == 2)]
+    assert math.isnan(delta_bars(partial)[2]["delta_E_dev"][(1000.0, "box")][1])
+    out = plot_delta(_records(), tmp_path / "fig9_delta.png", {"sphere": "sphere", "box": "box"})
+    assert out.stat().st_size > 10_000
