@@ -200,3 +200,22 @@ def test_optimize_and_drives_errors(tmp_path, capsys):
     sc.write_text("[drive_limits]\nd2_cylinder1_m = [1.5, -3.0]\n")
     assert main(["optimize", "lifting", "--scenario", str(sc), "-o", str(tmp_path / "x")]) == 2
     assert "both limits must be > 0" in capsys.readouterr().err
+
+
+def test_profile_figures_name_the_drive_and_its_unit(tmp_path, monkeypatch):
+    from types import SimpleNamespace
+
+    from matplotlib.axes import Axes
+
+    from cranegen.study.antisway.optimize import PhaseStudy
+    from cranegen.study.antisway.report import figures
+
+    labels, original = [], Axes.set_ylabel
+    monkeypatch.setattr(Axes, "set_ylabel", lambda self, text, *a, **k: (labels.append(text), original(self, text, *a, **k))[1])
+    prof = dp.spline_profile("d1", 7.3, 13.0, np.pi / 2, 0.0, np.linspace(0.05, 0.95, 12))
+    run = SimpleNamespace(variant="lumped", t=np.linspace(7.3, 14.0, 50), E_load=np.ones(50), move_end=13.0,
+                          profile="optimized")
+    st = PhaseStudy(phase="rotation", design="lumped", mode={}, profiles={"optimized": prof}, evaluations=[run],
+                    optimization={}, window_s=5.7)
+    assert [p.name for p in figures([st], tmp_path)] == ["profiles_rotation.png", "load_energy_rotation.png"]
+    assert labels[:3] == ["d1 r (rad)", "d1 dr/dt (rad/s)", "d1 d²r/dt² (rad/s²)"]

@@ -89,9 +89,13 @@ def markdown(studies: list[PhaseStudy], table: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def figures(studies: list[PhaseStudy], out: Path) -> list[Path]:
-    """``profiles_<phase>.png`` (r, ṙ, r̈ of every profile) and ``load_energy_<phase>.png`` (E_load over
-    time, one panel per evaluated model)."""
+def figures(studies: list[PhaseStudy], out: Path, machine=None) -> list[Path]:
+    """``profiles_<phase>.png`` (r, ṙ, r̈ of every profile, in the drive's unit: m or rad) and
+    ``load_energy_<phase>.png`` (E_load over time, one panel per evaluated model); ``machine`` (default:
+    the built-in crane) gives each drive's unit."""
+    from ..cycle.machine import machine_of
+
+    machine = machine_of(machine)
     import matplotlib
 
     matplotlib.use("Agg")
@@ -107,8 +111,10 @@ def figures(studies: list[PhaseStudy], out: Path) -> list[Path]:
         for name, prof in st.profiles.items():
             for ax, y in zip(axes, prof.evaluate(t)):
                 ax.plot(t - t0, y, color=colours.get(name), label=name)
-        for ax, lab in zip(axes, ("r", "dr/dt", "d2r/dt2")):
-            ax.set_ylabel(f"{lab} (SI)")
+        drive = next(iter(st.profiles.values())).drive
+        unit = machine.drives[drive]["unit"]
+        for ax, lab in zip(axes, (f"r ({unit})", f"dr/dt ({unit}/s)", f"d²r/dt² ({unit}/s²)")):
+            ax.set_ylabel(f"{drive} {lab}")
             ax.grid(alpha=0.3)
         axes[0].set_title(f"{st.phase}: drive {next(iter(st.profiles.values())).drive} profiles")
         axes[0].legend(fontsize=8)
