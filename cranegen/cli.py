@@ -501,8 +501,6 @@ def cmd_convergence(args) -> int:
     from .study.paper.convergence import convergence_study, format_study
 
     sc = _scenario(args, machine)
-    if args.plot and "npz" not in _kept(args):
-        raise UserError("cranegen simulate --plot draws from timeseries.npz: drop --no-timeseries, or add --keep npz")
     sc.check_parameters_for(args.variant)
     steps = [sc.checked_step(h, "--steps") for h in args.steps]
     study = convergence_study(args.variant, sc, steps, log=(lambda *a: None) if args.quiet or args.json else

@@ -518,7 +518,7 @@ def test_report_json_is_strict_json(capsys, tmp_path):
     assert sorted(Path(f).name for f in result["files"]) == sorted(
         ["table2.csv", "table3.csv", "table4.csv", "tables.md", "fig3_drives.png", "fig4_kinetic_energy.png",
          "fig4_kinetic_energy_2000kg.png", "fig5_mean.png", "fig6_deviation.png", "fig7_mean_per_phase.png",
-         "fig8_deviation_per_phase.png"])
+         "fig8_deviation_per_phase.png", "fig9_delta.png"])
     # the tables are the runs' indicators (tests/study/test_report.py checks them against simulate)
     summary = json.loads((tmp_path / "report" / "summary.json").read_text(), parse_constant=_no_nan)
     assert len(summary["records"]) == 3 * 2 * 5

@@ -28,3 +28,21 @@ def test_bars_are_the_tables_deltas_in_their_order(tmp_path):
     assert math.isnan(delta_bars(partial)[2]["delta_E_dev"][(1000.0, "box")][1])
     out = plot_delta(_records(), tmp_path / "fig9_delta.png", {"sphere": "sphere", "box": "box"})
     assert out.stat().st_size > 10_000
+
+
+def test_figures_5_and_6_name_the_run_they_read(tmp_path, monkeypatch):
+    import numpy as np
+    from matplotlib.axes import Axes
+
+    from cranegen.study.cycle.indicators import phase_indicators
+    from cranegen.study.paper import plots
+
+    titles, original = [], Axes.set_title
+    monkeypatch.setattr(Axes, "set_title", lambda self, text, *a, **k: (titles.append(text), original(self, text, *a, **k))[1])
+    t = np.linspace(0.0, 2.0, 201)
+    energy = 1e3 * np.sin(np.pi * t) ** 2
+    windows = [("lifting", 0.0, 1.0), ("telescoping", 1.0, 2.0)]
+    rows = phase_indicators(t, energy, windows)
+    plots.plot_mean_illustration(t, energy, windows, rows, tmp_path / "fig5.png", case="lumped mass, 1000 kg")
+    plots.plot_deviation_illustration(t, energy, windows, rows, tmp_path / "fig6.png", case="lumped mass, 1000 kg")
+    assert len(titles) == 2 and all(title.endswith("\nlumped mass, 1000 kg") for title in titles)

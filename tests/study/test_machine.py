@@ -27,7 +27,9 @@ STUDY_MODULES = [
     "cranegen.study.paper.calibrate", "cranegen.study.paper.convergence",
     "cranegen.study.sweep.run", "cranegen.study.sweep.spec", "cranegen.study.sweep.store",
     "cranegen.study.sweep.worker", "cranegen.study.robustness.study", "cranegen.study.robustness.figures",
-    "cranegen.study.antisway.optimize", "cranegen.study.antisway.report",
+    "cranegen.study.antisway.optimize", "cranegen.study.antisway.report", "cranegen.study.paper.delta_figure",
+    "cranegen.study.view.animation", "cranegen.study.view.kinematics", "cranegen.study.view.meshes",
+    "cranegen.study.view.pictures", "cranegen.study.view.runs", "cranegen.study.view.signals",
 ]
 
 

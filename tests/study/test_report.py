@@ -84,7 +84,7 @@ def test_every_run_and_figure_is_written(report, direct):
     names = {p.split("/")[-1] for p in s["files"]}
     assert {"table2.csv", "table3.csv", "table4.csv", "tables.md", "fig3_drives.png", "fig4_kinetic_energy.png",
             "fig4_kinetic_energy_1500kg.png", "fig5_mean.png", "fig6_deviation.png", "fig7_mean_per_phase.png",
-            "fig8_deviation_per_phase.png"} == names
+            "fig8_deviation_per_phase.png", "fig9_delta.png"} == names
     for f in s["files"]:
         if f.endswith(".png"):
             assert open(f, "rb").read(8) == b"\x89PNG\r\n\x1a\n", f
