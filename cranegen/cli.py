@@ -150,7 +150,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--drives", type=Path, metavar="FILE",
                    help="drive profile file (JSON, as `cranegen optimize` writes): its drives follow it, the "
                         "others the scenario's law")
-    s.add_argument("-o", "--out", type=Path, metavar="DIR", help="output folder (default results/<variant>_<mass>kg)")
+    s.add_argument("-o", "--out", type=Path, metavar="DIR",
+                   help="output folder (default results/<model>/<variant>_<mass>kg)")
+    s.add_argument("--plot", action="store_true", help="also draw DIR/signals.png (as `cranegen plot DIR`)")
+    _keep_options(s)
     _common(s)
 
     op = sub.add_parser("optimize", help="anti-sway drive profiles: optimise a phase's drive on one load model "
@@ -174,9 +177,14 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("report", help="the six cases of the paper: tables 2-4 and figures 3-8")
     _model_options(r)
     _scenario_options(r)
-    r.add_argument("-o", "--out", type=Path, default=Path("results"), metavar="DIR",
-                   help="output folder (default results/)")
-    r.add_argument("--jobs", type=_count(), metavar="N", help="parallel runs, at least 1 (default: number of cores)")
+    r.add_argument("-o", "--out", type=Path, metavar="DIR",
+                   help="output folder (default results/<model>/, e.g. results/paper-crane/)")
+    r.add_argument("--workers", "--jobs", dest="jobs", type=_count(), metavar="N",
+                   help="parallel runs, at least 1 (default: number of cores; --jobs is the old spelling)")
+    r.add_argument("--masses", type=_positive("kg"), nargs="+", metavar="KG",
+                   help="load masses to run, kg (default 1000 2000: the paper's)")
+    r.add_argument("--variants", nargs="+", metavar="VARIANT", help="load variants to run (default: every one)")
+    _keep_options(r)
     _common(r)
 
     cm = sub.add_parser("compare", help="Tables 2-4 (eq. (7) deviations) between any runs, against a reference "
@@ -263,6 +271,7 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
     _scenario_options(rb)
     _common(rb)
+    _see_parsers(sub)
     return p
 
 
@@ -367,9 +376,12 @@ def cmd_simulate(args) -> int:
     from .study.cycle.simulation import simulate
 
     sc = _scenario(args, machine)
+    if args.plot and "npz" not in _kept(args):
+        raise UserError("cranegen simulate --plot draws from timeseries.npz: drop --no-timeseries, or add --keep npz")
     sc.check_parameters_for(args.variant)
     step = sc.checked_step(args.step, "--step") if args.step is not None else None
-    out = writable_dir(args.out or Path("results") / f"{args.variant}_{sc.mass_of(args.variant):g}kg", "-o/--out")
+    out = writable_dir(args.out or _default_results(machine.module(args.variant))
+                       / f"{args.variant}_{sc.mass_of(args.variant):g}kg", "-o/--out")
     try:
         run = simulate(args.variant, sc, step=step, progress=not args.quiet and not args.json, drives=args.drives)
     except NumericalFailure as err:
@@ -386,7 +398,7 @@ def cmd_simulate(args) -> int:
             print(f"cranegen: {run.failure}; {kept}", file=sys.stderr)
             return 130
         raise NumericalFailure(f"{args.variant}, h = {run.step:g} s: {run.failure}; {kept}", partial_output=out)
-    s = write_run(run, out)
+    s = write_run(run, out, _kept(args))  # a failed run above keeps every file: they are what explains it
     if args.json:
         _print_json(_simulate_json(s, out))
         return 0
@@ -403,21 +415,69 @@ def cmd_simulate(args) -> int:
     for ph in s["phases"]:
         _say(args, f"{ph['phase']} {ph['name']:<12} {ph['E_max'] / 1e3:8.4f} {ph['E_mean'] / 1e3:10.4f} "
                    f"{ph['E_dev'] / 1e3:9.4f}")
-    _say(args, f"wrote {out}/timeseries.csv, timeseries.npz, summary.json")
+    written = [f"timeseries.{f}" for f in _kept(args)] + ["summary.json"]
+    _say(args, f"wrote {out}/" + ", ".join(written))
+    if args.plot:
+        _plot_after_simulate(args, out)
     return 0
 
 
+def _plot_after_simulate(args, out: Path) -> None:
+    """``simulate --plot``: the run's signals.png, drawn with the model the run used."""
+    from .study.view.runs import read_run
+    from .study.view.signals import plot_runs
+
+    run = read_run(out)
+    files = plot_runs([run], out, None, _run_drawings(args, [run]))
+    _say(args, "wrote " + ", ".join(map(str, files)))
+
+
+def _default_results(module) -> Path:
+    """``results/<model>`` for a generated module: runs of different model files never overwrite each other."""
+    return Path("results") / str(module.MODEL_NAME)
+
+
+def _report_cases(args, allowed: tuple[str, ...]) -> tuple[tuple[str, ...] | None, tuple[float, ...]]:
+    """The report's variants and masses: --variants/--masses, checked; a scenario's own mass is run or refused."""
+    from .files import read_toml
+
+    for v in args.variants or ():
+        if v not in allowed:
+            import difflib
+
+            close = difflib.get_close_matches(v, allowed, n=1)
+            raise UserError(f"cranegen report: argument --variants: unknown variant {v!r}"
+                            f"{f'; did you mean {close[0]!r}?' if close else ''} (allowed: {', '.join(allowed)})")
+    masses = tuple(args.masses) if args.masses else (1000.0, 2000.0)
+    if args.scenario is not None:
+        load = read_toml(args.scenario, "scenario file").get("load", {})
+        mass = load.get("mass_kg") if isinstance(load, dict) else None
+        if isinstance(mass, (int, float)) and float(mass) not in masses:
+            raise UserError(f"cranegen report: {args.scenario} sets load.mass_kg = {mass:g}, but the report runs "
+                            f"{' and '.join(f'{m:g}' for m in masses)} kg ("
+                            f"{'--masses' if args.masses else 'the paper’s masses'}); give --masses {mass:g} "
+                            f"(or --masses {mass:g} {2 * mass:g} for the mass ratio) to run it")
+    return (tuple(dict.fromkeys(args.variants)) if args.variants else None), tuple(dict.fromkeys(masses))
+
+
 def cmd_report(args) -> int:
-    sc = _scenario(args, _machine(args))
+    machine = _machine(args)
+    sc = _scenario(args, machine)
+    variants, masses = _report_cases(args, machine.variants)
+    args.out = args.out or _default_results(machine.module(machine.variants[0]))
     writable_dir(args.out, "-o/--out")
     from .study.paper.report import run_report  # after the checks: it imports matplotlib
 
     t0 = time.perf_counter()
-    s = run_report(args.out, sc, jobs=args.jobs, log=lambda text: _say(args, text))
+    s = run_report(args.out, sc, jobs=args.jobs, variants=variants, masses=masses, keep=_kept(args),
+                   log=lambda text: _say(args, text))
     wall = time.perf_counter() - t0
     if args.json:
         _print_json({"out": str(args.out), "wall_time_s": wall, "files": s["files"]})
-    _say(args, f"\nwrote tables and figures to {args.out}/ in {wall:.1f} s")
+    files = [Path(f) for f in s["files"]]
+    _say(args, f"\nwrote in {wall:.1f} s:\n  tables   " + ", ".join(str(f) for f in files if f.suffix in (".csv", ".md"))
+         + "\n  figures  " + ", ".join(str(f) for f in files if f.suffix == ".png")
+         + f"\n  runs     {args.out / 'runs'}/<variant>_<mass>kg/\n  summary  {args.out / 'summary.json'}")
     return 0
 
 
@@ -581,9 +641,164 @@ def cmd_optimize(args) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------------
+# Seeing runs (issue 22): animate, view, plot
+# ---------------------------------------------------------------------------
+
+def _keep_options(parser) -> None:
+    """--keep FORMAT / --no-timeseries: which time-series files a run writes beside its summary.json."""
+    keep = parser.add_mutually_exclusive_group()
+    keep.add_argument("--keep", choices=("csv", "npz"), action="append", metavar="FORMAT",
+                      help="time-series files to write: csv, npz (repeatable; default both)")
+    keep.add_argument("--no-timeseries", action="store_true", help="write no time series, only summary.json")
+
+
+def _kept(args) -> tuple[str, ...]:
+    return () if args.no_timeseries else tuple(dict.fromkeys(args.keep)) if args.keep else ("csv", "npz")
+
+
+def _see_parsers(sub) -> None:
+    an = sub.add_parser("animate", help="the crane in motion: recorded runs overlaid in one offline HTML page")
+    an.add_argument("runs", nargs="+", type=Path, metavar="RUN",
+                    help="run folders (cranegen simulate -o DIR, or a report's runs/<case>)")
+    an.add_argument("-o", "--out", type=Path, required=True, metavar="FILE.html", help="the HTML file to write")
+    an.add_argument("--fps", type=_positive("frames per simulated second"), default=10.0, metavar="N",
+                    help="frames per simulated second (default 10; the file grows with it)")
+    _model_options(an)
+    _common(an)
+    vw = sub.add_parser("view", help="a model's geometry at its static equilibrium: HTML (names on hover) and PNG")
+    vw.add_argument("model_file", nargs="?", metavar="MODEL",
+                    help="a model file, or the name of a shipped one (default: the paper's crane)")
+    vw.add_argument("--generated", type=Path, metavar="DIR",
+                    help="a package written by `cranegen build --model FILE -o DIR` instead of MODEL")
+    vw.add_argument("--variant", action="append", metavar="VARIANT",
+                    help="a load variant to draw, repeatable (default: every variant, overlaid)")
+    vw.add_argument("-o", "--out", type=Path, metavar="FILE.html",
+                    help="the HTML file; the PNG goes beside it (default results/<model>/view.html)")
+    _common(vw)
+    pl = sub.add_parser("plot", help="figures of a run: load kinetic energy, sway, tensions, support and drive "
+                                     "forces, with the phases shaded")
+    pl.add_argument("runs", nargs="+", type=Path, metavar="RUN", help="run folders, overlaid")
+    pl.add_argument("--signal", action="append", metavar="NAME",
+                    help="plot these recorded columns instead (repeatable; names in docs/outputs.md)")
+    pl.add_argument("-o", "--out", type=Path, metavar="DIR",
+                    help="folder for the PNG files (default: the first run's folder)")
+    _model_options(pl)
+    _common(pl)
+
+
+def _package_model_file(folder: Path | None) -> Path | None:
+    """The model file a package was built from (None: the built-in crane's)."""
+    if folder is None:
+        return None
+    copy = Path(folder) / "model.toml"  # what `cranegen build --model FILE -o DIR` copies beside the code
+    return copy if copy.is_file() else None
+
+
+def _run_drawings(args, runs) -> list[dict]:
+    """The drawing of each run's variant, at its parameters, from the model of --model/--generated (or the built-in)."""
+    from .engine.variant import import_package
+    from .packages import resolve
+    from .spec.drawing import drawing
+
+    folder = resolve(args.model, args.generated, log=lambda text: _say(args, text))
+    pkg = import_package(folder)
+    model_file = _package_model_file(folder) if args.model is None else args.model
+    out = []
+    for run in runs:
+        if run.variant not in pkg.VARIANTS:
+            raise UserError(f"{run.folder}: a run of variant {run.variant!r}, which the model has not "
+                            f"(its variants: {', '.join(pkg.VARIANTS)}); give the run's --model/--generated")
+        recorded = (run.summary.get("model") or {}).get("fingerprint")
+        module = getattr(pkg, run.variant)
+        if recorded is not None and recorded != module.MODEL_FINGERPRINT:
+            raise UserError(f"{run.folder}: made by model {run.summary['model'].get('name')!r} "
+                            f"(fingerprint {recorded[:12]}…), not by {module.MODEL_NAME!r} "
+                            f"({module.MODEL_FINGERPRINT[:12]}…); give the run's --model FILE or --generated DIR")
+        out.append(drawing(model_file, run.variant, run.summary.get("parameters")
+                           or (run.summary.get("scenario") or {}).get("parameters")))
+    return out
+
+
+def cmd_animate(args) -> int:
+    from .study.view.runs import read_run
+
+    if args.out.suffix.lower() != ".html":
+        raise UserError(f"cranegen animate -o {args.out}: the output is one HTML file (allowed: a name ending .html)")
+    writable_dir(args.out.parent if str(args.out.parent) else Path("."), "-o/--out folder")
+    runs = [read_run(r) for r in args.runs]
+    drawings = _run_drawings(args, runs)
+    from .study.view.pictures import animate
+
+    info = animate(runs, drawings, args.out, fps=args.fps)
+    if args.json:
+        _print_json(info)
+    _say(args, f"wrote {info['html']} ({info['bytes'] / 1e6:.1f} MB, {info['frames']} frames at {info['fps']:g} "
+               f"per simulated second; open it in a browser, offline)")
+    return 0
+
+
+def cmd_view(args) -> int:
+    from .engine.statics import solve_statics
+    from .engine.variant import import_package
+    from .packages import resolve
+    from .spec.drawing import drawing
+    from .spec.model_file import builtin_names, builtin_path
+
+    model_file = args.model_file
+    if model_file is not None and args.generated is not None:
+        raise UserError("cranegen view: give MODEL or --generated DIR, not both")
+    if model_file is not None and model_file in builtin_names():
+        model_file = builtin_path(model_file)
+    elif model_file is not None and not Path(model_file).is_file():
+        raise UserError(f"cranegen view: model file {model_file!r} does not exist "
+                        f"(allowed: a model file, or a shipped model: {', '.join(builtin_names())})")
+    folder = resolve(model_file, args.generated, log=lambda text: _say(args, text))
+    if args.generated is not None:
+        model_file = _package_model_file(folder)
+    pkg = import_package(folder)
+    chosen = args.variant or list(pkg.VARIANTS)
+    for v in chosen:
+        if v not in pkg.VARIANTS:
+            raise UserError(f"cranegen view: argument --variant: unknown variant {v!r} "
+                            f"(allowed: {', '.join(pkg.VARIANTS)})")
+    name = getattr(pkg, chosen[0]).MODEL_NAME
+    out = args.out or Path("results") / name / "view.html"
+    if out.suffix.lower() != ".html":
+        raise UserError(f"cranegen view -o {out}: the output is one HTML file (allowed: a name ending .html)")
+    writable_dir(out.parent if str(out.parent) else Path("."), "-o/--out folder")
+    drawings, qs = [], []
+    for v in chosen:
+        module = getattr(pkg, v)
+        qs.append(solve_statics(module, module.parameters()).q)
+        drawings.append(drawing(model_file, v))
+    from .study.view.pictures import view
+
+    info = view(drawings, qs, out, out.with_suffix(".png"), f"{name}: {', '.join(chosen)} at static equilibrium")
+    if args.json:
+        _print_json(info)
+    _say(args, f"wrote {info['html']} and {info['png']}")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from .study.view.runs import read_run
+
+    runs = [read_run(r) for r in args.runs]
+    out = writable_dir(args.out or runs[0].folder, "-o/--out")
+    from .study.view.signals import plot_runs
+
+    files = plot_runs(runs, out, args.signal, None if args.signal else _run_drawings(args, runs))
+    if args.json:
+        _print_json({"files": [str(f) for f in files]})
+    _say(args, "wrote " + ", ".join(str(f) for f in files))
+    return 0
+
+
 COMMANDS = {"build": cmd_build, "describe": cmd_describe, "simulate": cmd_simulate, "report": cmd_report,
             "scenario": cmd_scenario, "calibrate": cmd_calibrate, "convergence": cmd_convergence,
-            "sweep": cmd_sweep, "robustness": cmd_robustness, "optimize": cmd_optimize, "compare": cmd_compare}
+            "sweep": cmd_sweep, "robustness": cmd_robustness, "optimize": cmd_optimize, "compare": cmd_compare,
+            "animate": cmd_animate, "view": cmd_view, "plot": cmd_plot}
 
 
 def _silence_stdout() -> None:
@@ -598,6 +813,30 @@ def _silence_stdout() -> None:
         pass
 
 
+def _sigterm_as_interrupt():
+    """Make SIGTERM (a scheduler's or a container's stop) end a command as Ctrl-C does: results kept, exit 130.
+
+    Only in the process that runs the command: a worker forked from it (a
+    process pool) is stopped by SIGTERM as usual.  Returns the previous
+    handler (None where signals cannot be set: not the main thread).
+    """
+    import signal
+
+    owner = os.getpid()
+
+    def handler(signum, frame):
+        if os.getpid() != owner:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            os.kill(os.getpid(), signal.SIGTERM)
+            return
+        raise KeyboardInterrupt("SIGTERM")
+
+    try:
+        return signal.signal(signal.SIGTERM, handler)
+    except ValueError:
+        return None
+
+
 def main(argv=None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); return the exit code.
 
@@ -605,6 +844,7 @@ def main(argv=None) -> int:
     (see the module docstring); a traceback only for an internal error
     with ``CRANEGEN_DEBUG=1``.
     """
+    previous = _sigterm_as_interrupt()
     try:
         args = build_parser().parse_args(argv)
         if not args.command:
@@ -617,7 +857,8 @@ def main(argv=None) -> int:
         print(f"cranegen: numerical failure: {err}", file=sys.stderr)
         return NumericalFailure.exit_code
     except KeyboardInterrupt:
-        print("cranegen: interrupted", file=sys.stderr)
+        print("cranegen: interrupted (Ctrl-C or SIGTERM); the files written before it are kept; "
+              "run the same command again to redo it (a sweep goes on where it stopped)", file=sys.stderr)
         return 130
     except BrokenPipeError:
         _silence_stdout()
@@ -634,3 +875,8 @@ def main(argv=None) -> int:
               f"  This is a bug in cranegen, not in your input. Rerun with CRANEGEN_DEBUG=1 for the traceback "
               f"and report it.", file=sys.stderr)
         return INTERNAL_ERROR_EXIT
+    finally:
+        if previous is not None:  # main() called from a script or a test leaves the handler as it was
+            import signal
+
+            signal.signal(signal.SIGTERM, previous)

@@ -37,7 +37,6 @@ from .model_fields import (BUILTIN_MODEL, NOMINAL_MODEL, CONSTANT_OPS, FORMAT, J
                            REQUIRED_LOAD_PARAMETERS, REQUIRED_MACHINE_PARAMETERS, SECTION_INERTIA, SECTION_SHAPES,
                            STROKE_UNITS, _evaluate, _known)
 from .model_file_flex import FlexReading
-from .model_file_flex import FlexReading
 from .model_file_wind import WindReading
 from .model_machine import MachineSections
 

@@ -386,6 +386,19 @@ def test_subprocess_sigint_is_exit_130_with_valid_files(tmp_path, compiled_lumpe
     assert summary["complete"] is False
 
 
+def test_subprocess_sigterm_is_exit_130_with_valid_files_too(tmp_path, compiled_lumped):
+    out = tmp_path / "terminated"
+    script = INTERRUPT.replace("signal.SIGINT)", "signal.SIGTERM)")
+    assert script != INTERRUPT
+    res = subprocess.run([sys.executable, "-c", script, "simulate", "lumped", "-o", str(out)],
+                         capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert res.returncode == 130, res.stdout[-2000:] + res.stderr
+    assert "interrupted" in res.stderr and "Traceback" not in res.stderr
+    csv, summary = _read_partial(out)
+    assert 0 < csv[-1, 0] < summary["scenario"]["cycle"]["swinging"][1]
+    assert summary["complete"] is False
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("damage", ["garbled", "truncated"])
 def test_corrupted_compiled_cache_is_rebuilt(tmp_path, damage):
@@ -444,7 +457,7 @@ def _options(subparser) -> dict:
 def test_option_names_are_consistent_across_subcommands():
     commands = _subcommands()
     results = {"build", "describe", "simulate", "report", "calibrate", "convergence", "sweep", "robustness",
-               "optimize", "compare"}
+               "optimize", "compare", "animate", "view", "plot"}
     for name, sp in commands.items():
         opts = _options(sp)
         assert {"-q", "--quiet"} <= set(opts), f"{name} lacks -q/--quiet"
@@ -516,7 +529,7 @@ def test_report_json_is_strict_json(capsys, tmp_path):
     assert sorted(Path(f).name for f in result["files"]) == sorted(
         ["table2.csv", "table3.csv", "table4.csv", "tables.md", "fig3_drives.png", "fig4_kinetic_energy.png",
          "fig4_kinetic_energy_2000kg.png", "fig5_mean.png", "fig6_deviation.png", "fig7_mean_per_phase.png",
-         "fig8_deviation_per_phase.png"])
+         "fig8_deviation_per_phase.png", "fig9_delta.png"])
     # the tables are the runs' indicators (tests/study/test_report.py checks them against simulate)
     summary = json.loads((tmp_path / "report" / "summary.json").read_text(), parse_constant=_no_nan)
     assert len(summary["records"]) == 3 * 2 * 5

@@ -17,12 +17,28 @@ from ...files import write_atomic, write_json, writable_dir
 from .simulation import CycleRun
 
 
+def phase_numbers(t: np.ndarray, windows: list[tuple[str, float, float]]) -> np.ndarray:
+    """The phase of every sample: its number 1, 2, … in the cycle's order while in its window ``[start, end)``, 0 at rest.
+
+    The last phase's end belongs to it, as in the indicators (a window holds its end sample).
+    """
+    out = np.zeros(len(t))
+    for k, (_name, a, b) in enumerate(windows, 1):
+        inside = (t >= a - 1e-9) & ((t < b - 1e-9) if k < len(windows) else (t <= b + 1e-9))
+        out[inside & (out == 0)] = k
+    return out
+
+
 def columns(run: CycleRun) -> tuple[list[str], list[str], np.ndarray]:
-    """``(names, units, data)`` of the time series, one row per recorded sample."""
+    """``(names, units, data)`` of the time series, one row per recorded sample.
+
+    ``t``, the coordinates and their rates, every recorded output, and last
+    ``phase`` (:func:`phase_numbers`; docs/outputs.md lists every column).
+    """
     n = len(run.coordinate_units)
-    names = ["t"] + run.state_names[:2 * n] + run.output_names
-    units = ["s"] + run.coordinate_units + [u + "/s" for u in run.coordinate_units] + run.output_units
-    data = np.column_stack([run.t, run.X[:, :2 * n], run.Y])
+    names = ["t"] + run.state_names[:2 * n] + run.output_names + ["phase"]
+    units = ["s"] + run.coordinate_units + [u + "/s" for u in run.coordinate_units] + run.output_units + ["-"]
+    data = np.column_stack([run.t, run.X[:, :2 * n], run.Y, phase_numbers(run.t, run.scenario.windows)])
     return names, units, data
 
 
@@ -66,7 +82,11 @@ def write_csv(path: str | Path, names: list[str], units: list[str], data: np.nda
 
 def summary(run: CycleRun) -> dict:
     """What a person (or a script) wants to know about a run, JSON-ready."""
+    from ... import __version__
+
     return {
+        "model": run.extra.get("model"),
+        "cranegen_version": __version__,
         "variant": run.variant,
         "mass_kg": run.scenario.mass_of(run.variant),
         "step_s": run.step,
@@ -82,15 +102,27 @@ def summary(run: CycleRun) -> dict:
         "audit": run.audit(),
         "phases": run.indicators(),
         "scenario": run.scenario.data,
+        "parameters": run.extra.get("parameters"),
     }
 
 
-def write_run(run: CycleRun, out_dir: str | Path) -> dict:
-    """Write ``timeseries.csv``, ``timeseries.npz`` and ``summary.json`` into ``out_dir``; return the summary."""
+#: the time-series files a run can keep (``--keep``); none with ``--no-timeseries``
+TIMESERIES_FORMATS = ("csv", "npz")
+
+
+def write_run(run: CycleRun, out_dir: str | Path, keep: tuple[str, ...] = TIMESERIES_FORMATS) -> dict:
+    """Write ``summary.json`` and the time series in the formats ``keep`` into ``out_dir``; return the summary.
+
+    A cycle's CSV is about 20 MB and its npz 10 MB: ``keep=("npz",)`` writes
+    a third of that, ``keep=()`` only the summary (the report's tables and
+    figures do not read the files back).
+    """
     out_dir = writable_dir(Path(out_dir), "output folder")
     names, units, data = columns(run)
-    write_csv(out_dir / "timeseries.csv", names, units, data)
-    write_npz(out_dir / "timeseries.npz", names, units, data, compress=False)  # the CSV holds them too
+    if "csv" in keep:
+        write_csv(out_dir / "timeseries.csv", names, units, data)
+    if "npz" in keep:  # beside the CSV the arrays are stored as they are (it holds them too)
+        write_npz(out_dir / "timeseries.npz", names, units, data, compress="csv" not in keep)
     s = summary(run)
     write_json(out_dir / "summary.json", s)
     return s

@@ -78,6 +78,7 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     if drives is None:
         run = integrate(module, p, h, scenario.record_interval, end, scenario.max_residual, progress,
                         initial=scenario.initial_for(variant))
+        _record_inputs(run, module, p)
         return CycleRun(**vars(run), scenario=scenario)
     from ...engine.driven import integrate_driven, law_reference
     from .profiles import profile_reference, read_profiles
@@ -92,4 +93,11 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     run = integrate_driven(module, p, ref, h, scenario.record_interval, end, max_residual=scenario.max_residual,
                            progress=progress, initial=scenario.initial_for(variant))
     run.extra["drives_file"] = Path(drives).name
+    _record_inputs(run, module, p)
     return CycleRun(**vars(run), scenario=scenario)
+
+
+def _record_inputs(run: Run, module, p) -> None:
+    """What made the run, for its summary: the model's name and fingerprint and every parameter (SI)."""
+    run.extra["model"] = {"name": module.MODEL_NAME, "fingerprint": module.MODEL_FINGERPRINT}
+    run.extra["parameters"] = dict(zip(module.PARAMETERS, map(float, p)))

@@ -23,8 +23,9 @@ from ...files import write_json, writable_dir
 from ..cycle import indicators as ind
 from ..cycle.machine import Machine, machine_of
 from . import compare, plots, tables
+from .delta_figure import plot_delta
 from .targets import all_targets
-from ..cycle.results import write_run
+from ..cycle.results import TIMESERIES_FORMATS, write_run
 from ..cycle.scenario import Scenario, default_scenario
 from ..cycle.simulation import simulate
 
@@ -32,20 +33,21 @@ MASSES = (1000.0, 2000.0)
 
 
 def _run_case(args) -> dict:
-    variant, mass, scenario_data, source, machine, out_dir, step = args
+    variant, mass, scenario_data, source, machine, out_dir, step, keep = args
     scenario = Scenario(scenario_data, source, machine).with_changes({"load": {"mass_kg": mass}}, "report")
     try:
         run = simulate(variant, scenario, step=step)
     except NumericalFailure as err:  # the statics, before t = 0: say which case of the report failed
         raise NumericalFailure(f"report: {variant} {mass:g} kg, at t = 0 s (static equilibrium): {err}") from None
-    s = write_run(run, Path(out_dir) / "runs" / f"{variant}_{int(mass)}kg")
+    s = write_run(run, Path(out_dir) / "runs" / f"{variant}_{int(mass)}kg", keep)
     drives = {name: run.column(rec["coordinate"]) for name, rec in machine.drives.items()}
     return {"variant": variant, "mass": mass, "t": run.t, "E": run.load_energy, "summary": s, "drives": drives,
             "complete": run.complete, "failure": run.failure}
 
 
 def run_cases(out_dir: Path, scenario: Scenario, variants, masses, step: float | None = None,
-              pool: ProcessPoolExecutor | None = None) -> dict:
+              pool: ProcessPoolExecutor | None = None, keep: tuple[str, ...] = TIMESERIES_FORMATS,
+              log=None) -> dict:
     """Simulate every (variant, mass) case, in ``pool`` if given; write each run's files under ``out_dir/runs``.
 
     Returns ``{(variant, mass): case}`` with the time grid, the load's kinetic
@@ -61,8 +63,13 @@ def run_cases(out_dir: Path, scenario: Scenario, variants, masses, step: float |
         machine.module(v).compiled.load()
     # the longest runs first, so the pool finishes together
     cases = sorted(((v, m) for v in variants for m in masses), key=lambda c: c[0] == "lumped")
-    args = [(v, m, scenario.data, scenario.source, machine, str(out_dir), step) for v, m in cases]
-    results = list(pool.map(_run_case, args)) if pool is not None else [_run_case(a) for a in args]
+    args = [(v, m, scenario.data, scenario.source, machine, str(out_dir), step, keep) for v, m in cases]
+    results, t0 = [], time.perf_counter()
+    for r in (pool.map(_run_case, args) if pool is not None else map(_run_case, args)):
+        results.append(r)
+        if log:  # a line per finished case, so a report is never silent for long
+            log(f"  run {len(results)}/{len(args)}: {r['variant']} {r['mass']:g} kg "
+                f"{'done' if r['complete'] else 'FAILED'} ({time.perf_counter() - t0:.1f} s)")
     failed = [r for r in results if not r["complete"]]
     if failed:
         msg = "; ".join(f"{r['variant']} {r['mass']:g} kg: {r['failure']}" for r in failed)
@@ -107,10 +114,14 @@ def draw(by: dict, records: list[dict], windows, variants, masses, out_dir: Path
                      {"title": f"Kinetic energy of the load, {mass:g} kg", "machine": machine}))
     lump = by[("lumped", masses[0])] if "lumped" in variants else ref
     lump_ind = lump["summary"]["phases"]
+    case = f"{machine.variant_label(lump['variant'])}, {lump['mass']:g} kg"  # the figures name the run they read
     jobs.append((plots.plot_mean_illustration, (lump["t"], lump["E"], windows, lump_ind, out_dir / "fig5_mean.png"),
-                 {}))
+                 {"case": case}))
     jobs.append((plots.plot_deviation_illustration,
-                 (lump["t"], lump["E"], windows, lump_ind, out_dir / "fig6_deviation.png"), {}))
+                 (lump["t"], lump["E"], windows, lump_ind, out_dir / "fig6_deviation.png"), {"case": case}))
+    if "lumped" in variants and len(variants) > 1:
+        jobs.append((plot_delta, (records, out_dir / "fig9_delta.png", {v: machine.variant_label(v) for v in variants}),
+                     {}))
     jobs.append((plots.plot_per_phase, (records, "E_mean", out_dir / "fig7_mean_per_phase.png",
                                         "Integral mean of the load kinetic energy per phase"), {"machine": machine}))
     jobs.append((plots.plot_per_phase, (records, "E_dev", out_dir / "fig8_deviation_per_phase.png",
@@ -147,9 +158,9 @@ def fit_line(errors: dict) -> str:
 
 def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | None = None,
                variants=None, masses=MASSES, step: float | None = None, log=print,
-               machine: Machine | None = None) -> dict:
+               machine: Machine | None = None, keep: tuple[str, ...] = TIMESERIES_FORMATS) -> dict:
     """Run every case of ``machine`` (default: the scenario's; without one, the built-in crane) and write
-    tables, figures and ``summary.json`` into ``out_dir``."""
+    tables, figures and ``summary.json`` into ``out_dir``; each run's time series in the formats ``keep``."""
     machine = machine_of(machine, scenario)
     scenario = scenario or default_scenario(machine)
     variants = tuple(variants or machine.variants)
@@ -159,7 +170,9 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
     cases = len(variants) * len(masses)
     # one pool for the runs and the figures (its processes fork once)
     with ProcessPoolExecutor(max_workers=min(jobs, cases)) if jobs > 1 else nullcontext() as pool:
-        by = run_cases(out_dir, scenario, variants, masses, step, pool)  # stage 1: run
+        log(f"report: {cases} runs ({', '.join(variants)} × {', '.join(f'{m:g}' for m in masses)} kg) "
+            f"on {min(jobs, cases)} worker{'s' if min(jobs, cases) > 1 else ''} into {out_dir}/")
+        by = run_cases(out_dir, scenario, variants, masses, step, pool, keep, log)  # stage 1: run
         wall = time.perf_counter() - t0
         records = tabulate(by, variants, masses)  # stage 2: tabulate
         written = [str(p) for p in tables.write_tables(records, out_dir, machine)]
