@@ -538,11 +538,15 @@ C_UNITS = {'box.c': ('rhs', 'outputs'),
  'box_inspect.c': ('mass_matrix', 'dynamics', 'coriolis', 'constraints', 'accelerations', 'energy')}
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'box_adjoint.c'
+#: the unit that advances BATCH_LANES runs at once (rhs, outputs and their RK4 block over the runs)
+BATCH_UNIT = 'box_batch.c'
+BATCH_LANES = 4
 #: sha256 of each C file
 SOURCE_SHA256 = {'box.c': 'da3892e0086e7dbaf6ec09cd0a820ea5016f0a29ee6edbbdc0c45e9b3bdc1aa1',
  'box_statics.c': 'c31cf32d27372d4e5b70dece50e7e19feb8e7cf38708aeb4fb9a0786bffffba5',
  'box_driven.c': '3da2f83155047707bcbd6f051d89c6a2a4e2136b54fc78c145c031e14e05e243',
  'box_adjoint.c': '8561c422be6b1766601103e4395df09bf6fc9a92cb514dc053e3d7c8a07fbc45',
- 'box_inspect.c': 'b35a45c9972a0e35de8534199ae8397b9bea02cc786081310b12a29f4a0d0128'}
+ 'box_inspect.c': 'b35a45c9972a0e35de8534199ae8397b9bea02cc786081310b12a29f4a0d0128',
+ 'box_batch.c': 'fed23dad60105dcd3949f5a2f7af49a67f5c6057c198baca44ecd9e74b4d96ac'}
 
 _bind_module(globals())

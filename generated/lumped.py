@@ -519,11 +519,15 @@ C_UNITS = {'lumped.c': ('rhs', 'outputs'),
                       'energy')}
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'lumped_adjoint.c'
+#: the unit that advances BATCH_LANES runs at once (rhs, outputs and their RK4 block over the runs)
+BATCH_UNIT = 'lumped_batch.c'
+BATCH_LANES = 4
 #: sha256 of each C file
 SOURCE_SHA256 = {'lumped.c': 'd0a084e4e5f69f39839be538f3aa08f6e9eebf37f3a4b80b6f943a1d28823b30',
  'lumped_statics.c': 'aaa8597895d45b1d56a77fb57bce847b7ad82b2c0359e128b17a981c4dc55a75',
  'lumped_driven.c': 'a3f51606417eb27b2ff80074d3cac6b2005a5f49bc8605b78bab371184eb6fed',
  'lumped_adjoint.c': 'eb66763cb35eb26862664825f2a0b0861eb35c1fa955d1a2c94e189b20f95a17',
- 'lumped_inspect.c': '4260e6d1f5c0af6cb38458d773631fe3afdee2c7fa5f7329694734b090a6cb9a'}
+ 'lumped_inspect.c': '4260e6d1f5c0af6cb38458d773631fe3afdee2c7fa5f7329694734b090a6cb9a',
+ 'lumped_batch.c': 'f4d3b6b29fd23f7966bc45ac205be8b369feb219eaf42ae47f41560b2bbc5c80'}
 
 _bind_module(globals())

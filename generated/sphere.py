@@ -535,11 +535,15 @@ C_UNITS = {'sphere.c': ('rhs', 'outputs'),
                       'energy')}
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'sphere_adjoint.c'
+#: the unit that advances BATCH_LANES runs at once (rhs, outputs and their RK4 block over the runs)
+BATCH_UNIT = 'sphere_batch.c'
+BATCH_LANES = 4
 #: sha256 of each C file
 SOURCE_SHA256 = {'sphere.c': '6bb55568fedc2487c075e9958a2daae60b47483b7edd84589c1212a2e95fc0fa',
  'sphere_statics.c': '45ee19ccc3016dda236d6e6e8bcafaec82ccf228993fdace38378f6dc914e9ef',
  'sphere_driven.c': '4e0446dba25f96b4de32b4ff380122128c2c30fe37ed905b802c445524f0bfb7',
  'sphere_adjoint.c': 'd0e94b754e8ac4290041c08a4677e55f4882c003f90cb9e097fea9b6ffe6658c',
- 'sphere_inspect.c': '9f4a1f8afa85e9242652fe699888b2592c21e95da2d42c585ec0009f31e3b947'}
+ 'sphere_inspect.c': '9f4a1f8afa85e9242652fe699888b2592c21e95da2d42c585ec0009f31e3b947',
+ 'sphere_batch.c': '1998cbabd38074a16b780e7a3e465670c978d4bcd597a0e6c90c55fd63487861'}
 
 _bind_module(globals())

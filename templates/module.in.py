@@ -66,6 +66,9 @@ MODEL_FINGERPRINT = ${model_fingerprint}
 C_UNITS = ${c_units}
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = ${adjoint_unit}
+#: the unit that advances BATCH_LANES runs at once (rhs, outputs and their RK4 block over the runs)
+BATCH_UNIT = ${batch_unit}
+BATCH_LANES = ${batch_lanes}
 #: sha256 of each C file
 SOURCE_SHA256 = ${source_sha256}
 

@@ -32,6 +32,7 @@ from .. import __version__
 from ..files import write_atomic as _write_atomic
 from ..spec.describe import describe, fingerprint
 from .functions import FunctionSet
+from .lanes import LANES, lane_function
 
 TEMPLATES = Path(__file__).resolve().parents[2] / "templates"
 if not TEMPLATES.is_dir():  # installed package: templates ship inside it
@@ -116,7 +117,27 @@ def c_sources(fs: FunctionSet) -> dict[str, str]:
         head = (f"/* {banner()}\n   Load variant {name!r}, unit {fname}: {what}"
                 f"{' and the RK4 block' if 'rhs' in roles else ''}; element order of every array in {name}.py. */\n")
         out[fname] = head + cg.dump() + (_rk4_block(fs) if "rhs" in roles else "")
+    out[batch_unit(fs)] = _rk4_batch(fs)
     return out
+
+
+def batch_unit(fs: FunctionSet) -> str:
+    """File name of the unit that advances :data:`~cranegen.codegen.lanes.LANES` runs at once."""
+    return f"{fs.variant}_batch.c"
+
+
+def _rk4_batch(fs: FunctionSet) -> str:
+    """The batched unit: ``rhs`` and ``outputs`` over the lanes, and their RK4 block (``templates/rk4_batch.in.c``)."""
+    name = fs.variant
+    fns = {r.role: r.function for r in fs.registered}
+    rhs, out = fns["rhs"], fns["outputs"]
+    phi_first, phi_stop = fs.output_slices["Phi"]
+    return render(
+        "rk4_batch.in.c", banner=banner(), variant=name, variant_repr=repr(name), lanes=LANES,
+        lane_bytes=8 * LANES, splat=", ".join(["(c)"] * LANES), nx=rhs.size1_in(0), np=rhs.size1_in(2),
+        ny=out.size1_out(0), phi_first=phi_first, n_phi=phi_stop - phi_first,
+        rhs_lanes=lane_function(rhs, f"{name}_rhs_lanes"), outputs_lanes=lane_function(out, f"{name}_outputs_lanes"),
+    )
 
 
 def _rk4_block(fs: FunctionSet) -> str:
@@ -189,6 +210,8 @@ def module_source(fs: FunctionSet, source_sha: dict) -> str:
         source_sha256=_literal(source_sha),
         c_units=_literal(unit_roles(fs)),
         adjoint_unit=repr(adjoint_unit(fs)),
+        batch_unit=repr(batch_unit(fs)),
+        batch_lanes=LANES,
     )
 
 

@@ -132,7 +132,11 @@ class CBackend:
 
     name = "c"
 
-    def __init__(self, directory: Path, variant: str, units: dict, adjoint_unit: str | None = None):
+    def __init__(self, directory: Path, variant: str, units: dict, adjoint_unit: str | None = None,
+                 batch_unit: str | None = None):
+        self._batch_file = Path(directory) / batch_unit if batch_unit else None
+        self._batch = None  # the batched RK4 block once compiled (ctypes function)
+        self.variant = variant
         self.units = [_CompiledUnit(Path(directory) / f, variant, roles) for f, roles in units.items()
                       if f != adjoint_unit]
         self._adjoint = _CompiledUnit(Path(directory) / adjoint_unit, variant, units[adjoint_unit]) \
@@ -150,6 +154,34 @@ class CBackend:
         fn.argtypes = [_P_DOUBLE, ctypes.c_double, ctypes.c_longlong, ctypes.c_double, ctypes.c_longlong,
                        ctypes.c_longlong, _P_DOUBLE, ctypes.c_double, _P_DOUBLE, _P_DOUBLE]
         self._rk4 = fn
+
+    @property
+    def batch_lanes(self) -> int:
+        """Runs the batched block advances at once (0: the module has no batched unit)."""
+        return self._open_batch()[1] if self._batch_file is not None else 0
+
+    def _open_batch(self):
+        if self._batch is None:  # compiled on first use: a single run never waits for it
+            library = ctypes.CDLL(str(cc.compile_library(self._batch_file, optimization="-O2")))
+            fn = getattr(library, f"{self.variant}_rk4_batch")
+            fn.restype = ctypes.c_longlong
+            fn.argtypes = [_P_DOUBLE, ctypes.c_double, ctypes.c_longlong, ctypes.c_double, ctypes.c_longlong,
+                           ctypes.c_longlong, _P_DOUBLE, ctypes.c_double, _P_DOUBLE, _P_DOUBLE,
+                           ctypes.POINTER(ctypes.c_longlong)]
+            self._batch = (library, int(getattr(library, f"{self.variant}_batch_lanes")()), fn)
+        return self._batch
+
+    def rk4_batch(self, x, t0, step0, h, substeps, n_out, p, max_residual, X, Y, got) -> int:
+        """The batched RK4 block (``templates/rk4_batch.in.c``): lanes side by side in the last axis.
+
+        ``x`` (nx, lanes) in place, ``p`` (np, lanes), ``X`` (n_out, nx, lanes), ``Y`` (n_out, ny, lanes),
+        ``got`` (lanes,) int64: the intervals each lane completed.  Returns the intervals written.
+        """
+        _, lanes, fn = self._open_batch()
+        for a in (x, p, X, Y, got):
+            assert a.flags.c_contiguous and a.shape[-1] == lanes
+        return int(fn(_as_ptr(x), t0, step0, h, substeps, n_out, _as_ptr(p), max_residual, _as_ptr(X), _as_ptr(Y),
+                      got.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong))))
 
     def differentiable(self, role: str) -> ca.Function:
         """``role`` from the adjoint unit: a ``casadi.Function`` whose reverse mode is compiled code.
@@ -206,6 +238,7 @@ class CasadiBackend:
     """
 
     name = "casadi"
+    batch_lanes = 0  # no batched block: many runs are stepped one at a time
 
     def __init__(self, functions: dict, phi: slice):
         self.functions = functions
@@ -262,7 +295,8 @@ class CasadiBackend:
 def open_backend(namespace: dict, directory: Path):
     """The C back end if a compiler is available, else the CasADi one with a one-line warning."""
     try:
-        return CBackend(directory, namespace["VARIANT"], namespace["C_UNITS"], namespace.get("ADJOINT_UNIT"))
+        return CBackend(directory, namespace["VARIANT"], namespace["C_UNITS"], namespace.get("ADJOINT_UNIT"),
+                        namespace.get("BATCH_UNIT"))
     except cc.CompilerUnavailable:
         print(f"cranegen: no C compiler found (set CC); evaluating {namespace['VARIANT']} with CasADi's own "
               f"virtual machine (slower, same results)", file=sys.stderr)

@@ -35,6 +35,7 @@ class RunStatus(enum.Enum):
     COMPLETE = "complete"  # reached its end time
     DIVERGED = "diverged"  # the state became non-finite or a constraint residual exceeded its bound
     INTERRUPTED = "interrupted"  # Ctrl-C
+    TIMED_OUT = "timed_out"  # stopped at its wall-clock deadline (a sweep's per-run timeout)
 
 
 @dataclass
@@ -92,7 +93,7 @@ class Run:
 
 
 def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end: float,
-              max_residual: float = math.inf, progress: bool = False) -> Run:
+              max_residual: float = math.inf, progress: bool = False, deadline: float | None = None) -> Run:
     """Statics, then RK4 from rest up to ``t_end``.
 
     Parameters
@@ -104,12 +105,13 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
     t_end : end time (s); the grid covers it
     max_residual : a constraint residual above this stops the run as diverged (m or rad)
     progress : show a progress bar on stderr (when it is a terminal)
+    deadline : ``time.perf_counter()`` after which the run stops as TIMED_OUT (checked between blocks)
 
     Returns
     -------
     Run
         With ``status`` COMPLETE, DIVERGED (``failure`` names the time and the
-        quantity; the offending row is kept) or INTERRUPTED (Ctrl-C).
+        quantity; the offending row is kept), INTERRUPTED (Ctrl-C) or TIMED_OUT.
 
     Raises
     ------
@@ -134,7 +136,7 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
         return module.rk4_block(x, 0.0, done * substeps, h, substeps, k, p, max_residual)  # x in place
 
     rows_x, rows_y, done, status, failure = record_blocks(advance, n_total, per_block, lambda i: i * rec, module,
-                                                          max_residual, bar)
+                                                          max_residual, bar, deadline)
     rows_x.insert(0, x0[None, :])
     rows_y.insert(0, y0[None, :])
     wall = time.perf_counter() - wall0
@@ -148,7 +150,8 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
 
 
 def record_blocks(advance: Callable, n_total: int, per_block: int, time_of: Callable[[int], float], module,
-                  max_residual: float, bar=None) -> tuple[list, list, int, RunStatus, str | None]:
+                  max_residual: float, bar=None, deadline: float | None = None
+                  ) -> tuple[list, list, int, RunStatus, str | None]:
     """Record ``n_total`` intervals, ``per_block`` at a time, until done, diverged or Ctrl-C.
 
     ``advance(done, k) -> (got, X, Y)`` advances ``k`` recording intervals
@@ -172,12 +175,16 @@ def record_blocks(advance: Callable, n_total: int, per_block: int, time_of: Call
             if bar:
                 bar.update(got)
             if got < k:
-                failure = _diagnose(X[got], Y[got], list(module.STATE), list(module.OUTPUTS), phi, time_of(done + 1),
+                failure = diagnose(X[got], Y[got], list(module.STATE), list(module.OUTPUTS), phi, time_of(done + 1),
                                     max_residual)
                 status = RunStatus.DIVERGED
                 rows_x.append(X[got:got + 1])
                 rows_y.append(Y[got:got + 1])
                 done += 1
+                break
+            if deadline is not None and done < n_total and time.perf_counter() > deadline:
+                status = RunStatus.TIMED_OUT
+                failure = timed_out_text(time_of(done))
                 break
     except KeyboardInterrupt:
         status = RunStatus.INTERRUPTED
@@ -188,7 +195,12 @@ def record_blocks(advance: Callable, n_total: int, per_block: int, time_of: Call
     return rows_x, rows_y, done, status, failure
 
 
-def _diagnose(x, y, state_names, out_names, phi: slice, t, limit) -> str:
+def timed_out_text(t: float) -> str:
+    """The failure text of a run stopped at its deadline at simulated time ``t`` (s)."""
+    return f"stopped by the per-run time limit at t = {t:.3f} s"
+
+
+def diagnose(x, y, state_names, out_names, phi: slice, t, limit) -> str:
     bad = [n for n, v in zip(state_names, x) if not np.isfinite(v)]
     if bad:
         return f"the state became non-finite at t = {t:.3f} s ({', '.join(bad[:5])})"

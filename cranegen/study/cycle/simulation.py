@@ -31,6 +31,27 @@ class CycleRun(Run):
         return ind.phase_indicators(self.t, self.load_energy, windows)
 
 
+def simulate_many(variant: str, scenarios: list[Scenario], step: float) -> list:
+    """Run the work cycles of ``scenarios`` for ``variant`` with the batched block, several runs at once.
+
+    Each result equals :func:`simulate` of that scenario at ``step`` (the same
+    rows: :mod:`cranegen.engine.batched`), or is the NumericalFailure of its
+    statics.  The scenarios must share the recording interval and the
+    residual bound (a sweep's runs do); each has its own end time.
+    """
+    from ...engine.batched import integrate_many
+
+    module = load_variant(variant)
+    recs = {sc.record_interval for sc in scenarios}
+    bounds = {sc.max_residual for sc in scenarios}
+    if len(recs) > 1 or len(bounds) > 1:
+        raise ValueError("simulate_many: the scenarios differ in record_interval or max_residual")
+    ps = [run_parameters(module, sc) for sc in scenarios]
+    runs = integrate_many(module, ps, scenarios[0].checked_step(step, "step"), recs.pop(),
+                          [sc.t_end for sc in scenarios], bounds.pop())
+    return [r if not isinstance(r, Run) else CycleRun(**vars(r), scenario=sc) for r, sc in zip(runs, scenarios)]
+
+
 def run_parameters(module, scenario: Scenario, parameters: dict | None = None):
     """The parameter vector of ``module`` for ``scenario``, then ``parameters`` (SI) applied last."""
     # A scenario may set parameters of other variants (one file serves the
