@@ -17,6 +17,8 @@ import argparse
 import math
 import os
 import re
+import shlex
+import signal
 import sys
 import time
 from pathlib import Path
@@ -222,6 +224,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="worker processes of the local cluster, at least 1 (default: number of cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
     sw.add_argument("--keep-timeseries", action="store_true", help="also write DIR/timeseries/<run_id>.npz per run")
+    sw.add_argument("--run-timeout", type=_positive("s"), metavar="S",
+                    help="wall-clock seconds a run may take; it then stops as 'timeout' and a rerun retries it")
     _model_options(sw)
     _common(sw)
 
@@ -458,16 +462,20 @@ def cmd_convergence(args) -> int:
 
 def cmd_sweep(args) -> int:
     machine = _machine(args)
-    from .study.sweep.run import format_summary, run_sweep
+    from .study.sweep.run import Terminated, format_summary, run_sweep
 
     quiet = args.quiet or args.json
     try:  # the sweep file is read before -o/--out is created: a bad file leaves no folder behind
         s = run_sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
-                      keep_timeseries=args.keep_timeseries, progress=not quiet, machine=machine)
-    except KeyboardInterrupt:
+                      keep_timeseries=args.keep_timeseries, progress=not quiet, machine=machine,
+                      run_timeout=args.run_timeout)
+    except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM (Terminated)
         if args.out.is_dir():
-            print(f"cranegen: the runs finished so far are in {args.out}/; run the same command again to resume",
-                  file=sys.stderr)
+            what = "terminated (SIGTERM)" if isinstance(err, Terminated) else "interrupted"
+            print(f"cranegen: {what}; the runs finished so far are in {args.out}/runs.parquet and runs.csv; "
+                  f"resume with: {shlex.join(['cranegen', *args.argv])}", file=sys.stderr)
+        if isinstance(err, Terminated):
+            return 128 + signal.SIGTERM  # what a shell reports for a process ended by SIGTERM
         raise
     if args.json:
         _print_json(s)
@@ -487,6 +495,10 @@ def cmd_robustness(args) -> int:
     from .study.robustness.study import robustness
 
     sc = _scenario(args, _machine(args))
+    if args.scheduler is not None:  # a typo must not leave a folder behind
+        from .study.sweep.run import scheduler_address
+
+        scheduler_address(args.scheduler)
     writable_dir(args.out, "-o/--out")
     quiet = args.quiet or args.json
     s = robustness(args.out, sc, samples=args.samples, timing_samples=args.timing_samples, seed=args.seed,
@@ -561,6 +573,7 @@ def main(argv=None) -> int:
     """
     try:
         args = build_parser().parse_args(argv)
+        args.argv = list(sys.argv[1:] if argv is None else argv)  # to tell a user how to resume
         if not args.command:
             raise UserError(f"say which command to run: {', '.join(COMMANDS)} (see `cranegen --help`)")
         return COMMANDS[args.command](args)

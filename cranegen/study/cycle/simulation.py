@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ...engine.integrate import Run, integrate
+from ...engine.integrate import Run, RunStatus, integrate
 from ...errors import UserError
 from . import indicators as ind
 from .machine import Machine, machine_of
@@ -24,31 +24,43 @@ class CycleRun(Run):
     scenario: Scenario | None = None
 
     def indicators(self) -> list[dict]:
-        """``E_max``, ``E_mean``, ``E_dev`` (J) of every phase the run reached the end of."""
-        windows = [(n, a, b) for n, a, b in self.scenario.windows if b <= self.t[-1] + 1e-9]
+        """``E_max``, ``E_mean``, ``E_dev`` (J) of every phase the run finished before it stopped.
+
+        A diverged run's phase of divergence (the one whose window holds its
+        offending last row) and the later phases have none: energies on the
+        way to a blow-up are not indicators of the crane.
+        """
+        # a diverged run's last row is the offending one: the phase holding it diverged, and has no indicators
+        t_valid = self.t[-2] if self.status is RunStatus.DIVERGED and len(self.t) > 1 else self.t[-1]
+        windows = [(n, a, b) for n, a, b in self.scenario.windows if b <= t_valid + 1e-9]
         if not windows:  # stopped before the first phase ended
             return []
         return ind.phase_indicators(self.t, self.load_energy, windows)
 
 
-def simulate_many(variant: str, scenarios: list[Scenario], step: float) -> list:
+def simulate_many(variant: str, scenarios: list[Scenario], step: float | None = None,
+                  timeout: float | None = None) -> list:
     """Run the work cycles of ``scenarios`` for ``variant`` with the batched block, several runs at once.
 
     Each result equals :func:`simulate` of that scenario at ``step`` (the same
     rows: :mod:`cranegen.engine.batched`), or is the NumericalFailure of its
     statics.  The scenarios must share the recording interval and the
-    residual bound (a sweep's runs do); each has its own end time.
+    residual bound (a sweep's runs do); each has its own end time.  ``step``
+    defaults to the first scenario's step of the variant; ``timeout`` is the
+    wall-clock seconds each group of lanes may take.
     """
     from ...engine.batched import integrate_many
 
-    module = load_variant(variant)
+    module = scenarios[0].machine.module(variant)
+    if any(sc.machine is not scenarios[0].machine for sc in scenarios):
+        raise ValueError("simulate_many: the scenarios are for different machines")
     recs = {sc.record_interval for sc in scenarios}
     bounds = {sc.max_residual for sc in scenarios}
     if len(recs) > 1 or len(bounds) > 1:
         raise ValueError("simulate_many: the scenarios differ in record_interval or max_residual")
     ps = [run_parameters(module, sc) for sc in scenarios]
-    runs = integrate_many(module, ps, scenarios[0].checked_step(step, "step"), recs.pop(),
-                          [sc.t_end for sc in scenarios], bounds.pop())
+    h = scenarios[0].checked_step(step, "step") if step is not None else scenarios[0].step(variant)
+    runs = integrate_many(module, ps, h, recs.pop(), [sc.t_end for sc in scenarios], bounds.pop(), timeout)
     return [r if not isinstance(r, Run) else CycleRun(**vars(r), scenario=sc) for r, sc in zip(runs, scenarios)]
 
 
@@ -66,7 +78,8 @@ def run_parameters(module, scenario: Scenario, parameters: dict | None = None):
 
 def simulate(variant: str, scenario: Scenario | None = None, step: float | None = None,
              progress: bool = False, t_end: float | None = None, parameters: dict | None = None,
-             drives: str | Path | None = None, machine: Machine | None = None) -> CycleRun:
+             drives: str | Path | None = None, machine: Machine | None = None,
+             deadline: float | None = None) -> CycleRun:
     """Run the work cycle of ``scenario`` for ``variant``.
 
     Parameters
@@ -82,6 +95,7 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
         (start and end strokes included), the others the scenario's law; the
         run goes on until the last phase and the last profile have ended
     machine : the machine to run (default: the scenario's; without a scenario, the built-in crane)
+    deadline : ``time.perf_counter()`` at which the run stops as timed out (without ``drives``)
 
     Returns
     -------
@@ -96,7 +110,7 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     p = run_parameters(module, scenario, parameters)
     end = scenario.t_end if t_end is None else float(t_end)
     if drives is None:
-        run = integrate(module, p, h, scenario.record_interval, end, scenario.max_residual, progress)
+        run = integrate(module, p, h, scenario.record_interval, end, scenario.max_residual, progress, deadline)
         return CycleRun(**vars(run), scenario=scenario)
     from ...engine.driven import integrate_driven, law_reference
     from .profiles import profile_reference, read_profiles

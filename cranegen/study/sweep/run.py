@@ -17,8 +17,10 @@ The pipeline, one stage per line of :func:`run_sweep`:
 
 Nothing is lost: a worker process that dies costs its batch a retry (dask
 reschedules it), a run appears once however often it was computed (the
-consolidation keeps one row per ``run_id``), and an interrupted sweep,
-started again into the same folder, runs only what is missing.
+consolidation keeps one row per ``run_id``), and an interrupted sweep —
+Ctrl-C, or SIGTERM, which a batch system sends at its time limit and
+``scancel`` and ``kill`` send — consolidates what it has, and started again
+into the same folder runs only what is missing.
 """
 
 from __future__ import annotations
@@ -39,6 +41,15 @@ from .spec import RunSpec, SweepPlan, load_sweep
 from .store import ResultStore
 from .worker import WarmUp, run_package_batch, warm
 
+#: the address forms --scheduler takes
+ADDRESS_FORMS = "tcp://HOST:PORT, tls://HOST:PORT or HOST:PORT (PORT 1-65535)"
+#: a progress line at least this often when stderr is not a terminal (s)
+PROGRESS_SECONDS = 30.0
+#: how long the client tries to reach a --scheduler before it gives up
+CONNECT_TIMEOUT = "20s"
+#: warn when no worker has been connected for this long, and again as often (s)
+NO_WORKER_SECONDS = 10.0
+
 #: target work per task (s): long enough that scheduling (~ms per task) is noise,
 #: short enough that a killed worker loses little and the progress bar moves
 BATCH_SECONDS = 1.5
@@ -57,6 +68,10 @@ class Batch:
     cost: float  # estimated seconds of work
 
 
+#: steps/s of the batched block against the single one (measured: ``make bench-sweep``); only batch sizes use it
+_BATCH_SPEEDUP = 2.0
+
+
 def estimated_seconds(run: RunSpec) -> float:
     """Rough wall time of one run (s): RK4 steps over the cycle times the cost of a step."""
     cycle = run.scenario_data["cycle"]
@@ -64,28 +79,36 @@ def estimated_seconds(run: RunSpec) -> float:
     return t_end / run.step * _SECONDS_PER_STEP
 
 
-def make_batches(runs: list[RunSpec], workers: int, batch_seconds: float = BATCH_SECONDS) -> list[Batch]:
+def make_batches(runs: list[RunSpec], workers: int, batch_seconds: float = BATCH_SECONDS,
+                 lanes: int = 1) -> list[Batch]:
     """Pack ``runs`` into batches of one variant and about ``batch_seconds`` of work, longest first.
 
-    A batch never holds more than ``len(runs) / (4 · workers)`` runs, so a small
-    sweep still keeps every worker busy until near its end.
+    Runs are packed in groups of ``lanes`` runs of one variant and one step
+    (what the batched block steps together, at about :data:`_BATCH_SPEEDUP`
+    times the single rate).  A batch never holds more than ``1 / (4 · workers)``
+    of the groups, so a small sweep still keeps every worker busy until near
+    its end.
     """
-    cap = max(1, math.ceil(len(runs) / (_BATCHES_PER_WORKER * max(1, workers))))
-    by_variant: dict[str, list[RunSpec]] = {}
+    lanes = max(1, lanes)
+    by_kind: dict[tuple, list[RunSpec]] = {}
     for r in runs:
-        by_variant.setdefault(r.variant, []).append(r)
+        by_kind.setdefault((r.variant, r.step), []).append(r)
+    groups = [rs[i:i + lanes] for rs in by_kind.values() for i in range(0, len(rs), lanes)]
+    cap = max(1, math.ceil(len(groups) / (_BATCHES_PER_WORKER * max(1, workers))))
+    speedup = _BATCH_SPEEDUP if lanes > 1 else 1.0
     batches = []
-    for variant_runs in by_variant.values():
-        current, cost = [], 0.0
-        for r in variant_runs:
-            c = estimated_seconds(r)
-            if current and (cost + c > batch_seconds or len(current) >= cap):
-                batches.append(_batch(current, cost))
-                current, cost = [], 0.0
-            current.append(r)
-            cost += c
-        if current:
+    current, cost, n_groups, variant = [], 0.0, 0, None
+    for g in groups:
+        c = sum(estimated_seconds(r) for r in g) / (speedup if len(g) > 1 else 1.0)
+        if current and (g[0].variant != variant or cost + c > batch_seconds or n_groups >= cap):
             batches.append(_batch(current, cost))
+            current, cost, n_groups = [], 0.0, 0
+        current.extend(g)
+        cost += c
+        n_groups += 1
+        variant = g[0].variant
+    if current:
+        batches.append(_batch(current, cost))
     return sorted(batches, key=lambda b: -b.cost)
 
 
@@ -99,7 +122,8 @@ def _batch(runs: list[RunSpec], cost: float) -> Batch:
 class Progress:
     """Runs done, failed, runs/s and time left: a tqdm bar on a terminal, else a log line now and then."""
 
-    def __init__(self, total: int, enabled: bool, log):
+    def __init__(self, total: int, enabled: bool, log, every: float = PROGRESS_SECONDS):
+        self.every = every
         self.total, self.done, self.failed = total, 0, 0
         self.t0 = time.perf_counter()
         self.log = log
@@ -120,8 +144,21 @@ class Progress:
             self.bar.set_postfix(failed=self.failed, refresh=False)
             self.bar.update(done)
             return
+        if self.done == self.total:
+            self._last_line = time.perf_counter()
+            self.log(self.line())
+        else:
+            self.tick()
+
+    def tick(self) -> None:
+        """A line if ``every`` seconds have passed since the last one (called by a timer, not by results)."""
+        if not self.enabled:
+            return
+        if self.bar is not None:
+            self.bar.refresh()  # the bar's rate and time left move while a long batch runs
+            return
         now = time.perf_counter()
-        if now - self._last_line >= 30.0 or self.done == self.total:
+        if now - self._last_line >= self.every:
             self._last_line = now
             self.log(self.line())
 
@@ -154,9 +191,10 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, client
         return
     from distributed import Client, LocalCluster
 
-    if scheduler:
+    if scheduler is not None:
+        scheduler = scheduler_address(scheduler)
         try:
-            c = Client(scheduler, timeout="20s")
+            c = Client(scheduler, timeout=CONNECT_TIMEOUT)
         except (OSError, TimeoutError) as err:
             raise UserError(f"--scheduler {scheduler!r}: cannot connect ({err}); start one with `dask scheduler` "
                             f"and workers with `dask worker {scheduler}`, or leave --scheduler out for a local "
@@ -172,6 +210,54 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, client
                                silence_logs=logging.ERROR)
     with cluster, Client(cluster) as c:
         yield c
+
+
+def scheduler_address(text) -> str:
+    """``text`` as a dask scheduler address ``proto://host:port``, or a UserError saying what is allowed.
+
+    Checked before anything is created or contacted: a typo must not leave a
+    results folder behind or surface as an internal error of the client.
+    """
+    where = "--scheduler"
+    if not isinstance(text, str) or not text.strip():
+        raise UserError(f"{where}: empty address (allowed: {ADDRESS_FORMS}); leave --scheduler out for a local "
+                        f"cluster")
+    text = text.strip()
+    scheme, sep, rest = text.partition("://")
+    if not sep:
+        scheme, rest = "tcp", text
+    if scheme not in ("tcp", "tls"):
+        raise UserError(f"{where} {text!r}: protocol {scheme!r} is not a dask scheduler's (allowed: {ADDRESS_FORMS})")
+    host, colon, port = rest.rpartition(":")
+    if not colon or not host or "/" in rest or any(c.isspace() for c in rest):
+        raise UserError(f"{where} {text!r}: expected a host and a port (allowed: {ADDRESS_FORMS})")
+    if host.startswith("[") != host.endswith("]"):
+        raise UserError(f"{where} {text!r}: unbalanced brackets around an IPv6 host (allowed: {ADDRESS_FORMS})")
+    if not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise UserError(f"{where} {text!r}: port {port!r} is not a number in 1-65535 (allowed: {ADDRESS_FORMS})")
+    return f"{scheme}://{host}:{int(port)}"
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived (a batch system's time limit, ``scancel``, ``kill``): handled as Ctrl-C is."""
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt():
+    """Within: SIGTERM raises :class:`Terminated` in the main thread (once; a second one is ignored)."""
+    def handler(signum, frame):
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # the cleanup must not be cut short by a repeat
+        raise Terminated()
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread: the default disposition stays
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 @contextlib.contextmanager
@@ -197,7 +283,9 @@ def _n_workers(client) -> int:
 def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | None = None,
               scheduler: str | None = None, client=None, keep_timeseries: bool = False,
               progress: bool = True, log=None, batch_seconds: float = BATCH_SECONDS,
-              consolidate_seconds: float = CONSOLIDATE_SECONDS, on_result=None, machine=None) -> dict:
+              consolidate_seconds: float = CONSOLIDATE_SECONDS, on_result=None, machine=None,
+              run_timeout: float | None = None, progress_seconds: float = PROGRESS_SECONDS,
+              no_worker_seconds: float = NO_WORKER_SECONDS, batched: bool = True) -> dict:
     """Run every run of the sweep file ``spec`` that ``out`` does not hold yet.
 
     Parameters
@@ -205,30 +293,41 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
     spec : sweep file (or an already read :class:`SweepPlan`)
     out : results folder (created); see :mod:`cranegen.study.sweep.store`
     workers : processes of the local cluster (default: the cores available)
-    scheduler : address of a running dask scheduler, instead of a local cluster
+    scheduler : address of a running dask scheduler, instead of a local cluster (:func:`scheduler_address`)
     client : a ``distributed.Client`` to use as it is (neither started nor closed here)
     keep_timeseries : also write ``timeseries/<run_id>.npz`` per run (workers write it: ``out`` must be
         visible to them)
-    progress : show progress on stderr (a bar on a terminal, else a line every 30 s)
+    progress : show progress on stderr (a bar on a terminal, else a line every ``progress_seconds``)
     log : where messages go (default: stderr)
     batch_seconds : target work per dask task (s)
     consolidate_seconds : rebuild runs.parquet / runs.csv at least this often (s)
     on_result : called with the summary so far after every batch that reached disk
     machine : the :class:`~cranegen.study.cycle.machine.Machine` a sweep file is read for (default: the
         built-in crane); a :class:`SweepPlan` holds its own (its base scenario's)
+    run_timeout : wall-clock seconds a run may take (s); it then stops, its row says ``timeout``, and a
+        later sweep into ``out`` runs it again.  Runs stepped together share the limit.
+    progress_seconds : a progress line at least this often, results or not (s)
+    no_worker_seconds : warn after this long without a connected worker, and again as often (s)
+    batched : step runs of one variant and step together with the batched block (same rows)
 
     Returns
     -------
     dict
-        Counts (``runs``, ``skipped``, ``executed``, ``ok``, ``diverged``, ``bad_input``, ``missing``,
-        ``internal_errors``), ``errors`` (first few), times and rates.
+        Counts (``runs``, ``skipped``, ``executed``, ``ok``, ``diverged``, ``bad_input``, ``timeout``,
+        ``missing``, ``internal_errors``), ``errors`` (first few), times and rates.
 
-    A KeyboardInterrupt (Ctrl-C) cancels the batches in flight, keeps and
+    A KeyboardInterrupt (Ctrl-C) or SIGTERM (:class:`Terminated`, a
+    KeyboardInterrupt too) cancels the batches in flight, keeps and
     consolidates everything recorded, and propagates; running the same
-    command again resumes.
+    command again resumes.  A bad ``scheduler`` address, or one where no
+    scheduler answers, fails before ``out`` is created.
     """
     log = log or (lambda text: print(text, file=sys.stderr))
     t_start = time.perf_counter()
+    if run_timeout is not None and not run_timeout > 0:
+        raise UserError(f"--run-timeout: expected a number of seconds > 0, got {run_timeout!r}")
+    if scheduler is not None and client is None:
+        scheduler = scheduler_address(scheduler)  # before anything exists
     plan = spec if isinstance(spec, SweepPlan) else load_sweep(spec, machine)  # 1. the runs
     machine = plan.base.machine
     if plan.runs and all(r.status == "bad_input" for r in plan.runs):  # the file is wrong, not one value
@@ -236,7 +335,11 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
     for note in plan.notes:
         if progress:
             log(f"sweep: {note}")
-    with ResultStore(out, plan) as store:
+    with contextlib.ExitStack() as stack:
+        stack.enter_context(sigterm_as_interrupt())
+        if scheduler is not None and client is None:  # reach it before the folder is made
+            client = stack.enter_context(dask_client(scheduler=scheduler))
+        store = stack.enter_context(ResultStore(out, plan))
         done = store.done_ids()                                           # 2. what the folder holds
         todo = [r for r in plan.runs if r.run_id not in done]
         rejected = [r for r in todo if r.status == "bad_input"]
@@ -245,7 +348,9 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
         summary = {"out": str(store.out), "runs": len(plan.runs), "expanded": plan.expanded,
                    "skipped": len(plan.runs) - len(todo) - len(rejected), "executed": 0,
                    "recorded_now": len(rejected), "internal_errors": 0, "lost_batches": 0, "errors": []}
-        if todo:
+        if not todo:
+            _finish(store, plan, summary)
+        else:
             for v in sorted({r.variant for r in todo}):                   # 4. compile once, here
                 warm(v, machine)
             ts_dir = None
@@ -253,22 +358,21 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
                 ts_dir = store.out / "timeseries"
                 ts_dir.mkdir(exist_ok=True)
             package = machine.directory  # the machine the workers run (None: the built-in crane)
-            with dask_client(workers, scheduler, client) as c:            # 5. the cluster
+            lanes = min(machine.module(v).BATCH_LANES for v in {r.variant for r in todo}) if batched else 1
+            with dask_client(workers, None, client) as c:                 # 5. the cluster
                 c.register_plugin(WarmUp(sorted({r.variant for r in todo}), package,
-                                         ignore_sigint=client is None and not scheduler), name=WarmUp.name)
+                                         ignore_sigint=client is None), name=WarmUp.name)
                 n = _n_workers(c)
-                batches = make_batches(todo, n, batch_seconds)            # 6. the tasks
+                batches = make_batches(todo, n, batch_seconds, lanes)     # 6. the tasks
                 summary.update(workers=n, batches=len(batches))
                 t0 = time.perf_counter()
                 try:
-                    _collect(c, batches, store, summary, Progress(len(todo), progress, log),
+                    _collect(c, batches, store, summary, Progress(len(todo), progress, log, progress_seconds),
                              consolidate_seconds, on_result, None if ts_dir is None else str(ts_dir.resolve()),
-                             package)
+                             package, run_timeout, no_worker_seconds, log if progress else (lambda text: None))
                 finally:
                     summary["compute_wall_s"] = time.perf_counter() - t0
                     _finish(store, plan, summary)                          # 7. the tables, also after Ctrl-C
-        else:
-            _finish(store, plan, summary)
     summary["wall_time_s"] = time.perf_counter() - t_start
     if summary.get("compute_wall_s"):
         summary["runs_per_s"] = summary["executed"] / summary["compute_wall_s"]
@@ -280,45 +384,81 @@ def _bad_input_row(run: RunSpec) -> dict:
             **run.values}
 
 
+def _connected_workers(client) -> int | None:
+    """Workers the scheduler knows now (None if it could not be asked)."""
+    try:
+        return len(client.scheduler_info(n_workers=-1).get("workers", {}))
+    except TypeError:  # an older distributed without n_workers
+        return len(client.scheduler_info().get("workers", {}))
+    except Exception:  # noqa: BLE001 - a status question; the results loop reports real trouble
+        return None
+
+
 def _collect(client, batches: list[Batch], store: ResultStore, summary: dict, bar: Progress,
-             consolidate_seconds: float, on_result, ts_dir: str | None, package: str | None) -> None:
-    """Submit ``batches`` and write each result as it arrives."""
+             consolidate_seconds: float, on_result, ts_dir: str | None, package: str | None,
+             run_timeout: float | None = None, no_worker_seconds: float = NO_WORKER_SECONDS, warn=None) -> None:
+    """Submit ``batches`` and write each result as it arrives; a timer keeps progress and warnings going."""
     from distributed import as_completed
 
-    futures = {client.submit(run_package_batch, package, [r.task() for r in b.runs], ts_dir, key=b.key,
-                             pure=False): b
+    futures = {client.submit(run_package_batch, package, [r.task() for r in b.runs], ts_dir, run_timeout,
+                             key=b.key, pure=False): b
                for b in batches}
     last = time.perf_counter()
+    pending = as_completed(list(futures))
+    no_worker_since, warned_at, checked_at = None, None, -math.inf
     try:
-        for fut in as_completed(list(futures)):
-            batch = futures.pop(fut)
-            if fut.status != "finished":  # lost more often than dask allows (KilledWorker), or cancelled
-                summary["lost_batches"] += 1
-                err = fut.exception() if fut.status == "error" else None
-                reason = f"{type(err).__name__}: {err}" if err is not None else fut.status
-                _note_error(summary, f"batch of {len(batch.runs)} {batch.runs[0].variant} runs: {reason}")
-                bar.update(len(batch.runs), len(batch.runs))
+        while not pending.is_empty():
+            if not pending.has_ready():
+                time.sleep(0.1)  # Ctrl-C and SIGTERM arrive here too
+                now = time.perf_counter()
+                bar.tick()
+                if now - checked_at >= 1.0:
+                    checked_at = now
+                    if _connected_workers(client) == 0:
+                        no_worker_since = no_worker_since or now
+                        if now - no_worker_since >= no_worker_seconds and (
+                                warned_at is None or now - warned_at >= no_worker_seconds):
+                            warned_at = now
+                            if warn is not None:
+                                address = getattr(client.scheduler, "address", "the scheduler")
+                                warn(f"sweep: warning: no dask worker connected to {address} for "
+                                     f"{now - no_worker_since:.0f} s; start workers with `dask worker {address}`")
+                    else:
+                        no_worker_since = None
                 continue
-            result = fut.result()
-            fut.release()
-            store.append(result["rows"])
-            summary["executed"] += len(result["rows"]) + len(result["errors"])
-            summary["recorded_now"] += len(result["rows"])
-            summary["internal_errors"] += len(result["errors"])
-            for e in result["errors"]:
-                _note_error(summary, f"run {e['run_id'][:12]} ({e['variant']}): {e['error']}")
-            failed = sum(r["status"] != "ok" for r in result["rows"]) + len(result["errors"])
-            bar.update(len(result["rows"]) + len(result["errors"]), failed)
+            for fut in pending.next_batch(block=False):
+                _take(fut, futures.pop(fut), store, summary, bar)
+                if on_result is not None:
+                    on_result(dict(summary))
             if time.perf_counter() - last >= consolidate_seconds:
                 store.consolidate()
                 last = time.perf_counter()
-            if on_result is not None:
-                on_result(dict(summary))
     except BaseException:
         client.cancel(list(futures))
         raise
     finally:
         bar.close()
+
+
+def _take(fut, batch: Batch, store: ResultStore, summary: dict, bar: Progress) -> None:
+    """Record one finished (or lost) batch."""
+    if fut.status != "finished":  # lost more often than dask allows (KilledWorker), or cancelled
+        summary["lost_batches"] += 1
+        err = fut.exception() if fut.status == "error" else None
+        reason = f"{type(err).__name__}: {err}" if err is not None else fut.status
+        _note_error(summary, f"batch of {len(batch.runs)} {batch.runs[0].variant} runs: {reason}")
+        bar.update(len(batch.runs), len(batch.runs))
+        return
+    result = fut.result()
+    fut.release()
+    store.append(result["rows"])
+    summary["executed"] += len(result["rows"]) + len(result["errors"])
+    summary["recorded_now"] += len(result["rows"])
+    summary["internal_errors"] += len(result["errors"])
+    for e in result["errors"]:
+        _note_error(summary, f"run {e['run_id'][:12]} ({e['variant']}): {e['error']}")
+    failed = sum(r["status"] != "ok" for r in result["rows"]) + len(result["errors"])
+    bar.update(len(result["rows"]) + len(result["errors"]), failed)
 
 
 def _note_error(summary: dict, text: str) -> None:
@@ -330,7 +470,7 @@ def _finish(store: ResultStore, plan: SweepPlan, summary: dict) -> None:
     """Consolidate and count this sweep's runs by status."""
     table = store.consolidate()
     ids = {r.run_id for r in plan.runs}
-    counts = {"ok": 0, "diverged": 0, "bad_input": 0}
+    counts = {"ok": 0, "diverged": 0, "bad_input": 0, "timeout": 0}
     messages: list[str] = []
     if table is not None:
         for rid, status, message in zip(*(table.column(c).to_pylist() for c in ("run_id", "status", "message"))):
@@ -339,7 +479,7 @@ def _finish(store: ResultStore, plan: SweepPlan, summary: dict) -> None:
                 if status != "ok" and message and message not in messages and len(messages) < 3:
                     messages.append(message)
     summary.update(counts)
-    summary["missing"] = len(plan.runs) - sum(counts.values())
+    summary["missing"] = len(plan.runs) - sum(counts.values())  # timed-out runs have a row: not missing
     summary["failure_messages"] = messages
 
 
@@ -348,7 +488,9 @@ def format_summary(summary: dict) -> str:
     rate = f", {summary['runs_per_s']:.2f} runs/s on {summary.get('workers')} workers" \
         if summary.get("runs_per_s") else ""
     lines = [f"sweep: {summary['runs']} runs: {summary['ok']} ok, {summary['diverged']} diverged, "
-             f"{summary['bad_input']} bad input, {summary['missing']} missing "
+             f"{summary['bad_input']} bad input, "
+             + (f"{summary['timeout']} timed out (run again to retry them), " if summary.get("timeout") else "")
+             + f"{summary['missing']} missing "
              f"({summary['skipped']} were already in {summary['out']}/, {summary['executed']} ran now{rate}; "
              f"{summary['wall_time_s']:.1f} s)"]
     lines += [f"  e.g. {m}" for m in summary.get("failure_messages", [])]

@@ -51,6 +51,7 @@ import copy
 import hashlib
 import itertools
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -244,7 +245,7 @@ def _base_scenario(data: dict, path: Path, f: str, machine: Machine) -> Scenario
         raise UserError(f"{f}: scenario = {value!r}: {err}") from None
 
 
-def _grid(table, f: str, quantity) -> list[dict]:
+def _grid(table, f: str, quantity, n_variants: int = 1) -> list[dict]:
     if not isinstance(table, dict):
         raise UserError(f"{f}: [grid] must be a table of name = [values] lines, got {table!r}")
     axes = []
@@ -256,6 +257,11 @@ def _grid(table, f: str, quantity) -> list[dict]:
             raise UserError(f"{f}: grid.{name}: expected a non-empty list of values, each {KINDS[q.kind]} "
                             f"(e.g. {name} = {example}), got {values!r}")
         axes.append((name, [_check_value(q, v, f"{f}: grid.{name}[{i}]") for i, v in enumerate(values)]))
+    # the size before the product: a grid of grids must fail in a moment, not run out of memory building it
+    size = n_variants * math.prod(len(v) for _, v in axes)
+    if size > MAX_RUNS:
+        raise UserError(f"{f}: [grid] alone expands to {size} runs with the variants (allowed: at most {MAX_RUNS}); "
+                        f"use fewer values or a [sample]")
     return [dict(zip([a for a, _ in axes], combo)) for combo in itertools.product(*[v for _, v in axes])]
 
 
@@ -376,7 +382,7 @@ def load_sweep(path: str | Path, machine: Machine | None = None) -> SweepPlan:
 
     blocks = []
     if "grid" in data:
-        blocks.append(_grid(data["grid"], f, quantity_in("grid")))
+        blocks.append(_grid(data["grid"], f, quantity_in("grid"), len(variants)))
     if "sample" in data:
         blocks.append(_sample(data["sample"], f, quantity_in("sample")))
     if "runs" in data:

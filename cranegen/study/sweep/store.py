@@ -32,7 +32,7 @@ from ... import __version__
 from ...errors import UserError
 from ...files import write_atomic, write_json, writable_dir
 from .spec import SweepPlan
-from .worker import result_columns
+from .worker import place_columns, result_columns
 
 try:
     import fcntl
@@ -50,7 +50,15 @@ def row_schema(plan: SweepPlan) -> pa.Schema:
               pa.field("variant", pa.string())]
     fields += [pa.field(q.name, _ARROW_TYPES[q.kind]) for q in plan.quantities]
     fields += [pa.field(c, pa.float64()) for c in result_columns(plan.base.machine)]
+    host, worker, started, ended = place_columns()
+    fields += [pa.field(host, pa.string()), pa.field(worker, pa.string()),
+               pa.field(started, pa.timestamp("ms", tz="UTC")), pa.field(ended, pa.timestamp("ms", tz="UTC"))]
+>>>>>>> 4dfc6ff (Sweeps that survive a batch system (issue 24): --scheduler checked before anything exists (exit 2, one line; '' rejected) and reached before the folder is made; a grid's size checked before its product is built; SIGTERM handled as Ctrl-C (consolidated tables, the resume command, exit 143); progress lines on a timer and a warning while no worker is connected; --run-timeout (a 'timeout' row that a resume runs again); host, worker, started_at, ended_at columns; a diverged run has no indicators from the phase it diverged in; sweep workers step runs of one variant and step together with the batched block (same rows))
     return pa.schema(fields)
+
+
+#: a row with this status is kept but is not a result: a later sweep into the folder runs it again
+RETRY_STATUS = "timeout"
 
 
 class ResultStore:
@@ -134,9 +142,12 @@ class ResultStore:
         return pa.concat_tables(tables, promote_options="default")
 
     def done_ids(self) -> set[str]:
-        """``run_id`` of every run with a row in the folder."""
+        """``run_id`` of every run with a row in the folder, except the timed-out ones (they run again)."""
         table = self._read(self._part_files())
-        return set() if table is None else set(table.column("run_id").to_pylist())
+        if table is None:
+            return set()
+        return {rid for rid, status in zip(table.column("run_id").to_pylist(), table.column("status").to_pylist())
+                if status != RETRY_STATUS}
 
     def consolidate(self) -> pa.Table | None:
         """Rebuild ``runs.parquet`` and ``runs.csv``: every run once, this sweep's runs first, in its order."""
@@ -145,9 +156,11 @@ class ResultStore:
         if table is None:
             return None
         ids = table.column("run_id").to_pylist()
+        statuses = table.column("status").to_pylist()
         first: dict[str, int] = {}
-        for i, rid in enumerate(ids):
-            first.setdefault(rid, i)
+        for i, rid in enumerate(ids):  # the first row of a run, unless it timed out and a later one did not
+            if rid not in first or (statuses[first[rid]] == RETRY_STATUS and statuses[i] != RETRY_STATUS):
+                first[rid] = i
         late = len(self._order)
         keep = sorted(first.values(), key=lambda i: (self._order.get(ids[i], late), ids[i]))
         table = table.take(pa.array(keep, pa.int64()))

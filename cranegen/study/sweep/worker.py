@@ -1,11 +1,20 @@
 """One batch of sweep runs, on a dask worker: simulate each run and condense it into a row.
 
 A row is plain data: ``run_id``, ``status`` (``ok``, ``diverged``,
-``bad_input``), ``message``, ``variant``, the run's varied values, the
-indicators ``E_max_<phase>``, ``E_mean_<phase>``, ``E_dev_<phase>`` (J), the
-audit figures ``max_constraint_residual`` and ``energy_balance_relative``,
-and ``wall_time_s``.  A run that stops early still gives the indicators of
-the phases it finished.
+``bad_input``, ``timeout``), ``message``, ``variant``, the run's varied
+values, the indicators ``E_max_<phase>``, ``E_mean_<phase>``,
+``E_dev_<phase>`` (J), the audit figures ``max_constraint_residual`` and
+``energy_balance_relative``, ``wall_time_s``, and where and when it ran:
+``host``, ``worker`` (the dask worker's address, or ``pid:<n>`` outside a
+worker), ``started_at`` and ``ended_at`` (UTC).  A run that stops early
+gives the indicators of the phases it finished before it stopped; the
+phase it diverged in, and every later one, are null
+(:meth:`cranegen.study.cycle.simulation.CycleRun.indicators`).
+
+Runs of one variant and one step in a batch are stepped together, by the
+generated batched block (:mod:`cranegen.engine.batched`), which gives each
+run the rows its single run gives; a batch of one, or a back end without
+the batched block, steps them one by one.
 
 The worker process keeps what it imported — the generated modules with their compiled code — for all its tasks;
 :class:`WarmUp` loads them when the worker starts, so the first task does not pay for it.  A task names
@@ -14,8 +23,10 @@ the machine it runs by its package's folder (:func:`run_package_batch`): a worke
 
 from __future__ import annotations
 
+import datetime
 import os
 import signal
+import socket
 import time
 from pathlib import Path
 
@@ -26,10 +37,14 @@ from ..cycle.indicators import INDICATOR_KEYS
 from ..cycle.machine import Machine, machine_of
 from ..cycle.results import columns, write_npz
 from ..cycle.scenario import Scenario
-from ..cycle.simulation import simulate
+from ..cycle.simulation import simulate, simulate_many
 
 INDICATORS = INDICATOR_KEYS
 AUDIT = ("max_constraint_residual", "energy_balance_relative")
+#: where and when a run ran (not results: a rerun elsewhere changes them)
+PLACE = ("host", "worker", "started_at", "ended_at")
+#: the row status of each way a run ends
+STATUS = {"complete": "ok", "diverged": "diverged", "bad_input": "bad_input", "timed_out": "timeout"}
 # numerical trouble raised from inside the numerics (a singular matrix, an overflow) ends a run, not the sweep
 _NUMERICAL = (NumericalFailure, ArithmeticError, np.linalg.LinAlgError)
 
@@ -39,7 +54,12 @@ def result_columns(machine: Machine | None = None) -> list[str]:
     return [f"{k}_{p}" for k in INDICATORS for p in phase_names] + list(AUDIT) + ["wall_time_s"]
 
 
-def simulate_case(variant: str, scenario: Scenario, step: float | None):
+def place_columns() -> tuple[str, ...]:
+    """The columns of where and when a run ran."""
+    return PLACE
+
+
+def simulate_case(variant: str, scenario: Scenario, step: float | None, timeout: float | None = None):
     """Run one case; return ``(state, message, run)``.
 
     The one place the sweep calls the simulation.  ``state`` is ``"complete"``,
@@ -47,9 +67,10 @@ def simulate_case(variant: str, scenario: Scenario, step: float | None):
     the run failed before its first step (statics, or its input).
     """
     try:
-        run = simulate(variant, scenario, step=step)
+        deadline = None if timeout is None else time.perf_counter() + timeout
+        run = simulate(variant, scenario, step=step, deadline=deadline)
     except NumericalFailure as err:  # the statics, before the first step
-        return "diverged", f"at t = 0 s (static equilibrium): {err}", None
+        return "diverged", statics_failure(err), None
     except _NUMERICAL as err:
         return "diverged", f"{type(err).__name__}: {err}", None
     except UserError as err:
@@ -58,9 +79,22 @@ def simulate_case(variant: str, scenario: Scenario, step: float | None):
     return state, ("" if run.complete else str(run.failure or state)), run
 
 
+def statics_failure(err: Exception) -> str:
+    """The message of a run whose static equilibrium was not found."""
+    return f"at t = 0 s (static equilibrium): {err}"
+
+
 def warm(variant: str, machine: Machine | None = None) -> None:
-    """Import ``variant``'s generated module and open its compiled code (compiling it into the cache if new)."""
-    machine_of(machine).module(variant).compiled.load()
+    """Import ``variant``'s generated module and open its compiled code, the batched block too.
+
+    Compiled into the cache if new: the client does it once before the
+    workers start, so they do not all wait for gcc.
+    """
+    from ...engine.batched import batch_lanes
+
+    module = machine_of(machine).module(variant)
+    module.compiled.load()
+    batch_lanes(module)
 
 
 def _row_of(run) -> dict:
@@ -75,49 +109,123 @@ def _row_of(run) -> dict:
     return row
 
 
-def run_one(task: tuple, timeseries_dir: str | None = None, machine: Machine | None = None) -> dict | None:
-    """The row of one run (:meth:`RunSpec.task`) of ``machine`` (default: the built-in crane), or None if it
-    was interrupted (it is not a result)."""
-    rid, variant, values, data, source, step = task
-    row = {"run_id": rid, "variant": variant, **values}
-    t0 = time.perf_counter()
-    state, message, run = simulate_case(variant, Scenario(data, source, machine_of(machine)), step)
-    if state == "interrupted":
-        return None
-    row["status"] = {"complete": "ok", "diverged": "diverged", "bad_input": "bad_input"}.get(state, "diverged")
-    row["message"] = message
+def _utc(t: float) -> datetime.datetime:
+    return datetime.datetime.fromtimestamp(t, datetime.timezone.utc)
+
+
+def where_am_i() -> tuple[str, str]:
+    """``(host, worker)``: this machine's name and the dask worker's address (``pid:<n>`` outside a worker)."""
+    try:
+        from distributed import get_worker
+
+        worker = get_worker().address
+    except (ImportError, ValueError):  # not inside a dask task
+        worker = f"pid:{os.getpid()}"
+    return socket.gethostname(), worker
+
+
+def _row(task: tuple, state: str, message: str, run, wall: float, started: float, ended: float,
+         timeseries_dir: str | None) -> dict:
+    rid, variant, values, *_ = task
+    row = {"run_id": rid, "variant": variant, **values, "status": STATUS.get(state, "diverged"),
+           "message": message}
     if run is not None:
         row.update(_row_of(run))
         if timeseries_dir is not None:
             write_npz(Path(timeseries_dir) / f"{rid}.npz", *columns(run))
-    row["wall_time_s"] = time.perf_counter() - t0
+    host, worker = where_am_i()
+    row.update(wall_time_s=wall, host=host, worker=worker, started_at=_utc(started), ended_at=_utc(ended))
     return row
 
 
-def run_batch(tasks: list[tuple], timeseries_dir: str | None = None, machine: Machine | None = None) -> dict:
-    """Run ``tasks`` of ``machine`` (default: the built-in crane) one after the other; return
-    ``{"rows": [...], "errors": [...]}``.
+def run_one(task: tuple, timeseries_dir: str | None = None, machine: Machine | None = None,
+            timeout: float | None = None) -> dict | None:
+    """The row of one run (:meth:`RunSpec.task`) of ``machine`` (default: the built-in crane), or None if it
+    was interrupted (it is not a result)."""
+    rid, variant, values, data, source, step = task
+    started, t0 = time.time(), time.perf_counter()
+    state, message, run = simulate_case(variant, Scenario(data, source, machine_of(machine)), step, timeout)
+    if state == "interrupted":
+        return None
+    return _row(task, state, message, run, time.perf_counter() - t0, started, time.time(), timeseries_dir)
 
-    An exception that is neither bad input nor numerical is a bug: it does not
-    become a row (a later run of the sweep retries the run) but is reported in
-    ``errors`` with the run's id, and the batch goes on.
+
+def run_together(tasks: list[tuple], timeseries_dir: str | None = None, machine: Machine | None = None,
+                 timeout: float | None = None) -> list:
+    """The rows of runs of one variant and one step, stepped together by the batched block.
+
+    Same rows as :func:`run_one` of each; ``wall_time_s`` is each run's share
+    of the group's time, ``started_at``/``ended_at`` the group's.  The timeout
+    applies to each group of lanes as a whole.
     """
-    rows, errors = [], []
-    for task in tasks:
-        try:
-            row = run_one(task, timeseries_dir, machine)
-        except Exception as err:  # noqa: BLE001 - reported to the client, which tells the user
-            errors.append({"run_id": task[0], "variant": task[1], "error": f"{type(err).__name__}: {err}"})
+    variant, step = tasks[0][1], tasks[0][5]
+    machine = machine_of(machine)
+    scenarios = [Scenario(data, source, machine) for _, _, _, data, source, _ in tasks]
+    started, t0 = time.time(), time.perf_counter()
+    runs = simulate_many(variant, scenarios, step, timeout)
+    ended = time.time()
+    rows = []
+    for task, run in zip(tasks, runs):
+        if isinstance(run, Exception):  # its statics
+            rows.append(_row(task, "diverged", statics_failure(run), None, (time.perf_counter() - t0) / len(tasks),
+                             started, ended, timeseries_dir))
             continue
-        if row is not None:
-            rows.append(row)
+        if run.status.value == "interrupted":
+            continue
+        message = "" if run.complete else str(run.failure or run.status.value)
+        rows.append(_row(task, run.status.value, message, run, run.wall_time, started, ended, timeseries_dir))
+    return rows
+
+
+def _groups(tasks: list[tuple]) -> list[list[tuple]]:
+    """Tasks of one variant and one step together, in their order of first appearance."""
+    groups: dict = {}
+    for task in tasks:
+        groups.setdefault((task[1], task[5]), []).append(task)
+    return list(groups.values())
+
+
+def _batched(variant: str, machine: Machine) -> bool:
+    from ...engine.batched import batch_lanes
+
+    return batch_lanes(machine.module(variant)) > 0
+
+
+def run_batch(tasks: list[tuple], timeseries_dir: str | None = None, machine: Machine | None = None,
+              timeout: float | None = None) -> dict:
+    """Run ``tasks`` of ``machine`` (default: the built-in crane); return ``{"rows": [...], "errors": [...]}``.
+
+    Runs of one variant and one step go through the batched block together
+    (:func:`run_together`); should that fail as a whole, they run one by one.
+    An exception that is neither bad input nor numerical is a bug: it does
+    not become a row (a later run of the sweep retries the run) but is
+    reported in ``errors`` with the run's id, and the batch goes on.
+    """
+    machine = machine_of(machine)
+    rows, errors = [], []
+    for group in _groups(tasks):
+        if len(group) > 1 and _batched(group[0][1], machine):
+            try:
+                rows.extend(run_together(group, timeseries_dir, machine, timeout))
+                continue
+            except (UserError, *_NUMERICAL):  # one run's input or numbers: find it run by run
+                pass
+        for task in group:
+            try:
+                row = run_one(task, timeseries_dir, machine, timeout)
+            except Exception as err:  # noqa: BLE001 - reported to the client, which tells the user
+                errors.append({"run_id": task[0], "variant": task[1], "error": f"{type(err).__name__}: {err}"})
+                continue
+            if row is not None:
+                rows.append(row)
     return {"rows": rows, "errors": errors, "pid": os.getpid()}
 
 
-def run_package_batch(package: str | None, tasks: list[tuple], timeseries_dir: str | None = None) -> dict:
+def run_package_batch(package: str | None, tasks: list[tuple], timeseries_dir: str | None = None,
+                      timeout: float | None = None) -> dict:
     """:func:`run_batch` on the machine of the package folder ``package`` (None: the built-in crane): what a
     dask task of a sweep runs."""
-    return run_batch(tasks, timeseries_dir, Machine.load(package))
+    return run_batch(tasks, timeseries_dir, Machine.load(package), timeout)
 
 
 try:  # the worker plugin needs distributed; the rest of this module does not
