@@ -11,6 +11,9 @@ Measures, in one run:
   cluster's start and stop, the planning and the consolidation);
 * scaling efficiency ``rate₂ / (2 · rate₁)`` and the per-run overhead of the
   1-worker sweep against the loop, ``(t_sweep − t_loop) / t_loop``;
+* RK4 steps/s per core of the box model — cranegen single, cranegen batched
+  and ``mujoco.rollout`` — side by side (:mod:`benchmarks.bench_steps`):
+  ``batched_vs_single`` and ``batched_vs_rollout_per_core``;
 * with ``--large``: the client's peak RSS over a 2,000-run lumped sweep on
   2 workers (about 10 minutes on 2 cores), with ``ru_maxrss`` of this process
   before and after.
@@ -19,7 +22,7 @@ Writes ``bench/sweep.json`` and prints a table.  On a machine shared with
 other work the rates move by tens of percent from run to run; the load
 average at the start and the end is recorded with them.
 
-    .venv/bin/python benchmarks/bench_sweep.py [--runs 200] [--large]
+    .venv/bin/python benchmarks/bench_sweep.py [--runs 200] [--large] [--steps-only]
 """
 
 from __future__ import annotations
@@ -74,9 +77,22 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--runs", type=int, default=200, help="lumped runs of the scaling measurement (default 200)")
     ap.add_argument("--large", action="store_true", help="also the client's peak RSS over a 2,000-run sweep")
+    ap.add_argument("--steps-only", action="store_true", help="only the steps/s of single, batched and rollout")
     args = ap.parse_args()
     results: dict = {"machine": {"cores": os.cpu_count(), "python": sys.version.split()[0],
                                  "load_average_start": os.getloadavg()}}
+    from benchmarks.bench_steps import measure
+
+    steps = measure()
+    results.update(steps_per_core=steps, batched_vs_single=steps["batched_vs_single"],
+                   batched_vs_rollout_per_core=steps["batched_vs_rollout_per_core"])
+    rate = steps["steps_per_s_per_core"]
+    print(f"box RK4 steps/s per core (median of {steps['rounds']} alternating rounds): cranegen single "
+          f"{rate['single']:.0f}, batched ({steps['lanes']} lanes) {rate['batched']:.0f}, mujoco.rollout "
+          f"({steps['rollout_threads']} threads) {rate['rollout']:.0f}; batched/single "
+          f"{steps['batched_vs_single']:.2f}, batched/rollout {steps['batched_vs_rollout_per_core']:.1f}")
+    if args.steps_only:
+        return _write(results)
     with tempfile.TemporaryDirectory() as tmp:
         spec = Path(tmp) / "sweep.toml"
         spec.write_text(sweep_text(args.runs))
@@ -116,6 +132,11 @@ def main() -> int:
         lg = results["large"]
         print(f"  2,000 runs on 2 workers: {lg['compute_s']:.0f} s, {lg['rate_compute']:.2f} runs/s; client peak RSS "
               f"{lg['client_max_rss_mib']:.0f} MiB (before it: {lg['client_max_rss_mib_before']:.0f} MiB)")
+    return _write(results)
+
+
+def _write(results: dict) -> int:
+    results["machine"]["load_average_end"] = os.getloadavg()
     out = ROOT / "bench" / "sweep.json"
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")
