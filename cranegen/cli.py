@@ -244,6 +244,18 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
     _scenario_options(rb)
     _common(rb)
+
+    se = sub.add_parser("sensitivity", help="Sobol indices of every cell of Tables 2-4 over the assumed parameters "
+                                            "(SALib, sweeps on dask; resumable)")
+    se.add_argument("spec", type=Path, metavar="SPEC.toml", nargs="?",
+                    help="sensitivity file (see docs/sensitivity.md; default: every default)")
+    se.add_argument("-o", "--out", type=Path, required=True, metavar="DIR",
+                    help="results folder; the same command again continues the study in it")
+    where = se.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_count(), metavar="N",
+                       help="worker processes of the local cluster, at least 1 (default: number of cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
+    _common(se)
     return p
 
 
@@ -515,6 +527,30 @@ def cmd_robustness(args) -> int:
     return 0
 
 
+def cmd_sensitivity(args) -> int:
+    from .study.sensitivity.spec import load_spec
+    from .study.sensitivity.study import sensitivity
+
+    spec = load_spec(args.spec)  # every mistake of the file before anything is created
+    if args.scheduler is not None:
+        from .study.sweep.run import scheduler_address
+
+        scheduler_address(args.scheduler)
+    writable_dir(args.out, "-o/--out")
+    quiet = args.quiet or args.json
+    s = sensitivity(args.out, spec, workers=args.workers, scheduler=args.scheduler, progress=not quiet,
+                    log=(lambda *a: None) if quiet else (lambda text: print(text, file=sys.stderr)))
+    if args.json:
+        _print_json(s)
+        return 0
+    last = s["rounds"][-1]
+    _say(args, f"sensitivity: N = {s['N']} ({last['runs']} runs), {s['cells']} cells; ST half-width of the top "
+               f"{s['top']} at most {last['worst_top_half_width']:.3f} (target {s['half_width_target']:g}): "
+               f"{'met' if s['criterion_met'] else 'not met at n_max'}")
+    _say(args, f"wrote {', '.join(s['files'])} and sensitivity.json to {args.out}/")
+    return 0
+
+
 def cmd_optimize(args) -> int:
     from .study.antisway import optimize as antisway
     from .study.antisway.report import write_study
@@ -549,7 +585,8 @@ def cmd_optimize(args) -> int:
 
 COMMANDS = {"build": cmd_build, "describe": cmd_describe, "simulate": cmd_simulate, "report": cmd_report,
             "scenario": cmd_scenario, "calibrate": cmd_calibrate, "convergence": cmd_convergence,
-            "sweep": cmd_sweep, "robustness": cmd_robustness, "optimize": cmd_optimize}
+            "sweep": cmd_sweep, "robustness": cmd_robustness, "optimize": cmd_optimize,
+            "sensitivity": cmd_sensitivity}
 
 
 def _silence_stdout() -> None:

@@ -59,13 +59,15 @@ LAYER_OF = {
 #: the study's rooms (``cranegen.study.<room>``) → the rooms each may import besides itself.
 #: ``cycle`` (one run: machine, scenario, simulation, indicators, results, drive profiles) is the
 #: floor; ``sweep`` runs many cycles; ``paper`` (report, tables, figures, calibration, step study)
-#: uses sweeps for its calibration; ``robustness`` re-runs the calibration; ``antisway`` only cycles.
+#: uses sweeps for its calibration; ``robustness`` re-runs the calibration; ``antisway`` only cycles;
+#: ``sensitivity`` (Sobol indices) samples the robustness study's assumed parameters.
 ROOMS = {
     "cycle": (),
     "sweep": ("cycle",),
     "paper": ("cycle", "sweep"),
     "robustness": ("cycle", "sweep", "paper"),
     "antisway": ("cycle",),
+    "sensitivity": ("cycle", "sweep", "robustness"),
 }
 
 #: layers that run the generated code and must not reach back past it

@@ -1,0 +1,75 @@
+"""Figures of the Sobol study: ST per parameter in each phase, and ST over parameters × cells.
+
+* ``sensitivity_phase<p>.png`` — phase ``p``: one panel per table (2: E_max,
+  3: Ē, 4: Ê), for each parameter one bar of ST per rigid load model and
+  mass, with its confidence half-width as an error bar;
+* ``sensitivity_heatmap.png`` — ST of every parameter (rows) in every cell
+  (columns: table, mass, model, phase), white where a cell has no variance.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ...files import write_atomic  # noqa: E402
+from ..cycle.scenario import PHASE_NAMES  # noqa: E402
+from ..robustness.study import REFERENCE, TABLES  # noqa: E402
+
+_QUANTITY = {2: "Table 2: E_max", 3: "Table 3: Ē", 4: "Table 4: Ê"}
+
+
+def _save(fig, path: Path) -> Path:
+    write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    plt.close(fig)
+    return path
+
+
+def draw_phase_bars(path: Path, spec, results: dict, phase: int) -> Path:
+    """Bars of ST per parameter in ``phase`` (numbered from 1), one panel per table."""
+    series = [(v, m) for v in spec.variants if v != REFERENCE for m in spec.masses]
+    names = spec.parameters
+    x = np.arange(len(names))
+    width = 0.8 / max(1, len(series))
+    fig, axes = plt.subplots(len(TABLES), 1, figsize=(max(8, 0.6 * len(names) + 3), 3.0 * len(TABLES)),
+                             sharex=True, squeeze=False)
+    for ax, table in zip(axes[:, 0], TABLES):
+        for k, (v, m) in enumerate(series):
+            r = results.get((table, m, v, phase))
+            if r is None:
+                continue
+            ax.bar(x + (k - (len(series) - 1) / 2) * width, r["ST"], width, yerr=r["ST_conf"], capsize=2,
+                   label=f"{v}, {m:g} kg")
+        ax.set_ylabel("ST")
+        ax.set_title(f"{_QUANTITY.get(table, f'Table {table}')}, phase {phase} ({PHASE_NAMES[phase - 1]})",
+                     fontsize=10)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0, 0].legend(fontsize=8, ncol=len(series))
+    axes[-1, 0].set_xticks(x)
+    axes[-1, 0].set_xticklabels(names, rotation=60, ha="right", fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def draw_heatmap(path: Path, spec, results: dict) -> Path:
+    """ST over parameters (rows) × cells (columns)."""
+    keys = list(results)
+    grid = np.full((len(spec.parameters), len(keys)), np.nan)
+    for j, key in enumerate(keys):
+        if results[key] is not None:
+            grid[:, j] = results[key]["ST"]
+    fig, ax = plt.subplots(figsize=(max(8, 0.18 * len(keys) + 3), max(3, 0.35 * len(spec.parameters) + 1.5)))
+    im = ax.imshow(np.clip(grid, 0, 1), aspect="auto", cmap="viridis", vmin=0, vmax=1, interpolation="nearest")
+    ax.set_yticks(range(len(spec.parameters)))
+    ax.set_yticklabels(spec.parameters, fontsize=8)
+    ax.set_xticks(range(len(keys)))
+    ax.set_xticklabels([f"T{t} {m:g} {v} p{p}" for t, m, v, p in keys], rotation=90, fontsize=6)
+    fig.colorbar(im, ax=ax, label="ST (total-order Sobol index)")
+    ax.set_title("ST of each assumed parameter in each cell of Tables 2-4", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)

@@ -1,0 +1,181 @@
+"""The sensitivity file: what ``cranegen sensitivity`` samples, how far, and when it stops growing.
+
+A TOML file, every key optional::
+
+    parameters = ["rope_EA", "outrigger_kz"]   # default: the robustness study's 17 assumed parameters
+    spread = 0.2            # each parameter uniform in default·(1 ± spread)
+    masses = [1000.0, 2000.0]                  # kg: the tables' two load masses
+    n_start = 64            # base samples N of the first round (a power of 2)
+    n_max = 1024            # N is doubled until the criterion holds or N reaches this (a power of 2)
+    half_width = 0.05       # criterion: the ST confidence half-width of the top five of every cell
+    top = 5                 # ... of this many largest ST per cell
+    seed = 1                # scrambling of the Sobol sequence and of the bootstrap
+    resamples = 200         # bootstrap resamples of the confidence intervals
+    confidence = 0.95       # level of the confidence intervals
+    second_order = false    # also S2 (N·(2D+2) runs per round instead of N·(D+2))
+    scenario = "base.toml"  # base scenario, relative to this file (default: the built-in one)
+
+    [steps]                 # RK4 step per load model, s (default below)
+    sphere = 5e-4
+
+Every mistake is a :class:`~cranegen.errors.UserError` naming the file,
+the key and what is allowed, before anything is created.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ...errors import UserError
+from ...files import read_toml
+from ..cycle import machine
+from ..cycle.scenario import Scenario, default_scenario, load_scenario
+from ..robustness.study import MASSES, REFERENCE, SPREAD, uncertain_parameters
+
+KEYS = ("parameters", "spread", "masses", "n_start", "n_max", "half_width", "top", "seed", "resamples",
+        "confidence", "second_order", "scenario", "steps")
+
+#: RK4 step per load model (s).  Sobol indices need the δ of a cell, a difference of a percent or more
+#: between two models, not the tenth digit: at 0.5 ms the rigid loads' phase indicators agree with
+#: those at 0.1 ms to ~1e-10 relative (``cranegen convergence sphere|box``, docs/sensitivity.md), in
+#: a fifth of the steps; the lumped mass keeps its own 1 ms.
+DEFAULT_STEPS = {"lumped": 1e-3, "sphere": 5e-4, "box": 5e-4}
+
+
+@dataclass
+class SensitivitySpec:
+    """A read sensitivity file (or the defaults)."""
+
+    path: Path | None
+    parameters: list[str]
+    spread: float = SPREAD
+    masses: tuple[float, ...] = MASSES
+    n_start: int = 64
+    n_max: int = 1024
+    half_width: float = 0.05
+    top: int = 5
+    seed: int = 1
+    resamples: int = 200
+    confidence: float = 0.95
+    second_order: bool = False
+    base: Scenario = field(default_factory=default_scenario)
+    steps: dict = field(default_factory=dict)  # variant -> RK4 step (s)
+
+    @property
+    def variants(self) -> tuple[str, ...]:
+        return tuple(machine.VARIANTS)
+
+
+def _suggest(name: str, allowed) -> str:
+    close = difflib.get_close_matches(name, list(allowed), n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def _number(value, f: str, key: str, low: float, high: float, what: str, integer: bool = False,
+            open_low: bool = False):
+    ok = isinstance(value, int) if integer else isinstance(value, (int, float))
+    if isinstance(value, bool) or not ok or not math.isfinite(value) or \
+            not ((value > low) if open_low else (value >= low)) or value > high:
+        kind = "an integer" if integer else "a number"
+        bound = f"> {low:g}" if open_low else f">= {low:g}"
+        raise UserError(f"{f}: {key}: expected {kind} {bound} and <= {high:g} ({what}), got {value!r}")
+    return int(value) if integer else float(value)
+
+
+def _power_of_two(value, f: str, key: str, what: str) -> int:
+    n = _number(value, f, key, 2, 2 ** 20, what, integer=True)
+    if n & (n - 1):
+        raise UserError(f"{f}: {key}: expected a power of 2 (Sobol sequences balance at 2^k points: 8, 16, 32, "
+                        f"...), got {n}")
+    return n
+
+
+def load_spec(path: str | Path | None) -> SensitivitySpec:
+    """Read and check a sensitivity file (None: every default).
+
+    Raises
+    ------
+    UserError
+        The file is missing, not TOML, or a key is unknown or wrong: the file, the key and what is allowed.
+    """
+    allowed_params = uncertain_parameters()
+    if REFERENCE not in machine.VARIANTS or len(machine.VARIANTS) < 2:
+        raise UserError(f"sensitivity compares load models with the lumped mass: the model needs a variant "
+                        f"{REFERENCE!r} and at least one other (it has {', '.join(machine.VARIANTS)})")
+    if path is None:
+        return SensitivitySpec(None, allowed_params, steps=_steps({}, "defaults", default_scenario()))
+    path = Path(path)
+    f = str(path)
+    data = read_toml(path, "sensitivity file")
+    for key in data:
+        if key not in KEYS:
+            raise UserError(f"{f}: unknown key {key!r}{_suggest(key, KEYS)} (allowed: {', '.join(KEYS)})")
+    params = data.get("parameters", allowed_params)
+    if params == "all":
+        params = allowed_params
+    if not isinstance(params, list) or not params or not all(isinstance(p, str) for p in params):
+        raise UserError(f"{f}: parameters: expected a non-empty list of names or \"all\" (allowed: "
+                        f"{', '.join(allowed_params)}), got {params!r}")
+    for p in params:
+        if p not in allowed_params:
+            raise UserError(f"{f}: parameters: {p!r} is not one of the assumed parameters{_suggest(p, allowed_params)}"
+                            f" (allowed: {', '.join(allowed_params)})")
+    if len(set(params)) != len(params):
+        raise UserError(f"{f}: parameters names a parameter twice: {params!r}")
+    masses = data.get("masses", list(MASSES))
+    if not isinstance(masses, list) or not masses or not all(
+            isinstance(m, (int, float)) and not isinstance(m, bool) and math.isfinite(m) and m > 0 for m in masses):
+        raise UserError(f"{f}: masses: expected a non-empty list of load masses > 0 (kg), e.g. [1000.0, 2000.0], "
+                        f"got {masses!r}")
+    spec = SensitivitySpec(
+        path, list(params),
+        spread=_number(data.get("spread", SPREAD), f, "spread", 0, 0.9, "a fraction of the default", open_low=True),
+        masses=tuple(float(m) for m in masses),
+        n_start=_power_of_two(data.get("n_start", 64), f, "n_start", "base samples of the first round"),
+        n_max=_power_of_two(data.get("n_max", 1024), f, "n_max", "largest base sample"),
+        half_width=_number(data.get("half_width", 0.05), f, "half_width", 0, 1, "ST confidence half-width",
+                           open_low=True),
+        top=_number(data.get("top", min(5, len(params))), f, "top", 1, len(params), "ST per cell the criterion checks",
+                    integer=True),
+        seed=_number(data.get("seed", 1), f, "seed", 0, 2 ** 31 - 1, "random seed", integer=True),
+        resamples=_number(data.get("resamples", 200), f, "resamples", 10, 100_000, "bootstrap resamples",
+                          integer=True),
+        confidence=_number(data.get("confidence", 0.95), f, "confidence", 0.5, 0.999, "confidence level"),
+    )
+    second = data.get("second_order", False)
+    if not isinstance(second, bool):
+        raise UserError(f"{f}: second_order: expected true or false, got {second!r}")
+    spec.second_order = second
+    if spec.n_max < spec.n_start:
+        raise UserError(f"{f}: n_max ({spec.n_max}) is below n_start ({spec.n_start}); give n_max >= n_start")
+    if "scenario" in data:
+        value = data["scenario"]
+        if not isinstance(value, str) or not value:
+            raise UserError(f"{f}: scenario: expected the path of a scenario file, relative to this file, "
+                            f"got {value!r}")
+        target = Path(value) if Path(value).is_absolute() else path.parent / value
+        try:
+            spec.base = load_scenario(target)
+        except UserError as err:
+            raise UserError(f"{f}: scenario = {value!r}: {err}") from None
+    spec.steps = _steps(data.get("steps", {}), f, spec.base)
+    return spec
+
+
+def _steps(table, f: str, base: Scenario) -> dict:
+    if not isinstance(table, dict):
+        raise UserError(f"{f}: [steps]: expected a table of variant = step (s) lines, e.g. box = 5e-4, "
+                        f"got {table!r}")
+    steps = {}
+    for v in machine.VARIANTS:
+        steps[v] = DEFAULT_STEPS.get(v, base.step(v))
+    for v, h in table.items():
+        if v not in machine.VARIANTS:
+            raise UserError(f"{f}: steps.{v}: unknown load model (allowed: {', '.join(machine.VARIANTS)})")
+        if isinstance(h, bool) or not isinstance(h, (int, float)):
+            raise UserError(f"{f}: steps.{v}: expected a step in s, e.g. 5e-4, got {h!r}")
+        steps[v] = base.checked_step(float(h), f"{f}: steps.{v}")
+    return steps

@@ -1,0 +1,144 @@
+"""``cranegen sensitivity``: bad files end in one line and exit 2; the analysis finds known indices; a tiny
+study runs end to end on Dask, grows N, reruns nothing it has, and writes its tables and figures."""
+
+from __future__ import annotations
+
+import json
+import textwrap
+
+import numpy as np
+import pytest
+
+from cranegen import cli
+from cranegen.study.sensitivity.spec import DEFAULT_STEPS, load_spec
+from cranegen.study.sensitivity.study import analyse, block, cells, problem, sample, top_half_width
+from cranegen.study.robustness.study import UNCERTAIN
+
+
+def spec_file(tmp_path, text: str):
+    path = tmp_path / "sens.toml"
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+BAD = {
+    "unknown key": ('n_star = 64\n', ["unknown key 'n_star'", "did you mean 'n_start'?"]),
+    "unknown parameter": ('parameters = ["rope_EAA"]\n', ["'rope_EAA' is not one of the assumed", "rope_EA"]),
+    "parameters not a list": ('parameters = "rope_EA"\n', ["parameters: expected a non-empty list"]),
+    "empty parameters": ('parameters = []\n', ["parameters: expected a non-empty list"]),
+    "parameter twice": ('parameters = ["rope_EA", "rope_EA"]\n', ["names a parameter twice"]),
+    "spread zero": ('spread = 0\n', ["spread: expected a number > 0"]),
+    "spread too wide": ('spread = 1.5\n', ["spread: expected a number > 0 and <= 0.9"]),
+    "n_start not a power of 2": ('n_start = 48\n', ["n_start: expected a power of 2", "got 48"]),
+    "n_start a string": ('n_start = "64"\n', ["n_start: expected an integer"]),
+    "n_max below n_start": ('n_start = 64\nn_max = 32\n', ["n_max (32) is below n_start (64)"]),
+    "half_width negative": ('half_width = -0.1\n', ["half_width: expected a number > 0"]),
+    "top above the parameters": ('parameters = ["rope_EA", "sling_EA"]\ntop = 5\n', ["top: expected an integer",
+                                                                                     "<= 2"]),
+    "masses negative": ('masses = [-1000.0]\n', ["masses: expected a non-empty list of load masses > 0"]),
+    "confidence above 1": ('confidence = 1.5\n', ["confidence: expected a number >= 0.5"]),
+    "second_order not bool": ('second_order = "yes"\n', ["second_order: expected true or false"]),
+    "steps unknown model": ('[steps]\ncube = 1e-3\n', ["steps.cube: unknown load model"]),
+    "step not dividing the record": ('[steps]\nbox = 3e-4\n', ["steps.box"]),
+    "missing scenario": ('scenario = "nowhere.toml"\n', ["scenario = 'nowhere.toml'", "does not exist"]),
+    "not TOML": ('n_start = \n', ["is not valid TOML"]),
+    "resamples too few": ('resamples = 3\n', ["resamples: expected an integer >= 10"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_a_bad_sensitivity_file_is_one_line_and_exit_2(case, tmp_path, capsys):
+    text, needles = BAD[case]
+    spec = spec_file(tmp_path, text)
+    out = tmp_path / "out"
+    assert cli.main(["sensitivity", str(spec), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert err[0].startswith(f"cranegen: error: {spec}") or "cranegen: error:" in err[0]
+    for n in needles:
+        assert n in err[0], (n, err[0])
+    assert not out.exists()
+
+
+def test_a_missing_file_and_a_bad_scheduler_are_exit_2(tmp_path, capsys):
+    assert cli.main(["sensitivity", str(tmp_path / "none.toml"), "-o", str(tmp_path / "out")]) == 2
+    assert cli.main(["sensitivity", "-o", str(tmp_path / "out"), "--scheduler", "http://x:1"]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 2
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_defaults_are_the_robustness_study_s_17_parameters():
+    spec = load_spec(None)
+    assert spec.parameters == list(UNCERTAIN) and len(spec.parameters) == 17
+    assert spec.steps == DEFAULT_STEPS and spec.masses == (1000.0, 2000.0)
+    assert len(cells(spec)) == 3 * 2 * 2 * 5  # tables x masses x rigid models x phases
+    b = problem(spec)["bounds"]
+    assert all(hi / lo == pytest.approx(1.2 / 0.8) for lo, hi in b)
+
+
+def test_the_points_of_n_are_the_first_of_2n(tmp_path):
+    spec = load_spec(spec_file(tmp_path, 'parameters = ["rope_EA", "sling_EA", "outrigger_kz"]\n'))
+    a, b = sample(spec, 8), sample(spec, 16)
+    assert a.shape == (8 * block(spec), 3)
+    np.testing.assert_array_equal(a, b[:len(a)])
+
+
+def test_the_analysis_finds_the_indices_of_a_known_function(tmp_path):
+    # Y = 4 x1 + 2 x2 + 0 x3 on [-1, 1]^3 (linear: S1 = ST = a_i^2 / sum a^2 = 0.8, 0.2, 0)
+    spec = load_spec(spec_file(tmp_path, 'parameters = ["rope_EA", "sling_EA", "outrigger_kz"]\nresamples = 100\n'))
+    pr = problem(spec)
+    x = sample(spec, 1024)
+    lo = np.array([b[0] for b in pr["bounds"]])
+    hi = np.array([b[1] for b in pr["bounds"]])
+    u = 2 * (x - lo) / (hi - lo) - 1
+    y = 4 * u[:, 0] + 2 * u[:, 1]
+    r = analyse(spec, y)
+    np.testing.assert_allclose(r["ST"], [0.8, 0.2, 0.0], atol=0.03)
+    np.testing.assert_allclose(r["S1"], [0.8, 0.2, 0.0], atol=0.05)
+    # the confidence half-width falls as 1/sqrt(N): what growing N buys
+    y256 = y[:256 * block(spec)]
+    assert top_half_width(spec, r) < 0.7 * top_half_width(spec, analyse(spec, y256))
+    y[5] = np.nan  # a failed run costs its whole Saltelli block, not the analysis
+    assert analyse(spec, y)["n_used"] == 1023
+    assert analyse(spec, np.ones_like(y)) is None  # no variance: no indices
+
+
+@pytest.mark.slow
+def test_a_tiny_study_runs_end_to_end_grows_and_resumes(tmp_path, capsys):
+    spec = spec_file(tmp_path, """
+        parameters = ["rope_EA", "box_size_x"]
+        masses = [1000.0]
+        n_start = 2
+        n_max = 4
+        half_width = 0.0001
+        top = 1
+        resamples = 20
+        [steps]
+        sphere = 1e-3
+        box = 1e-3
+    """)
+    out = tmp_path / "out"
+    assert cli.main(["sensitivity", str(spec), "-o", str(out), "--workers", "2", "--json"]) == 0, \
+        capsys.readouterr().err
+    s = json.loads(capsys.readouterr().out)
+    assert [r["N"] for r in s["rounds"]] == [2, 4]  # not met at n_start: doubled up to n_max
+    first, second = s["rounds"]
+    assert (first["points"], second["points"]) == (2 * 4, 4 * 4)  # N (D + 2)
+    # a run per point, model and mass, less those identical to another (a lumped run ignores the box's size)
+    assert 2 * 4 < first["runs"] < 2 * 4 * 3 and second["runs"] > first["runs"]
+    assert second["ran_now"] == second["runs"] - first["runs"]  # the first round's runs are not rerun
+    assert not s["criterion_met"]
+    for name in ("sensitivity.csv", "sensitivity.md", "sensitivity_heatmap.png", "sensitivity_phase1.png",
+                 "sensitivity_phase5.png"):
+        assert (out / name).stat().st_size > 0
+    lines = (out / "sensitivity.csv").read_text().splitlines()
+    assert lines[0] == "table,mass_kg,variant,phase,parameter,S1,S1_conf,ST,ST_conf"
+    assert len(lines) == 1 + 3 * 1 * 2 * 5 * 2  # tables x masses x models x phases x parameters
+    # the sphere's cells do not depend on the box's size: ST of box_size_x is 0 there
+    sphere_box = [ln.split(",") for ln in lines[1:] if ",sphere," in ln and ",box_size_x," in ln]
+    assert sphere_box and all(abs(float(f[7])) < 1e-9 for f in sphere_box if f[7])
+    assert set(s["cost"]) == {"lumped", "sphere", "box"}
+    # again: nothing runs
+    assert cli.main(["sensitivity", str(spec), "-o", str(out), "--workers", "1", "--json"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert [r["ran_now"] for r in again["rounds"]] == [0, 0]
