@@ -255,6 +255,7 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--workers", type=_count(), metavar="N",
                        help="worker processes of the local cluster, at least 1 (default: number of cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
+    _model_options(se)
     _common(se)
     return p
 
@@ -531,7 +532,7 @@ def cmd_sensitivity(args) -> int:
     from .study.sensitivity.spec import load_spec
     from .study.sensitivity.study import sensitivity
 
-    spec = load_spec(args.spec)  # every mistake of the file before anything is created
+    spec = load_spec(args.spec, _machine(args))  # every mistake of the file before anything is created
     if args.scheduler is not None:
         from .study.sweep.run import scheduler_address
 

@@ -439,7 +439,7 @@ def _options(subparser) -> dict:
 def test_option_names_are_consistent_across_subcommands():
     commands = _subcommands()
     results = {"build", "describe", "simulate", "report", "calibrate", "convergence", "sweep", "robustness",
-               "optimize"}
+               "optimize", "sensitivity"}
     for name, sp in commands.items():
         opts = _options(sp)
         assert {"-q", "--quiet"} <= set(opts), f"{name} lacks -q/--quiet"

@@ -18,7 +18,6 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ...files import write_atomic  # noqa: E402
-from ..cycle.scenario import PHASE_NAMES  # noqa: E402
 from ..robustness.study import REFERENCE, TABLES  # noqa: E402
 
 _QUANTITY = {2: "Table 2: E_max", 3: "Table 3: Ē", 4: "Table 4: Ê"}
@@ -46,8 +45,8 @@ def draw_phase_bars(path: Path, spec, results: dict, phase: int) -> Path:
             ax.bar(x + (k - (len(series) - 1) / 2) * width, r["ST"], width, yerr=r["ST_conf"], capsize=2,
                    label=f"{v}, {m:g} kg")
         ax.set_ylabel("ST")
-        ax.set_title(f"{_QUANTITY.get(table, f'Table {table}')}, phase {phase} ({PHASE_NAMES[phase - 1]})",
-                     fontsize=10)
+        name = spec.machine.phase_names[phase - 1]
+        ax.set_title(f"{_QUANTITY.get(table, f'Table {table}')}, phase {phase} ({name})", fontsize=10)
         ax.grid(axis="y", alpha=0.3)
     axes[0, 0].legend(fontsize=8, ncol=len(series))
     axes[-1, 0].set_xticks(x)

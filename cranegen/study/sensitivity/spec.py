@@ -31,7 +31,7 @@ from pathlib import Path
 
 from ...errors import UserError
 from ...files import read_toml
-from ..cycle import machine
+from ..cycle.machine import Machine, machine_of
 from ..cycle.scenario import Scenario, default_scenario, load_scenario
 from ..robustness.study import MASSES, REFERENCE, SPREAD, uncertain_parameters
 
@@ -65,8 +65,13 @@ class SensitivitySpec:
     steps: dict = field(default_factory=dict)  # variant -> RK4 step (s)
 
     @property
+    def machine(self) -> Machine:
+        """The machine studied: the base scenario's."""
+        return self.base.machine
+
+    @property
     def variants(self) -> tuple[str, ...]:
-        return tuple(machine.VARIANTS)
+        return tuple(self.machine.variants)
 
 
 def _suggest(name: str, allowed) -> str:
@@ -93,20 +98,22 @@ def _power_of_two(value, f: str, key: str, what: str) -> int:
     return n
 
 
-def load_spec(path: str | Path | None) -> SensitivitySpec:
-    """Read and check a sensitivity file (None: every default).
+def load_spec(path: str | Path | None, machine: Machine | None = None) -> SensitivitySpec:
+    """Read and check a sensitivity file (None: every default) for ``machine`` (default: the built-in crane).
 
     Raises
     ------
     UserError
         The file is missing, not TOML, or a key is unknown or wrong: the file, the key and what is allowed.
     """
-    allowed_params = uncertain_parameters()
-    if REFERENCE not in machine.VARIANTS or len(machine.VARIANTS) < 2:
+    machine = machine_of(machine)
+    allowed_params = uncertain_parameters(machine)
+    if REFERENCE not in machine.variants or len(machine.variants) < 2:
         raise UserError(f"sensitivity compares load models with the lumped mass: the model needs a variant "
-                        f"{REFERENCE!r} and at least one other (it has {', '.join(machine.VARIANTS)})")
+                        f"{REFERENCE!r} and at least one other (it has {', '.join(machine.variants)})")
     if path is None:
-        return SensitivitySpec(None, allowed_params, steps=_steps({}, "defaults", default_scenario()))
+        base = default_scenario(machine)
+        return SensitivitySpec(None, allowed_params, base=base, steps=_steps({}, "defaults", base))
     path = Path(path)
     f = str(path)
     data = read_toml(path, "sensitivity file")
@@ -144,6 +151,7 @@ def load_spec(path: str | Path | None) -> SensitivitySpec:
         resamples=_number(data.get("resamples", 200), f, "resamples", 10, 100_000, "bootstrap resamples",
                           integer=True),
         confidence=_number(data.get("confidence", 0.95), f, "confidence", 0.5, 0.999, "confidence level"),
+        base=default_scenario(machine),
     )
     second = data.get("second_order", False)
     if not isinstance(second, bool):
@@ -158,7 +166,7 @@ def load_spec(path: str | Path | None) -> SensitivitySpec:
                             f"got {value!r}")
         target = Path(value) if Path(value).is_absolute() else path.parent / value
         try:
-            spec.base = load_scenario(target)
+            spec.base = load_scenario(target, machine)
         except UserError as err:
             raise UserError(f"{f}: scenario = {value!r}: {err}") from None
     spec.steps = _steps(data.get("steps", {}), f, spec.base)
@@ -169,12 +177,13 @@ def _steps(table, f: str, base: Scenario) -> dict:
     if not isinstance(table, dict):
         raise UserError(f"{f}: [steps]: expected a table of variant = step (s) lines, e.g. box = 5e-4, "
                         f"got {table!r}")
+    variants = base.machine.variants
     steps = {}
-    for v in machine.VARIANTS:
+    for v in variants:
         steps[v] = DEFAULT_STEPS.get(v, base.step(v))
     for v, h in table.items():
-        if v not in machine.VARIANTS:
-            raise UserError(f"{f}: steps.{v}: unknown load model (allowed: {', '.join(machine.VARIANTS)})")
+        if v not in variants:
+            raise UserError(f"{f}: steps.{v}: unknown load model (allowed: {', '.join(variants)})")
         if isinstance(h, bool) or not isinstance(h, (int, float)):
             raise UserError(f"{f}: steps.{v}: expected a step in s, e.g. 5e-4, got {h!r}")
         steps[v] = base.checked_step(float(h), f"{f}: steps.{v}")

@@ -46,7 +46,6 @@ import numpy as np
 
 from ...errors import NumericalFailure
 from ...files import write_atomic, write_json
-from ..cycle.scenario import PHASE_NAMES
 from ..robustness.study import REFERENCE, TABLES, Study, _defaults, _plan, _rows, _value, _variant_point
 from ..cycle.indicators import relative_deviation
 from .spec import SensitivitySpec
@@ -56,7 +55,7 @@ CSV_COLUMNS = ("table", "mass_kg", "variant", "phase", "parameter", "S1", "S1_co
 
 def problem(spec: SensitivitySpec) -> dict:
     """SALib's problem: the parameters and their ranges ``default·(1 ± spread)``."""
-    defaults = _defaults()
+    defaults = _defaults(spec.machine)
     return {"num_vars": len(spec.parameters), "names": list(spec.parameters),
             "bounds": [[defaults[n] * (1 - spec.spread), defaults[n] * (1 + spec.spread)] for n in spec.parameters]}
 
@@ -76,7 +75,7 @@ def block(spec: SensitivitySpec) -> int:
 
 def study_plan(spec: SensitivitySpec, points: np.ndarray) -> Study:
     """Every point with every load model at every mass: key ``(row, variant, mass)``."""
-    defaults = _defaults()
+    defaults = _defaults(spec.machine)
     runs = []
     for i, row in enumerate(points):
         values = dict(zip(spec.parameters, (float(x) for x in row)))
@@ -90,7 +89,7 @@ def study_plan(spec: SensitivitySpec, points: np.ndarray) -> Study:
 def cells(spec: SensitivitySpec) -> list[tuple]:
     """``(table, mass, variant, phase)`` of every cell (phase numbered from 1)."""
     return [(t, m, v, p) for t in TABLES for m in spec.masses for v in spec.variants if v != REFERENCE
-            for p in range(1, len(PHASE_NAMES) + 1)]
+            for p in range(1, len(spec.machine.phase_names) + 1)]
 
 
 def cell_outputs(spec: SensitivitySpec, study: Study, rows: dict, n_points: int) -> dict:
@@ -98,7 +97,7 @@ def cell_outputs(spec: SensitivitySpec, study: Study, rows: dict, n_points: int)
     out = {}
     for cell in cells(spec):
         table, m, v, p = cell
-        key, phase = TABLES[table], PHASE_NAMES[p - 1]
+        key, phase = TABLES[table], spec.machine.phase_names[p - 1]
         y = np.full(n_points, np.nan)
         for i in range(n_points):
             a = _value(rows.get(study.ids.get((i, v, m))), key, phase)
@@ -230,7 +229,7 @@ def write_results(out: Path, spec: SensitivitySpec, results: dict, summary: dict
     files["sensitivity.md"] = out / "sensitivity.md"
     from .figures import draw_heatmap, draw_phase_bars
 
-    for p in range(1, len(PHASE_NAMES) + 1):
+    for p in range(1, len(spec.machine.phase_names) + 1):
         files[f"sensitivity_phase{p}.png"] = draw_phase_bars(out / f"sensitivity_phase{p}.png", spec, results, p)
     files["sensitivity_heatmap.png"] = draw_heatmap(out / "sensitivity_heatmap.png", spec, results)
     return files

@@ -53,7 +53,6 @@ def row_schema(plan: SweepPlan) -> pa.Schema:
     host, worker, started, ended = place_columns()
     fields += [pa.field(host, pa.string()), pa.field(worker, pa.string()),
                pa.field(started, pa.timestamp("ms", tz="UTC")), pa.field(ended, pa.timestamp("ms", tz="UTC"))]
->>>>>>> 4dfc6ff (Sweeps that survive a batch system (issue 24): --scheduler checked before anything exists (exit 2, one line; '' rejected) and reached before the folder is made; a grid's size checked before its product is built; SIGTERM handled as Ctrl-C (consolidated tables, the resume command, exit 143); progress lines on a timer and a warning while no worker is connected; --run-timeout (a 'timeout' row that a resume runs again); host, worker, started_at, ended_at columns; a diverged run has no indicators from the phase it diverged in; sweep workers step runs of one variant and step together with the batched block (same rows))
     return pa.schema(fields)
 
 
