@@ -22,7 +22,8 @@ from conftest import GENERATED, generated_tree
 REPO = Path(__file__).resolve().parents[2]
 VARIANTS = ("lumped", "sphere", "box")
 EXPECTED_FILES = sorted(["__init__.py"] + [f"{v}.py" for v in VARIANTS]
-                        + [f"{v}{unit}.c" for v in VARIANTS for unit in ("", "_statics", "_driven", "_adjoint", "_inspect")])
+                        + [f"{v}{unit}.c" for v in VARIANTS for unit in ("", "_statics", "_driven", "_adjoint", "_inspect",
+                                                                          "_batch")])
 
 # two fresh builds in fresh interpreters: `make audit` and CI run these (CI's build --check is the quick form)
 pytestmark = [pytest.mark.slow, pytest.mark.audit]

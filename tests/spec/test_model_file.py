@@ -64,7 +64,8 @@ def test_extension_adds_its_loads_after_the_machines():
 
 def test_package_carries_its_model_files_and_checks_itself(arm_ball_package, capsys):
     files = sorted(p.name for p in arm_ball_package.iterdir() if p.is_file())
-    units = [f"{v}{suffix}.c" for v in ("ball", "lumped") for suffix in ("", "_inspect", "_statics", "_driven", "_adjoint")]
+    suffixes = ("", "_inspect", "_statics", "_driven", "_adjoint", "_batch")
+    units = [f"{v}{suffix}.c" for v in ("ball", "lumped") for suffix in suffixes]
     assert files == sorted(["__init__.py", "ball.py", "lumped.py", "model.toml", "slewing-arm.toml", *units])
     assert (arm_ball_package / "model.toml").read_bytes() == ARM_BALL.read_bytes()
     # rebuilt and checked from the package alone: its model.toml extends its sibling copy

@@ -28,6 +28,7 @@ STUDY_MODULES = [
     "cranegen.study.sweep.run", "cranegen.study.sweep.spec", "cranegen.study.sweep.store",
     "cranegen.study.sweep.worker", "cranegen.study.robustness.study", "cranegen.study.robustness.figures",
     "cranegen.study.antisway.optimize", "cranegen.study.antisway.report",
+    "cranegen.study.sensitivity.spec", "cranegen.study.sensitivity.study", "cranegen.study.sensitivity.figures",
 ]
 
 
