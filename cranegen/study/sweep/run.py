@@ -30,6 +30,7 @@ import hashlib
 import logging
 import math
 import os
+import shutil
 import signal
 import sys
 import time
@@ -47,6 +48,10 @@ ADDRESS_FORMS = "tcp://HOST:PORT, tls://HOST:PORT or HOST:PORT (PORT 1-65535)"
 PROGRESS_SECONDS = 30.0
 #: how long the client tries to reach a --scheduler before it gives up
 CONNECT_TIMEOUT = "20s"
+#: batch systems whose jobs can hold a sweep's workers (dask-jobqueue)
+CLUSTERS = ("slurm",)
+#: a Slurm job's defaults: one single-threaded worker process per core, as a local cluster has
+SLURM_DEFAULTS = {"cores": 1, "processes": 1, "memory": "2GB", "walltime": "01:00:00"}
 #: warn when no worker has been connected for this long, and again as often (s)
 NO_WORKER_SECONDS = 10.0
 
@@ -183,13 +188,79 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
+def cluster_options(pairs) -> dict:
+    """``--cluster-option NAME=VALUE`` lines as keywords of the jobqueue cluster (a number where it reads as one)."""
+    out = {}
+    for text in pairs or ():
+        name, eq, value = text.partition("=")
+        if not eq or not name.strip() or not value.strip():
+            raise UserError(f"--cluster-option {text!r}: expected NAME=VALUE, e.g. queue=debug, cores=4, "
+                            f"memory=8GB, walltime=02:00:00 (the keywords of dask_jobqueue.SLURMCluster)")
+        value = value.strip()
+        for cast in (int, float):
+            try:
+                value = cast(value)
+                break
+            except ValueError:
+                continue
+        out[name.strip()] = value
+    return out
+
+
+def check_cluster(cluster: str | None, options: dict | None = None, jobs: int | None = None) -> None:
+    """Fail early, before anything is created, on a batch system that cannot be used here."""
+    if cluster is None:
+        if options:
+            raise UserError("--cluster-option is for --cluster slurm (the keywords of its jobs)")
+        if jobs is not None:
+            raise UserError("--jobs is for --cluster slurm (how many batch jobs hold workers)")
+        return
+    if cluster not in CLUSTERS:
+        raise UserError(f"--cluster {cluster!r}: unknown batch system (allowed: {', '.join(CLUSTERS)})")
+    if shutil.which("sbatch") is None:
+        raise UserError("--cluster slurm: sbatch not found on PATH; run on a Slurm login node (or bring one up "
+                        "with benchmarks/slurm_sweep.sh)")
+    try:
+        import dask_jobqueue  # noqa: F401
+    except ImportError:
+        raise UserError("--cluster slurm needs dask-jobqueue: pip install dask-jobqueue") from None
+
+
 @contextlib.contextmanager
-def dask_client(workers: int | None = None, scheduler: str | None = None, client=None):
-    """A dask ``Client``: ``client`` as given, one to ``scheduler``, or a LocalCluster started and closed here."""
+def _slurm_client(options: dict, jobs: int):
+    """A SLURMCluster of ``jobs`` jobs (each ``processes`` workers) and its client; the jobs end with it."""
+    from dask_jobqueue import SLURMCluster
+    from distributed import Client
+
+    from ...engine.compiler import cache_dir
+
+    settings = {**SLURM_DEFAULTS, **options}
+    # the workers find the compiled code where the client compiled it
+    settings.setdefault("job_script_prologue", [f"export CRANEGEN_CACHE={cache_dir()}"])
+    try:
+        cluster = SLURMCluster(**settings)
+    except (TypeError, ValueError) as err:
+        raise UserError(f"--cluster-option: {err}") from None
+    with cluster, Client(cluster) as c:
+        cluster.scale(jobs=jobs)
+        yield c
+
+
+@contextlib.contextmanager
+def dask_client(workers: int | None = None, scheduler: str | None = None, client=None,
+                cluster: str | None = None, options: dict | None = None, jobs: int | None = None):
+    """A dask ``Client``: ``client`` as given, one to ``scheduler``, one of a batch system's jobs (``cluster``
+    "slurm", with ``options`` and ``jobs``), or a LocalCluster started and closed here."""
     if client is not None:
         yield client
         return
     from distributed import Client, LocalCluster
+
+    if cluster is not None:
+        check_cluster(cluster, options, jobs)
+        with _slurm_client(options or {}, jobs or 1) as c:
+            yield c
+        return
 
     if scheduler is not None:
         scheduler = scheduler_address(scheduler)
@@ -285,7 +356,8 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
               progress: bool = True, log=None, batch_seconds: float = BATCH_SECONDS,
               consolidate_seconds: float = CONSOLIDATE_SECONDS, on_result=None, machine=None,
               run_timeout: float | None = None, progress_seconds: float = PROGRESS_SECONDS,
-              no_worker_seconds: float = NO_WORKER_SECONDS, batched: bool = True) -> dict:
+              no_worker_seconds: float = NO_WORKER_SECONDS, batched: bool = True, cluster: str | None = None,
+              cluster_options: dict | None = None, jobs: int | None = None) -> dict:
     """Run every run of the sweep file ``spec`` that ``out`` does not hold yet.
 
     Parameters
@@ -309,6 +381,8 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
     progress_seconds : a progress line at least this often, results or not (s)
     no_worker_seconds : warn after this long without a connected worker, and again as often (s)
     batched : step runs of one variant and step together with the batched block (same rows)
+    cluster, cluster_options, jobs : start the workers in ``jobs`` jobs of a batch system ("slurm", through
+        dask-jobqueue; ``cluster_options`` are ``SLURMCluster``'s keywords, over :data:`SLURM_DEFAULTS`)
 
     Returns
     -------
@@ -328,6 +402,7 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
         raise UserError(f"--run-timeout: expected a number of seconds > 0, got {run_timeout!r}")
     if scheduler is not None and client is None:
         scheduler = scheduler_address(scheduler)  # before anything exists
+    check_cluster(cluster, cluster_options, jobs)
     plan = spec if isinstance(spec, SweepPlan) else load_sweep(spec, machine)  # 1. the runs
     machine = plan.base.machine
     if plan.runs and all(r.status == "bad_input" for r in plan.runs):  # the file is wrong, not one value
@@ -359,7 +434,7 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
                 ts_dir.mkdir(exist_ok=True)
             package = machine.directory  # the machine the workers run (None: the built-in crane)
             lanes = min(machine.module(v).BATCH_LANES for v in {r.variant for r in todo}) if batched else 1
-            with dask_client(workers, None, client) as c:                 # 5. the cluster
+            with dask_client(workers, None, client, cluster, cluster_options, jobs) as c:  # 5. the cluster
                 c.register_plugin(WarmUp(sorted({r.variant for r in todo}), package,
                                          ignore_sigint=client is None), name=WarmUp.name)
                 n = _n_workers(c)
