@@ -224,11 +224,11 @@ def build_parser() -> argparse.ArgumentParser:
                        help="worker processes of the local cluster, at least 1 (default: number of cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
     where.add_argument("--cluster", choices=["slurm"],
-                       help="start the workers in batch jobs (dask-jobqueue): --jobs N jobs, --cluster-option ...")
+                       help="start the workers in batch jobs (dask-jobqueue): --cluster-jobs N, --cluster-option ...")
     sw.add_argument("--cluster-option", action="append", metavar="NAME=VALUE",
                     help="a keyword of the jobs (dask_jobqueue.SLURMCluster), repeatable: queue=debug, cores=4, "
                          "processes=4, memory=8GB, walltime=02:00:00, account=...")
-    sw.add_argument("--jobs", type=_count(), metavar="N", help="batch jobs to start with --cluster (default 1)")
+    sw.add_argument("--cluster-jobs", type=_count(), metavar="N", help="batch jobs to start with --cluster (default 1)")
     sw.add_argument("--keep-timeseries", action="store_true", help="also write DIR/timeseries/<run_id>.npz per run")
     sw.add_argument("--run-timeout", type=_positive("s"), metavar="S",
                     help="wall-clock seconds a run may take; it then stops as 'timeout' and a rerun retries it")
@@ -487,10 +487,10 @@ def cmd_sweep(args) -> int:
 
     quiet = args.quiet or args.json
     options = cluster_options(args.cluster_option)
-    check_cluster(args.cluster, options, args.jobs)  # before anything is created
+    check_cluster(args.cluster, options, args.cluster_jobs)  # before anything is created
     try:  # the sweep file is read before -o/--out is created: a bad file leaves no folder behind
         s = run_sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
-                      cluster=args.cluster, cluster_options=options, jobs=args.jobs,
+                      cluster=args.cluster, cluster_options=options, jobs=args.cluster_jobs,
                       keep_timeseries=args.keep_timeseries, progress=not quiet, machine=machine,
                       run_timeout=args.run_timeout)
     except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM (Terminated)

@@ -43,7 +43,7 @@ def _slurm_answers() -> bool:
     (["--cluster", "slurm", "--cluster-option", "cores"], "--cluster-option 'cores': expected NAME=VALUE"),
     (["--cluster", "slurm", "--cluster-option", "=2"], "--cluster-option '=2': expected NAME=VALUE"),
     (["--cluster-option", "cores=2"], "--cluster-option is for --cluster slurm"),
-    (["--jobs", "2"], "--jobs is for --cluster slurm"),
+    (["--cluster-jobs", "2"], "--cluster-jobs is for --cluster slurm"),
     (["--cluster", "slurm", "--workers", "2"], "not allowed with argument"),
 ])
 def test_bad_cluster_options_are_exit_2_and_create_nothing(argv, needle, tmp_path, capsys):
@@ -72,7 +72,7 @@ def test_a_sweep_through_slurm_equals_one_on_a_local_cluster(tmp_path, capsys):
     root.mkdir(parents=True, exist_ok=True)
     spec.write_text(textwrap.dedent(SPEC))
     slurm, local = root / "slurm", root / "local"
-    assert cli.main(["sweep", str(spec), "-o", str(slurm), "--cluster", "slurm", "--jobs", "2",
+    assert cli.main(["sweep", str(spec), "-o", str(slurm), "--cluster", "slurm", "--cluster-jobs", "2",
                      "--cluster-option", "cores=1", "--cluster-option", "memory=2GB",
                      "--cluster-option", "walltime=00:30:00"]) == 0, capsys.readouterr().err
     assert cli.main(["sweep", str(spec), "-o", str(local), "--workers", "2", "-q"]) == 0

@@ -213,7 +213,7 @@ def check_cluster(cluster: str | None, options: dict | None = None, jobs: int | 
         if options:
             raise UserError("--cluster-option is for --cluster slurm (the keywords of its jobs)")
         if jobs is not None:
-            raise UserError("--jobs is for --cluster slurm (how many batch jobs hold workers)")
+            raise UserError("--cluster-jobs is for --cluster slurm (how many batch jobs hold workers)")
         return
     if cluster not in CLUSTERS:
         raise UserError(f"--cluster {cluster!r}: unknown batch system (allowed: {', '.join(CLUSTERS)})")
