@@ -24,12 +24,11 @@ the key and what is allowed, before anything is created.
 
 from __future__ import annotations
 
-import difflib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ...errors import UserError
+from ...errors import UserError, did_you_mean
 from ...files import read_toml
 from ..cycle.machine import Machine, machine_of
 from ..cycle.scenario import Scenario, default_scenario, load_scenario
@@ -74,11 +73,6 @@ class SensitivitySpec:
         return tuple(self.machine.variants)
 
 
-def _suggest(name: str, allowed) -> str:
-    close = difflib.get_close_matches(name, list(allowed), n=1, cutoff=0.6)
-    return f"; did you mean {close[0]!r}?" if close else ""
-
-
 def _number(value, f: str, key: str, low: float, high: float, what: str, integer: bool = False,
             open_low: bool = False):
     ok = isinstance(value, int) if integer else isinstance(value, (int, float))
@@ -119,7 +113,7 @@ def load_spec(path: str | Path | None, machine: Machine | None = None) -> Sensit
     data = read_toml(path, "sensitivity file")
     for key in data:
         if key not in KEYS:
-            raise UserError(f"{f}: unknown key {key!r}{_suggest(key, KEYS)} (allowed: {', '.join(KEYS)})")
+            raise UserError(f"{f}: unknown key {key!r}{did_you_mean(key, KEYS)} (allowed: {', '.join(KEYS)})")
     params = data.get("parameters", allowed_params)
     if params == "all":
         params = allowed_params
@@ -128,7 +122,7 @@ def load_spec(path: str | Path | None, machine: Machine | None = None) -> Sensit
                         f"{', '.join(allowed_params)}), got {params!r}")
     for p in params:
         if p not in allowed_params:
-            raise UserError(f"{f}: parameters: {p!r} is not one of the assumed parameters{_suggest(p, allowed_params)}"
+            raise UserError(f"{f}: parameters: {p!r} is not one of the assumed parameters{did_you_mean(p, allowed_params)}"
                             f" (allowed: {', '.join(allowed_params)})")
     if len(set(params)) != len(params):
         raise UserError(f"{f}: parameters names a parameter twice: {params!r}")
