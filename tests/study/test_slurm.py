@@ -80,6 +80,7 @@ def test_a_sweep_through_slurm_equals_one_on_a_local_cluster(tmp_path, capsys):
     a = sorted(pq.read_table(slurm / "runs.parquet").to_pylist(), key=lambda r: r["run_id"])
     b = sorted(pq.read_table(local / "runs.parquet").to_pylist(), key=lambda r: r["run_id"])
     assert len(a) == len(b) == 12 and all(r["status"] == "ok" for r in a)
+    assert list((slurm / "slurm-logs").glob("*.out"))  # the jobs' output, in the results folder
     for x, y in zip(a, b):
         assert {k: v for k, v in x.items() if k not in place} == {k: v for k, v in y.items() if k not in place}
     slurm_workers = {r["worker"] for r in a}

@@ -227,7 +227,7 @@ def check_cluster(cluster: str | None, options: dict | None = None, jobs: int | 
 
 
 @contextlib.contextmanager
-def _slurm_client(options: dict, jobs: int):
+def _slurm_client(options: dict, jobs: int, log_directory: str | None = None):
     """A SLURMCluster of ``jobs`` jobs (each ``processes`` workers) and its client; the jobs end with it."""
     from dask_jobqueue import SLURMCluster
     from distributed import Client
@@ -237,6 +237,8 @@ def _slurm_client(options: dict, jobs: int):
     settings = {**SLURM_DEFAULTS, **options}
     # the workers find the compiled code where the client compiled it
     settings.setdefault("job_script_prologue", [f"export CRANEGEN_CACHE={cache_dir()}"])
+    if log_directory is not None:  # the jobs' own output, not in the folder the command was started from
+        settings.setdefault("log_directory", log_directory)
     try:
         cluster = SLURMCluster(**settings)
     except (TypeError, ValueError) as err:
@@ -248,7 +250,8 @@ def _slurm_client(options: dict, jobs: int):
 
 @contextlib.contextmanager
 def dask_client(workers: int | None = None, scheduler: str | None = None, client=None,
-                cluster: str | None = None, options: dict | None = None, jobs: int | None = None):
+                cluster: str | None = None, options: dict | None = None, jobs: int | None = None,
+                log_directory: str | None = None):
     """A dask ``Client``: ``client`` as given, one to ``scheduler``, one of a batch system's jobs (``cluster``
     "slurm", with ``options`` and ``jobs``), or a LocalCluster started and closed here."""
     if client is not None:
@@ -258,7 +261,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, client
 
     if cluster is not None:
         check_cluster(cluster, options, jobs)
-        with _slurm_client(options or {}, jobs or 1) as c:
+        with _slurm_client(options or {}, jobs or 1, log_directory) as c:
             yield c
         return
 
@@ -434,7 +437,8 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
                 ts_dir.mkdir(exist_ok=True)
             package = machine.directory  # the machine the workers run (None: the built-in crane)
             lanes = min(machine.module(v).BATCH_LANES for v in {r.variant for r in todo}) if batched else 1
-            with dask_client(workers, None, client, cluster, cluster_options, jobs) as c:  # 5. the cluster
+            with dask_client(workers, None, client, cluster, cluster_options, jobs,
+                             str(store.out / "slurm-logs")) as c:                          # 5. the cluster
                 c.register_plugin(WarmUp(sorted({r.variant for r in todo}), package,
                                          ignore_sigint=client is None), name=WarmUp.name)
                 n = _n_workers(c)
