@@ -17,6 +17,8 @@ import argparse
 import math
 import os
 import re
+import shlex
+import signal
 import sys
 import time
 from pathlib import Path
@@ -254,7 +256,15 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--workers", type=_count(), metavar="N",
                        help="worker processes of the local cluster, at least 1 (default: number of cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
+    where.add_argument("--cluster", choices=["slurm"],
+                       help="start the workers in batch jobs (dask-jobqueue): --cluster-jobs N, --cluster-option ...")
+    sw.add_argument("--cluster-option", action="append", metavar="NAME=VALUE",
+                    help="a keyword of the jobs (dask_jobqueue.SLURMCluster), repeatable: queue=debug, cores=4, "
+                         "processes=4, memory=8GB, walltime=02:00:00, account=...")
+    sw.add_argument("--cluster-jobs", type=_count(), metavar="N", help="batch jobs to start with --cluster (default 1)")
     sw.add_argument("--keep-timeseries", action="store_true", help="also write DIR/timeseries/<run_id>.npz per run")
+    sw.add_argument("--run-timeout", type=_positive("s"), metavar="S",
+                    help="wall-clock seconds a run may take; it then stops as 'timeout' and a rerun retries it")
     _model_options(sw)
     _common(sw)
 
@@ -272,6 +282,19 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_options(rb)
     _common(rb)
     _see_parsers(sub)
+
+    se = sub.add_parser("sensitivity", help="Sobol indices of every cell of Tables 2-4 over the assumed parameters "
+                                            "(SALib, sweeps on dask; resumable)")
+    se.add_argument("spec", type=Path, metavar="SPEC.toml", nargs="?",
+                    help="sensitivity file (see docs/sensitivity.md; default: every default)")
+    se.add_argument("-o", "--out", type=Path, required=True, metavar="DIR",
+                    help="results folder; the same command again continues the study in it")
+    where = se.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_count(), metavar="N",
+                       help="worker processes of the local cluster, at least 1 (default: number of cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
+    _model_options(se)
+    _common(se)
     return p
 
 
@@ -564,16 +587,25 @@ def cmd_convergence(args) -> int:
 
 def cmd_sweep(args) -> int:
     machine = _machine(args)
-    from .study.sweep.run import format_summary, run_sweep
+    from .study.sweep.run import Terminated, format_summary, run_sweep
+
+    from .study.sweep.run import check_cluster, cluster_options
 
     quiet = args.quiet or args.json
+    options = cluster_options(args.cluster_option)
+    check_cluster(args.cluster, options, args.cluster_jobs)  # before anything is created
     try:  # the sweep file is read before -o/--out is created: a bad file leaves no folder behind
         s = run_sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
-                      keep_timeseries=args.keep_timeseries, progress=not quiet, machine=machine)
-    except KeyboardInterrupt:
+                      cluster=args.cluster, cluster_options=options, jobs=args.cluster_jobs,
+                      keep_timeseries=args.keep_timeseries, progress=not quiet, machine=machine,
+                      run_timeout=args.run_timeout)
+    except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM (Terminated)
         if args.out.is_dir():
-            print(f"cranegen: the runs finished so far are in {args.out}/; run the same command again to resume",
-                  file=sys.stderr)
+            what = "terminated (SIGTERM)" if isinstance(err, Terminated) else "interrupted"
+            print(f"cranegen: {what}; the runs finished so far are in {args.out}/runs.parquet and runs.csv; "
+                  f"resume with: {shlex.join(['cranegen', *args.argv])}", file=sys.stderr)
+        if isinstance(err, Terminated):
+            return 128 + signal.SIGTERM  # what a shell reports for a process ended by SIGTERM
         raise
     if args.json:
         _print_json(s)
@@ -593,6 +625,10 @@ def cmd_robustness(args) -> int:
     from .study.robustness.study import robustness
 
     sc = _scenario(args, _machine(args))
+    if args.scheduler is not None:  # a typo must not leave a folder behind
+        from .study.sweep.run import scheduler_address
+
+        scheduler_address(args.scheduler)
     writable_dir(args.out, "-o/--out")
     quiet = args.quiet or args.json
     s = robustness(args.out, sc, samples=args.samples, seed=args.seed,
@@ -606,6 +642,30 @@ def cmd_robustness(args) -> int:
                f"numbers, {s['timings_kept']} equally good fits run; {held} of {len(s['conclusions'])} "
                f"conclusions of the nominal tables hold over the whole range")
     _say(args, f"wrote {', '.join(s['files'])}, robustness.md and robustness.json to {args.out}/")
+    return 0
+
+
+def cmd_sensitivity(args) -> int:
+    from .study.sensitivity.spec import load_spec
+    from .study.sensitivity.study import sensitivity
+
+    spec = load_spec(args.spec, _machine(args))  # every mistake of the file before anything is created
+    if args.scheduler is not None:
+        from .study.sweep.run import scheduler_address
+
+        scheduler_address(args.scheduler)
+    writable_dir(args.out, "-o/--out")
+    quiet = args.quiet or args.json
+    s = sensitivity(args.out, spec, workers=args.workers, scheduler=args.scheduler, progress=not quiet,
+                    log=(lambda *a: None) if quiet else (lambda text: print(text, file=sys.stderr)))
+    if args.json:
+        _print_json(s)
+        return 0
+    last = s["rounds"][-1]
+    _say(args, f"sensitivity: N = {s['N']} ({last['runs']} runs), {s['cells']} cells; ST half-width of the top "
+               f"{s['top']} at most {last['worst_top_half_width']:.3f} (target {s['half_width_target']:g}): "
+               f"{'met' if s['criterion_met'] else 'not met at n_max'}")
+    _say(args, f"wrote {', '.join(s['files'])} and sensitivity.json to {args.out}/")
     return 0
 
 
@@ -798,7 +858,7 @@ def cmd_plot(args) -> int:
 COMMANDS = {"build": cmd_build, "describe": cmd_describe, "simulate": cmd_simulate, "report": cmd_report,
             "scenario": cmd_scenario, "calibrate": cmd_calibrate, "convergence": cmd_convergence,
             "sweep": cmd_sweep, "robustness": cmd_robustness, "optimize": cmd_optimize, "compare": cmd_compare,
-            "animate": cmd_animate, "view": cmd_view, "plot": cmd_plot}
+            "animate": cmd_animate, "view": cmd_view, "plot": cmd_plot, "sensitivity": cmd_sensitivity}
 
 
 def _silence_stdout() -> None:
@@ -847,6 +907,7 @@ def main(argv=None) -> int:
     previous = _sigterm_as_interrupt()
     try:
         args = build_parser().parse_args(argv)
+        args.argv = list(sys.argv[1:] if argv is None else argv)  # to tell a user how to resume
         if not args.command:
             raise UserError(f"say which command to run: {', '.join(COMMANDS)} (see `cranegen --help`)")
         return COMMANDS[args.command](args)

@@ -564,11 +564,15 @@ C_UNITS = {'box.c': ('rhs', 'outputs'),
  'box_inspect.c': ('mass_matrix', 'dynamics', 'coriolis', 'constraints', 'accelerations', 'energy')}
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'box_adjoint.c'
+#: the unit that advances BATCH_LANES runs at once (rhs, outputs and their RK4 block over the runs)
+BATCH_UNIT = 'box_batch.c'
+BATCH_LANES = 4
 #: sha256 of each C file
 SOURCE_SHA256 = {'box.c': 'b2929a4b261d52c63c57e9099644db6e6e182e3b5b0d9f62a58b35b31e86419b',
  'box_statics.c': 'b4f0481d39448dbb062d6ca06e0385165a640ce1dce31ace6c635cc172a7c0dc',
  'box_driven.c': '532f1585f4840f8492410e68d6af22cc035feef5d927b32a69cad5449675ce19',
  'box_adjoint.c': 'bbe93195c85e8cda3e0bfc51b31e68c4d3d1e97dca44f3f7cd29c5c5fdc781f3',
- 'box_inspect.c': 'f0ff2215edd255b311872ca98a7aed2915d9361020fdbaa1835372044d2488d2'}
+ 'box_inspect.c': 'f0ff2215edd255b311872ca98a7aed2915d9361020fdbaa1835372044d2488d2',
+ 'box_batch.c': '4144b37d4861f65b41d78dfae8b764b08be3c8fdb598d987906e5dfd5a3b83bd'}
 
 _bind_module(globals())

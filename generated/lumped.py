@@ -542,11 +542,15 @@ C_UNITS = {'lumped.c': ('rhs', 'outputs'),
                       'energy')}
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'lumped_adjoint.c'
+#: the unit that advances BATCH_LANES runs at once (rhs, outputs and their RK4 block over the runs)
+BATCH_UNIT = 'lumped_batch.c'
+BATCH_LANES = 4
 #: sha256 of each C file
 SOURCE_SHA256 = {'lumped.c': '6f0b8e3de493594628c0ef944e28db0b90dbb609bc878815d1eead7840fb3d5c',
  'lumped_statics.c': '47969b4413cef12a1afb857a3535e05ed684369325a25d86bc8055f60f9f52a5',
  'lumped_driven.c': '5ee044560881ebfb938c3c70a3a62fb9259f072572b1392cb649fdaf59d75720',
  'lumped_adjoint.c': 'ac60d9c52c2cc390dc7454c45432f84239295d54867652b7f95f0e883392db95',
- 'lumped_inspect.c': 'e585d9db991ae3f56bb42269dbe170e419df8864cc6e10bbf1751236ad1ad354'}
+ 'lumped_inspect.c': 'e585d9db991ae3f56bb42269dbe170e419df8864cc6e10bbf1751236ad1ad354',
+ 'lumped_batch.c': '9c95bed5df4d968c0a436a14ce981260f7d6d397c64c12c5de1cc6b35905d7ed'}
 
 _bind_module(globals())

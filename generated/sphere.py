@@ -558,11 +558,15 @@ C_UNITS = {'sphere.c': ('rhs', 'outputs'),
                       'energy')}
 #: the unit whose functions come with their reverse derivatives (adj1_<name>), for the optimiser
 ADJOINT_UNIT = 'sphere_adjoint.c'
+#: the unit that advances BATCH_LANES runs at once (rhs, outputs and their RK4 block over the runs)
+BATCH_UNIT = 'sphere_batch.c'
+BATCH_LANES = 4
 #: sha256 of each C file
 SOURCE_SHA256 = {'sphere.c': '001ec08ddfd91184264da59cf42e397c3a6c8843eaf3ace623a89ff775b5c70e',
  'sphere_statics.c': '8e69ef5c245f20d03c5786e0158e5cb5e2f3a8238463e8c904c2a8164e1618d9',
  'sphere_driven.c': '3f18a1809487068efbab61595fcdfd2875c4acc7022da1dd804180cbfcf756b9',
  'sphere_adjoint.c': '49741c8634f1556b42f35a6cf7c3a7179573a1d28cc8385ef718fb90319ad128',
- 'sphere_inspect.c': '183bb8e845d20a07977bb3739ef96f7114451843338a78fe5248d50ceae4bb06'}
+ 'sphere_inspect.c': '183bb8e845d20a07977bb3739ef96f7114451843338a78fe5248d50ceae4bb06',
+ 'sphere_batch.c': 'e47a4f0b3c68cdca34cb6ea96aa6e7e8f0adfe0ca10eb5e86af66b13ec1ecb07'}
 
 _bind_module(globals())

@@ -61,6 +61,7 @@ LAYER_OF = {
 #: floor; ``sweep`` runs many cycles; ``paper`` (report, tables, figures, calibration, step study)
 #: uses sweeps for its calibration; ``robustness`` re-runs the calibration; ``antisway`` only cycles;
 #: ``view`` (animations, pictures and plots of run folders) reads what ``cycle`` writes.
+#: ``sensitivity`` (Sobol indices) samples the robustness study's assumed parameters.
 ROOMS = {
     "cycle": (),
     "sweep": ("cycle",),
@@ -68,6 +69,7 @@ ROOMS = {
     "robustness": ("cycle", "sweep", "paper"),
     "antisway": ("cycle",),
     "view": ("cycle",),
+    "sensitivity": ("cycle", "sweep", "robustness"),
 }
 
 #: layers that run the generated code and must not reach back past it

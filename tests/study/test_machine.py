@@ -33,6 +33,7 @@ STUDY_MODULES = [
     "cranegen.study.cycle.wind", "cranegen.study.paper.compare", "cranegen.study.paper.delta_figure",
     "cranegen.study.view.animation", "cranegen.study.view.kinematics", "cranegen.study.view.meshes",
     "cranegen.study.view.pictures", "cranegen.study.view.runs", "cranegen.study.view.signals",
+    "cranegen.study.sensitivity.spec", "cranegen.study.sensitivity.study", "cranegen.study.sensitivity.figures",
 ]
 
 
