@@ -155,7 +155,9 @@ FILE_CASES = {
                                     "allowed: [0, 1] m"]),
     "negative telescope stroke": ("[strokes]\nd4_telescope_m = [-0.1, 0.92]\n",
                                   ["strokes.d4_telescope_m start -0.1 m", "allowed: [0, 2.25] m"]),
-    "step larger than a phase": ("[cycle]\nlifting = [0.0, 0.0005]\n[integration]\nrecord_interval_s = 0.002\n"
+    "step larger than a phase": ("[cycle]\nlifting = [0.0, 0.0005]\n"
+                                 "[motion]\nd2_cylinder1_m = { rest_before = 0.0, rest_after = 0.0 }\n"
+                                 "[integration]\nrecord_interval_s = 0.002\n"
                                  "step_lumped_s = 0.001\n",
                                  ["integration.step_lumped_s = 0.001 s is longer than the shortest phase, "
                                   "lifting (0.0005 s)"]),
@@ -255,7 +257,7 @@ def test_divergence_is_exit_3_with_time_quantity_and_partial_files(capsys, tmp_p
     out = tmp_path / "diverged"
     _, err = expect(capsys, ["simulate", "lumped", "--set", "baumgarte_beta=1e5", "-o", out], 3,
                     "cranegen: numerical failure:", "the constraint residual Phi_", "exceeded max_constraint_residual",
-                    "at t = 0.001 s", f"are in {out}/")  # the harmonic law accelerates from t = 0
+                    "at t = 0.002 s", f"are in {out}/")  # the calibrated lifting accelerates from t = 0
     csv, summary = _read_partial(out)
     assert csv.shape[0] >= 2 and csv[0, 0] == 0.0, "the samples up to the failure are kept"
     assert summary["complete"] is False and "Phi_" in summary["failure"]
@@ -267,7 +269,7 @@ def test_divergence_with_json_prints_the_partial_summary(capsys, tmp_path, compi
                             "--json")
     assert rc == 3 and "numerical failure" in err
     result = json.loads(out, parse_constant=_no_nan)
-    assert result["complete"] is False and "t = 0.001 s" in result["failure"]
+    assert result["complete"] is False and "t = 0.002 s" in result["failure"]
 
 
 def test_statics_failure_is_exit_3_at_t_0(capsys, tmp_path, compiled_lumped):
@@ -345,7 +347,7 @@ def test_subprocess_divergence_is_exit_3_with_files(tmp_path, compiled_lumped):
     out = tmp_path / "diverged"
     res = _run("simulate", "lumped", "--set", "baumgarte_beta=1e5", "-o", out, cwd=tmp_path)
     assert res.returncode == 3, res.stderr
-    assert "at t = 0.001 s" in res.stderr and "Traceback" not in res.stderr
+    assert "at t = 0.002 s" in res.stderr and "Traceback" not in res.stderr
     csv, summary = _read_partial(out)
     assert csv.shape[0] >= 2 and summary["complete"] is False
 
@@ -511,10 +513,10 @@ d3_cylinder2_m = [1.12, 1.115]
 d4_telescope_m = [1.42, 1.415]
 
 [motion]
-d1_column_deg = { rest_before = 0.0, rest_after = 0.0 }
-d2_cylinder1_m = { rest_before = 0.0, rest_after = 0.0 }
-d3_cylinder2_m = { rest_before = 0.0, rest_after = 0.0 }
-d4_telescope_m = { rest_before = 0.0, rest_after = 0.0 }
+d1_column_deg = { rest_before = 0.0, rest_after = 0.0, ramp = 0.5 }
+d2_cylinder1_m = { rest_before = 0.0, rest_after = 0.0, ramp = 0.5 }
+d3_cylinder2_m = { rest_before = 0.0, rest_after = 0.0, ramp = 0.5 }
+d4_telescope_m = { rest_before = 0.0, rest_after = 0.0, ramp = 0.5 }
 """
 
 

@@ -58,7 +58,7 @@ def test_summary_says_which_model_made_the_run_and_the_series_has_a_phase(runs):
     from cranegen.generated import box
 
     s = json.loads((runs[2] / "summary.json").read_text())
-    assert s["model"] == {"name": "paper-crane", "fingerprint": box.MODEL_FINGERPRINT}
+    assert s["model"] == {"name": "paper-crane-calibrated", "fingerprint": box.MODEL_FINGERPRINT}
     assert s["cranegen_version"] and s["parameters"]["box_size_x"] == 1.2
     with np.load(runs[2] / "timeseries.npz") as z:
         names, data = list(z["names"]), z["data"]
@@ -68,7 +68,9 @@ def test_summary_says_which_model_made_the_run_and_the_series_has_a_phase(runs):
                                         ("lifting", "telescoping", "lowering", "rotation", "swinging")), 1):
         inside = (t > a + 1e-6) & (t < b - 1e-6)
         assert np.all(phase[inside] == k), name
-    assert np.all(phase[(t > 1.649 + 1e-6) & (t < 1.777 - 1e-6)] == 0)
+    windows = [s["scenario"]["cycle"][n] for n in ("lifting", "telescoping", "lowering", "rotation", "swinging")]
+    for (_a, b), (c, _d) in zip(windows, windows[1:]):  # between two phases (a gap, where a scenario has one): 0
+        assert np.all(phase[(t > b + 1e-6) & (t < c - 1e-6)] == 0)
 
 
 def test_animation_of_the_three_runs_is_one_offline_file_under_8_MB(animation):
@@ -200,8 +202,8 @@ def test_report_runs_the_masses_and_variants_asked_and_refuses_a_scenario_mass_i
 def test_default_output_folder_names_the_model(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert main(["simulate", "lumped", "--mass", "800", "-q"]) == 0
-    s = json.loads((tmp_path / "results" / "paper-crane" / "lumped_800kg" / "summary.json").read_text())
-    assert s["model"]["name"] == "paper-crane" and s["mass_kg"] == 800.0
+    s = json.loads((tmp_path / "results" / "paper-crane-calibrated" / "lumped_800kg" / "summary.json").read_text())
+    assert s["model"]["name"] == "paper-crane-calibrated" and s["mass_kg"] == 800.0
 
 
 def test_keep_and_no_timeseries_write_less(capsys, tmp_path):

@@ -50,7 +50,8 @@ def _swing(layout: dict) -> tuple[dict, float]:
     p = run_parameters(module, sc)
     st = solve_statics(module, p)
     names = list(module.PARAMETERS)
-    EA, l0 = p[names.index("rope_EA")], p[names.index("rope_length")]
+    # the calibrated crane's lumped rope is hang_depth long (docs/model.md)
+    EA, l0 = p[names.index("rope_EA")], p[names.index("hang_depth" if "hang_depth" in names else "rope_length")]
     length = l0 * (1 + st.tensions["rope"] / EA)  # the point load hangs straight below the rope point
     a = math.radians(SWING_DEG)
     initial = {"load_x": {"offset": length * math.sin(a)}, "load_z": {"offset": length * (1 - math.cos(a))}}

@@ -24,7 +24,7 @@ SHORT = {"cycle": {"lifting": [0.0, 0.05], "telescoping": [0.05, 0.1], "lowering
          "strokes": {"d1_column_deg": [90.0, 89.0], "d2_cylinder1_m": [0.38, 0.385],
                      "d3_cylinder2_m": [1.12, 1.115], "d4_telescope_m": [1.42, 1.415]},
          # the moves fill their short phases: no rests
-         "motion": {k: {"rest_before": 0.0, "rest_after": 0.0}
+         "motion": {k: {"rest_before": 0.0, "rest_after": 0.0, "ramp": 0.5}  # cycloids
                     for k in ("d1_column_deg", "d2_cylinder1_m", "d3_cylinder2_m", "d4_telescope_m")},
          "integration": {"step_box_s": 5e-4}}
 VARIANTS = ("lumped", "box")

@@ -103,7 +103,7 @@ def test_a_huge_grid_fails_on_its_size_before_it_is_built(tmp_path, capsys):
         variants = ["lumped"]
         [grid]
         load_mass = [{values}]
-        rope_length = [{values}]
+        rope_EA = [{values}]
         outrigger_kz = [{values}]
         law = [{laws}]
         step = [1e-3, 5e-4, 2.5e-4, 2e-4]
