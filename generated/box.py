@@ -390,12 +390,12 @@ PARAMETERS = {'gravity': (9.81, 'm/s^2', 'gravitational acceleration along -z'),
                 '(calibrated)'),
  'd1_start': (1.5707963267948966, 'rad', 'drive d1 (psi1) value before its phase'),
  'd1_end': (-0.13436434699770866, 'rad', 'drive d1 (psi1) value after its phase'),
- 'd1_t_start': (8.55351, 's', 'drive d1 starts moving (rotation)'),
+ 'd1_t_start': (8.553510000000001, 's', 'drive d1 starts moving (rotation)'),
  'd1_t_end': (14.501721, 's', 'drive d1 stops moving (rotation)'),
  'd2_start': (0.38, 'm', 'drive d2 (z6) value before its phase'),
  'd2_end': (0.6780182, 'm', 'drive d2 (z6) value after its phase'),
  'd2_t_start': (0.0, 's', 'drive d2 starts moving (lifting)'),
- 'd2_t_end': (1.87692, 's', 'drive d2 stops moving (lifting)'),
+ 'd2_t_end': (1.8769200000000001, 's', 'drive d2 stops moving (lifting)'),
  'd3_start': (1.12, 'm', 'drive d3 (z8) value before its phase'),
  'd3_end': (0.4288235, 'm', 'drive d3 (z8) value after its phase'),
  'd3_t_start': (5.258907, 's', 'drive d3 starts moving (lowering)'),
@@ -555,7 +555,7 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'mechanical_energy': (('x', 'p'), ('E_mechanical', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
-MODEL_FINGERPRINT = 'fdca57b67dfc550d562dc531ff8f3c6daa978e07e4cf2a4c4e8e0a53814dea60'
+MODEL_FINGERPRINT = 'ea1be3ba9febfb5e99121181bcec2a6f1e362ff538683264b541f826388ac4ac'
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = {'box.c': ('rhs', 'outputs'),
  'box_statics.c': ('statics',),

@@ -390,12 +390,12 @@ PARAMETERS = {'gravity': (9.81, 'm/s^2', 'gravitational acceleration along -z'),
                 '(calibrated)'),
  'd1_start': (1.5707963267948966, 'rad', 'drive d1 (psi1) value before its phase'),
  'd1_end': (-0.13436434699770866, 'rad', 'drive d1 (psi1) value after its phase'),
- 'd1_t_start': (8.55351, 's', 'drive d1 starts moving (rotation)'),
+ 'd1_t_start': (8.553510000000001, 's', 'drive d1 starts moving (rotation)'),
  'd1_t_end': (14.501721, 's', 'drive d1 stops moving (rotation)'),
  'd2_start': (0.38, 'm', 'drive d2 (z6) value before its phase'),
  'd2_end': (0.6780182, 'm', 'drive d2 (z6) value after its phase'),
  'd2_t_start': (0.0, 's', 'drive d2 starts moving (lifting)'),
- 'd2_t_end': (1.87692, 's', 'drive d2 stops moving (lifting)'),
+ 'd2_t_end': (1.8769200000000001, 's', 'drive d2 stops moving (lifting)'),
  'd3_start': (1.12, 'm', 'drive d3 (z8) value before its phase'),
  'd3_end': (0.4288235, 'm', 'drive d3 (z8) value after its phase'),
  'd3_t_start': (5.258907, 's', 'drive d3 starts moving (lowering)'),
@@ -544,7 +544,7 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'mechanical_energy': (('x', 'p'), ('E_mechanical', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
-MODEL_FINGERPRINT = '088f156b5ecb5d8af2cac4f773dfb538e520f8b8be4efcc92a27f1b234606a4a'
+MODEL_FINGERPRINT = 'b087d7c2c9c21086d6d6e820e8b6cee7000401d57e3c978e9364c8240e4e9a93'
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = {'sphere.c': ('rhs', 'outputs'),
  'sphere_statics.c': ('statics',),

@@ -423,9 +423,9 @@ class MachineSections(FieldReader):
             params += [
                 Parameter(f"{name}_start", d.start, si, f"drive {name} ({coord}) value before its phase"),
                 Parameter(f"{name}_end", d.end, si, f"drive {name} ({coord}) value after its phase"),
-                Parameter(f"{name}_t_start", round(phase[ph].start + before, 9), "s",
-                          f"drive {name} starts moving ({ph})"),
-                Parameter(f"{name}_t_end", round(phase[ph].end - after, 9), "s", f"drive {name} stops moving ({ph})"),
+                # the same float sums as a scenario's [motion] makes of the window and the rests
+                Parameter(f"{name}_t_start", phase[ph].start + before, "s", f"drive {name} starts moving ({ph})"),
+                Parameter(f"{name}_t_end", phase[ph].end - after, "s", f"drive {name} stops moving ({ph})"),
             ]
         self.unique([d.name for d in out], "drives", "drive")
         self.unique([d.coordinate for d in out], "drives", "driven coordinate")
