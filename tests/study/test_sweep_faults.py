@@ -167,7 +167,8 @@ def test_a_scheduler_without_workers_is_reported_until_one_connects(tmp_path):
 
 @pytest.mark.slow
 def test_sigterm_consolidates_and_the_resume_reruns_nothing_recorded(tmp_path):
-    spec = sweep_file(tmp_path, LUMPED.format(n=16))
+    n = 96  # enough that batched lumped runs (four at once, ~0.25 s) are still going when the first part lands
+    spec = sweep_file(tmp_path, LUMPED.format(n=n))
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen([sys.executable, "-m", "cranegen", "sweep", str(spec), "-o", str(out), "--workers", "1"],
@@ -185,12 +186,12 @@ def test_sigterm_consolidates_and_the_resume_reruns_nothing_recorded(tmp_path):
     assert proc.returncode == 143, err
     assert "terminated (SIGTERM)" in err and f"resume with: cranegen sweep {spec} -o {out} --workers 1" in err
     first = {r["run_id"]: r for r in rows(out)}  # the consolidated table
-    assert 1 <= len(first) < 16
+    assert 1 <= len(first) < n
     assert (out / "runs.csv").read_text().count("\n") == len(first) + 1
     summary = run_sweep(spec, out, workers=1, progress=False)
-    assert summary["skipped"] == len(first) and summary["executed"] == 16 - len(first)
+    assert summary["skipped"] == len(first) and summary["executed"] == n - len(first)
     final = rows(out)
-    assert len(final) == 16 and all(r["status"] == "ok" for r in final)
+    assert len(final) == n and all(r["status"] == "ok" for r in final)
     for r in final:  # a recorded run was not run again: same row, same start time
         if r["run_id"] in first:
             assert r == first[r["run_id"]]

@@ -427,7 +427,7 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
                    "skipped": len(plan.runs) - len(todo) - len(rejected), "executed": 0,
                    "recorded_now": len(rejected), "internal_errors": 0, "lost_batches": 0, "errors": []}
         if not todo:
-            _finish(store, plan, summary)
+            _finish_despite_sigterm(store, plan, summary)
         else:
             for v in sorted({r.variant for r in todo}):                   # 4. compile once, here
                 warm(v, machine)
@@ -451,7 +451,7 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
                              package, run_timeout, no_worker_seconds, log if progress else (lambda text: None))
                 finally:
                     summary["compute_wall_s"] = time.perf_counter() - t0
-                    _finish(store, plan, summary)                          # 7. the tables, also after Ctrl-C
+                    _finish_despite_sigterm(store, plan, summary)          # 7. the tables, also after Ctrl-C
     summary["wall_time_s"] = time.perf_counter() - t_start
     if summary.get("compute_wall_s"):
         summary["runs_per_s"] = summary["executed"] / summary["compute_wall_s"]
@@ -543,6 +543,19 @@ def _take(fut, batch: Batch, store: ResultStore, summary: dict, bar: Progress) -
 def _note_error(summary: dict, text: str) -> None:
     if len(summary["errors"]) < 5:
         summary["errors"].append(text)
+
+
+def _finish_despite_sigterm(store: ResultStore, plan: SweepPlan, summary: dict) -> None:
+    """:func:`_finish`, completed even when SIGTERM arrives in the middle of it.
+
+    The handler raises :class:`Terminated` once and then ignores SIGTERM, so a consolidation it cut short
+    is simply made again, to the end, before the termination goes on: the tables are never left half written.
+    """
+    try:
+        _finish(store, plan, summary)
+    except Terminated:
+        _finish(store, plan, summary)
+        raise
 
 
 def _finish(store: ResultStore, plan: SweepPlan, summary: dict) -> None:
