@@ -98,12 +98,10 @@ def lengths(variant: str, values: dict, defaults: dict) -> dict:
     if variant == "sphere" and get("sphere_radius") is not None:
         return {"rope_length": D - get("sphere_radius")}
     if variant == "box" and get("box_size_x") is not None:
-        def reach(depth, a, b, c):
-            return math.sqrt((depth - c / 2) ** 2 + (a / 2) ** 2 + (b / 2) ** 2)
-
         sizes = ("box_size_x", "box_size_y", "box_size_z")
         # scaled so that the defaults give the model's own sling length exactly (1.4997 m, rounded in the spec)
-        ratio = reach(D, *(get(n) for n in sizes)) / reach(defaults["hang_depth"], *(defaults[n] for n in sizes))
+        ratio = (sling_reach(D, *(get(n) for n in sizes))
+                 / sling_reach(defaults["hang_depth"], *(defaults[n] for n in sizes)))
         return {"sling_length": defaults["sling_length"] * ratio}
     return {}
 
