@@ -1,0 +1,158 @@
+"""Commands of the many-run studies: ``calibrate``, ``sweep``, ``robustness``, ``sensitivity``, ``optimize``."""
+
+from __future__ import annotations
+
+import shlex
+import signal
+import sys
+
+from ..errors import INTERNAL_ERROR_EXIT, NumericalFailure, UserError
+from ..files import writable_dir
+from .options import _machine, _print_json, _say, _scenario
+
+
+def cmd_calibrate(args) -> int:
+    from ..study.paper.calibrate import calibrate
+
+    machine = _machine(args)
+    sc = _scenario(args, machine)
+    if args.out.exists() and not args.out.is_dir():
+        raise UserError(f"-o/--out {str(args.out)!r} is a file; calibrate writes a folder of results "
+                        f"(e.g. {str(args.out.with_suffix(''))!r})")
+    writable_dir(args.out, "-o/--out")
+    if args.write_model is not None:
+        writable_dir(args.write_model.parent, f"--write-model {str(args.write_model)!r}: its folder")
+    log = (lambda *a: None) if (args.quiet or args.json) else (lambda *a: print(*a, flush=True))
+    emphasis = {}
+    for name, value in args.emphasis:
+        if name not in ("E_max", "E_mean", "E_dev") or not value > 0:
+            raise UserError(f"--emphasis {name}={value:g}: give E_max, E_mean or E_dev = a weight > 0")
+        emphasis[name] = value
+    result = calibrate(args.out, machine, scenario=sc, targets=args.targets, emphasis=emphasis,
+                       causal=not args.joint_only, samples=args.samples, starts=args.starts,
+                       iterations=args.iterations, rounds=args.rounds, seed=args.seed, band_fits=args.band_fits,
+                       workers=args.workers, scheduler=args.scheduler, log=log)
+    if args.write_model is not None:
+        from ..files import write_atomic
+        from ..spec.calibrated import calibrated_model_text
+        from ..spec.model_file import NOMINAL_MODEL, builtin_path
+
+        names = {rec["key"]: name for name, rec in machine.drives.items()}
+        text = calibrated_model_text(builtin_path(NOMINAL_MODEL).read_text(), result["scenario"], names)
+        write_atomic(args.write_model, text)
+        log(f"calibrate: wrote the calibrated model {args.write_model}")
+    if args.json:
+        _print_json({k: v for k, v in result.items() if k not in ("prediction_band", "band_fits")})
+    return 0
+
+def cmd_sweep(args) -> int:
+    machine = _machine(args)
+    from ..study.sweep.run import Terminated, format_summary, run_sweep
+
+    from ..study.sweep.run import check_cluster, cluster_options
+
+    quiet = args.quiet or args.json
+    options = cluster_options(args.cluster_option)
+    check_cluster(args.cluster, options, args.cluster_jobs)  # before anything is created
+    try:  # the sweep file is read before -o/--out is created: a bad file leaves no folder behind
+        s = run_sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
+                      cluster=args.cluster, cluster_options=options, jobs=args.cluster_jobs,
+                      keep_timeseries=args.keep_timeseries, progress=not quiet, machine=machine,
+                      run_timeout=args.run_timeout)
+    except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM (Terminated)
+        if args.out.is_dir():
+            what = "terminated (SIGTERM)" if isinstance(err, Terminated) else "interrupted"
+            print(f"cranegen: {what}; the runs finished so far are in {args.out}/runs.parquet and runs.csv; "
+                  f"resume with: {shlex.join(['cranegen', *args.argv])}", file=sys.stderr)
+        if isinstance(err, Terminated):
+            return 128 + signal.SIGTERM  # what a shell reports for a process ended by SIGTERM
+        raise
+    if args.json:
+        _print_json(s)
+    _say(args, format_summary(s))
+    if s["internal_errors"]:
+        print(f"cranegen: internal error in {s['internal_errors']} runs (not recorded; first: {s['errors'][0]})",
+              file=sys.stderr)
+        return INTERNAL_ERROR_EXIT
+    if s["missing"]:
+        print(f"cranegen: {s['missing']} runs have no result ({'; '.join(s['errors']) or 'lost'}); "
+              f"run the same command again to retry them", file=sys.stderr)
+        return NumericalFailure.exit_code
+    return 0
+
+def cmd_robustness(args) -> int:
+    from ..study.robustness.study import robustness
+
+    sc = _scenario(args, _machine(args))
+    if args.scheduler is not None:  # a typo must not leave a folder behind
+        from ..study.sweep.run import scheduler_address
+
+        scheduler_address(args.scheduler)
+    writable_dir(args.out, "-o/--out")
+    quiet = args.quiet or args.json
+    s = robustness(args.out, sc, samples=args.samples, seed=args.seed,
+                   workers=args.workers, scheduler=args.scheduler, progress=not quiet,
+                   log=(lambda *a: None) if quiet else (lambda text: print(text, file=sys.stderr)))
+    if args.json:
+        _print_json(s)
+        return 0
+    held = sum(c["holds"] for c in s["conclusions"])
+    _say(args, f"calibration: worst error {s['calibration']['worst_error_percent']:.2f} % over the paper's lumped "
+               f"numbers, {s['timings_kept']} equally good fits run; {held} of {len(s['conclusions'])} "
+               f"conclusions of the nominal tables hold over the whole range")
+    _say(args, f"wrote {', '.join(s['files'])}, robustness.md and robustness.json to {args.out}/")
+    return 0
+
+def cmd_sensitivity(args) -> int:
+    from ..study.sensitivity.spec import load_spec
+    from ..study.sensitivity.study import sensitivity
+
+    spec = load_spec(args.spec, _machine(args))  # every mistake of the file before anything is created
+    if args.scheduler is not None:
+        from ..study.sweep.run import scheduler_address
+
+        scheduler_address(args.scheduler)
+    writable_dir(args.out, "-o/--out")
+    quiet = args.quiet or args.json
+    s = sensitivity(args.out, spec, workers=args.workers, scheduler=args.scheduler, progress=not quiet,
+                    log=(lambda *a: None) if quiet else (lambda text: print(text, file=sys.stderr)))
+    if args.json:
+        _print_json(s)
+        return 0
+    last = s["rounds"][-1]
+    _say(args, f"sensitivity: N = {s['N']} ({last['runs']} runs), {s['cells']} cells; ST half-width of the top "
+               f"{s['top']} at most {last['worst_top_half_width']:.3f} (target {s['half_width_target']:g}): "
+               f"{'met' if s['criterion_met'] else 'not met at n_max'}")
+    _say(args, f"wrote {', '.join(s['files'])} and sensitivity.json to {args.out}/")
+    return 0
+
+def cmd_optimize(args) -> int:
+    from ..study.antisway import optimize as antisway
+    from ..study.antisway.report import write_study
+
+    machine = _machine(args)
+    phases = antisway.drive_phases(machine)
+    if args.phase != "all" and args.phase not in phases:
+        raise UserError(f"optimize: unknown phase {args.phase!r} (allowed: {', '.join(phases)}, all)")
+    for v in [args.design, *(args.evaluate or [])]:
+        if v not in machine.variants:
+            raise UserError(f"optimize: unknown load model {v!r} (allowed: {', '.join(machine.variants)})")
+    if args.bound is not None and args.objective != "time":
+        raise UserError("optimize: --bound is for --objective time")
+    sc = _scenario(args, machine)
+    out = writable_dir(args.out, "-o/--out")
+    quiet = args.quiet or args.json
+    log = (lambda *a: None) if quiet else (lambda text: print(text, file=sys.stderr))
+    studies = [antisway.study_phase(ph, args.design, tuple(args.evaluate or machine.variants), sc, args.objective,
+                                    args.bound, args.max_iter, log)
+               for ph in (phases if args.phase == "all" else (args.phase,))]
+    summary = write_study(studies, out, {"scenario": sc.source, "objective": args.objective})
+    if args.json:
+        _print_json(summary)
+        return 0
+    for r in summary["table"]:
+        if r["profile"] == "optimized":
+            _say(args, f"{r['phase']:<12} on {r['evaluated_model']:<7}: {r['ratio_to_cycloidal'] * 100:8.3g} % of the "
+                       f"cycloid's residual energy ({r['residual_energy_J']:.4g} J)")
+    _say(args, f"wrote {', '.join(summary['files'])} to {out}/")
+    return 0
