@@ -60,7 +60,7 @@ bench-sweep: $(STAMP)
 
 ## the cycle fitted to the paper's 30 lumped-mass numbers (docs/calibration.md; resumable): results/calibration/
 calibrate: $(STAMP)
-	$(BIN)/cranegen calibrate --emphasis E_max=4 -o results/calibration --write-model results/calibration/paper-crane-calibrated.toml
+	$(BIN)/cranegen calibrate --emphasis E_max=12 -o results/calibration --write-model results/calibration/paper-crane-calibrated.toml
 
 convergence: $(STAMP)
 	$(BIN)/cranegen convergence box

@@ -137,9 +137,8 @@ def test_the_default_cycle_is_the_committed_calibration_and_meets_the_paper():
         errors.append(model / row["paper_J"] - 1)
     assert len(errors) == 30 and max(abs(e) for e in errors) == pytest.approx(record["worst_error"], rel=1e-9)
     assert record["worst_error"] <= 0.10  # the issue's bound over all 30 numbers
-    # the E_max rows: the issue asks 3 %; the committed compromise is 4.3 % (docs/calibration.md, "Which
-    # numbers conflict"): this guards it against a regression
-    assert max(abs(r["error"]) for r in record["fit"] if r["indicator"] == "E_max") <= 0.045
+    # the E_max rows: the issue's 3 % (the committed fit: 2.68 %, docs/calibration.md)
+    assert max(abs(r["error"]) for r in record["fit"] if r["indicator"] == "E_max") <= 0.03
 
 
 def test_the_calibrated_model_file_is_the_nominal_one_with_the_committed_cycle():

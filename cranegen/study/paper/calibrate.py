@@ -132,7 +132,7 @@ def calibrate(out: str | Path, machine=None, *, scenario=None, targets: str | No
         "values": best,
         "scenario": space.changes(best),
         "fit": [{"target": t.key, "indicator": t.indicator, "mass_kg": t.mass, "phase": t.phase,
-                 "paper_J": t.value, "model_J": t.value * (1 + e), "error": float(e)} for t, e in zip(chosen, err)],
+                 "paper_J": t.value, "model_J": float(t.value * (1 + e)), "error": float(e)} for t, e in zip(chosen, err)],
         "unknowns": unknown_rows,
         "fits_within_tolerance": len(fits),
         "tolerance": tolerance,
