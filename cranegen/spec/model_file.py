@@ -200,6 +200,12 @@ class _Reader(MachineSections, FlexReading, WindReading):
         self.values_at_defaults(bodies, points, {p.name: p.default for p in ordered}, "bodies", "points")
         cut_joints = self._cut_joints(data.get("cut_joints", []), points, bodies)
         drives, drive_params = self._drives(data.get("drives", []), bodies, phases)
+        if not drives and not cut_joints:
+            # the generated code solves for the constraint forces of Phi = 0; with no drive and no cut
+            # joint there is no Phi (a free machine would also leave the statics with no unique answer)
+            self.fail("drives", "the machine has no drive and no cut joint, so nothing constrains it "
+                                "(allowed: at least one [[drives]] entry or one [[cut_joints]] entry; hold a "
+                                "joint still with a drive whose stroke is [0.0, 0.0])")
         for k, p in enumerate(drive_params):  # four per drive: <name>_start, _end, _t_start, _t_end
             if p.name in names or p.name in coords:
                 self.fail(f"drives[{k // 4}].name", f"drive {drives[k // 4].name!r} defines parameter {p.name!r}, "

@@ -89,6 +89,10 @@ CASES = {
         edit(TOWER_HOOK, ('hook_eye = { body = "hook", position = [0, 0, 0] }\nload_eye',
                           'hook_eye = { body = "hok", position = [0, 0, 0] }\nload_eye')),
         "loads.hook.points.hook_eye.body", ["unknown body 'hok'; did you mean 'hook'? (allowed: load, hook)"]),
+    # a machine with nothing to hold it: derive once failed here with a SymPy TypeError
+    "no drive and no cut joint": (
+        G[:G.index("[[drives]]")] + G[G.index("[loads.lumped]"):],
+        "drives", ["no drive and no cut joint", "allowed: at least one [[drives]] entry"]),
 }
 
 
