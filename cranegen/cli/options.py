@@ -124,6 +124,10 @@ def _say(args, *text):
     if not getattr(args, "quiet", False) and not getattr(args, "json", False):
         print(*text)
 
+def _progress(args) -> bool:
+    """Whether a command shows progress on stderr: not with ``-q`` or ``--json`` (a bar, or timed lines off a terminal)."""
+    return not getattr(args, "quiet", False) and not getattr(args, "json", False)
+
 def _keep_options(parser) -> None:
     """--keep FORMAT / --no-timeseries: which time-series files a run writes beside its summary.json."""
     keep = parser.add_mutually_exclusive_group()

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..errors import NumericalFailure, UserError
 from ..files import writable_dir
-from .options import _default_results, _kept, _machine, _print_json, _say, _scenario
+from .options import _default_results, _kept, _progress, _machine, _print_json, _say, _scenario
 from .view_commands import _run_drawings
 
 
@@ -104,11 +104,11 @@ def cmd_report(args) -> int:
     variants, masses = _report_cases(args, machine.variants)
     args.out = args.out or _default_results(machine.module(machine.variants[0]))
     writable_dir(args.out, "-o/--out")
-    from ..study.paper.report import run_report  # after the checks: it imports matplotlib
+    from ..study.paper.report import run_report  # after the checks (it imports the simulation)
 
     t0 = time.perf_counter()
     s = run_report(args.out, sc, jobs=args.jobs, variants=variants, masses=masses, keep=_kept(args),
-                   log=lambda text: _say(args, text))
+                   log=lambda text: _say(args, text), progress=_progress(args))
     wall = time.perf_counter() - t0
     if args.json:
         _print_json({"out": str(args.out), "wall_time_s": wall, "files": s["files"]})

@@ -8,7 +8,7 @@ import sys
 
 from ..errors import INTERNAL_ERROR_EXIT, NumericalFailure, UserError
 from ..files import writable_dir
-from .options import _machine, _print_json, _say, _scenario
+from .options import _machine, _print_json, _progress, _say, _scenario
 
 
 def cmd_calibrate(args) -> int:
@@ -31,7 +31,7 @@ def cmd_calibrate(args) -> int:
     result = calibrate(args.out, machine, scenario=sc, targets=args.targets, emphasis=emphasis,
                        causal=not args.joint_only, samples=args.samples, starts=args.starts,
                        iterations=args.iterations, rounds=args.rounds, seed=args.seed, band_fits=args.band_fits,
-                       workers=args.workers, scheduler=args.scheduler, log=log)
+                       workers=args.workers, scheduler=args.scheduler, log=log, progress=_progress(args))
     if args.write_model is not None:
         from ..files import write_atomic
         from ..spec.calibrated import calibrated_model_text

@@ -137,7 +137,7 @@ def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np
     out_names = list(module.OUTPUTS)
     y0 = np.asarray(stepper.outputs(x, reference(np.array(t0)), p)).ravel()
     per_block = max(1, BLOCK_STEPS // substeps)
-    bar = _progress_bar(n_total, f"{module.VARIANT} driven h={h:g}s") if progress else None
+    bar = _progress_bar(n_total, f"{module.VARIANT} driven h={h:g}s", progress)
     current = x
 
     def advance(done: int, k: int):

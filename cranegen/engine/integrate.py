@@ -107,7 +107,9 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
     record_interval : spacing of the recorded samples (s)
     t_end : end time (s); the grid covers it
     max_residual : a constraint residual above this stops the run as diverged (m or rad)
-    progress : show a progress bar on stderr (when it is a terminal)
+    progress : show a progress bar on stderr (when it is a terminal); or a callable ``(total, label) -> bar``
+        that makes the bar (the study's :class:`~cranegen.study.cycle.progress.Progress`: timed lines off a
+        terminal)
     initial : {coordinate: (offset, velocity)} (SI) applied to the equilibrium before the first step
         (:func:`cranegen.engine.initial.initial_state`); default: start at rest
     deadline : ``time.perf_counter()`` after which the run stops as TIMED_OUT (checked between blocks)
@@ -134,7 +136,7 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
     out_names = list(module.OUTPUTS)
     phi = slice(*module.OUTPUT_SLICES["Phi"])
     per_block = max(1, int(round(BLOCK_SECONDS / rec)))
-    bar = _progress_bar(n_total, f"{module.VARIANT} h={h:g}s") if progress else None
+    bar = _progress_bar(n_total, f"{module.VARIANT} h={h:g}s", progress)
     x = x0.copy()
 
     def advance(done: int, k: int):
@@ -215,7 +217,16 @@ def diagnose(x, y, state_names, out_names, phi: slice, t, limit) -> str:
             f"{limit:g} at t = {t:.3f} s")
 
 
-def _progress_bar(total: int, label: str):
+def _progress_bar(total: int, label: str, progress=True):
+    """A bar with ``update(n)`` and ``close()`` over ``total`` recorded intervals, or None.
+
+    ``progress`` False: none; a callable: what it makes of ``(total, label)`` (the study layer's own
+    progress, which this layer cannot import); True: a tqdm bar when stderr is a terminal.
+    """
+    if not progress:
+        return None
+    if callable(progress):
+        return progress(total, label)
     if not sys.stderr.isatty():
         return None
     from tqdm import tqdm

@@ -14,6 +14,7 @@ from ...engine.integrate import Run, RunStatus, integrate
 from ...errors import UserError
 from . import indicators as ind
 from .machine import Machine, machine_of
+from .progress import Progress
 from .scenario import Scenario, default_scenario
 
 
@@ -88,7 +89,8 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     variant : a variant of the machine's package ("lumped", "sphere", "box")
     scenario : validated scenario (default: the machine's calibrated cycle)
     step : RK4 step in s (default: the scenario's step for the variant)
-    progress : show a progress bar on stderr
+    progress : show progress on stderr: a bar on a terminal, else a line every
+        :func:`~cranegen.study.cycle.progress.progress_seconds` (:class:`~cranegen.study.cycle.progress.Progress`)
     t_end : stop earlier than the end of the last phase (s)
     parameters : extra runtime parameter overrides (SI), applied last
     drives : a drive profile file (:mod:`cranegen.study.cycle.profiles`, as
@@ -110,6 +112,8 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     h = scenario.checked_step(step, "step") if step is not None else scenario.step(variant)
     p = run_parameters(module, scenario, parameters)
     end = scenario.t_end if t_end is None else float(t_end)
+    if progress:  # the study's progress (timed lines off a terminal), not the engine's bare bar
+        progress = _progress_factory
     if drives is None:
         run = integrate(module, p, h, scenario.record_interval, end, scenario.max_residual, progress,
                         initial=scenario.initial_for(variant), deadline=deadline)
@@ -130,6 +134,11 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     run.extra["drives_file"] = Path(drives).name
     _record_inputs(run, module, p)
     return CycleRun(**vars(run), scenario=scenario)
+
+
+def _progress_factory(total: int, label: str) -> Progress:
+    """The engine's bar over ``total`` recorded samples of a run, labelled ``label``."""
+    return Progress(total, label, "sample", ticking=True)
 
 
 def _record_inputs(run: Run, module, p) -> None:

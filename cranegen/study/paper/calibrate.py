@@ -31,6 +31,7 @@ from pathlib import Path
 
 from ...files import write_atomic, write_json, writable_dir
 from ..cycle.scenario import default_scenario
+from ..cycle.progress import Progress
 from . import identifiability as ident
 from .evaluate import REFERENCE, Evaluator
 from .search import Problem, Block, refine, rms_log, sample, worst
@@ -53,7 +54,7 @@ def committed() -> dict | None:
 def calibrate(out: str | Path, machine=None, *, scenario=None, targets: str | None = None, samples: int = 128, starts: int = 3,
               iterations: int = 15, rounds: int = 3, seed: int = 1, band_fits: int = 8, tolerance: float = 0.01,
               workers: int | None = None, scheduler: str | None = None, client=None, seeds=(), log=print,
-              emphasis: dict | None = None, causal: bool = True) -> dict:
+              emphasis: dict | None = None, causal: bool = True, progress: bool = False) -> dict:
     """Search the unknowns for the cycle that best meets ``targets``; write and return the result.
 
     Parameters
@@ -77,6 +78,8 @@ def calibrate(out: str | Path, machine=None, *, scenario=None, targets: str | No
     emphasis : starting weight of the targets of an indicator in the joint pass (e.g. ``{"E_max": 4}``;
         default 1 for every target)
     causal : run the causal pass before the joint one (off: refine the starts jointly only)
+    progress : runs made so far, as a bar on stderr (a line every few seconds off a terminal); the total is
+        not known in advance (the least-squares passes stop when they converge)
 
     Returns
     -------
@@ -98,7 +101,9 @@ def calibrate(out: str | Path, machine=None, *, scenario=None, targets: str | No
     if workers != 1 or scheduler or client:
         client = stack.enter_context(dask_client(workers, scheduler, client))
     with stack:
-        ev = Evaluator(space, base, client, out / "evaluations.jsonl")
+        bar = stack.enter_context(Progress(None, "calibrate", "run", enabled=progress, ticking=True))
+        log = bar.around(log)  # the stage lines above the bar, not through it
+        ev = Evaluator(space, base, client, out / "evaluations.jsonl", progress=bar)
         problem = Problem(space, chosen, ev, emphasis)
         log(f"calibrate: {len(chosen)} targets, {len(space)} unknowns; stage 1: {samples} Sobol cycles "
             f"({len(ev.cache)} runs already in {out / 'evaluations.jsonl'})")

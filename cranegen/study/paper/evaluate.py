@@ -59,10 +59,12 @@ class Evaluator:
     base : the scenario the candidates change
     client : a ``distributed.Client`` (None: run in this process)
     store : the JSON-lines file of every result (None: keep them in memory only)
+    progress : a :class:`~cranegen.study.cycle.progress.Progress` told of every run made (None: nothing)
     """
 
-    def __init__(self, space, base, client=None, store: Path | None = None):
+    def __init__(self, space, base, client=None, store: Path | None = None, progress=None):
         self.space, self.base, self.client, self.store = space, base, client, store
+        self.progress = progress
         self.cache: dict[str, object] = {}
         self.runs = 0  # runs made by this evaluator (not found in the store)
         if store is not None and store.exists():
@@ -106,12 +108,18 @@ class Evaluator:
             changes = [self.space.changes(p) for p in todo.values()]
             args = (self.base.data, self.base.source, self.base.machine)
             if self.client is None:
-                fresh = [run_candidate(*args, c, masses, variant, upto) for c in changes]
+                fresh = []
+                for c in changes:
+                    fresh.append(run_candidate(*args, c, masses, variant, upto))
+                    self._made(len(masses))
             else:
                 n = len(changes)
                 futures = self.client.map(run_candidate, *([a] * n for a in args), changes, [list(masses)] * n,
                                           [variant] * n, [upto] * n, pure=False)
-                fresh = self.client.gather(futures)
+                fresh = []
+                for f in futures:  # in order, one at a time: the progress moves with the batch
+                    fresh.append(f.result())
+                    self._made(len(masses))
             lines = []
             for k, r in zip(todo, fresh):
                 self.cache[k] = r
@@ -119,6 +127,10 @@ class Evaluator:
             self.runs += len(todo) * len(masses)
             self._append(lines)
         return [self.cache[k] for k in keys]
+
+    def _made(self, runs: int) -> None:
+        if self.progress is not None:
+            self.progress.update(runs)
 
     def _append(self, lines: list[str]) -> None:
         if self.store is None:

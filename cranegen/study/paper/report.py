@@ -22,8 +22,8 @@ from ...errors import NumericalFailure
 from ...files import write_json, writable_dir
 from ..cycle import indicators as ind
 from ..cycle.machine import Machine, machine_of
-from . import compare, plots, tables
-from .delta_figure import plot_delta
+from ..cycle.progress import Progress
+from . import compare, tables
 from .targets import all_targets
 from ..cycle.results import TIMESERIES_FORMATS, write_run
 from ..cycle.scenario import Scenario, default_scenario
@@ -47,11 +47,12 @@ def _run_case(args) -> dict:
 
 def run_cases(out_dir: Path, scenario: Scenario, variants, masses, step: float | None = None,
               pool: ProcessPoolExecutor | None = None, keep: tuple[str, ...] = TIMESERIES_FORMATS,
-              log=None) -> dict:
+              log=None, progress: bool = False) -> dict:
     """Simulate every (variant, mass) case, in ``pool`` if given; write each run's files under ``out_dir/runs``.
 
     Returns ``{(variant, mass): case}`` with the time grid, the load's kinetic
-    energy, the drive coordinates (SI) and the run summary.
+    energy, the drive coordinates (SI) and the run summary.  ``progress``: a bar or timed lines on stderr
+    (:class:`~cranegen.study.cycle.progress.Progress`).
 
     Raises
     ------
@@ -65,11 +66,14 @@ def run_cases(out_dir: Path, scenario: Scenario, variants, masses, step: float |
     cases = sorted(((v, m) for v in variants for m in masses), key=lambda c: c[0] == "lumped")
     args = [(v, m, scenario.data, scenario.source, machine, str(out_dir), step, keep) for v, m in cases]
     results, t0 = [], time.perf_counter()
-    for r in (pool.map(_run_case, args) if pool is not None else map(_run_case, args)):
-        results.append(r)
-        if log:  # a line per finished case, so a report is never silent for long
-            log(f"  run {len(results)}/{len(args)}: {r['variant']} {r['mass']:g} kg "
-                f"{'done' if r['complete'] else 'FAILED'} ({time.perf_counter() - t0:.1f} s)")
+    # a bar on a terminal, else a line every few seconds: a case takes 5-40 s and nothing else moves meanwhile
+    with Progress(len(args), "report", "run", enabled=progress, ticking=True) as bar:
+        for r in (pool.map(_run_case, args) if pool is not None else map(_run_case, args)):
+            results.append(r)
+            bar.update(1, failed=0 if r["complete"] else 1)
+            if log and bar.bar is None:  # a line per finished case (a bar on a terminal says as much)
+                log(f"  run {len(results)}/{len(args)}: {r['variant']} {r['mass']:g} kg "
+                    f"{'done' if r['complete'] else 'FAILED'} ({time.perf_counter() - t0:.1f} s)")
     failed = [r for r in results if not r["complete"]]
     if failed:
         msg = "; ".join(f"{r['variant']} {r['mass']:g} kg: {r['failure']}" for r in failed)
@@ -99,6 +103,9 @@ def draw(by: dict, records: list[dict], windows, variants, masses, out_dir: Path
     figure takes 0.3–0.6 s, most of it matplotlib's layout and PNG encoding).  ``machine`` names the
     drives and the variants (default: the built-in crane's).
     """
+    from . import plots  # matplotlib: imported here, not at the module's import (see run_report)
+    from .delta_figure import plot_delta
+
     machine = machine_of(machine)
     ref = by[(variants[0], masses[0])]
     t = ref["t"]
@@ -158,9 +165,11 @@ def fit_line(errors: dict) -> str:
 
 def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | None = None,
                variants=None, masses=MASSES, step: float | None = None, log=print,
-               machine: Machine | None = None, keep: tuple[str, ...] = TIMESERIES_FORMATS) -> dict:
+               machine: Machine | None = None, keep: tuple[str, ...] = TIMESERIES_FORMATS,
+               progress: bool = False) -> dict:
     """Run every case of ``machine`` (default: the scenario's; without one, the built-in crane) and write
-    tables, figures and ``summary.json`` into ``out_dir``; each run's time series in the formats ``keep``."""
+    tables, figures and ``summary.json`` into ``out_dir``; each run's time series in the formats ``keep``;
+    ``progress``: a bar (or timed lines) on stderr while the cases run."""
     machine = machine_of(machine, scenario)
     scenario = scenario or default_scenario(machine)
     variants = tuple(variants or machine.variants)
@@ -172,7 +181,10 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
     with ProcessPoolExecutor(max_workers=min(jobs, cases)) if jobs > 1 else nullcontext() as pool:
         log(f"report: {cases} runs ({', '.join(variants)} × {', '.join(f'{m:g}' for m in masses)} kg) "
             f"on {min(jobs, cases)} worker{'s' if min(jobs, cases) > 1 else ''} into {out_dir}/")
-        by = run_cases(out_dir, scenario, variants, masses, step, pool, keep, log)  # stage 1: run
+        # matplotlib takes 2-4 s to import: after the first line (a report says what it does at once), and before
+        # the pool's processes fork, so they inherit it for the figures
+        from . import plots  # noqa: F401
+        by = run_cases(out_dir, scenario, variants, masses, step, pool, keep, log, progress)  # stage 1: run
         wall = time.perf_counter() - t0
         records = tabulate(by, variants, masses)  # stage 2: tabulate
         written = [str(p) for p in tables.write_tables(records, out_dir, machine)]

@@ -38,14 +38,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ...errors import UserError
+from ..cycle.progress import Progress as _SharedProgress
 from .spec import RunSpec, SweepPlan, load_sweep
 from .store import ResultStore
 from .worker import WarmUp, run_package_batch, warm
 
 #: the address forms --scheduler takes
 ADDRESS_FORMS = "tcp://HOST:PORT, tls://HOST:PORT or HOST:PORT (PORT 1-65535)"
-#: a progress line at least this often when stderr is not a terminal (s)
-PROGRESS_SECONDS = 30.0
 #: how long the client tries to reach a --scheduler before it gives up
 CONNECT_TIMEOUT = "20s"
 #: batch systems whose jobs can hold a sweep's workers (dask-jobqueue)
@@ -124,59 +123,11 @@ def _batch(runs: list[RunSpec], cost: float) -> Batch:
 
 # -- progress --------------------------------------------------------------------------
 
-class Progress:
-    """Runs done, failed, runs/s and time left: a tqdm bar on a terminal, else a log line now and then."""
+class Progress(_SharedProgress):
+    """Runs done, failed, runs/s and time left (:class:`cranegen.study.cycle.progress.Progress`, labelled "sweep")."""
 
-    def __init__(self, total: int, enabled: bool, log, every: float = PROGRESS_SECONDS):
-        self.every = every
-        self.total, self.done, self.failed = total, 0, 0
-        self.t0 = time.perf_counter()
-        self.log = log
-        self.enabled = enabled and total > 0
-        self.bar = None
-        self._last_line = self.t0
-        if self.enabled and sys.stderr.isatty():
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=total, unit="run", desc="sweep", file=sys.stderr, dynamic_ncols=True)
-
-    def update(self, done: int, failed: int) -> None:
-        self.done += done
-        self.failed += failed
-        if not self.enabled:
-            return
-        if self.bar is not None:
-            self.bar.set_postfix(failed=self.failed, refresh=False)
-            self.bar.update(done)
-            return
-        if self.done == self.total:
-            self._last_line = time.perf_counter()
-            self.log(self.line())
-        else:
-            self.tick()
-
-    def tick(self) -> None:
-        """A line if ``every`` seconds have passed since the last one (called by a timer, not by results)."""
-        if not self.enabled:
-            return
-        if self.bar is not None:
-            self.bar.refresh()  # the bar's rate and time left move while a long batch runs
-            return
-        now = time.perf_counter()
-        if now - self._last_line >= self.every:
-            self._last_line = now
-            self.log(self.line())
-
-    def line(self) -> str:
-        elapsed = time.perf_counter() - self.t0
-        rate = self.done / elapsed if elapsed > 0 else 0.0
-        left = (self.total - self.done) / rate if rate > 0 else math.inf
-        eta = f"~{left:.0f} s left" if math.isfinite(left) else "time left unknown"
-        return (f"sweep: {self.done}/{self.total} runs, {self.failed} failed, {rate:.2f} runs/s, {eta}")
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
+    def __init__(self, total: int, enabled: bool, log, every: float | None = None):
+        super().__init__(total, "sweep", "run", enabled, log, every)
 
 
 # -- the cluster -------------------------------------------------------------------------
@@ -358,7 +309,7 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
               scheduler: str | None = None, client=None, keep_timeseries: bool = False,
               progress: bool = True, log=None, batch_seconds: float = BATCH_SECONDS,
               consolidate_seconds: float = CONSOLIDATE_SECONDS, on_result=None, machine=None,
-              run_timeout: float | None = None, progress_seconds: float = PROGRESS_SECONDS,
+              run_timeout: float | None = None, progress_seconds: float | None = None,
               no_worker_seconds: float = NO_WORKER_SECONDS, batched: bool = True, cluster: str | None = None,
               cluster_options: dict | None = None, jobs: int | None = None) -> dict:
     """Run every run of the sweep file ``spec`` that ``out`` does not hold yet.
@@ -381,7 +332,8 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
         built-in crane); a :class:`SweepPlan` holds its own (its base scenario's)
     run_timeout : wall-clock seconds a run may take (s); it then stops, its row says ``timeout``, and a
         later sweep into ``out`` runs it again.  Runs stepped together share the limit.
-    progress_seconds : a progress line at least this often, results or not (s)
+    progress_seconds : a progress line at least this often, results or not (s; default
+        :func:`cranegen.study.cycle.progress.progress_seconds`: 30, or ``$CRANEGEN_PROGRESS_SECONDS``)
     no_worker_seconds : warn after this long without a connected worker, and again as often (s)
     batched : step runs of one variant and step together with the batched block (same rows)
     cluster, cluster_options, jobs : start the workers in ``jobs`` jobs of a batch system ("slurm", through

@@ -1,0 +1,96 @@
+"""The one progress helper of every long command: a bar on a terminal, timed lines elsewhere, nothing when off."""
+
+from __future__ import annotations
+
+import io
+import subprocess
+import sys
+import time
+
+import pytest
+
+from cranegen.study.cycle import progress as pg
+
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_off_a_terminal_the_lines_come_on_a_timer_while_nothing_finishes():
+    """A pool's map returns nothing for a whole case: the ticker thread writes the line all the same."""
+    lines: list[str] = []
+    with pg.Progress(6, "report", "run", log=lines.append, every=0.05, ticking=True) as bar:
+        time.sleep(0.4)
+        assert bar.bar is None  # pytest's stderr is no terminal
+    assert len(lines) >= 2, lines
+    assert all(line.startswith("report: 0/6 runs, 0 failed") for line in lines)
+
+
+def test_the_last_unit_writes_a_line_at_once():
+    lines: list[str] = []
+    bar = pg.Progress(2, "report", "run", log=lines.append, every=1e6)
+    bar.update(1)
+    assert lines == []
+    bar.update(1, failed=1)
+    bar.close()
+    assert lines == ["report: 2/2 runs, 1 failed, " + lines[0].split("failed, ")[1]]
+    assert "runs/s" in lines[0]
+
+
+def test_an_unknown_total_counts_up():
+    """calibrate does not know how many runs its least-squares passes take."""
+    lines: list[str] = []
+    bar = pg.Progress(None, "calibrate", "run", log=lines.append, every=0.0)
+    bar.update(4)
+    bar.close()
+    assert lines and lines[-1].startswith("calibrate: 4 runs, 0 failed")
+
+
+def test_disabled_shows_nothing(monkeypatch):
+    """-q and --json: no bar even on a terminal, and no line."""
+    term = _Terminal()
+    monkeypatch.setattr(sys, "stderr", term)
+    lines: list[str] = []
+    with pg.Progress(3, "x", log=lines.append, enabled=False, every=0.0, ticking=True) as bar:
+        bar.update(3)
+        bar.tick()
+    assert lines == [] and term.getvalue() == ""
+
+
+def test_on_a_terminal_it_is_a_tqdm_bar_and_log_lines_go_above_it(monkeypatch):
+    term = _Terminal()
+    monkeypatch.setattr(sys, "stderr", term)
+    lines: list[str] = []
+    with pg.Progress(3, "robustness", "run", log=lines.append, every=0.0) as bar:
+        assert bar.bar is not None
+        say = bar.around(lines.append)
+        bar.update(3)
+        say("stage 2")
+    assert lines == ["stage 2"]  # the timed lines are not written beside a bar
+    assert "robustness" in term.getvalue() and "3/3" in term.getvalue()
+
+
+@pytest.mark.parametrize("value, expected", [("2.5", 2.5), ("0", pg.PROGRESS_SECONDS), ("x", pg.PROGRESS_SECONDS),
+                                             ("", pg.PROGRESS_SECONDS)])
+def test_the_line_interval_can_be_set_from_the_environment(monkeypatch, value, expected):
+    monkeypatch.setenv("CRANEGEN_PROGRESS_SECONDS", value)
+    assert pg.progress_seconds() == expected
+
+
+def test_the_report_module_does_not_import_matplotlib():
+    """`make report` says what it runs within 2 s: its first line comes before matplotlib's 2-4 s import."""
+    code = "import sys, cranegen.study.paper.report; print('matplotlib' in sys.modules)"
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert res.stdout.strip() == "False"
+
+
+def test_the_engine_takes_the_study_s_progress():
+    """A long simulate off a terminal gets timed lines: the engine builds its bar with the study's factory."""
+    from cranegen.engine.integrate import _progress_bar
+
+    made = []
+    assert _progress_bar(10, "lumped", False) is None
+    bar = _progress_bar(10, "lumped", lambda total, label: made.append((total, label)) or "bar")
+    assert bar == "bar" and made == [(10, "lumped")]
