@@ -45,6 +45,17 @@ class NumericalFailure(Exception):
 
 #: exit code of an internal error (a bug in cranegen), as EX_SOFTWARE in sysexits.h
 INTERNAL_ERROR_EXIT = 70
+#: exit codes of a command ended by Ctrl-C (SIGINT) and by SIGTERM: 128 + the signal, as a shell reports them
+INTERRUPTED_EXIT = 130
+TERMINATED_EXIT = 143
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived (a batch system's time limit, ``scancel``, ``kill``): handled as Ctrl-C is.
+
+    A KeyboardInterrupt, so every ``except KeyboardInterrupt`` that keeps partial results keeps them for
+    SIGTERM too; the command line tells the two apart only in its message and exit code.
+    """
 
 
 def did_you_mean(name, allowed, cutoff: float = 0.6) -> str:

@@ -2,8 +2,13 @@
 
 Exit codes: 0 success, 1 ``build --check`` found differences, 2 bad input
 (the message says what, where, and what is allowed), 3 numerical failure
-(results up to that moment are kept), 130 interrupted (likewise), 70 an
+(results up to that moment are kept), 130 interrupted by Ctrl-C and 143
+ended by SIGTERM (likewise; 128 + the signal, as a shell reports it), 70 an
 internal error (a bug: one line, the traceback with ``CRANEGEN_DEBUG=1``).
+
+An interrupted command ends in one place, :func:`_interrupted`: one line
+that says what was kept (each long command states it in ``args.kept``
+before its work starts) and the exact command that resumes it.
 
 Every input is checked before any long computation starts: options by
 argparse types, the scenario by :func:`cranegen.study.cycle.scenario.validate`,
@@ -14,9 +19,11 @@ costs a second, not a whole run, and never ends in a traceback.
 from __future__ import annotations
 
 import os
+import shlex
 import sys
 
-from ..errors import INTERNAL_ERROR_EXIT, NumericalFailure, UserError
+from ..errors import (INTERNAL_ERROR_EXIT, INTERRUPTED_EXIT, TERMINATED_EXIT, NumericalFailure, Terminated,
+                      UserError)
 from .model_commands import cmd_build, cmd_describe, cmd_scenario
 from .parser import build_parser
 from .run_commands import cmd_compare, cmd_convergence, cmd_report, cmd_simulate
@@ -43,7 +50,7 @@ def _silence_stdout() -> None:
         pass
 
 def _sigterm_as_interrupt():
-    """Make SIGTERM (a scheduler's or a container's stop) end a command as Ctrl-C does: results kept, exit 130.
+    """Make SIGTERM (a scheduler's or a container's stop) end a command as Ctrl-C does: results kept, exit 143.
 
     Only in the process that runs the command: a worker forked from it (a
     process pool) is stopped by SIGTERM as usual.  Returns the previous
@@ -58,12 +65,31 @@ def _sigterm_as_interrupt():
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
             os.kill(os.getpid(), signal.SIGTERM)
             return
-        raise KeyboardInterrupt("SIGTERM")
+        raise Terminated()
 
     try:
         return signal.signal(signal.SIGTERM, handler)
     except ValueError:
         return None
+
+def _interrupted(args, err: KeyboardInterrupt) -> int:
+    """The one message of an interrupted command: what ended it, what was kept, the command that resumes.
+
+    ``args.kept`` (text, or a function that returns it once the work has stopped) is set by a long
+    command before its work starts; without it, the files written so far are kept.  Returns the exit
+    code: :data:`TERMINATED_EXIT` for SIGTERM, else :data:`INTERRUPTED_EXIT`.
+    """
+    what = "terminated (SIGTERM)" if isinstance(err, Terminated) else "interrupted (Ctrl-C)"
+    kept = getattr(args, "kept", None)
+    try:
+        kept = kept() if callable(kept) else kept
+    except Exception:  # noqa: BLE001 - the message must come out whatever went wrong describing it
+        kept = None
+    parts = [f"cranegen: {what}", kept or "the files written before it are kept"]
+    if args is not None and getattr(args, "argv", None) is not None:
+        parts.append(f"resume with: {shlex.join(['cranegen', *args.argv])}")
+    print("; ".join(parts), file=sys.stderr)
+    return TERMINATED_EXIT if isinstance(err, Terminated) else INTERRUPTED_EXIT
 
 def main(argv=None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); return the exit code.
@@ -73,6 +99,7 @@ def main(argv=None) -> int:
     with ``CRANEGEN_DEBUG=1``.
     """
     previous = _sigterm_as_interrupt()
+    args = None
     try:
         args = build_parser().parse_args(argv)
         args.argv = list(sys.argv[1:] if argv is None else argv)  # to tell a user how to resume
@@ -85,10 +112,8 @@ def main(argv=None) -> int:
     except NumericalFailure as err:
         print(f"cranegen: numerical failure: {err}", file=sys.stderr)
         return NumericalFailure.exit_code
-    except KeyboardInterrupt:
-        print("cranegen: interrupted (Ctrl-C or SIGTERM); the files written before it are kept; "
-              "run the same command again to redo it (a sweep goes on where it stopped)", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM (Terminated)
+        return _interrupted(args, err)
     except BrokenPipeError:
         _silence_stdout()
         return 0

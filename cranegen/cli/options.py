@@ -128,6 +128,13 @@ def _progress(args) -> bool:
     """Whether a command shows progress on stderr: not with ``-q`` or ``--json`` (a bar, or timed lines off a terminal)."""
     return not getattr(args, "quiet", False) and not getattr(args, "json", False)
 
+def _keeps(args, kept) -> None:
+    """What an interrupt of this command leaves behind, for the one interrupt message of :func:`cranegen.cli.main`.
+
+    ``kept``: the text, or a function that returns it (called after the work stopped: it may look at the disk).
+    """
+    args.kept = kept
+
 def _keep_options(parser) -> None:
     """--keep FORMAT / --no-timeseries: which time-series files a run writes beside its summary.json."""
     keep = parser.add_mutually_exclusive_group()

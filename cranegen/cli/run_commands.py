@@ -6,9 +6,9 @@ import sys
 import time
 from pathlib import Path
 
-from ..errors import NumericalFailure, UserError
+from ..errors import NumericalFailure, Terminated, UserError
 from ..files import writable_dir
-from .options import _default_results, _kept, _progress, _machine, _print_json, _say, _scenario
+from .options import _default_results, _keeps, _kept, _progress, _machine, _print_json, _say, _scenario
 from .view_commands import _run_drawings
 
 
@@ -18,6 +18,7 @@ def _simulate_json(summary: dict, out: Path) -> dict:
 
 def cmd_simulate(args) -> int:
     machine = _machine(args)
+    from ..engine.integrate import RunStatus
     from ..study.cycle.results import write_run
     from ..study.cycle.simulation import simulate
 
@@ -40,9 +41,9 @@ def cmd_simulate(args) -> int:
             _print_json(_simulate_json(s, out))
         kept = (f"the results up to t = {run.t[-1]:.3f} s ({len(run.t)} samples) are in {out}/ "
                 f"(timeseries.csv, timeseries.npz, summary.json)")
-        if run.failure.startswith("interrupted"):
-            print(f"cranegen: {run.failure}; {kept}", file=sys.stderr)
-            return 130
+        if run.status is RunStatus.INTERRUPTED:  # the engine kept the run; main() says how to resume
+            _keeps(args, f"{kept}; a simulate starts again from t = 0")
+            raise Terminated() if run.failure.startswith("terminated") else KeyboardInterrupt()
         raise NumericalFailure(f"{args.variant}, h = {run.step:g} s: {run.failure}; {kept}", partial_output=out)
     s = write_run(run, out, _kept(args))  # a failed run above keeps every file: they are what explains it
     if args.json:
@@ -106,6 +107,8 @@ def cmd_report(args) -> int:
     writable_dir(args.out, "-o/--out")
     from ..study.paper.report import run_report  # after the checks (it imports the simulation)
 
+    _keeps(args, f"the runs finished so far are in {args.out / 'runs'}/ (their time series and summary.json); "
+                 f"the tables and figures are made at the end, from every run, so the command runs each case again")
     t0 = time.perf_counter()
     s = run_report(args.out, sc, jobs=args.jobs, variants=variants, masses=masses, keep=_kept(args),
                    log=lambda text: _say(args, text), progress=_progress(args))

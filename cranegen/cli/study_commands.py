@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import shlex
-import signal
 import sys
 
 from ..errors import INTERNAL_ERROR_EXIT, NumericalFailure, UserError
 from ..files import writable_dir
-from .options import _machine, _print_json, _progress, _say, _scenario
+from .options import _keeps, _machine, _print_json, _progress, _say, _scenario
 
 
 def cmd_calibrate(args) -> int:
@@ -28,6 +26,7 @@ def cmd_calibrate(args) -> int:
         if name not in ("E_max", "E_mean", "E_dev") or not value > 0:
             raise UserError(f"--emphasis {name}={value:g}: give E_max, E_mean or E_dev = a weight > 0")
         emphasis[name] = value
+    _keeps(args, f"every run made so far is in {args.out / 'evaluations.jsonl'}; the same command reuses them")
     result = calibrate(args.out, machine, scenario=sc, targets=args.targets, emphasis=emphasis,
                        causal=not args.joint_only, samples=args.samples, starts=args.starts,
                        iterations=args.iterations, rounds=args.rounds, seed=args.seed, band_fits=args.band_fits,
@@ -47,26 +46,20 @@ def cmd_calibrate(args) -> int:
 
 def cmd_sweep(args) -> int:
     machine = _machine(args)
-    from ..study.sweep.run import Terminated, format_summary, run_sweep
+    from ..study.sweep.run import format_summary, run_sweep
 
     from ..study.sweep.run import check_cluster, cluster_options
 
     quiet = args.quiet or args.json
     options = cluster_options(args.cluster_option)
     check_cluster(args.cluster, options, args.cluster_jobs)  # before anything is created
-    try:  # the sweep file is read before -o/--out is created: a bad file leaves no folder behind
-        s = run_sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
-                      cluster=args.cluster, cluster_options=options, jobs=args.cluster_jobs,
-                      keep_timeseries=args.keep_timeseries, progress=not quiet, machine=machine,
-                      run_timeout=args.run_timeout)
-    except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM (Terminated)
-        if args.out.is_dir():
-            what = "terminated (SIGTERM)" if isinstance(err, Terminated) else "interrupted"
-            print(f"cranegen: {what}; the runs finished so far are in {args.out}/runs.parquet and runs.csv; "
-                  f"resume with: {shlex.join(['cranegen', *args.argv])}", file=sys.stderr)
-        if isinstance(err, Terminated):
-            return 128 + signal.SIGTERM  # what a shell reports for a process ended by SIGTERM
-        raise
+    _keeps(args, lambda: f"the runs finished so far are in {args.out}/runs.parquet and runs.csv; the same command "
+                         f"runs only the missing ones" if args.out.is_dir() else "nothing was written yet")
+    # the sweep file is read before -o/--out is created: a bad file leaves no folder behind
+    s = run_sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
+                  cluster=args.cluster, cluster_options=options, jobs=args.cluster_jobs,
+                  keep_timeseries=args.keep_timeseries, progress=not quiet, machine=machine,
+                  run_timeout=args.run_timeout)
     if args.json:
         _print_json(s)
     _say(args, format_summary(s))
@@ -90,6 +83,8 @@ def cmd_robustness(args) -> int:
         scheduler_address(args.scheduler)
     writable_dir(args.out, "-o/--out")
     quiet = args.quiet or args.json
+    _keeps(args, f"each study's finished runs are in {args.out}/<study>/runs.parquet (timing, parameters, tornado); "
+                 f"the same command runs only the missing ones")
     s = robustness(args.out, sc, samples=args.samples, seed=args.seed,
                    workers=args.workers, scheduler=args.scheduler, progress=not quiet,
                    log=(lambda *a: None) if quiet else (lambda text: print(text, file=sys.stderr)))
@@ -114,6 +109,7 @@ def cmd_sensitivity(args) -> int:
         scheduler_address(args.scheduler)
     writable_dir(args.out, "-o/--out")
     quiet = args.quiet or args.json
+    _keeps(args, f"the finished runs are in {args.out / 'runs'}/runs.parquet; the same command continues the study")
     s = sensitivity(args.out, spec, workers=args.workers, scheduler=args.scheduler, progress=not quiet,
                     log=(lambda *a: None) if quiet else (lambda text: print(text, file=sys.stderr)))
     if args.json:

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import Terminated
 from .initial import initial_state
 from .statics import solve_statics
 
@@ -193,9 +194,11 @@ def record_blocks(advance: Callable, n_total: int, per_block: int, time_of: Call
                 status = RunStatus.TIMED_OUT
                 failure = timed_out_text(time_of(done))
                 break
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as err:
         status = RunStatus.INTERRUPTED
-        failure = f"interrupted by the user at t = {time_of(done):.3f} s"
+        # the command line tells Ctrl-C from SIGTERM by this text's start (its message and exit code differ)
+        what = "terminated (SIGTERM)" if isinstance(err, Terminated) else "interrupted by the user"
+        failure = f"{what} at t = {time_of(done):.3f} s"
     finally:
         if bar:
             bar.close()

@@ -4,7 +4,7 @@ Every case goes through the real command line, :func:`cranegen.cli.main`,
 in-process for speed; a few run ``python -m cranegen`` or the ``cranegen``
 script in a subprocess to prove the exit code and the absence of a
 traceback end to end.  Each asserts the exit code (2 bad input, 3
-numerical failure, 130 interrupted) and the part of the message that tells
+numerical failure, 130 interrupted, 143 terminated) and the part of the message that tells
 the user what was wrong, where, and what is allowed.
 """
 
@@ -12,9 +12,12 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
+import signal
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -290,8 +293,8 @@ def test_ctrl_c_keeps_valid_partial_files_and_exits_130(capsys, tmp_path, monkey
 
     monkeypatch.setattr(compiled_lumped, "rk4_block", interrupted_after_one_block)
     out = tmp_path / "interrupted"
-    expect(capsys, ["simulate", "lumped", "-o", out], 130, "interrupted by the user at t = 0.250 s",
-           "timeseries.csv, timeseries.npz, summary.json")
+    expect(capsys, ["simulate", "lumped", "-o", out], 130, "interrupted (Ctrl-C)", "results up to t = 0.250 s",
+           "timeseries.csv, timeseries.npz, summary.json", f"resume with: cranegen simulate lumped -o {out}")
     csv, summary = _read_partial(out)
     assert csv.shape[0] == 251 and csv[-1, 0] == pytest.approx(0.25)
     assert summary["complete"] is False and summary["failure"].startswith("interrupted")
@@ -388,14 +391,16 @@ def test_subprocess_sigint_is_exit_130_with_valid_files(tmp_path, compiled_lumpe
     assert summary["complete"] is False
 
 
-def test_subprocess_sigterm_is_exit_130_with_valid_files_too(tmp_path, compiled_lumped):
+def test_subprocess_sigterm_is_exit_143_with_valid_files_too(tmp_path, compiled_lumped):
+    """SIGTERM (a batch system's stop) keeps what Ctrl-C keeps; 143 = 128 + SIGTERM, as a shell reports it."""
     out = tmp_path / "terminated"
     script = INTERRUPT.replace("signal.SIGINT)", "signal.SIGTERM)")
     assert script != INTERRUPT
     res = subprocess.run([sys.executable, "-c", script, "simulate", "lumped", "-o", str(out)],
                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
-    assert res.returncode == 130, res.stdout[-2000:] + res.stderr
-    assert "interrupted" in res.stderr and "Traceback" not in res.stderr
+    assert res.returncode == 143, res.stdout[-2000:] + res.stderr
+    assert "terminated (SIGTERM)" in res.stderr and "Traceback" not in res.stderr
+    assert f"resume with: cranegen simulate lumped -o {out}" in res.stderr
     csv, summary = _read_partial(out)
     assert 0 < csv[-1, 0] < summary["scenario"]["cycle"]["swinging"][1]
     assert summary["complete"] is False
@@ -549,3 +554,37 @@ def test_convergence_json_is_strict_json(capsys, tmp_path, compiled_lumped):
     assert rc == 0, err
     study = json.loads(out, parse_constant=_no_nan)
     assert study["reference_step_s"] == 5e-4 and len(study["rows"]) == 2
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig, code, what", [(signal.SIGINT, 130, "interrupted (Ctrl-C)"),
+                                             (signal.SIGTERM, 143, "terminated (SIGTERM)")], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_to_a_running_report_says_what_was_kept_and_how_to_resume(tmp_path, compiled_lumped, sig, code,
+                                                                             what):
+    """A real signal to the `cranegen` process in the middle of a report's run (one worker: in the process).
+
+    The run the signal cut short is an interruption, not a numerical failure (exit 3), and the one message
+    of cranegen.cli.main names what was kept and the exact command that resumes.
+    """
+    out = tmp_path / "rep"
+    argv = ["report", "-o", str(out), "--variants", "box", "--masses", "1000", "--workers", "1"]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen([sys.executable, "-m", "cranegen", *argv], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
+    try:
+        first = proc.stdout.readline()
+        assert first.startswith("report: 1 runs"), first + proc.stderr.read()
+        time.sleep(6.0)  # past matplotlib's import: inside the box run (about 20 s)
+        assert proc.poll() is None, proc.stderr.read()
+        os.kill(proc.pid, sig)
+        _out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == code, err
+    assert "Traceback" not in err and "numerical failure" not in err, err
+    line = err.strip().splitlines()[-1]
+    assert line.startswith(f"cranegen: {what}; the runs finished so far are in {out / 'runs'}/"), line
+    assert line.endswith(f"resume with: {shlex.join(['cranegen', *argv])}"), line
+    summary = json.loads((out / "runs" / "box_1000kg" / "summary.json").read_text())
+    assert summary["complete"] is False  # the cut-short run is on disk, as far as it got

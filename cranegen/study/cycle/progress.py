@@ -55,12 +55,14 @@ class Progress:
     log : where the plain lines go (default stderr)
     every : seconds between plain lines (default :func:`progress_seconds`)
     ticking : start a thread that refreshes the bar and writes the timed lines by itself
+    final : off a terminal, a line when the last unit is done (off for a simulate: its summary follows at once)
     """
 
     def __init__(self, total: int | None, what: str, unit: str = "run", enabled: bool = True, log=None,
-                 every: float | None = None, ticking: bool = False):
+                 every: float | None = None, ticking: bool = False, final: bool = True):
         self.total, self.what, self.unit = total, what, unit
         self.done, self.failed = 0, 0
+        self.final = final
         self.every = progress_seconds() if every is None else every
         self.log = log or _to_stderr
         self.enabled = enabled and (total is None or total > 0)
@@ -91,7 +93,7 @@ class Progress:
                     self.bar.set_postfix(failed=self.failed, refresh=False)
                 self.bar.update(done)
                 return
-            if self.total is not None and self.done >= self.total:
+            if self.final and self.total is not None and self.done >= self.total:
                 self._last_line = time.perf_counter()
                 self.log(self.line())
         self.tick()

@@ -138,7 +138,7 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
 
 def _progress_factory(total: int, label: str) -> Progress:
     """The engine's bar over ``total`` recorded samples of a run, labelled ``label``."""
-    return Progress(total, label, "sample", ticking=True)
+    return Progress(total, label, "sample", ticking=True, final=False)
 
 
 def _record_inputs(run: Run, module, p) -> None:

@@ -18,7 +18,8 @@ from contextlib import nullcontext
 from pathlib import Path
 
 
-from ...errors import NumericalFailure
+from ...engine.integrate import RunStatus
+from ...errors import NumericalFailure, Terminated
 from ...files import write_json, writable_dir
 from ..cycle import indicators as ind
 from ..cycle.machine import Machine, machine_of
@@ -40,6 +41,8 @@ def _run_case(args) -> dict:
     except NumericalFailure as err:  # the statics, before t = 0: say which case of the report failed
         raise NumericalFailure(f"report: {variant} {mass:g} kg, at t = 0 s (static equilibrium): {err}") from None
     s = write_run(run, Path(out_dir) / "runs" / f"{variant}_{int(mass)}kg", keep)
+    if run.status is RunStatus.INTERRUPTED:  # Ctrl-C or SIGTERM, not a numerical failure: the command ends
+        raise Terminated() if run.failure.startswith("terminated") else KeyboardInterrupt()
     drives = {name: run.column(rec["coordinate"]) for name, rec in machine.drives.items()}
     return {"variant": variant, "mass": mass, "t": run.t, "E": run.load_energy, "summary": s, "drives": drives,
             "complete": run.complete, "failure": run.failure}

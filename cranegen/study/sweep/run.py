@@ -37,7 +37,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from ...errors import UserError
+from ...errors import Terminated, UserError  # Terminated: re-exported, the sweep raises it
 from ..cycle.progress import Progress as _SharedProgress
 from .spec import RunSpec, SweepPlan, load_sweep
 from .store import ResultStore
@@ -261,10 +261,6 @@ def scheduler_address(text) -> str:
     if not port.isdigit() or not 1 <= int(port) <= 65535:
         raise UserError(f"{where} {text!r}: port {port!r} is not a number in 1-65535 (allowed: {ADDRESS_FORMS})")
     return f"{scheme}://{host}:{int(port)}"
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM arrived (a batch system's time limit, ``scancel``, ``kill``): handled as Ctrl-C is."""
 
 
 @contextlib.contextmanager
