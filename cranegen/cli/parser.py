@@ -134,6 +134,8 @@ def build_parser() -> argparse.ArgumentParser:
     cv.add_argument("--steps", type=_positive("s"), nargs="+", metavar="H", default=[1e-3, 5e-4, 2e-4, 1e-4, 5e-5],
                     help="steps in s (default 1e-3 5e-4 2e-4 1e-4 5e-5)")
     _scenario_options(cv)
+    cv.add_argument("-o", "--out", type=Path, metavar="DIR",
+                    help="also write the table as convergence.csv and convergence.json in this folder")
     _common(cv)
 
     sw = sub.add_parser("sweep", help="many runs from a sweep file on a dask cluster; results in DIR/runs.parquet")

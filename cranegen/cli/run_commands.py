@@ -137,18 +137,24 @@ def cmd_compare(args) -> int:
 
 def cmd_convergence(args) -> int:
     machine = _machine(args)
-    from ..study.paper.convergence import convergence_study, format_study
+    from ..study.paper.convergence import convergence_study, format_study, write_study
 
     sc = _scenario(args, machine)
     sc.check_parameters_for(args.variant)
     steps = [sc.checked_step(h, "--steps") for h in args.steps]
+    if args.out is not None:  # before the runs: a folder that cannot be written costs a second, not the study
+        writable_dir(args.out, "-o/--out")
+    _keeps(args, "nothing (the table is written when every step has run)")
     study = convergence_study(args.variant, sc, steps, log=(lambda *a: None) if args.quiet or args.json else
                               (lambda text: print(text, file=sys.stderr)))
     if study["reference_step_s"] is None:  # nothing to compare against: every step failed
         raise NumericalFailure("every step failed: " + "; ".join(f"h = {r['step_s']:g} s: {r['failure']}"
                                                                  for r in study["rows"]))
+    files = [str(p) for p in write_study(study, args.out)] if args.out is not None else []
     if args.json:
-        _print_json(study)
+        _print_json(study | {"files": files})
     else:
         print(format_study(study))
+        if files:
+            _say(args, "wrote " + ", ".join(files))
     return 0
