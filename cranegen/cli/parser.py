@@ -164,11 +164,18 @@ def build_parser() -> argparse.ArgumentParser:
                     help="results folder (one resumable sweep per study inside it)")
     rb.add_argument("--samples", type=_count(minimum=2), default=200, metavar="N",
                     help="Latin-hypercube samples of the assumed parameters, at least 2 (default 200)")
+    rb.add_argument("--timing-samples", type=_count(), default=30, metavar="N",
+                    help="calibration fits the timing study runs, at most (default 30; each runs every variant at "
+                         "both masses)")
+    rb.add_argument("--tornado-parameters", nargs="+", metavar="NAME",
+                    help="parameters the tornado varies one at a time (default: every assumed one, 17 for the "
+                         "paper's crane; each costs 2 x variants runs), e.g. hang_depth rope_EA")
     rb.add_argument("--seed", type=_count(minimum=0), default=1, metavar="N", help="random seed (default 1)")
     where = rb.add_mutually_exclusive_group()
     where.add_argument("--workers", type=_count(), metavar="N",
                        help="worker processes of the local cluster, at least 1 (default: number of cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
+    _model_options(rb)
     _scenario_options(rb)
     _common(rb)
     _see_parsers(sub)

@@ -74,9 +74,11 @@ def cmd_sweep(args) -> int:
     return 0
 
 def cmd_robustness(args) -> int:
-    from ..study.robustness.study import robustness
+    from ..study.robustness.study import check_tornado_parameters, robustness
 
-    sc = _scenario(args, _machine(args))
+    machine = _machine(args)
+    sc = _scenario(args, machine)
+    check_tornado_parameters(args.tornado_parameters, machine)  # before -o/--out is made
     if args.scheduler is not None:  # a typo must not leave a folder behind
         from ..study.sweep.run import scheduler_address
 
@@ -85,8 +87,8 @@ def cmd_robustness(args) -> int:
     quiet = args.quiet or args.json
     _keeps(args, f"each study's finished runs are in {args.out}/<study>/runs.parquet (timing, parameters, tornado); "
                  f"the same command runs only the missing ones")
-    s = robustness(args.out, sc, samples=args.samples, seed=args.seed,
-                   workers=args.workers, scheduler=args.scheduler, progress=not quiet,
+    s = robustness(args.out, sc, samples=args.samples, seed=args.seed, max_kept=args.timing_samples,
+                   tornado_parameters=args.tornado_parameters, workers=args.workers, scheduler=args.scheduler, progress=not quiet,
                    log=(lambda *a: None) if quiet else (lambda text: print(text, file=sys.stderr)))
     if args.json:
         _print_json(s)

@@ -107,3 +107,67 @@ def test_a_small_study_end_to_end(tmp_path):
     stated = next(c for c in summary["conclusions"] if c["statement"].startswith("Table 2, 1000 kg, box, phase 4"))
     assert f"({relative_deviation(e['box'], e['lumped']):+.2f} %)" in stated["statement"]
     assert s["timings_kept"] == 2 and summary["calibration"]["worst_error_percent"] > 0
+
+
+# --- the budget options: what `--samples 2 --timing-samples 1` runs --------------------------------
+
+def _counted_robustness(monkeypatch, tmp_path, capsys, *options):
+    """`cranegen robustness` with the sweeps replaced by a counter: the runs each study would make."""
+    import contextlib
+
+    from cranegen import cli
+    from cranegen.study.sweep import run as sweep_run
+
+    runs = {}
+
+    def counting_sweep(plan, out, **_kw):
+        runs[out.name] = len(plan.runs)
+        return {}
+
+    monkeypatch.setattr(sweep_run, "run_sweep", counting_sweep)
+    monkeypatch.setattr(sweep_run, "dask_client", lambda *a, **k: contextlib.nullcontext())
+    rc = cli.main(["robustness", "-o", str(tmp_path / "rb"), "--json", *options])
+    captured = capsys.readouterr()
+    return rc, runs, captured
+
+
+def test_small_budgets_make_few_runs(monkeypatch, tmp_path, capsys):
+    rc, runs, out = _counted_robustness(monkeypatch, tmp_path, capsys, "--samples", "2", "--timing-samples", "1",
+                                        "--tornado-parameters", "hang_depth")
+    assert rc == 0, out.err
+    variants, masses = 3, len(rb.MASSES)
+    assert runs == {"timing": 1 * variants * masses,             # one calibration fit
+                    "parameters": (2 + 1) * variants * masses,   # two samples and the nominal point
+                    "tornado": (1 + 2 * 1) * variants}           # the nominal point, one parameter low and high
+    assert sum(runs.values()) == 33 < 180
+
+
+def test_the_default_budget_runs_every_fit_sample_and_parameter(monkeypatch, tmp_path, capsys):
+    """The counter can fail: without the options the same study plans many more runs."""
+    from cranegen.study.paper.calibrate import committed
+
+    rc, runs, out = _counted_robustness(monkeypatch, tmp_path, capsys, "--samples", "4")
+    assert rc == 0, out.err
+    fits = min(rb.MAX_KEPT, len(committed()["band_fits"]))
+    assert runs["timing"] == fits * 3 * len(rb.MASSES) and runs["parameters"] == 5 * 3 * len(rb.MASSES)
+    # a parameter a variant lacks leaves that variant's run the nominal one (one run, not three): at least
+    # one variant per parameter at -20 % and +20 %, at most all three
+    n = len(rb.uncertain_parameters())
+    assert 3 + 2 * n <= runs["tornado"] <= (1 + 2 * n) * 3 and n == 17
+
+
+def test_the_parser_default_is_the_study_s():
+    from cranegen.cli import build_parser
+
+    args = build_parser().parse_args(["robustness", "-o", "x"])
+    assert args.timing_samples == rb.MAX_KEPT and args.tornado_parameters is None
+
+
+def test_an_unknown_tornado_parameter_is_one_line(tmp_path, capsys):
+    from cranegen import cli
+
+    out = tmp_path / "rb"
+    assert cli.main(["robustness", "-o", str(out), "--tornado-parameters", "rope_ea"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "'rope_ea'" in err[0] and "did you mean 'rope_EA'" in err[0] and "allowed:" in err[0]
+    assert not out.exists()

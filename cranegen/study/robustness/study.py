@@ -267,11 +267,49 @@ def write_csv(path: Path, rows: list[dict], columns=CSV_COLUMNS) -> Path:
 
 # -- the command ----------------------------------------------------------------------------
 
+def check_tornado_parameters(names, machine: Machine | None = None) -> tuple[str, ...] | None:
+    """``names`` (None: every uncertain parameter) checked against the machine's uncertain parameters.
+
+    Raises
+    ------
+    UserError
+        A name the study does not vary, with the closest one and the allowed names.
+    """
+    if names is None:
+        return None
+    from ...errors import did_you_mean
+
+    allowed = uncertain_parameters(machine)
+    for n in names:
+        if n not in allowed:
+            raise UserError(f"robustness --tornado-parameters: {n!r} is not one of the assumed parameters"
+                            f"{did_you_mean(n, allowed)} (allowed: {', '.join(allowed)})")
+    return tuple(dict.fromkeys(names))
+
+
+def plan(base: Scenario, fits: list[dict], samples: int, seed: int, tornado_parameters=None) -> dict[str, Study]:
+    """The three studies' sweep plans, in the order they run: ``{"timing", "parameters", "tornado"}``.
+
+    Their runs are what the budget options set: ``len(fits)`` × variants × masses (timing),
+    (``samples`` + 1) × variants × masses (parameters), (1 + 2 × parameters) × variants (tornado).
+    """
+    return {"timing": timing_cases_study(base, fits),
+            "parameters": parameter_study(base, samples, seed),
+            "tornado": tornado_study(base, tornado_parameters)}
+
+
 def robustness(out: str | Path, scenario: Scenario | None = None, samples: int = 200, seed: int = 1, workers: int | None = None, scheduler: str | None = None,
                client=None, tornado_parameters=None, max_kept: int = MAX_KEPT, progress: bool = True,
                log=print, machine: Machine | None = None) -> dict:
     """Run the three studies of ``machine`` (default: the scenario's; without one, the built-in crane) into
-    ``out`` and write the tables, the figures and the conclusions."""
+    ``out`` and write the tables, the figures and the conclusions.
+
+    Parameters
+    ----------
+    samples : Latin-hypercube points of the parameter study (each runs every variant at both masses)
+    max_kept : the calibration's fits the timing study runs, at most (``--timing-samples``)
+    tornado_parameters : the parameters varied one at a time (default: every uncertain one)
+    """
     from ..sweep.run import run_sweep
 
     out = Path(out)
@@ -296,17 +334,21 @@ def robustness(out: str | Path, scenario: Scenario | None = None, samples: int =
             raise UserError("robustness: the committed calibration (cranegen/study/paper/calibration.json) has no "
                             "fits to run; rerun `cranegen calibrate`")
         fits = fits[:max_kept]
-        log(f"robustness 1/3: the calibration's {len(fits)} spread-out fits within "
+        studies = plan(base, fits, samples, seed, check_tornado_parameters(tornado_parameters, machine))
+        timing, params, tornado = studies["timing"], studies["parameters"], studies["tornado"]
+        # the budget up front, each part with the option that sets it: a user sees what a small run costs
+        log(f"robustness: {sum(len(s.plan.runs) for s in studies.values())} runs — timing "
+            f"{len(timing.plan.runs)} (--timing-samples), parameters {len(params.plan.runs)} (--samples), "
+            f"tornado {len(tornado.plan.runs)} (--tornado-parameters)")
+        log(f"robustness 1/3: {len(fits)} of the calibration's spread-out fits within "
             f"{100 * record['tolerance']:g} point(s) of its best ({100 * record['worst_error']:.2f} %), every "
             f"variant at {', '.join(f'{m:g}' for m in MASSES)} kg")
-        timing = timing_cases_study(base, fits)
         run_sweep(timing.plan, out / "timing", **sweep)
         log(f"robustness 2/3: {samples} samples of {len(uncertain_parameters(machine))} parameters within "
             f"±{100 * SPREAD:g} %, every variant at both masses")
-        params = parameter_study(base, samples, seed)
         run_sweep(params.plan, out / "parameters", **sweep)
-        log("robustness 3/3: one parameter at a time, ±20 %, 1000 kg")
-        tornado = tornado_study(base, tornado_parameters)
+        log(f"robustness 3/3: {len(tornado_parameters or uncertain_parameters(machine))} parameter(s) one at a "
+            f"time, ±{100 * SPREAD:g} %, {MASSES[0]:g} kg")
         run_sweep(tornado.plan, out / "tornado", **sweep)
 
     d_timing = deltas(timing, _rows(out / "timing"), range(len(fits)))
