@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import re
+import sys
 from pathlib import Path
 
 from ..errors import UserError, did_you_mean
@@ -25,6 +26,30 @@ class _Parser(argparse.ArgumentParser):
         if m:  # a mistyped command: name the closest one
             hint = did_you_mean(m.group(1), re.findall(r"'([^']*)'", m.group(2)))
         raise UserError(f"{self.prog}: {message}{hint} (see `{self.prog} --help`)")
+
+class _OldSpelling(argparse.Action):
+    """An old option name kept for one release: it sets the new option's value and says so on stderr.
+
+    Hidden from ``--help`` (``help=argparse.SUPPRESS``), so the help shows one spelling per option.
+    """
+
+    def __init__(self, option_strings, dest, new: str = "", **kwargs):
+        self.new = new
+        super().__init__(option_strings, dest, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"cranegen: {option_string} is the old spelling of {self.new}, kept for one release; "
+              f"write {self.new} {values}", file=sys.stderr)
+        setattr(namespace, self.dest, values)
+
+def _workers_option(parser, what: str) -> None:
+    """``--workers N`` (at least 1) on ``parser`` or a mutually exclusive group; ``--jobs`` is its old spelling.
+
+    Every command that runs work in parallel takes the same option: ``what`` says what a worker is there.
+    """
+    parser.add_argument("--workers", type=_count(), metavar="N", dest="workers", help=what)
+    parser.add_argument("--jobs", type=_count(), metavar="N", dest="workers", action=_OldSpelling, new="--workers",
+                        help=argparse.SUPPRESS)
 
 def _common(parser, json_flag=True):
     parser.add_argument("-q", "--quiet", action="store_true", help="print only errors (and --json output)")

@@ -7,7 +7,8 @@ from pathlib import Path
 
 from .. import __version__
 from ..generated import VARIANTS  # data only: no CasADi, no SymPy
-from .options import _Parser, _assignment, _common, _count, _keep_options, _model_options, _positive, _scenario_options
+from .options import (_Parser, _assignment, _common, _count, _keep_options, _model_options, _positive,
+                      _scenario_options, _workers_option)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -69,8 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_options(r)
     r.add_argument("-o", "--out", type=Path, metavar="DIR",
                    help="output folder (default results/<model>/, e.g. results/paper-crane/)")
-    r.add_argument("--workers", "--jobs", dest="jobs", type=_count(), metavar="N",
-                   help="parallel runs, at least 1 (default: number of cores; --jobs is the old spelling)")
+    _workers_option(r, "parallel runs (processes), at least 1 (default: number of cores)")
     r.add_argument("--masses", type=_positive("kg"), nargs="+", metavar="KG",
                    help="load masses to run, kg (default 1000 2000: the paper's)")
     r.add_argument("--variants", nargs="+", metavar="VARIANT", help="load variants to run (default: every one)")
@@ -117,9 +117,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="start the joint pass with weight W on the targets of E_max, E_mean or E_dev (default 1)")
     c.add_argument("--joint-only", action="store_true",
                    help="refine the starts jointly only, without the causal pass (e.g. from a good calibration)")
-    c.add_argument("--workers", "--jobs", dest="workers", type=_count(), metavar="N",
-                   help="workers of the local dask cluster (default: one per core; 1: in this process)")
-    c.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler instead of a local cluster")
+    where = c.add_mutually_exclusive_group()
+    _workers_option(where, "worker processes of the local dask cluster, at least 1 (default: number of cores; "
+                           "1: in this process)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
     c.add_argument("--write-model", type=Path, metavar="FILE",
                    help="also write the calibrated model file for the best fit (cranegen/spec/models/"
                         "paper-crane-calibrated.toml makes it the default; then `cranegen build`)")
@@ -143,8 +144,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("-o", "--out", type=Path, required=True, metavar="DIR",
                     help="results folder; a second sweep into it runs only the runs it does not hold")
     where = sw.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_count(), metavar="N",
-                       help="worker processes of the local cluster, at least 1 (default: number of cores)")
+    _workers_option(where, "worker processes of the local dask cluster, at least 1 (default: number of cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
     where.add_argument("--cluster", choices=["slurm"],
                        help="start the workers in batch jobs (dask-jobqueue): --cluster-jobs N, --cluster-option ...")
@@ -172,8 +172,7 @@ def build_parser() -> argparse.ArgumentParser:
                          "paper's crane; each costs 2 x variants runs), e.g. hang_depth rope_EA")
     rb.add_argument("--seed", type=_count(minimum=0), default=1, metavar="N", help="random seed (default 1)")
     where = rb.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_count(), metavar="N",
-                       help="worker processes of the local cluster, at least 1 (default: number of cores)")
+    _workers_option(where, "worker processes of the local dask cluster, at least 1 (default: number of cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
     _model_options(rb)
     _scenario_options(rb)
@@ -187,8 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
     se.add_argument("-o", "--out", type=Path, required=True, metavar="DIR",
                     help="results folder; the same command again continues the study in it")
     where = se.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_count(), metavar="N",
-                       help="worker processes of the local cluster, at least 1 (default: number of cores)")
+    _workers_option(where, "worker processes of the local dask cluster, at least 1 (default: number of cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
     _model_options(se)
     _common(se)

@@ -110,7 +110,7 @@ def cmd_report(args) -> int:
     _keeps(args, f"the runs finished so far are in {args.out / 'runs'}/ (their time series and summary.json); "
                  f"the tables and figures are made at the end, from every run, so the command runs each case again")
     t0 = time.perf_counter()
-    s = run_report(args.out, sc, jobs=args.jobs, variants=variants, masses=masses, keep=_kept(args),
+    s = run_report(args.out, sc, jobs=args.workers, variants=variants, masses=masses, keep=_kept(args),
                    log=lambda text: _say(args, text), progress=_progress(args))
     wall = time.perf_counter() - t0
     if args.json:

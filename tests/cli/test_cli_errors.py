@@ -10,6 +10,7 @@ the user what was wrong, where, and what is allowed.
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import shlex
@@ -477,10 +478,64 @@ def test_option_names_are_consistent_across_subcommands():
         assert ("--mass" in opts) == (name in {"simulate", "convergence"}), name
         if "--set" in opts:
             assert opts["--set"].metavar == "NAME=VALUE"
-        if "--jobs" in opts:
-            assert opts["--jobs"].metavar == "N" and opts["--jobs"].default is None, f"{name}: --jobs N, default cores"
+        if "--workers" in opts:
+            assert opts["--workers"].metavar == "N" and opts["--workers"].default is None, \
+                f"{name}: --workers N, default cores"
+            # the old spelling sets the same value, and --help shows only the new one
+            assert opts["--jobs"].dest == opts["--workers"].dest == "workers", name
+            assert opts["--jobs"].help == argparse.SUPPRESS and "--jobs" not in sp.format_help(), name
     assert {"-o", "--out"} <= set(_options(commands["build"]))
-    assert {n for n, sp in commands.items() if "--jobs" in _options(sp)} == {"report", "calibrate"}
+
+
+#: the commands that run work in parallel (optimize is being rewritten elsewhere: not yet)
+PARALLEL = {"report", "calibrate", "sweep", "robustness", "sensitivity"}
+#: the commands that run or read a model, and so take --model FILE (and --generated DIR, but build)
+USE_A_MODEL = {"build", "describe", "simulate", "report", "scenario", "calibrate", "convergence", "sweep",
+               "robustness", "sensitivity", "animate", "plot"}
+#: -o names one HTML file here (the documented exception); everywhere else -o is a folder
+ONE_FILE = {"animate", "view"}
+
+
+def test_one_convention_for_workers_out_and_model():
+    commands = _subcommands()
+    assert {n for n, sp in commands.items() if "--workers" in _options(sp)} == PARALLEL
+    assert {n for n, sp in commands.items() if "--jobs" in _options(sp)} == PARALLEL
+    for name, sp in commands.items():
+        opts = _options(sp)
+        if "-o" in opts:
+            assert opts["-o"].metavar == ("FILE.html" if name in ONE_FILE else "DIR"), name
+        if name in USE_A_MODEL:
+            assert "--model" in opts and opts["--model"].metavar == "FILE", name
+            assert name == "build" or opts["--generated"].metavar == "DIR", name
+    assert {n for n, sp in commands.items() if "-o" in _options(sp)} >= {
+        "build", "simulate", "report", "compare", "calibrate", "convergence", "sweep", "robustness", "sensitivity",
+        "animate", "view", "plot"}
+
+
+@pytest.mark.parametrize("command", sorted(PARALLEL))
+def test_the_old_jobs_spelling_still_works_and_says_so(command, capsys):
+    argv = {"sweep": ["sweep", "x.toml", "-o", "d"], "sensitivity": ["sensitivity", "-o", "d"],
+            "robustness": ["robustness", "-o", "d"]}.get(command, [command])
+    args = cli.build_parser().parse_args([*argv, "--jobs", "3"])
+    assert args.workers == 3
+    err = capsys.readouterr().err
+    assert "--jobs is the old spelling of --workers" in err and "--workers 3" in err
+    assert cli.build_parser().parse_args([*argv, "--workers", "2"]).workers == 2
+    assert capsys.readouterr().err == ""
+
+
+def test_an_out_that_is_a_file_is_refused_everywhere_it_is_a_folder(tmp_path, capsys):
+    """-o names a folder; a file there is one line, exit 2, before any work (report, calibrate, convergence...)."""
+    a_file = tmp_path / "results.csv"
+    a_file.write_text("x")
+    spec = tmp_path / "s.toml"
+    spec.write_text('variants = ["lumped"]\n[grid]\nload_mass = [1000.0]\n')
+    for argv in (["simulate", "lumped"], ["report"], ["calibrate"], ["convergence", "lumped"],
+                 ["robustness"], ["sensitivity"], ["sweep", str(spec)]):
+        rc = cli.main([*argv, "-o", str(a_file)])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2 and len(err) == 1, (argv, err)
+        assert "-o/--out" in err[0] and "is a file" in err[0], (argv, err)
 
 
 def test_simulate_json_is_strict_json(capsys, tmp_path, compiled_lumped):
@@ -529,7 +584,7 @@ d4_telescope_m = { rest_before = 0.0, rest_after = 0.0, ramp = 0.5 }
 def test_report_json_is_strict_json(capsys, tmp_path):
     """Six short runs (a 0.25 s cycle), tables and figures."""
     path = toml(tmp_path, SHORT_CYCLE)
-    rc, out, err = cranegen(capsys, "report", "--scenario", path, "-o", tmp_path / "report", "--json", "--jobs", "2")
+    rc, out, err = cranegen(capsys, "report", "--scenario", path, "-o", tmp_path / "report", "--json", "--workers", "2")
     assert rc == 0, err
     result = json.loads(out, parse_constant=_no_nan)
     assert result["out"] == str(tmp_path / "report") and result["wall_time_s"] > 0
