@@ -109,6 +109,21 @@ def _count(minimum: int = 1):
 
     return parse
 
+#: endings of the files cranegen writes or reads: an -o DIR that ends so is a file name given by mistake
+FILE_SUFFIXES = (".csv", ".json", ".jsonl", ".md", ".png", ".html", ".parquet", ".npz", ".toml", ".txt")
+
+def _folder(value: str) -> Path:
+    """argparse type of ``-o DIR``: a folder; a new path ending like a file (``results.json``) is refused.
+
+    ``-o`` is a folder on every command (``calibrate -o`` once took a file): writing a folder called
+    ``calibration.json`` would be a silent surprise.  An existing folder of any name is accepted.
+    """
+    path = Path(value)
+    if path.suffix.lower() in FILE_SUFFIXES and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{value!r} names a file ({path.suffix}); -o/--out takes a folder, "
+                                         f"the command writes its files inside it (e.g. {str(path.with_suffix(''))!r})")
+    return path
+
 def _assignment(value: str) -> tuple[str, float]:
     name, sep, num = value.partition("=")
     name = name.strip()

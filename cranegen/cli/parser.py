@@ -8,7 +8,7 @@ from pathlib import Path
 from .. import __version__
 from ..generated import VARIANTS  # data only: no CasADi, no SymPy
 from .options import (_Parser, _assignment, _common, _count, _keep_options, _model_options, _positive,
-                      _scenario_options, _workers_option)
+                      _folder, _scenario_options, _workers_option)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -22,7 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("build", help="regenerate generated/, or build a model file into a package (derive, lower, "
                                      "emit)")
     b.add_argument("--check", action="store_true", help="build into a temporary folder and fail if anything differs")
-    b.add_argument("-o", "--out", type=Path, metavar="DIR",
+    b.add_argument("-o", "--out", type=_folder, metavar="DIR",
                    help="output folder (default: the project's generated/; required with --model)")
     _model_options(b, generated=False)
     _common(b)
@@ -41,7 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--drives", type=Path, metavar="FILE",
                    help="drive profile file (JSON, as `cranegen optimize` writes): its drives follow it, the "
                         "others the scenario's law")
-    s.add_argument("-o", "--out", type=Path, metavar="DIR",
+    s.add_argument("-o", "--out", type=_folder, metavar="DIR",
                    help="output folder (default results/<model>/<variant>_<mass>kg)")
     s.add_argument("--plot", action="store_true", help="also draw DIR/signals.png (as `cranegen plot DIR`)")
     _keep_options(s)
@@ -68,7 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("report", help="the six cases of the paper: tables 2-4 and figures 3-8")
     _model_options(r)
     _scenario_options(r)
-    r.add_argument("-o", "--out", type=Path, metavar="DIR",
+    r.add_argument("-o", "--out", type=_folder, metavar="DIR",
                    help="output folder (default results/<model>/, e.g. results/paper-crane/)")
     _workers_option(r, "parallel runs (processes), at least 1 (default: number of cores)")
     r.add_argument("--masses", type=_positive("kg"), nargs="+", metavar="KG",
@@ -86,7 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the run (label) the deviations are taken from, in each load-mass group")
     cm.add_argument("--any-cycle", action="store_true",
                     help="compare runs of different cycles (phase windows, law, strokes) anyway")
-    cm.add_argument("-o", "--out", type=Path, metavar="DIR", help="also write table2-4.csv and tables.md here")
+    cm.add_argument("-o", "--out", type=_folder, metavar="DIR", help="also write table2-4.csv and tables.md here")
     _common(cm)
 
     sc = sub.add_parser("scenario", help="the default scenario as TOML, to start a file from")
@@ -124,7 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--write-model", type=Path, metavar="FILE",
                    help="also write the calibrated model file for the best fit (cranegen/spec/models/"
                         "paper-crane-calibrated.toml makes it the default; then `cranegen build`)")
-    c.add_argument("-o", "--out", type=Path, default=Path("results/calibration"), metavar="DIR",
+    c.add_argument("-o", "--out", type=_folder, default=Path("results/calibration"), metavar="DIR",
                    help="output folder; a rerun into it reuses its runs (default results/calibration)")
     _common(c)
 
@@ -135,13 +135,13 @@ def build_parser() -> argparse.ArgumentParser:
     cv.add_argument("--steps", type=_positive("s"), nargs="+", metavar="H", default=[1e-3, 5e-4, 2e-4, 1e-4, 5e-5],
                     help="steps in s (default 1e-3 5e-4 2e-4 1e-4 5e-5)")
     _scenario_options(cv)
-    cv.add_argument("-o", "--out", type=Path, metavar="DIR",
+    cv.add_argument("-o", "--out", type=_folder, metavar="DIR",
                     help="also write the table as convergence.csv and convergence.json in this folder")
     _common(cv)
 
     sw = sub.add_parser("sweep", help="many runs from a sweep file on a dask cluster; results in DIR/runs.parquet")
     sw.add_argument("spec", type=Path, metavar="SPEC.toml", help="sweep file (see docs/sweep.md)")
-    sw.add_argument("-o", "--out", type=Path, required=True, metavar="DIR",
+    sw.add_argument("-o", "--out", type=_folder, required=True, metavar="DIR",
                     help="results folder; a second sweep into it runs only the runs it does not hold")
     where = sw.add_mutually_exclusive_group()
     _workers_option(where, "worker processes of the local dask cluster, at least 1 (default: number of cores)")
@@ -160,7 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     rb = sub.add_parser("robustness", help="how far the deviations of Tables 2-4 move under the timing and the "
                                            "assumed parameters (sweeps on dask)")
-    rb.add_argument("-o", "--out", type=Path, required=True, metavar="DIR",
+    rb.add_argument("-o", "--out", type=_folder, required=True, metavar="DIR",
                     help="results folder (one resumable sweep per study inside it)")
     rb.add_argument("--samples", type=_count(minimum=2), default=200, metavar="N",
                     help="Latin-hypercube samples of the assumed parameters, at least 2 (default 200)")
@@ -183,7 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
                                             "(SALib, sweeps on dask; resumable)")
     se.add_argument("spec", type=Path, metavar="SPEC.toml", nargs="?",
                     help="sensitivity file (see docs/sensitivity.md; default: every default)")
-    se.add_argument("-o", "--out", type=Path, required=True, metavar="DIR",
+    se.add_argument("-o", "--out", type=_folder, required=True, metavar="DIR",
                     help="results folder; the same command again continues the study in it")
     where = se.add_mutually_exclusive_group()
     _workers_option(where, "worker processes of the local dask cluster, at least 1 (default: number of cores)")
@@ -216,7 +216,7 @@ def _see_parsers(sub) -> None:
     pl.add_argument("runs", nargs="+", type=Path, metavar="RUN", help="run folders, overlaid")
     pl.add_argument("--signal", action="append", metavar="NAME",
                     help="plot these recorded columns instead (repeatable; names in docs/outputs.md)")
-    pl.add_argument("-o", "--out", type=Path, metavar="DIR",
+    pl.add_argument("-o", "--out", type=_folder, metavar="DIR",
                     help="folder for the PNG files (default: the first run's folder)")
     _model_options(pl)
     _common(pl)

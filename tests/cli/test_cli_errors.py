@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 
 from cranegen import cli
+from cranegen.cli.options import _folder
 from cranegen.study.cycle.scenario import default_scenario
 
 from conftest import warm_cache
@@ -504,6 +505,8 @@ def test_one_convention_for_workers_out_and_model():
         opts = _options(sp)
         if "-o" in opts:
             assert opts["-o"].metavar == ("FILE.html" if name in ONE_FILE else "DIR"), name
+            if name not in ONE_FILE and name != "optimize":  # optimize's options are being rewritten elsewhere
+                assert opts["-o"].type is _folder, f"{name}: -o DIR refuses a file name"
         if name in USE_A_MODEL:
             assert "--model" in opts and opts["--model"].metavar == "FILE", name
             assert name == "build" or opts["--generated"].metavar == "DIR", name
@@ -524,9 +527,27 @@ def test_the_old_jobs_spelling_still_works_and_says_so(command, capsys):
     assert capsys.readouterr().err == ""
 
 
+@pytest.mark.parametrize("argv", [["calibrate"], ["report"], ["convergence", "lumped"], ["robustness"],
+                                  ["simulate", "lumped"], ["compare", "a", "--reference", "a"]], ids=" ".join)
+def test_an_out_named_like_a_file_is_refused_before_anything_is_made(argv, tmp_path, capsys):
+    """`calibrate -o calibration.json` (as -o once took a file): one line, and no folder of that name."""
+    target = tmp_path / "calibration.json"
+    assert cli.main([*argv, "-o", str(target)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "names a file (.json)" in err[0] and "takes a folder" in err[0], err
+    assert f"{str(tmp_path / 'calibration')!r}" in err[0]  # what to write instead
+    assert not target.exists()
+
+
+def test_an_existing_folder_of_any_name_is_a_folder(tmp_path):
+    odd = tmp_path / "runs.v2.json"
+    odd.mkdir()
+    assert cli.build_parser().parse_args(["report", "-o", str(odd)]).out == odd
+
+
 def test_an_out_that_is_a_file_is_refused_everywhere_it_is_a_folder(tmp_path, capsys):
     """-o names a folder; a file there is one line, exit 2, before any work (report, calibrate, convergence...)."""
-    a_file = tmp_path / "results.csv"
+    a_file = tmp_path / "results"
     a_file.write_text("x")
     spec = tmp_path / "s.toml"
     spec.write_text('variants = ["lumped"]\n[grid]\nload_mass = [1000.0]\n')
