@@ -118,16 +118,19 @@ def _counted_robustness(monkeypatch, tmp_path, capsys, *options):
     from cranegen import cli
     from cranegen.study.sweep import run as sweep_run
 
-    runs = {}
+    runs, labels = {}, []
 
-    def counting_sweep(plan, out, **_kw):
+    def counting_sweep(plan, out, **kw):
         runs[out.name] = len(plan.runs)
+        labels.append(kw.get("label"))
         return {}
 
     monkeypatch.setattr(sweep_run, "run_sweep", counting_sweep)
     monkeypatch.setattr(sweep_run, "dask_client", lambda *a, **k: contextlib.nullcontext())
-    rc = cli.main(["robustness", "-o", str(tmp_path / "rb"), "--json", *options])
+    rc = cli.main(["robustness", "-o", str(tmp_path / "rb"), *options])
     captured = capsys.readouterr()
+    # each sweep's progress says which part of the study it is
+    assert rc != 0 or labels == ["robustness 1/3 timing", "robustness 2/3 parameters", "robustness 3/3 tornado"]
     return rc, runs, captured
 
 
@@ -140,6 +143,9 @@ def test_small_budgets_make_few_runs(monkeypatch, tmp_path, capsys):
                     "parameters": (2 + 1) * variants * masses,   # two samples and the nominal point
                     "tornado": (1 + 2 * 1) * variants}           # the nominal point, one parameter low and high
     assert sum(runs.values()) == 33 < 180
+    # the budget is said before the first run, with the option that sets each part
+    assert (f"robustness: 33 runs — timing 6 (--timing-samples), parameters 18 (--samples), tornado 9 "
+            f"(--tornado-parameters)") in out.err
 
 
 def test_the_default_budget_runs_every_fit_sample_and_parameter(monkeypatch, tmp_path, capsys):

@@ -343,13 +343,13 @@ def robustness(out: str | Path, scenario: Scenario | None = None, samples: int =
         log(f"robustness 1/3: {len(fits)} of the calibration's spread-out fits within "
             f"{100 * record['tolerance']:g} point(s) of its best ({100 * record['worst_error']:.2f} %), every "
             f"variant at {', '.join(f'{m:g}' for m in MASSES)} kg")
-        run_sweep(timing.plan, out / "timing", **sweep)
+        run_sweep(timing.plan, out / "timing", label="robustness 1/3 timing", **sweep)
         log(f"robustness 2/3: {samples} samples of {len(uncertain_parameters(machine))} parameters within "
             f"±{100 * SPREAD:g} %, every variant at both masses")
-        run_sweep(params.plan, out / "parameters", **sweep)
+        run_sweep(params.plan, out / "parameters", label="robustness 2/3 parameters", **sweep)
         log(f"robustness 3/3: {len(tornado_parameters or uncertain_parameters(machine))} parameter(s) one at a "
             f"time, ±{100 * SPREAD:g} %, {MASSES[0]:g} kg")
-        run_sweep(tornado.plan, out / "tornado", **sweep)
+        run_sweep(tornado.plan, out / "tornado", label="robustness 3/3 tornado", **sweep)
 
     d_timing = deltas(timing, _rows(out / "timing"), range(len(fits)))
     d_params = deltas(params, _rows(out / "parameters"), range(samples))

@@ -150,7 +150,7 @@ def sensitivity(out: str | Path, spec: SensitivitySpec, *, workers: int | None =
             study = study_plan(spec, points)
             log(f"sensitivity: N = {n}: {len(points)} points x {len(spec.variants)} models x {len(spec.masses)} "
                 f"masses = {len(study.plan.runs)} runs")
-            swept = run_sweep(study.plan, out / "runs", client=cluster, progress=progress, log=log)
+            swept = run_sweep(study.plan, out / "runs", client=cluster, progress=progress, log=log, label="sensitivity")
             rows = _rows(out / "runs")
             outputs = cell_outputs(spec, study, rows, len(points))
             results = {c: analyse(spec, y) for c, y in outputs.items()}

@@ -124,10 +124,11 @@ def _batch(runs: list[RunSpec], cost: float) -> Batch:
 # -- progress --------------------------------------------------------------------------
 
 class Progress(_SharedProgress):
-    """Runs done, failed, runs/s and time left (:class:`cranegen.study.cycle.progress.Progress`, labelled "sweep")."""
+    """Runs done, failed, runs/s and time left (:class:`cranegen.study.cycle.progress.Progress`), labelled
+    ``what`` ("sweep", or the study a sweep is part of)."""
 
-    def __init__(self, total: int, enabled: bool, log, every: float | None = None):
-        super().__init__(total, "sweep", "run", enabled, log, every)
+    def __init__(self, total: int, enabled: bool, log, every: float | None = None, what: str = "sweep"):
+        super().__init__(total, what, "run", enabled, log, every)
 
 
 # -- the cluster -------------------------------------------------------------------------
@@ -307,7 +308,7 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
               consolidate_seconds: float = CONSOLIDATE_SECONDS, on_result=None, machine=None,
               run_timeout: float | None = None, progress_seconds: float | None = None,
               no_worker_seconds: float = NO_WORKER_SECONDS, batched: bool = True, cluster: str | None = None,
-              cluster_options: dict | None = None, jobs: int | None = None) -> dict:
+              cluster_options: dict | None = None, jobs: int | None = None, label: str = "sweep") -> dict:
     """Run every run of the sweep file ``spec`` that ``out`` does not hold yet.
 
     Parameters
@@ -328,6 +329,7 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
         built-in crane); a :class:`SweepPlan` holds its own (its base scenario's)
     run_timeout : wall-clock seconds a run may take (s); it then stops, its row says ``timeout``, and a
         later sweep into ``out`` runs it again.  Runs stepped together share the limit.
+    label : what the progress bar and lines are called (a study names its part, e.g. "robustness 2/3")
     progress_seconds : a progress line at least this often, results or not (s; default
         :func:`cranegen.study.cycle.progress.progress_seconds`: 30, or ``$CRANEGEN_PROGRESS_SECONDS``)
     no_worker_seconds : warn after this long without a connected worker, and again as often (s)
@@ -394,7 +396,7 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
                 summary.update(workers=n, batches=len(batches))
                 t0 = time.perf_counter()
                 try:
-                    _collect(c, batches, store, summary, Progress(len(todo), progress, log, progress_seconds),
+                    _collect(c, batches, store, summary, Progress(len(todo), progress, log, progress_seconds, label),
                              consolidate_seconds, on_result, None if ts_dir is None else str(ts_dir.resolve()),
                              package, run_timeout, no_worker_seconds, log if progress else (lambda text: None))
                 finally:
