@@ -160,9 +160,9 @@ def _scenario(args, machine):
 def _print_json(obj) -> None:
     print(to_json(obj))
 
-def _say(args, *text):
+def _say(args, *text, flush: bool = False):
     if not getattr(args, "quiet", False) and not getattr(args, "json", False):
-        print(*text)
+        print(*text, flush=flush)
 
 def _progress(args) -> bool:
     """Whether a command shows progress on stderr: not with ``-q`` or ``--json`` (a bar, or timed lines off a terminal)."""

@@ -100,6 +100,9 @@ def _report_cases(args, allowed: tuple[str, ...]) -> tuple[tuple[str, ...] | Non
     return (tuple(dict.fromkeys(args.variants)) if args.variants else None), tuple(dict.fromkeys(masses))
 
 def cmd_report(args) -> int:
+    # a first line at once: loading the model and numpy takes 1 s, 3 s on a busy machine, and a report should
+    # say within 2 s that it has started (the plan line with its runs follows once the model is read)
+    _say(args, f"report: loading {args.model or args.generated or 'the built-in crane'}", flush=True)
     machine = _machine(args)
     sc = _scenario(args, machine)
     variants, masses = _report_cases(args, machine.variants)

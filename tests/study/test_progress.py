@@ -94,3 +94,26 @@ def test_the_engine_takes_the_study_s_progress():
     assert _progress_bar(10, "lumped", False) is None
     bar = _progress_bar(10, "lumped", lambda total, label: made.append((total, label)) or "bar")
     assert bar == "bar" and made == [(10, "lumped")]
+
+
+def test_report_says_it_started_before_it_reads_the_model(monkeypatch, capsys):
+    """The first line of `cranegen report` comes before the model is loaded (numpy, the package: 1-3 s)."""
+    from cranegen import cli
+    from cranegen.cli import run_commands
+
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def machine_loaded(args):
+        seen["out"] = capsys.readouterr().out
+        raise Stop
+
+    monkeypatch.setattr(run_commands, "_machine", machine_loaded)
+    with pytest.raises(Stop):
+        run_commands.cmd_report(cli.build_parser().parse_args(["report"]))
+    assert seen["out"] == "report: loading the built-in crane\n"
+    with pytest.raises(Stop):
+        run_commands.cmd_report(cli.build_parser().parse_args(["report", "-q"]))
+    assert seen["out"] == ""  # -q: nothing
