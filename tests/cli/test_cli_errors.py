@@ -644,14 +644,17 @@ def test_a_signal_to_a_running_report_says_what_was_kept_and_how_to_resume(tmp_p
     """
     out = tmp_path / "rep"
     argv = ["report", "-o", str(out), "--variants", "box", "--masses", "1000", "--workers", "1"]
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    proc = subprocess.Popen([sys.executable, "-m", "cranegen", *argv], stdout=subprocess.PIPE,
+    # the report's progress line every 0.2 s says the cases have started (after matplotlib and the compile)
+    env = {**os.environ, "PYTHONUNBUFFERED": "1", "CRANEGEN_PROGRESS_SECONDS": "0.2"}
+    proc = subprocess.Popen([sys.executable, "-m", "cranegen", *argv], stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
     try:
-        first = proc.stdout.readline()
-        assert first.startswith("report: 1 runs"), first + proc.stderr.read()
-        time.sleep(6.0)  # past matplotlib's import: inside the box run (about 20 s)
-        assert proc.poll() is None, proc.stderr.read()
+        seen = []
+        while not any(x.startswith("report: 0/1 runs") for x in seen):
+            seen.append(proc.stderr.readline())
+            assert seen[-1] or proc.poll() is None, "".join(seen)
+        time.sleep(1.0)  # inside the box run (about 20 s)
+        assert proc.poll() is None, "".join(seen)
         os.kill(proc.pid, sig)
         _out, err = proc.communicate(timeout=120)
     finally:
@@ -659,7 +662,7 @@ def test_a_signal_to_a_running_report_says_what_was_kept_and_how_to_resume(tmp_p
             proc.kill()
     assert proc.returncode == code, err
     assert "Traceback" not in err and "numerical failure" not in err, err
-    line = err.strip().splitlines()[-1]
+    line = [x for x in err.strip().splitlines() if x.startswith("cranegen:")][-1]
     assert line.startswith(f"cranegen: {what}; the runs finished so far are in {out / 'runs'}/"), line
     assert line.endswith(f"resume with: {shlex.join(['cranegen', *argv])}"), line
     summary = json.loads((out / "runs" / "box_1000kg" / "summary.json").read_text())
