@@ -117,3 +117,37 @@ def test_report_says_it_started_before_it_reads_the_model(monkeypatch, capsys):
     with pytest.raises(Stop):
         run_commands.cmd_report(cli.build_parser().parse_args(["report", "-q"]))
     assert seen["out"] == ""  # -q: nothing
+
+
+def _slow_case(seconds: float) -> float:
+    """A report case stand-in for the pool test below: sleeps, unless the report was stopped."""
+    from cranegen.study.paper import report
+
+    if report._STOP is not None and report._STOP.is_set():
+        raise KeyboardInterrupt()
+    time.sleep(seconds)
+    return seconds
+
+
+def test_an_interrupted_report_pool_stops_at_once():
+    """Ctrl-C or SIGTERM in a report: the queued cases are not run, the running ones are interrupted.
+
+    Six 3 s cases on two workers: leaving the pool without stopping it waits for every submitted case
+    (a Ctrl-C of `make report` took 15-22 s); stopped, it ends within a second or two.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from cranegen.study.paper import report
+
+    stop = multiprocessing.Event()
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        with ProcessPoolExecutor(2, initializer=report._init_worker, initargs=(stop,)) as pool, \
+                report._stopped_on_interrupt(pool, stop):
+            results = pool.map(_slow_case, [3.0] * 6)
+            time.sleep(0.5)  # both workers inside their first case
+            raise KeyboardInterrupt  # as Ctrl-C in the main process would
+    assert stop.is_set()
+    assert time.perf_counter() - t0 < 3.0, "the pool ran its queue before it let the interrupt through"
+    del results

@@ -10,11 +10,13 @@ calibration target of the phase windows) is a prediction of the model.
 
 from __future__ import annotations
 
+import multiprocessing
 import os
+import signal
 import statistics
 import time
 from concurrent.futures import ProcessPoolExecutor
-from contextlib import nullcontext
+from contextlib import contextmanager, nullcontext, suppress
 from pathlib import Path
 
 
@@ -33,8 +35,19 @@ from ..cycle.simulation import simulate
 MASSES = (1000.0, 2000.0)
 
 
+#: in a worker of the report's pool: the event that says the report was interrupted (see _stopped_on_interrupt)
+_STOP = None
+
+
+def _init_worker(stop) -> None:
+    global _STOP
+    _STOP = stop
+
+
 def _run_case(args) -> dict:
     variant, mass, scenario_data, source, machine, out_dir, step, keep = args
+    if _STOP is not None and _STOP.is_set():  # a case the pool had queued before the interrupt: not started
+        raise KeyboardInterrupt()
     scenario = Scenario(scenario_data, source, machine).with_changes({"load": {"mass_kg": mass}}, "report")
     try:
         run = simulate(variant, scenario, step=step)
@@ -166,6 +179,29 @@ def fit_line(errors: dict) -> str:
             f"({worst_key}), median {100 * median:.1f} %")
 
 
+@contextmanager
+def _stopped_on_interrupt(pool: ProcessPoolExecutor | None, stop):
+    """On Ctrl-C or SIGTERM, end the pool's work now: the queued cases are cancelled, the running ones interrupted.
+
+    Without this, leaving the pool waits for every case already submitted (the pool's exit runs its queue):
+    a Ctrl-C took 15-22 s, a SIGTERM to the main process alone as long as the cases it had queued.  A running
+    case gets SIGINT, as at a terminal: its simulate keeps the part it computed and the worker reports the
+    interruption back; a case already handed to a worker's queue sees ``stop`` set and does not start.
+    """
+    try:
+        yield
+    except KeyboardInterrupt:
+        if pool is not None:
+            stop.set()
+            # the pool's own processes (no public accessor): stopped by pid, never by name
+            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                if proc.is_alive() and proc.pid is not None:
+                    with suppress(ProcessLookupError):
+                        os.kill(proc.pid, signal.SIGINT)
+            pool.shutdown(wait=True, cancel_futures=True)
+        raise
+
+
 def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | None = None,
                variants=None, masses=MASSES, step: float | None = None, log=print,
                machine: Machine | None = None, keep: tuple[str, ...] = TIMESERIES_FORMATS,
@@ -181,7 +217,9 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
     t0 = time.perf_counter()
     cases = len(variants) * len(masses)
     # one pool for the runs and the figures (its processes fork once)
-    with ProcessPoolExecutor(max_workers=min(jobs, cases)) if jobs > 1 else nullcontext() as pool:
+    stop = multiprocessing.Event() if jobs > 1 else None
+    with ProcessPoolExecutor(max_workers=min(jobs, cases), initializer=_init_worker, initargs=(stop,)) \
+            if jobs > 1 else nullcontext() as pool, _stopped_on_interrupt(pool, stop):
         log(f"report: {cases} runs ({', '.join(variants)} × {', '.join(f'{m:g}' for m in masses)} kg) "
             f"on {min(jobs, cases)} worker{'s' if min(jobs, cases) > 1 else ''} into {out_dir}/")
         # matplotlib takes 2-4 s to import: after the first line (a report says what it does at once), and before
