@@ -26,7 +26,8 @@ def cmd_calibrate(args) -> int:
         if name not in ("E_max", "E_mean", "E_dev") or not value > 0:
             raise UserError(f"--emphasis {name}={value:g}: give E_max, E_mean or E_dev = a weight > 0")
         emphasis[name] = value
-    _keeps(args, f"every run made so far is in {args.out / 'evaluations.jsonl'}; the same command reuses them")
+    _keeps(args, f"the runs of every finished batch are in {args.out / 'evaluations.jsonl'}; the same command "
+                 f"reuses them")
     result = calibrate(args.out, machine, scenario=sc, targets=args.targets, emphasis=emphasis,
                        causal=not args.joint_only, samples=args.samples, starts=args.starts,
                        iterations=args.iterations, rounds=args.rounds, seed=args.seed, band_fits=args.band_fits,
