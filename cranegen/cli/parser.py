@@ -165,8 +165,8 @@ def build_parser() -> argparse.ArgumentParser:
     rb.add_argument("--samples", type=_count(minimum=2), default=200, metavar="N",
                     help="Latin-hypercube samples of the assumed parameters, at least 2 (default 200)")
     rb.add_argument("--timing-samples", type=_count(), default=30, metavar="N",
-                    help="calibration fits the timing study runs, at most (default 30; each runs every variant at "
-                         "both masses)")
+                    help="calibration fits the timing study runs, at most (default 30, i.e. all the calibration "
+                         "kept: 8 in the committed one; each runs every variant at both masses)")
     rb.add_argument("--tornado-parameters", nargs="+", metavar="NAME",
                     help="parameters the tornado varies one at a time (default: every assumed one, 17 for the "
                          "paper's crane; each costs 2 x variants runs), e.g. hang_depth rope_EA")
