@@ -151,3 +151,20 @@ def test_an_interrupted_report_pool_stops_at_once():
     assert stop.is_set()
     assert time.perf_counter() - t0 < 3.0, "the pool ran its queue before it let the interrupt through"
     del results
+
+
+@pytest.mark.parametrize("quiet", [False, True], ids=["lines", "quiet"])
+def test_a_simulate_off_a_terminal_writes_timed_lines_and_none_with_q(tmp_path, quiet):
+    import os
+
+    env = {**os.environ, "CRANEGEN_PROGRESS_SECONDS": "0.05"}
+    argv = [sys.executable, "-m", "cranegen", "simulate", "box", "-o", str(tmp_path / "run"), "--no-timeseries",
+            *(["-q"] if quiet else [])]
+    res = subprocess.run(argv, capture_output=True, text=True, timeout=300, env=env)
+    assert res.returncode == 0, res.stderr[-2000:]
+    lines = [x for x in res.stderr.splitlines() if x.startswith("box h=")]
+    if quiet:
+        assert res.stderr == "" and res.stdout == ""
+    else:
+        assert lines, res.stderr  # a box run takes a few seconds: several lines at 0.05 s
+        assert all(" samples, 0 failed, " in x and "/" in x for x in lines)
