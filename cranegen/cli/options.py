@@ -116,10 +116,11 @@ def _folder(value: str) -> Path:
     """argparse type of ``-o DIR``: a folder; a new path ending like a file (``results.json``) is refused.
 
     ``-o`` is a folder on every command (``calibrate -o`` once took a file): writing a folder called
-    ``calibration.json`` would be a silent surprise.  An existing folder of any name is accepted.
+    ``calibration.json`` would be a silent surprise.  An existing folder of any name is accepted; an
+    existing file is left to :func:`cranegen.files.writable_dir`, whose message names it as a file.
     """
     path = Path(value)
-    if path.suffix.lower() in FILE_SUFFIXES and not path.is_dir():
+    if path.suffix.lower() in FILE_SUFFIXES and not path.exists():  # an existing file: writable_dir says so
         raise argparse.ArgumentTypeError(f"{value!r} names a file ({path.suffix}); -o/--out takes a folder, "
                                          f"the command writes its files inside it (e.g. {str(path.with_suffix(''))!r})")
     return path

@@ -190,8 +190,9 @@ def test_report_runs_the_masses_and_variants_asked_and_refuses_a_scenario_mass_i
                  "--workers", "1"]) == 0
     said = capsys.readouterr().out
     lines = said.splitlines()
-    assert lines[0].startswith("report: 1 runs (lumped × 1500 kg) on 1 worker")  # before the first run
-    assert "run 1/1: lumped 1500 kg done" in lines[1]
+    assert lines[0] == "report: loading the built-in crane"  # at once, before the model is read
+    assert lines[1].startswith("report: 1 runs (lumped × 1500 kg) on 1 worker")  # before the first run
+    assert "run 1/1: lumped 1500 kg done" in lines[2]
     assert f"summary  {out / 'summary.json'}" in said and "figures  " in said and "tables   " in said
     s = json.loads((out / "summary.json").read_text())
     assert s["masses_kg"] == [1500.0] and s["variants"] == ["lumped"]

@@ -23,7 +23,7 @@ ARM_BALL = REPO / "tests" / "spec" / "models" / "slewing-arm-ball.toml"
 STUDY_MODULES = [
     "cranegen.study.cycle.machine", "cranegen.study.cycle.scenario", "cranegen.study.cycle.simulation",
     "cranegen.study.cycle.indicators", "cranegen.study.cycle.results", "cranegen.study.cycle.profiles",
-    "cranegen.study.cycle.motion", "cranegen.study.paper.targets", "cranegen.study.paper.unknowns",
+    "cranegen.study.cycle.motion", "cranegen.study.cycle.progress", "cranegen.study.paper.targets", "cranegen.study.paper.unknowns",
     "cranegen.study.paper.evaluate", "cranegen.study.paper.search", "cranegen.study.paper.identifiability",
     "cranegen.study.paper.report", "cranegen.study.paper.tables", "cranegen.study.paper.plots",
     "cranegen.study.paper.calibrate", "cranegen.study.paper.convergence",
