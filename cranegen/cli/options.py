@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import re
+import sys
 from pathlib import Path
 
 from ..errors import UserError, did_you_mean
@@ -25,6 +26,30 @@ class _Parser(argparse.ArgumentParser):
         if m:  # a mistyped command: name the closest one
             hint = did_you_mean(m.group(1), re.findall(r"'([^']*)'", m.group(2)))
         raise UserError(f"{self.prog}: {message}{hint} (see `{self.prog} --help`)")
+
+class _OldSpelling(argparse.Action):
+    """An old option name kept for one release: it sets the new option's value and says so on stderr.
+
+    Hidden from ``--help`` (``help=argparse.SUPPRESS``), so the help shows one spelling per option.
+    """
+
+    def __init__(self, option_strings, dest, new: str = "", **kwargs):
+        self.new = new
+        super().__init__(option_strings, dest, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"cranegen: {option_string} is the old spelling of {self.new}, kept for one release; "
+              f"write {self.new} {values}", file=sys.stderr)
+        setattr(namespace, self.dest, values)
+
+def _workers_option(parser, what: str) -> None:
+    """``--workers N`` (at least 1) on ``parser`` or a mutually exclusive group; ``--jobs`` is its old spelling.
+
+    Every command that runs work in parallel takes the same option: ``what`` says what a worker is there.
+    """
+    parser.add_argument("--workers", type=_count(), metavar="N", dest="workers", help=what)
+    parser.add_argument("--jobs", type=_count(), metavar="N", dest="workers", action=_OldSpelling, new="--workers",
+                        help=argparse.SUPPRESS)
 
 def _common(parser, json_flag=True):
     parser.add_argument("-q", "--quiet", action="store_true", help="print only errors (and --json output)")
@@ -84,6 +109,22 @@ def _count(minimum: int = 1):
 
     return parse
 
+#: endings of the files cranegen writes or reads: an -o DIR that ends so is a file name given by mistake
+FILE_SUFFIXES = (".csv", ".json", ".jsonl", ".md", ".png", ".html", ".parquet", ".npz", ".toml", ".txt")
+
+def _folder(value: str) -> Path:
+    """argparse type of ``-o DIR``: a folder; a new path ending like a file (``results.json``) is refused.
+
+    ``-o`` is a folder on every command (``calibrate -o`` once took a file): writing a folder called
+    ``calibration.json`` would be a silent surprise.  An existing folder of any name is accepted; an
+    existing file is left to :func:`cranegen.files.writable_dir`, whose message names it as a file.
+    """
+    path = Path(value)
+    if path.suffix.lower() in FILE_SUFFIXES and not path.exists():  # an existing file: writable_dir says so
+        raise argparse.ArgumentTypeError(f"{value!r} names a file ({path.suffix}); -o/--out takes a folder, "
+                                         f"the command writes its files inside it (e.g. {str(path.with_suffix(''))!r})")
+    return path
+
 def _assignment(value: str) -> tuple[str, float]:
     name, sep, num = value.partition("=")
     name = name.strip()
@@ -120,9 +161,20 @@ def _scenario(args, machine):
 def _print_json(obj) -> None:
     print(to_json(obj))
 
-def _say(args, *text):
+def _say(args, *text, flush: bool = False):
     if not getattr(args, "quiet", False) and not getattr(args, "json", False):
-        print(*text)
+        print(*text, flush=flush)
+
+def _progress(args) -> bool:
+    """Whether a command shows progress on stderr: not with ``-q`` or ``--json`` (a bar, or timed lines off a terminal)."""
+    return not getattr(args, "quiet", False) and not getattr(args, "json", False)
+
+def _keeps(args, kept) -> None:
+    """What an interrupt of this command leaves behind, for the one interrupt message of :func:`cranegen.cli.main`.
+
+    ``kept``: the text, or a function that returns it (called after the work stopped: it may look at the disk).
+    """
+    args.kept = kept
 
 def _keep_options(parser) -> None:
     """--keep FORMAT / --no-timeseries: which time-series files a run writes beside its summary.json."""

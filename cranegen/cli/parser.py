@@ -7,7 +7,8 @@ from pathlib import Path
 
 from .. import __version__
 from ..generated import VARIANTS  # data only: no CasADi, no SymPy
-from .options import _Parser, _assignment, _common, _count, _keep_options, _model_options, _positive, _scenario_options
+from .options import (_Parser, _assignment, _common, _count, _keep_options, _model_options, _positive,
+                      _folder, _scenario_options, _workers_option)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -21,7 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("build", help="regenerate generated/, or build a model file into a package (derive, lower, "
                                      "emit)")
     b.add_argument("--check", action="store_true", help="build into a temporary folder and fail if anything differs")
-    b.add_argument("-o", "--out", type=Path, metavar="DIR",
+    b.add_argument("-o", "--out", type=_folder, metavar="DIR",
                    help="output folder (default: the project's generated/; required with --model)")
     _model_options(b, generated=False)
     _common(b)
@@ -40,7 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--drives", type=Path, metavar="FILE",
                    help="drive profile file (JSON, as `cranegen optimize` writes): its drives follow it, the "
                         "others the scenario's law")
-    s.add_argument("-o", "--out", type=Path, metavar="DIR",
+    s.add_argument("-o", "--out", type=_folder, metavar="DIR",
                    help="output folder (default results/<model>/<variant>_<mass>kg)")
     s.add_argument("--plot", action="store_true", help="also draw DIR/signals.png (as `cranegen plot DIR`)")
     _keep_options(s)
@@ -67,10 +68,9 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("report", help="the six cases of the paper: tables 2-4 and figures 3-8")
     _model_options(r)
     _scenario_options(r)
-    r.add_argument("-o", "--out", type=Path, metavar="DIR",
+    r.add_argument("-o", "--out", type=_folder, metavar="DIR",
                    help="output folder (default results/<model>/, e.g. results/paper-crane/)")
-    r.add_argument("--workers", "--jobs", dest="jobs", type=_count(), metavar="N",
-                   help="parallel runs, at least 1 (default: number of cores; --jobs is the old spelling)")
+    _workers_option(r, "parallel runs (processes), at least 1 (default: number of cores)")
     r.add_argument("--masses", type=_positive("kg"), nargs="+", metavar="KG",
                    help="load masses to run, kg (default 1000 2000: the paper's)")
     r.add_argument("--variants", nargs="+", metavar="VARIANT", help="load variants to run (default: every one)")
@@ -86,7 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the run (label) the deviations are taken from, in each load-mass group")
     cm.add_argument("--any-cycle", action="store_true",
                     help="compare runs of different cycles (phase windows, law, strokes) anyway")
-    cm.add_argument("-o", "--out", type=Path, metavar="DIR", help="also write table2-4.csv and tables.md here")
+    cm.add_argument("-o", "--out", type=_folder, metavar="DIR", help="also write table2-4.csv and tables.md here")
     _common(cm)
 
     sc = sub.add_parser("scenario", help="the default scenario as TOML, to start a file from")
@@ -117,13 +117,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="start the joint pass with weight W on the targets of E_max, E_mean or E_dev (default 1)")
     c.add_argument("--joint-only", action="store_true",
                    help="refine the starts jointly only, without the causal pass (e.g. from a good calibration)")
-    c.add_argument("--workers", "--jobs", dest="workers", type=_count(), metavar="N",
-                   help="workers of the local dask cluster (default: one per core; 1: in this process)")
-    c.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler instead of a local cluster")
+    where = c.add_mutually_exclusive_group()
+    _workers_option(where, "worker processes of the local dask cluster, at least 1 (default: number of cores; "
+                           "1: in this process)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
     c.add_argument("--write-model", type=Path, metavar="FILE",
                    help="also write the calibrated model file for the best fit (cranegen/spec/models/"
                         "paper-crane-calibrated.toml makes it the default; then `cranegen build`)")
-    c.add_argument("-o", "--out", type=Path, default=Path("results/calibration"), metavar="DIR",
+    c.add_argument("-o", "--out", type=_folder, default=Path("results/calibration"), metavar="DIR",
                    help="output folder; a rerun into it reuses its runs (default results/calibration)")
     _common(c)
 
@@ -134,15 +135,16 @@ def build_parser() -> argparse.ArgumentParser:
     cv.add_argument("--steps", type=_positive("s"), nargs="+", metavar="H", default=[1e-3, 5e-4, 2e-4, 1e-4, 5e-5],
                     help="steps in s (default 1e-3 5e-4 2e-4 1e-4 5e-5)")
     _scenario_options(cv)
+    cv.add_argument("-o", "--out", type=_folder, metavar="DIR",
+                    help="also write the table as convergence.csv and convergence.json in this folder")
     _common(cv)
 
     sw = sub.add_parser("sweep", help="many runs from a sweep file on a dask cluster; results in DIR/runs.parquet")
     sw.add_argument("spec", type=Path, metavar="SPEC.toml", help="sweep file (see docs/sweep.md)")
-    sw.add_argument("-o", "--out", type=Path, required=True, metavar="DIR",
+    sw.add_argument("-o", "--out", type=_folder, required=True, metavar="DIR",
                     help="results folder; a second sweep into it runs only the runs it does not hold")
     where = sw.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_count(), metavar="N",
-                       help="worker processes of the local cluster, at least 1 (default: number of cores)")
+    _workers_option(where, "worker processes of the local dask cluster, at least 1 (default: number of cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
     where.add_argument("--cluster", choices=["slurm"],
                        help="start the workers in batch jobs (dask-jobqueue): --cluster-jobs N, --cluster-option ...")
@@ -158,15 +160,21 @@ def build_parser() -> argparse.ArgumentParser:
 
     rb = sub.add_parser("robustness", help="how far the deviations of Tables 2-4 move under the timing and the "
                                            "assumed parameters (sweeps on dask)")
-    rb.add_argument("-o", "--out", type=Path, required=True, metavar="DIR",
+    rb.add_argument("-o", "--out", type=_folder, required=True, metavar="DIR",
                     help="results folder (one resumable sweep per study inside it)")
     rb.add_argument("--samples", type=_count(minimum=2), default=200, metavar="N",
                     help="Latin-hypercube samples of the assumed parameters, at least 2 (default 200)")
+    rb.add_argument("--timing-samples", type=_count(), default=30, metavar="N",
+                    help="calibration fits the timing study runs, at most (default 30, i.e. all the calibration "
+                         "kept: 8 in the committed one; each runs every variant at both masses)")
+    rb.add_argument("--tornado-parameters", nargs="+", metavar="NAME",
+                    help="parameters the tornado varies one at a time (default: every assumed one, 17 for the "
+                         "paper's crane; each costs 2 x variants runs), e.g. hang_depth rope_EA")
     rb.add_argument("--seed", type=_count(minimum=0), default=1, metavar="N", help="random seed (default 1)")
     where = rb.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_count(), metavar="N",
-                       help="worker processes of the local cluster, at least 1 (default: number of cores)")
+    _workers_option(where, "worker processes of the local dask cluster, at least 1 (default: number of cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
+    _model_options(rb)
     _scenario_options(rb)
     _common(rb)
     _see_parsers(sub)
@@ -175,11 +183,10 @@ def build_parser() -> argparse.ArgumentParser:
                                             "(SALib, sweeps on dask; resumable)")
     se.add_argument("spec", type=Path, metavar="SPEC.toml", nargs="?",
                     help="sensitivity file (see docs/sensitivity.md; default: every default)")
-    se.add_argument("-o", "--out", type=Path, required=True, metavar="DIR",
+    se.add_argument("-o", "--out", type=_folder, required=True, metavar="DIR",
                     help="results folder; the same command again continues the study in it")
     where = se.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_count(), metavar="N",
-                       help="worker processes of the local cluster, at least 1 (default: number of cores)")
+    _workers_option(where, "worker processes of the local dask cluster, at least 1 (default: number of cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
     _model_options(se)
     _common(se)
@@ -209,7 +216,7 @@ def _see_parsers(sub) -> None:
     pl.add_argument("runs", nargs="+", type=Path, metavar="RUN", help="run folders, overlaid")
     pl.add_argument("--signal", action="append", metavar="NAME",
                     help="plot these recorded columns instead (repeatable; names in docs/outputs.md)")
-    pl.add_argument("-o", "--out", type=Path, metavar="DIR",
+    pl.add_argument("-o", "--out", type=_folder, metavar="DIR",
                     help="folder for the PNG files (default: the first run's folder)")
     _model_options(pl)
     _common(pl)

@@ -6,9 +6,9 @@ import sys
 import time
 from pathlib import Path
 
-from ..errors import NumericalFailure, UserError
+from ..errors import NumericalFailure, Terminated, UserError
 from ..files import writable_dir
-from .options import _default_results, _kept, _machine, _print_json, _say, _scenario
+from .options import _default_results, _keeps, _kept, _progress, _machine, _print_json, _say, _scenario
 from .view_commands import _run_drawings
 
 
@@ -18,6 +18,7 @@ def _simulate_json(summary: dict, out: Path) -> dict:
 
 def cmd_simulate(args) -> int:
     machine = _machine(args)
+    from ..engine.integrate import RunStatus
     from ..study.cycle.results import write_run
     from ..study.cycle.simulation import simulate
 
@@ -40,9 +41,9 @@ def cmd_simulate(args) -> int:
             _print_json(_simulate_json(s, out))
         kept = (f"the results up to t = {run.t[-1]:.3f} s ({len(run.t)} samples) are in {out}/ "
                 f"(timeseries.csv, timeseries.npz, summary.json)")
-        if run.failure.startswith("interrupted"):
-            print(f"cranegen: {run.failure}; {kept}", file=sys.stderr)
-            return 130
+        if run.status is RunStatus.INTERRUPTED:  # the engine kept the run; main() says how to resume
+            _keeps(args, f"{kept}; a simulate starts again from t = 0")
+            raise Terminated() if run.failure.startswith("terminated") else KeyboardInterrupt()
         raise NumericalFailure(f"{args.variant}, h = {run.step:g} s: {run.failure}; {kept}", partial_output=out)
     s = write_run(run, out, _kept(args))  # a failed run above keeps every file: they are what explains it
     if args.json:
@@ -99,16 +100,21 @@ def _report_cases(args, allowed: tuple[str, ...]) -> tuple[tuple[str, ...] | Non
     return (tuple(dict.fromkeys(args.variants)) if args.variants else None), tuple(dict.fromkeys(masses))
 
 def cmd_report(args) -> int:
+    # a first line at once: loading the model and numpy takes 1 s, 3 s on a busy machine, and a report should
+    # say within 2 s that it has started (the plan line with its runs follows once the model is read)
+    _say(args, f"report: loading {args.model or args.generated or 'the built-in crane'}", flush=True)
     machine = _machine(args)
     sc = _scenario(args, machine)
     variants, masses = _report_cases(args, machine.variants)
     args.out = args.out or _default_results(machine.module(machine.variants[0]))
     writable_dir(args.out, "-o/--out")
-    from ..study.paper.report import run_report  # after the checks: it imports matplotlib
+    from ..study.paper.report import run_report  # after the checks (it imports the simulation)
 
+    _keeps(args, f"the runs finished so far are in {args.out / 'runs'}/ (their time series and summary.json); "
+                 f"the tables and figures are made at the end, from every run, so the command runs each case again")
     t0 = time.perf_counter()
-    s = run_report(args.out, sc, jobs=args.jobs, variants=variants, masses=masses, keep=_kept(args),
-                   log=lambda text: _say(args, text))
+    s = run_report(args.out, sc, jobs=args.workers, variants=variants, masses=masses, keep=_kept(args),
+                   log=lambda text: _say(args, text), progress=_progress(args))
     wall = time.perf_counter() - t0
     if args.json:
         _print_json({"out": str(args.out), "wall_time_s": wall, "files": s["files"]})
@@ -134,18 +140,24 @@ def cmd_compare(args) -> int:
 
 def cmd_convergence(args) -> int:
     machine = _machine(args)
-    from ..study.paper.convergence import convergence_study, format_study
+    from ..study.paper.convergence import convergence_study, format_study, write_study
 
     sc = _scenario(args, machine)
     sc.check_parameters_for(args.variant)
     steps = [sc.checked_step(h, "--steps") for h in args.steps]
+    if args.out is not None:  # before the runs: a folder that cannot be written costs a second, not the study
+        writable_dir(args.out, "-o/--out")
+    _keeps(args, "nothing (the table is written when every step has run)")
     study = convergence_study(args.variant, sc, steps, log=(lambda *a: None) if args.quiet or args.json else
                               (lambda text: print(text, file=sys.stderr)))
     if study["reference_step_s"] is None:  # nothing to compare against: every step failed
         raise NumericalFailure("every step failed: " + "; ".join(f"h = {r['step_s']:g} s: {r['failure']}"
                                                                  for r in study["rows"]))
+    files = [str(p) for p in write_study(study, args.out)] if args.out is not None else []
     if args.json:
-        _print_json(study)
+        _print_json(study | {"files": files})
     else:
         print(format_study(study))
+        if files:
+            _say(args, "wrote " + ", ".join(files))
     return 0

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import Terminated
 from .initial import initial_state
 from .statics import solve_statics
 
@@ -107,7 +108,9 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
     record_interval : spacing of the recorded samples (s)
     t_end : end time (s); the grid covers it
     max_residual : a constraint residual above this stops the run as diverged (m or rad)
-    progress : show a progress bar on stderr (when it is a terminal)
+    progress : show a progress bar on stderr (when it is a terminal); or a callable ``(total, label) -> bar``
+        that makes the bar (the study's :class:`~cranegen.study.cycle.progress.Progress`: timed lines off a
+        terminal)
     initial : {coordinate: (offset, velocity)} (SI) applied to the equilibrium before the first step
         (:func:`cranegen.engine.initial.initial_state`); default: start at rest
     deadline : ``time.perf_counter()`` after which the run stops as TIMED_OUT (checked between blocks)
@@ -134,7 +137,7 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
     out_names = list(module.OUTPUTS)
     phi = slice(*module.OUTPUT_SLICES["Phi"])
     per_block = max(1, int(round(BLOCK_SECONDS / rec)))
-    bar = _progress_bar(n_total, f"{module.VARIANT} h={h:g}s") if progress else None
+    bar = _progress_bar(n_total, f"{module.VARIANT} h={h:g}s", progress)
     x = x0.copy()
 
     def advance(done: int, k: int):
@@ -191,9 +194,11 @@ def record_blocks(advance: Callable, n_total: int, per_block: int, time_of: Call
                 status = RunStatus.TIMED_OUT
                 failure = timed_out_text(time_of(done))
                 break
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as err:
         status = RunStatus.INTERRUPTED
-        failure = f"interrupted by the user at t = {time_of(done):.3f} s"
+        # the command line tells Ctrl-C from SIGTERM by this text's start (its message and exit code differ)
+        what = "terminated (SIGTERM)" if isinstance(err, Terminated) else "interrupted by the user"
+        failure = f"{what} at t = {time_of(done):.3f} s"
     finally:
         if bar:
             bar.close()
@@ -215,7 +220,16 @@ def diagnose(x, y, state_names, out_names, phi: slice, t, limit) -> str:
             f"{limit:g} at t = {t:.3f} s")
 
 
-def _progress_bar(total: int, label: str):
+def _progress_bar(total: int, label: str, progress=True):
+    """A bar with ``update(n)`` and ``close()`` over ``total`` recorded intervals, or None.
+
+    ``progress`` False: none; a callable: what it makes of ``(total, label)`` (the study layer's own
+    progress, which this layer cannot import); True: a tqdm bar when stderr is a terminal.
+    """
+    if not progress:
+        return None
+    if callable(progress):
+        return progress(total, label)
     if not sys.stderr.isatty():
         return None
     from tqdm import tqdm

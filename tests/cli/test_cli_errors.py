@@ -4,23 +4,28 @@ Every case goes through the real command line, :func:`cranegen.cli.main`,
 in-process for speed; a few run ``python -m cranegen`` or the ``cranegen``
 script in a subprocess to prove the exit code and the absence of a
 traceback end to end.  Each asserts the exit code (2 bad input, 3
-numerical failure, 130 interrupted) and the part of the message that tells
+numerical failure, 130 interrupted, 143 terminated) and the part of the message that tells
 the user what was wrong, where, and what is allowed.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
+import shlex
+import signal
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from cranegen import cli
+from cranegen.cli.options import _folder
 from cranegen.study.cycle.scenario import default_scenario
 
 from conftest import warm_cache
@@ -290,8 +295,8 @@ def test_ctrl_c_keeps_valid_partial_files_and_exits_130(capsys, tmp_path, monkey
 
     monkeypatch.setattr(compiled_lumped, "rk4_block", interrupted_after_one_block)
     out = tmp_path / "interrupted"
-    expect(capsys, ["simulate", "lumped", "-o", out], 130, "interrupted by the user at t = 0.250 s",
-           "timeseries.csv, timeseries.npz, summary.json")
+    expect(capsys, ["simulate", "lumped", "-o", out], 130, "interrupted (Ctrl-C)", "results up to t = 0.250 s",
+           "timeseries.csv, timeseries.npz, summary.json", f"resume with: cranegen simulate lumped -o {out}")
     csv, summary = _read_partial(out)
     assert csv.shape[0] == 251 and csv[-1, 0] == pytest.approx(0.25)
     assert summary["complete"] is False and summary["failure"].startswith("interrupted")
@@ -388,14 +393,16 @@ def test_subprocess_sigint_is_exit_130_with_valid_files(tmp_path, compiled_lumpe
     assert summary["complete"] is False
 
 
-def test_subprocess_sigterm_is_exit_130_with_valid_files_too(tmp_path, compiled_lumped):
+def test_subprocess_sigterm_is_exit_143_with_valid_files_too(tmp_path, compiled_lumped):
+    """SIGTERM (a batch system's stop) keeps what Ctrl-C keeps; 143 = 128 + SIGTERM, as a shell reports it."""
     out = tmp_path / "terminated"
     script = INTERRUPT.replace("signal.SIGINT)", "signal.SIGTERM)")
     assert script != INTERRUPT
     res = subprocess.run([sys.executable, "-c", script, "simulate", "lumped", "-o", str(out)],
                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
-    assert res.returncode == 130, res.stdout[-2000:] + res.stderr
-    assert "interrupted" in res.stderr and "Traceback" not in res.stderr
+    assert res.returncode == 143, res.stdout[-2000:] + res.stderr
+    assert "terminated (SIGTERM)" in res.stderr and "Traceback" not in res.stderr
+    assert f"resume with: cranegen simulate lumped -o {out}" in res.stderr
     csv, summary = _read_partial(out)
     assert 0 < csv[-1, 0] < summary["scenario"]["cycle"]["swinging"][1]
     assert summary["complete"] is False
@@ -472,10 +479,84 @@ def test_option_names_are_consistent_across_subcommands():
         assert ("--mass" in opts) == (name in {"simulate", "convergence"}), name
         if "--set" in opts:
             assert opts["--set"].metavar == "NAME=VALUE"
-        if "--jobs" in opts:
-            assert opts["--jobs"].metavar == "N" and opts["--jobs"].default is None, f"{name}: --jobs N, default cores"
+        if "--workers" in opts:
+            assert opts["--workers"].metavar == "N" and opts["--workers"].default is None, \
+                f"{name}: --workers N, default cores"
+            # the old spelling sets the same value, and --help shows only the new one
+            assert opts["--jobs"].dest == opts["--workers"].dest == "workers", name
+            assert opts["--jobs"].help == argparse.SUPPRESS and "--jobs" not in sp.format_help(), name
     assert {"-o", "--out"} <= set(_options(commands["build"]))
-    assert {n for n, sp in commands.items() if "--jobs" in _options(sp)} == {"report", "calibrate"}
+
+
+#: the commands that run work in parallel (optimize is being rewritten elsewhere: not yet)
+PARALLEL = {"report", "calibrate", "sweep", "robustness", "sensitivity"}
+#: the commands that run or read a model, and so take --model FILE (and --generated DIR, but build)
+USE_A_MODEL = {"build", "describe", "simulate", "report", "scenario", "calibrate", "convergence", "sweep",
+               "robustness", "sensitivity", "animate", "plot"}
+#: -o names one HTML file here (the documented exception); everywhere else -o is a folder
+ONE_FILE = {"animate", "view"}
+
+
+def test_one_convention_for_workers_out_and_model():
+    commands = _subcommands()
+    assert {n for n, sp in commands.items() if "--workers" in _options(sp)} == PARALLEL
+    assert {n for n, sp in commands.items() if "--jobs" in _options(sp)} == PARALLEL
+    for name, sp in commands.items():
+        opts = _options(sp)
+        if "-o" in opts:
+            assert opts["-o"].metavar == ("FILE.html" if name in ONE_FILE else "DIR"), name
+            if name not in ONE_FILE and name != "optimize":  # optimize's options are being rewritten elsewhere
+                assert opts["-o"].type is _folder, f"{name}: -o DIR refuses a file name"
+        if name in USE_A_MODEL:
+            assert "--model" in opts and opts["--model"].metavar == "FILE", name
+            assert name == "build" or opts["--generated"].metavar == "DIR", name
+    assert {n for n, sp in commands.items() if "-o" in _options(sp)} >= {
+        "build", "simulate", "report", "compare", "calibrate", "convergence", "sweep", "robustness", "sensitivity",
+        "animate", "view", "plot"}
+
+
+@pytest.mark.parametrize("command", sorted(PARALLEL))
+def test_the_old_jobs_spelling_still_works_and_says_so(command, capsys):
+    argv = {"sweep": ["sweep", "x.toml", "-o", "d"], "sensitivity": ["sensitivity", "-o", "d"],
+            "robustness": ["robustness", "-o", "d"]}.get(command, [command])
+    args = cli.build_parser().parse_args([*argv, "--jobs", "3"])
+    assert args.workers == 3
+    err = capsys.readouterr().err
+    assert "--jobs is the old spelling of --workers" in err and "--workers 3" in err
+    assert cli.build_parser().parse_args([*argv, "--workers", "2"]).workers == 2
+    assert capsys.readouterr().err == ""
+
+
+@pytest.mark.parametrize("argv", [["calibrate"], ["report"], ["convergence", "lumped"], ["robustness"],
+                                  ["simulate", "lumped"], ["compare", "a", "--reference", "a"]], ids=" ".join)
+def test_an_out_named_like_a_file_is_refused_before_anything_is_made(argv, tmp_path, capsys):
+    """`calibrate -o calibration.json` (as -o once took a file): one line, and no folder of that name."""
+    target = tmp_path / "calibration.json"
+    assert cli.main([*argv, "-o", str(target)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "names a file (.json)" in err[0] and "takes a folder" in err[0], err
+    assert f"{str(tmp_path / 'calibration')!r}" in err[0]  # what to write instead
+    assert not target.exists()
+
+
+def test_an_existing_folder_of_any_name_is_a_folder(tmp_path):
+    odd = tmp_path / "runs.v2.json"
+    odd.mkdir()
+    assert cli.build_parser().parse_args(["report", "-o", str(odd)]).out == odd
+
+
+def test_an_out_that_is_a_file_is_refused_everywhere_it_is_a_folder(tmp_path, capsys):
+    """-o names a folder; a file there is one line, exit 2, before any work (report, calibrate, convergence...)."""
+    a_file = tmp_path / "results"
+    a_file.write_text("x")
+    spec = tmp_path / "s.toml"
+    spec.write_text('variants = ["lumped"]\n[grid]\nload_mass = [1000.0]\n')
+    for argv in (["simulate", "lumped"], ["report"], ["calibrate"], ["convergence", "lumped"],
+                 ["robustness"], ["sensitivity"], ["sweep", str(spec)]):
+        rc = cli.main([*argv, "-o", str(a_file)])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2 and len(err) == 1, (argv, err)
+        assert "-o/--out" in err[0] and "is a file" in err[0], (argv, err)
 
 
 def test_simulate_json_is_strict_json(capsys, tmp_path, compiled_lumped):
@@ -524,7 +605,7 @@ d4_telescope_m = { rest_before = 0.0, rest_after = 0.0, ramp = 0.5 }
 def test_report_json_is_strict_json(capsys, tmp_path):
     """Six short runs (a 0.25 s cycle), tables and figures."""
     path = toml(tmp_path, SHORT_CYCLE)
-    rc, out, err = cranegen(capsys, "report", "--scenario", path, "-o", tmp_path / "report", "--json", "--jobs", "2")
+    rc, out, err = cranegen(capsys, "report", "--scenario", path, "-o", tmp_path / "report", "--json", "--workers", "2")
     assert rc == 0, err
     result = json.loads(out, parse_constant=_no_nan)
     assert result["out"] == str(tmp_path / "report") and result["wall_time_s"] > 0
@@ -549,3 +630,40 @@ def test_convergence_json_is_strict_json(capsys, tmp_path, compiled_lumped):
     assert rc == 0, err
     study = json.loads(out, parse_constant=_no_nan)
     assert study["reference_step_s"] == 5e-4 and len(study["rows"]) == 2
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig, code, what", [(signal.SIGINT, 130, "interrupted (Ctrl-C)"),
+                                             (signal.SIGTERM, 143, "terminated (SIGTERM)")], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_to_a_running_report_says_what_was_kept_and_how_to_resume(tmp_path, compiled_lumped, sig, code,
+                                                                             what):
+    """A real signal to the `cranegen` process in the middle of a report's run (one worker: in the process).
+
+    The run the signal cut short is an interruption, not a numerical failure (exit 3), and the one message
+    of cranegen.cli.main names what was kept and the exact command that resumes.
+    """
+    out = tmp_path / "rep"
+    argv = ["report", "-o", str(out), "--variants", "box", "--masses", "1000", "--workers", "1"]
+    # the report's progress line every 0.2 s says the cases have started (after matplotlib and the compile)
+    env = {**os.environ, "PYTHONUNBUFFERED": "1", "CRANEGEN_PROGRESS_SECONDS": "0.2"}
+    proc = subprocess.Popen([sys.executable, "-m", "cranegen", *argv], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
+    try:
+        seen = []
+        while not any(x.startswith("report: 0/1 runs") for x in seen):
+            seen.append(proc.stderr.readline())
+            assert seen[-1] or proc.poll() is None, "".join(seen)
+        time.sleep(1.0)  # inside the box run (about 20 s)
+        assert proc.poll() is None, "".join(seen)
+        os.kill(proc.pid, sig)
+        _out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == code, err
+    assert "Traceback" not in err and "numerical failure" not in err, err
+    line = [x for x in err.strip().splitlines() if x.startswith("cranegen:")][-1]
+    assert line.startswith(f"cranegen: {what}; the runs finished so far are in {out / 'runs'}/"), line
+    assert line.endswith(f"resume with: {shlex.join(['cranegen', *argv])}"), line
+    summary = json.loads((out / "runs" / "box_1000kg" / "summary.json").read_text())
+    assert summary["complete"] is False  # the cut-short run is on disk, as far as it got

@@ -10,20 +10,23 @@ calibration target of the phase windows) is a prediction of the model.
 
 from __future__ import annotations
 
+import multiprocessing
 import os
+import signal
 import statistics
 import time
 from concurrent.futures import ProcessPoolExecutor
-from contextlib import nullcontext
+from contextlib import contextmanager, nullcontext, suppress
 from pathlib import Path
 
 
-from ...errors import NumericalFailure
+from ...engine.integrate import RunStatus
+from ...errors import NumericalFailure, Terminated
 from ...files import write_json, writable_dir
 from ..cycle import indicators as ind
 from ..cycle.machine import Machine, machine_of
-from . import compare, plots, tables
-from .delta_figure import plot_delta
+from ..cycle.progress import Progress
+from . import compare, tables
 from .targets import all_targets
 from ..cycle.results import TIMESERIES_FORMATS, write_run
 from ..cycle.scenario import Scenario, default_scenario
@@ -32,14 +35,27 @@ from ..cycle.simulation import simulate
 MASSES = (1000.0, 2000.0)
 
 
+#: in a worker of the report's pool: the event that says the report was interrupted (see _stopped_on_interrupt)
+_STOP = None
+
+
+def _init_worker(stop) -> None:
+    global _STOP
+    _STOP = stop
+
+
 def _run_case(args) -> dict:
     variant, mass, scenario_data, source, machine, out_dir, step, keep = args
+    if _STOP is not None and _STOP.is_set():  # a case the pool had queued before the interrupt: not started
+        raise KeyboardInterrupt()
     scenario = Scenario(scenario_data, source, machine).with_changes({"load": {"mass_kg": mass}}, "report")
     try:
         run = simulate(variant, scenario, step=step)
     except NumericalFailure as err:  # the statics, before t = 0: say which case of the report failed
         raise NumericalFailure(f"report: {variant} {mass:g} kg, at t = 0 s (static equilibrium): {err}") from None
     s = write_run(run, Path(out_dir) / "runs" / f"{variant}_{int(mass)}kg", keep)
+    if run.status is RunStatus.INTERRUPTED:  # Ctrl-C or SIGTERM, not a numerical failure: the command ends
+        raise Terminated() if run.failure.startswith("terminated") else KeyboardInterrupt()
     drives = {name: run.column(rec["coordinate"]) for name, rec in machine.drives.items()}
     return {"variant": variant, "mass": mass, "t": run.t, "E": run.load_energy, "summary": s, "drives": drives,
             "complete": run.complete, "failure": run.failure}
@@ -47,11 +63,12 @@ def _run_case(args) -> dict:
 
 def run_cases(out_dir: Path, scenario: Scenario, variants, masses, step: float | None = None,
               pool: ProcessPoolExecutor | None = None, keep: tuple[str, ...] = TIMESERIES_FORMATS,
-              log=None) -> dict:
+              log=None, progress: bool = False) -> dict:
     """Simulate every (variant, mass) case, in ``pool`` if given; write each run's files under ``out_dir/runs``.
 
     Returns ``{(variant, mass): case}`` with the time grid, the load's kinetic
-    energy, the drive coordinates (SI) and the run summary.
+    energy, the drive coordinates (SI) and the run summary.  ``progress``: a bar or timed lines on stderr
+    (:class:`~cranegen.study.cycle.progress.Progress`).
 
     Raises
     ------
@@ -65,11 +82,14 @@ def run_cases(out_dir: Path, scenario: Scenario, variants, masses, step: float |
     cases = sorted(((v, m) for v in variants for m in masses), key=lambda c: c[0] == "lumped")
     args = [(v, m, scenario.data, scenario.source, machine, str(out_dir), step, keep) for v, m in cases]
     results, t0 = [], time.perf_counter()
-    for r in (pool.map(_run_case, args) if pool is not None else map(_run_case, args)):
-        results.append(r)
-        if log:  # a line per finished case, so a report is never silent for long
-            log(f"  run {len(results)}/{len(args)}: {r['variant']} {r['mass']:g} kg "
-                f"{'done' if r['complete'] else 'FAILED'} ({time.perf_counter() - t0:.1f} s)")
+    # a bar on a terminal, else a line every few seconds: a case takes 5-40 s and nothing else moves meanwhile
+    with Progress(len(args), "report", "run", enabled=progress, ticking=True) as bar:
+        for r in (pool.map(_run_case, args) if pool is not None else map(_run_case, args)):
+            results.append(r)
+            bar.update(1, failed=0 if r["complete"] else 1)
+            if log and bar.bar is None:  # a line per finished case (a bar on a terminal says as much)
+                log(f"  run {len(results)}/{len(args)}: {r['variant']} {r['mass']:g} kg "
+                    f"{'done' if r['complete'] else 'FAILED'} ({time.perf_counter() - t0:.1f} s)")
     failed = [r for r in results if not r["complete"]]
     if failed:
         msg = "; ".join(f"{r['variant']} {r['mass']:g} kg: {r['failure']}" for r in failed)
@@ -99,6 +119,9 @@ def draw(by: dict, records: list[dict], windows, variants, masses, out_dir: Path
     figure takes 0.3–0.6 s, most of it matplotlib's layout and PNG encoding).  ``machine`` names the
     drives and the variants (default: the built-in crane's).
     """
+    from . import plots  # matplotlib: imported here, not at the module's import (see run_report)
+    from .delta_figure import plot_delta
+
     machine = machine_of(machine)
     ref = by[(variants[0], masses[0])]
     t = ref["t"]
@@ -156,11 +179,36 @@ def fit_line(errors: dict) -> str:
             f"({worst_key}), median {100 * median:.1f} %")
 
 
+@contextmanager
+def _stopped_on_interrupt(pool: ProcessPoolExecutor | None, stop):
+    """On Ctrl-C or SIGTERM, end the pool's work now: the queued cases are cancelled, the running ones interrupted.
+
+    Without this, leaving the pool waits for every case already submitted (the pool's exit runs its queue):
+    a Ctrl-C took 15-22 s, a SIGTERM to the main process alone as long as the cases it had queued.  A running
+    case gets SIGINT, as at a terminal: its simulate keeps the part it computed and the worker reports the
+    interruption back; a case already handed to a worker's queue sees ``stop`` set and does not start.
+    """
+    try:
+        yield
+    except KeyboardInterrupt:
+        if pool is not None:
+            stop.set()
+            # the pool's own processes (no public accessor): stopped by pid, never by name
+            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                if proc.is_alive() and proc.pid is not None:
+                    with suppress(ProcessLookupError):
+                        os.kill(proc.pid, signal.SIGINT)
+            pool.shutdown(wait=True, cancel_futures=True)
+        raise
+
+
 def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | None = None,
                variants=None, masses=MASSES, step: float | None = None, log=print,
-               machine: Machine | None = None, keep: tuple[str, ...] = TIMESERIES_FORMATS) -> dict:
+               machine: Machine | None = None, keep: tuple[str, ...] = TIMESERIES_FORMATS,
+               progress: bool = False) -> dict:
     """Run every case of ``machine`` (default: the scenario's; without one, the built-in crane) and write
-    tables, figures and ``summary.json`` into ``out_dir``; each run's time series in the formats ``keep``."""
+    tables, figures and ``summary.json`` into ``out_dir``; each run's time series in the formats ``keep``;
+    ``progress``: a bar (or timed lines) on stderr while the cases run."""
     machine = machine_of(machine, scenario)
     scenario = scenario or default_scenario(machine)
     variants = tuple(variants or machine.variants)
@@ -169,10 +217,15 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
     t0 = time.perf_counter()
     cases = len(variants) * len(masses)
     # one pool for the runs and the figures (its processes fork once)
-    with ProcessPoolExecutor(max_workers=min(jobs, cases)) if jobs > 1 else nullcontext() as pool:
+    stop = multiprocessing.Event() if jobs > 1 else None
+    with ProcessPoolExecutor(max_workers=min(jobs, cases), initializer=_init_worker, initargs=(stop,)) \
+            if jobs > 1 else nullcontext() as pool, _stopped_on_interrupt(pool, stop):
         log(f"report: {cases} runs ({', '.join(variants)} × {', '.join(f'{m:g}' for m in masses)} kg) "
             f"on {min(jobs, cases)} worker{'s' if min(jobs, cases) > 1 else ''} into {out_dir}/")
-        by = run_cases(out_dir, scenario, variants, masses, step, pool, keep, log)  # stage 1: run
+        # matplotlib takes 2-4 s to import: after the first line (a report says what it does at once), and before
+        # the pool's processes fork, so they inherit it for the figures
+        from . import plots  # noqa: F401
+        by = run_cases(out_dir, scenario, variants, masses, step, pool, keep, log, progress)  # stage 1: run
         wall = time.perf_counter() - t0
         records = tabulate(by, variants, masses)  # stage 2: tabulate
         written = [str(p) for p in tables.write_tables(records, out_dir, machine)]
