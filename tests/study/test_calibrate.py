@@ -107,6 +107,11 @@ def test_calibration_end_to_end_in_process_on_dask_and_resumed(tmp_path):
 
     e_max = simulate("lumped", sc).indicators()[0]["E_max"]
     assert local["fit"][0]["model_J"] == pytest.approx(e_max, rel=1e-12)
+    # a rerun never ends worse than where it started (the default scenario: the committed calibration),
+    # however few evaluations its passes get
+    start = simulate("lumped", default_scenario().with_changes({"load": {"mass_kg": 1000.0}}, "test"))
+    paper = next(t.value for t in all_targets() if t.key == "E_max_p1_1000kg")
+    assert local["worst_error"] <= abs(start.indicators()[0]["E_max"] / paper - 1) + 1e-12
     # resumed: everything comes from the store, nothing is run again
     again = cal.calibrate(tmp_path / "local", workers=1, **kw)
     assert again["search"]["runs_made"] == 0 and again["values"] == local["values"]

@@ -111,6 +111,9 @@ def calibrate(out: str | Path, machine=None, *, scenario=None, targets: str | No
         start_points = [space.values_of(base)] + [space.clip(s) for s in seeds]
         ranked = sorted(problem.history, key=lambda h: worst(h[1]))
         start_points += [v for v, _e in ranked[: max(0, starts - len(start_points))]]
+        # every start as a whole cycle first: the causal pass evaluates cut runs only, so without this the
+        # start (the committed calibration) might never enter the history, and a rerun could end worse
+        problem.evaluate(start_points)
         for k, start in enumerate(start_points, 1):
             log(f"stage 2: refinement {k}/{len(start_points)}")
             refine(problem, start, iterations, rounds, log, causal)
