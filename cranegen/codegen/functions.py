@@ -191,6 +191,20 @@ class FunctionSet:
         return ca.vertcat(*parts), names, units
 
     # -- registration ---------------------------------------------------
+    def _at_wind_time(self, expr):
+        """``expr`` with the time ``t`` set to the parameter ``wind_time`` (s), for a function without a time input.
+
+        The one applied force that depends on ``t`` is a gust piece's wind
+        ``U₀ + U̇ (t − t₀)`` (:mod:`.wind`); a function without ``t`` (coriolis,
+        the driven units) takes it at the piece's start ``t = t₀``, i.e. the
+        wind ``wind_speed``, ``wind_direction`` — for a steady wind (rates 0)
+        the wind at every time.  Without wind ``expr`` has no ``t``: unchanged.
+        """
+        if not ca.depends_on(expr, self.t):
+            return expr
+        names = [par.name for par in self.D.model.parameters]
+        return ca.substitute(expr, self.t, self.p[names.index("wind_time")])
+
     def add(self, role, description, inputs, in_sx, outputs, out_sx):
         name = f"{self.variant}_{role}"
         fn = ca.Function(name, list(in_sx), list(out_sx), [p.name for p in inputs], [p.name for p in outputs],
@@ -217,7 +231,7 @@ class FunctionSet:
                  [Pq, Pqd, Pt, Pp], [q, qd, t, p], [Mport, fport, Cport, dport], [self.M, self.f, self.C, self.d])
         self.add("coriolis", "Coriolis, gyroscopic and centrifugal terms e and applied forces Q (f = Q - e)",
                  [Pq, Pqd, Pp], [q, qd, p], [Port("e", coords, "N | N*m"), Port("Q", coords, "N | N*m")],
-                 [self.e, self.Q])
+                 [self.e, self._at_wind_time(self.Q)])
         self.add("constraints", "constraint residual Phi(q, t) and its rate Phi_dot",
                  [Pq, Pqd, Pt, Pp], [q, qd, t, p],
                  [Port("Phi", self.constraint_names, "m | rad"), Port("Phi_dot", self.constraint_names, "m/s | rad/s")],
@@ -260,10 +274,11 @@ class FunctionSet:
         qdd_u, lam_j_u, lam_d_u = structured_accelerations(self.M, self.f, self.C, d_u, self.D.drive_index,
                                                            self.ncut, len(self.D.model.crane_coordinates))
         self.add("rhs_driven", "x_dot of rhs with the drive reference u = [r; r_dot; r_ddot] as an input",
-                 [Px, Pu, Pp], [x, u, p], [Pxdot], [self._state_derivative(qdd_u, lam_j_u, lam_d_u)])
+                 [Px, Pu, Pp], [x, u, p], [Pxdot],
+                 [self._at_wind_time(self._state_derivative(qdd_u, lam_j_u, lam_d_u))])
         y_u, _, _ = self._outputs(x, lam_j_u, lam_d_u, Phi_u, Phi_dot_u)
         self.add("outputs_driven", "outputs with the drive reference u = [r; r_dot; r_ddot] as an input",
-                 [Px, Pu, Pp], [x, u, p], [Port("y", tuple(names), "see OUTPUT_UNITS")], [y_u])
+                 [Px, Pu, Pp], [x, u, p], [Port("y", tuple(names), "see OUTPUT_UNITS")], [self._at_wind_time(y_u)])
         self.add("mechanical_energy", "E_mechanical = E_kinetic + V_gravity + V_elastic and E_load (J) of a state",
                  [Px, Pp], [x, p], [Port("E_mechanical", ("E_mechanical",), "J"), Port("E_load", ("E_load",), "J")],
                  [self.Ek + self.Vg + self.Vel, self.Ek_load])

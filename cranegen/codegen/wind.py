@@ -1,8 +1,17 @@
 """Wind on the load: aerodynamic drag at its centre of mass (only for a load that declares ``wind``).
 
 ``F = ½ ρ C_d A |v_rel| v_rel`` (N), ``v_rel = w − v_c`` (m/s), with the wind
-``w = U (cos θ, sin θ, 0)`` and ``v_c`` the velocity of the load's centre of
-mass.  The area ``A`` (m²) the load shows the relative wind, times ``|v_rel|``:
+``w = U(t) (cos θ(t), sin θ(t), 0)`` and ``v_c`` the velocity of the load's
+centre of mass.  Speed and direction are affine in time,
+
+    U(t) = U₀ + U̇ (t − t₀),    θ(t) = θ₀ + θ̇ (t − t₀)
+
+(``wind_speed`` U₀ in m/s, ``wind_direction`` θ₀ in rad, ``wind_speed_rate``
+U̇ in m/s², ``wind_direction_rate`` θ̇ in rad/s, ``wind_time`` t₀ in s): a
+steady wind has U̇ = θ̇ = 0, and the runtime steps a gust time series as
+one such piece per interval between its samples
+(:mod:`cranegen.study.cycle.gusts`), so the wind is the series' linear
+interpolant in time.  The area ``A`` (m²) the load shows the relative wind, times ``|v_rel|``:
 
 * box (edges ``a_x, a_y, a_z`` along its body axes ``e_x, e_y, e_z``): the faces
   projected on the plane normal to ``v_rel``,
@@ -13,7 +22,8 @@ mass.  The area ``A`` (m²) the load shows the relative wind, times ``|v_rel|``:
 
 The force acts at the centre of mass (the centre of pressure of a symmetric
 body in a uniform flow): a wrench ``(F, p_c × F)`` on the load.  It is in the
-statics too (at rest ``v_c = 0``: the steady wind tilts the hanging load).
+statics too (at rest ``v_c = 0``: the steady wind tilts the hanging load;
+the statics take the wind at ``t = t₀``, i.e. ``U₀, θ₀``).
 The wind is not a conservative force: its power ``F·v_c`` enters the energy
 balance as negative dissipation (``P_dissipated −= F·v_c``), so
 ``E − E₀ = W_constraint − W_dissipated`` still closes.
@@ -36,7 +46,12 @@ def drag_force(model: Model, kin: dict[str, FrameKinematics], sym: Symbols, at_r
     body = model.body(model.load_body)
     frame = kin[body.name]
     p = point_position(frame, [sym.expr(v) for v in body.inertia.com])
-    U, th = P["wind_speed"], P["wind_direction"]
+    if at_rest:  # the statics have no time: the wind at the piece's start t0
+        U, th = P["wind_speed"], P["wind_direction"]
+    else:
+        elapsed = sym.t - P["wind_time"]
+        U = P["wind_speed"] + P["wind_speed_rate"] * elapsed
+        th = P["wind_direction"] + P["wind_direction_rate"] * elapsed
     wind = sp.Matrix([U * sp.cos(th), U * sp.sin(th), 0])
     v_rel = wind if at_rest else hold_entries(wind - point_velocity(frame, p))
     speed = sp.sqrt((v_rel.T * v_rel)[0, 0])

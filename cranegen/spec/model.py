@@ -223,9 +223,10 @@ class JointSpring:
 class Wind:
     """Aerodynamic drag on the load body: ``F = ½ ρ C_d A |v_rel| v_rel`` at its centre of mass.
 
-    ``v_rel = w − v`` (m/s): the wind ``w = U (cos θ, sin θ, 0)`` (speed ``U``
-    and direction ``θ`` the parameters ``wind_speed``, ``wind_direction``) less
-    the velocity of the load's centre.  ``A`` (m²) is the area the load shows
+    ``v_rel = w − v`` (m/s): the wind ``w = U (cos θ, sin θ, 0)`` (speed
+    ``U = wind_speed + wind_speed_rate (t − wind_time)`` and direction
+    ``θ = wind_direction + wind_direction_rate (t − wind_time)``; the rates
+    are 0 for a steady wind) less the velocity of the load's centre.  ``A`` (m²) is the area the load shows
     the relative wind: ``shape`` "box" — the faces projected on it,
     ``A |v_rel| = Σ_f A_f |n_f · v_rel|`` with ``dims`` the three edge lengths;
     "sphere" — the disc ``π r²`` (``dims`` = (r,)); "lumped" — ``dims`` = (A,),

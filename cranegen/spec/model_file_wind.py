@@ -1,11 +1,14 @@
 """The model file's wind on a load: ``wind = { drag = C_d, box = [...] | sphere = r | area = A }``.
 
-A load that declares ``wind`` gets four runtime parameters of its own
+A load that declares ``wind`` gets seven runtime parameters of its own
 (none of the other loads has them, so their generated code is unchanged):
 ``air_density`` (kg/m³, default 1.225), ``wind_speed`` (m/s, default 0: calm
 until a scenario's ``[wind]`` sets it), ``wind_direction`` (rad, default 0:
-the wind blows towards +x; measured about +z) and ``drag_coefficient``
-(the table's ``drag``).  The drag law is :class:`~.model.Wind`'s.
+the wind blows towards +x; measured about +z), ``drag_coefficient``
+(the table's ``drag``), and the gust piece's ``wind_speed_rate`` (m/s²),
+``wind_direction_rate`` (rad/s) and ``wind_time`` (s), all 0 by default
+(a steady wind; the runtime sets them piece by piece from a scenario's gust
+series).  The drag law is :class:`~.model.Wind`'s.
 """
 
 from __future__ import annotations
@@ -14,7 +17,8 @@ from .model import Parameter, Wind
 
 #: the shapes a wind table names, by the key that gives the shape's dimensions
 WIND_SHAPES = {"box": 3, "sphere": 1, "area": 1}
-WIND_PARAMETERS = ("air_density", "wind_speed", "wind_direction", "drag_coefficient")
+WIND_PARAMETERS = ("air_density", "wind_speed", "wind_direction", "drag_coefficient", "wind_speed_rate",
+                   "wind_direction_rate", "wind_time")
 
 
 class WindReading:
@@ -41,6 +45,12 @@ class WindReading:
             "wind_direction": Parameter("wind_direction", 0.0, "rad",
                                         "direction the wind blows towards, about +z from +x"),
             "drag_coefficient": Parameter("drag_coefficient", drag, "-", "drag coefficient C_d of the load"),
+            # a gust series is stepped as affine pieces U0 + U'(t - t0), theta0 + theta'(t - t0)
+            "wind_speed_rate": Parameter("wind_speed_rate", 0.0, "m/s^2",
+                                         "rate of change of the wind speed from wind_time on; 0: steady"),
+            "wind_direction_rate": Parameter("wind_direction_rate", 0.0, "rad/s",
+                                             "rate of change of the wind direction from wind_time on; 0: steady"),
+            "wind_time": Parameter("wind_time", 0.0, "s", "time at which the wind is wind_speed, wind_direction"),
         }
 
     def _wind(self, entry: dict, field: str, names, values: dict) -> Wind | None:

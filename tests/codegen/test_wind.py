@@ -98,8 +98,8 @@ length = 1.0
 '''
 
 
-def _drag(tmp_path, kind: str):
-    """``F(q, q̇, p)`` (N, world) of the load of ``kind`` and its model."""
+def _drag(tmp_path, kind: str, t: float = 0.0):
+    """``F(q, q̇, p)`` (N, world) of the load of ``kind`` at time ``t`` (s) and its model."""
     path = tmp_path / f"{kind}.toml"
     path.write_text(model_text(kind))
     model = read_model_file(path).model(kind)
@@ -107,7 +107,7 @@ def _drag(tmp_path, kind: str):
     load = tuple(b for b in model.bodies if b.name == model.load_body)
     kin = body_kinematics(load, sym)
     _p, F = drag_force(model, kin, sym)
-    f = _evaluator(SimpleNamespace(sym=sym), F)
+    f = _evaluator(SimpleNamespace(sym=sym), F.subs(sym.t, t))
     return model, (lambda q, qd, p: f(q, qd, p)[0].ravel())
 
 
@@ -163,6 +163,19 @@ def test_sphere_and_lumped_drag(tmp_path, kind, area):
     qd[ix[0]], qd[ix[1]] = U * math.cos(2.0), U * math.sin(2.0)
     assert np.max(np.abs(F(q, qd, p))) <= 1e-12 * np.linalg.norm(want)
     assert np.allclose(F(q, -qd, p), 4 * want, rtol=1e-12, atol=0)
+
+
+def test_gust_piece_is_the_steady_drag_at_its_interpolated_speed_and_direction(tmp_path):
+    # U(t) = U0 + U'(t - t0), theta(t) = theta0 + theta'(t - t0): at t the force is the steady one of U(t), theta(t)
+    t, t0, rate, turn = 3.25, 2.0, 1.6, -0.4
+    model, F = _drag(tmp_path, "sphere", t=t)
+    q = _state(model)
+    got = F(q, np.zeros_like(q), _params(model, wind_speed=U, wind_direction=2.0, wind_speed_rate=rate,
+                                         wind_direction_rate=turn, wind_time=t0))
+    _model, F_steady = _drag(tmp_path, "sphere")
+    want = F_steady(q, np.zeros_like(q), _params(model, wind_speed=U + rate * (t - t0),
+                                                  wind_direction=2.0 + turn * (t - t0)))
+    assert np.max(np.abs(got - want)) <= 1e-12 * np.linalg.norm(want), (got, want)
 
 
 def test_calm_is_no_force(tmp_path):
