@@ -96,7 +96,7 @@ class Run:
 
 def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end: float,
               max_residual: float = math.inf, progress: bool = False, initial: dict | None = None,
-              deadline: float | None = None) -> Run:
+              deadline: float | None = None, pieces: list[tuple[int, np.ndarray]] | None = None) -> Run:
     """Statics, then RK4 from rest (or from ``initial``) up to ``t_end``.
 
     Parameters
@@ -111,6 +111,9 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
     initial : {coordinate: (offset, velocity)} (SI) applied to the equilibrium before the first step
         (:func:`cranegen.engine.initial.initial_state`); default: start at rest
     deadline : ``time.perf_counter()`` after which the run stops as TIMED_OUT (checked between blocks)
+    pieces : ``[(k, p_k), ...]`` with ``k >= 1`` increasing: from recording interval ``k`` (time
+        ``k · record_interval``) on, the parameters are ``p_k`` (a gust series' wind pieces); ``p``
+        holds before the first, and for the statics and the start row
 
     Returns
     -------
@@ -137,8 +140,28 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
     bar = _progress_bar(n_total, f"{module.VARIANT} h={h:g}s") if progress else None
     x = x0.copy()
 
+    # the parameters of interval i: p until the first piece, then each piece's from its first interval
+    starts = [0] + [k for k, _p in pieces or ()]
+    params = [p] + [np.asarray(pk, dtype=float) for _k, pk in pieces or ()]
+    if any(b <= a for a, b in zip(starts, starts[1:])):
+        raise ValueError(f"pieces must start at increasing recording intervals >= 1, got {starts[1:]}")
+
     def advance(done: int, k: int):
-        return module.rk4_block(x, 0.0, done * substeps, h, substeps, k, p, max_residual)  # x in place
+        if len(starts) == 1:
+            return module.rk4_block(x, 0.0, done * substeps, h, substeps, k, p, max_residual)  # x in place
+        # one compiled call per piece inside [done, done + k): a call holds its parameters throughout
+        got_all, Xs, Ys = 0, [], []
+        while got_all < k:
+            i = done + got_all
+            j = max(n for n, a in enumerate(starts) if a <= i)
+            span = min(k - got_all, (starts[j + 1] - i) if j + 1 < len(starts) else k)
+            got, X, Y = module.rk4_block(x, 0.0, i * substeps, h, substeps, span, params[j], max_residual)
+            Xs.append(X[:got + 1] if got < span else X)
+            Ys.append(Y[:got + 1] if got < span else Y)
+            got_all += got
+            if got < span:  # diverged: the offending row follows the good ones, as from one call
+                break
+        return got_all, np.vstack(Xs), np.vstack(Ys)
 
     rows_x, rows_y, done, status, failure = record_blocks(advance, n_total, per_block, lambda i: i * rec, module,
                                                           max_residual, bar, deadline)

@@ -10,7 +10,11 @@ wind:
   times ½ρC_d U², along the wind, to 1e-12;
 * sphere: π r²; lumped: the given area; a load moving with the wind feels none;
 * (slow) the lumped load's steady tilt in a steady wind, from the engine's
-  statics of the generated code: the rope leans by atan(F/(mg)) within 1e-6 rad.
+  statics of the generated code: the rope leans by atan(F/(mg)) within 1e-6 rad;
+* a gust piece's force at time t is the steady one of the interpolated speed
+  and direction (1e-12); (slow) a constant gust series runs bit for bit as the
+  steady wind, and after a step gust the swing, damped by the drag itself,
+  settles at the new steady tilt (1e-6 rad) with the energy balance closed.
 """
 
 from __future__ import annotations
@@ -205,3 +209,84 @@ def test_steady_tilt_of_a_lumped_pendulum(tmp_path):
         assert abs(lean - math.atan(F / (mass * g))) <= 1e-6, (lean, math.atan(F / (mass * g)))
         # the load is blown downwind
         assert np.dot(load[:2] - tip[:2], [math.cos(direction), math.sin(direction)]) > 0
+
+
+# -- gust series (a scenario's [wind] gusts = "file.csv", cranegen.study.cycle.gusts) --------------------------
+
+def _windy_machine(tmp_path):
+    """The Machine of the lumped windy model, built once into the cache."""
+    from cranegen.packages import resolve
+    from cranegen.study.cycle.machine import Machine
+
+    path = tmp_path / "lumped.toml"
+    path.write_text(model_text("lumped"))
+    return Machine.load(resolve(path, None, log=lambda _text: None))
+
+
+def _scenario(tmp_path, machine, wind: str, csv_text: str | None = None, end: float = 1.0, mass: float = 1000.0):
+    from cranegen.study.cycle.scenario import load_scenario
+
+    if csv_text is not None:
+        (tmp_path / "gusts.csv").write_text(csv_text)
+    path = tmp_path / "scenario.toml"
+    path.write_text(f"[load]\nmass_kg = {mass!r}\n[cycle]\nhold = [0.0, {end!r}]\n[wind]\n{wind}\n")
+    return load_scenario(path, machine)
+
+
+@pytest.mark.slow
+def test_constant_gust_series_is_the_steady_wind_bit_for_bit(tmp_path):
+    # samples inside the run make pieces (rates 0, wind_time = each sample's time) and one compiled call
+    # per piece: U0 + 0 (t - t0) is U0 exactly and the calls share the global step index, so the rows
+    # are the steady wind's bit for bit
+    from cranegen.study.cycle.simulation import simulate
+
+    machine = _windy_machine(tmp_path)
+    steady = simulate("lumped", _scenario(tmp_path, machine, "speed_m_s = 12.0\ndirection_deg = 30.0"))
+    csv_text = "time_s,speed_m_s,direction_deg\n" + "".join(f"{t},12.0,30.0\n" for t in (-1.0, 0.25, 0.5, 0.731, 2))
+    gusty_sc = _scenario(tmp_path, machine, 'gusts = "gusts.csv"', csv_text)
+    assert [k for k, _ in gusty_sc.wind_pieces()] == [0, 250, 500, 731]
+    gusty = simulate("lumped", gusty_sc)
+    assert steady.complete and gusty.complete
+    assert np.array_equal(steady.X, gusty.X) and np.array_equal(steady.Y, gusty.Y)
+    # and the wind does act: the load hangs downwind of calm
+    calm = simulate("lumped", _scenario(tmp_path, machine, "speed_m_s = 0.0"))
+    assert not np.array_equal(calm.X, steady.X)
+
+
+@pytest.mark.slow
+def test_step_gust_settles_to_the_new_steady_tilt(tmp_path):
+    # a 1 kg load under a 1 m rope in a wind that steps from 2 to 3 m/s over one recording interval
+    # (1 ms) at t = 1 s. The drag's velocity term damps the swing (c = rho C_d A U, decay rate
+    # c/(2m) = 1.5 1/s at 3 m/s), so after 15 s the swing of ~0.2 rad has decayed by e^-23 and
+    # the rope leans by atan(F/(mg)), F = 1/2 rho C_d A U^2 at the new speed, as the steady tilt test
+    # finds from the statics; before the step it hangs at the old tilt (the statics at 2 m/s).
+    from cranegen.study.cycle.simulation import simulate
+
+    machine = _windy_machine(tmp_path)
+    mass, g, area = 1.0, 9.81, 0.8
+    sc = _scenario(tmp_path, machine, 'gusts = "gusts.csv"', "time_s,speed_m_s\n0,2.0\n1.0,2.0\n1.001,3.0\n",
+                   end=16.0, mass=mass)
+    run = simulate("lumped", sc)
+    assert run.complete, run.failure
+    names = list(run.state_names)
+
+    def lean(row):
+        luff = run.X[row, names.index("luff")]
+        tip = np.array([3.0 * math.cos(luff), 0.0, 2.0 + 3.0 * math.sin(luff)])
+        load = np.array([run.X[row, names.index(c)] for c in ("load_x", "load_y", "load_z")])
+        rope = tip - load
+        return math.atan2(math.hypot(rope[0], rope[1]), rope[2])
+
+    def tilt(U):
+        return math.atan(0.5 * RHO * CD * area * U**2 / (mass * g))
+
+    before, after = lean(int(round(0.999 / sc.record_interval))), lean(-1)
+    assert abs(before - tilt(2.0)) <= 1e-6, (before, tilt(2.0))
+    assert abs(after - tilt(3.0)) <= 1e-6, (after, tilt(3.0))
+    assert tilt(3.0) - tilt(2.0) > 0.1  # the step is a change the test can see
+    # the load was at rest at the new tilt: no swing left
+    v = [run.X[-1, names.index(f"{c}_dot")] for c in ("load_x", "load_y", "load_z")]
+    assert np.max(np.abs(v)) <= 1e-6
+    # the wind's work on the load (its power in P_dissipated, with the gust's own U(t)) closes the balance
+    audit = run.audit()
+    assert audit["energy_balance_max_abs_J"] <= 1e-9 * abs(audit["dissipated_J"]), audit

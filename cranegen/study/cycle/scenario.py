@@ -44,7 +44,7 @@ from ...errors import UserError, did_you_mean
 from ...files import read_toml
 from .motion import default_motion, managed_parameters, motion_overrides, validate_motion
 from .machine import Machine, machine_of
-from .wind import check_variant_has_wind, validate_wind, wind_overrides
+from .wind import check_variant_has_wind, gust_schedule, resolve_gusts, validate_wind, wind_overrides
 
 # A sanity bound on the load mass, relative to the model: a scenario's mass may be up to this many
 # times the largest default load mass of the machine's variants (1000 kg -> 100 t for the paper's
@@ -173,8 +173,17 @@ class Scenario:
         out.update(motion_overrides(self.data["motion"], win, m))
         out.update({k: float(v) for k, v in self.data["parameters"].items()})
         if "wind" in self.data:
-            out.update(wind_overrides(self.data["wind"]))
+            out.update(wind_overrides(self.data["wind"], self.record_interval, self.t_end))
         return out
+
+    def wind_pieces(self) -> list[tuple[int, dict]] | None:
+        """A gust series' pieces ``(first recording interval, wind parameters)`` (SI); None for a steady wind.
+
+        The first piece's parameters are :meth:`parameter_overrides`'s; the
+        runtime sets each later one from its recording interval on.
+        """
+        wind = self.data.get("wind") or {}
+        return gust_schedule(wind, self.record_interval, self.t_end) if "gusts" in wind else None
 
     def drive_limits(self, drive: str) -> tuple[float, float] | None:
         """``[drive_limits]`` of ``drive`` in SI (max |ṙ|, max |r̈|), or None where the scenario sets none."""
@@ -474,7 +483,8 @@ def validate(data: dict, where: str, machine: Machine | None = None, mass_given:
     if "initial" in out:
         _validate_initial(out["initial"], where, machine)
     if "wind" in out:
-        out["wind"] = validate_wind(out["wind"], where)
+        out["wind"] = validate_wind(out["wind"], where, float(out["integration"]["record_interval_s"]),
+                                    float(out["cycle"][machine.phase_names[-1]][1]))
     if mass_given is None:
         mass_given = isinstance(data.get("load"), dict) and "mass_kg" in data["load"]
     return Scenario(out, where, machine, mass_given)
@@ -496,6 +506,7 @@ def load_scenario(path: str | Path, machine: Machine | None = None) -> Scenario:
         or a field is wrong (named with the file).
     """
     data = read_toml(path, "scenario file")
+    resolve_gusts(data, path)  # a gust file is named relative to the scenario file
     return validate(data, str(path), machine)
 
 

@@ -10,8 +10,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from ...engine.integrate import Run, RunStatus, integrate
-from ...errors import UserError
+from ...errors import NumericalFailure, UserError
 from . import indicators as ind
 from .machine import Machine, machine_of
 from .scenario import Scenario, default_scenario
@@ -52,6 +54,9 @@ def simulate_many(variant: str, scenarios: list[Scenario], step: float | None = 
     from ...engine.batched import integrate_many
 
     module = scenarios[0].machine.module(variant)
+    if any(sc.wind_pieces() for sc in scenarios):
+        # the batched block holds each lane's parameters through a call: gust series run one at a time
+        return [_simulate_or_failure(variant, sc, step, timeout) for sc in scenarios]
     if any(sc.machine is not scenarios[0].machine for sc in scenarios):
         raise ValueError("simulate_many: the scenarios are for different machines")
     recs = {sc.record_interval for sc in scenarios}
@@ -62,6 +67,16 @@ def simulate_many(variant: str, scenarios: list[Scenario], step: float | None = 
     h = scenarios[0].checked_step(step, "step") if step is not None else scenarios[0].step(variant)
     runs = integrate_many(module, ps, h, recs.pop(), [sc.t_end for sc in scenarios], bounds.pop(), timeout)
     return [r if not isinstance(r, Run) else CycleRun(**vars(r), scenario=sc) for r, sc in zip(runs, scenarios)]
+
+
+def _simulate_or_failure(variant: str, scenario: Scenario, step: float | None, timeout: float | None):
+    """:func:`simulate`, or the NumericalFailure of its statics (as :func:`simulate_many` hands them back)."""
+    import time
+
+    try:
+        return simulate(variant, scenario, step, deadline=None if timeout is None else time.perf_counter() + timeout)
+    except NumericalFailure as err:
+        return err
 
 
 def run_parameters(module, scenario: Scenario, parameters: dict | None = None):
@@ -110,13 +125,18 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     h = scenario.checked_step(step, "step") if step is not None else scenario.step(variant)
     p = run_parameters(module, scenario, parameters)
     end = scenario.t_end if t_end is None else float(t_end)
+    pieces = wind_pieces(module, scenario, p)
     if drives is None:
         run = integrate(module, p, h, scenario.record_interval, end, scenario.max_residual, progress,
-                        initial=scenario.initial_for(variant), deadline=deadline)
+                        initial=scenario.initial_for(variant), deadline=deadline, pieces=pieces)
         _record_inputs(run, module, p)
         return CycleRun(**vars(run), scenario=scenario)
     from ...engine.driven import integrate_driven, law_reference
     from .profiles import profile_reference, read_profiles
+
+    if pieces:  # the driven units take the wind of one piece (codegen/functions.py _at_wind_time)
+        raise UserError(f"{scenario.source}: wind.gusts cannot be run with a drives file (allowed: a steady "
+                        f"[wind] with --drives, or the gust series with the scenario's own drive law)")
 
     profiles = read_profiles(drives, module.DRIVE_RECORDS)
     names = list(module.PARAMETERS)
@@ -130,6 +150,25 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     run.extra["drives_file"] = Path(drives).name
     _record_inputs(run, module, p)
     return CycleRun(**vars(run), scenario=scenario)
+
+
+def wind_pieces(module, scenario: Scenario, p) -> list | None:
+    """The parameter vectors of a gust series' later pieces, ``[(k, p_k), ...]`` (None for a steady wind or calm).
+
+    ``p_k`` is ``p`` with the piece's wind parameters (:meth:`Scenario.wind_pieces`);
+    the first piece's are already in ``p``.
+    """
+    pieces = scenario.wind_pieces()
+    if not pieces:
+        return None
+    names = list(module.PARAMETERS)
+    out = []
+    for k, wind in pieces[1:]:
+        pk = np.array(p, dtype=float)
+        for name, value in wind.items():
+            pk[names.index(name)] = value
+        out.append((k, pk))
+    return out
 
 
 def _record_inputs(run: Run, module, p) -> None:
