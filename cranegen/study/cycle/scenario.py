@@ -530,7 +530,8 @@ _COMMENTS = {
               "its own law: law ({laws}) and ramp (fraction of the move accelerating, 0 < ramp <= 0.5)",
     "integration": "RK4 step per variant (s), divides the recording interval; a run stops with exit code 3 "
                    "if |Phi| exceeds max_constraint_residual",
-    "wind": "steady wind on a load with wind: speed_m_s (>= 0), direction_deg (towards, about +z from +x)",
+    "wind": "wind on a load with wind: speed_m_s (>= 0), direction_deg (towards, about +z from +x), or gusts = a CSV "
+            "time_s, speed_m_s[, direction_deg] (relative to the scenario file), linear in time, held outside it",
     "parameters": "any runtime parameter of the generated code, by name, SI units "
                   "(`cranegen describe <variant> --json`), e.g. outrigger_kz = 3.0e6",
     "initial": "a start other than rest, added to the static equilibrium: coordinate = {{ offset, velocity }} "

@@ -63,6 +63,10 @@ def validate_wind(table, where: str, record_interval: float | None = None, t_end
         if "direction_deg" in table and _has_direction_column(out["gusts"]):
             raise UserError(f"{where}: wind.direction_deg is given and {series.source} has a direction_deg "
                             f"column (allowed: one of them)")
+        # only the keys given: the section written back (a run's scenario.toml) reads as it was
+        del out["speed_m_s"]
+        if "direction_deg" not in table:
+            del out["direction_deg"]
     return out
 
 
@@ -91,7 +95,7 @@ def wind_overrides(table: dict, record_interval: float | None = None, t_end: flo
 
 def gust_schedule(table: dict, record_interval: float, t_end: float) -> list[tuple[int, dict]]:
     """The pieces ``(first recording interval, wind parameters)`` of a checked ``[wind]`` with ``gusts``."""
-    series = read_gusts(table["gusts"], table["direction_deg"], record_interval, t_end)
+    series = read_gusts(table["gusts"], table.get("direction_deg", 0.0), record_interval, t_end)
     return gust_pieces(series, record_interval, t_end)
 
 
