@@ -86,7 +86,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the run (label) the deviations are taken from, in each load-mass group")
     cm.add_argument("--any-cycle", action="store_true",
                     help="compare runs of different cycles (phase windows, law, strokes) anyway")
-    cm.add_argument("-o", "--out", type=Path, metavar="DIR", help="also write table2-4.csv and tables.md here")
+    cm.add_argument("-o", "--out", type=Path, metavar="DIR",
+                    help="also write table2-4.csv, tables.md and the figures (PNG: kinetic energy per load mass, "
+                         "E_max, E_mean, E_dev per phase, the eq. (7) deltas) here")
     _common(cm)
 
     sc = sub.add_parser("scenario", help="the default scenario as TOML, to start a file from")

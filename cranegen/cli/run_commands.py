@@ -127,6 +127,7 @@ def cmd_compare(args) -> int:
     if args.out is not None:
         writable_dir(args.out, "-o/--out")
         written = tables.write_tables(records, args.out, reference=args.reference)
+        written += compare.write_figures(runs, records, args.reference, args.out, log=lambda text: _say(args, text))
     if args.json:
         _print_json({"records": records, "files": [str(p) for p in written] if args.out is not None else []})
     _say(args, tables.format_tables_text(records, reference=args.reference))

@@ -16,6 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from cranegen import cli
@@ -117,3 +118,96 @@ def test_compare_on_the_reports_runs_is_the_report(tmp_path):
     assert res.returncode == 0, res.stderr
     for name in ("table2.csv", "table3.csv", "table4.csv", "tables.md"):
         assert (tmp_path / "compare" / name).read_bytes() == (report / name).read_bytes(), name
+
+
+# -- figures (-o DIR): drawn by the report's functions, checked on what they draw ---------------------------
+
+def _run_with_series(folder: Path, variant: str, mass: float, amplitude: float) -> tuple[Path, np.ndarray]:
+    """A run folder with indicators and a timeseries.npz whose E_load is a made-up curve (J)."""
+    from cranegen.study.cycle.results import write_npz
+
+    t = np.linspace(0.0, 3.5, 351)
+    energy = amplitude * np.sin(np.pi * t / 3.5) ** 2
+    _run(folder, variant, mass, [amplitude, amplitude / 3])
+    write_npz(folder / "timeseries.npz", ["t", "E_load", "phase"], ["s", "J", "-"],
+              np.column_stack([t, energy, np.zeros_like(t)]))
+    return folder, energy
+
+
+def test_compare_figures_show_the_runs_under_their_labels(tmp_path, capsys, monkeypatch):
+    from cranegen.study.paper import plots
+
+    drawn = {}
+    real_save = plots._save
+
+    def capture(fig, path):
+        # what each figure draws, read off its axes before it is written
+        axes = fig.axes[0]
+        drawn[Path(path).name] = {
+            "lines": {ln.get_label(): ln.get_ydata() for ln in axes.get_lines() if not ln.get_label().startswith("_")},
+            "bars": [[rect.get_height() for rect in c] for c in axes.containers],
+            "legend": [t.get_text() for leg in fig.legends + [axes.get_legend()] if leg for t in leg.get_texts()],
+        }
+        return real_save(fig, path)
+
+    monkeypatch.setattr(plots, "_save", capture)
+    calm, e_calm = _run_with_series(tmp_path / "calm", "box", 1000.0, 800.0)
+    windy, e_windy = _run_with_series(tmp_path / "windy", "box", 1000.0, 1000.0)
+    heavy, _ = _run_with_series(tmp_path / "heavy", "box", 2000.0, 1500.0)
+    heavy_windy = _run(tmp_path / "heavy_windy", "box", 2000.0, [1600.0, 400.0])  # no time series
+    out = tmp_path / "figs"
+    code, stdout, err = _cli(capsys, "compare", f"calm={calm}", f"windy={windy}", f"calm={heavy}",
+                             f"windy={heavy_windy}", "--reference", "calm", "-o", out)
+    assert code == 0, err
+    for name in ("fig4_kinetic_energy_1000kg.png", "max_per_phase.png", "fig7_mean_per_phase.png",
+                 "fig8_deviation_per_phase.png", "fig9_delta.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    assert (out / "table2.csv").is_file()  # beside the tables
+    # a group with a run without time series has no Fig. 4, and the output says why
+    assert not (out / "fig4_kinetic_energy_2000kg.png").exists()
+    assert "no Fig. 4 at 2000 kg: run windy kept no time series" in stdout
+    # Fig. 4: the curves are the runs' E_load in kJ, named by the user's labels
+    lines = drawn["fig4_kinetic_energy_1000kg.png"]["lines"]
+    assert set(lines) == {"calm", "windy"}
+    assert np.array_equal(lines["calm"], e_calm / 1000.0) and np.array_equal(lines["windy"], e_windy / 1000.0)
+    # the bars: E_max per phase (kJ) of (1000 kg: calm, windy), (2000 kg: calm, windy), as the summaries say
+    bars = drawn["max_per_phase.png"]
+    assert bars["bars"] == [[0.8, 800.0 / 3 / 1000], [1.0, 1000.0 / 3 / 1000], [1.5, 0.5], [1.6, 0.4]]
+    assert {"calm", "windy", "1000 kg", "2000 kg"} <= set(bars["legend"])
+    assert drawn["fig8_deviation_per_phase.png"]["bars"][1] == [pytest.approx(0.25), pytest.approx(1 / 12)]
+
+
+def test_compare_delta_figure_draws_eq7(tmp_path, capsys, monkeypatch):
+    from cranegen.study.paper import delta_figure
+
+    seen = {}
+    real = delta_figure.delta_bars
+
+    def spy(records):
+        seen["bars"] = real(records)
+        return seen["bars"]
+
+    monkeypatch.setattr(delta_figure, "delta_bars", spy)
+    import matplotlib.figure
+
+    real_savefig = matplotlib.figure.Figure.savefig
+
+    def savefig(fig, *args, **kwargs):
+        legend = fig.axes[0].get_legend()
+        seen.setdefault("figures", []).append((fig.axes[0].get_title(),
+                                               [t.get_text() for t in legend.get_texts()] if legend else []))
+        return real_savefig(fig, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", savefig)
+    calm, _ = _run_with_series(tmp_path / "calm", "box", 1000.0, 800.0)
+    windy, _ = _run_with_series(tmp_path / "windy", "box", 1000.0, 1000.0)
+    code, _out, err = _cli(capsys, "compare", f"calm={calm}", f"windy={windy}", "--reference", "calm", "-o",
+                           tmp_path / "figs")
+    assert code == 0, err
+    phases, groups, values = seen["bars"]
+    assert phases == [(1, "lifting"), (2, "telescoping")] and groups == [(1000.0, "windy")]  # the reference: no bar
+    assert values["delta_E_max"][(1000.0, "windy")] == pytest.approx([20.0, 20.0], rel=1e-14)  # (1000-800)/1000
+    assert (tmp_path / "figs" / "fig9_delta.png").is_file()
+    # the δ chart names the user's reference and labels
+    (legend,) = [leg for title, leg in seen["figures"] if title == "Deviation δ from 'calm' of the same load mass, eq. (7)"]
+    assert legend == ["windy, 1000 kg"]

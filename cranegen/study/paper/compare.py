@@ -18,6 +18,14 @@ report's runs gives the report's tables.
 Runs of different cycles (phase windows, law or strokes) are not compared
 unless the caller says so: the same phase number would then name different
 motions.
+
+Figures (:func:`write_figures`, ``cranegen compare -o DIR``): the load's
+kinetic energy against time for every load mass (Fig. 4, from each run's
+``timeseries.npz`` or ``.csv``), the indicators E_max, Ē, Ê per phase as
+bars (Figs. 7 and 8 and the same for E_max) and the δ of eq. (7) (the
+report's Fig. 9), each run named by its label.  They are drawn by the
+report's functions (:mod:`.plots`, :mod:`.delta_figure`);
+:func:`indicator_figure_jobs` is what both commands call for the bars.
 """
 
 from __future__ import annotations
@@ -25,6 +33,8 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+
+import numpy as np
 
 from ...errors import UserError
 from ..cycle import indicators as ind
@@ -112,3 +122,107 @@ def table_records(runs: Sequence[tuple[str, Mapping]], reference: str | None) ->
             for row in compared[label]:
                 records.append({"mass_kg": mass, "variant": label, **row})
     return records
+
+
+#: the bars of one indicator: (file name, title) in the report (Figs. 7, 8) and in compare
+PER_PHASE_FIGURES = {
+    "E_max": ("max_per_phase.png", "Maximum of the load kinetic energy per phase"),
+    "E_mean": ("fig7_mean_per_phase.png", "Integral mean of the load kinetic energy per phase"),
+    "E_dev": ("fig8_deviation_per_phase.png", "Average deviation from the integral mean per phase"),
+}
+
+
+def indicator_figure_jobs(records: list[dict], out_dir: Path, machine, quantities: Sequence[str],
+                          delta_labels: Mapping[str, str] | None, delta_title: str | None = None,
+                          legend_title: str = "load model") -> list[tuple]:
+    """The bar figures of the indicators, as ``(function, args, kwargs)`` jobs (``report`` runs them in its pool).
+
+    Parameters
+    ----------
+    records : table records (:func:`table_records`), energies in J, δ in %
+    out_dir : the folder the PNG files go to
+    machine : names the phases and the paper's variants in the legends
+    quantities : the indicators drawn as bars per phase (keys of :data:`PER_PHASE_FIGURES`)
+    delta_labels : label -> legend name for the δ figure (``fig9_delta.png``); None: no δ figure
+    delta_title : the δ figure's title (default: the report's)
+    legend_title : what the bars of one phase differ in
+    """
+    from .delta_figure import DEFAULT_TITLE, plot_delta
+    from .plots import plot_per_phase
+
+    jobs = []
+    if delta_labels is not None:
+        jobs.append((plot_delta, (records, out_dir / "fig9_delta.png", dict(delta_labels)),
+                     {"title": delta_title or DEFAULT_TITLE}))
+    for quantity in quantities:
+        name, title = PER_PHASE_FIGURES[quantity]
+        kwargs = {"machine": machine} | ({"legend_title": legend_title} if legend_title != "load model" else {})
+        jobs.append((plot_per_phase, (records, quantity, out_dir / name, title), kwargs))
+    return jobs
+
+
+def energy_series(folder: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(t, E_load)`` (s, J) of a run folder's time series (``timeseries.npz``, else ``.csv``); None without one."""
+    npz, csv = folder / "timeseries.npz", folder / "timeseries.csv"
+    try:
+        if npz.is_file():
+            with np.load(npz, allow_pickle=False) as z:
+                names, data = [str(n) for n in z["names"]], np.asarray(z["data"], dtype=float)
+        elif csv.is_file():
+            with open(csv) as fh:
+                names = [h.rsplit(" [", 1)[0] for h in fh.readline().strip().split(",")]
+            data = np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)
+        else:
+            return None
+        return data[:, names.index("t")], data[:, names.index("E_load")]
+    except (OSError, ValueError, KeyError) as err:
+        raise UserError(f"{folder}: cannot read the run's time series for the figures ({err})") from None
+
+
+def write_figures(runs: Sequence[tuple[str, Path, Mapping]], records: list[dict], reference: str | None,
+                  out_dir: Path, machine=None, log=print) -> list[Path]:
+    """The compare figures as PNG files in ``out_dir``; returns the files written.
+
+    * ``fig4_kinetic_energy_<mass>kg.png``: E_load(t) (kJ) of every run of
+      that load mass, labelled as the user labelled it, the phase windows of
+      the first run's scenario shaded — left out, with a line in ``log``,
+      when a run of the group has no time series;
+    * ``max_per_phase.png``, ``fig7_mean_per_phase.png``,
+      ``fig8_deviation_per_phase.png``: E_max, Ē, Ê (kJ) per phase, a bar per
+      (mass, run);
+    * ``fig9_delta.png``: δ of eq. (7) (%) of every run against ``reference``
+      (not drawn without deviations).
+    """
+    from ..cycle.machine import machine_of
+    from .plots import plot_kinetic_energy
+
+    machine = machine_of(machine)
+    out_dir = Path(out_dir)
+    labels = {label: label for label, _f, _s in runs}
+    written = []
+    for mass in sorted({float(s["mass_kg"]) for _l, _f, s in runs}):
+        group = [(label, folder, s) for label, folder, s in runs if float(s["mass_kg"]) == mass]
+        series = {label: energy_series(folder) for label, folder, _s in group}
+        missing = [label for label, v in series.items() if v is None]
+        if missing:
+            log(f"compare: no Fig. 4 at {mass:g} kg: run{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
+                f"kept no time series (timeseries.npz or .csv)")
+            continue
+        windows = _windows(group[0][2])
+        t0 = next(iter(series.values()))[0]
+        written.append(plot_kinetic_energy(t0, dict(series), windows, out_dir / f"fig4_kinetic_energy_{mass:g}kg.png",
+                                           title=f"Kinetic energy of the load, {mass:g} kg", machine=machine,
+                                           legend_title="run"))
+    has_delta = any(r.get("delta_E_max") is not None for r in records)
+    ref_title = f"Deviation δ from {reference!r} of the same load mass, eq. (7)"
+    for function, args, kwargs in indicator_figure_jobs(records, out_dir, machine, ("E_max", "E_mean", "E_dev"),
+                                                        labels if has_delta else None, ref_title, "run"):
+        written.append(function(*args, **kwargs))
+    return written
+
+
+def _windows(summary: Mapping) -> list[tuple[str, float, float]]:
+    """The phase windows ``(name, start, end)`` (s) of a run's scenario, in the order of its phases."""
+    cycle = summary["scenario"].get("cycle") or {}
+    return [(p["name"], float(cycle[p["name"]][0]), float(cycle[p["name"]][1])) for p in summary["phases"]
+            if p.get("name") in cycle]

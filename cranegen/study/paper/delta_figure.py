@@ -31,15 +31,21 @@ def delta_bars(records: list[dict]) -> tuple[list[tuple[int, str]], list[tuple[f
     return phases, groups, values
 
 
-def plot_delta(records: list[dict], path: str | Path, labels: dict[str, str] | None = None) -> Path:
-    """Bars of δ (%) of every rigid load against the lumped mass, per phase and mass.
+DEFAULT_TITLE = "Deviation δ of the rigid loads from the lumped mass, eq. (7): Tables 2–4 at once"
+
+
+def plot_delta(records: list[dict], path: str | Path, labels: dict[str, str] | None = None,
+               title: str = DEFAULT_TITLE) -> Path:
+    """Bars of δ (%) of every compared run against the reference (the report's: the rigid loads against
+    the lumped mass), per phase and mass.
 
     Parameters
     ----------
-    records : the report's table records (``mass_kg``, ``variant``, ``phase``, ``name``, ``delta_*`` in %;
-        ``delta_*`` None for the reference)
+    records : table records (``mass_kg``, ``variant``, ``phase``, ``name``, ``delta_*`` in %;
+        ``delta_*`` None for the reference), the report's or ``cranegen compare``'s
     path : PNG file to write
-    labels : variant -> how the legend names it (default: the variant)
+    labels : variant (or run label) -> how the legend names it (default: itself)
+    title : the figure's title (default: the report's)
     """
     import matplotlib
 
@@ -52,18 +58,21 @@ def plot_delta(records: list[dict], path: str | Path, labels: dict[str, str] | N
     fig, axes = plt.subplots(len(INDICATORS), 1, figsize=(10, 3.0 * len(INDICATORS)), sharex=True, squeeze=False)
     width = 0.8 / max(len(groups), 1)
     x = np.arange(len(phases))
-    for ax, (key, title) in zip(axes[:, 0], INDICATORS):
+    # one colour per label (a label of the user's takes the next default colour), hatching for the mass
+    order = list(dict.fromkeys(variant for _mass, variant in groups))
+    for ax, (key, panel) in zip(axes[:, 0], INDICATORS):
         for k, (mass, variant) in enumerate(groups):
             pos = x - 0.4 + (k + 0.5) * width
             hatch = "" if mass == groups[0][0] else "//"
-            bars = ax.bar(pos, values[key][(mass, variant)], width, color=_COLOURS.get(variant, f"C{k}"), alpha=0.8, hatch=hatch,
+            colour = _COLOURS.get(variant, f"C{order.index(variant)}")
+            bars = ax.bar(pos, values[key][(mass, variant)], width, color=colour, alpha=0.8, hatch=hatch,
                           edgecolor="white", label=f"{(labels or {}).get(variant, variant)}, {mass:g} kg")
             ax.bar_label(bars, fmt="%.1f", fontsize=7, padding=1)
         ax.axhline(0.0, color="0.3", linewidth=0.6)
-        ax.set_ylabel(f"{title} (%)")
+        ax.set_ylabel(f"{panel} (%)")
         ax.grid(True, axis="y", linewidth=0.4, alpha=0.6)
     axes[0, 0].legend(fontsize=8, ncol=len(groups), loc="upper left")
-    axes[0, 0].set_title("Deviation δ of the rigid loads from the lumped mass, eq. (7): Tables 2–4 at once")
+    axes[0, 0].set_title(title)
     axes[-1, 0].set_xticks(x, [f"{ph} {name}" for ph, name in phases])
     fig.tight_layout()
     out = write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))

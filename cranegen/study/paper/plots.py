@@ -208,6 +208,7 @@ def plot_kinetic_energy(
     path,
     title: str = "Kinetic energy of the load",
     machine: Machine | None = None,
+    legend_title: str = "load model",
 ) -> Path:
     """Plot the load kinetic energy of each variant against time (Fig. 4).
 
@@ -215,9 +216,11 @@ def plot_kinetic_energy(
     ----------
     t : array_like, shape (N,)
         Time in s.
-    energies : mapping of str to array_like
-        Variant name (``"lumped"``, ``"sphere"``, ``"box"`` or any other)
-        -> kinetic energy in J at the times ``t``. Plotted in kJ.
+    energies : mapping of str to array_like or to (array_like, array_like)
+        Variant name (``"lumped"``, ``"sphere"``, ``"box"`` or any other
+        label) -> kinetic energy in J at the times ``t``, or a pair ``(t_i,
+        E_i)`` of its own times (s) and energies (J), for runs recorded on
+        different grids. Plotted in kJ.
     windows : sequence of (str, float, float)
         Phase windows ``(name, t_start, t_end)`` in s.
     path : str or os.PathLike
@@ -226,6 +229,8 @@ def plot_kinetic_energy(
         Figure title.
     machine : Machine, optional
         Names the variants (default: the built-in crane's).
+    legend_title : str, optional
+        Title of the legend (what the curves differ in).
 
     Returns
     -------
@@ -238,17 +243,22 @@ def plot_kinetic_energy(
         raise ValueError("energies is empty: nothing to plot")
     fig, ax = plt.subplots(figsize=(10, 4.8), layout="constrained")
     with _closing(fig):
+        t_low, t_high = t[0], t[-1]
         for index, (variant, energy) in enumerate(energies.items()):
-            energy = _as_series(t, energy, f"energy of {variant!r}")
-            ax.plot(t, energy / 1000.0, linewidth=1.3, **_variant_style(variant, index, machine))
-        ax.set_xlim(t[0], t[-1])
+            t_i = t
+            if isinstance(energy, tuple):  # a run on its own grid
+                t_i, energy = _as_time(energy[0]), energy[1]
+                t_low, t_high = min(t_low, t_i[0]), max(t_high, t_i[-1])
+            energy = _as_series(t_i, energy, f"energy of {variant!r}")
+            ax.plot(t_i, energy / 1000.0, linewidth=1.3, **_variant_style(variant, index, machine))
+        ax.set_xlim(t_low, t_high)
         ax.set_ylim(bottom=0.0)
         ax.set_xlabel("time t [s]")
         ax.set_ylabel("kinetic energy E [kJ]")
         ax.set_title(title)
         ax.grid(True, linewidth=0.4, alpha=0.6)
         _shade_phases(ax, windows)
-        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), title="load model")
+        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), title=legend_title)
         return _save(fig, path)
 
 
@@ -394,7 +404,8 @@ def plot_deviation_illustration(
 
 
 def plot_per_phase(
-    records: Iterable[Mapping], quantity: str, path, title: str | None = None, machine: Machine | None = None
+    records: Iterable[Mapping], quantity: str, path, title: str | None = None, machine: Machine | None = None,
+    legend_title: str = "load model",
 ) -> Path:
     """Grouped bar chart of one indicator per phase (paper's Figs. 7 and 8).
 
@@ -413,7 +424,10 @@ def plot_per_phase(
     title : str, optional
         Figure title; by default one is made from the quantity.
     machine : Machine, optional
-        Orders and names the variants and phases (default: the built-in crane's).
+        Orders and names the variants, and the phases of records without a
+        ``name`` (default: the built-in crane's).
+    legend_title : str, optional
+        Title of the colour legend (what the bars of one phase differ in).
 
     Returns
     -------
@@ -437,6 +451,8 @@ def plot_per_phase(
         for r in records
     }
     phases = sorted({key[2] for key in values})
+    # the records' own phase names (a run of another machine has its own), else the machine's
+    phase_names = {int(r["phase"]): r["name"] for r in records if r.get("name")}
     masses = sorted({key[0] for key in values})
     variants = sorted({key[1] for key in values}, key=lambda v: _variant_rank(v, machine))
     # Bars grouped mass-major within a phase (1000 kg: lumped, sphere, box;
@@ -467,7 +483,7 @@ def plot_per_phase(
             # readable without a log axis.
             ax.bar_label(bars, fmt="%.3f", rotation=90, padding=2, fontsize=6.5)
 
-        ax.set_xticks(x, [f"{p} {machine.phase_numbers.get(p, '')}".strip() for p in phases])
+        ax.set_xticks(x, [f"{p} {phase_names.get(p, machine.phase_numbers.get(p, ''))}".strip() for p in phases])
         ax.set_xlabel("phase")
         symbol = _QUANTITY_SYMBOLS[quantity]
         ax.set_ylabel(f"{symbol} [kJ]")
@@ -493,6 +509,6 @@ def plot_per_phase(
         ]
         # Figure-level "outside" legends, so the constrained layout makes room
         # for both instead of clipping one.
-        fig.legend(handles=variant_handles, title="load model", loc="outside right upper")
+        fig.legend(handles=variant_handles, title=legend_title, loc="outside right upper")
         fig.legend(handles=mass_handles, title="load mass", loc="outside right lower")
         return _save(fig, path)

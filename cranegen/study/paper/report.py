@@ -23,7 +23,6 @@ from ...files import write_json, writable_dir
 from ..cycle import indicators as ind
 from ..cycle.machine import Machine, machine_of
 from . import compare, plots, tables
-from .delta_figure import plot_delta
 from .targets import all_targets
 from ..cycle.results import TIMESERIES_FORMATS, write_run
 from ..cycle.scenario import Scenario, default_scenario
@@ -119,13 +118,10 @@ def draw(by: dict, records: list[dict], windows, variants, masses, out_dir: Path
                  {"case": case}))
     jobs.append((plots.plot_deviation_illustration,
                  (lump["t"], lump["E"], windows, lump_ind, out_dir / "fig6_deviation.png"), {"case": case}))
-    if "lumped" in variants and len(variants) > 1:
-        jobs.append((plot_delta, (records, out_dir / "fig9_delta.png", {v: machine.variant_label(v) for v in variants}),
-                     {}))
-    jobs.append((plots.plot_per_phase, (records, "E_mean", out_dir / "fig7_mean_per_phase.png",
-                                        "Integral mean of the load kinetic energy per phase"), {"machine": machine}))
-    jobs.append((plots.plot_per_phase, (records, "E_dev", out_dir / "fig8_deviation_per_phase.png",
-                                        "Average deviation from the integral mean per phase"), {"machine": machine}))
+    # Figs. 7, 8 and the δ chart: the code cranegen compare draws its bars with
+    delta_labels = ({v: machine.variant_label(v) for v in variants} if "lumped" in variants and len(variants) > 1
+                    else None)
+    jobs += compare.indicator_figure_jobs(records, out_dir, machine, ("E_mean", "E_dev"), delta_labels)
     return list(pool.map(_draw_one, jobs)) if pool is not None else [_draw_one(j) for j in jobs]
 
 
