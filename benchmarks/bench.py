@@ -7,7 +7,9 @@ Measures, on this machine and in this process tree:
 * wall time per simulated second;
 * the box's RK4 step on the crane with flexible booms
   (``examples/models/paper-crane-flexible.toml``: booms in 4 parts as shipped,
-  and in 8 parts);
+  and in 8 parts) beside the rigid crane's, each with RK4's stability limit
+  at its equilibrium (at the paper's 1e-4 s where it is stable, else at the
+  largest stable step that divides the recording interval);
 * MuJoCo's RK4 step on the same box model (built from ``cranegen describe
   --json``), its mass matrix checked against cranegen's;
 * the wall time of ``cranegen build`` (clean, into a temporary folder), of the
@@ -18,7 +20,8 @@ Measures, on this machine and in this process tree:
   machine that downloads every wheel takes longer.
 
 Writes ``bench/results.json`` and prints a table.  Ratios are of medians
-measured in this same run.
+measured in this same run.  ``--box-steps`` measures only the three box steps
+(rigid, booms in 4 and in 8 parts) side by side: ``bench/box_steps.json``.
 """
 
 from __future__ import annotations
@@ -73,21 +76,40 @@ FLEXIBLE = ROOT / "examples" / "models" / "paper-crane-flexible.toml"
 def flexible_box_steps() -> dict:
     """µs per RK4 step of the box on the crane with flexible booms: as shipped (4 parts) and in 8 parts.
 
-    In 8 parts the highest element mode (~2.9e4 rad/s) is outside RK4's
-    stability limit at 1e-4 s, so that model steps at 5e-5 s; the cost of one
-    step does not depend on its length.  The 8-part model is built into the
-    cache once (minutes: its derivation is the largest of the project).
+    Each model steps at the paper's 1e-4 s if RK4 is stable there at its
+    static equilibrium (:mod:`benchmarks.rk4_stability`: every eigenvalue λ
+    of the linearised motion with |R(hλ)| ≤ 1); otherwise at the largest step
+    within the limit that divides the 1 ms recording interval, and the record
+    says so (``paper_step_stable``).  The cost of one step does not depend on
+    its length.  A model not yet in the cache is built first (``load_s``; the
+    8-part derivation is the largest of the project, minutes).
     """
     import cranegen
 
-    out = {"booms in 4 parts": module_step_us(cranegen.load(FLEXIBLE).box)}
+    from benchmarks.rk4_stability import analyse, largest_dividing_step
+
+    sc = default_scenario()
+    out = {}
     with tempfile.TemporaryDirectory() as tmp:
         text = FLEXIBLE.read_text()
         assert text.count("\nsegments = 4\n") == 2
-        path = Path(tmp) / "paper-crane-flexible-8.toml"
-        path.write_text(text.replace("\nsegments = 4\n", "\nsegments = 8\n"))
-        out["booms in 8 parts"] = module_step_us(cranegen.load(path).box, 5e-5)
+        path8 = Path(tmp) / "paper-crane-flexible-8.toml"
+        path8.write_text(text.replace("\nsegments = 4\n", "\nsegments = 8\n"))
+        for label, path in (("booms in 4 parts", FLEXIBLE), ("booms in 8 parts", path8)):
+            t0 = time.perf_counter()
+            m = cranegen.load(path).box
+            m.compiled.load()
+            load_s = time.perf_counter() - t0
+            p = m.parameters(**sc.parameter_overrides())
+            stab = analyse(m, p, solve_statics(m, p).q)
+            paper_stable = stab["h_max_s"] >= PAPER_STEP
+            h = PAPER_STEP if paper_stable else largest_dividing_step(stab["h_max_s"], sc.record_interval)
+            out[label] = module_step_us(m, h) | stab | {"paper_step_stable": paper_stable, "load_s": load_s,
+                                                        "coordinates": len(m.COORDINATES)}
     return out
+
+
+PAPER_STEP = 1e-4  # s, the paper's step
 
 
 def timed(cmd: list[str], env=None) -> float:
@@ -109,7 +131,30 @@ def fresh_clone_ci() -> dict:
     return {"wall_s": wall, "passed": res.returncode == 0, "tail": tail}
 
 
+def box_steps_only() -> int:
+    """``--box-steps``: the rigid box step and the flexible ones (4 and 8 parts) side by side, one process, bench/box_steps.json."""
+    rigid = step_us("box")
+    flexible = flexible_box_steps()
+    rows = [("rigid crane", len(load_variant("box").COORDINATES), rigid)] + [
+        (label, s["coordinates"], s) for label, s in flexible.items()]
+    for label, n, s in rows:
+        note = "" if "paper_step_stable" not in s else (
+            f"; RK4 stable up to {s['h_max_s']:.3g} s (fastest |lambda| {s['fastest_abs_lambda']:.3g} 1/s, damping "
+            f"ratio {s['fastest_damping_ratio']:.2f}), " + ("stable at 1e-4 s" if s["paper_step_stable"] else
+                                                           "UNSTABLE at 1e-4 s") + f"; loaded in {s['load_s']:.1f} s")
+        print(f"box, {label:<17} {n:>3} coordinates  h={s['step_s']:.6g} s  median {s['median_us']:8.2f} us/step "
+              f"(min {s['min_us']:.2f}, {len(s['samples_us'])} blocks){note}")
+    out = ROOT / "bench" / "box_steps.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps({"machine": {"cores": os.cpu_count(), "load_average": os.getloadavg()},
+                               "rigid": rigid, "flexible": flexible}, indent=2))
+    print(f"wrote {out.relative_to(ROOT)}")
+    return 0
+
+
 def main() -> int:
+    if "--box-steps" in sys.argv[1:]:
+        return box_steps_only()
     quick = "--quick" in sys.argv[1:]
     results: dict = {"machine": {"cores": os.cpu_count(), "python": sys.version.split()[0]}}
     with tempfile.TemporaryDirectory() as tmp:
@@ -131,9 +176,16 @@ def main() -> int:
               f"{len(s['samples_us'])}), {s['wall_per_simulated_s']:.3f} s wall per simulated s")
 
     results["flexible_box"] = flexible_box_steps()
+    # the three box steps side by side, medians of this one run
+    print(f"cranegen RK4 box, rigid crane ({len(load_variant('box').COORDINATES)} coordinates) "
+          f"h={steps['box']['step_s']:g}: {steps['box']['median_us']:.2f} us/step")
     for label, s in results["flexible_box"].items():
-        print(f"cranegen RK4 box, {label:<22} h={s['step_s']:g}: {s['median_us']:.2f} us/step, "
-              f"{s['wall_per_simulated_s']:.3f} s wall per simulated s")
+        stable = ("stable at the paper's 1e-4 s" if s["paper_step_stable"] else
+                  f"UNSTABLE at the paper's 1e-4 s, stepped at the largest stable dividing step")
+        print(f"cranegen RK4 box, {label} ({s['coordinates']} coordinates) h={s['step_s']:.6g}: "
+              f"{s['median_us']:.2f} us/step, {s['wall_per_simulated_s']:.3f} s wall per simulated s; RK4 stable "
+              f"up to {s['h_max_s']:.3g} s (fastest |lambda| {s['fastest_abs_lambda']:.3g} 1/s), {stable}; "
+              f"loaded in {s['load_s']:.1f} s")
 
     try:
         from benchmarks import mujoco_peer
