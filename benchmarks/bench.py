@@ -50,10 +50,12 @@ def step_us(variant: str, steps_per_repeat: int = 5000, repeats: int = 7) -> dic
     return module_step_us(load_variant(variant), None, steps_per_repeat, repeats)
 
 
-def module_step_us(m, h: float | None = None, steps_per_repeat: int = 5000, repeats: int = 7) -> dict:
-    """Median µs per RK4 step of generated module ``m`` at step ``h`` (default: its own), from its equilibrium."""
+def module_step_us(m, h: float | None = None, steps_per_repeat: int = 5000, repeats: int = 7,
+                   p: np.ndarray | None = None) -> dict:
+    """Median µs per RK4 step of generated module ``m`` at step ``h`` (default: its own), from its equilibrium
+    under parameters ``p`` (default: the built-in crane's default scenario)."""
     sc = default_scenario()
-    p = m.parameters(**sc.parameter_overrides())
+    p = m.parameters(**sc.parameter_overrides()) if p is None else p
     st = solve_statics(m, p)
     n = len(m.COORDINATES)
     h = m.DEFAULT_STEP if h is None else h
@@ -100,11 +102,13 @@ def flexible_box_steps() -> dict:
             m = cranegen.load(path).box
             m.compiled.load()
             load_s = time.perf_counter() - t0
-            p = m.parameters(**sc.parameter_overrides())
+            # the model's own defaults: its default scenario's parameters (the generated defaults are those bit
+            # for bit), not the built-in crane's, whose drives' parameters it need not share
+            p = m.parameters()
             stab = analyse(m, p, solve_statics(m, p).q)
             paper_stable = stab["h_max_s"] >= PAPER_STEP
             h = PAPER_STEP if paper_stable else largest_dividing_step(stab["h_max_s"], sc.record_interval)
-            out[label] = module_step_us(m, h) | stab | {"paper_step_stable": paper_stable, "load_s": load_s,
+            out[label] = module_step_us(m, h, p=p) | stab | {"paper_step_stable": paper_stable, "load_s": load_s,
                                                         "coordinates": len(m.COORDINATES)}
     return out
 

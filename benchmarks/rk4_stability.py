@@ -95,7 +95,7 @@ def main(argv: list[str]) -> int:
     model, variant = argv[0], (argv[1] if len(argv) > 1 else "box")
     m = getattr(cranegen.load(model), variant)
     sc = default_scenario()
-    p = m.parameters(**sc.parameter_overrides())
+    p = m.parameters()  # the model's defaults: its default scenario's parameters
     st = solve_statics(m, p)
     out = analyse(m, p, st.q)
     h = largest_dividing_step(out["h_max_s"], sc.record_interval)

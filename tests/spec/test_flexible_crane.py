@@ -8,7 +8,8 @@ runs the paper's cycle through the command line (a fresh process, the
 model file built into the cache once): complete, constraint residual
 ≤ 1e-8, energy balance ≤ 1e-9 of the constraint work (the audits of the
 rigid crane), and the booms do bend (the spring angles at rest and in the
-cycle are not zero).
+cycle are not zero).  The mass matrix equals MuJoCo's of the peer's model
+(every element a body, every bend a hinge) to 1e-12 at bent poses.
 """
 
 from __future__ import annotations
@@ -74,3 +75,31 @@ def _bend_columns(csv_path: Path) -> dict:
     cols = [i for i, h in enumerate(header) if "_bend" in h and "_dot" not in h]
     data = np.loadtxt(csv_path, delimiter=",", skiprows=1, usecols=cols)
     return {header[i].strip('"'): data[:, k] for k, i in enumerate(cols)}
+
+
+@pytest.mark.slow
+@pytest.mark.audit
+@pytest.mark.parametrize("variant", ["lumped", "box"])
+def test_flexible_mass_matrix_equals_mujoco(variant):
+    """MuJoCo's ``mj_fullM`` of the peer's model (``benchmarks/mujoco_peer.py``, rebuilt from the flexible
+    crane's description: every boom element a body, every bend a hinge) equals the generated M(q) to 1e-12
+    at random poses with the booms bent by up to ±0.3 rad per element, as for the rigid crane."""
+    pytest.importorskip("mujoco")
+    if str(REPO) not in sys.path:
+        sys.path.insert(0, str(REPO))
+    from benchmarks import mujoco_peer as mp
+    from cranegen.packages import resolve
+
+    folder = resolve(FLEX, None, log=lambda _text: None)
+    err = mp.mass_matrix_errors(variant, n=5, seed=0, package=folder)
+    assert err["full"] <= 1e-12 and err["coupling_abs"] == 0.0, err
+    # the bends are in M: bending the booms changes it (so the agreement is not that of a rigid chain)
+    gen = mp._generated(variant, folder)
+    desc = mp.description_of(variant, folder)
+    q = np.asarray(desc["initial_guess"], dtype=float)
+    bent = q.copy()
+    for k, name in enumerate(desc["coordinates"]):
+        if "_bend" in name:
+            bent[k] += 0.05
+    M0, M1 = np.asarray(gen.mass_matrix(q)), np.asarray(gen.mass_matrix(bent))
+    assert np.max(np.abs(M1 - M0)) > 1e-3 * np.max(np.abs(M0))
