@@ -290,3 +290,18 @@ def test_step_gust_settles_to_the_new_steady_tilt(tmp_path):
     # the wind's work on the load (its power in P_dissipated, with the gust's own U(t)) closes the balance
     audit = run.audit()
     assert audit["energy_balance_max_abs_J"] <= 1e-9 * abs(audit["dissipated_J"]), audit
+
+
+@pytest.mark.slow
+def test_simulate_many_runs_a_gust_series_as_simulate_does(tmp_path):
+    # the batched block holds each lane's parameters through a call: a gust scenario runs on its own
+    from cranegen.study.cycle.simulation import simulate, simulate_many
+
+    machine = _windy_machine(tmp_path)
+    gusty = _scenario(tmp_path, machine, 'gusts = "gusts.csv"', "time_s,speed_m_s,direction_deg\n0,5,0\n0.5,9,40\n")
+    (one,) = simulate_many("lumped", [gusty])
+    alone = simulate("lumped", gusty)
+    assert one.complete and np.array_equal(one.X, alone.X)
+    # and the gust did change the run: the steady wind of its first sample differs
+    steady = simulate("lumped", _scenario(tmp_path, machine, "speed_m_s = 5.0"))
+    assert not np.array_equal(steady.X, alone.X)
