@@ -21,7 +21,8 @@ Measures, on this machine and in this process tree:
 
 Writes ``bench/results.json`` and prints a table.  Ratios are of medians
 measured in this same run.  ``--box-steps`` measures only the three box steps
-(rigid, booms in 4 and in 8 parts) side by side: ``bench/box_steps.json``.
+(rigid, booms in 4 and in 8 parts) side by side: ``bench/box_steps.json``;
+``--parts=4`` (or ``=8``, ``=4,8``) chooses the flexible models.
 """
 
 from __future__ import annotations
@@ -75,7 +76,7 @@ def module_step_us(m, h: float | None = None, steps_per_repeat: int = 5000, repe
 FLEXIBLE = ROOT / "examples" / "models" / "paper-crane-flexible.toml"
 
 
-def flexible_box_steps() -> dict:
+def flexible_box_steps(parts: tuple[int, ...] = (4, 8)) -> dict:
     """µs per RK4 step of the box on the crane with flexible booms: as shipped (4 parts) and in 8 parts.
 
     Each model steps at the paper's 1e-4 s if RK4 is stable there at its
@@ -84,7 +85,8 @@ def flexible_box_steps() -> dict:
     within the limit that divides the 1 ms recording interval, and the record
     says so (``paper_step_stable``).  The cost of one step does not depend on
     its length.  A model not yet in the cache is built first (``load_s``; the
-    8-part derivation is the largest of the project, minutes).
+    8-part derivation is the largest of the project: it did not finish in 47 min on the shared 2-core
+    machine, docs/flexible-booms.md).  ``parts`` chooses the models (4, 8 or both).
     """
     import cranegen
 
@@ -97,7 +99,10 @@ def flexible_box_steps() -> dict:
         assert text.count("\nsegments = 4\n") == 2
         path8 = Path(tmp) / "paper-crane-flexible-8.toml"
         path8.write_text(text.replace("\nsegments = 4\n", "\nsegments = 8\n"))
-        for label, path in (("booms in 4 parts", FLEXIBLE), ("booms in 8 parts", path8)):
+        for n_parts, path in ((4, FLEXIBLE), (8, path8)):
+            if n_parts not in parts:
+                continue
+            label = f"booms in {n_parts} parts"
             t0 = time.perf_counter()
             m = cranegen.load(path).box
             m.compiled.load()
@@ -137,8 +142,10 @@ def fresh_clone_ci() -> dict:
 
 def box_steps_only() -> int:
     """``--box-steps``: the rigid box step and the flexible ones (4 and 8 parts) side by side, one process, bench/box_steps.json."""
+    parts = next((tuple(int(x) for x in a.split("=", 1)[1].split(",")) for a in sys.argv[1:]
+                  if a.startswith("--parts=")), (4, 8))
     rigid = step_us("box")
-    flexible = flexible_box_steps()
+    flexible = flexible_box_steps(parts)
     rows = [("rigid crane", len(load_variant("box").COORDINATES), rigid)] + [
         (label, s["coordinates"], s) for label, s in flexible.items()]
     for label, n, s in rows:

@@ -74,6 +74,18 @@ def stability_limit(eigenvalues: np.ndarray, h_hi: float = 1.0) -> float:
     return lo
 
 
+def damped_mode_limit(omega: float, beta: float) -> float:
+    """The RK4 limit (s) of one mode of natural frequency ``omega`` (rad/s) under stiffness-proportional
+    damping ``c = β k`` (the elements' ``segment_damping`` β in s): ``ζ = βω/2``,
+    ``λ = ω(−ζ ± i√(1 − ζ²))`` (an overdamped mode, ζ ≥ 1: its two real roots)."""
+    zeta = beta * omega / 2
+    if zeta < 1:
+        lam = omega * (-zeta + 1j * math.sqrt(1 - zeta**2))
+        return stability_limit(np.array([lam, lam.conjugate()]))
+    root = math.sqrt(zeta**2 - 1)
+    return stability_limit(np.array([omega * (-zeta + root), omega * (-zeta - root)]))
+
+
 def largest_dividing_step(h_max: float, interval: float) -> float:
     """The largest ``interval / k`` (k = 1, 2, …) not above ``h_max`` (s)."""
     return interval / math.ceil(interval / h_max * (1 - 1e-12))

@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-from benchmarks.rk4_stability import analyse, largest_dividing_step, stability_limit  # noqa: E402
+from benchmarks.rk4_stability import (  # noqa: E402
+    analyse, damped_mode_limit, largest_dividing_step, stability_limit)
 
 
 def test_undamped_mode_limit_is_2_sqrt_2_over_omega():
@@ -48,3 +49,13 @@ def test_largest_dividing_step():
     assert largest_dividing_step(9.7e-5, 1e-3) == pytest.approx(1e-3 / 11, rel=1e-15)
     assert largest_dividing_step(1e-4, 1e-3) == pytest.approx(1e-4, rel=1e-15)  # exactly at the limit
     assert largest_dividing_step(5e-3, 1e-3) == 1e-3
+
+
+def test_damped_mode_limit():
+    # zeta = 0: the undamped limit; damping widens it (the region reaches further left than up)
+    assert damped_mode_limit(1e4, 0.0) == pytest.approx(2 * math.sqrt(2) / 1e4, rel=2e-6)
+    assert damped_mode_limit(1e4, 5e-5) > damped_mode_limit(1e4, 0.0)
+    # an overdamped mode: the faster real root sets the limit, 2.785... / |lambda_fast|
+    omega, beta = 1e4, 4e-4  # zeta = 2
+    fast = omega * (2 + math.sqrt(3))
+    assert damped_mode_limit(omega, beta) == pytest.approx(stability_limit(np.array([-fast])), rel=1e-12)
