@@ -17,6 +17,7 @@ from ...errors import NumericalFailure, UserError
 from . import indicators as ind
 from .machine import Machine, machine_of
 from .scenario import Scenario, default_scenario
+from .wind import check_variant_has_wind
 
 
 @dataclass
@@ -162,6 +163,7 @@ def wind_pieces(module, scenario: Scenario, p) -> list | None:
     if not pieces:
         return None
     names = list(module.PARAMETERS)
+    check_variant_has_wind(names, module.VARIANT, scenario.source)  # a calm load cannot follow the gusts
     out = []
     for k, wind in pieces[1:]:
         pk = np.array(p, dtype=float)
