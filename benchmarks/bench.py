@@ -7,7 +7,9 @@ Measures, on this machine and in this process tree:
 * wall time per simulated second;
 * the box's RK4 step on the crane with flexible booms
   (``examples/models/paper-crane-flexible.toml``: booms in 4 parts as shipped,
-  and in 8 parts);
+  and in 8 parts) beside the rigid crane's, each with RK4's stability limit
+  at its equilibrium (at the paper's 1e-4 s where it is stable, else at the
+  largest stable step that divides the recording interval);
 * MuJoCo's RK4 step on the same box model (built from ``cranegen describe
   --json``), its mass matrix checked against cranegen's;
 * the wall time of ``cranegen build`` (clean, into a temporary folder), of the
@@ -18,7 +20,9 @@ Measures, on this machine and in this process tree:
   machine that downloads every wheel takes longer.
 
 Writes ``bench/results.json`` and prints a table.  Ratios are of medians
-measured in this same run.
+measured in this same run.  ``--box-steps`` measures only the three box steps
+(rigid, booms in 4 and in 8 parts) side by side: ``bench/box_steps.json``;
+``--parts=4`` (or ``=8``, ``=4,8``) chooses the flexible models.
 """
 
 from __future__ import annotations
@@ -47,10 +51,12 @@ def step_us(variant: str, steps_per_repeat: int = 5000, repeats: int = 7) -> dic
     return module_step_us(load_variant(variant), None, steps_per_repeat, repeats)
 
 
-def module_step_us(m, h: float | None = None, steps_per_repeat: int = 5000, repeats: int = 7) -> dict:
-    """Median µs per RK4 step of generated module ``m`` at step ``h`` (default: its own), from its equilibrium."""
+def module_step_us(m, h: float | None = None, steps_per_repeat: int = 5000, repeats: int = 7,
+                   p: np.ndarray | None = None) -> dict:
+    """Median µs per RK4 step of generated module ``m`` at step ``h`` (default: its own), from its equilibrium
+    under parameters ``p`` (default: the built-in crane's default scenario)."""
     sc = default_scenario()
-    p = m.parameters(**sc.parameter_overrides())
+    p = m.parameters(**sc.parameter_overrides()) if p is None else p
     st = solve_statics(m, p)
     n = len(m.COORDINATES)
     h = m.DEFAULT_STEP if h is None else h
@@ -70,24 +76,49 @@ def module_step_us(m, h: float | None = None, steps_per_repeat: int = 5000, repe
 FLEXIBLE = ROOT / "examples" / "models" / "paper-crane-flexible.toml"
 
 
-def flexible_box_steps() -> dict:
+def flexible_box_steps(parts: tuple[int, ...] = (4, 8)) -> dict:
     """µs per RK4 step of the box on the crane with flexible booms: as shipped (4 parts) and in 8 parts.
 
-    In 8 parts the highest element mode (~2.9e4 rad/s) is outside RK4's
-    stability limit at 1e-4 s, so that model steps at 5e-5 s; the cost of one
-    step does not depend on its length.  The 8-part model is built into the
-    cache once (minutes: its derivation is the largest of the project).
+    Each model steps at the paper's 1e-4 s if RK4 is stable there at its
+    static equilibrium (:mod:`benchmarks.rk4_stability`: every eigenvalue λ
+    of the linearised motion with |R(hλ)| ≤ 1); otherwise at the largest step
+    within the limit that divides the 1 ms recording interval, and the record
+    says so (``paper_step_stable``).  The cost of one step does not depend on
+    its length.  A model not yet in the cache is built first (``load_s``; the
+    8-part derivation is the largest of the project: it did not finish in 47 min on the shared 2-core
+    machine, docs/flexible-booms.md).  ``parts`` chooses the models (4, 8 or both).
     """
     import cranegen
 
-    out = {"booms in 4 parts": module_step_us(cranegen.load(FLEXIBLE).box)}
+    from benchmarks.rk4_stability import analyse, largest_dividing_step
+
+    sc = default_scenario()
+    out = {}
     with tempfile.TemporaryDirectory() as tmp:
         text = FLEXIBLE.read_text()
         assert text.count("\nsegments = 4\n") == 2
-        path = Path(tmp) / "paper-crane-flexible-8.toml"
-        path.write_text(text.replace("\nsegments = 4\n", "\nsegments = 8\n"))
-        out["booms in 8 parts"] = module_step_us(cranegen.load(path).box, 5e-5)
+        path8 = Path(tmp) / "paper-crane-flexible-8.toml"
+        path8.write_text(text.replace("\nsegments = 4\n", "\nsegments = 8\n"))
+        for n_parts, path in ((4, FLEXIBLE), (8, path8)):
+            if n_parts not in parts:
+                continue
+            label = f"booms in {n_parts} parts"
+            t0 = time.perf_counter()
+            m = cranegen.load(path).box
+            m.compiled.load()
+            load_s = time.perf_counter() - t0
+            # the model's own defaults: its default scenario's parameters (the generated defaults are those bit
+            # for bit), not the built-in crane's, whose drives' parameters it need not share
+            p = m.parameters()
+            stab = analyse(m, p, solve_statics(m, p).q)
+            paper_stable = stab["h_max_s"] >= PAPER_STEP
+            h = PAPER_STEP if paper_stable else largest_dividing_step(stab["h_max_s"], sc.record_interval)
+            out[label] = module_step_us(m, h, p=p) | stab | {"paper_step_stable": paper_stable, "load_s": load_s,
+                                                        "coordinates": len(m.COORDINATES)}
     return out
+
+
+PAPER_STEP = 1e-4  # s, the paper's step
 
 
 def timed(cmd: list[str], env=None) -> float:
@@ -109,7 +140,32 @@ def fresh_clone_ci() -> dict:
     return {"wall_s": wall, "passed": res.returncode == 0, "tail": tail}
 
 
+def box_steps_only() -> int:
+    """``--box-steps``: the rigid box step and the flexible ones (4 and 8 parts) side by side, one process, bench/box_steps.json."""
+    parts = next((tuple(int(x) for x in a.split("=", 1)[1].split(",")) for a in sys.argv[1:]
+                  if a.startswith("--parts=")), (4, 8))
+    rigid = step_us("box")
+    flexible = flexible_box_steps(parts)
+    rows = [("rigid crane", len(load_variant("box").COORDINATES), rigid)] + [
+        (label, s["coordinates"], s) for label, s in flexible.items()]
+    for label, n, s in rows:
+        note = "" if "paper_step_stable" not in s else (
+            f"; RK4 stable up to {s['h_max_s']:.3g} s (fastest |lambda| {s['fastest_abs_lambda']:.3g} 1/s, damping "
+            f"ratio {s['fastest_damping_ratio']:.2f}), " + ("stable at 1e-4 s" if s["paper_step_stable"] else
+                                                           "UNSTABLE at 1e-4 s") + f"; loaded in {s['load_s']:.1f} s")
+        print(f"box, {label:<17} {n:>3} coordinates  h={s['step_s']:.6g} s  median {s['median_us']:8.2f} us/step "
+              f"(min {s['min_us']:.2f}, {len(s['samples_us'])} blocks){note}")
+    out = ROOT / "bench" / "box_steps.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps({"machine": {"cores": os.cpu_count(), "load_average": os.getloadavg()},
+                               "rigid": rigid, "flexible": flexible}, indent=2))
+    print(f"wrote {out.relative_to(ROOT)}")
+    return 0
+
+
 def main() -> int:
+    if "--box-steps" in sys.argv[1:]:
+        return box_steps_only()
     quick = "--quick" in sys.argv[1:]
     results: dict = {"machine": {"cores": os.cpu_count(), "python": sys.version.split()[0]}}
     with tempfile.TemporaryDirectory() as tmp:
@@ -131,9 +187,16 @@ def main() -> int:
               f"{len(s['samples_us'])}), {s['wall_per_simulated_s']:.3f} s wall per simulated s")
 
     results["flexible_box"] = flexible_box_steps()
+    # the three box steps side by side, medians of this one run
+    print(f"cranegen RK4 box, rigid crane ({len(load_variant('box').COORDINATES)} coordinates) "
+          f"h={steps['box']['step_s']:g}: {steps['box']['median_us']:.2f} us/step")
     for label, s in results["flexible_box"].items():
-        print(f"cranegen RK4 box, {label:<22} h={s['step_s']:g}: {s['median_us']:.2f} us/step, "
-              f"{s['wall_per_simulated_s']:.3f} s wall per simulated s")
+        stable = ("stable at the paper's 1e-4 s" if s["paper_step_stable"] else
+                  f"UNSTABLE at the paper's 1e-4 s, stepped at the largest stable dividing step")
+        print(f"cranegen RK4 box, {label} ({s['coordinates']} coordinates) h={s['step_s']:.6g}: "
+              f"{s['median_us']:.2f} us/step, {s['wall_per_simulated_s']:.3f} s wall per simulated s; RK4 stable "
+              f"up to {s['h_max_s']:.3g} s (fastest |lambda| {s['fastest_abs_lambda']:.3g} 1/s), {stable}; "
+              f"loaded in {s['load_s']:.1f} s")
 
     try:
         from benchmarks import mujoco_peer

@@ -120,7 +120,6 @@ def draw(by: dict, records: list[dict], windows, variants, masses, out_dir: Path
     drives and the variants (default: the built-in crane's).
     """
     from . import plots  # matplotlib: imported here, not at the module's import (see run_report)
-    from .delta_figure import plot_delta
 
     machine = machine_of(machine)
     ref = by[(variants[0], masses[0])]
@@ -142,13 +141,10 @@ def draw(by: dict, records: list[dict], windows, variants, masses, out_dir: Path
                  {"case": case}))
     jobs.append((plots.plot_deviation_illustration,
                  (lump["t"], lump["E"], windows, lump_ind, out_dir / "fig6_deviation.png"), {"case": case}))
-    if "lumped" in variants and len(variants) > 1:
-        jobs.append((plot_delta, (records, out_dir / "fig9_delta.png", {v: machine.variant_label(v) for v in variants}),
-                     {}))
-    jobs.append((plots.plot_per_phase, (records, "E_mean", out_dir / "fig7_mean_per_phase.png",
-                                        "Integral mean of the load kinetic energy per phase"), {"machine": machine}))
-    jobs.append((plots.plot_per_phase, (records, "E_dev", out_dir / "fig8_deviation_per_phase.png",
-                                        "Average deviation from the integral mean per phase"), {"machine": machine}))
+    # Figs. 7, 8 and the δ chart: the code cranegen compare draws its bars with
+    delta_labels = ({v: machine.variant_label(v) for v in variants} if "lumped" in variants and len(variants) > 1
+                    else None)
+    jobs += compare.indicator_figure_jobs(records, out_dir, machine, ("E_mean", "E_dev"), delta_labels)
     return list(pool.map(_draw_one, jobs)) if pool is not None else [_draw_one(j) for j in jobs]
 
 
