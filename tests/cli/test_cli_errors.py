@@ -33,6 +33,12 @@ from conftest import warm_cache
 REPO = Path(__file__).resolve().parents[2]
 
 
+def _shortest_phase() -> str:
+    """``name (length s)`` of the default cycle's shortest phase, as the step check names it."""
+    name, start, end = min(default_scenario().windows, key=lambda w: w[2] - w[1])
+    return f"{name} ({end - start:g} s)"
+
+
 @pytest.fixture(autouse=True)
 def _in_tmp(tmp_path, monkeypatch):
     """Run every command in a scratch folder: a check that wrongly passes must not write results/ here."""
@@ -99,7 +105,7 @@ OPTION_CASES = {
     "negative step, detached": (["simulate", "lumped", "--step", "-1e-3"],
                                 ["--step: expected one argument", "write --step=VALUE"]),
     "step larger than a phase": (["simulate", "lumped", "--step", "3"],
-                                 [f"--step = 3 s is longer than the shortest phase, lifting ({default_scenario().windows[0][2]:g} s)"]),
+                                 [f"--step = 3 s is longer than the shortest phase, {_shortest_phase()}"]),
     "step not dividing 1 ms": (["simulate", "lumped", "--step", "3e-4"],
                                ["--step = 0.0003 s must divide the recording interval 0.001 s",
                                 "0.0005"]),

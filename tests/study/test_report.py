@@ -129,8 +129,11 @@ def test_the_step_study_compares_with_the_finest_step(short):
             for k in INDICATOR_KEYS:
                 assert ch[k] == pytest.approx(100 * (a[k] - b[k]) / b[k], rel=1e-12, abs=1e-300)
     assert all(v == 0.0 for ch in finest["relative_change_percent"] for v in ch.values())
-    # RK4: the change against the finest step shrinks as h grows smaller
-    worst = [max(abs(v) for ch in r["relative_change_percent"] for v in ch.values()) for r in study["rows"][:2]]
-    assert worst[1] < worst[0] and math.isfinite(worst[0])
+    # RK4: the change against the finest step shrinks as h grows smaller, in the lifting phase. The short
+    # cycle's 0.05 s moves accelerate the hook far beyond g, so the rope goes slack at t = 0.047 s; after
+    # that the slack rope's kinks (tension = max(0, ...)) make the later phases' changes irregular in h at
+    # the 1e-4 level (phase 5's E_max changes by 0.003 %, 0.07 %, 0.01 % at h = 1e-3, 5e-4, 1.25e-4 s)
+    worst = [max(abs(v) for v in r["relative_change_percent"][0].values()) for r in study["rows"][:2]]
+    assert worst[1] < worst[0] / 4 and math.isfinite(worst[0])
     text = format_study(study)
     assert text.splitlines()[0].startswith("Step-size study, lumped, 1000 kg") and "E_max" in text

@@ -18,6 +18,12 @@ from cranegen.study.cycle.machine import builtin_machine
 from cranegen.study.cycle.scenario import default_scenario, load_scenario, to_toml, validate
 
 
+def _shortest_phase() -> str:
+    """``name (length s)`` of the default cycle's shortest phase, as the step check names it."""
+    name, start, end = min(default_scenario().windows, key=lambda w: w[2] - w[1])
+    return f"{name} ({end - start:g} s)"
+
+
 def write(tmp_path, text: str, name: str = "case.toml"):
     path = tmp_path / name
     path.write_text(textwrap.dedent(text))
@@ -237,7 +243,7 @@ def test_errors_from_changes_name_the_option():
 @pytest.mark.parametrize("step, fragment", [
     (0.0, "--step (s): must be > 0"),
     (float("nan"), "--step (s): nan is not a finite number"),
-    (3.0, f"longer than the shortest phase, lifting ({default_scenario().windows[0][2]:g} s)"),
+    (3.0, f"longer than the shortest phase, {_shortest_phase()}"),
     (7e-4, "must divide the recording interval 0.001 s"),
 ])
 def test_checked_step(step, fragment):
