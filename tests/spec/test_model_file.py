@@ -159,6 +159,8 @@ def test_geometry_written_as_an_expression_is_a_runtime_parameter(tmp_path):
 
 
 @pytest.mark.slow
+# the longest end-to-end runs of `make test` (minutes under load): `make audit` (CI runs it too)
+@pytest.mark.audit
 def test_simulate_and_report_a_model_file(tmp_path):
     """The whole study on a machine of one's own: simulate one variant, report every one."""
     env = {"CRANEGEN_CACHE": os.environ.get("CRANEGEN_CACHE", str(tmp_path / "cache"))}

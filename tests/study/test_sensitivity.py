@@ -104,6 +104,8 @@ def test_the_analysis_finds_the_indices_of_a_known_function(tmp_path):
 
 
 @pytest.mark.slow
+# the longest end-to-end runs of `make test` (minutes under load): `make audit` (CI runs it too)
+@pytest.mark.audit
 def test_a_tiny_study_runs_end_to_end_grows_and_resumes(tmp_path, capsys):
     spec = spec_file(tmp_path, """
         parameters = ["rope_EA", "box_size_x"]

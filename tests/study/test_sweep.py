@@ -327,6 +327,8 @@ def test_a_killed_worker_costs_a_retry_and_every_run_is_there_once(tmp_path, clu
     assert set(client.run(os.getpid).values()) != set(pids_before.values())
 
 
+# the longest end-to-end runs of `make test` (minutes under load): `make audit` (CI runs it too)
+@pytest.mark.audit
 def test_an_interrupted_sweep_resumes_without_rerunning_finished_runs(tmp_path):
     spec = sweep_file(tmp_path, LUMPED_12.replace("n = 12", "n = 6"))
     out = tmp_path / "out"

@@ -166,6 +166,8 @@ def test_a_scheduler_without_workers_is_reported_until_one_connects(tmp_path):
 # --- SIGTERM: consolidated, told how to resume, and the resume reruns nothing ------------------
 
 @pytest.mark.slow
+# the longest end-to-end runs of `make test` (minutes under load): `make audit` (CI runs it too)
+@pytest.mark.audit
 def test_sigterm_consolidates_and_the_resume_reruns_nothing_recorded(tmp_path):
     n = 96  # enough that batched lumped runs (four at once, ~0.25 s) are still going when the first part lands
     spec = sweep_file(tmp_path, LUMPED.format(n=n))
