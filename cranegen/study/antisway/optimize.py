@@ -54,7 +54,17 @@ HORIZON_S = 5.0  # the load's position error is followed this long after the mov
 N_FREE = 12  # free coefficients of the optimised spline (its acceleration's B-spline)
 LIMIT_FACTOR = 2.0  # default velocity and acceleration limits: this times the cycloid's peaks
 CONSTRAINT_SAMPLES = 201  # points of the window where the limits are imposed
-PROFILES = ("cycloidal", "zv", "zvd", "optimized")
+SHAPERS = ("zv", "zvd", "ei")
+PROFILES = ("cycloidal", *SHAPERS, "optimized", "robust")
+EI_TOLERANCE = 0.05  # the EI shaper's vibration tolerance V (residual amplitude at the design frequency)
+DESIGN_STEP = 1e-3  # default RK4 step of the design runs, s (the lumped model's; the evaluation uses the scenario's)
+EFFORT_WEIGHT = 1e-4  # weight of the drive-effort term of the design objective (see DesignProblem)
+SMOOTH_MAX_POWER = 8  # the p of the p-norm that stands for the worst case over the design members
+MAX_ITER = 200  # IPOPT iterations, at most
+IPOPT_TOL = 1e-7  # IPOPT's (scaled) convergence tolerance
+ACCEPTABLE_TOL = 1e-5  # ... and the looser one it may stop at after ACCEPTABLE_ITER acceptable iterations
+ACCEPTABLE_ITER = 8
+STARTS = ("cycloid", "zvd")
 
 
 def drive_phases(machine: Machine | None = None) -> tuple[str, ...]:
@@ -120,13 +130,19 @@ def _phase_drive(phase: str, machine: Machine) -> str:
 
 
 def phase_setup(variant: str, phase: str, scenario: Scenario | None = None,
-                machine: Machine | None = None) -> PhaseSetup:
+                machine: Machine | None = None, parameters: dict | None = None,
+                step: float | None = None) -> PhaseSetup:
     """Equilibria before and after the move of ``phase`` for load model ``variant`` of ``machine`` (default:
-    the scenario's; without one, the built-in crane)."""
+    the scenario's; without one, the built-in crane).
+
+    ``parameters``: runtime parameters set last (SI; e.g. ``{"hang_depth": 1.2 * nominal}``, a sample of an
+    uncertain parameter); ``step``: the RK4 step of the setup's runs (s; default the scenario's for the
+    variant; it must divide the recording interval).
+    """
     machine = machine_of(machine, scenario)
     scenario = scenario or default_scenario(machine)
     module = machine.module(variant)
-    p = run_parameters(module, scenario)
+    p = run_parameters(module, scenario, parameters)
     names = list(module.DRIVE_RECORDS)
     windows = {n: (a, b) for n, a, b in scenario.windows}
     drive = _phase_drive(phase, machine)
@@ -155,7 +171,8 @@ def phase_setup(variant: str, phase: str, scenario: Scenario | None = None,
     lim = scenario.drive_limits(drive)
     if lim is None:  # the cycloid's peaks: 2Δ/T and 2πΔ/T²
         lim = (LIMIT_FACTOR * 2 * abs(end - start) / T, LIMIT_FACTOR * 2 * math.pi * abs(end - start) / T**2)
-    return PhaseSetup(module=module, phase=phase, drive=drive, p=p, step=scenario.step(variant),
+    h = scenario.step(variant) if step is None else scenario.checked_step(step, "--design-step")
+    return PhaseSetup(module=module, phase=phase, drive=drive, p=p, step=h,
                       record_interval=scenario.record_interval, t_start=t0, t_end=t1, start=start, end=end,
                       held=held, x_start=x_start, x_eq=x_eq, E_eq=E_eq, load_eq=x_eq[load],
                       limits=lim, stroke_limits=module.DRIVE_RECORDS[drive]["limits"], drive_names=names)
@@ -252,11 +269,17 @@ def pendulum_mode(setup: PhaseSetup) -> dict:
             "candidates_period_s": [float(2 * math.pi / lam[i].imag) for i in cand]}
 
 
-def shaper(kind: str, mode: dict) -> list[tuple[float, float]]:
-    """ZV or ZVD impulses ``(t_i, A_i)`` for a mode of damping ``ζ`` and damped period ``T_d``.
+def shaper(kind: str, mode: dict, tolerance: float = EI_TOLERANCE) -> list[tuple[float, float]]:
+    """ZV, ZVD or EI impulses ``(t_i, A_i)`` for a mode of damping ``ζ`` and damped period ``T_d``.
 
     ``K = exp(−ζπ/√(1 − ζ²))``; ZV: ``[1, K]/(1 + K)`` at ``0, T_d/2``;
-    ZVD: ``[1, 2K, K²]/(1 + K)²`` at ``0, T_d/2, T_d``.
+    ZVD: ``[1, 2K, K²]/(1 + K)²`` at ``0, T_d/2, T_d``;
+    EI (extra-insensitive, vibration tolerance ``V``, Singhose's closed form
+    for an undamped mode): ``[(1 + V)/4, (1 − V)/2, (1 + V)/4]`` at
+    ``0, T_d/2, T_d``.  Its residual amplitude at the design frequency is
+    ``V`` (not 0): the design trades that for a wider band where it stays
+    below ``V``.  The undamped form is used as it stands, because the modes
+    here have ``ζ ≈ 3e-5``: damping changes the exact amplitudes by ``O(ζ)``.
     """
     z, Td = mode["zeta"], mode["period_s"]
     K = math.exp(-z * math.pi / math.sqrt(1 - z * z))
@@ -265,13 +288,16 @@ def shaper(kind: str, mode: dict) -> list[tuple[float, float]]:
     if kind == "zvd":
         s = (1 + K) ** 2
         return [(0.0, 1 / s), (Td / 2, 2 * K / s), (Td, K * K / s)]
+    if kind == "ei":
+        V = tolerance
+        return [(0.0, (1 + V) / 4), (Td / 2, (1 - V) / 2), (Td, (1 + V) / 4)]
     raise ValueError(kind)
 
 
 def baselines(setup: PhaseSetup, mode: dict) -> dict[str, dp.Profile]:
-    """The cycloidal law over the window, and that command through ZV and ZVD shapers."""
+    """The cycloidal law over the window, and that command through the ZV, ZVD and EI shapers."""
     out = {"cycloidal": dp.law_profile(setup.drive, "cycloidal", setup.t_start, setup.t_end, setup.start, setup.end)}
-    for kind in ("zv", "zvd"):
+    for kind in SHAPERS:
         out[kind] = dp.Profile(setup.drive, "shaped", setup.t_start, setup.start, setup.end, law="cycloidal",
                                base_duration=setup.duration, impulses=shaper(kind, mode), label=kind)
     return out
@@ -279,24 +305,52 @@ def baselines(setup: PhaseSetup, mode: dict) -> dict[str, dp.Profile]:
 
 # -- the optimisation ----------------------------------------------------------------
 
+def _observed_columns(setup: PhaseSetup, move: float, observe: float) -> tuple[int, list[int]]:
+    """Steps ``N`` of a run from the phase's start to ``observe`` s after a move of ``move`` s, and the
+    columns of its states (state after step j at ``t_start + (j+1) h``) on the recording grid from the
+    move's end to ``observe`` s after it."""
+    h = setup.step
+    rec = int(round(setup.record_interval / h)) if setup.record_interval >= h else 1
+    N = int(math.ceil((move + observe) / h - 1e-9))
+    N = int(math.ceil(N / rec) * rec)
+    t_after = np.arange(1, N + 1) * h
+    cols = [j for j in range(rec - 1, N, rec) if move - 1e-9 <= t_after[j] <= move + observe + 1e-9]
+    return N, cols
+
+
+def residual_energy(setup: PhaseSetup, profile: dp.Profile, stepper: DrivenStepper | None = None,
+                    observe: float = OBSERVE_S) -> float:
+    """The figure of merit of :func:`evaluate` (mean residual energy over ``observe`` s after the move, J),
+    computed in one compiled call (no recording): what the sensitivity curves evaluate many times."""
+    stepper = stepper or DrivenStepper(setup.module)
+    N, cols = _observed_columns(setup, profile.t_end - setup.t_start, observe)
+    u = setup.reference(profile)(stage_times(setup.t_start, setup.step, N))  # (N, 4, nu)
+    U = np.ascontiguousarray(u.transpose(2, 0, 1).reshape(stepper.nu, 4 * N))
+    X = np.asarray(stepper.steps(N)(setup.x_start, U, setup.step, setup.p))
+    if not np.isfinite(X).all():
+        return math.nan
+    E = np.asarray(stepper.energy.map(len(cols))(X[:, cols], setup.p)).ravel()
+    return float(np.mean(E) - setup.E_eq)
+
+
 class ResidualProblem:
     """``J(c)``: mean residual energy (J) over :data:`OBSERVE_S` after a spline move with free coefficients ``c``.
 
     The reference of every RK4 stage is affine in ``c`` (the basis at the
     stage times is numbers), so the graph is ``c → U → N RK4 steps → E_mech``
-    and CasADi differentiates it end to end.
+    and CasADi differentiates it end to end.  Several problems (load models,
+    samples of uncertain parameters) can share one symbol ``c``
+    (:class:`DesignProblem` combines them).
     """
 
     def __init__(self, setup: PhaseSetup, n_free: int = N_FREE, observe: float = OBSERVE_S,
-                 stepper: DrivenStepper | None = None):
+                 stepper: DrivenStepper | None = None, c=None):
         import casadi as ca
 
         self.setup, self.n_free = setup, n_free
         s, h, T = setup, setup.step, setup.duration
         self.knots = dp.clamped_knots(n_free + 6)
-        rec = int(round(s.record_interval / h)) if s.record_interval >= h else 1
-        N = int(math.ceil((T + observe) / h - 1e-9))
-        N = int(math.ceil(N / rec) * rec)
+        N, cols = _observed_columns(s, T, observe)
         self.stepper = stepper or DrivenStepper(s.module, differentiable=True)
         nd, nu = len(s.drive_names), self.stepper.nu
         k = s.drive_names.index(s.drive)
@@ -306,17 +360,14 @@ class ResidualProblem:
         U0 = np.zeros((nu, 4 * N))
         for d, name in enumerate(s.drive_names):
             U0[d] = s.held[name]
-        c = ca.MX.sym("c", n_free)
+        c = ca.MX.sym("c", n_free) if c is None else c
         rows = [ca.MX(1, 4 * N) for _ in range(nu)]
         for j, row in enumerate((k, nd + k, 2 * nd + k)):
             U0[row] = const[j]
             rows[row] = ca.mtimes(ca.DM(G[j]), c).T
         U = ca.DM(U0) + ca.vertcat(*rows)
         X = self.stepper.steps(N)(s.x_start, U, h, s.p)
-        # samples on the recording grid from the move's end to OBSERVE_S after it (t_j = t_start + (j+1) h)
-        t_after = (np.arange(1, N + 1)) * h
-        cols = [j for j in range(rec - 1, N, rec) if t_after[j] >= T - 1e-9 and t_after[j] <= T + observe + 1e-9]
-        self.observed_times = s.t_start + t_after[cols]
+        self.observed_times = s.t_start + (np.arange(1, N + 1) * h)[cols]
         E = self.stepper.energy.map(len(cols))(X[:, cols], s.p)[0]
         self.c = c
         self.J = ca.sum2(E) / len(cols) - s.E_eq
@@ -344,30 +395,142 @@ class ResidualProblem:
                 const.append(scale * k)
         return G, const
 
-    def initial(self) -> np.ndarray:
-        """Free coefficients of the least-squares fit of the cycloid (the start of the optimisation)."""
+    def fit(self, profile: dp.Profile | None = None) -> np.ndarray:
+        """Free coefficients of the least-squares fit of ``s(τ)`` of ``profile`` compressed (or stretched)
+        in time onto the window (default: the cycloid over the window)."""
         tau = np.linspace(0.0, 1.0, 1001)
-        s, _, _ = dp.law("cycloidal", tau * (1 - 1e-12))
+        if profile is None:
+            s, _, _ = dp.law("cycloidal", tau * (1 - 1e-12))
+        else:
+            s, _, _ = profile.normalised(profile.t_start + tau * (1 - 1e-12) * profile.duration)
         B = dp.basis(self.knots, dp.DEGREE, tau)
         c, *_ = np.linalg.lstsq(B[:, 3:-3], s - B[:, -3:].sum(axis=1), rcond=None)
         return c
+
+    def initial(self) -> np.ndarray:
+        """Free coefficients of the least-squares fit of the cycloid (the default start of the optimisation)."""
+        return self.fit()
 
     def profile(self, c: np.ndarray, label: str = "optimized") -> dp.Profile:
         s = self.setup
         return dp.spline_profile(s.drive, s.t_start, s.t_end, s.start, s.end, c, label=label)
 
-    def solve(self, c0: np.ndarray | None = None, max_iter: int = 40, tol: float = 1e-9) -> dict:
-        """Minimise ``J`` with IPOPT (limited-memory Hessian, exact gradient); returns coefficients and stats."""
+    def solve(self, c0: np.ndarray | None = None, max_iter: int = MAX_ITER, **kw) -> dict:
+        """:meth:`DesignProblem.solve` of this problem alone."""
+        return DesignProblem([self], **kw).solve(c0, max_iter=max_iter)
+
+
+def _iteration_recorder(n: int, ng: int):
+    """A CasADi callback IPOPT calls after every iteration; it keeps ``(f, x)`` of each."""
+    import casadi as ca
+
+    class Recorder(ca.Callback):
+        def __init__(self):
+            ca.Callback.__init__(self)
+            self.iterates = []
+            self.construct("antisway_iterates", {})
+
+        def get_n_in(self):
+            return ca.nlpsol_n_out()
+
+        def get_n_out(self):
+            return 1
+
+        def get_name_in(self, i):
+            return ca.nlpsol_out(i)
+
+        def get_name_out(self, i):
+            return "ret"
+
+        def get_sparsity_in(self, i):
+            name = ca.nlpsol_out(i)
+            size = {"f": 1, "x": n, "lam_x": n, "g": ng, "lam_g": ng}.get(name, 0)
+            return ca.Sparsity.dense(size, 1)
+
+        def eval(self, arg):
+            self.iterates.append((float(arg[1]), np.asarray(arg[0]).ravel().copy()))
+            return [0]
+
+    return Recorder()
+
+
+class DesignProblem:
+    """The design objective over one or more members (load models × samples of uncertain parameters).
+
+    With ``r_m(c) = J_m(c) / J_m(c_cyc)`` each member's residual energy as a
+    fraction of what the cycloid's spline fit ``c_cyc`` leaves on it,
+
+    ``f(c) = (Σ_m r_m(c)^p)^(1/p) + w · R(c)``,  ``R(c) = ∫ r̈² dt / ∫ r̈_cyc² dt``,
+
+    a smooth maximum (the p-norm, :data:`SMOOTH_MAX_POWER` = 8: between the
+    worst ``r_m`` and ``M^(1/p)`` times it for ``M`` members; one member: its
+    ``r``) plus a small drive-effort term (``w`` = :data:`EFFORT_WEIGHT`; the
+    mean square acceleration relative to the cycloid's).  The effort term
+    makes the optimum well posed: without it the zero-swing moves form a flat
+    valley (on the lumped model every ``c`` that cancels the pendulum's two
+    modal amplitudes), along which IPOPT wandered and the design's outcome on
+    the other models changed by 40 % with a 1e-13 change of the dynamics.
+    With it, ``f`` near the valley is strictly convex in ``c`` (``R`` is a
+    positive-definite quadratic: the acceleration's B-spline basis has full
+    rank), so the minimum is an isolated point; it costs at most ``w · R``
+    (1e-4 of the cycloid's residual for ``R ≈ 1``) of residual.
+
+    Constraints are linear in ``c``: ``|ṙ| ≤ v_max``, ``|r̈| ≤ a_max`` and the
+    stroke at :data:`CONSTRAINT_SAMPLES` points (of the first member; all
+    share the window and the drive).
+    """
+
+    def __init__(self, members: list[ResidualProblem], weight: float = EFFORT_WEIGHT,
+                 power: int = SMOOTH_MAX_POWER, c_ref: np.ndarray | None = None):
         import casadi as ca
 
-        s = self.setup
-        c0 = self.initial() if c0 is None else np.asarray(c0, dtype=float)
-        scale = float(self.objective(c0))
-        if not scale > 0:
-            scale = 1.0
+        self.members, self.weight, self.power = members, float(weight), int(power)
+        first = members[0]
+        self.c = c = first.c
+        self.c_ref = first.initial() if c_ref is None else np.asarray(c_ref, dtype=float)
+        self.references = [float(m.objective(self.c_ref)) for m in members]
+        for m, J0 in zip(members, self.references):
+            if not J0 > 0:
+                raise UserError(f"{m.setup.phase} on {m.setup.variant}: the cycloid leaves no residual "
+                                f"({J0:.3g} J); nothing to design against")
+        r = ca.vertcat(*[m.J / J0 for m, J0 in zip(members, self.references)])
+        worst = r[0] if len(members) == 1 else ca.sum1(r ** self.power) ** (1.0 / self.power)
+        Ga, ka = first.limit_rows[2], first.limit_const[2]
+        acc = ca.mtimes(ca.DM(Ga), c) + ca.DM(ka)
+        acc_ref = Ga @ self.c_ref + ka
+        R = ca.sumsqr(acc) / float(acc_ref @ acc_ref)
+        self.f = worst + self.weight * R
+        self.ratios = ca.Function("residual_ratios", [c], [r])
+        self.objective = ca.Function("design_objective", [c], [self.f, worst, R])
+
+    def start(self, kind: str, mode: dict | None = None) -> np.ndarray:
+        """The start of the optimisation: ``cycloid`` (the spline fit of the cycloid over the window) or
+        ``zvd`` (the fit of the ZVD-shaped cycloid of ``mode`` compressed in time onto the window: the shaped
+        move is ``T + T_d`` long, so in the window it is the same shape, faster)."""
+        first = self.members[0]
+        if kind == "cycloid":
+            return first.initial()
+        if kind == "zvd":
+            s = first.setup
+            shaped = dp.Profile(s.drive, "shaped", s.t_start, s.start, s.end, law="cycloidal",
+                                base_duration=s.duration, impulses=shaper("zvd", mode))
+            return first.fit(shaped)
+        raise UserError(f"--start {kind!r}: allowed are {', '.join(STARTS)}")
+
+    def solve(self, c0: np.ndarray | None = None, max_iter: int = MAX_ITER, tol: float = IPOPT_TOL) -> dict:
+        """Minimise ``f`` with IPOPT (limited-memory Hessian, exact gradient).
+
+        Returns the best feasible iterate IPOPT visited (usually its last one),
+        IPOPT's return status, and the members' residuals there.
+        """
+        import casadi as ca
+
+        first = self.members[0]
+        s = first.setup
+        c0 = first.initial() if c0 is None else np.asarray(c0, dtype=float)
         vmax, amax = s.limits
-        Gr, Gv, Ga = self.limit_rows
-        kr, kv, ka = self.limit_const
+        Gr, Gv, Ga = first.limit_rows
+        kr, kv, ka = first.limit_const
         A = np.vstack([Gv, Ga])
         lo = np.concatenate([-vmax - kv, -amax - ka])
         hi = np.concatenate([vmax - kv, amax - ka])
@@ -375,12 +538,17 @@ class ResidualProblem:
             A = np.vstack([A, Gr])
             lo = np.concatenate([lo, s.stroke_limits[0] - kr])
             hi = np.concatenate([hi, s.stroke_limits[1] - kr])
-        nlp = {"x": self.c, "f": self.J / scale, "g": ca.mtimes(ca.DM(A), self.c)}
-        # A full-memory quasi-Newton model for a dozen unknowns; adaptive barrier updates keep the line
-        # search short (each trial point is a whole simulation).
-        opts = {"ipopt.hessian_approximation": "limited-memory", "ipopt.limited_memory_max_history": 2 * self.n_free,
+        nlp = {"x": self.c, "f": self.f, "g": ca.mtimes(ca.DM(A), self.c)}
+        recorder = _iteration_recorder(first.n_free, A.shape[0])
+        # A quasi-Newton model of full memory for a dozen unknowns; adaptive barrier updates keep the line
+        # search short (each trial point is a whole simulation per member).  The tolerances are ones IPOPT
+        # meets on these problems (f is O(1): the residual relative to the cycloid's): tol on the scaled KKT
+        # error, and an acceptable level it may stop at when progress stalls at the floor of the rounding.
+        opts = {"ipopt.hessian_approximation": "limited-memory", "ipopt.limited_memory_max_history": 2 * first.n_free,
                 "ipopt.mu_strategy": "adaptive", "ipopt.print_level": 0, "print_time": False,
-                "ipopt.max_iter": max_iter, "ipopt.tol": tol, "ipopt.sb": "yes"}
+                "ipopt.max_iter": int(max_iter), "ipopt.tol": tol, "ipopt.acceptable_tol": ACCEPTABLE_TOL,
+                "ipopt.acceptable_iter": ACCEPTABLE_ITER, "ipopt.acceptable_obj_change_tol": 1e-9,
+                "ipopt.sb": "yes", "iteration_callback": recorder}
         solver = ca.nlpsol("antisway", "ipopt", nlp, opts)
         wall = time.perf_counter()
         sol = solver(x0=c0, lbg=lo, ubg=hi)
@@ -388,11 +556,61 @@ class ResidualProblem:
         st = solver.stats()
         t_f = st.get("t_wall_nlp_f", 0.0)
         t_g = st.get("t_wall_nlp_grad_f", 0.0) + st.get("t_wall_nlp_jac_g", 0.0)
-        c = np.asarray(sol["x"]).ravel()
-        return {"coefficients": c, "objective_J": float(self.objective(c)), "initial_J": scale,
+        final = np.asarray(sol["x"]).ravel()
+        slack = 1e-9 * (1.0 + np.maximum(np.abs(lo), np.abs(hi)))
+        feasible = lambda c: bool(np.all(A @ c >= lo - slack) and np.all(A @ c <= hi + slack))
+        candidates = [(f, c) for f, c in recorder.iterates if feasible(c)]
+        if feasible(final):
+            candidates.append((float(sol["f"]), final))
+        c = min(candidates, key=lambda fc: fc[0])[1] if candidates else final
+        f, worst, R = (float(v) for v in self.objective(c))
+        ratios = np.asarray(self.ratios(c)).ravel()
+        return {"coefficients": c, "objective": f, "worst_ratio_smooth": worst, "effort": R,
+                "ratios": [float(x) for x in ratios],
+                "residuals_J": [float(x * J0) for x, J0 in zip(ratios, self.references)],
+                "cycloid_fit_J": list(self.references),
+                "members": [m.setup.variant + _sample_label(m) for m in self.members],
+                "objective_J": float(ratios[0] * self.references[0]), "initial_J": self.references[0],
+                "initial_objective": float(self.objective(c0)[0]),
+                "best_is_last": bool(np.array_equal(c, final)),
                 "iterations": int(st["iter_count"]), "status": st["return_status"], "success": bool(st["success"]),
-                "wall_s": wall, "objective_s": t_f, "derivative_s": t_g,
+                "converged": st["return_status"] in CONVERGED, "wall_s": wall, "objective_s": t_f,
+                "derivative_s": t_g, "effort_weight": self.weight, "smooth_max_power": self.power,
                 "evaluations": {"f": int(st.get("n_call_nlp_f", 0)), "grad_f": int(st.get("n_call_nlp_grad_f", 0))}}
+
+
+CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+def _sample_label(member: ResidualProblem) -> str:
+    return getattr(member, "sample_label", "")
+
+
+# -- uncertain parameters -------------------------------------------------------------
+
+def parse_uncertain(text: str) -> tuple[str, float]:
+    """``NAME=±P%`` (or ``NAME=P%``, ``NAME=±F`` with F a fraction) → ``(NAME, P/100)``; a UserError otherwise."""
+    name, sep, value = text.partition("=")
+    name, value = name.strip(), value.strip().lstrip("±").lstrip("+-").strip()
+    pct = value.endswith("%")
+    try:
+        x = float(value.rstrip("%")) / (100.0 if pct else 1.0)
+    except ValueError:
+        x = math.nan
+    if not sep or not name or not (0 < x < 1):
+        raise UserError(f"--uncertain {text!r}: give NAME=±P% with 0 < P < 100 (e.g. hang_depth=±20%)")
+    return name, x
+
+
+def samples(uncertain: list[tuple[str, float]], nominal: dict) -> list[dict]:
+    """Parameter samples of a robust design: the nominal point, then each uncertain parameter at
+    ``(1 ± δ)`` of its nominal value with the others nominal (``1 + 2k`` samples for ``k`` parameters; the
+    residual grows with the distance from the design point, so the ends of each range bound it, and the
+    one-at-a-time set keeps the cost linear in ``k``)."""
+    out = [{}]
+    for name, d in uncertain:
+        out += [{name: nominal[name] * (1 - d)}, {name: nominal[name] * (1 + d)}]
+    return out
 
 
 # -- a phase's study: design, baselines, evaluation on every model ----------------------
@@ -406,8 +624,9 @@ class PhaseStudy:
     mode: dict
     profiles: dict  # name -> Profile
     evaluations: list  # Evaluation, for every profile on every evaluated model
-    optimization: dict
+    optimization: dict  # profile name (optimized, robust) -> the solve's result
     window_s: float
+    sensitivity: list = field(default_factory=list)  # rows of the sensitivity curves (sensitivity_curves)
 
 
 def _with_window(scenario: Scenario, phase: str, duration: float) -> Scenario:
@@ -415,77 +634,226 @@ def _with_window(scenario: Scenario, phase: str, duration: float) -> Scenario:
     return scenario.with_changes({"cycle": {phase: [t0, t0 + duration]}}, f"--objective time ({phase} window)")
 
 
-def optimize_phase(phase: str, design: str = "lumped", scenario: Scenario | None = None,
-                   objective: str = "residual", bound: float | None = None, max_iter: int = 40,
-                   log=lambda text: None, machine: Machine | None = None) -> tuple[PhaseSetup, ResidualProblem, dict]:
-    """The optimised spline of ``phase`` on ``design``: minimal residual energy in the scenario's window,
-    or (``objective="time"``) the shortest window whose optimum is at most ``bound`` J (default: 1 % of
-    the cycloid's residual in the scenario's window), found by bisection on the window's length.  ``machine``:
-    the scenario's by default; without a scenario, the built-in crane."""
+def design_problem(phase: str, design: tuple[str, ...], scenario: Scenario, uncertain=(), step: float = DESIGN_STEP,
+                   steppers: dict | None = None) -> DesignProblem:
+    """The :class:`DesignProblem` of ``phase`` over the load models ``design`` × the samples of ``uncertain``
+    (``[(name, δ)]``), its runs at RK4 step ``step`` (s)."""
+    import casadi as ca
+
+    steppers = {} if steppers is None else steppers
+    c = ca.MX.sym("c", N_FREE)
+    members = []
+    for variant in design:
+        module = machine_of(None, scenario).module(variant)
+        nominal = dict(zip(module.PARAMETERS, run_parameters(module, scenario)))
+        for name, _d in uncertain:
+            if name not in nominal:
+                raise UserError(f"--uncertain {name}: {variant} has no parameter {name!r}")
+        for sample in samples(list(uncertain), nominal):
+            setup = phase_setup(variant, phase, scenario, parameters=sample, step=step)
+            if variant not in steppers:
+                steppers[variant] = DrivenStepper(setup.module, differentiable=True)
+            m = ResidualProblem(setup, stepper=steppers[variant], c=c)
+            m.sample_label = "".join(f" {k}={v:.4g}" for k, v in sample.items())
+            members.append(m)
+    return DesignProblem(members)
+
+
+def optimize_phase(phase: str, design="lumped", scenario: Scenario | None = None,
+                   objective: str = "residual", bound: float | None = None, max_iter: int = MAX_ITER,
+                   log=lambda text: None, machine: Machine | None = None, start: str = "cycloid",
+                   uncertain=(), step: float = DESIGN_STEP, label: str = "optimized"):
+    """The optimised spline of ``phase`` over the design models ``design`` (one name or a tuple; with
+    ``uncertain``, over their samples too): least :class:`DesignProblem` objective in the scenario's
+    window, or (``objective="time"``) the shortest window where every design member is left with at most
+    ``bound`` J (default: 1 % of the cycloid's residual on that member in the scenario's window), found by
+    bisection on the window's length.  Returns ``(setup of the first member, problem, result)``."""
     machine = machine_of(machine, scenario)
     scenario = scenario or default_scenario(machine)
-    setup = phase_setup(design, phase, scenario)
-    problem = ResidualProblem(setup)
-    result = problem.solve(max_iter=max_iter)
-    log(f"{phase} on {design}: residual {result['initial_J']:.4g} J (cycloid) -> {result['objective_J']:.4g} J in "
-        f"{result['iterations']} IPOPT iterations, {result['wall_s']:.1f} s ({result['status']})")
+    design = (design,) if isinstance(design, str) else tuple(design)
+    steppers: dict = {}
+    problem = design_problem(phase, design, scenario, uncertain, step, steppers)
+    mode = pendulum_mode(problem.members[0].setup) if start == "zvd" else None
+    result = problem.solve(problem.start(start, mode), max_iter=max_iter)
+    result["start"] = start
+    log(f"{phase} {label} on {','.join(design)} ({len(problem.members)} members, start {start}): worst residual "
+        f"{max(result['ratios']) * 100:.4g} % of the cycloid fit's, objective {result['initial_objective']:.4g} -> "
+        f"{result['objective']:.6g} in {result['iterations']} IPOPT iterations, {result['wall_s']:.1f} s "
+        f"({result['status']})")
     if objective == "residual":
-        return setup, problem, result
+        return problem.members[0].setup, problem, result
     if objective != "time":
         raise UserError(f"--objective {objective!r}: allowed are residual, time")
-    bound = 0.01 * result["initial_J"] if bound is None else float(bound)
-    if result["objective_J"] > bound:
-        raise UserError(f"--objective time: even the scenario's {phase} window ({setup.duration:g} s) leaves "
-                        f"{result['objective_J']:.3g} J > the bound {bound:.3g} J; lengthen the window or raise --bound")
-    best = (setup, problem, result)
-    lo, hi = 0.25 * setup.duration, setup.duration
-    history = [{"window_s": hi, "residual_J": result["objective_J"]}]
-    for _ in range(6):  # bisection: 1.6 % of the window
+    bounds = [0.01 * J0 if bound is None else float(bound) for J0 in problem.references]
+    meets = lambda r: all(J <= b for J, b in zip(r["residuals_J"], bounds))
+    if not meets(result):
+        raise UserError(f"--objective time: even the scenario's {phase} window "
+                        f"({problem.members[0].setup.duration:g} s) leaves {max(result['residuals_J']):.3g} J "
+                        f"> the bound; lengthen the window or raise --bound")
+    best = (problem.members[0].setup, problem, result)
+    lo, hi = 0.25 * problem.members[0].setup.duration, problem.members[0].setup.duration
+    history = [{"window_s": hi, "worst_residual_J": max(result["residuals_J"]), "meets_bound": True}]
+    for _ in range(6):  # bisection: 1.2 % of the window
         mid = 0.5 * (lo + hi)
-        s = phase_setup(design, phase, _with_window(scenario, phase, mid))
-        pr = ResidualProblem(s, stepper=problem.stepper)
-        r = pr.solve(max_iter=max_iter)
-        history.append({"window_s": mid, "residual_J": r["objective_J"]})
-        log(f"  window {mid:.3f} s: residual {r['objective_J']:.4g} J ({'within' if r['objective_J'] <= bound else 'above'}"
-            f" the bound {bound:.3g} J)")
-        if r["objective_J"] <= bound:
-            hi, best = mid, (s, pr, r)
+        pr = design_problem(phase, design, _with_window(scenario, phase, mid), uncertain, step, steppers)
+        r = pr.solve(pr.start(start, mode), max_iter=max_iter)
+        ok = meets(r)
+        history.append({"window_s": mid, "worst_residual_J": max(r["residuals_J"]), "meets_bound": ok,
+                        "status": r["status"]})
+        log(f"  window {mid:.3f} s: worst residual {max(r['residuals_J']):.4g} J "
+            f"({'within' if ok else 'above'} the bound) [{r['status']}]")
+        if ok:
+            hi, best = mid, (pr.members[0].setup, pr, r)
         else:
             lo = mid
     s, pr, r = best
-    r = {**r, "bound_J": bound, "window_search": history}
+    r = {**r, "start": start, "bounds_J": bounds, "window_search": history}
     return s, pr, r
 
 
-def study_phase(phase: str, design: str = "lumped", evaluate_on: tuple[str, ...] = ("lumped", "sphere", "box"),
+def study_phase(phase: str, design="lumped", evaluate_on: tuple[str, ...] = ("lumped", "sphere", "box"),
                 scenario: Scenario | None = None, objective: str = "residual", bound: float | None = None,
-                max_iter: int = 40, log=lambda text: None, machine: Machine | None = None) -> PhaseStudy:
-    """Optimise ``phase`` on ``design``, build the baselines there, and run every profile on every model
-    (of ``machine``: the scenario's by default; without a scenario, the built-in crane)."""
+                max_iter: int = MAX_ITER, log=lambda text: None, machine: Machine | None = None,
+                start: str = "cycloid", uncertain=(), step: float = DESIGN_STEP,
+                sensitivity_points: int = 0) -> PhaseStudy:
+    """Optimise ``phase``, build the baselines, and run every profile on every model (of ``machine``: the
+    scenario's by default; without a scenario, the built-in crane).
+
+    ``design``: one load model, or several (a tuple): then ``optimized`` is the design on the first alone and
+    ``robust`` the design over all of them (and over the samples of ``uncertain``, ``[(name, δ)]``); one model
+    with ``uncertain`` gives ``robust`` too.  ``sensitivity_points`` > 0: the sensitivity curves
+    (:func:`sensitivity_curves`) with that many hang-depth points.
+    """
     machine = machine_of(machine, scenario)
     scenario = scenario or default_scenario(machine)
+    design = (design,) if isinstance(design, str) else tuple(design)
     wall = time.perf_counter()
-    setup, problem, result = optimize_phase(phase, design, scenario, objective, bound, max_iter, log)
-    # The baselines move in the scenario's window; the optimised spline in its own, which is the same
+    designs = {"optimized": ((design[0],), ())}
+    if len(design) > 1 or uncertain:
+        designs["robust"] = (design, tuple(uncertain))
+    solved = {}
+    for name, (models, unc) in designs.items():
+        solved[name] = optimize_phase(phase, models, scenario, objective, bound, max_iter, log, start=start,
+                                      uncertain=unc, step=step, label=name)
+    # The baselines move in the scenario's window; the optimised splines in their own, which is the same
     # window unless --objective time shortened it.
-    same = objective == "residual"
-    base = setup if same else phase_setup(design, phase, scenario)
+    base = phase_setup(design[0], phase, scenario)
     mode = pendulum_mode(base)
-    log(f"  pendulum mode of {design} at the start of {phase}: T_d = {mode['period_s']:.4f} s, zeta = {mode['zeta']:.2e}")
-    profiles = {**baselines(base, mode), "optimized": problem.profile(result["coefficients"])}
+    log(f"  pendulum mode of {design[0]} at the start of {phase}: T_d = {mode['period_s']:.4f} s, "
+        f"zeta = {mode['zeta']:.2e}")
+    profiles = dict(baselines(base, mode))
+    for name, (setup, problem, result) in solved.items():
+        profiles[name] = problem.members[0].profile(result["coefficients"], label=name)
     evals = []
     for variant in evaluate_on:
-        s_base = base if variant == design else phase_setup(variant, phase, scenario)
-        s_opt = s_base if same else setup if variant == design else phase_setup(
-            variant, phase, _with_window(scenario, phase, setup.duration))
+        s_base = base if variant == design[0] else phase_setup(variant, phase, scenario)
         for name, prof in profiles.items():
-            ev = evaluate(s_opt if name == "optimized" else s_base, prof, name)
+            s = s_base
+            if prof.t_end != s_base.t_end and name in solved:  # a shortened window (--objective time)
+                s = phase_setup(variant, phase, _with_window(scenario, phase, prof.duration))
+            ev = evaluate(s, prof, name)
             evals.append(ev)
             log(f"  {name:<10} on {variant:<7}: residual {ev.residual_energy_J:10.4g} J, "
                 f"max position error {ev.max_position_error_m * 1e3:8.3f} mm")
-    result = {**{k: v for k, v in result.items() if k != "coefficients"},
-              "coefficients": [float(c) for c in result["coefficients"]], "n_free": problem.n_free,
-              "limits": {"velocity": setup.limits[0], "acceleration": setup.limits[1]},
-              "steps": int(round((setup.duration + OBSERVE_S) / setup.step)), "total_s": time.perf_counter() - wall}
-    return PhaseStudy(phase=phase, design=design, mode=mode, profiles=profiles, evaluations=evals,
-                      optimization=result, window_s=setup.duration)
+    optimization = {}
+    for name, (setup, problem, result) in solved.items():
+        optimization[name] = {**{k: v for k, v in result.items() if k != "coefficients"},
+                              "coefficients": [float(c) for c in result["coefficients"]], "n_free": N_FREE,
+                              "limits": {"velocity": setup.limits[0], "acceleration": setup.limits[1]},
+                              "design_step_s": setup.step, "design": list(designs[name][0]),
+                              "uncertain": {k: d for k, d in designs[name][1]},
+                              "steps": int(round((setup.duration + OBSERVE_S) / setup.step))}
+    optimization["total_s"] = time.perf_counter() - wall
+    study = PhaseStudy(phase=phase, design=",".join(design), mode=mode, profiles=profiles, evaluations=evals,
+                       optimization=optimization, window_s=solved["optimized"][0].duration)
+    if sensitivity_points:
+        t = time.perf_counter()
+        study.sensitivity = sensitivity_curves(phase, profiles, evaluate_on, scenario, sensitivity_points,
+                                               step=step, log=log)
+        optimization["sensitivity_s"] = time.perf_counter() - t
+    return study
+
+
+# -- sensitivity curves --------------------------------------------------------------
+
+HANG_RANGE = (0.7, 1.3)  # hang depth, factor of the nominal
+MASS_RANGE = (0.5, 2.0)  # load mass, factor of the nominal
+WIDTH_LEVEL = 0.05  # the insensitivity width: where the residual stays within this fraction of the cycloid's
+
+
+def sensitivity_grid(points: int) -> dict[str, np.ndarray]:
+    """Factors of the nominal value: hang depth evenly over :data:`HANG_RANGE` (``points``, odd so that the
+    nominal is on it), load mass geometrically over :data:`MASS_RANGE` (``points`` too)."""
+    n = max(3, int(points) | 1)
+    return {"hang_depth": np.linspace(*HANG_RANGE, n),
+            "load_mass": np.geomspace(*MASS_RANGE, n) if n > 1 else np.ones(1)}
+
+
+def sensitivity_curves(phase: str, profiles: dict, models, scenario: Scenario, points: int,
+                       step: float = DESIGN_STEP, log=lambda text: None) -> list[dict]:
+    """Residual energy of every profile on every model, against hang depth and load mass.
+
+    One parameter at a time is scaled by a factor of the grid
+    (:func:`sensitivity_grid`), the others nominal; the machine starts from
+    the equilibrium of that parameter vector and each profile runs as
+    designed (its design knows the nominal only).  Rows: ``profile, phase,
+    model, parameter, factor, residual_energy_J, cycloid_J`` (the cycloid's
+    at the same point) and ``ratio_to_cycloidal``.  The runs use RK4 step
+    ``step`` (s) and one compiled call each (:func:`residual_energy`).
+    """
+    out = []
+    machine = machine_of(None, scenario)
+    for variant in models:
+        module = machine.module(variant)
+        stepper = DrivenStepper(module)
+        nominal = dict(zip(module.PARAMETERS, run_parameters(module, scenario)))
+        for parameter, factors in sensitivity_grid(points).items():
+            for f in factors:
+                setup = phase_setup(variant, phase, scenario, parameters={parameter: nominal[parameter] * f},
+                                    step=step)
+                res = {name: residual_energy(setup, prof, stepper) for name, prof in profiles.items()}
+                for name, J in res.items():
+                    out.append({"profile": name, "phase": phase, "model": variant, "parameter": parameter,
+                                "factor": float(f), "residual_energy_J": J, "cycloid_J": res["cycloidal"],
+                                "ratio_to_cycloidal": J / res["cycloidal"]})
+        log(f"  sensitivity of {phase} on {variant}: {sum(len(v) for v in sensitivity_grid(points).values())} "
+            f"points x {len(profiles)} profiles")
+    return out
+
+
+def insensitivity_width(factors: np.ndarray, ratios: np.ndarray, level: float = WIDTH_LEVEL) -> dict:
+    """The interval of factors around 1 where ``ratio ≤ level``, by linear interpolation of ``log ratio``
+    between grid points: ``{"low", "high", "width"}`` (factors; ``width = high − low``), ``low``/``high``
+    at the grid's end where the curve stays below there (``censored``), all 0 where the nominal itself is
+    above ``level``."""
+    x, y = np.asarray(factors, float), np.log(np.maximum(np.asarray(ratios, float), 1e-300))
+    i0 = int(np.argmin(np.abs(x - 1.0)))
+    L = math.log(level)
+    if not y[i0] <= L:
+        return {"low": 1.0, "high": 1.0, "width": 0.0, "censored": False}
+
+    def edge(direction):
+        i = i0
+        while 0 <= i + direction < x.size and y[i + direction] <= L:
+            i += direction
+        j = i + direction
+        if not 0 <= j < x.size:
+            return float(x[i]), True
+        a = (L - y[i]) / (y[j] - y[i])
+        return float(x[i] + a * (x[j] - x[i])), False
+
+    lo, c1 = edge(-1)
+    hi, c2 = edge(+1)
+    return {"low": lo, "high": hi, "width": hi - lo, "censored": c1 or c2}
+
+
+def insensitivity_widths(rows: list[dict], level: float = WIDTH_LEVEL) -> list[dict]:
+    """:func:`insensitivity_width` of every (phase, profile, model, parameter) curve of ``rows``."""
+    out = []
+    keys = dict.fromkeys((r["phase"], r["profile"], r["model"], r["parameter"]) for r in rows)
+    for ph, prof, model, par in keys:
+        curve = sorted(((r["factor"], r["ratio_to_cycloidal"]) for r in rows
+                        if (r["phase"], r["profile"], r["model"], r["parameter"]) == (ph, prof, model, par)))
+        w = insensitivity_width(np.array([c[0] for c in curve]), np.array([c[1] for c in curve]), level)
+        out.append({"phase": ph, "profile": prof, "model": model, "parameter": par, "level": level, **w})
+    return out
