@@ -47,19 +47,35 @@ def build_parser() -> argparse.ArgumentParser:
     _common(s)
 
     op = sub.add_parser("optimize", help="anti-sway drive profiles: optimise a phase's drive on one load model "
-                                         "(CasADi + IPOPT), compare with cycloidal, ZV and ZVD on every model")
+                                         "or the worst case over several (CasADi + IPOPT), compare with "
+                                         "cycloidal, ZV, ZVD and EI on every model")
     op.add_argument("phase", help="lifting, telescoping, lowering, rotation, or all (each in turn)")
-    op.add_argument("--design", default="lumped", metavar="VARIANT",
-                    help="load model the profile is optimised on (default lumped)")
+    op.add_argument("--design", default="lumped", metavar="VARIANT[,VARIANT...]",
+                    help="load model(s) the profile is optimised on (default lumped); several, comma-separated: "
+                         "the profile `robust` minimises the worst case over them, and `optimized` is the design "
+                         "on the first alone")
+    op.add_argument("--uncertain", action="append", default=[], metavar="NAME=±P%",
+                    help="an uncertain parameter of the robust design (repeatable; e.g. hang_depth=±20%%): the "
+                         "design also covers NAME at (1 ± P/100) times nominal on every design model")
+    op.add_argument("--start", choices=("cycloid", "zvd"), default="cycloid",
+                    help="start of IPOPT: the cycloid's spline fit (default) or the ZVD-shaped cycloid "
+                         "compressed onto the window")
+    op.add_argument("--design-step", type=_positive("s"), default=1e-3, metavar="S",
+                    help="RK4 step of the design runs and sensitivity curves, s (default 0.001; the table's "
+                         "evaluation runs at the scenario's step)")
+    op.add_argument("--sensitivity", type=_count(0), default=7, metavar="N",
+                    help="sensitivity curves with N points each in hang depth (0.7-1.3x) and load mass "
+                         "(0.5-2x), N made odd; 0: none (default 7)")
     op.add_argument("--evaluate", nargs="+", metavar="VARIANT",
                     help="load models every profile is run on (default: all variants)")
     op.add_argument("--objective", choices=("residual", "time"), default="residual",
                     help="residual: least residual swing energy in the scenario's window (default); time: the "
-                         "shortest window whose residual is at most --bound")
+                         "shortest window whose residual is at most --bound on every design model")
     op.add_argument("--bound", type=_positive("J"), metavar="J",
-                    help="with --objective time: residual energy allowed, J (default 1 %% of the cycloid's)")
-    op.add_argument("--max-iter", type=_count(), default=40, metavar="N",
-                    help="IPOPT iterations, at most (default 40: the residual reaches its floor in 20-50)")
+                    help="with --objective time: residual energy allowed, J (default 1 %% of the cycloid's "
+                         "on each design model)")
+    op.add_argument("--max-iter", type=_count(), default=200, metavar="N",
+                    help="IPOPT iterations, at most (default 200; the solves converge in 30-100)")
     _scenario_options(op)
     op.add_argument("-o", "--out", type=Path, required=True, metavar="DIR", help="output folder")
     _common(op)

@@ -134,25 +134,36 @@ def cmd_optimize(args) -> int:
     phases = antisway.drive_phases(machine)
     if args.phase != "all" and args.phase not in phases:
         raise UserError(f"optimize: unknown phase {args.phase!r} (allowed: {', '.join(phases)}, all)")
-    for v in [args.design, *(args.evaluate or [])]:
+    design = tuple(v.strip() for v in args.design.split(","))
+    if len(set(design)) != len(design):
+        raise UserError(f"optimize: --design {args.design!r} names a load model twice")
+    for v in [*design, *(args.evaluate or [])]:
         if v not in machine.variants:
             raise UserError(f"optimize: unknown load model {v!r} (allowed: {', '.join(machine.variants)})")
     if args.bound is not None and args.objective != "time":
         raise UserError("optimize: --bound is for --objective time")
+    uncertain = [antisway.parse_uncertain(u) for u in args.uncertain]
     sc = _scenario(args, machine)
+    step = sc.checked_step(args.design_step, "--design-step")
+    for name, _d in uncertain:
+        for v in design:
+            if name not in machine.module(v).PARAMETERS:
+                raise UserError(f"optimize: --uncertain {name}: the {v} model has no parameter {name!r}")
     out = writable_dir(args.out, "-o/--out")
     quiet = args.quiet or args.json
     log = (lambda *a: None) if quiet else (lambda text: print(text, file=sys.stderr))
-    studies = [antisway.study_phase(ph, args.design, tuple(args.evaluate or machine.variants), sc, args.objective,
-                                    args.bound, args.max_iter, log)
+    studies = [antisway.study_phase(ph, design, tuple(args.evaluate or machine.variants), sc, args.objective,
+                                    args.bound, args.max_iter, log, start=args.start, uncertain=uncertain,
+                                    step=step, sensitivity_points=args.sensitivity)
                for ph in (phases if args.phase == "all" else (args.phase,))]
-    summary = write_study(studies, out, {"scenario": sc.source, "objective": args.objective})
+    summary = write_study(studies, out, {"scenario": sc.source, "objective": args.objective, "start": args.start})
     if args.json:
         _print_json(summary)
         return 0
     for r in summary["table"]:
-        if r["profile"] == "optimized":
-            _say(args, f"{r['phase']:<12} on {r['evaluated_model']:<7}: {r['ratio_to_cycloidal'] * 100:8.3g} % of the "
-                       f"cycloid's residual energy ({r['residual_energy_J']:.4g} J)")
+        if r["profile"] in ("optimized", "robust"):
+            _say(args, f"{r['phase']:<12} {r['profile']:<9} on {r['evaluated_model']:<7}: "
+                       f"{r['ratio_to_cycloidal'] * 100:8.3g} % of the cycloid's residual energy "
+                       f"({r['residual_energy_J']:.4g} J) [{r['solver_status']}]")
     _say(args, f"wrote {', '.join(summary['files'])} to {out}/")
     return 0

@@ -329,7 +329,7 @@ def residual_energy(setup: PhaseSetup, profile: dp.Profile, stepper: DrivenStepp
     X = np.asarray(stepper.steps(N)(setup.x_start, U, setup.step, setup.p))
     if not np.isfinite(X).all():
         return math.nan
-    E = np.asarray(stepper.energy.map(len(cols))(X[:, cols], setup.p)).ravel()
+    E = np.asarray(stepper.energy.map(len(cols))(X[:, cols], setup.p)[0]).ravel()  # output 0: E_mech
     return float(np.mean(E) - setup.E_eq)
 
 
