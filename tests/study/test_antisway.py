@@ -167,12 +167,13 @@ def test_optimize_lifting_then_simulate_the_profile(tmp_path, capsys):
     scenario = tmp_path / "limits.toml"
     scenario.write_text("[drive_limits]\nd2_cylinder1_m = [1.5, 3.0]\n")
     out = tmp_path / "opt"
-    # 20 IPOPT iterations (the default is 40) already reach 0.13 % of the cycloid's residual
-    assert main(["optimize", "lifting", "--evaluate", "lumped", "--scenario", str(scenario), "--max-iter", "20",
+    assert main(["optimize", "lifting", "--evaluate", "lumped", "--scenario", str(scenario), "--sensitivity", "0",
                  "-o", str(out), "-q"]) == 0
     rows = list(csv.DictReader(open(out / "antisway.csv")))
     by = {r["profile"]: r for r in rows}
-    assert set(by) == {"cycloidal", "zv", "zvd", "optimized"}
+    assert set(by) == {"cycloidal", "zv", "zvd", "ei", "optimized"}
+    assert by["optimized"]["solver_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    assert by["cycloidal"]["solver_status"] == "-"
     opt = float(by["optimized"]["residual_energy_J"])
     assert float(by["optimized"]["ratio_to_cycloidal"]) <= 0.01
     assert opt <= float(by["zvd"]["residual_energy_J"])

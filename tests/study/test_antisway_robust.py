@@ -1,0 +1,120 @@
+"""Anti-sway, second round (issue 23): converged and reproducible designs, robust designs over load models,
+the EI shaper and the sensitivity curves judged by their insensitivity width."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from cranegen.cli import main
+from cranegen.errors import UserError
+from cranegen.study.antisway import optimize as antisway
+
+
+def _amplitude(impulses, omega, zeta=0.0):
+    """Residual vibration amplitude of an impulse sequence on an undamped (or damped) mode of frequency ω,
+    relative to a single unit impulse: |Σ A_i e^{(ζω + iω_d) t_i}| / e^{ζω t_n}."""
+    wd = omega * math.sqrt(1 - zeta**2)
+    tn = impulses[-1][0]
+    return abs(sum(A * np.exp((zeta * omega + 1j * wd) * t) for t, A in impulses)) / math.exp(zeta * omega * tn)
+
+
+def _band(impulses, level, T=1.0):
+    """The band of frequency ratios around 1 where the amplitude stays ≤ level (fine grid)."""
+    ratios = np.linspace(0.3, 1.7, 14001)
+    ok = np.array([_amplitude(impulses, 2 * math.pi / T * r) <= level + 1e-12 for r in ratios])
+    i0 = int(np.argmin(np.abs(ratios - 1.0)))
+    if not ok[i0]:
+        return 0.0
+    lo = hi = i0
+    while lo > 0 and ok[lo - 1]:
+        lo -= 1
+    while hi < ratios.size - 1 and ok[hi + 1]:
+        hi += 1
+    return ratios[hi] - ratios[lo]
+
+
+def test_shapers_residual_and_insensitivity_in_frequency():
+    """ZV and ZVD leave nothing at the design frequency, EI leaves exactly V there; at the 5 % level EI's
+    band is wider than ZVD's, which is wider than ZV's (the shaping literature's order)."""
+    mode = {"zeta": 0.0, "period_s": 1.0}
+    zv, zvd, ei = (antisway.shaper(k, mode) for k in ("zv", "zvd", "ei"))
+    for imp in (zv, zvd, ei):
+        assert sum(A for _, A in imp) == pytest.approx(1.0, abs=1e-15)
+    w0 = 2 * math.pi
+    assert _amplitude(zv, w0) < 1e-12 and _amplitude(zvd, w0) < 1e-12
+    assert _amplitude(ei, w0) == pytest.approx(antisway.EI_TOLERANCE, rel=1e-9)
+    b_zv, b_zvd, b_ei = (_band(imp, 0.05) for imp in (zv, zvd, ei))
+    assert 0 < b_zv < b_zvd < b_ei
+    # EI's ±: the literature gives about 0.4 (±20 %) for V = 5 %, ZVD about 0.3 (±15 %)
+    assert b_ei == pytest.approx(0.40, abs=0.03) and b_zvd == pytest.approx(0.29, abs=0.03)
+    # a damped ZV still cancels its own mode exactly
+    damped = antisway.shaper("zv", {"zeta": 0.05, "period_s": 1.0})
+    assert _amplitude(damped, 2 * math.pi / math.sqrt(1 - 0.05**2), zeta=0.05) < 1e-12
+
+
+def test_insensitivity_width_interpolates_and_censors():
+    x = np.array([0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3])
+    y = np.array([1.0, 0.2, 0.01, 1e-4, 0.01, 0.02, 0.04])
+    w = antisway.insensitivity_width(x, y, 0.05)
+    # between 0.8 (0.2) and 0.9 (0.01) log-linearly: ln(0.05/0.01)/ln(0.2/0.01) of the way from 0.9 down
+    assert w["low"] == pytest.approx(0.9 - 0.1 * math.log(5) / math.log(20), rel=1e-12)
+    assert w["high"] == 1.3 and w["censored"]
+    assert antisway.insensitivity_width(x, np.full(7, 0.5), 0.05)["width"] == 0.0
+
+
+def test_uncertain_parameter_parsing_and_samples():
+    assert antisway.parse_uncertain("hang_depth=±20%") == ("hang_depth", pytest.approx(0.2))
+    assert antisway.parse_uncertain("load_mass=50%") == ("load_mass", pytest.approx(0.5))
+    for bad in ("hang_depth", "hang_depth=±120%", "=5%", "hang_depth=abc"):
+        with pytest.raises(UserError, match="--uncertain"):
+            antisway.parse_uncertain(bad)
+    s = antisway.samples([("hang_depth", 0.2), ("load_mass", 0.5)], {"hang_depth": 2.0, "load_mass": 1000.0})
+    assert s == [{}, {"hang_depth": 1.6}, {"hang_depth": 2.4}, {"load_mass": 500.0}, {"load_mass": 1500.0}]
+
+
+def test_optimize_option_errors(tmp_path, capsys):
+    cases = [(["--design", "lumped,lumped"], "names a load model twice"),
+             (["--design", "lumped,crate"], "unknown load model 'crate'"),
+             (["--uncertain", "hang_depth=±200%"], "--uncertain 'hang_depth=±200%'"),
+             (["--uncertain", "rope_colour=±5%"], "no parameter 'rope_colour'"),
+             (["--design-step", "0.0003"], "--design-step")]
+    for extra, message in cases:
+        assert main(["optimize", "rotation", *extra, "-o", str(tmp_path / "x")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and message in err[0], err
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.fixture(scope="module")
+def wide_limits():
+    from cranegen.study.cycle.scenario import default_scenario
+
+    sc = default_scenario()
+    return sc.with_changes({"drive_limits": {"d2_cylinder1_m": [1.5, 3.0]}}, "test")
+
+
+@pytest.mark.slow
+def test_design_is_reproducible_from_two_starts_and_a_perturbed_parameter(wide_limits):
+    """Lifting on lumped (the cheapest phase): from the cycloid, from the compressed ZVD, and with the hang
+    depth changed by 1e-12 relative, IPOPT converges to the same objective within 1e-3 relative."""
+    from cranegen.generated import lumped
+    from cranegen.study.cycle.simulation import run_parameters
+
+    L = float(dict(zip(lumped.PARAMETERS, run_parameters(lumped, wide_limits)))["hang_depth"])
+    results = []
+    for start, factor in (("cycloid", None), ("zvd", None), ("cycloid", 1 + 1e-12)):
+        sc = wide_limits
+        if factor is not None:
+            sc = sc.with_changes({"parameters": {"hang_depth": L * factor}}, "test: hang depth + 1e-12")
+        _setup, _problem, r = antisway.optimize_phase("lifting", ("lumped",), sc, start=start)
+        assert r["status"] in antisway.CONVERGED, r["status"]
+        results.append(r)
+    f = [r["objective"] for r in results]
+    assert max(f) - min(f) <= 1e-3 * min(f), f
+    # the design is a real improvement, not a stalled start
+    assert all(r["ratios"][0] < 0.01 for r in results)
+    assert results[1]["initial_objective"] > 2 * results[1]["objective"]
