@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed-test
 # machine's (~/.cache): what a run or a test finds there, the repository made.
 export CRANEGEN_CACHE ?= $(CURDIR)/$(VENV)/cranegen-cache
 
-.PHONY: install report test test-fast audit build check bench bench-sweep calibrate convergence clean
+.PHONY: install report antisway test test-fast audit build check bench bench-sweep calibrate convergence clean
 
 # The tests include the MuJoCo peer's (mass-matrix agreement), so they install
 # the optional `bench` extra too.
@@ -24,6 +24,11 @@ install: $(STAMP)
 ## the paper's study on the built-in default scenario: tables and figures in results/
 report: $(STAMP)
 	$(BIN)/cranegen report -o results
+
+## the committed anti-sway study (docs/antisway/, docs/antisway.md): every phase, `optimized` on lumped and
+## `robust` over lumped, sphere and box, with sensitivity curves (long: a robust design per phase)
+antisway: $(STAMP)
+	$(BIN)/cranegen optimize all --design lumped,sphere,box -o docs/antisway
 
 # Test processes (pytest-xdist): one per core; a file's tests stay in one process, so
 # its module fixtures (a model built, a study run) are made once.

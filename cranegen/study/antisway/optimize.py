@@ -547,12 +547,12 @@ class DesignProblem:
         opts = {"ipopt.hessian_approximation": "limited-memory", "ipopt.limited_memory_max_history": 2 * first.n_free,
                 "ipopt.mu_strategy": "adaptive", "ipopt.print_level": 0, "print_time": False,
                 "ipopt.max_iter": int(max_iter), "ipopt.tol": tol, "ipopt.acceptable_tol": ACCEPTABLE_TOL,
-                "ipopt.acceptable_iter": ACCEPTABLE_ITER, "ipopt.acceptable_obj_change_tol": 1e-9,
+                "ipopt.acceptable_iter": ACCEPTABLE_ITER,
                 "ipopt.sb": "yes", "iteration_callback": recorder}
         solver = ca.nlpsol("antisway", "ipopt", nlp, opts)
-        wall = time.perf_counter()
+        wall, cpu = time.perf_counter(), time.process_time()
         sol = solver(x0=c0, lbg=lo, ubg=hi)
-        wall = time.perf_counter() - wall
+        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
         st = solver.stats()
         t_f = st.get("t_wall_nlp_f", 0.0)
         t_g = st.get("t_wall_nlp_grad_f", 0.0) + st.get("t_wall_nlp_jac_g", 0.0)
@@ -574,7 +574,7 @@ class DesignProblem:
                 "initial_objective": float(self.objective(c0)[0]),
                 "best_is_last": bool(np.array_equal(c, final)),
                 "iterations": int(st["iter_count"]), "status": st["return_status"], "success": bool(st["success"]),
-                "converged": st["return_status"] in CONVERGED, "wall_s": wall, "objective_s": t_f,
+                "converged": st["return_status"] in CONVERGED, "wall_s": wall, "cpu_s": cpu, "objective_s": t_f,
                 "derivative_s": t_g, "effort_weight": self.weight, "smooth_max_power": self.power,
                 "evaluations": {"f": int(st.get("n_call_nlp_f", 0)), "grad_f": int(st.get("n_call_nlp_grad_f", 0))}}
 
