@@ -98,19 +98,26 @@ def wide_limits():
 
 
 @pytest.mark.slow
-def test_design_is_reproducible_from_two_starts_and_a_perturbed_parameter(wide_limits):
-    """Lifting on lumped (the cheapest phase): from the cycloid, from the compressed ZVD, and with the hang
-    depth changed by 1e-12 relative, IPOPT converges to the same objective within 1e-3 relative."""
+def test_design_is_reproducible_from_two_starts_and_a_perturbed_parameter():
+    """Lowering on lumped (the cheapest phase whose window is longer than a pendulum period, so that the
+    optimum is not pressed against the limits): from the cycloid, from the compressed ZVD, and with the hang
+    depth changed by 1e-12 relative, IPOPT converges to the same objective within 1e-3 relative.
+
+    (Lifting with wide limits, window 0.65 of a period, is not: the acceleration limits are active and the
+    two starts end in different local minima, 5 % apart in the objective; docs/antisway.md.)"""
     from cranegen.generated import lumped
     from cranegen.study.cycle.simulation import run_parameters
 
-    L = float(dict(zip(lumped.PARAMETERS, run_parameters(lumped, wide_limits)))["hang_depth"])
+    from cranegen.study.cycle.scenario import default_scenario
+
+    nominal = default_scenario()
+    L = float(dict(zip(lumped.PARAMETERS, run_parameters(lumped, nominal)))["hang_depth"])
     results = []
     for start, factor in (("cycloid", None), ("zvd", None), ("cycloid", 1 + 1e-12)):
-        sc = wide_limits
+        sc = nominal
         if factor is not None:
             sc = sc.with_changes({"parameters": {"hang_depth": L * factor}}, "test: hang depth + 1e-12")
-        _setup, _problem, r = antisway.optimize_phase("lifting", ("lumped",), sc, start=start)
+        _setup, _problem, r = antisway.optimize_phase("lowering", ("lumped",), sc, start=start)
         assert r["status"] in antisway.CONVERGED, r["status"]
         results.append(r)
     f = [r["objective"] for r in results]
@@ -118,3 +125,64 @@ def test_design_is_reproducible_from_two_starts_and_a_perturbed_parameter(wide_l
     # the design is a real improvement, not a stalled start
     assert all(r["ratios"][0] < 0.01 for r in results)
     assert results[1]["initial_objective"] > 2 * results[1]["objective"]
+
+
+@pytest.mark.slow
+@pytest.mark.audit
+def test_minimum_time_meets_the_bound_on_every_design_model(wide_limits):
+    """--objective time on lumped lifting: a window shorter than the scenario's, the design there within the
+    bound (1 % of the cycloid's residual in the scenario's window) when run afresh, and every shorter window
+    the bisection tried above the bound."""
+    full = antisway.phase_setup("lumped", "lifting", wide_limits)
+    setup, problem, r = antisway.optimize_phase("lifting", ("lumped",), wide_limits, objective="time")
+    assert setup.duration < full.duration
+    ev = antisway.evaluate(setup, problem.members[0].profile(r["coefficients"]), "fastest")
+    assert ev.residual_energy_J <= r["bounds_J"][0] * (1 + 1e-9)
+    for h in r["window_search"]:
+        assert h["meets_bound"] == (h["window_s"] >= setup.duration - 1e-12), r["window_search"]
+
+
+def _table(out):
+    return list(csv.DictReader(open(out / "antisway.csv")))
+
+
+@pytest.mark.slow
+@pytest.mark.audit
+@pytest.mark.parametrize("phase, limit", [("rotation", 0.01), ("lowering", 0.01)])
+def test_robust_design_over_three_models(tmp_path, phase, limit):
+    """Issue 23's acceptance: the robust rotation and lowering designs leave at most 1 % of the cycloid's
+    residual on every load model (evaluated at each model's own step), the solve converged, and in rotation
+    the robust design's 5 % insensitivity in hang depth is wider than EI's at a move no longer than the
+    cycloid's window."""
+    out = tmp_path / phase
+    assert main(["optimize", phase, "--design", "lumped,sphere,box", "--sensitivity", "7" if phase == "rotation"
+                 else "0", "-o", str(out), "-q"]) == 0
+    rows = _table(out)
+    robust = [r for r in rows if r["profile"] == "robust"]
+    assert {r["evaluated_model"] for r in robust} == {"lumped", "sphere", "box"}
+    assert all(r["solver_status"] in antisway.CONVERGED for r in robust)
+    assert max(float(r["ratio_to_cycloidal"]) for r in robust) <= limit
+    cyc = next(r for r in rows if r["profile"] == "cycloidal")
+    assert float(robust[0]["move_duration_s"]) <= float(cyc["move_duration_s"]) + 1e-12
+    if phase == "rotation":
+        sens = list(csv.DictReader(open(out / "sensitivity.csv")))
+        assert {r["profile"] for r in sens} == {"cycloidal", "zv", "zvd", "ei", "optimized", "robust"}
+        widths = {(w["profile"], w["model"]): float(w["width"]) for w in csv.DictReader(open(out / "insensitivity.csv"))
+                  if w["parameter"] == "hang_depth"}
+        for model in ("lumped", "sphere", "box"):
+            assert widths[("robust", model)] > widths[("ei", model)], widths
+
+
+@pytest.mark.slow
+@pytest.mark.audit
+def test_robust_lifting_fixes_the_sphere(tmp_path):
+    """The failure of the first round: lifting designed on lumped with wide limits leaves several times the
+    cycloid's residual on the sphere; the design over lumped, sphere and box leaves at most 10 % there."""
+    scenario = tmp_path / "limits.toml"
+    scenario.write_text("[drive_limits]\nd2_cylinder1_m = [1.5, 3.0]\n")
+    out = tmp_path / "lift"
+    assert main(["optimize", "lifting", "--design", "lumped,sphere,box", "--scenario", str(scenario),
+                 "--sensitivity", "0", "-o", str(out), "-q"]) == 0
+    by = {(r["profile"], r["evaluated_model"]): r for r in _table(out)}
+    assert by[("robust", "sphere")]["solver_status"] in antisway.CONVERGED
+    assert float(by[("robust", "sphere")]["ratio_to_cycloidal"]) <= 0.10
