@@ -186,3 +186,51 @@ def test_robust_lifting_fixes_the_sphere(tmp_path):
     by = {(r["profile"], r["evaluated_model"]): r for r in _table(out)}
     assert by[("robust", "sphere")]["solver_status"] in antisway.CONVERGED
     assert float(by[("robust", "sphere")]["ratio_to_cycloidal"]) <= 0.10
+
+
+def test_study_files_name_the_robust_profile_and_the_solver_status(tmp_path):
+    """write_study on a made-up study: antisway.csv has solver_status (IPOPT's for the designs, '-' for the
+    others) and a `robust` row whose design model lists the members; sensitivity.csv has a profile column
+    and insensitivity.csv the widths."""
+    from types import SimpleNamespace
+
+    from cranegen.study.antisway.optimize import PhaseStudy
+    from cranegen.study.antisway.report import write_study
+    from cranegen.study.cycle import profiles as dp
+
+    names = ("cycloidal", "zv", "zvd", "ei", "optimized", "robust")
+    profs = {n: dp.spline_profile("d1", 7.3, 13.0, np.pi / 2, 0.0, np.linspace(0.05, 0.95, 12), label=n) for n in names}
+    evals = [SimpleNamespace(variant=v, t=np.linspace(7.3, 14.0, 50), E_load=np.ones(50), move_end=13.0, profile=n,
+                             residual_energy_J=(10.0 if n == "cycloidal" else 0.1), max_position_error_m=0.01)
+             for v in ("lumped", "sphere") for n in names]
+    opt = lambda design, status: {"design": design, "status": status, "uncertain": {}, "members": design,
+                                  "design_step_s": 1e-3, "start": "cycloid", "iterations": 30, "wall_s": 1.0,
+                                  "derivative_s": 0.5, "initial_objective": 1.0, "objective": 1e-4,
+                                  "effort_weight": 1e-4, "effort": 1.0, "ratios": [1e-5] * len(design),
+                                  "limits": {"velocity": 1.0, "acceleration": 1.0}}
+    factors = [0.7, 1.0, 1.3]
+    sens = [{"profile": n, "phase": "rotation", "model": v, "parameter": "hang_depth", "factor": f,
+             "residual_energy_J": 1.0, "cycloid_J": 10.0, "ratio_to_cycloidal": 0.1 if f != 1.0 else 0.01}
+            for v in ("lumped", "sphere") for n in names for f in factors]
+    st = PhaseStudy(phase="rotation", design="lumped,sphere", mode={"period_s": 2.55, "zeta": 3e-5}, profiles=profs,
+                    evaluations=evals, optimization={"optimized": opt(["lumped"], "Solve_Succeeded"),
+                                                     "robust": opt(["lumped", "sphere"], "Solved_To_Acceptable_Level"),
+                                                     "total_s": 3.0},
+                    window_s=5.7, sensitivity=sens)
+    write_study([st], tmp_path, {"scenario": "test"})
+    rows = _table(tmp_path)
+    by = {(r["profile"], r["evaluated_model"]): r for r in rows}
+    assert by[("robust", "sphere")]["design_model"] == "lumped+sphere"
+    assert by[("robust", "sphere")]["solver_status"] == "Solved_To_Acceptable_Level"
+    assert by[("optimized", "lumped")]["solver_status"] == "Solve_Succeeded"
+    assert by[("ei", "lumped")]["solver_status"] == "-"
+    assert float(by[("robust", "lumped")]["ratio_to_cycloidal"]) == pytest.approx(0.01)
+    sens_rows = list(csv.DictReader(open(tmp_path / "sensitivity.csv")))
+    assert {r["profile"] for r in sens_rows} == set(names) and len(sens_rows) == len(sens)
+    widths = list(csv.DictReader(open(tmp_path / "insensitivity.csv")))
+    # 0.01 at the nominal, 0.1 at ±30 %: the 5 % level is crossed log-linearly between them
+    w = float(widths[0]["width"])
+    assert w == pytest.approx(2 * 0.3 * math.log(5) / math.log(10), rel=1e-6)
+    for f in ("drives_robust.json", "drives_ei.json", "sensitivity_rotation.png", "antisway.md"):
+        assert (tmp_path / f).is_file()
+    assert "robust" in (tmp_path / "antisway.md").read_text()

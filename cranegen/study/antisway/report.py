@@ -205,7 +205,7 @@ def sensitivity_figure(study: PhaseStudy, out: Path) -> Path:
                 ax.semilogy([p[0] for p in pts], [max(100 * p[1], 1e-8) for p in pts], "o-", ms=3,
                             color=COLOURS.get(prof), label=prof)
             ax.axhline(100 * WIDTH_LEVEL, color="k", lw=0.7, ls=":")
-            if par == "load_mass":
+            if par == "load_mass" and any(r["parameter"] == par for r in rows_):
                 ax.set_xscale("log")
             ax.set_xlabel(xlabel)
             ax.grid(alpha=0.3, which="both")
