@@ -65,6 +65,7 @@ IPOPT_TOL = 1e-7  # IPOPT's (scaled) convergence tolerance
 ACCEPTABLE_TOL = 1e-5  # ... and the looser one it may stop at after ACCEPTABLE_ITER acceptable iterations
 ACCEPTABLE_ITER = 8
 STARTS = ("cycloid", "zvd")
+RESTARTS = 2  # IPOPT restarts from the best iterate after a failed solve
 
 
 def drive_phases(machine: Machine | None = None) -> tuple[str, ...]:
@@ -539,7 +540,6 @@ class DesignProblem:
             lo = np.concatenate([lo, s.stroke_limits[0] - kr])
             hi = np.concatenate([hi, s.stroke_limits[1] - kr])
         nlp = {"x": self.c, "f": self.f, "g": ca.mtimes(ca.DM(A), self.c)}
-        recorder = _iteration_recorder(first.n_free, A.shape[0])
         # A quasi-Newton model of full memory for a dozen unknowns; adaptive barrier updates keep the line
         # search short (each trial point is a whole simulation per member).  The tolerances are ones IPOPT
         # meets on these problems (f is O(1): the residual relative to the cycloid's): tol on the scaled KKT
@@ -547,21 +547,35 @@ class DesignProblem:
         opts = {"ipopt.hessian_approximation": "limited-memory", "ipopt.limited_memory_max_history": 2 * first.n_free,
                 "ipopt.mu_strategy": "adaptive", "ipopt.print_level": 0, "print_time": False,
                 "ipopt.max_iter": int(max_iter), "ipopt.tol": tol, "ipopt.acceptable_tol": ACCEPTABLE_TOL,
-                "ipopt.acceptable_iter": ACCEPTABLE_ITER,
-                "ipopt.sb": "yes", "iteration_callback": recorder}
-        solver = ca.nlpsol("antisway", "ipopt", nlp, opts)
-        wall, cpu = time.perf_counter(), time.process_time()
-        sol = solver(x0=c0, lbg=lo, ubg=hi)
-        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-        st = solver.stats()
-        t_f = st.get("t_wall_nlp_f", 0.0)
-        t_g = st.get("t_wall_nlp_grad_f", 0.0) + st.get("t_wall_nlp_jac_g", 0.0)
-        final = np.asarray(sol["x"]).ravel()
+                "ipopt.acceptable_iter": ACCEPTABLE_ITER, "ipopt.sb": "yes"}
         slack = 1e-9 * (1.0 + np.maximum(np.abs(lo), np.abs(hi)))
         feasible = lambda c: bool(np.all(A @ c >= lo - slack) and np.all(A @ c <= hi + slack))
-        candidates = [(f, c) for f, c in recorder.iterates if feasible(c)]
-        if feasible(final):
-            candidates.append((float(sol["f"]), final))
+        # IPOPT may end a solve with a failure status (Error_In_Step_Computation: its limited-memory model
+        # degenerates near the floor of the rounding); it is then restarted from the best feasible iterate
+        # with a fresh model, at most RESTARTS times, and the status reported is the last solve's.
+        # ("statuses" lists every solve's.)
+        statuses, iterations, wall, cpu, t_f, t_g, n_f, n_g = [], 0, 0.0, 0.0, 0.0, 0.0, 0, 0
+        start, candidates = c0, []
+        for _attempt in range(1 + RESTARTS):
+            recorder = _iteration_recorder(first.n_free, A.shape[0])
+            solver = ca.nlpsol("antisway", "ipopt", nlp, {**opts, "iteration_callback": recorder})
+            w0, p0 = time.perf_counter(), time.process_time()
+            sol = solver(x0=start, lbg=lo, ubg=hi)
+            wall, cpu = wall + time.perf_counter() - w0, cpu + time.process_time() - p0
+            st = solver.stats()
+            t_f += st.get("t_wall_nlp_f", 0.0)
+            t_g += st.get("t_wall_nlp_grad_f", 0.0) + st.get("t_wall_nlp_jac_g", 0.0)
+            n_f += int(st.get("n_call_nlp_f", 0))
+            n_g += int(st.get("n_call_nlp_grad_f", 0))
+            iterations += int(st["iter_count"])
+            statuses.append(st["return_status"])
+            final = np.asarray(sol["x"]).ravel()
+            candidates += [(f, c) for f, c in recorder.iterates if feasible(c)]
+            if feasible(final):
+                candidates.append((float(sol["f"]), final))
+            if st["return_status"] in (*CONVERGED, "Maximum_Iterations_Exceeded") or not candidates:
+                break  # done, or the iteration budget (--max-iter) spent
+            start = min(candidates, key=lambda fc: fc[0])[1]
         c = min(candidates, key=lambda fc: fc[0])[1] if candidates else final
         f, worst, R = (float(v) for v in self.objective(c))
         ratios = np.asarray(self.ratios(c)).ravel()
@@ -573,10 +587,10 @@ class DesignProblem:
                 "objective_J": float(ratios[0] * self.references[0]), "initial_J": self.references[0],
                 "initial_objective": float(self.objective(c0)[0]),
                 "best_is_last": bool(np.array_equal(c, final)),
-                "iterations": int(st["iter_count"]), "status": st["return_status"], "success": bool(st["success"]),
-                "converged": st["return_status"] in CONVERGED, "wall_s": wall, "cpu_s": cpu, "objective_s": t_f,
-                "derivative_s": t_g, "effort_weight": self.weight, "smooth_max_power": self.power,
-                "evaluations": {"f": int(st.get("n_call_nlp_f", 0)), "grad_f": int(st.get("n_call_nlp_grad_f", 0))}}
+                "iterations": iterations, "status": statuses[-1], "statuses": statuses,
+                "success": statuses[-1] in CONVERGED, "converged": statuses[-1] in CONVERGED, "wall_s": wall,
+                "cpu_s": cpu, "objective_s": t_f, "derivative_s": t_g, "effort_weight": self.weight,
+                "smooth_max_power": self.power, "evaluations": {"f": n_f, "grad_f": n_g}}
 
 
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
