@@ -27,7 +27,9 @@ report: $(STAMP)
 
 ## the committed anti-sway study (docs/antisway/, docs/antisway.md): every phase, `optimized` on lumped and
 ## `robust` over lumped, sphere and box, with sensitivity curves (long: a robust design per phase)
+## docs/antisway/small/ is the small one a test compares with a fresh run (lowering on lumped, a minute)
 antisway: $(STAMP)
+	$(BIN)/cranegen optimize lowering --evaluate lumped --sensitivity 0 -o docs/antisway/small
 	$(BIN)/cranegen optimize all --design lumped,sphere,box -o docs/antisway
 
 # Test processes (pytest-xdist): one per core; a file's tests stay in one process, so

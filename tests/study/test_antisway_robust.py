@@ -234,3 +234,26 @@ def test_study_files_name_the_robust_profile_and_the_solver_status(tmp_path):
     for f in ("drives_robust.json", "drives_ei.json", "sensitivity_rotation.png", "antisway.md"):
         assert (tmp_path / f).is_file()
     assert "robust" in (tmp_path / "antisway.md").read_text()
+
+
+@pytest.mark.slow
+@pytest.mark.audit
+def test_committed_small_study_is_current(tmp_path):
+    """docs/antisway/small/ (made by `make antisway`) is what the code gives today: the baselines' residuals
+    to 1e-9 relative (deterministic runs; rounding differences between builds are ~1e-13), the optimised
+    design's objective to 1e-3 relative (the reproducibility the regulariser buys), its status converged."""
+    import json
+    from pathlib import Path
+
+    committed = Path(__file__).resolve().parents[2] / "docs" / "antisway" / "small"
+    out = tmp_path / "small"
+    assert main(["optimize", "lowering", "--evaluate", "lumped", "--sensitivity", "0", "-o", str(out), "-q"]) == 0
+    old = {r["profile"]: r for r in _table(committed)}
+    new = {r["profile"]: r for r in _table(out)}
+    assert set(old) == set(new)
+    for name in ("cycloidal", "zv", "zvd", "ei"):
+        assert float(new[name]["residual_energy_J"]) == pytest.approx(float(old[name]["residual_energy_J"]), rel=1e-9)
+    j_old = json.loads((committed / "optimization.json").read_text())["phases"]["lowering"]["optimization"]
+    j_new = json.loads((out / "optimization.json").read_text())["phases"]["lowering"]["optimization"]
+    assert j_new["optimized"]["objective"] == pytest.approx(j_old["optimized"]["objective"], rel=1e-3)
+    assert new["optimized"]["solver_status"] in antisway.CONVERGED
