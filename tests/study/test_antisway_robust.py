@@ -168,7 +168,7 @@ def test_robust_design_over_three_models(tmp_path, phase, limit):
         sens = list(csv.DictReader(open(out / "sensitivity.csv")))
         assert {r["profile"] for r in sens} == {"cycloidal", "zv", "zvd", "ei", "optimized", "robust"}
         widths = {(w["profile"], w["model"]): float(w["width"]) for w in csv.DictReader(open(out / "insensitivity.csv"))
-                  if w["parameter"] == "hang_depth"}
+                  if w["parameter"] == "hang_depth" and w["measure"] == "amplitude"}
         for model in ("lumped", "sphere", "box"):
             assert widths[("robust", model)] > widths[("ei", model)], widths
 
@@ -228,9 +228,11 @@ def test_study_files_name_the_robust_profile_and_the_solver_status(tmp_path):
     sens_rows = list(csv.DictReader(open(tmp_path / "sensitivity.csv")))
     assert {r["profile"] for r in sens_rows} == set(names) and len(sens_rows) == len(sens)
     widths = list(csv.DictReader(open(tmp_path / "insensitivity.csv")))
-    # 0.01 at the nominal, 0.1 at ±30 %: the 5 % level is crossed log-linearly between them
-    w = float(widths[0]["width"])
-    assert w == pytest.approx(2 * 0.3 * math.log(5) / math.log(10), rel=1e-6)
+    # 0.01 at the nominal, 0.1 at ±30 %: the 5 % level is crossed log-linearly between them; the amplitude's
+    # (0.25 % in energy) is above the nominal already
+    by_measure = {w["measure"]: float(w["width"]) for w in widths[:2]}
+    assert by_measure["energy"] == pytest.approx(2 * 0.3 * math.log(5) / math.log(10), rel=1e-6)
+    assert by_measure["amplitude"] == 0.0
     for f in ("drives_robust.json", "drives_ei.json", "sensitivity_rotation.png", "antisway.md"):
         assert (tmp_path / f).is_file()
     assert "robust" in (tmp_path / "antisway.md").read_text()

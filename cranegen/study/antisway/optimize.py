@@ -793,6 +793,9 @@ def study_phase(phase: str, design="lumped", evaluate_on: tuple[str, ...] = ("lu
 HANG_RANGE = (0.7, 1.3)  # hang depth, factor of the nominal
 MASS_RANGE = (0.5, 2.0)  # load mass, factor of the nominal
 WIDTH_LEVEL = 0.05  # the insensitivity width: where the residual stays within this fraction of the cycloid's
+# ... measured on the residual energy, and on the amplitude (energy ∝ amplitude²: 5 % of the amplitude is
+# 0.25 % of the energy), the measure of the shaping literature
+WIDTH_LEVELS = {"energy": WIDTH_LEVEL, "amplitude": WIDTH_LEVEL**2}
 
 
 def sensitivity_grid(points: int) -> dict[str, np.ndarray]:
@@ -861,13 +864,16 @@ def insensitivity_width(factors: np.ndarray, ratios: np.ndarray, level: float = 
     return {"low": lo, "high": hi, "width": hi - lo, "censored": c1 or c2}
 
 
-def insensitivity_widths(rows: list[dict], level: float = WIDTH_LEVEL) -> list[dict]:
-    """:func:`insensitivity_width` of every (phase, profile, model, parameter) curve of ``rows``."""
+def insensitivity_widths(rows: list[dict], levels: dict = WIDTH_LEVELS) -> list[dict]:
+    """:func:`insensitivity_width` of every (phase, profile, model, parameter) curve of ``rows`` at every
+    level of ``levels`` ({measure: level of the energy ratio}): rows with ``measure`` and ``level``."""
     out = []
     keys = dict.fromkeys((r["phase"], r["profile"], r["model"], r["parameter"]) for r in rows)
     for ph, prof, model, par in keys:
         curve = sorted(((r["factor"], r["ratio_to_cycloidal"]) for r in rows
                         if (r["phase"], r["profile"], r["model"], r["parameter"]) == (ph, prof, model, par)))
-        w = insensitivity_width(np.array([c[0] for c in curve]), np.array([c[1] for c in curve]), level)
-        out.append({"phase": ph, "profile": prof, "model": model, "parameter": par, "level": level, **w})
+        for measure, level in levels.items():
+            w = insensitivity_width(np.array([c[0] for c in curve]), np.array([c[1] for c in curve]), level)
+            out.append({"phase": ph, "profile": prof, "model": model, "parameter": par, "measure": measure,
+                        "level": level, **w})
     return out

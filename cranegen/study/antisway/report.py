@@ -33,7 +33,7 @@ COLUMNS = ("profile", "design_model", "evaluated_model", "phase", "residual_ener
            "max_position_error_m", "move_duration_s", "peak_velocity", "peak_acceleration", "solver_status")
 SENSITIVITY_COLUMNS = ("profile", "phase", "model", "parameter", "factor", "residual_energy_J", "cycloid_J",
                        "ratio_to_cycloidal")
-WIDTH_COLUMNS = ("phase", "profile", "model", "parameter", "level", "low", "high", "width", "censored")
+WIDTH_COLUMNS = ("phase", "profile", "model", "parameter", "measure", "level", "low", "high", "width", "censored")
 COLOURS = {"cycloidal": "0.4", "zv": "tab:orange", "zvd": "tab:green", "ei": "tab:purple", "optimized": "tab:blue",
            "robust": "tab:red"}
 
@@ -110,21 +110,22 @@ def markdown(studies: list[PhaseStudy], table: list[dict], widths: list[dict]) -
                              + ", ".join(f"{k} {r['ratio_to_cycloidal'] * 100:.3g} %" for k, r in opt.items()) + ".")
         ws = [w for w in widths if w["phase"] == st.phase]
         if ws:
-            lines += ["", f"Insensitivity: factors of the nominal where the residual stays within "
-                          f"{WIDTH_LEVEL * 100:g} % of the cycloid's at the same parameters (width = high − low; "
-                          f"≥ where the curve stays below it to the grid's end; 0: above it at the nominal)", "",
-                      "| profile | model | hang depth | width | load mass | width |", "|---|---|---|---:|---|---:|"]
+            lines += ["", f"Insensitivity: the interval of factors of the nominal where the residual stays within "
+                          f"{WIDTH_LEVEL * 100:g} % of the cycloid's at the same parameters, in energy and in "
+                          f"amplitude (= {WIDTH_LEVEL ** 2 * 100:g} % in energy); width = high − low, ≥ where "
+                          f"the curve stays below the level to the grid's end, 0 where it is above it at the nominal.",
+                      "", "| profile | model | hang depth, energy | amplitude | load mass, energy | amplitude |",
+                      "|---|---|---:|---:|---:|---:|"]
             for prof in dict.fromkeys(w["profile"] for w in ws):
                 for model in dict.fromkeys(w["model"] for w in ws):
                     cells = []
                     for par in ("hang_depth", "load_mass"):
-                        w = next((w for w in ws if (w["profile"], w["model"], w["parameter"]) == (prof, model, par)),
-                                 None)
-                        if w is None:
-                            cells += ["", ""]
-                        else:
-                            ge = "≥ " if w["censored"] else ""
-                            cells += [f"{w['low']:.3f}–{w['high']:.3f}", f"{ge}{w['width']:.3f}"]
+                        for measure in ("energy", "amplitude"):
+                            w = next((w for w in ws if (w["profile"], w["model"], w["parameter"], w["measure"])
+                                      == (prof, model, par, measure)), None)
+                            cells.append("" if w is None else
+                                         f"{'≥ ' if w['censored'] else ''}{w['width']:.3f} "
+                                         f"({w['low']:.2f}–{w['high']:.2f})")
                     lines.append(f"| {prof} | {model} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
@@ -204,7 +205,8 @@ def sensitivity_figure(study: PhaseStudy, out: Path) -> Path:
                              if (r["model"], r["parameter"], r["profile"]) == (model, par, prof))
                 ax.semilogy([p[0] for p in pts], [max(100 * p[1], 1e-8) for p in pts], "o-", ms=3,
                             color=COLOURS.get(prof), label=prof)
-            ax.axhline(100 * WIDTH_LEVEL, color="k", lw=0.7, ls=":")
+            for level in (WIDTH_LEVEL, WIDTH_LEVEL**2):  # 5 % of the energy, 5 % of the amplitude
+                ax.axhline(100 * level, color="k", lw=0.7, ls=":")
             if par == "load_mass" and any(r["parameter"] == par for r in rows_):
                 ax.set_xscale("log")
             ax.set_xlabel(xlabel)
