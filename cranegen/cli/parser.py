@@ -57,9 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--uncertain", action="append", default=[], metavar="NAME=±P%",
                     help="an uncertain parameter of the robust design (repeatable; e.g. hang_depth=±20%%): the "
                          "design also covers NAME at (1 ± P/100) times nominal on every design model")
-    op.add_argument("--start", choices=("cycloid", "zvd"), default="cycloid",
-                    help="start of IPOPT: the cycloid's spline fit (default) or the ZVD-shaped cycloid "
-                         "compressed onto the window")
+    op.add_argument("--start", choices=("cycloid", "zvd", "best"), default="cycloid",
+                    help="start of IPOPT: the cycloid's spline fit (default), the ZVD-shaped cycloid "
+                         "compressed onto the window, or best: both, keeping the lower objective")
     op.add_argument("--design-step", type=_positive("s"), default=1e-3, metavar="S",
                     help="RK4 step of the design runs and sensitivity curves, s (default 0.001; the table's "
                          "evaluation runs at the scenario's step)")

@@ -64,7 +64,7 @@ MAX_ITER = 200  # IPOPT iterations, at most
 IPOPT_TOL = 1e-7  # IPOPT's (scaled) convergence tolerance
 ACCEPTABLE_TOL = 1e-5  # ... and the looser one it may stop at after ACCEPTABLE_ITER acceptable iterations
 ACCEPTABLE_ITER = 8
-STARTS = ("cycloid", "zvd")
+STARTS = ("cycloid", "zvd", "best")  # best: both, keep the lower objective
 RESTARTS = 2  # IPOPT restarts from the best iterate after a failed solve
 
 
@@ -687,10 +687,25 @@ def optimize_phase(phase: str, design="lumped", scenario: Scenario | None = None
     design = (design,) if isinstance(design, str) else tuple(design)
     steppers: dict = {}
     problem = design_problem(phase, design, scenario, uncertain, step, steppers)
-    mode = pendulum_mode(problem.members[0].setup) if start == "zvd" else None
-    result = problem.solve(problem.start(start, mode), max_iter=max_iter)
-    result["start"] = start
-    log(f"{phase} {label} on {','.join(design)} ({len(problem.members)} members, start {start}): worst residual "
+    if start not in STARTS:
+        raise UserError(f"--start {start!r}: allowed are {', '.join(STARTS)}")
+    mode = pendulum_mode(problem.members[0].setup) if start in ("zvd", "best") else None
+
+    def solve(pr):
+        """The solve from ``start``; ``best``: from both starts, the lower objective (where the limits are
+        active the problem has more than one local minimum: lifting in 0.65 of a period)."""
+        tried = []
+        for kind in (("cycloid", "zvd") if start == "best" else (start,)):
+            r = pr.solve(pr.start(kind, mode), max_iter=max_iter)
+            r["start"] = kind
+            tried.append(r)
+        best = min(tried, key=lambda r: (not r["converged"], r["objective"]))
+        if start == "best":
+            best["starts"] = {r["start"]: {"objective": r["objective"], "status": r["status"]} for r in tried}
+        return best
+
+    result = solve(problem)
+    log(f"{phase} {label} on {','.join(design)} ({len(problem.members)} members, start {result['start']}): worst residual "
         f"{max(result['ratios']) * 100:.4g} % of the cycloid fit's, objective {result['initial_objective']:.4g} -> "
         f"{result['objective']:.6g} in {result['iterations']} IPOPT iterations, {result['wall_s']:.1f} s "
         f"({result['status']})")
@@ -710,7 +725,7 @@ def optimize_phase(phase: str, design="lumped", scenario: Scenario | None = None
     for _ in range(6):  # bisection: 1.2 % of the window
         mid = 0.5 * (lo + hi)
         pr = design_problem(phase, design, _with_window(scenario, phase, mid), uncertain, step, steppers)
-        r = pr.solve(pr.start(start, mode), max_iter=max_iter)
+        r = solve(pr)
         ok = meets(r)
         history.append({"window_s": mid, "worst_residual_J": max(r["residuals_J"]), "meets_bound": ok,
                         "status": r["status"]})
@@ -721,7 +736,7 @@ def optimize_phase(phase: str, design="lumped", scenario: Scenario | None = None
         else:
             lo = mid
     s, pr, r = best
-    r = {**r, "start": start, "bounds_J": bounds, "window_search": history}
+    r = {**r, "bounds_J": bounds, "window_search": history}
     return s, pr, r
 
 
