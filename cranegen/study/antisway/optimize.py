@@ -586,7 +586,7 @@ class DesignProblem:
                 "members": [m.setup.variant + _sample_label(m) for m in self.members],
                 "objective_J": float(ratios[0] * self.references[0]), "initial_J": self.references[0],
                 "initial_objective": float(self.objective(c0)[0]),
-                "best_is_last": bool(np.array_equal(c, final)),
+                "best_is_last": bool(np.array_equal(c, final)), "feasible": bool(candidates),
                 "iterations": iterations, "status": statuses[-1], "statuses": statuses,
                 "success": statuses[-1] in CONVERGED, "converged": statuses[-1] in CONVERGED, "wall_s": wall,
                 "cpu_s": cpu, "objective_s": t_f, "derivative_s": t_g, "effort_weight": self.weight,
@@ -714,7 +714,9 @@ def optimize_phase(phase: str, design="lumped", scenario: Scenario | None = None
     if objective != "time":
         raise UserError(f"--objective {objective!r}: allowed are residual, time")
     bounds = [0.01 * J0 if bound is None else float(bound) for J0 in problem.references]
-    meets = lambda r: all(J <= b for J, b in zip(r["residuals_J"], bounds))
+    # a window meets the bound with a converged, feasible design only (a short window can make the limits
+    # infeasible; IPOPT's last point there is no move the drive can make)
+    meets = lambda r: r["converged"] and r["feasible"] and all(J <= b for J, b in zip(r["residuals_J"], bounds))
     if not meets(result):
         raise UserError(f"--objective time: even the scenario's {phase} window "
                         f"({problem.members[0].setup.duration:g} s) leaves {max(result['residuals_J']):.3g} J "
