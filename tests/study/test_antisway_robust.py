@@ -138,8 +138,10 @@ def test_minimum_time_meets_the_bound_on_every_design_model(wide_limits):
     assert setup.duration < full.duration
     ev = antisway.evaluate(setup, problem.members[0].profile(r["coefficients"]), "fastest")
     assert ev.residual_energy_J <= r["bounds_J"][0] * (1 + 1e-9)
+    # bisection: every window tried above the one found met the bound, every one below did not
     for h in r["window_search"]:
-        assert h["meets_bound"] == (h["window_s"] >= setup.duration - 1e-12), r["window_search"]
+        assert h["meets_bound"] == (h["window_s"] >= r["phase_window_s"] - 1e-12), r["window_search"]
+    assert min(h["move_s"] for h in r["window_search"] if h["meets_bound"]) == pytest.approx(setup.duration)
 
 
 def _table(out):

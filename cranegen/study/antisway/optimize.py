@@ -722,14 +722,18 @@ def optimize_phase(phase: str, design="lumped", scenario: Scenario | None = None
                         f"({problem.members[0].setup.duration:g} s) leaves {max(result['residuals_J']):.3g} J "
                         f"> the bound; lengthen the window or raise --bound")
     best = (problem.members[0].setup, problem, result)
-    lo, hi = 0.25 * problem.members[0].setup.duration, problem.members[0].setup.duration
-    history = [{"window_s": hi, "worst_residual_J": max(result["residuals_J"]), "meets_bound": True}]
+    # bisection on the phase's window (what _with_window sets); the move is that less the drive's rests
+    t0, t1 = dict((n, (a, b)) for n, a, b in scenario.windows)[phase]
+    lo, hi = 0.25 * (t1 - t0), t1 - t0
+    history = [{"window_s": hi, "move_s": problem.members[0].setup.duration,
+                "worst_residual_J": max(result["residuals_J"]), "meets_bound": True}]
     for _ in range(6):  # bisection: 1.2 % of the window
         mid = 0.5 * (lo + hi)
         pr = design_problem(phase, design, _with_window(scenario, phase, mid), uncertain, step, steppers)
         r = solve(pr)
         ok = meets(r)
-        history.append({"window_s": mid, "worst_residual_J": max(r["residuals_J"]), "meets_bound": ok,
+        history.append({"window_s": mid, "move_s": pr.members[0].setup.duration,
+                        "worst_residual_J": max(r["residuals_J"]), "meets_bound": ok,
                         "status": r["status"]})
         log(f"  window {mid:.3f} s: worst residual {max(r['residuals_J']):.4g} J "
             f"({'within' if ok else 'above'} the bound) [{r['status']}]")
@@ -738,7 +742,7 @@ def optimize_phase(phase: str, design="lumped", scenario: Scenario | None = None
         else:
             lo = mid
     s, pr, r = best
-    r = {**r, "bounds_J": bounds, "window_search": history}
+    r = {**r, "bounds_J": bounds, "window_search": history, "phase_window_s": hi}
     return s, pr, r
 
 
