@@ -38,6 +38,7 @@ COMMANDS = {"build": cmd_build, "describe": cmd_describe, "simulate": cmd_simula
             "sweep": cmd_sweep, "robustness": cmd_robustness, "optimize": cmd_optimize, "compare": cmd_compare,
             "animate": cmd_animate, "view": cmd_view, "plot": cmd_plot, "sensitivity": cmd_sensitivity}
 
+
 def _silence_stdout() -> None:
     """After a broken pipe (``cranegen ... | head``), send the rest of stdout nowhere.
 
@@ -48,6 +49,7 @@ def _silence_stdout() -> None:
         os.dup2(devnull, sys.stdout.fileno())
     except (OSError, ValueError, AttributeError):  # stdout is not a file (e.g. captured in tests)
         pass
+
 
 def _sigterm_as_interrupt():
     """Make SIGTERM (a scheduler's or a container's stop) end a command as Ctrl-C does: results kept, exit 143.
@@ -72,6 +74,7 @@ def _sigterm_as_interrupt():
     except ValueError:
         return None
 
+
 def _interrupted(args, err: KeyboardInterrupt) -> int:
     """The one message of an interrupted command: what ended it, what was kept, the command that resumes.
 
@@ -90,6 +93,7 @@ def _interrupted(args, err: KeyboardInterrupt) -> int:
         parts.append(f"resume with: {shlex.join(['cranegen', *args.argv])}")
     print("; ".join(parts), file=sys.stderr)
     return TERMINATED_EXIT if isinstance(err, Terminated) else INTERRUPTED_EXIT
+
 
 def main(argv=None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); return the exit code.

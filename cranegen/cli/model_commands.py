@@ -44,6 +44,7 @@ def cmd_build(args) -> int:
     _say(args, f"built {', '.join(timings)} into {args.out or b.default_output_dir()} in {total:.1f} s")
     return 0
 
+
 def cmd_describe(args) -> int:
     from ..spec.describe import describe, format_text
     from ..spec.model_file import read_model_file
@@ -65,6 +66,7 @@ def cmd_describe(args) -> int:
     else:
         print(format_text(desc))
     return 0
+
 
 def cmd_scenario(args) -> int:
     machine = _machine(args)

@@ -27,6 +27,7 @@ class _Parser(argparse.ArgumentParser):
             hint = did_you_mean(m.group(1), re.findall(r"'([^']*)'", m.group(2)))
         raise UserError(f"{self.prog}: {message}{hint} (see `{self.prog} --help`)")
 
+
 class _OldSpelling(argparse.Action):
     """An old option name kept for one release: it sets the new option's value and says so on stderr.
 
@@ -42,6 +43,7 @@ class _OldSpelling(argparse.Action):
               f"write {self.new} {values}", file=sys.stderr)
         setattr(namespace, self.dest, values)
 
+
 def _workers_option(parser, what: str) -> None:
     """``--workers N`` (at least 1) on ``parser`` or a mutually exclusive group; ``--jobs`` is its old spelling.
 
@@ -51,10 +53,12 @@ def _workers_option(parser, what: str) -> None:
     parser.add_argument("--jobs", type=_count(), metavar="N", dest="workers", action=_OldSpelling, new="--workers",
                         help=argparse.SUPPRESS)
 
+
 def _common(parser, json_flag=True):
     parser.add_argument("-q", "--quiet", action="store_true", help="print only errors (and --json output)")
     if json_flag:
         parser.add_argument("--json", action="store_true", help="print a machine-readable JSON result")
+
 
 def _check_variant(args, allowed) -> None:
     """The variant argument against the variants of the package the command runs."""
@@ -64,12 +68,14 @@ def _check_variant(args, allowed) -> None:
                         f"{did_you_mean(value, allowed)} "
                         f"(allowed: {', '.join(allowed)})")
 
+
 def _model_options(parser, generated=True):
     parser.add_argument("--model", type=Path, metavar="FILE",
                         help="a model file (see docs/model-format.md; default: the paper's crane)")
     if generated:
         parser.add_argument("--generated", type=Path, metavar="DIR",
                             help="a package written by `cranegen build --model FILE -o DIR`")
+
 
 def _machine(args):
     """The machine the command runs: the package of --model/--generated, else the built-in crane;
@@ -83,6 +89,7 @@ def _machine(args):
     _check_variant(args, machine.variants)
     return machine
 
+
 def _positive(unit: str):
     """argparse type: a finite number > 0 in ``unit`` (argparse prefixes the option's name)."""
     def parse(value: str) -> float:
@@ -95,6 +102,7 @@ def _positive(unit: str):
         return v
 
     return parse
+
 
 def _count(minimum: int = 1):
     """argparse type: a whole number >= ``minimum``."""
@@ -112,6 +120,7 @@ def _count(minimum: int = 1):
 #: endings of the files cranegen writes or reads: an -o DIR that ends so is a file name given by mistake
 FILE_SUFFIXES = (".csv", ".json", ".jsonl", ".md", ".png", ".html", ".parquet", ".npz", ".toml", ".txt")
 
+
 def _folder(value: str) -> Path:
     """argparse type of ``-o DIR``: a folder; a new path ending like a file (``results.json``) is refused.
 
@@ -125,6 +134,7 @@ def _folder(value: str) -> Path:
                                          f"the command writes its files inside it (e.g. {str(path.with_suffix(''))!r})")
     return path
 
+
 def _assignment(value: str) -> tuple[str, float]:
     name, sep, num = value.partition("=")
     name = name.strip()
@@ -137,11 +147,13 @@ def _assignment(value: str) -> tuple[str, float]:
         raise argparse.ArgumentTypeError(f"--set {name}: the value must be a number in SI units, got {num!r}") \
             from None
 
+
 def _scenario_options(parser):
     parser.add_argument("--scenario", type=Path, metavar="FILE",
                         help="TOML scenario file (see `cranegen scenario --print-default`)")
     parser.add_argument("--set", type=_assignment, action="append", default=[], metavar="NAME=VALUE",
                         help="override a runtime parameter (SI), repeatable; e.g. --set outrigger_kz=2e6")
+
 
 def _scenario(args, machine):
     """The scenario of a command for ``machine``: the file (or the default), then --mass and --set on top."""
@@ -158,16 +170,20 @@ def _scenario(args, machine):
     # the label is where an error message points: the option the value came from
     return sc.with_changes(changes, "/".join(options)) if changes else sc
 
+
 def _print_json(obj) -> None:
     print(to_json(obj))
+
 
 def _say(args, *text, flush: bool = False):
     if not getattr(args, "quiet", False) and not getattr(args, "json", False):
         print(*text, flush=flush)
 
+
 def _progress(args) -> bool:
     """Whether a command shows progress on stderr: not with ``-q`` or ``--json`` (a bar, or timed lines off a terminal)."""
     return not getattr(args, "quiet", False) and not getattr(args, "json", False)
+
 
 def _keeps(args, kept) -> None:
     """What an interrupt of this command leaves behind, for the one interrupt message of :func:`cranegen.cli.main`.
@@ -176,6 +192,7 @@ def _keeps(args, kept) -> None:
     """
     args.kept = kept
 
+
 def _keep_options(parser) -> None:
     """--keep FORMAT / --no-timeseries: which time-series files a run writes beside its summary.json."""
     keep = parser.add_mutually_exclusive_group()
@@ -183,8 +200,10 @@ def _keep_options(parser) -> None:
                       help="time-series files to write: csv, npz (repeatable; default both)")
     keep.add_argument("--no-timeseries", action="store_true", help="write no time series, only summary.json")
 
+
 def _kept(args) -> tuple[str, ...]:
     return () if args.no_timeseries else tuple(dict.fromkeys(args.keep)) if args.keep else ("csv", "npz")
+
 
 def _default_results(module) -> Path:
     """``results/<model>`` for a generated module: runs of different model files never overwrite each other."""

@@ -210,6 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
     _common(se)
     return p
 
+
 def _see_parsers(sub) -> None:
     an = sub.add_parser("animate", help="the crane in motion: recorded runs overlaid in one offline HTML page")
     an.add_argument("runs", nargs="+", type=Path, metavar="RUN",

@@ -16,6 +16,7 @@ def _simulate_json(summary: dict, out: Path) -> dict:
     keys = ("variant", "mass_kg", "step_s", "complete", "failure", "simulated_s", "wall_time_s", "audit", "phases")
     return {k: summary[k] for k in keys} | {"out": str(out)}
 
+
 def cmd_simulate(args) -> int:
     machine = _machine(args)
     from ..engine.integrate import RunStatus
@@ -68,6 +69,7 @@ def cmd_simulate(args) -> int:
         _plot_after_simulate(args, out)
     return 0
 
+
 def _plot_after_simulate(args, out: Path) -> None:
     """``simulate --plot``: the run's signals.png, drawn with the model the run used."""
     from ..study.view.runs import read_run
@@ -76,6 +78,7 @@ def _plot_after_simulate(args, out: Path) -> None:
     run = read_run(out)
     files = plot_runs([run], out, None, _run_drawings(args, [run]))
     _say(args, "wrote " + ", ".join(map(str, files)))
+
 
 def _report_cases(args, allowed: tuple[str, ...]) -> tuple[tuple[str, ...] | None, tuple[float, ...]]:
     """The report's variants and masses: --variants/--masses, checked; a scenario's own mass is run or refused."""
@@ -98,6 +101,7 @@ def _report_cases(args, allowed: tuple[str, ...]) -> tuple[tuple[str, ...] | Non
                             f"{'--masses' if args.masses else 'the paper’s masses'}); give --masses {mass:g} "
                             f"(or --masses {mass:g} {2 * mass:g} for the mass ratio) to run it")
     return (tuple(dict.fromkeys(args.variants)) if args.variants else None), tuple(dict.fromkeys(masses))
+
 
 def cmd_report(args) -> int:
     # a first line at once: loading the model and numpy takes 1 s, 3 s on a busy machine, and a report should
@@ -124,6 +128,7 @@ def cmd_report(args) -> int:
          + f"\n  runs     {args.out / 'runs'}/<variant>_<mass>kg/\n  summary  {args.out / 'summary.json'}")
     return 0
 
+
 def cmd_compare(args) -> int:
     from ..study.paper import compare, tables
 
@@ -138,6 +143,7 @@ def cmd_compare(args) -> int:
         _print_json({"records": records, "files": [str(p) for p in written] if args.out is not None else []})
     _say(args, tables.format_tables_text(records, reference=args.reference))
     return 0
+
 
 def cmd_convergence(args) -> int:
     machine = _machine(args)

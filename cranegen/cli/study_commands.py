@@ -45,6 +45,7 @@ def cmd_calibrate(args) -> int:
         _print_json({k: v for k, v in result.items() if k not in ("prediction_band", "band_fits")})
     return 0
 
+
 def cmd_sweep(args) -> int:
     machine = _machine(args)
     from ..study.sweep.run import format_summary, run_sweep
@@ -74,6 +75,7 @@ def cmd_sweep(args) -> int:
         return NumericalFailure.exit_code
     return 0
 
+
 def cmd_robustness(args) -> int:
     from ..study.robustness.study import check_tornado_parameters, robustness
 
@@ -101,6 +103,7 @@ def cmd_robustness(args) -> int:
     _say(args, f"wrote {', '.join(s['files'])}, robustness.md and robustness.json to {args.out}/")
     return 0
 
+
 def cmd_sensitivity(args) -> int:
     from ..study.sensitivity.spec import load_spec
     from ..study.sensitivity.study import sensitivity
@@ -124,6 +127,7 @@ def cmd_sensitivity(args) -> int:
                f"{'met' if s['criterion_met'] else 'not met at n_max'}")
     _say(args, f"wrote {', '.join(s['files'])} and sensitivity.json to {args.out}/")
     return 0
+
 
 def cmd_optimize(args) -> int:
     from ..study.antisway import optimize as antisway

@@ -16,6 +16,7 @@ def _package_model_file(folder: Path | None) -> Path | None:
     copy = Path(folder) / "model.toml"  # what `cranegen build --model FILE -o DIR` copies beside the code
     return copy if copy.is_file() else None
 
+
 def _run_drawings(args, runs) -> list[dict]:
     """The drawing of each run's variant, at its parameters, from the model of --model/--generated (or the built-in)."""
     from ..engine.variant import import_package
@@ -40,6 +41,7 @@ def _run_drawings(args, runs) -> list[dict]:
                            or (run.summary.get("scenario") or {}).get("parameters")))
     return out
 
+
 def cmd_animate(args) -> int:
     from ..study.view.runs import read_run
 
@@ -56,6 +58,7 @@ def cmd_animate(args) -> int:
     _say(args, f"wrote {info['html']} ({info['bytes'] / 1e6:.1f} MB, {info['frames']} frames at {info['fps']:g} "
                f"per simulated second; open it in a browser, offline)")
     return 0
+
 
 def cmd_view(args) -> int:
     from ..engine.statics import solve_statics
@@ -98,6 +101,7 @@ def cmd_view(args) -> int:
         _print_json(info)
     _say(args, f"wrote {info['html']} and {info['png']}")
     return 0
+
 
 def cmd_plot(args) -> int:
     from ..study.view.runs import read_run
