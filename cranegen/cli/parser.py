@@ -77,8 +77,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "on each design model)")
     op.add_argument("--max-iter", type=_count(), default=200, metavar="N",
                     help="IPOPT iterations, at most (default 200; the solves converge in 30-100)")
+    _model_options(op)
     _scenario_options(op)
-    op.add_argument("-o", "--out", type=Path, required=True, metavar="DIR", help="output folder")
+    op.add_argument("-o", "--out", type=_folder, required=True, metavar="DIR", help="output folder")
     _common(op)
 
     r = sub.add_parser("report", help="the six cases of the paper: tables 2-4 and figures 3-8")

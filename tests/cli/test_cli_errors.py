@@ -123,6 +123,8 @@ OPTION_CASES = {
     "missing scenario file": (["simulate", "lumped", "--scenario", "nowhere.toml"],
                               ["scenario file 'nowhere.toml' does not exist"]),
     "missing file to check": (["scenario", "--check", "nowhere.toml"], ["'nowhere.toml' does not exist"]),
+    "optimize, missing model file": (["optimize", "lowering", "--model", "nowhere.toml", "-o", "d"],
+                                     ["model file 'nowhere.toml' does not exist"]),
 }
 
 
@@ -494,11 +496,11 @@ def test_option_names_are_consistent_across_subcommands():
     assert {"-o", "--out"} <= set(_options(commands["build"]))
 
 
-#: the commands that run work in parallel (optimize is being rewritten elsewhere: not yet)
+#: the commands that run work in parallel (optimize runs IPOPT in one process)
 PARALLEL = {"report", "calibrate", "sweep", "robustness", "sensitivity"}
 #: the commands that run or read a model, and so take --model FILE (and --generated DIR, but build)
 USE_A_MODEL = {"build", "describe", "simulate", "report", "scenario", "calibrate", "convergence", "sweep",
-               "robustness", "sensitivity", "animate", "plot"}
+               "robustness", "sensitivity", "animate", "plot", "optimize"}
 #: -o names one HTML file here (the documented exception); everywhere else -o is a folder
 ONE_FILE = {"animate", "view"}
 
@@ -511,7 +513,7 @@ def test_one_convention_for_workers_out_and_model():
         opts = _options(sp)
         if "-o" in opts:
             assert opts["-o"].metavar == ("FILE.html" if name in ONE_FILE else "DIR"), name
-            if name not in ONE_FILE and name != "optimize":  # optimize's options are being rewritten elsewhere
+            if name not in ONE_FILE:
                 assert opts["-o"].type is _folder, f"{name}: -o DIR refuses a file name"
         if name in USE_A_MODEL:
             assert "--model" in opts and opts["--model"].metavar == "FILE", name
@@ -652,8 +654,11 @@ def test_a_signal_to_a_running_report_says_what_was_kept_and_how_to_resume(tmp_p
     argv = ["report", "-o", str(out), "--variants", "box", "--masses", "1000", "--workers", "1"]
     # the report's progress line every 0.2 s says the cases have started (after matplotlib and the compile)
     env = {**os.environ, "PYTHONUNBUFFERED": "1", "CRANEGEN_PROGRESS_SECONDS": "0.2"}
+    # SIGINT as a terminal delivers it to a foreground command: a test run in the background (`make test &`)
+    # would otherwise hand the child an ignored SIGINT, which a command rightly keeps ignoring
     proc = subprocess.Popen([sys.executable, "-m", "cranegen", *argv], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
+                            stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         seen = []
         while not any(x.startswith("report: 0/1 runs") for x in seen):

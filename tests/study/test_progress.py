@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import io
+import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -119,21 +121,26 @@ def test_report_says_it_started_before_it_reads_the_model(monkeypatch, capsys):
     assert seen["out"] == ""  # -q: nothing
 
 
-def _slow_case(seconds: float) -> float:
-    """A report case stand-in for the pool test below: sleeps, unless the report was stopped."""
+def _slow_case(args) -> float:
+    """A report case stand-in for the pool test below: says it started (a file), then sleeps, unless the
+    report was stopped."""
     from cranegen.study.paper import report
 
+    seconds, started = args
     if report._STOP is not None and report._STOP.is_set():
         raise KeyboardInterrupt()
+    (Path(started) / str(os.getpid())).touch()
     time.sleep(seconds)
     return seconds
 
 
-def test_an_interrupted_report_pool_stops_at_once():
+def test_an_interrupted_report_pool_stops_at_once(tmp_path):
     """Ctrl-C or SIGTERM in a report: the queued cases are not run, the running ones are interrupted.
 
-    Six 3 s cases on two workers: leaving the pool without stopping it waits for every submitted case
-    (a Ctrl-C of `make report` took 15-22 s); stopped, it ends within a second or two.
+    Six 10 s cases on two workers: leaving the pool without stopping it waits for every submitted case
+    (a Ctrl-C of `make report` took 15-22 s); stopped, it ends within a second or two of the interrupt.
+    The interrupt comes once both workers are inside a case (each says so with a file), however loaded
+    the machine.
     """
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
@@ -141,15 +148,18 @@ def test_an_interrupted_report_pool_stops_at_once():
     from cranegen.study.paper import report
 
     stop = multiprocessing.Event()
-    t0 = time.perf_counter()
     with pytest.raises(KeyboardInterrupt):
         with ProcessPoolExecutor(2, initializer=report._init_worker, initargs=(stop,)) as pool, \
                 report._stopped_on_interrupt(pool, stop):
-            results = pool.map(_slow_case, [3.0] * 6)
-            time.sleep(0.5)  # both workers inside their first case
+            results = pool.map(_slow_case, [(10.0, str(tmp_path))] * 6)
+            deadline = time.monotonic() + 60
+            while len(list(tmp_path.iterdir())) < 2 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert len(list(tmp_path.iterdir())) == 2, "the two workers did not start their cases"
+            t0 = time.monotonic()
             raise KeyboardInterrupt  # as Ctrl-C in the main process would
     assert stop.is_set()
-    assert time.perf_counter() - t0 < 3.0, "the pool ran its queue before it let the interrupt through"
+    assert time.monotonic() - t0 < 5.0, "the pool ran its cases before it let the interrupt through"
     del results
 
 

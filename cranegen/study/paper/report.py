@@ -42,6 +42,9 @@ _STOP = None
 def _init_worker(stop) -> None:
     global _STOP
     _STOP = stop
+    # _stopped_on_interrupt stops a running case with SIGINT: a worker must not keep an ignored SIGINT it
+    # inherited (a report started in the background, `cmd &`, or under nohup, ignores it from the start)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def _run_case(args) -> dict:
