@@ -106,6 +106,8 @@ def test_plot_writes_the_default_panels_and_named_signals(runs, tmp_path):
         assert img.shape[0] > 400 and img[..., :3].std() > 0.05, name
 
 
+# a minutes-long cross-check under load: `make audit` (CI runs it too), so `make test` stays within 3 min
+@pytest.mark.audit
 def test_view_of_the_shipped_model_draws_every_variant(tmp_path):
     out = tmp_path / "view.html"
     assert main(["view", "paper-crane", "-o", str(out), "-q"]) == 0

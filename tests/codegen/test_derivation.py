@@ -289,6 +289,8 @@ def lambdified():
     return get
 
 
+# a minutes-long cross-check under load: `make audit` (CI runs it too), so `make test` stays within 3 min
+@pytest.mark.audit
 @pytest.mark.slow
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_compiled_equals_sympy_evaluation(variant, lambdified):

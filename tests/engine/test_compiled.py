@@ -222,6 +222,8 @@ def test_accelerations_solve_the_block_system(mod):
 
 # --- the two backends ---------------------------------------------------------------
 
+# a minutes-long cross-check under load: `make audit` (CI runs it too), so `make test` stays within 3 min
+@pytest.mark.audit
 @pytest.mark.slow
 def test_c_backend_equals_serialized_casadi_functions(mod, tmp_path, monkeypatch):
     """The no-compiler fallback regenerates CasADi's serialized functions into the cache; they equal the C."""
@@ -348,6 +350,8 @@ def test_corrupted_cache_entry_is_rebuilt(tmp_path, damage):
     assert len(libraries) == units and so.name in libraries, list(cache.iterdir())
 
 
+# a minutes-long cross-check under load: `make audit` (CI runs it too), so `make test` stays within 3 min
+@pytest.mark.audit
 @pytest.mark.slow
 def test_two_processes_compile_into_one_empty_cache(tmp_path):
     cache = tmp_path / "cache"
