@@ -188,7 +188,12 @@ def test_optimize_lifting_then_simulate_the_profile(tmp_path, capsys):
     sim = tmp_path / "sim"
     assert main(["simulate", "lumped", "--drives", str(out / "drives_optimized.json"), "-o", str(sim), "-q"]) == 0
     summary = json.loads((sim / "summary.json").read_text())
-    assert summary["audit"]["max_constraint_residual"] < 1e-8
+    # the optimised lifting adds no constraint residual of its own: the worst is the law cycle's, in the
+    # lowering move's short ramp (1.7e-8 at 1 ms, tests/engine/test_runtime_physics.py says why)
+    from cranegen.study.cycle.simulation import simulate
+
+    law = simulate("lumped").audit()["max_constraint_residual"]
+    assert summary["audit"]["max_constraint_residual"] <= max(law, 1e-8) * (1 + 1e-6)
 
 
 def test_optimize_and_drives_errors(tmp_path, capsys):
