@@ -6,7 +6,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..errors import NumericalFailure, Terminated, UserError
+from ..errors import NumericalFailure, Terminated, UserError, did_you_mean
 from ..files import writable_dir
 from .options import _default_results, _keeps, _kept, _progress, _machine, _print_json, _say, _scenario
 from .view_commands import _run_drawings
@@ -86,11 +86,8 @@ def _report_cases(args, allowed: tuple[str, ...]) -> tuple[tuple[str, ...] | Non
 
     for v in args.variants or ():
         if v not in allowed:
-            import difflib
-
-            close = difflib.get_close_matches(v, allowed, n=1)
             raise UserError(f"cranegen report: argument --variants: unknown variant {v!r}"
-                            f"{f'; did you mean {close[0]!r}?' if close else ''} (allowed: {', '.join(allowed)})")
+                            f"{did_you_mean(v, allowed)} (allowed: {', '.join(allowed)})")
     masses = tuple(args.masses) if args.masses else (1000.0, 2000.0)
     if args.scenario is not None:
         load = read_toml(args.scenario, "scenario file").get("load", {})

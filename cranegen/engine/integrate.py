@@ -134,7 +134,6 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
     n_total = int(math.ceil(t_end / rec - 1e-6))
     wall0 = time.perf_counter()
     st = solve_statics(module, p)
-    n = len(module.COORDINATES)
     x0 = initial_state(module, p, st.q, initial or {})
     y0 = module.outputs(x0, 0.0, p)
     out_names = list(module.OUTPUTS)
