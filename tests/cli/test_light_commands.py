@@ -45,7 +45,8 @@ def test_light_command_imports_neither_sympy_nor_casadi(argv):
 
 
 def test_the_checker_sees_a_heavy_import():
-    """The check above can fail: a command that builds (``build --check``) loads SymPy and CasADi."""
-    result = _loaded_after(["build", "--check"])
-    assert result["rc"] == 0
+    """The check above can fail: ``build`` loads the code generator, SymPy and CasADi before it looks at
+    its options (here a model file without ``-o``, refused at once: a user error, exit 2)."""
+    result = _loaded_after(["build", "--model", "never-read.toml"])
+    assert result["rc"] == 2
     assert {"sympy", "casadi", "cranegen.codegen"} <= set(result["heavy"])

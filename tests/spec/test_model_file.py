@@ -201,7 +201,7 @@ def test_a_package_without_a_compiler_rebuilds_its_functions_from_its_model_file
     np.testing.assert_allclose(np.array(eval(m_c)), np.array(eval(m_ca)), rtol=1e-14, atol=1e-14)
 
 
-@pytest.mark.slow
+@pytest.mark.audit  # a dask cluster and two packages built: a minute of CPU
 def test_sweep_runs_a_model_file_on_dask_workers(tmp_path):
     """Workers are fresh processes: they enter the sweep's package before the study reads its machine."""
     spec = tmp_path / "sweep.toml"

@@ -97,7 +97,7 @@ def wide_limits():
     return sc.with_changes({"drive_limits": {"d2_cylinder1_m": [1.5, 3.0]}}, "test")
 
 
-@pytest.mark.slow
+@pytest.mark.audit  # three robust designs: a minute of CPU (issue 19's 3 min for make test)
 def test_design_is_reproducible_from_two_starts_and_a_perturbed_parameter():
     """Lowering on lumped (the cheapest phase whose window is longer than a pendulum period, so that the
     optimum is not pressed against the limits): from the cycloid, from the compressed ZVD, and with the hang

@@ -94,7 +94,7 @@ def test_a_scenario_refuses_another_machine(tmp_path):
         simulate("lumped", default_scenario(), machine=other)
 
 
-@pytest.mark.slow
+@pytest.mark.audit  # three interpreters, six whole cycles of two machines: a minute of CPU
 def test_two_model_files_in_one_process_each_with_its_own_results():
     """One process, the study imported before any package: the luffing crane and the slewing arm run
     side by side, interleaved, and each run equals the same run in a process that knows only that machine."""
