@@ -20,7 +20,10 @@ def _same(a, b):
     assert a.statics == b.statics
 
 
-@pytest.mark.parametrize("module, step", [(lumped, 1e-3), (sphere, 2.5e-4), (box, 2.5e-4)])
+# the box's batch unit compiles for half a minute: its lanes are checked in make audit (the generator is
+# the same for every variant; lumped and sphere keep the check in make test)
+@pytest.mark.parametrize("module, step", [(lumped, 1e-3), (sphere, 2.5e-4),
+                                          pytest.param(box, 2.5e-4, marks=pytest.mark.audit)])
 def test_every_lane_equals_its_single_run(module, step):
     assert batch_lanes(module) == module.BATCH_LANES == 4
     ps = [module.parameters(load_mass=m) for m in MASSES]

@@ -356,7 +356,7 @@ def test_an_interrupted_sweep_resumes_without_rerunning_finished_runs(tmp_path):
     assert set(manifest["models"]) == {"lumped"}
 
 
-@pytest.mark.slow
+@pytest.mark.audit  # eight whole cycles (four swept, four direct): a minute of CPU
 def test_sweep_gives_the_indicators_of_a_direct_simulate(tmp_path, capsys):
     """The acceptance check of the issue: 2 variants x 2 masses through the command line."""
     from cranegen.study.cycle.simulation import simulate
