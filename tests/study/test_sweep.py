@@ -302,21 +302,35 @@ LUMPED_12 = """
 
 
 def test_a_killed_worker_costs_a_retry_and_every_run_is_there_once(tmp_path, cluster_client):
+    """A worker killed while it runs a batch: the batch is run again elsewhere and every run is there once."""
+    import threading
+
     client = cluster_client
-    pids_before = client.run(os.getpid)
-    killed = []
+    killed, stop = [], threading.Event()  # the pid of the worker killed
 
-    def kill_a_busy_worker(_summary):
-        if killed:
-            return
-        busy = [w for w, keys in client.processing().items() if keys and w in pids_before]
-        if busy:
-            os.kill(pids_before[busy[0]], signal.SIGKILL)
-            killed.append(busy[0])
+    def kill_the_first_busy_worker():
+        # watched from the start, not when a result comes back: batches of a warm cluster can all end before
+        # the first result is collected; pids are asked at the kill, since the sweep's warm-up plugin may
+        # restart the workers (new addresses)
+        while not killed and not stop.is_set():
+            busy = [w for w, keys in client.processing().items() if keys]
+            if busy:
+                pids = client.run(os.getpid)
+                if busy[0] in pids:
+                    os.kill(pids[busy[0]], signal.SIGKILL)
+                    killed.append(pids[busy[0]])
+            time.sleep(0.02)
 
-    summary = run_sweep(sweep_file(tmp_path, LUMPED_12), tmp_path / "out", client=client, progress=False,
-                        batch_seconds=0.01, on_result=kill_a_busy_worker)
-    assert killed, "no worker was busy when the first batch came back"
+    watcher = threading.Thread(target=kill_the_first_busy_worker, daemon=True)
+    watcher.start()
+    try:
+        summary = run_sweep(sweep_file(tmp_path, LUMPED_12), tmp_path / "out", client=client, progress=False,
+                            batch_seconds=0.01)
+    finally:
+        stop.set()
+        watcher.join(10)
+    assert killed, "no worker was seen busy during the sweep"
+    assert summary["lost_batches"] == 0  # dask ran the killed batch again: nothing lost
     table = rows(tmp_path / "out")
     ids = [r["run_id"] for r in table]
     assert len(ids) == len(set(ids)) == 12 and summary["missing"] == 0 and summary["ok"] == 12
@@ -324,7 +338,7 @@ def test_a_killed_worker_costs_a_retry_and_every_run_is_there_once(tmp_path, clu
     deadline = time.time() + 60
     while time.time() < deadline and len(client.nthreads()) < 2:  # the nanny restarts the killed worker
         time.sleep(0.2)
-    assert set(client.run(os.getpid).values()) != set(pids_before.values())
+    assert killed[0] not in set(client.run(os.getpid).values())
 
 
 # the longest end-to-end runs of `make test` (minutes under load): `make audit` (CI runs it too)
