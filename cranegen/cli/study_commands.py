@@ -130,6 +130,24 @@ def cmd_sensitivity(args) -> int:
 
 
 def cmd_optimize(args) -> int:
+    quiet = args.quiet or args.json
+    log = (lambda *a: None) if quiet else (lambda text: print(text, file=sys.stderr, flush=True))
+    design = tuple(v.strip() for v in args.design.split(","))
+    if len(set(design)) != len(design):
+        raise UserError(f"optimize: --design {args.design!r} names a load model twice")
+    if args.bound is not None and args.objective != "time":
+        raise UserError("optimize: --bound is for --objective time")
+    if args.model is not None and not args.model.exists():  # a mistake is one line, without the line below
+        raise UserError(f"model file {str(args.model)!r} does not exist")
+    # a first line at once, before the model and CasADi are loaded (1-3 s) and the first solve ends (seconds
+    # to minutes): what is designed on which models, and where the results go.  On stdout, as report's: an
+    # input found wrong once the model is read is still one line on stderr.
+    robust = len(design) > 1 or args.uncertain
+    _say(args, f"optimize: {'every drive phase' if args.phase == 'all' else args.phase}: design on {design[0]}"
+        + (f", robust over {','.join(design)}" + (f" x {', '.join(args.uncertain)}" if args.uncertain else "")
+           if robust else "")
+        + f"; profiles run on {', '.join(args.evaluate) if args.evaluate else 'every load model'}; "
+          f"results to {args.out}/; loading {args.model or args.generated or 'the built-in crane'}", flush=True)
     from ..study.antisway import optimize as antisway
     from ..study.antisway.report import write_study
 
@@ -137,14 +155,9 @@ def cmd_optimize(args) -> int:
     phases = antisway.drive_phases(machine)
     if args.phase != "all" and args.phase not in phases:
         raise UserError(f"optimize: unknown phase {args.phase!r} (allowed: {', '.join(phases)}, all)")
-    design = tuple(v.strip() for v in args.design.split(","))
-    if len(set(design)) != len(design):
-        raise UserError(f"optimize: --design {args.design!r} names a load model twice")
     for v in [*design, *(args.evaluate or [])]:
         if v not in machine.variants:
             raise UserError(f"optimize: unknown load model {v!r} (allowed: {', '.join(machine.variants)})")
-    if args.bound is not None and args.objective != "time":
-        raise UserError("optimize: --bound is for --objective time")
     uncertain = [antisway.parse_uncertain(u) for u in args.uncertain]
     sc = _scenario(args, machine)
     step = sc.checked_step(args.design_step, "--design-step")
@@ -153,12 +166,17 @@ def cmd_optimize(args) -> int:
             if name not in machine.module(v).PARAMETERS:
                 raise UserError(f"optimize: --uncertain {name}: the {v} model has no parameter {name!r}")
     out = writable_dir(args.out, "-o/--out")
-    quiet = args.quiet or args.json
-    log = (lambda *a: None) if quiet else (lambda text: print(text, file=sys.stderr))
-    studies = [antisway.study_phase(ph, design, tuple(args.evaluate or machine.variants), sc, args.objective,
-                                    args.bound, args.max_iter, log, start=args.start, uncertain=uncertain,
-                                    step=step, sensitivity_points=args.sensitivity)
-               for ph in (phases if args.phase == "all" else (args.phase,))]
+    _keeps(args, f"nothing new: optimize writes {out}/ once every phase is done, and starts over when run again")
+    todo = phases if args.phase == "all" else (args.phase,)
+    studies = []
+    for k, ph in enumerate(todo, 1):
+        if len(todo) > 1:
+            log(f"optimize: phase {k}/{len(todo)}: {ph}")
+        studies.append(antisway.study_phase(ph, design, tuple(args.evaluate or machine.variants), sc,
+                                            args.objective, args.bound, args.max_iter, log, start=args.start,
+                                            uncertain=uncertain, step=step, sensitivity_points=args.sensitivity,
+                                            progress=_progress(args)))
+    log(f"optimize: writing the tables and figures to {out}/")
     summary = write_study(studies, out, {"scenario": sc.source, "objective": args.objective, "start": args.start})
     if args.json:
         _print_json(summary)

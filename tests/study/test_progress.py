@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import os
+import re
 import subprocess
 import sys
 import time
@@ -47,6 +48,22 @@ def test_an_unknown_total_counts_up():
     bar.update(4)
     bar.close()
     assert lines and lines[-1].startswith("calibrate: 4 runs, 0 failed")
+
+
+def test_a_note_goes_beside_the_count_and_iterations_do_not_fail(monkeypatch):
+    """optimize's IPOPT iterations: the objective beside the count, no "0 failed" (an iteration cannot fail)."""
+    lines: list[str] = []
+    bar = pg.Progress(None, "lowering optimized", "iteration", log=lines.append, every=0.0, failures=False)
+    bar.note("objective 0.5")
+    bar.update()
+    bar.close()
+    assert lines == [lines[0]] and re.fullmatch(r"lowering optimized: 1 iterations, \d+ s, objective 0\.5", lines[0])
+    term = _Terminal()
+    monkeypatch.setattr(sys, "stderr", term)
+    with pg.Progress(None, "lowering optimized", "iteration", failures=False) as bar:
+        bar.note("objective 0.25")
+        bar.update()
+    assert "objective 0.25" in term.getvalue() and "1iteration" in term.getvalue()
 
 
 def test_disabled_shows_nothing(monkeypatch):

@@ -4,7 +4,10 @@ smooth worst case over the design members with the drive-effort term."""
 from __future__ import annotations
 
 import math
+import os
+import signal
 import time
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -146,8 +149,10 @@ class ResidualProblem:
         return DesignProblem([self], **kw).solve(c0, max_iter=max_iter)
 
 
-def _iteration_recorder(n: int, ng: int):
-    """A CasADi callback IPOPT calls after every iteration; it keeps ``(f, x)`` of each."""
+def _iteration_recorder(n: int, ng: int, on_iteration=None, stop=None):
+    """A CasADi callback IPOPT calls after every iteration (and once at its start point, iteration 0); it
+    keeps ``(f, x)`` of each, tells ``on_iteration(k, f)`` (k = 0, 1, ...: IPOPT's iteration count so far)
+    and asks IPOPT to stop (``User_Requested_Stop``) once ``stop`` (a list) is not empty."""
     import casadi as ca
 
     class Recorder(ca.Callback):
@@ -174,10 +179,52 @@ def _iteration_recorder(n: int, ng: int):
             return ca.Sparsity.dense(size, 1)
 
         def eval(self, arg):
-            self.iterates.append((float(arg[1]), np.asarray(arg[0]).ravel().copy()))
-            return [0]
+            f = float(arg[1])
+            self.iterates.append((f, np.asarray(arg[0]).ravel().copy()))
+            if on_iteration is not None:
+                on_iteration(len(self.iterates) - 1, f)
+            return [1 if stop else 0]
 
     return Recorder()
+
+
+@contextmanager
+def _interrupts_stop_ipopt():
+    """Ctrl-C and SIGTERM during an IPOPT solve: IPOPT is stopped at its next iteration, then the interrupt
+    goes on as it came (KeyboardInterrupt; the handler that was there for SIGTERM, the CLI's Terminated).
+
+    An exception raised in the iteration callback, where Python's handlers run during a solve, is caught
+    by CasADi and the solve went on: a Ctrl-C was lost.  So for the solve the signals are only noted
+    (the list yielded), the callback asks IPOPT to stop, and the signal is passed on once the solve is
+    over.  Outside the main thread (no signals there) nothing changes.
+    """
+    received: list = []
+
+    def note(signum, frame):
+        received.append((signum, frame))
+
+    previous = {}
+    try:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, note)
+    except ValueError:  # not the main thread
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        previous = {}
+    try:
+        yield received
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        if received:
+            signum, frame = received[0]
+            handler = previous.get(signum)
+            if callable(handler):
+                handler(signum, frame)  # raises: KeyboardInterrupt, the CLI's Terminated
+            elif handler == signal.SIG_DFL:
+                if signum == signal.SIGINT:
+                    raise KeyboardInterrupt()
+                os.kill(os.getpid(), signum)
 
 
 class DesignProblem:
@@ -243,11 +290,14 @@ class DesignProblem:
             return first.fit(shaped)
         raise UserError(f"--start {kind!r}: allowed are {', '.join(STARTS)}")
 
-    def solve(self, c0: np.ndarray | None = None, max_iter: int = MAX_ITER, tol: float = IPOPT_TOL) -> dict:
+    def solve(self, c0: np.ndarray | None = None, max_iter: int = MAX_ITER, tol: float = IPOPT_TOL,
+              on_iteration=None) -> dict:
         """Minimise ``f`` with IPOPT (limited-memory Hessian, exact gradient).
 
         Returns the best feasible iterate IPOPT visited (usually its last one),
-        IPOPT's return status, and the members' residuals there.
+        IPOPT's return status, and the members' residuals there.  ``on_iteration(f)``, if given, is called
+        after every IPOPT iteration with its objective (as many calls as ``iterations`` counts, over the
+        restarts too).  Ctrl-C or SIGTERM stops IPOPT at its next iteration and is raised after it.
         """
         import casadi as ca
 
@@ -281,12 +331,15 @@ class DesignProblem:
         # ("statuses" lists every solve's.)
         statuses, iterations, wall, cpu, t_f, t_g, n_f, n_g = [], 0, 0.0, 0.0, 0.0, 0.0, 0, 0
         start, candidates = c0, []
+        # iteration 0 is IPOPT's start point: not an iteration of its count
+        told = None if on_iteration is None else (lambda k, f: k > 0 and on_iteration(f))
         for _attempt in range(1 + RESTARTS):
-            recorder = _iteration_recorder(first.n_free, A.shape[0])
-            solver = ca.nlpsol("antisway", "ipopt", nlp, {**opts, "iteration_callback": recorder})
-            w0, p0 = time.perf_counter(), time.process_time()
-            sol = solver(x0=start, lbg=lo, ubg=hi)
-            wall, cpu = wall + time.perf_counter() - w0, cpu + time.process_time() - p0
+            with _interrupts_stop_ipopt() as stop:
+                recorder = _iteration_recorder(first.n_free, A.shape[0], told, stop)
+                solver = ca.nlpsol("antisway", "ipopt", nlp, {**opts, "iteration_callback": recorder})
+                w0, p0 = time.perf_counter(), time.process_time()
+                sol = solver(x0=start, lbg=lo, ubg=hi)
+                wall, cpu = wall + time.perf_counter() - w0, cpu + time.process_time() - p0
             st = solver.stats()
             t_f += st.get("t_wall_nlp_f", 0.0)
             t_g += st.get("t_wall_nlp_grad_f", 0.0) + st.get("t_wall_nlp_jac_g", 0.0)

@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 from ...engine.driven import DrivenStepper
 from ...errors import UserError
 from ..cycle.machine import Machine, machine_of
+from ..cycle.progress import Progress
 from ..cycle.scenario import Scenario, default_scenario
 from ..cycle.simulation import run_parameters
 from .design import (ACCEPTABLE_ITER, ACCEPTABLE_TOL, CONSTRAINT_SAMPLES, CONVERGED, DESIGN_STEP,
@@ -117,27 +118,41 @@ def design_problem(phase: str, design: tuple[str, ...], scenario: Scenario, unce
 def optimize_phase(phase: str, design="lumped", scenario: Scenario | None = None,
                    objective: str = "residual", bound: float | None = None, max_iter: int = MAX_ITER,
                    log=lambda text: None, machine: Machine | None = None, start: str = "cycloid",
-                   uncertain=(), step: float = DESIGN_STEP, label: str = "optimized"):
+                   uncertain=(), step: float = DESIGN_STEP, label: str = "optimized", progress: bool = False):
     """The optimised spline of ``phase`` over the design models ``design`` (one name or a tuple; with
     ``uncertain``, over their samples too): least :class:`DesignProblem` objective in the scenario's
     window, or (``objective="time"``) the shortest window where every design member is left with at most
     ``bound`` J (default: 1 % of the cycloid's residual on that member in the scenario's window), found by
-    bisection on the window's length.  Returns ``(setup of the first member, problem, result)``."""
+    bisection on the window's length.  Returns ``(setup of the first member, problem, result)``.
+
+    ``log`` hears of each step as it begins (building the problem, each solve) and of each result;
+    ``progress``: a bar of IPOPT's iterations and objective on stderr during each solve (timed lines off
+    a terminal; :class:`~cranegen.study.cycle.progress.Progress`)."""
     machine = machine_of(machine, scenario)
     scenario = scenario or default_scenario(machine)
     design = (design,) if isinstance(design, str) else tuple(design)
-    steppers: dict = {}
-    problem = design_problem(phase, design, scenario, uncertain, step, steppers)
     if start not in STARTS:
         raise UserError(f"--start {start!r}: allowed are {', '.join(STARTS)}")
+    steppers: dict = {}
+    n_samples = len(samples(list(uncertain), {name: 1.0 for name, _d in uncertain}))
+    log(f"{phase} {label}: building the design problem on {','.join(design)}"
+        + (f" x {n_samples} parameter samples" if n_samples > 1 else "")
+        + f" ({len(design) * n_samples} member{'s' if len(design) * n_samples > 1 else ''})")
+    problem = design_problem(phase, design, scenario, uncertain, step, steppers)
     mode = pendulum_mode(problem.members[0].setup) if start in ("zvd", "best") else None
 
-    def solve(pr):
+    def solve(pr, what=""):
         """The solve from ``start``; ``best``: from both starts, the lower objective (where the limits are
         active the problem has more than one local minimum: lifting in 0.65 of a period)."""
         tried = []
         for kind in (("cycloid", "zvd") if start == "best" else (start,)):
-            r = pr.solve(pr.start(kind, mode), max_iter=max_iter)
+            name = f"{phase} {label}{what}" + (f" from {kind}" if start == "best" else "")
+            with Progress(None, name, "iteration", enabled=progress, failures=False) as bar:
+                def told(f, bar=bar):
+                    bar.note(f"objective {f:.4g}")
+                    bar.update()
+
+                r = pr.solve(pr.start(kind, mode), max_iter=max_iter, on_iteration=told)
             r["start"] = kind
             tried.append(r)
         best = min(tried, key=lambda r: (not r["converged"], r["objective"]))
@@ -171,7 +186,7 @@ def optimize_phase(phase: str, design="lumped", scenario: Scenario | None = None
     for _ in range(6):  # bisection: 1.2 % of the window
         mid = 0.5 * (lo + hi)
         pr = design_problem(phase, design, _with_window(scenario, phase, mid), uncertain, step, steppers)
-        r = solve(pr)
+        r = solve(pr, f" window {mid:.3f} s")
         ok = meets(r)
         history.append({"window_s": mid, "move_s": pr.members[0].setup.duration,
                         "worst_residual_J": max(r["residuals_J"]), "meets_bound": ok,
@@ -191,14 +206,16 @@ def study_phase(phase: str, design="lumped", evaluate_on: tuple[str, ...] = ("lu
                 scenario: Scenario | None = None, objective: str = "residual", bound: float | None = None,
                 max_iter: int = MAX_ITER, log=lambda text: None, machine: Machine | None = None,
                 start: str = "cycloid", uncertain=(), step: float = DESIGN_STEP,
-                sensitivity_points: int = 0) -> PhaseStudy:
+                sensitivity_points: int = 0, progress: bool = False) -> PhaseStudy:
     """Optimise ``phase``, build the baselines, and run every profile on every model (of ``machine``: the
     scenario's by default; without a scenario, the built-in crane).
 
     ``design``: one load model, or several (a tuple): then ``optimized`` is the design on the first alone and
     ``robust`` the design over all of them (and over the samples of ``uncertain``, ``[(name, δ)]``); one model
     with ``uncertain`` gives ``robust`` too.  ``sensitivity_points`` > 0: the sensitivity curves
-    (:func:`sensitivity_curves`) with that many hang-depth points.
+    (:func:`sensitivity_curves`) with that many hang-depth points.  ``progress``: a bar (timed lines off a
+    terminal) of each step — IPOPT's iterations and objective in each solve, the evaluation runs, the
+    sensitivity points — and ``log`` a line as each step begins.
     """
     machine = machine_of(machine, scenario)
     scenario = scenario or default_scenario(machine)
@@ -210,7 +227,7 @@ def study_phase(phase: str, design="lumped", evaluate_on: tuple[str, ...] = ("lu
     solved = {}
     for name, (models, unc) in designs.items():
         solved[name] = optimize_phase(phase, models, scenario, objective, bound, max_iter, log, start=start,
-                                      uncertain=unc, step=step, label=name)
+                                      uncertain=unc, step=step, label=name, progress=progress)
     # The baselines move in the scenario's window; the optimised splines in their own, which is the same
     # window unless --objective time shortened it.
     base = phase_setup(design[0], phase, scenario)
@@ -221,16 +238,21 @@ def study_phase(phase: str, design="lumped", evaluate_on: tuple[str, ...] = ("lu
     for name, (setup, problem, result) in solved.items():
         profiles[name] = problem.members[0].profile(result["coefficients"], label=name)
     evals = []
-    for variant in evaluate_on:
-        s_base = base if variant == design[0] else phase_setup(variant, phase, scenario)
-        for name, prof in profiles.items():
-            s = s_base
-            if prof.t_end != s_base.t_end and name in solved:  # a shortened window (--objective time)
-                s = phase_setup(variant, phase, _with_window(scenario, phase, prof.duration))
-            ev = evaluate(s, prof, name)
-            evals.append(ev)
-            log(f"  {name:<10} on {variant:<7}: residual {ev.residual_energy_J:10.4g} J, "
-                f"max position error {ev.max_position_error_m * 1e3:8.3f} mm")
+    log(f"{phase}: running {len(profiles)} profiles on {', '.join(evaluate_on)}")
+    with Progress(len(profiles) * len(evaluate_on), f"{phase} evaluation", "run", enabled=progress,
+                  final=False, failures=False) as bar:
+        say = bar.around(log)
+        for variant in evaluate_on:
+            s_base = base if variant == design[0] else phase_setup(variant, phase, scenario)
+            for name, prof in profiles.items():
+                s = s_base
+                if prof.t_end != s_base.t_end and name in solved:  # a shortened window (--objective time)
+                    s = phase_setup(variant, phase, _with_window(scenario, phase, prof.duration))
+                ev = evaluate(s, prof, name)
+                evals.append(ev)
+                bar.update()
+                say(f"  {name:<10} on {variant:<7}: residual {ev.residual_energy_J:10.4g} J, "
+                    f"max position error {ev.max_position_error_m * 1e3:8.3f} mm")
     optimization = {}
     for name, (setup, problem, result) in solved.items():
         optimization[name] = {**{k: v for k, v in result.items() if k != "coefficients"},
@@ -244,7 +266,11 @@ def study_phase(phase: str, design="lumped", evaluate_on: tuple[str, ...] = ("lu
                        optimization=optimization, window_s=solved["optimized"][0].duration)
     if sensitivity_points:
         t = time.perf_counter()
-        study.sensitivity = sensitivity_curves(phase, profiles, evaluate_on, scenario, sensitivity_points,
-                                               step=step, log=log)
+        points = sum(len(f) for f in sensitivity_grid(sensitivity_points).values()) * len(evaluate_on)
+        log(f"{phase}: sensitivity curves, {points} points of {len(profiles)} profiles")
+        with Progress(points, f"{phase} sensitivity", "point", enabled=progress, final=False,
+                      failures=False) as bar:
+            study.sensitivity = sensitivity_curves(phase, profiles, evaluate_on, scenario, sensitivity_points,
+                                                   step=step, log=bar.around(log), done=bar.update)
         optimization["sensitivity_s"] = time.perf_counter() - t
     return study

@@ -33,7 +33,7 @@ def sensitivity_grid(points: int) -> dict[str, np.ndarray]:
 
 
 def sensitivity_curves(phase: str, profiles: dict, models, scenario: Scenario, points: int,
-                       step: float = DESIGN_STEP, log=lambda text: None) -> list[dict]:
+                       step: float = DESIGN_STEP, log=lambda text: None, done=lambda: None) -> list[dict]:
     """Residual energy of every profile on every model, against hang depth and load mass.
 
     One parameter at a time is scaled by a factor of the grid
@@ -42,7 +42,8 @@ def sensitivity_curves(phase: str, profiles: dict, models, scenario: Scenario, p
     designed (its design knows the nominal only).  Rows: ``profile, phase,
     model, parameter, factor, residual_energy_J, cycloid_J`` (the cycloid's
     at the same point) and ``ratio_to_cycloidal``.  The runs use RK4 step
-    ``step`` (s) and one compiled call each (:func:`residual_energy`).
+    ``step`` (s) and one compiled call each (:func:`residual_energy`).  ``done()`` is called after each
+    point (every profile run there: a progress bar's update).
     """
     out = []
     machine = machine_of(None, scenario)
@@ -59,6 +60,7 @@ def sensitivity_curves(phase: str, profiles: dict, models, scenario: Scenario, p
                     out.append({"profile": name, "phase": phase, "model": variant, "parameter": parameter,
                                 "factor": float(f), "residual_energy_J": J, "cycloid_J": res["cycloidal"],
                                 "ratio_to_cycloidal": J / res["cycloidal"]})
+                done()
         log(f"  sensitivity of {phase} on {variant}: {sum(len(v) for v in sensitivity_grid(points).values())} "
             f"points x {len(profiles)} profiles")
     return out

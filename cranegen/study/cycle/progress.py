@@ -2,7 +2,8 @@
 
 One class, :class:`Progress`, is used by ``report`` (cases), ``calibrate``
 (cycles evaluated), ``sweep``, ``robustness`` and ``sensitivity`` (runs of
-their sweeps).  It lives in the study's floor (``cycle``) so that every room
+their sweeps), and ``optimize`` (IPOPT iterations, with the objective as a
+note beside the count, then the evaluation runs).  It lives in the study's floor (``cycle``) so that every room
 may use it.
 
 * stderr a terminal: a tqdm bar (counts, rate, time left) on stderr;
@@ -56,13 +57,15 @@ class Progress:
     every : seconds between plain lines (default :func:`progress_seconds`)
     ticking : start a thread that refreshes the bar and writes the timed lines by itself
     final : off a terminal, a line when the last unit is done (off for a simulate: its summary follows at once)
+    failures : whether units can fail: False leaves the failed count out (an IPOPT iteration cannot fail)
     """
 
     def __init__(self, total: int | None, what: str, unit: str = "run", enabled: bool = True, log=None,
-                 every: float | None = None, ticking: bool = False, final: bool = True):
+                 every: float | None = None, ticking: bool = False, final: bool = True, failures: bool = True):
         self.total, self.what, self.unit = total, what, unit
         self.done, self.failed = 0, 0
-        self.final = final
+        self.final, self.failures = final, failures
+        self.text = ""  # the note (note()): beside the bar's count, at the end of a plain line
         self.every = progress_seconds() if every is None else every
         self.log = log or _to_stderr
         self.enabled = enabled and (total is None or total > 0)
@@ -90,13 +93,21 @@ class Progress:
                 return
             if self.bar is not None:
                 if self.failed:
-                    self.bar.set_postfix(failed=self.failed, refresh=False)
+                    self.bar.set_postfix_str(", ".join(filter(None, [f"failed={self.failed}", self.text])),
+                                             refresh=False)
                 self.bar.update(done)
                 return
             if self.final and self.total is not None and self.done >= self.total:
                 self._last_line = time.perf_counter()
                 self.log(self.line())
         self.tick()
+
+    def note(self, text: str) -> None:
+        """Show ``text`` beside the count (e.g. ``objective 0.0123`` of an IPOPT iteration); drawn at the next update."""
+        with self._lock:
+            self.text = text
+            if self.enabled and self.bar is not None:
+                self.bar.set_postfix_str(text, refresh=False)
 
     def tick(self) -> None:
         """Refresh the bar, or write a line if ``every`` seconds have passed since the last one."""
@@ -115,12 +126,14 @@ class Progress:
         """``what: done/total units, failed, rate, time left`` — the plain form of the bar."""
         elapsed = time.perf_counter() - self.t0
         rate = self.done / elapsed if elapsed > 0 else 0.0
+        failed = f"{self.failed} failed, " if self.failures else ""
+        note = f", {self.text}" if self.text else ""
         if self.total is None:
-            return f"{self.what}: {self.done} {self.unit}s, {self.failed} failed, {elapsed:.0f} s"
+            return f"{self.what}: {self.done} {self.unit}s, {failed}{elapsed:.0f} s{note}"
         left = (self.total - self.done) / rate if rate > 0 else math.inf
         eta = f"~{left:.0f} s left" if math.isfinite(left) else "time left unknown"
-        return (f"{self.what}: {self.done}/{self.total} {self.unit}s, {self.failed} failed, "
-                f"{rate:.2f} {self.unit}s/s, {eta}")
+        return (f"{self.what}: {self.done}/{self.total} {self.unit}s, {failed}"
+                f"{rate:.2f} {self.unit}s/s, {eta}{note}")
 
     def around(self, log):
         """``log`` wrapped so that its lines do not tear the bar: tqdm clears it, the line is printed, it is redrawn."""
