@@ -117,6 +117,21 @@ def _count(minimum: int = 1):
 
     return parse
 
+def _power_of_two(low: int = 2, high: int = 2 ** 20):
+    """argparse type: a power of 2 from ``low`` to ``high`` (a Sobol sample's size: it balances at 2^k points)."""
+    def parse(value: str) -> int:
+        try:
+            v = int(value)
+        except ValueError:
+            v = None
+        if v is None or not low <= v <= high or v & (v - 1):
+            raise argparse.ArgumentTypeError(f"must be a power of 2 from {low} to {high} (Sobol samples balance at "
+                                             f"2^k points: 2, 4, 8, ...), got {value!r}")
+        return v
+
+    return parse
+
+
 #: endings of the files cranegen writes or reads: an -o DIR that ends so is a file name given by mistake
 FILE_SUFFIXES = (".csv", ".json", ".jsonl", ".md", ".png", ".html", ".parquet", ".npz", ".toml", ".txt")
 

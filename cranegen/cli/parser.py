@@ -8,7 +8,7 @@ from pathlib import Path
 from .. import __version__
 from ..generated import VARIANTS  # data only: no CasADi, no SymPy
 from .options import (_Parser, _assignment, _common, _count, _keep_options, _model_options, _positive,
-                      _folder, _scenario_options, _workers_option)
+                      _folder, _power_of_two, _scenario_options, _workers_option)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -204,6 +204,13 @@ def build_parser() -> argparse.ArgumentParser:
                     help="sensitivity file (see docs/sensitivity.md; default: every default)")
     se.add_argument("-o", "--out", type=_folder, required=True, metavar="DIR",
                     help="results folder; the same command again continues the study in it")
+    se.add_argument("--samples", type=_power_of_two(), metavar="N",
+                    help="base samples N of the first round, a power of 2 from 2 to 1048576 (N·(D+2) points for "
+                         "D parameters, each run on every load model at every mass); without --max-samples the "
+                         "only round, a fixed budget (default: the file's n_start, 64, doubled up to n_max)")
+    se.add_argument("--max-samples", type=_power_of_two(), metavar="N",
+                    help="the largest N the study grows to, a power of 2 from 2 to 1048576, at least the first "
+                         "round's (default: the file's n_max, 1024; with --samples alone, that N)")
     where = se.add_mutually_exclusive_group()
     _workers_option(where, "worker processes of the local dask cluster, at least 1 (default: number of cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")

@@ -105,10 +105,11 @@ def cmd_robustness(args) -> int:
 
 
 def cmd_sensitivity(args) -> int:
-    from ..study.sensitivity.spec import load_spec
+    from ..study.sensitivity.spec import load_spec, with_budget
     from ..study.sensitivity.study import sensitivity
 
     spec = load_spec(args.spec, _machine(args))  # every mistake of the file before anything is created
+    spec = with_budget(spec, args.samples, args.max_samples)  # ... and of the budget options
     if args.scheduler is not None:
         from ..study.sweep.run import scheduler_address
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import textwrap
+import zlib
 
 import numpy as np
 import pytest
@@ -65,6 +66,84 @@ def test_a_missing_file_and_a_bad_scheduler_are_exit_2(tmp_path, capsys):
     assert cli.main(["sensitivity", "-o", str(tmp_path / "out"), "--scheduler", "http://x:1"]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 2
     assert not (tmp_path / "out").exists()
+
+
+class _Rows(dict):
+    """Rows of a sweep that was not run: every run ``ok``, its indicators numbers drawn from its id."""
+
+    def get(self, run_id, default=None):
+        if run_id is None:
+            return default
+        rng = np.random.default_rng(zlib.crc32(str(run_id).encode()))
+        keys = [f"{k}_{ph}" for k in ("E_max", "E_mean", "E_dev") for ph in load_spec(None).machine.phase_names]
+        return {"status": "ok", "wall_time_s": 0.01, **dict(zip(keys, 1.0 + rng.random(len(keys))))}
+
+
+@pytest.fixture
+def counted_runs(monkeypatch):
+    """``cranegen sensitivity`` without its sweeps: the runs each round asks for are counted, not run."""
+    from contextlib import nullcontext
+
+    from cranegen.study.sensitivity import study
+    from cranegen.study.sweep import run
+
+    asked = []
+
+    def sweep(plan, out, **kw):
+        asked.append(len(plan.runs))
+        return {"executed": len(plan.runs), "diverged": 0}
+
+    monkeypatch.setattr(run, "run_sweep", sweep)
+    monkeypatch.setattr(run, "dask_client", lambda *a, **kw: nullcontext())
+    monkeypatch.setattr(study, "_rows", lambda out: _Rows())
+    monkeypatch.setattr(study, "write_results", lambda out, spec, results, summary: {})
+    return asked
+
+
+TINY = """
+    parameters = ["rope_EA", "box_size_x"]
+    masses = [1000.0]
+    n_start = 2
+    n_max = 1024
+    half_width = 0.0001
+    top = 1
+    resamples = 20
+"""
+
+
+@pytest.mark.parametrize("budget, rounds", [([], None), (["--samples", "2"], [2]), (["--samples", "4"], [4]),
+                                            (["--samples", "2", "--max-samples", "8"], [2, 4, 8]),
+                                            (["--max-samples", "4"], [2, 4])])
+def test_the_budget_options_set_the_rounds_and_so_the_runs(budget, rounds, tmp_path, capsys, counted_runs):
+    """--samples N: one round of N (N·(D+2) points, each on every model and mass); --max-samples: the largest
+    N the rounds double to.  The runs are counted as the sweeps are asked for them."""
+    spec = spec_file(tmp_path, TINY if budget else TINY.replace("n_max = 1024", "n_max = 16"))
+    assert cli.main(["sensitivity", str(spec), "-o", str(tmp_path / "out"), *budget, "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    rounds = rounds or [2, 4, 8, 16]  # the file's budget: n_start up to n_max (the criterion is never met)
+    assert [r["N"] for r in s["rounds"]] == rounds
+    assert [r["points"] for r in s["rounds"]] == [4 * n for n in rounds]  # N (D + 2), D = 2
+    assert [r["runs"] for r in s["rounds"]] == counted_runs
+    # every point on the three models at one mass, less the lumped runs a box size does not change
+    assert all(4 * n < runs < 3 * 4 * n for n, runs in zip(rounds, counted_runs))
+    assert counted_runs == sorted(counted_runs) and len(set(counted_runs)) == len(counted_runs)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--samples", "3"], "argument --samples: must be a power of 2 from 2 to 1048576"),
+    (["--samples", "1"], "argument --samples: must be a power of 2 from 2 to 1048576"),
+    (["--samples", "many"], "argument --samples: must be a power of 2 from 2 to 1048576"),
+    (["--max-samples", "2097152"], "argument --max-samples: must be a power of 2 from 2 to 1048576"),
+    (["--samples", "8", "--max-samples", "4"], "--max-samples 4 is below --samples 8"),
+    (["--max-samples", "32"], "--max-samples 32 is below the first round's N = 64"),
+])
+def test_a_bad_budget_is_one_line_naming_the_option_and_its_range(argv, message, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert cli.main(["sensitivity", "-o", str(out), *argv]) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("cranegen: error: ") and message in err[0], err
+    assert captured.out == "" and not out.exists()
 
 
 def test_the_defaults_are_the_robustness_study_s_17_parameters():

@@ -167,6 +167,21 @@ def load_spec(path: str | Path | None, machine: Machine | None = None) -> Sensit
     return spec
 
 
+def with_budget(spec: SensitivitySpec, samples: int | None = None, max_samples: int | None = None) -> SensitivitySpec:
+    """``spec`` with the command line's budget: ``samples`` the first round's N (and, without
+    ``max_samples``, the last: one round), ``max_samples`` the largest N (the file's ``n_max``).  Both are
+    powers of 2 already (the options' type); a largest N below the first is a UserError naming the options.
+    """
+    n_start = spec.n_start if samples is None else samples
+    n_max = max_samples if max_samples is not None else (samples if samples is not None else spec.n_max)
+    if n_max < n_start:
+        first = f"--samples {samples}" if samples is not None else \
+            f"the first round's N = {n_start} (n_start of {spec.path or 'the defaults'}; give --samples too)"
+        raise UserError(f"sensitivity: --max-samples {n_max} is below {first}")
+    spec.n_start, spec.n_max = n_start, n_max
+    return spec
+
+
 def _steps(table, f: str, base: Scenario) -> dict:
     if not isinstance(table, dict):
         raise UserError(f"{f}: [steps]: expected a table of variant = step (s) lines, e.g. box = 5e-4, "
