@@ -111,6 +111,7 @@ def test_generated_sources_are_shipped(installed):
         shipped_c = (package / "generated" / f"{variant}.c").read_bytes()
         assert shipped_c == (REPO / "generated" / f"{variant}.c").read_bytes()
     assert {"module.in.py", "rk4_block.in.c"} <= {p.name for p in (package / "templates").iterdir()}
+    assert (package / "engine" / "driven_block.c").read_bytes() == (REPO / "cranegen/engine/driven_block.c").read_bytes()
 
 
 def test_generated_module_works_outside_the_repository(installed):

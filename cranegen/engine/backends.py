@@ -183,6 +183,12 @@ class CBackend:
         return int(fn(_as_ptr(x), t0, step0, h, substeps, n_out, _as_ptr(p), max_residual, _as_ptr(X), _as_ptr(Y),
                       got.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong))))
 
+    def library_of(self, role: str) -> ctypes.CDLL:
+        """The loaded library (``ctypes``) of the unit that serves ``role``, compiled on first use: its
+        exported ``<variant>_<role>`` is what a compiled loop calls (:mod:`cranegen.engine.driven`)."""
+        self.functions[role]  # opens the unit (KeyError for a role the module does not have)
+        return self.functions._unit_of[role].library
+
     def differentiable(self, role: str) -> ca.Function:
         """``role`` from the adjoint unit: a ``casadi.Function`` whose reverse mode is compiled code.
 

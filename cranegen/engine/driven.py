@@ -13,9 +13,19 @@ acceleration jumps at a step boundary costs no order — the same stage times as
 the law's runs, and with the same reference a driven run equals a law run to
 rounding.
 
-The steps are one CasADi graph (``mapaccum`` over a block of steps): evaluated
-with numbers it is a run; evaluated on symbols (the optimiser's coefficients)
-CasADi differentiates it, in reverse mode through the compiled adjoints of the
+A run of a profile (:func:`integrate_driven`, ``simulate --drives``) on the C
+back end is stepped by a compiled loop (``driven_block.c`` beside this file,
+compiled into the engine's cache): the reference at every stage time of a
+block of steps is computed once, vectorised (the profiles in numpy, the law's
+drives by the generated ``drive_reference`` in C), and the loop calls the
+generated ``rhs_driven`` and ``outputs_driven`` through function pointers —
+the same operations as the CasADi graph below, so the same numbers to
+rounding, at the speed of the law's compiled block (:class:`CompiledDriven`).
+
+The optimiser's steps are one CasADi graph (``mapaccum`` over a block of steps,
+:class:`DrivenStepper`): evaluated with numbers it is a run (the path without
+a C compiler); evaluated on symbols (the optimiser's coefficients) CasADi
+differentiates it, in reverse mode through the compiled adjoints of the
 adjoint unit (:meth:`DrivenStepper.differentiable`).
 
 Everything here reads the generated module's declarations only.
@@ -23,15 +33,18 @@ Everything here reads the generated module's declarations only.
 
 from __future__ import annotations
 
+import ctypes
+import functools
 import math
 import time
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from .backends import EDGE
 from .initial import initial_state
-from .integrate import Run, _progress_bar, record_blocks
+from .integrate import BLOCK_SECONDS, Run, _progress_bar, record_blocks
 from .statics import solve_statics
 
 #: the four RK4 stage times of a step, as fractions of h from the step's start
@@ -95,6 +108,100 @@ class DrivenStepper:
         return self._recorded[n]
 
 
+_P = ctypes.c_void_p
+_INT = ctypes.c_longlong
+
+
+@functools.lru_cache(maxsize=None)
+def _helper_library():
+    """The compiled ``driven_block.c`` (one library for every variant, cached by content)."""
+    from . import compiler as cc
+
+    lib = ctypes.CDLL(str(cc.compile_library(Path(__file__).with_name("driven_block.c"))))
+    lib.cranegen_reference_many.restype = ctypes.c_int
+    lib.cranegen_reference_many.argtypes = [_P, _P, _P, _P, _P, _P, _INT, _P, _INT, _P]
+    lib.cranegen_rk4_driven.restype = _INT
+    lib.cranegen_rk4_driven.argtypes = [_P, _P, _P, _P, _P, _P, _INT, _INT, _INT, _INT, _INT, _P, _P,
+                                        ctypes.c_double, _INT, _INT, _P, _P, ctypes.c_double, _P, _P]
+    return lib
+
+
+def _ptr(a: np.ndarray) -> int:
+    return a.ctypes.data
+
+
+class CompiledDriven:
+    """The compiled stepping of ``rhs_driven`` over the driven unit of a C back end (``driven_block.c``).
+
+    Holds the unit's function pointers and one CasADi work area (not for use by two threads at once).
+    """
+
+    ROLES = ("rhs_driven", "outputs_driven", "drive_reference")
+
+    def __init__(self, module):
+        backend = module.compiled.load()
+        lib = backend.library_of("rhs_driven")  # compiles the driven unit on first use
+        v = module.VARIANT
+        self.module = module
+        self.nx, self.ny = len(module.STATE), len(module.OUTPUTS)
+        self.nd = len(module.DRIVE_RECORDS)
+        self.nu = 3 * self.nd
+        self.phi = slice(*module.OUTPUT_SLICES["Phi"])
+        self._fn = {r: ctypes.cast(getattr(lib, f"{v}_{r}"), ctypes.c_void_p).value for r in self.ROLES}
+        sizes = []
+        for r in self.ROLES:
+            work = getattr(lib, f"{v}_{r}_work")
+            work.restype = ctypes.c_int
+            sz = [_INT() for _ in range(4)]
+            if work(*map(ctypes.byref, sz)):
+                raise RuntimeError(f"{v}_{r}_work failed")
+            sizes.append([z.value for z in sz])
+        n_arg, n_res, n_iw, n_w = (max(3, *col) for col in zip(*sizes))
+        self._arg, self._res = (ctypes.c_void_p * n_arg)(), (ctypes.c_void_p * n_res)()
+        self._iw, self._w = np.zeros(n_iw, dtype=np.int64), np.zeros(n_w)
+        self._lib = _helper_library()
+
+    def _work(self):
+        return ctypes.addressof(self._arg), ctypes.addressof(self._res), _ptr(self._iw), _ptr(self._w)
+
+    def law(self, times: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """The generated ``drive_reference(t, p)`` at ``times`` (any shape): ``(*shape, 3 × n_drives)``."""
+        t = np.ascontiguousarray(np.asarray(times, dtype=float).ravel())
+        p = np.ascontiguousarray(p, dtype=float)
+        u = np.empty((t.size, self.nu))
+        if self._lib.cranegen_reference_many(self._fn["drive_reference"], *self._work(), _ptr(t), t.size, _ptr(p),
+                                             self.nd, _ptr(u)):
+            raise RuntimeError(f"{self.module.VARIANT}_drive_reference failed")
+        return u.reshape(*np.shape(times), self.nu)
+
+    def steps(self, x: np.ndarray, U: np.ndarray, h: float, substeps: int, p: np.ndarray, U_rec: np.ndarray,
+              max_residual: float) -> tuple[int, np.ndarray, np.ndarray]:
+        """``len(U_rec)`` intervals of ``substeps`` RK4 steps from ``x`` (in place).
+
+        ``U``: ``(n_steps, 4, nu)`` the reference at every stage; ``U_rec``: ``(n_out, nu)`` at the end
+        of every interval.  Returns ``(got, X, Y)`` as the law's compiled block.
+        """
+        n_out = len(U_rec)
+        assert x.flags.c_contiguous and x.dtype == np.float64 and U.shape == (n_out * substeps, 4, self.nu)
+        U = np.ascontiguousarray(U, dtype=float)
+        U_rec = np.ascontiguousarray(U_rec, dtype=float)
+        p = np.ascontiguousarray(p, dtype=float)
+        X, Y = np.empty((n_out, self.nx)), np.empty((n_out, self.ny))
+        got = self._lib.cranegen_rk4_driven(self._fn["rhs_driven"], self._fn["outputs_driven"], *self._work(),
+                                            self.nx, self.nu, self.ny, self.phi.start, self.phi.stop - self.phi.start,
+                                            _ptr(x), _ptr(U), float(h), substeps, n_out, _ptr(p), _ptr(U_rec),
+                                            float(max_residual), _ptr(X), _ptr(Y))
+        if got < 0:
+            raise MemoryError("cranegen_rk4_driven: out of memory")
+        return int(got), X, Y
+
+
+def compiled_driven(module) -> CompiledDriven | None:
+    """:class:`CompiledDriven` of ``module``, or None on the CasADi back end (no C compiler)."""
+    backend = module.compiled.load()
+    return CompiledDriven(module) if getattr(backend, "name", "") == "c" else None
+
+
 def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np.ndarray], step: float,
                      record_interval: float, t_end: float, t0: float = 0.0, x0: np.ndarray | None = None,
                      max_residual: float = math.inf, progress: bool = False,
@@ -125,7 +232,8 @@ def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np
     substeps = round(rec / h)
     n_total = int(math.ceil((t_end - t0) / rec - 1e-6))
     wall0 = time.perf_counter()
-    stepper = stepper or DrivenStepper(module)
+    fast = compiled_driven(module) if stepper is None else None
+    stepper = stepper or (None if fast else DrivenStepper(module))
     statics = {}
     if x0 is None:
         st = solve_statics(module, p)
@@ -135,16 +243,21 @@ def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np
         x = np.array(x0, dtype=float)
     phi = slice(*module.OUTPUT_SLICES["Phi"])
     out_names = list(module.OUTPUTS)
-    y0 = np.asarray(stepper.outputs(x, reference(np.array(t0)), p)).ravel()
-    per_block = max(1, BLOCK_STEPS // substeps)
+    outputs = stepper.outputs if stepper else module.compiled.load().functions["outputs_driven"]
+    y0 = np.asarray(outputs(x, reference(np.array(t0)), p)).ravel()
+    # the compiled loop takes the law block's 0.25 s of simulated time per call; the CasADi graph 2000 steps
+    per_block = max(1, (BLOCK_STEPS // substeps) if fast is None else int(round(BLOCK_SECONDS / rec)))
     bar = _progress_bar(n_total, f"{module.VARIANT} driven h={h:g}s", progress)
-    current = x
+    current = np.ascontiguousarray(x, dtype=float).copy()
 
     def advance(done: int, k: int):
         nonlocal current
         n_steps = k * substeps
         T = stage_times(t0, h, n_steps, first=done * substeps)  # (n_steps, 4)
         U = reference(T)  # (n_steps, 4, nu)
+        if fast is not None:
+            t_rec = t0 + (done + 1 + np.arange(k)) * rec
+            return fast.steps(current, U, h, substeps, p, reference(t_rec), max_residual)  # current in place
         U = np.ascontiguousarray(U.transpose(2, 0, 1).reshape(stepper.nu, 4 * n_steps))
         X = np.asarray(stepper.steps(n_steps)(current, U, h, p))[:, substeps - 1::substeps].T  # (k, nx)
         t_rec = t0 + (done + 1 + np.arange(k)) * rec
@@ -163,7 +276,7 @@ def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np
         output_units=list(module.OUTPUT_UNITS), coordinate_units=list(module.COORDINATE_UNITS), statics=statics,
         wall_time=time.perf_counter() - wall0, status=status, failure=failure, phi_columns=(phi.start, phi.stop),
         extra={"backend": module.compiled.backend.name, "substeps": substeps, "steps": done * substeps,
-               "drives": "driven"},
+               "drives": "driven", "stepping": "compiled loop" if fast is not None else "casadi graph"},
     )
 
 
@@ -173,6 +286,10 @@ def law_reference(module, p: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
     It evaluates the generated ``drive_reference(t, p)``; with it a driven run
     reproduces a run of the law.
     """
+    fast = compiled_driven(module)
+    if fast is not None:  # the generated function in a compiled loop over the times
+        p = np.array(p, dtype=float)
+        return lambda times: fast.law(times, p)
     fn = module.compiled.function("drive_reference")
 
     def reference(times: np.ndarray) -> np.ndarray:

@@ -10,8 +10,9 @@ it before and after.  Two kinds:
   acceleration ``s''`` is a cubic B-spline — the optimiser's parametrisation.
 * **shaped** — an input shaper's: ``r(t) = start + (end − start) Σ A_i s_law((t − t_start − t_i)/T_b)``
   with impulses ``(t_i, A_i)``, ``Σ A_i = 1``, on a base profile of the
-  paper's laws (cycloidal, harmonic, polynomial5) of duration ``T_b``.  One
-  impulse ``(0, 1)`` is the plain law.
+  paper's laws (cycloidal, harmonic, polynomial5, or the calibrated ramped) of duration ``T_b``.  One
+  impulse ``(0, 1)`` is the plain law. (The ramped law, with its ``ramp``, too: a file of the
+  default cycle's own motions, :func:`parameter_profiles`, re-runs the law run.)
 
 A profile file (JSON, ``cranegen-drives/1``) maps drive names (``d1`` …) to
 profiles; ``cranegen simulate --drives FILE`` runs it, and ``cranegen
@@ -31,17 +32,19 @@ from ...errors import UserError
 
 FORMAT = "cranegen-drives/1"
 DEGREE = 5
-LAWS = ("cycloidal", "harmonic", "polynomial5")  # the names of the generated DRIVE_LAWS
+LAWS = ("cycloidal", "harmonic", "polynomial5", "ramped")  # the names of the generated DRIVE_LAWS
 
 
 # -- the paper's laws ------------------------------------------------------------
 
-def law(name: str, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def law(name: str, tau: np.ndarray, ramp: float = 0.5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Normalised profile ``s``, ``s'``, ``s''`` of a law at ``τ`` (clamped: 0 before 0, 1 after 1).
 
     cycloidal ``s = τ − sin(2πτ)/(2π)``; harmonic ``s = (1 − cos πτ)/2``;
-    polynomial5 ``s = 10τ³ − 15τ⁴ + 6τ⁵`` — the laws of the generated
-    ``drive_reference`` (docs/spec.md §7), with its half-open window.
+    polynomial5 ``s = 10τ³ − 15τ⁴ + 6τ⁵``; ramped: cycloidal speed ramps over
+    the first and last fraction ``ramp`` of the window around a constant speed
+    ``1/(1 − ramp)`` (``cranegen.codegen.drives.ramped_law``) — the laws of the
+    generated ``drive_reference`` (docs/spec.md §7), with its half-open window.
     """
     tau = np.asarray(tau, dtype=float)
     x = np.clip(tau, 0.0, 1.0)
@@ -51,6 +54,13 @@ def law(name: str, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     elif name == "harmonic":
         s, sd, sdd = (1 - np.cos(math.pi * x)) / 2, math.pi / 2 * np.sin(math.pi * x), \
             math.pi**2 / 2 * np.cos(math.pi * x)
+    elif name == "ramped":
+        v, k, u = 1 / (1 - ramp), math.pi / ramp, 1 - x
+        rise, fall = x < ramp, x >= 1 - ramp
+        s = np.where(rise, v * (x / 2 - np.sin(k * x) / (2 * k)),
+                     np.where(fall, 1 - v * (u / 2 - np.sin(k * u) / (2 * k)), v * (ramp / 2 + x - ramp)))
+        sd = np.where(rise, v * (1 - np.cos(k * x)) / 2, np.where(fall, v * (1 - np.cos(k * u)) / 2, v))
+        sdd = np.where(rise, v * k / 2 * np.sin(k * x), np.where(fall, -v * k / 2 * np.sin(k * u), 0.0))
     elif name == "polynomial5":
         s, sd, sdd = 10 * x**3 - 15 * x**4 + 6 * x**5, 30 * x**2 - 60 * x**3 + 30 * x**4, \
             60 * x - 180 * x**2 + 120 * x**3
@@ -110,7 +120,8 @@ class Profile:
     """One drive's motion from ``start`` to ``end`` (SI) in ``[t_start, t_end)``.
 
     ``kind`` "spline": ``coefficients`` of ``s(τ)`` on ``knots`` (degree 5);
-    "shaped": ``law``, ``base_duration`` (s) and ``impulses`` ``[(t_i, A_i)]``.
+    "shaped": ``law``, ``base_duration`` (s) and ``impulses`` ``[(t_i, A_i)]`` (and ``ramp``, the
+    fraction of the move accelerating, for the ramped law).
     """
 
     drive: str
@@ -125,6 +136,8 @@ class Profile:
     base_duration: float = math.nan
     impulses: list = field(default_factory=list)
     label: str = ""
+    ramp: float = 0.5
+    _pieces: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         if self.kind == "shaped":
@@ -134,22 +147,49 @@ class Profile:
     def duration(self) -> float:
         return self.t_end - self.t_start
 
+    def pieces(self) -> tuple[np.ndarray, np.ndarray]:
+        """A spline's polynomial pieces: breakpoints ``b`` (τ, rising from 0 to 1) and ``(n_pieces, 6)``
+        Taylor coefficients ``a_m = s^(m)(b_i)/m!`` at each piece's left end, from :func:`basis`.
+
+        On ``[b_i, b_{i+1})`` the spline is ``Σ a_m (τ − b_i)^m`` (degree 5): the same function, and
+        Horner's rule evaluates it in a few operations per time instead of Cox–de Boor's recursion
+        over every knot (what makes the profiles of a driven run cheap next to its RK4 steps).
+        """
+        if self._pieces is None:
+            knots, c = np.asarray(self.knots, dtype=float), np.asarray(self.coefficients, dtype=float)
+            b = np.unique(knots)
+            a = np.stack([basis(knots, DEGREE, b[:-1], m) @ c / math.factorial(m) for m in range(DEGREE + 1)],
+                         axis=1)
+            self._pieces = (b, a)
+        return self._pieces
+
     def normalised(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``s``, ``ds/dt`` (1/s), ``d²s/dt²`` (1/s²) at times ``t`` (s)."""
         t = np.asarray(t, dtype=float)
         if self.kind == "spline":
             T = self.duration
-            tau = ((t - self.t_start) / T).ravel()
-            c = np.asarray(self.coefficients)
-            inside = (tau >= 0.0) & (tau < 1.0)
-            s = np.where(tau < 0.0, 0.0, np.where(tau >= 1.0, 1.0, basis(self.knots, DEGREE, np.clip(tau, 0, 1)) @ c))
-            sd = np.where(inside, basis(self.knots, DEGREE, np.clip(tau, 0, 1), 1) @ c / T, 0.0)
-            sdd = np.where(inside, basis(self.knots, DEGREE, np.clip(tau, 0, 1), 2) @ c / T**2, 0.0)
-            return s.reshape(t.shape), sd.reshape(t.shape), sdd.reshape(t.shape)
+            tau = (t - self.t_start) / T
+            s = np.where(tau < 0.0, 0.0, 1.0)
+            sd, sdd = np.zeros_like(tau), np.zeros_like(tau)
+            inside = (tau >= 0.0) & (tau < 1.0)  # the window is half-open, as the law's
+            x = tau[inside]
+            b, a = self.pieces()
+            i = np.clip(np.searchsorted(b, x, side="right") - 1, 0, len(a) - 1)
+            d = x - b[i]
+            A = [a[:, m][i] for m in range(DEGREE + 1)]
+            p, pd, pdd = A[5], 5 * A[5], 20 * A[5]
+            for m in range(4, -1, -1):  # Horner for s, s', s''
+                p = p * d + A[m]
+                if m >= 1:
+                    pd = pd * d + m * A[m]
+                if m >= 2:
+                    pdd = pdd * d + m * (m - 1) * A[m]
+            s[inside], sd[inside], sdd[inside] = p, pd / T, pdd / T**2
+            return s, sd, sdd
         Tb = self.base_duration
         s, sd, sdd = np.zeros_like(t), np.zeros_like(t), np.zeros_like(t)
         for ti, A in self.impulses:
-            a, ad, add = law(self.law, (t - self.t_start - ti) / Tb)
+            a, ad, add = law(self.law, (t - self.t_start - ti) / Tb, self.ramp)
             s, sd, sdd = s + A * a, sd + A * ad / Tb, sdd + A * add / Tb**2
         return s, sd, sdd
 
@@ -168,15 +208,38 @@ class Profile:
         else:
             out.update(law=self.law, base_duration=self.base_duration,
                        impulses=[[float(t), float(a)] for t, a in self.impulses])
+            if self.law == "ramped":
+                out["ramp"] = float(self.ramp)
         if self.label:
             out["label"] = self.label
         return out
 
 
-def law_profile(drive: str, law_name: str, t_start: float, t_end: float, start: float, end: float) -> Profile:
+def law_profile(drive: str, law_name: str, t_start: float, t_end: float, start: float, end: float,
+                ramp: float = 0.5) -> Profile:
     """The plain law over a window: a shaped profile with the single impulse (0, 1)."""
     return Profile(drive, "shaped", t_start, start, end, law=law_name, base_duration=t_end - t_start,
-                   impulses=[(0.0, 1.0)], label=law_name)
+                   impulses=[(0.0, 1.0)], label=law_name, ramp=ramp)
+
+
+def parameter_profiles(module, p) -> list[Profile]:
+    """Every drive's motion in the parameter vector ``p`` of ``module`` as a profile: a file of them run
+    with ``simulate --drives`` is the run of the law itself (the same reference to rounding).
+
+    The law of drive ``d`` is ``d_law`` if the model gives it one, else ``drive_law`` (indices into
+    ``module.DRIVE_LAWS``, rounded as the generated code rounds them), its ramp ``d_ramp``.
+    """
+    names = list(module.PARAMETERS)
+    value = dict(zip(names, map(float, p)))
+    out = []
+    for d in module.DRIVE_RECORDS:
+        index = value.get(f"{d}_law", value["drive_law"])
+        lname = module.DRIVE_LAWS[min(len(module.DRIVE_LAWS) - 1, max(0, int(math.floor(index + 0.5))))]
+        if lname not in LAWS:
+            raise ValueError(f"drive {d}: law {lname!r} has no profile form (allowed: {', '.join(LAWS)})")
+        out.append(law_profile(d, lname, value[f"{d}_t_start"], value[f"{d}_t_end"], value[f"{d}_start"],
+                               value[f"{d}_end"], value.get(f"{d}_ramp", 0.5)))
+    return out
 
 
 def spline_profile(drive: str, t_start: float, t_end: float, start: float, end: float,
@@ -272,8 +335,14 @@ def read_profiles(path: str | Path, drives: dict) -> dict[str, Profile]:
                    for t, a in imp]
             if abs(sum(a for _, a in imp) - 1.0) > 1e-9 or min(t for t, _ in imp) < 0:
                 raise UserError(f"{where}: the impulse amplitudes must sum to 1 and their times be >= 0")
+            ramp = 0.5
+            if lname == "ramped":
+                ramp = _number(d, "ramp", where)
+                if not 0 < ramp <= 0.5:
+                    raise UserError(f"{where}: 'ramp' = {ramp:g} must be in (0, 0.5] (the fraction of the move "
+                                    f"accelerating)")
             out[name] = Profile(name, "shaped", t0, r0, r1, law=lname, base_duration=Tb, impulses=imp,
-                                label=str(d.get("label", "")))
+                                label=str(d.get("label", "")), ramp=ramp)
         else:
             raise UserError(f"{where}: 'kind' must be 'spline' or 'shaped', got {kind!r}")
     return out
