@@ -58,7 +58,8 @@ check: $(STAMP)
 	$(BIN)/cranegen build --check
 
 ## speed, side by side with MuJoCo, and CI on a fresh clone (about 4 min more; BENCH_FLAGS=--quick skips it): bench/results.json;
-## BENCH_FLAGS=--box-steps: only the box step, rigid and with booms in 4 and 8 parts (bench/box_steps.json)
+## BENCH_FLAGS=--box-steps: only the box step, rigid and with booms in 4 and 8 parts (bench/box_steps.json);
+## BENCH_FLAGS=--driven: only `simulate box` with its law beside `--drives` runs, medians and ratios (bench/driven.json)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py $(BENCH_FLAGS)
 

@@ -12,6 +12,15 @@ Measures, on this machine and in this process tree:
   largest stable step that divides the recording interval);
 * MuJoCo's RK4 step on the same box model (built from ``cranegen describe
   --json``), its mass matrix checked against cranegen's;
+* driven runs against the law: ``cranegen simulate box`` (the built-in drive
+  law) beside ``cranegen simulate box --drives FILE`` with FILE the law's own
+  motions (``parameter_profiles``: the same run, whose indicators are checked
+  to agree) and with the committed spline design
+  ``docs/antisway/drives_optimized.json`` (all four drives on B-splines), in
+  alternating rounds: medians of the command's wall time and of the run's own
+  (``wall_time_s`` of summary.json), and the median ratio of each round's
+  neighbours (issue 23: at most 1.5); ``--driven`` measures only these:
+  ``bench/driven.json``;
 * the wall time of ``cranegen build`` (clean, into a temporary folder), of the
   first compile (empty cache) and of ``cranegen report``;
 * the wall time of CI on a fresh clone of the committed HEAD (``.ci/run``:
@@ -163,9 +172,71 @@ def box_steps_only() -> int:
     return 0
 
 
+DESIGN = ROOT / "docs" / "antisway" / "drives_optimized.json"
+
+
+def driven_vs_law(variant: str = "box", rounds: int = 5) -> dict:
+    """``simulate VARIANT`` with its law and with ``--drives`` files, alternating, ``rounds`` times.
+
+    Returns the medians (s) of the command's wall time and of the run's (summary.json ``wall_time_s``)
+    per case, the median over rounds of each round's ratio to the law run, and the largest relative
+    difference of the phase indicators between the law run and the run of the law's own file.
+    """
+    from cranegen.study.cycle import profiles as dp
+    from cranegen.study.cycle.simulation import run_parameters
+
+    m = load_variant(variant)
+    with tempfile.TemporaryDirectory(prefix="cranegen-driven-") as tmp:
+        own = dp.write_profiles(Path(tmp) / "law.json", dp.parameter_profiles(m, run_parameters(m, default_scenario())))
+        cases = {"law": [], "drives_law_file": ["--drives", str(own)], "drives_spline_design": ["--drives", str(DESIGN)]}
+        samples = {k: {"command_s": [], "run_s": []} for k in cases}
+        summaries = {}
+        for _ in range(rounds):
+            for case, extra in cases.items():
+                out = Path(tmp) / case
+                cmd = [sys.executable, "-m", "cranegen", "simulate", variant, *extra, "-o", str(out), "-q"]
+                samples[case]["command_s"].append(timed(cmd))
+                summaries[case] = json.loads((out / "summary.json").read_text())
+                samples[case]["run_s"].append(summaries[case]["wall_time_s"])
+    law, own_run = summaries["law"]["phases"], summaries["drives_law_file"]["phases"]
+    agree = max(abs(b[k] - a[k]) / abs(a[k]) for a, b in zip(law, own_run, strict=True)
+                for k in ("E_max", "E_mean", "E_dev"))
+    res = {"variant": variant, "rounds": rounds, "design_file": str(DESIGN.relative_to(ROOT)),
+           "indicators_max_rel_diff_law_file": agree, "cases": {}}
+    for case, smp in samples.items():
+        res["cases"][case] = {
+            "command_median_s": statistics.median(smp["command_s"]), "run_median_s": statistics.median(smp["run_s"]),
+            "ratio_command": statistics.median(c / l for c, l in zip(smp["command_s"], samples["law"]["command_s"])),
+            "ratio_run": statistics.median(c / l for c, l in zip(smp["run_s"], samples["law"]["run_s"])),
+            **smp}
+    return res
+
+
+def print_driven(res: dict) -> None:
+    for case, c in res["cases"].items():
+        print(f"simulate {res['variant']} {case:<21} command {c['command_median_s']:6.2f} s, run "
+              f"{c['run_median_s']:6.2f} s (medians of {res['rounds']}); ratio to the law run: command "
+              f"{c['ratio_command']:.2f}, run {c['ratio_run']:.2f}")
+    print(f"  the law's own file vs the law: indicators agree to {res['indicators_max_rel_diff_law_file']:.1e} relative")
+
+
+def driven_only() -> int:
+    """``--driven``: the law run and the ``--drives`` runs side by side, bench/driven.json."""
+    res = driven_vs_law()
+    print_driven(res)
+    out = ROOT / "bench" / "driven.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps({"machine": {"cores": os.cpu_count(), "load_average": os.getloadavg()}, **res},
+                              indent=2))
+    print(f"wrote {out.relative_to(ROOT)}")
+    return 0
+
+
 def main() -> int:
     if "--box-steps" in sys.argv[1:]:
         return box_steps_only()
+    if "--driven" in sys.argv[1:]:
+        return driven_only()
     quick = "--quick" in sys.argv[1:]
     results: dict = {"machine": {"cores": os.cpu_count(), "python": sys.version.split()[0]}}
     with tempfile.TemporaryDirectory() as tmp:
@@ -224,6 +295,9 @@ def main() -> int:
               + ", ".join(f"{r['ratio']:.3f}" for r in rounds) + ")")
         print("mass matrix vs mj_fullM, max relative error: "
               + ", ".join(f"{k} {v:.1e}" for k, v in results["mass_matrix_max_rel_error"].items()))
+
+    results["driven"] = driven_vs_law()
+    print_driven(results["driven"])
 
     with tempfile.TemporaryDirectory() as tmp:
         results["report_s"] = timed([sys.executable, "-m", "cranegen", "report", "--quiet", "-o", tmp])
