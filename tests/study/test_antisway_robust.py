@@ -129,6 +129,29 @@ def test_design_is_reproducible_from_two_starts_and_a_perturbed_parameter():
 
 @pytest.mark.slow
 @pytest.mark.audit
+def test_robust_rotation_worst_case_is_reproducible_from_two_starts():
+    """Issue 23: robust rotation over lumped, sphere and box from the cycloid and from ZVD — the worst-case
+    residual ratio within 1e-3 relative (measured 2.7e-4), the objective within 1e-6 (measured 5.6e-9).
+
+    The worst case agrees less tightly than the objective because it is not stationary at the optimum:
+    there its gradient is balanced by the effort term's (|∇| = 2.7e-3 each, cancelling to 1–3 %), so an
+    offset δc of the end point moves it to first order while f moves to second (docs/antisway.md).
+    About 7 min (measured 6 min 48 s on the 2 shared cores)."""
+    from cranegen.study.cycle.scenario import default_scenario
+
+    sc = default_scenario()
+    runs = [antisway.optimize_phase("rotation", ("lumped", "sphere", "box"), sc, start=start)[2]
+            for start in ("cycloid", "zvd")]
+    assert all(r["status"] in antisway.CONVERGED for r in runs), [r["status"] for r in runs]
+    worst = [max(r["ratios"]) for r in runs]
+    f = [r["objective"] for r in runs]
+    assert max(worst) - min(worst) <= 1e-3 * min(worst), worst
+    assert max(f) - min(f) <= 1e-6 * min(f), f
+    assert max(worst) < 1e-4  # a robust design, not a stalled start (the cycloid's fit: 1)
+
+
+@pytest.mark.slow
+@pytest.mark.audit
 def test_minimum_time_meets_the_bound_on_every_design_model(wide_limits):
     """--objective time on lumped lifting: a window shorter than the scenario's, the design there within the
     bound (1 % of the cycloid's residual in the scenario's window) when run afresh, and every shorter window
