@@ -568,11 +568,11 @@ ADJOINT_UNIT = 'box_adjoint.c'
 BATCH_UNIT = 'box_batch.c'
 BATCH_LANES = 4
 #: sha256 of each C file
-SOURCE_SHA256 = {'box.c': 'b2929a4b261d52c63c57e9099644db6e6e182e3b5b0d9f62a58b35b31e86419b',
- 'box_statics.c': 'b4f0481d39448dbb062d6ca06e0385165a640ce1dce31ace6c635cc172a7c0dc',
- 'box_driven.c': '532f1585f4840f8492410e68d6af22cc035feef5d927b32a69cad5449675ce19',
- 'box_adjoint.c': 'bbe93195c85e8cda3e0bfc51b31e68c4d3d1e97dca44f3f7cd29c5c5fdc781f3',
- 'box_inspect.c': 'f0ff2215edd255b311872ca98a7aed2915d9361020fdbaa1835372044d2488d2',
- 'box_batch.c': '4144b37d4861f65b41d78dfae8b764b08be3c8fdb598d987906e5dfd5a3b83bd'}
+SOURCE_SHA256 = {'box.c': '0fc3e26ce6009e98b489e6760cd0b4839feee8c02de0d5a466bbc10f378268f9',
+ 'box_statics.c': '3ca7c7e3fc4bc38dde350ceb9126cb08ea8b024786ffe453d7d77bf9027e8169',
+ 'box_driven.c': 'ef25a71aa2449644c299d5fbaf59981c46de815932ef6da80ff96b580a6d0c8a',
+ 'box_adjoint.c': '41a9571b56383571b7636f04f686c9446ea1ce21fc524ba7df7be21667ec66d5',
+ 'box_inspect.c': 'a6ecad80d93c52d15cbb8be217206733b3264cbe8989fc09de863aebdb4d791e',
+ 'box_batch.c': '06c49ef9b889aedc180d1ffc08d70446cd172a87f1b41e94f551dd2021fd31da'}
 
 _bind_module(globals())

@@ -546,11 +546,11 @@ ADJOINT_UNIT = 'lumped_adjoint.c'
 BATCH_UNIT = 'lumped_batch.c'
 BATCH_LANES = 4
 #: sha256 of each C file
-SOURCE_SHA256 = {'lumped.c': '6f0b8e3de493594628c0ef944e28db0b90dbb609bc878815d1eead7840fb3d5c',
- 'lumped_statics.c': '47969b4413cef12a1afb857a3535e05ed684369325a25d86bc8055f60f9f52a5',
- 'lumped_driven.c': '5ee044560881ebfb938c3c70a3a62fb9259f072572b1392cb649fdaf59d75720',
- 'lumped_adjoint.c': 'ac60d9c52c2cc390dc7454c45432f84239295d54867652b7f95f0e883392db95',
- 'lumped_inspect.c': 'e585d9db991ae3f56bb42269dbe170e419df8864cc6e10bbf1751236ad1ad354',
- 'lumped_batch.c': '9c95bed5df4d968c0a436a14ce981260f7d6d397c64c12c5de1cc6b35905d7ed'}
+SOURCE_SHA256 = {'lumped.c': '11cba2f38f5fe90ca4733f3c201a2928d570c2b5f5294225f8731d58702dc7c4',
+ 'lumped_statics.c': '731b1509ee42df821fa90decc587b2a7ae9e50a86e09d1cd695a54cbc6a005e9',
+ 'lumped_driven.c': '0f56ffcd552231c5184acf97875c25f3d2570a6ca9b3de3eeb8dd0878c222033',
+ 'lumped_adjoint.c': '6229dfe84d5829b55af3143c2d1cd24302368fda4eb944839b2fc0e288c9479b',
+ 'lumped_inspect.c': '9580bf0dbda8c5e6342bea5e7b8ecdb6f2d850f6991cadfdc660c3acb187fca5',
+ 'lumped_batch.c': '4c91f56d0f44dc398d7c921c23732a8c65ac9ce1150401a63a6441253e82c38d'}
 
 _bind_module(globals())

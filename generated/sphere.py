@@ -562,11 +562,11 @@ ADJOINT_UNIT = 'sphere_adjoint.c'
 BATCH_UNIT = 'sphere_batch.c'
 BATCH_LANES = 4
 #: sha256 of each C file
-SOURCE_SHA256 = {'sphere.c': '001ec08ddfd91184264da59cf42e397c3a6c8843eaf3ace623a89ff775b5c70e',
- 'sphere_statics.c': '8e69ef5c245f20d03c5786e0158e5cb5e2f3a8238463e8c904c2a8164e1618d9',
- 'sphere_driven.c': '3f18a1809487068efbab61595fcdfd2875c4acc7022da1dd804180cbfcf756b9',
- 'sphere_adjoint.c': '49741c8634f1556b42f35a6cf7c3a7179573a1d28cc8385ef718fb90319ad128',
- 'sphere_inspect.c': '183bb8e845d20a07977bb3739ef96f7114451843338a78fe5248d50ceae4bb06',
- 'sphere_batch.c': 'e47a4f0b3c68cdca34cb6ea96aa6e7e8f0adfe0ca10eb5e86af66b13ec1ecb07'}
+SOURCE_SHA256 = {'sphere.c': '4962a572b31b3f93683e2752427fd0345f26147bcc4a31d3562d1e6d5ed1cfde',
+ 'sphere_statics.c': '44632f6aca03d6218c1ac02d569aff49bea2f9ca0b0d134ddf48d6303f6f7d73',
+ 'sphere_driven.c': '8559568cfebbbf0f39374734ed034de3a482de05f8eb0fdf60e93faab07aa147',
+ 'sphere_adjoint.c': '7746ae1b89eed489bd2eb98e989cdeca9ff1e333e2591d835bcfdc59d18dc8ba',
+ 'sphere_inspect.c': '5c4e4b4481a3da2e7e72dc0ed5a9b329bf7f3d7afab62b6eba729a24f848bc32',
+ 'sphere_batch.c': '8e04893a8a89c846d860f40b077e65aac738018a0bf2a1bdc3be46d259847e09'}
 
 _bind_module(globals())

@@ -18,8 +18,10 @@ assembled from one module per contribution:
 * :mod:`.joint_springs` — spring-dampers on joint coordinates (rigid finite elements);
 * :mod:`.wind` — drag on a load that declares wind;
 * :mod:`.drives` — the prescribed motion ``r(t)`` of d1..d4;
-* :mod:`.constraints` — ``Φ``, ``C``, ``Φ̇``, ``d`` with Baumgarte terms;
-* :mod:`.statics` — the residual of the initial equilibrium.
+* :mod:`.constraints` — ``Φ`` and its time derivatives (``C``, ``Φ̇``, ``d`` with
+  Baumgarte terms follow after lowering, by algorithmic differentiation:
+  :func:`.constraints.constraint_terms`);
+* :mod:`.statics_residual` — the terms of the residual of the initial equilibrium.
 
 Nothing is expanded or simplified: the expression trees stay shared and the
 lowering stage turns shared sub-trees into shared CasADi nodes.  The result,
@@ -33,7 +35,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from ..spec.model import Model
-from .constraints import constraint_equations, cut_joint_residuals
+from .constraints import constraint_equations, cut_joint_residuals, sympy_constraint_terms, ConstraintEquations
 from .drives import drive_reference
 from .forces import AppliedForces, add_contribution, wrench_forces
 from .joint_springs import joint_spring_forces
@@ -41,7 +43,7 @@ from .wind import wind_forces
 from .energies import crane_inertial_terms, inertial_terms
 from .kinematics import Symbols
 from .ropes import rope_forces
-from .statics_residual import statics_residual
+from .statics_residual import statics_terms
 from .supports import support_forces
 
 
@@ -49,7 +51,9 @@ from .supports import support_forces
 class Derivation:
     """All symbolic results for one load variant (SI units).
 
-    ``M q̈ + Cᵀλ = f`` with ``f = Q − e``; ``C q̈ = d``.
+    ``M q̈ + Cᵀλ = f`` with ``f = Q − e``; ``C q̈ = d``.  ``C``, ``Φ̇`` and ``d`` are not
+    among them: the lowering takes them from ``Φ`` by algorithmic differentiation
+    (:func:`.constraints.constraint_terms`); :meth:`sympy_constraint_terms` takes them in SymPy.
     """
 
     model: Model
@@ -59,9 +63,8 @@ class Derivation:
     Q: sp.Matrix  # generalized applied forces (gravity, supports, ropes)
     f: sp.Matrix  # Q − e
     Phi: sp.Matrix  # constraints: 4 cut-joint rows, then 4 drive rows
-    C: sp.Matrix  # ∂Φ/∂q
-    d: sp.Matrix  # acceleration right-hand side with Baumgarte terms
-    Phi_dot: sp.Matrix  # Φ̇ = C q̇ + ∂Φ/∂t
+    Phi_t: sp.Matrix  # ∂Φ/∂t
+    minus_Phi_tt: sp.Matrix  # −∂²Φ/∂t²
     drive_reference: sp.Matrix  # 4×3: r, ṙ, r̈ per drive
     kinetic_energy: sp.Expr
     load_kinetic_energy: sp.Expr
@@ -69,13 +72,22 @@ class Derivation:
     potential_elastic: sp.Expr
     dissipated_power: sp.Expr  # ≥ 0, W
     tensions: sp.Matrix  # rope / sling forces, N
-    statics_residual: sp.Matrix  # [Q_static − Cᵀλ; Φ(t=0)], unknowns [q; λ]
-    lambdas: list  # λ symbols of the statics unknowns
+    Q_static: sp.Matrix  # the statics forces at rest (q̇ = 0, t = 0); residual [Q_static − Cᵀλ; Φ(q, 0)]
+    Phi_static: sp.Matrix  # Φ(q, 0)
+    lambdas: list  # λ symbols of the statics unknowns [q; λ]
     drive_index: list  # coordinate index of each drive d1..d4
 
     @property
     def n(self) -> int:
         return len(self.sym.q)
+
+    def sympy_constraint_terms(self) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
+        """``C``, ``Φ̇``, ``d`` by SymPy's Jacobians (:func:`.constraints.sympy_constraint_terms`).
+
+        The reference the generated ones are checked against; seconds to
+        minutes for the paper's rigid crane, hours with flexible booms.
+        """
+        return sympy_constraint_terms(ConstraintEquations(self.Phi, self.Phi_t, self.minus_Phi_tt), self.sym)
 
     def __repr__(self) -> str:
         # the dataclass repr would print every expression tree: minutes for pytest's report of a
@@ -126,15 +138,16 @@ def derive(model: Model) -> Derivation:
     refs = [drive_reference(sym, dr.name) for dr in model.drives]
     cons = constraint_equations(sym, cut_joint_residuals(model, sym), drive_index, refs)
 
-    # Statics: Q_static(q) − Cᵀλ = 0 and Φ(q, t=0) = 0 (unknowns q and λ).
-    statics, lambdas = statics_residual(sym, forces.Q_static, cons.C, cons.Phi)
+    # Statics: Q_static(q) − Cᵀλ = 0 and Φ(q, t=0) = 0 (unknowns q and λ), assembled after lowering.
+    Q_static, Phi_static, lambdas = statics_terms(sym, forces.Q_static, cons.Phi)
 
     Q = forces.Q
     return Derivation(
-        model=model, sym=sym, M=M, e=e, Q=Q, f=Q - e, Phi=cons.Phi, C=cons.C, d=cons.d, Phi_dot=cons.Phi_dot,
+        model=model, sym=sym, M=M, e=e, Q=Q, f=Q - e, Phi=cons.Phi, Phi_t=cons.Phi_t,
+        minus_Phi_tt=cons.minus_Phi_tt,
         drive_reference=sp.Matrix([list(r) for r in refs]),
         kinetic_energy=ic.kinetic_energy + il.kinetic_energy, load_kinetic_energy=il.kinetic_energy,
         potential_gravity=ic.potential_gravity + il.potential_gravity, potential_elastic=forces.potential,
-        dissipated_power=forces.dissipation, tensions=sp.Matrix(forces.tensions), statics_residual=statics,
-        lambdas=lambdas, drive_index=drive_index,
+        dissipated_power=forces.dissipation, tensions=sp.Matrix(forces.tensions), Q_static=Q_static,
+        Phi_static=Phi_static, lambdas=lambdas, drive_index=drive_index,
     )

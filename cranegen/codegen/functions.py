@@ -14,9 +14,11 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from .constraints import constraint_terms
 from .derive import Derivation
 from .lower import SympyToCasadi
 from .solve import structured_accelerations
+from .statics_residual import statics_residual
 
 
 def drive_span(names) -> str:
@@ -114,9 +116,11 @@ class FunctionSet:
         self.e = L.matrix(D.e, "Coriolis vector e")
         self.Q = L.matrix(D.Q, "applied forces Q")
         self.Phi = L.matrix(D.Phi, "constraints Phi")
-        self.C = L.matrix(D.C, "constraint Jacobian C")
-        self.d = L.matrix(D.d, "acceleration right-hand side d")
-        self.Phi_dot = L.matrix(D.Phi_dot, "constraint velocity Phi_dot")
+        # C = ∂Φ/∂q, Φ̇ and d (its γ = −(∂(Cq̇)/∂q) q̇) by CasADi's AD of the lowered Φ (.constraints)
+        P = {prm.name: i for i, prm in enumerate(D.model.parameters)}
+        self.C, self.Phi_dot, self.d = constraint_terms(
+            self.Phi, L.matrix(D.Phi_t, "dPhi/dt"), L.matrix(D.minus_Phi_tt, "-d2Phi/dt2"), self.q, self.qd,
+            self.p[P["baumgarte_alpha"]], self.p[P["baumgarte_beta"]])
         self.ref = L.matrix(D.drive_reference, "drive reference")
         self.Ek = L.scalar(D.kinetic_energy)
         self.Ek_load = L.scalar(D.load_kinetic_energy)
@@ -124,7 +128,8 @@ class FunctionSet:
         self.Vel = L.scalar(D.potential_elastic)
         self.Pdiss = L.scalar(D.dissipated_power)
         self.tension = L.matrix(D.tensions, "rope tensions")
-        self.statics = L.matrix(D.statics_residual, "statics residual")
+        self.statics = statics_residual(L.matrix(D.Q_static, "statics forces"),
+                                        L.matrix(D.Phi_static, "constraints Phi(q, 0)"), self.q, self.lam)
 
     def _accelerations(self):
         """``q̈``, ``λj``, ``λd`` by the structured solve of :mod:`cranegen.codegen.solve`."""
@@ -282,7 +287,7 @@ class FunctionSet:
         self.add("mechanical_energy", "E_mechanical = E_kinetic + V_gravity + V_elastic and E_load (J) of a state",
                  [Px, Pp], [x, p], [Port("E_mechanical", ("E_mechanical",), "J"), Port("E_load", ("E_load",), "J")],
                  [self.Ek + self.Vg + self.Vel, self.Ek_load])
-        # Statics: exact Jacobian of the SymPy residual by CasADi's algorithmic
+        # Statics: exact Jacobian of the residual by CasADi's algorithmic
         # differentiation (SymPy's own jacobian took ~40 s per variant).
         z = ca.vertcat(q, self.lam)
         znames = coords + tuple(f"lambda_{c}" for c in self.constraint_names)

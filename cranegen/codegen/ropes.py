@@ -26,11 +26,36 @@ reaction is the winch torque and ``P_drive`` its power.
 from __future__ import annotations
 
 import sympy as sp
+from sympy.functions.elementary.piecewise import ExprCondPair
 
 from ..spec.model import Model
 from .forces import ForceContribution, point_wrench
 from .kinematics import FrameKinematics, Symbols, point_position, point_velocity
 from .lower import hold_entries
+
+
+def _positive(x: sp.Expr) -> sp.Basic:
+    """``x > 0``, unevaluated (evaluating asks SymPy's assumptions of the whole tree of ``x``)."""
+    return sp.StrictGreaterThan(x, 0, evaluate=False)
+
+
+def _both(a: sp.Basic, b: sp.Basic) -> sp.Basic:
+    """``a ∧ b`` as written: SymPy's ``And`` sorts and canonicalises its arguments by walking them as trees."""
+    out = sp.Basic.__new__(sp.And, a, b)
+    out._argset = frozenset((a, b))
+    return out
+
+
+def _where(expr: sp.Expr, cond: sp.Basic) -> sp.Expr:
+    """``expr`` where ``cond`` holds, else 0: ``Piecewise((expr, cond), (0, True))`` as written.
+
+    SymPy's own construction of it walks ``expr`` and ``cond`` as trees,
+    visiting a shared sub-tree once per path to it (the rope's length at the
+    tip of booms in 8 parts: longer than the rest of the derivation); the
+    pieces here need none of its simplifications.
+    """
+    return sp.Basic.__new__(sp.Piecewise, sp.Tuple.__new__(ExprCondPair, expr, cond),
+                            sp.Tuple.__new__(ExprCondPair, sp.Integer(0), sp.true))
 
 
 def rope_forces(model: Model, kin: dict[str, FrameKinematics], sym: Symbols) -> ForceContribution:
@@ -61,18 +86,19 @@ def rope_forces(model: Model, kin: dict[str, FrameKinematics], sym: Symbols) -> 
         k_ax = P[rope.axial_stiffness] / l0
         stretch = length - l0
         n_lin = k_ax * stretch + P[rope.damping] * rate
-        N = sp.Piecewise((n_lin, sp.And(stretch > 0, n_lin > 0)), (0, True))
-        elastic = sp.Piecewise((k_ax * stretch, stretch > 0), (0, True))
+        taut = _positive(stretch)
+        N = _where(n_lin, _both(taut, _positive(n_lin)))
+        elastic = _where(k_ax * stretch, taut)
         N_static = k_ax * stretch  # two-sided while solving statics
         pull, pull_static = hold_entries(N * u), hold_entries(N_static * u)
         for body, p, sign in ((pa_.body, pa, -1), (pb_.body, pb, 1)):
             out.wrenches.append(point_wrench(body, p, sign * pull))
             out.wrenches_static.append(point_wrench(body, p, sign * pull_static))
-        out.potential.append(sp.Piecewise((k_ax * stretch**2 / 2, stretch > 0), (0, True)))
+        out.potential.append(_where(k_ax * stretch**2 / 2, taut))
         out.dissipation.append((N - elastic) * rate)
         out.tensions.append(N)
         if rope.winch is not None:  # the drum's share: −R (N + w), w the strain energy per metre taken in
             w = P[rope.axial_stiffness] * stretch**2 / (2 * l0**2)
-            out.Q.append((rope.winch.coordinate, -R * (N + sp.Piecewise((w, stretch > 0), (0, True)))))
+            out.Q.append((rope.winch.coordinate, -R * (N + _where(w, taut))))
             out.Q_static.append((rope.winch.coordinate, -R * (N_static + w)))
     return out

@@ -7,7 +7,8 @@
 * ``C``, ``Φ̇``, ``d`` and the statics Jacobian against finite differences of
   the generated residuals;
 * the compiled functions against a direct SymPy evaluation (``lambdify``) of
-  the derivation they were generated from, with perturbed parameters.
+  the derivation they were generated from, with perturbed parameters (``C``
+  and ``d`` by SymPy's Jacobians, which the generated code takes by AD).
 
 States are seeded: configurations around the initial guess, random velocities
 and times over the whole work cycle.
@@ -279,7 +280,8 @@ def lambdified():
         if variant not in cache:
             D = derive(build_model(variant))
             S = D.sym
-            replacements, reduced = shared_subexpressions([D.M, D.f, D.C, D.d])
+            C, _, d = D.sympy_constraint_terms()  # SymPy's Jacobians, where the generated code uses AD
+            replacements, reduced = shared_subexpressions([D.M, D.f, C, d])
             # lambdify is given the reduced expressions: it walks what it is given as a tree
             # (searching for implemented functions), which on the full DAG takes half a minute
             cache[variant] = sp.lambdify([S.q, S.qd, S.t, S.p], reduced, modules="numpy",
@@ -294,7 +296,8 @@ def lambdified():
 @pytest.mark.slow
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_compiled_equals_sympy_evaluation(variant, lambdified):
-    """(M, f, C, d) from the compiled C equal lambdify of the Derivation, with
+    """(M, f, C, d) from the compiled C equal lambdify of the Derivation (``C`` and ``d`` by SymPy's
+    own Jacobians, :meth:`Derivation.sympy_constraint_terms`, where the generated code uses AD), with
     every parameter perturbed by up to ±5 % (so a parameter mix-up shows) and
     the drive law varied."""
     mod = generated(variant)

@@ -65,5 +65,5 @@ def test_spring_force_energy_and_power(tmp_path):
     assert sp.simplify(V - (k * (q - q0) ** 2 / 2 - F0 * (q - q0))) == 0
     assert sp.simplify(sprung.dissipated_power - plain.dissipated_power - c * qd**2) == 0
     assert sp.simplify(-sp.diff(V, q) - c * qd - (sprung.Q[i] - plain.Q[i])) == 0
-    # statics: the spring without its damper
-    assert sp.simplify(sprung.statics_residual[i] - plain.statics_residual[i] - (F0 - k * (q - q0))) == 0
+    # statics: the spring without its damper (the residual is [Q_static − Cᵀλ; Φ(q, 0)], the springs leave Φ)
+    assert sp.simplify(sprung.Q_static[i] - plain.Q_static[i] - (F0 - k * (q - q0))) == 0

@@ -35,6 +35,7 @@ import pytest
 
 from cranegen.codegen.derive import derive
 from cranegen.codegen.lower import SympyToCasadi
+from cranegen.codegen.statics_residual import statics_residual
 from cranegen.engine.newton import assemble
 from cranegen.engine.statics import ASSEMBLY_TOLERANCE, solve_statics
 from cranegen.errors import NumericalFailure
@@ -104,7 +105,8 @@ class DerivedStatics:
         p = ca.SX.sym("p", len(S.p))
         inputs = {**dict(zip(S.q, ca.vertsplit(z[:n]))), **dict(zip(D.lambdas, ca.vertsplit(z[n:]))),
                   **dict(zip(S.p, ca.vertsplit(p)))}
-        R = SympyToCasadi(inputs).matrix(D.statics_residual)
+        L = SympyToCasadi(inputs)
+        R = statics_residual(L.matrix(D.Q_static), L.matrix(D.Phi_static), z[:n], z[n:])
         self._statics = ca.Function("statics", [z, p], [R, ca.jacobian(R, z)])
         tin = {**dict(zip(S.q, ca.vertsplit(x[:n]))), **dict(zip(S.qd, ca.vertsplit(x[n:2 * n]))),
                **dict(zip(S.p, ca.vertsplit(p))), S.t: 0}
