@@ -84,9 +84,10 @@ def flexible_box_steps(parts: tuple[int, ...] = (4, 8)) -> dict:
     of the linearised motion with |R(hλ)| ≤ 1); otherwise at the largest step
     within the limit that divides the 1 ms recording interval, and the record
     says so (``paper_step_stable``).  The cost of one step does not depend on
-    its length.  A model not yet in the cache is built first (``load_s``; the
-    8-part derivation is the largest of the project: it did not finish in 47 min on the shared 2-core
-    machine, docs/flexible-booms.md).  ``parts`` chooses the models (4, 8 or both).
+    its length.  A model not yet in the cache is built first (``load_s``: the
+    8-part build takes about 4 min on the shared 2-core machine and its box's first compile 1 min,
+    docs/flexible-booms.md; at 8 parts 1e-4 s is unstable, so it steps at 1e-3/11 s).  ``parts``
+    chooses the models (4, 8 or both).
     """
     import cranegen
 

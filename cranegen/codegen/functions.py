@@ -147,8 +147,8 @@ class FunctionSet:
 
         A drive row is ``Φ = q_i − r``, ``Φ̇ = q̇_i − ṙ`` and
         ``d = r̈ − 2αΦ̇ − β²Φ`` (its row of ``C`` is constant, so it has no
-        ``∂(Cq̇)/∂q q̇`` term): the rows :func:`.constraints.constraint_equations`
-        derives from the law, with the law's ``r(t)`` replaced.
+        ``∂(Cq̇)/∂q q̇`` term): the rows :func:`.constraints.constraint_terms`
+        gives for the law, with the law's ``r(t)`` replaced.
         """
         nd, ncut = len(self.drive_names), self.ncut
         P = {prm.name: i for i, prm in enumerate(self.D.model.parameters)}
