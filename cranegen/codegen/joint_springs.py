@@ -16,8 +16,6 @@ so its generated code is the same as before the element existed.
 
 from __future__ import annotations
 
-import sympy as sp
-
 from ..spec.model import Model
 from .forces import ForceContribution
 from .kinematics import Symbols
