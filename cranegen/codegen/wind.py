@@ -38,6 +38,9 @@ from .forces import ForceContribution, point_wrench
 from .kinematics import FrameKinematics, Symbols, point_position, point_velocity
 from .lower import hold_entries
 
+#: m²/s², added under the square root of |v_rel| (see :func:`drag_force`)
+SPEED_FLOOR_SQUARED = sp.Float("1e-300")
+
 
 def drag_force(model: Model, kin: dict[str, FrameKinematics], sym: Symbols, at_rest: bool = False):
     """``(p_c, F)``: the world centre of mass of the load (m) and the drag on it (N)."""
@@ -54,7 +57,11 @@ def drag_force(model: Model, kin: dict[str, FrameKinematics], sym: Symbols, at_r
         th = P["wind_direction"] + P["wind_direction_rate"] * elapsed
     wind = sp.Matrix([U * sp.cos(th), U * sp.sin(th), 0])
     v_rel = wind if at_rest else hold_entries(wind - point_velocity(frame, p))
-    speed = sp.sqrt((v_rel.T * v_rel)[0, 0])
+    # |v_rel| as sqrt(v·v + 1e-300): at v_rel = 0 (calm, the load at rest) sqrt'(0) is infinite and AD
+    # gives ∂F/∂q̇ = ∞·0 = NaN (the optimiser's adjoint differentiates F); with the tiny floor the
+    # derivative is its true limit, 0. The floor is below half an ulp of v·v for every |v_rel| above
+    # 1e-142 m/s, so the force is the same to the bit wherever there is wind.
+    speed = sp.sqrt((v_rel.T * v_rel)[0, 0] + SPEED_FLOOR_SQUARED)
     dims = [sym.expr(d) for d in w.dims]
     if w.shape == "box":
         R = frame.T[:3, :3]

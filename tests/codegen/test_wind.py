@@ -188,6 +188,40 @@ def test_calm_is_no_force(tmp_path):
     assert np.all(F(q, np.zeros_like(q), _params(model)) == 0.0)  # the default wind speed is 0
 
 
+def _drag_velocity_jacobian(tmp_path, kind: str):
+    """``∂F/∂q̇`` (N·s/m, world) of the load's drag, by CasADi's AD of the lowered force (as the adjoint does)."""
+    import casadi as ca
+
+    from cranegen.codegen.lower import SympyToCasadi
+
+    path = tmp_path / f"{kind}.toml"
+    path.write_text(model_text(kind))
+    model = read_model_file(path).model(kind)
+    sym = Symbols(model.coordinates, [p.name for p in model.parameters])
+    load = tuple(b for b in model.bodies if b.name == model.load_body)
+    _p, F = drag_force(model, body_kinematics(load, sym), sym)
+    q, qd, p = (ca.SX.sym(n, len(v)) for n, v in (("q", sym.q), ("qd", sym.qd), ("p", sym.p)))
+    lower = SympyToCasadi({**dict(zip(sym.q, ca.vertsplit(q))), **dict(zip(sym.qd, ca.vertsplit(qd))),
+                           **dict(zip(sym.p, ca.vertsplit(p)))})
+    J = ca.Function("J", [q, qd, p], [ca.jacobian(lower.matrix(F.subs(sym.t, 0)), qd)])
+    return model, (lambda *x: np.asarray(J(*x), dtype=float))
+
+
+@pytest.mark.parametrize("kind, area", [("sphere", math.pi * 0.4**2), ("lumped", 0.8)])
+def test_drag_derivative_is_finite_in_calm_and_right_in_a_wind(tmp_path, kind, area):
+    """In calm with the load at rest ∂F/∂q̇ is its limit, 0, to 1e-150 (the bare sqrt(v·v) gave NaN there); in a wind it is
+    −½ρC_dA(|v| I + v vᵀ/|v|) with respect to the load's velocity, v = w − v_c."""
+    model, J = _drag_velocity_jacobian(tmp_path, kind)
+    q = _state(model)
+    ix = [model.coordinates.index(c) for c in ("load_x", "load_y", "load_z")]
+    calm = J(q, np.zeros_like(q), _params(model))
+    assert np.all(np.isfinite(calm)) and np.max(np.abs(calm)) <= 1e-140  # ½ρC_dA·1e-150: the floor's root
+    w = np.array([U * math.cos(0.7), U * math.sin(0.7), 0.0])
+    got = J(q, np.zeros_like(q), _params(model, wind_speed=U, wind_direction=0.7))[:, ix]
+    want = -0.5 * RHO * CD * area * (np.linalg.norm(w) * np.eye(3) + np.outer(w, w) / np.linalg.norm(w))
+    assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want)), (got, want)
+
+
 @pytest.mark.slow
 def test_steady_tilt_of_a_lumped_pendulum(tmp_path):
     import cranegen
