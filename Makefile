@@ -26,7 +26,7 @@ report: $(STAMP)
 	$(BIN)/cranegen report -o results
 
 ## the committed anti-sway study (docs/antisway/, docs/antisway.md): every phase, `optimized` on lumped and
-## `robust` over lumped, sphere and box, with sensitivity curves (long: a robust design per phase)
+## `robust` over lumped, sphere and box, with sensitivity curves (a robust design per phase: 7 min on 2 cores)
 ## docs/antisway/small/ is the small one a test compares with a fresh run (lowering on lumped, a minute)
 antisway: $(STAMP)
 	$(BIN)/cranegen optimize lowering --evaluate lumped --sensitivity 0 -o docs/antisway/small
