@@ -117,6 +117,7 @@ def _count(minimum: int = 1):
 
     return parse
 
+
 def _power_of_two(low: int = 2, high: int = 2 ** 20):
     """argparse type: a power of 2 from ``low`` to ``high`` (a Sobol sample's size: it balances at 2^k points)."""
     def parse(value: str) -> int:

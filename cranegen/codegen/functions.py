@@ -117,10 +117,9 @@ class FunctionSet:
         self.Q = L.matrix(D.Q, "applied forces Q")
         self.Phi = L.matrix(D.Phi, "constraints Phi")
         # C = ∂Φ/∂q, Φ̇ and d (its γ = −(∂(Cq̇)/∂q) q̇) by CasADi's AD of the lowered Φ (.constraints)
-        P = {prm.name: i for i, prm in enumerate(D.model.parameters)}
         self.C, self.Phi_dot, self.d = constraint_terms(
             self.Phi, L.matrix(D.Phi_t, "dPhi/dt"), L.matrix(D.minus_Phi_tt, "-d2Phi/dt2"), self.q, self.qd,
-            self.p[P["baumgarte_alpha"]], self.p[P["baumgarte_beta"]])
+            *self._baumgarte())
         self.ref = L.matrix(D.drive_reference, "drive reference")
         self.Ek = L.scalar(D.kinetic_energy)
         self.Ek_load = L.scalar(D.load_kinetic_energy)
@@ -142,6 +141,11 @@ class FunctionSet:
         P_constraint = -ca.dot(lam, ca.mtimes(self.C, self.qd))
         return ca.vertcat(self.qd, qdd, P_constraint, self.Pdiss)
 
+    def _baumgarte(self):
+        """The symbols of the Baumgarte gains ``α``, ``β`` (1/s) in the parameter vector ``p``."""
+        index = [prm.name for prm in self.D.model.parameters]
+        return self.p[index.index("baumgarte_alpha")], self.p[index.index("baumgarte_beta")]
+
     def _driven_constraints(self, u):
         """``Φ``, ``Φ̇``, ``d`` with the drive rows taken from ``u = [r; ṙ; r̈]``.
 
@@ -151,8 +155,7 @@ class FunctionSet:
         gives for the law, with the law's ``r(t)`` replaced.
         """
         nd, ncut = len(self.drive_names), self.ncut
-        P = {prm.name: i for i, prm in enumerate(self.D.model.parameters)}
-        alpha, beta = self.p[P["baumgarte_alpha"]], self.p[P["baumgarte_beta"]]
+        alpha, beta = self._baumgarte()
         Phi, Phi_dot, d = ca.SX(self.Phi), ca.SX(self.Phi_dot), ca.SX(self.d)
         for k, i in enumerate(self.D.drive_index):
             Phi[ncut + k] = self.q[i] - u[k]

@@ -255,13 +255,12 @@ def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np
         n_steps = k * substeps
         T = stage_times(t0, h, n_steps, first=done * substeps)  # (n_steps, 4)
         U = reference(T)  # (n_steps, 4, nu)
+        U_rec = reference(t0 + (done + 1 + np.arange(k)) * rec)  # (k, nu): at the recorded times
         if fast is not None:
-            t_rec = t0 + (done + 1 + np.arange(k)) * rec
-            return fast.steps(current, U, h, substeps, p, reference(t_rec), max_residual)  # current in place
+            return fast.steps(current, U, h, substeps, p, U_rec, max_residual)  # current in place
         U = np.ascontiguousarray(U.transpose(2, 0, 1).reshape(stepper.nu, 4 * n_steps))
         X = np.asarray(stepper.steps(n_steps)(current, U, h, p))[:, substeps - 1::substeps].T  # (k, nx)
-        t_rec = t0 + (done + 1 + np.arange(k)) * rec
-        Y = np.asarray(stepper.recorded(k)(X.T, reference(t_rec).T, p)).T
+        Y = np.asarray(stepper.recorded(k)(X.T, U_rec.T, p)).T
         ok = np.isfinite(X).all(axis=1) & (np.abs(Y[:, phi]) <= max_residual).all(axis=1)
         current = X[-1].copy()
         return (k if ok.all() else int(np.argmin(ok))), X, Y

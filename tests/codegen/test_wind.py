@@ -102,16 +102,21 @@ length = 1.0
 '''
 
 
-def _drag(tmp_path, kind: str, t: float = 0.0):
-    """``F(q, q̇, p)`` (N, world) of the load of ``kind`` at time ``t`` (s) and its model."""
+def _drag_expression(tmp_path, kind: str, t: float = 0.0):
+    """The model of a load of ``kind``, its symbols, and the drag on it (SymPy, N, world) at time ``t`` (s)."""
     path = tmp_path / f"{kind}.toml"
     path.write_text(model_text(kind))
     model = read_model_file(path).model(kind)
     sym = Symbols(model.coordinates, [p.name for p in model.parameters])
     load = tuple(b for b in model.bodies if b.name == model.load_body)
-    kin = body_kinematics(load, sym)
-    _p, F = drag_force(model, kin, sym)
-    f = _evaluator(SimpleNamespace(sym=sym), F.subs(sym.t, t))
+    _p, F = drag_force(model, body_kinematics(load, sym), sym)
+    return model, sym, F.subs(sym.t, t)
+
+
+def _drag(tmp_path, kind: str, t: float = 0.0):
+    """``F(q, q̇, p)`` (N, world) of the load of ``kind`` at time ``t`` (s) and its model."""
+    model, sym, F = _drag_expression(tmp_path, kind, t)
+    f = _evaluator(SimpleNamespace(sym=sym), F)
     return model, (lambda q, qd, p: f(q, qd, p)[0].ravel())
 
 
@@ -194,16 +199,11 @@ def _drag_velocity_jacobian(tmp_path, kind: str):
 
     from cranegen.codegen.lower import SympyToCasadi
 
-    path = tmp_path / f"{kind}.toml"
-    path.write_text(model_text(kind))
-    model = read_model_file(path).model(kind)
-    sym = Symbols(model.coordinates, [p.name for p in model.parameters])
-    load = tuple(b for b in model.bodies if b.name == model.load_body)
-    _p, F = drag_force(model, body_kinematics(load, sym), sym)
+    model, sym, F = _drag_expression(tmp_path, kind)
     q, qd, p = (ca.SX.sym(n, len(v)) for n, v in (("q", sym.q), ("qd", sym.qd), ("p", sym.p)))
     lower = SympyToCasadi({**dict(zip(sym.q, ca.vertsplit(q))), **dict(zip(sym.qd, ca.vertsplit(qd))),
                            **dict(zip(sym.p, ca.vertsplit(p)))})
-    J = ca.Function("J", [q, qd, p], [ca.jacobian(lower.matrix(F.subs(sym.t, 0)), qd)])
+    J = ca.Function("J", [q, qd, p], [ca.jacobian(lower.matrix(F), qd)])
     return model, (lambda *x: np.asarray(J(*x), dtype=float))
 
 

@@ -25,7 +25,7 @@ the key and what is allowed, before anything is created.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ...errors import UserError, did_you_mean
@@ -178,8 +178,7 @@ def with_budget(spec: SensitivitySpec, samples: int | None = None, max_samples: 
         first = f"--samples {samples}" if samples is not None else \
             f"the first round's N = {n_start} (n_start of {spec.path or 'the defaults'}; give --samples too)"
         raise UserError(f"sensitivity: --max-samples {n_max} is below {first}")
-    spec.n_start, spec.n_max = n_start, n_max
-    return spec
+    return replace(spec, n_start=n_start, n_max=n_max)
 
 
 def _steps(table, f: str, base: Scenario) -> dict:
