@@ -26,11 +26,16 @@ report: $(STAMP)
 	$(BIN)/cranegen report -o results
 
 ## the committed anti-sway study (docs/antisway/, docs/antisway.md): every phase, `optimized` on lumped and
-## `robust` over lumped, sphere and box, with sensitivity curves (a robust design per phase: 7 min on 2 cores)
+## `robust` over lumped, sphere and box, with sensitivity curves (a robust design per phase: 7 min on 2 cores);
+## the same designed inside the cycle, each phase from where the earlier ones leave the crane (cycle/, 5 min);
+## lifting with wider drive limits (lifting-limits/, 3.5 min).
 ## docs/antisway/small/ is the small one a test compares with a fresh run (lowering on lumped, a minute)
 antisway: $(STAMP)
 	$(BIN)/cranegen optimize lowering --evaluate lumped --sensitivity 0 -o docs/antisway/small
 	$(BIN)/cranegen optimize all --design lumped,sphere,box -o docs/antisway
+	$(BIN)/cranegen optimize all --design lumped,sphere,box --phase-start cycle -o docs/antisway/cycle
+	$(BIN)/cranegen optimize lifting --design lumped,sphere,box --scenario examples/antisway-limits.toml \
+	  -o docs/antisway/lifting-limits
 
 # Test processes (pytest-xdist): one per core; a file's tests stay in one process, so
 # its module fixtures (a model built, a study run) are made once.

@@ -64,9 +64,14 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--design-step", type=_positive("s"), default=1e-3, metavar="S",
                     help="RK4 step of the design runs and sensitivity curves, s (default 0.001; the table's "
                          "evaluation runs at the scenario's step)")
-    op.add_argument("--sensitivity", type=_count(0), default=7, metavar="N",
-                    help="sensitivity curves with N points each in hang depth (0.7-1.3x) and load mass "
-                         "(0.5-2x), N made odd; 0: none (default 7)")
+    op.add_argument("--phase-start", choices=("rest", "cycle"), default="rest",
+                    help="where each phase's move starts: rest (default): in the static equilibrium, rest to "
+                         "rest; cycle: where the cycle leaves the crane, the earlier phases run on the profiles "
+                         "designed before (with all; the scenario's law otherwise), so a design also stills "
+                         "the swing they leave")
+    op.add_argument("--sensitivity", type=_count(0), default=None, metavar="N",
+                    help="sensitivity curves (rest to rest) with N points each in hang depth (0.7-1.3x) and "
+                         "load mass (0.5-2x), N made odd; 0: none (default 7; 0 with --phase-start cycle)")
     op.add_argument("--evaluate", nargs="+", metavar="VARIANT",
                     help="load models every profile is run on (default: all variants)")
     op.add_argument("--objective", choices=("residual", "time"), default="residual",

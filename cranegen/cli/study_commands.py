@@ -140,6 +140,11 @@ def cmd_optimize(args) -> int:
         raise UserError("optimize: --bound is for --objective time")
     if args.model is not None and not args.model.exists():  # a mistake is one line, without the line below
         raise UserError(f"model file {str(args.model)!r} does not exist")
+    chained = args.phase_start == "cycle"
+    if chained and args.sensitivity:
+        raise UserError("optimize: --sensitivity: the sensitivity curves are of a move from rest; with "
+                        "--phase-start cycle give --sensitivity 0 or leave it out")
+    sensitivity = (0 if chained else 7) if args.sensitivity is None else args.sensitivity
     # a first line at once, before the model and CasADi are loaded (1-3 s) and the first solve ends (seconds
     # to minutes): what is designed on which models, and where the results go.  On stdout, as report's: an
     # input found wrong once the model is read is still one line on stderr.
@@ -148,6 +153,7 @@ def cmd_optimize(args) -> int:
         + (f", robust over {','.join(design)}" + (f" x {', '.join(args.uncertain)}" if args.uncertain else "")
            if robust else "")
         + f"; profiles run on {', '.join(args.evaluate) if args.evaluate else 'every load model'}; "
+          f"{'each phase from where the cycle leaves the crane; ' if chained else ''}"
           f"results to {args.out}/; loading {args.model or args.generated or 'the built-in crane'}", flush=True)
     from ..study.antisway import optimize as antisway
     from ..study.antisway.report import write_study
@@ -169,16 +175,26 @@ def cmd_optimize(args) -> int:
     out = writable_dir(args.out, "-o/--out")
     _keeps(args, f"nothing new: optimize writes {out}/ once every phase is done, and starts over when run again")
     todo = phases if args.phase == "all" else (args.phase,)
+    evaluate_on = tuple(args.evaluate or machine.variants)
     studies = []
+    chains = {} if chained else None  # profile name -> {drive: the profile of each phase done}
     for k, ph in enumerate(todo, 1):
         if len(todo) > 1:
             log(f"optimize: phase {k}/{len(todo)}: {ph}")
-        studies.append(antisway.study_phase(ph, design, tuple(args.evaluate or machine.variants), sc,
-                                            args.objective, args.bound, args.max_iter, log, start=args.start,
-                                            uncertain=uncertain, step=step, sensitivity_points=args.sensitivity,
-                                            progress=_progress(args)))
+        st = antisway.study_phase(ph, design, evaluate_on, sc, args.objective, args.bound, args.max_iter, log,
+                                  start=args.start, uncertain=uncertain, step=step,
+                                  sensitivity_points=sensitivity, progress=_progress(args), chains=chains)
+        studies.append(st)
+        if chained:
+            for name, prof in st.profiles.items():
+                chains.setdefault(name, {})[prof.drive] = prof
+    cycle = None
+    if args.phase == "all":
+        log(f"optimize: the whole cycle with each profile set on {', '.join(evaluate_on)}")
+        cycle = antisway.whole_cycle(studies, evaluate_on, sc, log)
     log(f"optimize: writing the tables and figures to {out}/")
-    summary = write_study(studies, out, {"scenario": sc.source, "objective": args.objective, "start": args.start})
+    summary = write_study(studies, out, {"scenario": sc.source, "objective": args.objective, "start": args.start,
+                                         "phase_start": args.phase_start}, cycle=cycle)
     if args.json:
         _print_json(summary)
         return 0

@@ -44,11 +44,12 @@ from ..cycle.machine import Machine, machine_of
 from ..cycle.progress import Progress
 from ..cycle.scenario import Scenario, default_scenario
 from ..cycle.simulation import run_parameters
+from .cycle_check import CYCLE_COLUMNS, cycle_sets, whole_cycle
 from .design import (ACCEPTABLE_ITER, ACCEPTABLE_TOL, CONSTRAINT_SAMPLES, CONVERGED, DESIGN_STEP,
     DesignProblem, EFFORT_WEIGHT, IPOPT_TOL, MAX_ITER, N_FREE, RESTARTS, ResidualProblem, SMOOTH_MAX_POWER,
     STARTS, parse_uncertain, samples)
-from .phase import (Evaluation, HORIZON_S, LIMIT_FACTOR, OBSERVE_S, PhaseSetup, drive_phases, evaluate,
-    phase_setup, residual_energy)
+from .phase import (Evaluation, HORIZON_S, LIMIT_FACTOR, OBSERVE_S, PhaseSetup, chain_start, chained_reference,
+    drive_phases, evaluate, phase_setup, residual_energy)
 from .sensitivity import (HANG_RANGE, MASS_RANGE, WIDTH_LEVEL, WIDTH_LEVELS, insensitivity_width,
     insensitivity_widths, sensitivity_curves, sensitivity_grid)
 from .shapers import (EI_TOLERANCE, SHAPERS, baselines, pendulum_mode, shaper)
@@ -60,6 +61,7 @@ __all__ = [
     "EFFORT_WEIGHT", "EI_TOLERANCE", "Evaluation", "HANG_RANGE", "HORIZON_S", "IPOPT_TOL", "LIMIT_FACTOR",
     "MASS_RANGE", "MAX_ITER", "N_FREE", "OBSERVE_S", "PROFILES", "PhaseSetup", "PhaseStudy", "RESTARTS",
     "ResidualProblem", "SHAPERS", "SMOOTH_MAX_POWER", "STARTS", "WIDTH_LEVEL", "WIDTH_LEVELS", "baselines",
+    "CYCLE_COLUMNS", "chain_start", "chained_reference", "cycle_sets", "whole_cycle",
     "design_problem", "drive_phases", "evaluate", "insensitivity_width", "insensitivity_widths",
     "optimize_phase", "parse_uncertain", "pendulum_mode", "phase_setup", "residual_energy", "samples",
     "sensitivity_curves", "sensitivity_grid", "shaper", "study_phase",
@@ -83,6 +85,7 @@ class PhaseStudy:
     optimization: dict  # profile name (optimized, robust) -> the solve's result
     window_s: float
     sensitivity: list = field(default_factory=list)  # rows of the sensitivity curves (sensitivity_curves)
+    chained: bool = False  # the phase started inside the cycle (chains), not from rest
 
 
 def _with_window(scenario: Scenario, phase: str, duration: float) -> Scenario:
@@ -91,9 +94,13 @@ def _with_window(scenario: Scenario, phase: str, duration: float) -> Scenario:
 
 
 def design_problem(phase: str, design: tuple[str, ...], scenario: Scenario, uncertain=(), step: float = DESIGN_STEP,
-                   steppers: dict | None = None) -> DesignProblem:
+                   steppers: dict | None = None, chain: dict | None = None) -> DesignProblem:
     """The :class:`DesignProblem` of ``phase`` over the load models ``design`` × the samples of ``uncertain``
-    (``[(name, δ)]``), its runs at RK4 step ``step`` (s)."""
+    (``[(name, δ)]``), its runs at RK4 step ``step`` (s).
+
+    ``chain`` (``{drive: Profile}`` of earlier phases, possibly empty): every member starts where the cycle
+    leaves it at the move's start, the earlier phases run on these profiles (the scenario's law where none
+    is given) on that member's model and parameters (:func:`chain_start`); None: from rest."""
     import casadi as ca
 
     steppers = {} if steppers is None else steppers
@@ -107,6 +114,12 @@ def design_problem(phase: str, design: tuple[str, ...], scenario: Scenario, unce
                 raise UserError(f"--uncertain {name}: {variant} has no parameter {name!r}")
         for sample in samples(list(uncertain), nominal):
             setup = phase_setup(variant, phase, scenario, parameters=sample, step=step)
+            if chain is not None:
+                late = [d for d, prof in chain.items() if prof.t_end > setup.t_start + 1e-9]
+                if late:  # the design holds the other drives (ResidualProblem): they must be done
+                    raise UserError(f"{phase}: the earlier profile of {', '.join(late)} is still moving when "
+                                    f"the move starts at {setup.t_start:g} s")
+                setup = chain_start(setup, chain, step)
             if variant not in steppers:
                 steppers[variant] = DrivenStepper(setup.module, differentiable=True)
             m = ResidualProblem(setup, stepper=steppers[variant], c=c)
@@ -118,7 +131,8 @@ def design_problem(phase: str, design: tuple[str, ...], scenario: Scenario, unce
 def optimize_phase(phase: str, design="lumped", scenario: Scenario | None = None,
                    objective: str = "residual", bound: float | None = None, max_iter: int = MAX_ITER,
                    log=lambda text: None, machine: Machine | None = None, start: str = "cycloid",
-                   uncertain=(), step: float = DESIGN_STEP, label: str = "optimized", progress: bool = False):
+                   uncertain=(), step: float = DESIGN_STEP, label: str = "optimized", progress: bool = False,
+                   chain: dict | None = None):
     """The optimised spline of ``phase`` over the design models ``design`` (one name or a tuple; with
     ``uncertain``, over their samples too): least :class:`DesignProblem` objective in the scenario's
     window, or (``objective="time"``) the shortest window where every design member is left with at most
@@ -127,7 +141,8 @@ def optimize_phase(phase: str, design="lumped", scenario: Scenario | None = None
 
     ``log`` hears of each step as it begins (building the problem, each solve) and of each result;
     ``progress``: a bar of IPOPT's iterations and objective on stderr during each solve (timed lines off
-    a terminal; :class:`~cranegen.study.cycle.progress.Progress`)."""
+    a terminal; :class:`~cranegen.study.cycle.progress.Progress`); ``chain``: the earlier phases'
+    profiles the members start after (:func:`design_problem`; None: from rest)."""
     machine = machine_of(machine, scenario)
     scenario = scenario or default_scenario(machine)
     design = (design,) if isinstance(design, str) else tuple(design)
@@ -138,7 +153,7 @@ def optimize_phase(phase: str, design="lumped", scenario: Scenario | None = None
     log(f"{phase} {label}: building the design problem on {','.join(design)}"
         + (f" x {n_samples} parameter samples" if n_samples > 1 else "")
         + f" ({len(design) * n_samples} member{'s' if len(design) * n_samples > 1 else ''})")
-    problem = design_problem(phase, design, scenario, uncertain, step, steppers)
+    problem = design_problem(phase, design, scenario, uncertain, step, steppers, chain)
     mode = pendulum_mode(problem.members[0].setup) if start in ("zvd", "best") else None
 
     def solve(pr, what=""):
@@ -185,7 +200,7 @@ def optimize_phase(phase: str, design="lumped", scenario: Scenario | None = None
                 "worst_residual_J": max(result["residuals_J"]), "meets_bound": True}]
     for _ in range(6):  # bisection: 1.2 % of the window
         mid = 0.5 * (lo + hi)
-        pr = design_problem(phase, design, _with_window(scenario, phase, mid), uncertain, step, steppers)
+        pr = design_problem(phase, design, _with_window(scenario, phase, mid), uncertain, step, steppers, chain)
         r = solve(pr, f" window {mid:.3f} s")
         ok = meets(r)
         history.append({"window_s": mid, "move_s": pr.members[0].setup.duration,
@@ -206,7 +221,7 @@ def study_phase(phase: str, design="lumped", evaluate_on: tuple[str, ...] = ("lu
                 scenario: Scenario | None = None, objective: str = "residual", bound: float | None = None,
                 max_iter: int = MAX_ITER, log=lambda text: None, machine: Machine | None = None,
                 start: str = "cycloid", uncertain=(), step: float = DESIGN_STEP,
-                sensitivity_points: int = 0, progress: bool = False) -> PhaseStudy:
+                sensitivity_points: int = 0, progress: bool = False, chains: dict | None = None) -> PhaseStudy:
     """Optimise ``phase``, build the baselines, and run every profile on every model (of ``machine``: the
     scenario's by default; without a scenario, the built-in crane).
 
@@ -216,6 +231,11 @@ def study_phase(phase: str, design="lumped", evaluate_on: tuple[str, ...] = ("lu
     (:func:`sensitivity_curves`) with that many hang-depth points.  ``progress``: a bar (timed lines off a
     terminal) of each step — IPOPT's iterations and objective in each solve, the evaluation runs, the
     sensitivity points — and ``log`` a line as each step begins.
+
+    ``chains`` (``{profile name: {drive: Profile}}``, the earlier phases' profiles of each name; None: every
+    move from rest): the phase starts inside the cycle — each design's members and each profile's runs
+    start where the earlier phases, run on the profiles of the same name (the scenario's law where a name
+    has none), leave the crane (:func:`chain_start`); the sensitivity curves stay rest to rest.
     """
     machine = machine_of(machine, scenario)
     scenario = scenario or default_scenario(machine)
@@ -227,7 +247,8 @@ def study_phase(phase: str, design="lumped", evaluate_on: tuple[str, ...] = ("lu
     solved = {}
     for name, (models, unc) in designs.items():
         solved[name] = optimize_phase(phase, models, scenario, objective, bound, max_iter, log, start=start,
-                                      uncertain=unc, step=step, label=name, progress=progress)
+                                      uncertain=unc, step=step, label=name, progress=progress,
+                                      chain=None if chains is None else chains.get(name, {}))
     # The baselines move in the scenario's window; the optimised splines in their own, which is the same
     # window unless --objective time shortened it.
     base = phase_setup(design[0], phase, scenario)
@@ -248,7 +269,11 @@ def study_phase(phase: str, design="lumped", evaluate_on: tuple[str, ...] = ("lu
                 s = s_base
                 if prof.t_end != s_base.t_end and name in solved:  # a shortened window (--objective time)
                     s = phase_setup(variant, phase, _with_window(scenario, phase, prof.duration))
-                ev = evaluate(s, prof, name)
+                earlier = None
+                if chains is not None:
+                    earlier = chains.get(name, {})
+                    s = chain_start(s, earlier)
+                ev = evaluate(s, prof, name, earlier=earlier)
                 evals.append(ev)
                 bar.update()
                 say(f"  {name:<10} on {variant:<7}: residual {ev.residual_energy_J:10.4g} J, "
@@ -263,7 +288,8 @@ def study_phase(phase: str, design="lumped", evaluate_on: tuple[str, ...] = ("lu
                               "steps": int(round((setup.duration + OBSERVE_S) / setup.step))}
     optimization["total_s"] = time.perf_counter() - wall
     study = PhaseStudy(phase=phase, design=",".join(design), mode=mode, profiles=profiles, evaluations=evals,
-                       optimization=optimization, window_s=solved["optimized"][0].duration)
+                       optimization=optimization, window_s=solved["optimized"][0].duration,
+                       chained=chains is not None)
     if sensitivity_points:
         t = time.perf_counter()
         points = sum(len(f) for f in sensitivity_grid(sensitivity_points).values()) * len(evaluate_on)

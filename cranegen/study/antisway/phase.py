@@ -4,11 +4,11 @@ drive, its window), a profile's run and its residual swing energy."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ...engine.driven import DrivenStepper, integrate_driven, stage_times
+from ...engine.driven import DrivenStepper, integrate_driven, law_reference, stage_times
 from ...engine.statics import solve_statics
 from ...errors import UserError
 from ..cycle import profiles as dp
@@ -53,6 +53,9 @@ class PhaseSetup:
     limits: tuple[float, float]  # max |r_dot|, max |r_ddot|
     stroke_limits: tuple[float, float] | None
     drive_names: list = field(default_factory=list)
+    earlier: tuple = ()  # the drives of the phases before this one (done when it begins)
+    initial: dict = field(default_factory=dict)  # the scenario's [initial] of the cycle's start, for chain_start
+    chained: bool = False  # x_start is the cycle's state at the move's start (chain_start), not rest
 
     @property
     def variant(self) -> str:
@@ -106,8 +109,8 @@ def phase_setup(variant: str, phase: str, scenario: Scenario | None = None,
     # the move's window: the phase window less the drive's rests ([motion]); the phase window itself where
     # the drive has none
     t0, t1 = val(f"{drive}_t_start"), val(f"{drive}_t_end")
-    held = {d: val(f"{d}_end") if windows[module.DRIVE_RECORDS[d]["phase"]][1] <= windows[phase][0] + 1e-12
-            else val(f"{d}_start") for d in names}
+    earlier = tuple(d for d in names if windows[module.DRIVE_RECORDS[d]["phase"]][1] <= windows[phase][0] + 1e-12)
+    held = {d: val(f"{d}_end") if d in earlier else val(f"{d}_start") for d in names}
     p_start = p.copy()
     for d in names:  # the statics read the drives at t = 0: put every one where this phase finds it
         p_start[P.index(f"{d}_start")] = held[d]
@@ -130,7 +133,8 @@ def phase_setup(variant: str, phase: str, scenario: Scenario | None = None,
     return PhaseSetup(module=module, phase=phase, drive=drive, p=p, step=h,
                       record_interval=scenario.record_interval, t_start=t0, t_end=t1, start=start, end=end,
                       held=held, x_start=x_start, x_eq=x_eq, E_eq=E_eq, load_eq=x_eq[load],
-                      limits=lim, stroke_limits=module.DRIVE_RECORDS[drive]["limits"], drive_names=names)
+                      limits=lim, stroke_limits=module.DRIVE_RECORDS[drive]["limits"], drive_names=names,
+                      earlier=earlier, initial=scenario.initial_for(variant))
 
 
 def _statics_by_continuation(module, p_from: np.ndarray, p_to: np.ndarray, moved: list, steps: int = 8,
@@ -146,6 +150,60 @@ def _statics_by_continuation(module, p_from: np.ndarray, p_to: np.ndarray, moved
         pa[moved] = (1 - a) * p_from[moved] + a * p_to[moved]
         q = solve_statics(module, pa, q0=q).q
     return q
+
+
+# -- the phase inside the cycle ------------------------------------------------------
+
+def chained_reference(setup: PhaseSetup, profiles: dict):
+    """``u = [r; ṙ; r̈]`` of every drive at given times in the cycle up to and through ``setup``'s phase.
+
+    A drive with a profile in ``profiles`` (``{drive: Profile}``: earlier phases' and possibly this
+    phase's) follows it; a drive of an earlier phase without one follows the scenario's law (which holds
+    its end stroke once its window is over); the others (this phase's drive without a profile, the later
+    phases') hold where the phase finds them, their start stroke, so that nothing after the phase moves
+    while its residual is observed.
+    """
+    law = law_reference(setup.module, setup.p)
+    names, nd = setup.drive_names, len(setup.drive_names)
+
+    def reference(times):
+        t = np.asarray(times, dtype=float)
+        u = law(t)
+        for k, d in enumerate(names):
+            if d in profiles:
+                r, rd, rdd = profiles[d].evaluate(t)
+            elif d in setup.earlier:
+                continue
+            else:
+                r, rd, rdd = setup.held[d], 0.0, 0.0
+            u[..., k], u[..., nd + k], u[..., 2 * nd + k] = r, rd, rdd
+        return u
+
+    return reference
+
+
+def chain_start(setup: PhaseSetup, earlier: dict, step: float | None = None) -> PhaseSetup:
+    """``setup`` with ``x_start`` the state in which the cycle reaches the move's start.
+
+    The cycle runs from its start (the statics of the cycle's first instant and the scenario's
+    ``[initial]``, as :func:`~cranegen.study.cycle.simulation.simulate` starts it) to ``t_start`` with
+    the drives of ``earlier`` (``{drive: Profile}``) on their profiles and the rest as
+    :func:`chained_reference` moves them: the swing the earlier phases leave is what this phase's move
+    starts from.  RK4 at the largest step ≤ ``step`` (default: the setup's) that ends exactly at
+    ``t_start``.  The drive-work integrals are zeroed (they count from the phase's start, as at rest).
+    """
+    h = setup.step if step is None else float(step)
+    x = setup.x_start
+    if setup.t_start > 1e-12 or setup.initial:
+        n = max(1, int(math.ceil(setup.t_start / h - 1e-9)))
+        hh = setup.t_start / n if setup.t_start > 1e-12 else h
+        run = integrate_driven(setup.module, setup.p, chained_reference(setup, earlier), hh,
+                               max(setup.t_start, hh), setup.t_start, initial=setup.initial)
+        if not run.complete:
+            raise UserError(f"the cycle up to {setup.phase} on {setup.variant}: {run.failure}")
+        x = np.array(run.X[-1], dtype=float)
+        x[2 * len(setup.module.COORDINATES):] = 0.0
+    return replace(setup, x_start=x, chained=True)
 
 
 # -- evaluating a profile ----------------------------------------------------------
@@ -166,11 +224,20 @@ class Evaluation:
 
 
 def evaluate(setup: PhaseSetup, profile: dp.Profile, name: str, horizon: float = HORIZON_S,
-             observe: float = OBSERVE_S) -> Evaluation:
-    """Run ``profile`` on ``setup``'s model from its start equilibrium to ``horizon`` s after the move."""
+             observe: float = OBSERVE_S, earlier: dict | None = None) -> Evaluation:
+    """Run ``profile`` on ``setup``'s model from its start state (rest, or the cycle's with
+    :func:`chain_start`) to ``horizon`` s after the move.
+
+    ``earlier``: the earlier phases' profiles (``{drive: Profile}``) of a chained setup; one that is still
+    moving when the phase begins (a shaped move is longer than its window) goes on moving
+    (:func:`chained_reference`), and the residual is observed once every move has ended.
+    """
     module = setup.module
-    move_end = profile.t_end
-    run = integrate_driven(module, setup.p, setup.reference(profile), setup.step, setup.record_interval,
+    reference, move_end = setup.reference(profile), profile.t_end
+    if earlier:
+        reference = chained_reference(setup, {**earlier, setup.drive: profile})
+        move_end = max(move_end, *(prof.t_end for prof in earlier.values()))
+    run = integrate_driven(module, setup.p, reference, setup.step, setup.record_interval,
                            move_end + max(horizon, observe), t0=setup.t_start, x0=setup.x_start)
     if not run.complete:
         raise UserError(f"{name} profile on {module.VARIANT}: {run.failure}")

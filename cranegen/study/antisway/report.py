@@ -17,6 +17,11 @@ parameter (hang_depth, load_mass) scaled by ``factor``, the others nominal;
 ``insensitivity.csv``: per curve the interval of factors where the residual
 stays within 5 % of the cycloid's (``low, high, width``; ``censored`` where
 it reaches the grid's end).
+
+``cycle.csv`` (``optimize all``): ``profile, evaluated_model, phase,
+window_start_s, window_end_s, residual_energy_J, ratio_to_cycloidal,
+within_cycloid`` — the residual after each move in a run of the whole cycle
+with that profile set (:mod:`cranegen.study.antisway.cycle_check`).
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ import numpy as np
 
 from ...files import to_json, write_atomic
 from ..cycle import profiles as dp
-from .optimize import HORIZON_S, OBSERVE_S, WIDTH_LEVEL, PhaseStudy, insensitivity_widths
+from .optimize import CYCLE_COLUMNS, HORIZON_S, OBSERVE_S, WIDTH_LEVEL, PhaseStudy, insensitivity_widths
 
 COLUMNS = ("profile", "design_model", "evaluated_model", "phase", "residual_energy_J", "ratio_to_cycloidal",
            "max_position_error_m", "move_duration_s", "peak_velocity", "peak_acceleration", "solver_status")
@@ -69,6 +74,29 @@ def write_table(path: Path, table: list[dict], columns=COLUMNS) -> Path:
     return path
 
 
+def cycle_markdown(cycle: list[dict]) -> list[str]:
+    """The summary's section on the whole-cycle check."""
+    lines = ["## The whole cycle", "",
+             f"Each profile set drives the whole cycle; after each move the residual is the mean of "
+             f"`E_mech − E_mech(equilibrium)` until the next move begins (at most {OBSERVE_S:g} s), J, and its "
+             f"share of the cycloidal set's.", "",
+             "| profile | model | " + " | ".join(dict.fromkeys(r["phase"] for r in cycle)) + " |",
+             "|---|---|" + "---:|" * len(dict.fromkeys(r["phase"] for r in cycle))]
+    for prof in dict.fromkeys(r["profile"] for r in cycle):
+        for model in dict.fromkeys(r["evaluated_model"] for r in cycle):
+            cells = [r for r in cycle if (r["profile"], r["evaluated_model"]) == (prof, model)]
+            lines.append(f"| {prof} | {model} | " + " | ".join(
+                f"{r['residual_energy_J']:.4g}" + ("" if prof == "cycloidal" else f" ({r['ratio_to_cycloidal'] * 100:.3g} %)")
+                for r in cells) + " |")
+    for prof in (p for p in dict.fromkeys(r["profile"] for r in cycle) if p != "cycloidal"):
+        bad = [r for r in cycle if r["profile"] == prof and not r["within_cycloid"]]
+        lines.append("")
+        lines.append(f"- `{prof}`: " + ("no more than the cycloidal set's after every move on every model."
+                                        if not bad else "more than the cycloidal set's after " + ", ".join(
+                                            f"{r['phase']} on {r['evaluated_model']}" for r in bad) + "."))
+    return lines + [""]
+
+
 def markdown(studies: list[PhaseStudy], table: list[dict], widths: list[dict]) -> str:
     """The summary: per phase the designs, the optimisation's cost, what survives on each model, and the
     insensitivity widths."""
@@ -81,7 +109,9 @@ def markdown(studies: list[PhaseStudy], table: list[dict], widths: list[dict]) -
         lines += [f"## {st.phase} (designed on {st.design})", "",
                   f"Window {st.window_s:.3f} s; pendulum mode of the design model at the phase's start: damped "
                   f"period {m['period_s']:.4f} s, damping ratio {m['zeta']:.2e} (ZV adds {m['period_s'] / 2:.3f} s "
-                  f"to the move, ZVD and EI {m['period_s']:.3f} s).", ""]
+                  f"to the move, ZVD and EI {m['period_s']:.3f} s)."
+                  + (" Every profile's move (and design) starts where the cycle leaves the crane, the earlier "
+                     "phases run on the profiles of the same name; not from rest." if st.chained else ""), ""]
         for name, o in st.optimization.items():
             if not isinstance(o, dict):
                 continue
@@ -221,15 +251,20 @@ def sensitivity_figure(study: PhaseStudy, out: Path) -> Path:
     return path
 
 
-def write_study(studies: list[PhaseStudy], out: Path, meta: dict) -> dict:
-    """Every file of an ``optimize`` run into ``out``; returns a summary (also ``optimization.json``)."""
+def write_study(studies: list[PhaseStudy], out: Path, meta: dict, cycle: list[dict] | None = None) -> dict:
+    """Every file of an ``optimize`` run into ``out``; returns a summary (also ``optimization.json``).
+    ``cycle``: the whole-cycle check's rows (:func:`~cranegen.study.antisway.cycle_check.whole_cycle`)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     table = [r for st in studies for r in rows(st)]
     files = [write_table(out / "antisway.csv", table)]
     sens = [r for st in studies for r in st.sensitivity]
     widths = insensitivity_widths(sens) if sens else []
-    write_atomic(out / "antisway.md", markdown(studies, table, widths))
+    text = markdown(studies, table, widths)
+    if cycle:
+        text += "\n" + "\n".join(cycle_markdown(cycle))
+        files.append(write_table(out / "cycle.csv", cycle, CYCLE_COLUMNS))
+    write_atomic(out / "antisway.md", text)
     files.append(out / "antisway.md")
     if sens:
         files.append(write_table(out / "sensitivity.csv", sens, SENSITIVITY_COLUMNS))
@@ -244,6 +279,8 @@ def write_study(studies: list[PhaseStudy], out: Path, meta: dict) -> dict:
     files += figures(studies, out)
     summary = {"phases": {st.phase: {"optimization": st.optimization, "mode": st.mode, "window_s": st.window_s}
                           for st in studies}, "table": table, "insensitivity": widths, **meta}
+    if cycle:
+        summary["cycle"] = cycle
     write_atomic(out / "optimization.json", to_json(summary))
     files.append(out / "optimization.json")
     summary["files"] = [p.name for p in files]

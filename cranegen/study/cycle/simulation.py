@@ -110,9 +110,10 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     t_end : stop earlier than the end of the last phase (s)
     parameters : extra runtime parameter overrides (SI), applied last
     drives : a drive profile file (:mod:`cranegen.study.cycle.profiles`, as
-        ``cranegen optimize`` writes them): its drives follow their profiles
-        (start and end strokes included), the others the scenario's law; the
-        run goes on until the last phase and the last profile have ended
+        ``cranegen optimize`` writes them), or its profiles ``{drive: Profile}``:
+        its drives follow their profiles (start and end strokes included), the
+        others the scenario's law; the run goes on until the last phase and the
+        last profile have ended
     machine : the machine to run (default: the scenario's; without a scenario, the built-in crane)
     deadline : ``time.perf_counter()`` at which the run stops as timed out (without ``drives``)
 
@@ -143,7 +144,8 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
         raise UserError(f"{scenario.source}: wind.gusts cannot be run with a drives file (allowed: a steady "
                         f"[wind] with --drives, or the gust series with the scenario's own drive law)")
 
-    profiles = read_profiles(drives, module.DRIVE_RECORDS)
+    # a file, or profiles already read ({drive: Profile}, as the anti-sway study's whole-cycle check has them)
+    profiles = dict(drives) if isinstance(drives, dict) else read_profiles(drives, module.DRIVE_RECORDS)
     names = list(module.PARAMETERS)
     for name, prof in profiles.items():  # the statics and the held values follow the profile's strokes
         p[names.index(f"{name}_start")], p[names.index(f"{name}_end")] = prof.start, prof.end
@@ -152,7 +154,7 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     ref = profile_reference(profiles, list(module.DRIVE_RECORDS), law_reference(module, p))
     run = integrate_driven(module, p, ref, h, scenario.record_interval, end, max_residual=scenario.max_residual,
                            progress=progress, initial=scenario.initial_for(variant))
-    run.extra["drives_file"] = Path(drives).name
+    run.extra["drives_file"] = "(profiles)" if isinstance(drives, dict) else Path(drives).name
     _record_inputs(run, module, p)
     return CycleRun(**vars(run), scenario=scenario)
 
