@@ -104,3 +104,28 @@ def test_optimize_all_in_the_cycle_leaves_no_more_than_the_cycloid(tmp_path):
             assert float(r["ratio_to_cycloidal"]) < 0.01, r
     table = list(csv.DictReader(open(out / "antisway.csv")))
     assert all(r["solver_status"] in antisway.CONVERGED for r in table if r["profile"] == "robust")
+
+
+def test_a_hang_depth_moves_the_box_slings_and_its_pendulum():
+    """The sensitivity curves and uncertain samples change hang_depth alone; on the box that must lengthen
+    the slings too (with_slings), or its pendulum would not change.  The nominal depth gives the model's own
+    sling length exactly, an explicit sling length is kept, the lumped model is untouched, and 1.2× the
+    depth lengthens the box's lowest pendulum period by about √1.2 (measured within 2 % of it on lumped)."""
+    sc = default_scenario()
+    base = antisway.phase_setup("box", "rotation", sc)
+    P = list(base.module.PARAMETERS)
+    D, ell = base.p[P.index("hang_depth")], base.p[P.index("sling_length")]
+    same = antisway.phase_setup("box", "rotation", sc, parameters={"hang_depth": D})
+    assert same.p[P.index("sling_length")] == ell
+    deeper = antisway.phase_setup("box", "rotation", sc, parameters={"hang_depth": 1.2 * D})
+    assert deeper.p[P.index("sling_length")] > 1.15 * ell
+    kept = antisway.phase_setup("box", "rotation", sc, parameters={"hang_depth": 1.2 * D, "sling_length": ell})
+    assert kept.p[P.index("sling_length")] == ell
+    ratio_box = antisway.pendulum_mode(deeper)["period_s"] / antisway.pendulum_mode(base)["period_s"]
+    lumped = antisway.phase_setup("lumped", "rotation", sc)
+    Dl = lumped.p[list(lumped.module.PARAMETERS).index("hang_depth")]
+    ratio_lumped = (antisway.pendulum_mode(antisway.phase_setup("lumped", "rotation", sc,
+                                                                parameters={"hang_depth": 1.2 * Dl}))["period_s"]
+                    / antisway.pendulum_mode(lumped)["period_s"])
+    assert ratio_lumped == pytest.approx(1.2 ** 0.5, rel=0.02)
+    assert ratio_box == pytest.approx(1.2 ** 0.5, rel=0.05), (ratio_box, ratio_lumped)

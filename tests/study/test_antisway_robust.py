@@ -129,19 +129,27 @@ def test_design_is_reproducible_from_two_starts_and_a_perturbed_parameter():
 
 @pytest.mark.slow
 @pytest.mark.audit
-def test_robust_rotation_worst_case_is_reproducible_from_two_starts():
-    """Issue 23: robust rotation over lumped, sphere and box from the cycloid and from ZVD — the worst-case
-    residual ratio within 1e-3 relative (measured 2.7e-4), the objective within 1e-6 (measured 5.6e-9).
+def test_robust_rotation_worst_case_is_reproducible_from_two_starts_and_a_perturbed_parameter():
+    """Issue 23's acceptance: robust rotation over lumped, sphere and box from the cycloid, from ZVD, and
+    from the cycloid with the hang depth changed by 1e-12 relative — the worst-case residual ratio within
+    1e-3 relative (measured 2.7e-4 between the starts), the objective within 1e-6 (measured 5.6e-9).
 
     The worst case agrees less tightly than the objective because it is not stationary at the optimum:
     there its gradient is balanced by the effort term's (|∇| = 2.7e-3 each, cancelling to 1–3 %), so an
     offset δc of the end point moves it to first order while f moves to second (docs/antisway.md).
-    About 7 min (measured 6 min 48 s on the 2 shared cores)."""
+    About 10 min (three robust solves; two took 6 min 48 s on the 2 shared cores)."""
+    from cranegen.generated import lumped
     from cranegen.study.cycle.scenario import default_scenario
+    from cranegen.study.cycle.simulation import run_parameters
 
     sc = default_scenario()
-    runs = [antisway.optimize_phase("rotation", ("lumped", "sphere", "box"), sc, start=start)[2]
-            for start in ("cycloid", "zvd")]
+    L = float(dict(zip(lumped.PARAMETERS, run_parameters(lumped, sc)))["hang_depth"])
+    perturbed = sc.with_changes({"parameters": {"hang_depth": L * (1 + 1e-12)}}, "test: hang depth + 1e-12")
+    runs = [antisway.optimize_phase("rotation", ("lumped", "sphere", "box"), scenario, start=start)[2]
+            for scenario, start in ((sc, "cycloid"), (sc, "zvd"), (perturbed, "cycloid"))]
+    for r in runs:  # the numbers docs/antisway.md quotes (pytest -s shows them)
+        print(f"robust rotation from {r['start']}: objective {r['objective']:.10g}, worst ratio "
+              f"{max(r['ratios']):.6g}, {r['iterations']} iterations, {r['wall_s']:.0f} s, {r['status']}")
     assert all(r["status"] in antisway.CONVERGED for r in runs), [r["status"] for r in runs]
     worst = [max(r["ratios"]) for r in runs]
     f = [r["objective"] for r in runs]
