@@ -23,7 +23,8 @@ ARM_BALL = REPO / "tests" / "spec" / "models" / "slewing-arm-ball.toml"
 STUDY_MODULES = [
     "cranegen.study.cycle.machine", "cranegen.study.cycle.scenario", "cranegen.study.cycle.simulation",
     "cranegen.study.cycle.indicators", "cranegen.study.cycle.results", "cranegen.study.cycle.profiles",
-    "cranegen.study.cycle.motion", "cranegen.study.cycle.progress", "cranegen.study.paper.targets", "cranegen.study.paper.unknowns",
+    "cranegen.study.cycle.motion", "cranegen.study.cycle.progress", "cranegen.study.cycle.hang",
+    "cranegen.study.paper.targets", "cranegen.study.paper.unknowns",
     "cranegen.study.paper.evaluate", "cranegen.study.paper.search", "cranegen.study.paper.identifiability",
     "cranegen.study.paper.report", "cranegen.study.paper.tables", "cranegen.study.paper.plots",
     "cranegen.study.paper.calibrate", "cranegen.study.paper.convergence",
@@ -31,6 +32,7 @@ STUDY_MODULES = [
     "cranegen.study.sweep.worker", "cranegen.study.robustness.study", "cranegen.study.robustness.figures",
     "cranegen.study.antisway.optimize", "cranegen.study.antisway.report", "cranegen.study.antisway.phase",
     "cranegen.study.antisway.shapers", "cranegen.study.antisway.design", "cranegen.study.antisway.sensitivity",
+    "cranegen.study.antisway.cycle_check",
     "cranegen.study.cycle.wind", "cranegen.study.cycle.gusts", "cranegen.study.paper.compare",
     "cranegen.study.paper.delta_figure",
     "cranegen.study.view.animation", "cranegen.study.view.kinematics", "cranegen.study.view.meshes",

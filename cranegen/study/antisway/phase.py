@@ -15,7 +15,7 @@ from ..cycle import profiles as dp
 from ..cycle.machine import Machine, machine_of
 from ..cycle.scenario import Scenario, default_scenario
 from ..cycle.simulation import run_parameters
-from ..paper.unknowns import sling_reach
+from ..cycle.hang import with_slings
 
 
 OBSERVE_S = 1.0  # the residual energy is averaged over this time after the move, s
@@ -95,13 +95,17 @@ def phase_setup(variant: str, phase: str, scenario: Scenario | None = None,
     the scenario's; without one, the built-in crane).
 
     ``parameters``: runtime parameters set last (SI; e.g. ``{"hang_depth": 1.2 * nominal}``, a sample of an
-    uncertain parameter; a hang depth moves the box's slings with it, :func:`with_slings`); ``step``: the RK4 step of the setup's runs (s; default the scenario's for the
+    uncertain parameter; a hang depth moves the box's slings with it,
+    :func:`~cranegen.study.cycle.hang.with_slings`, or the box's pendulum would not change); ``step``: the RK4 step of the setup's runs (s; default the scenario's for the
     variant; it must divide the recording interval).
     """
     machine = machine_of(machine, scenario)
     scenario = scenario or default_scenario(machine)
     module = machine.module(variant)
-    p = run_parameters(module, scenario, with_slings(module, scenario, parameters))
+    if parameters:
+        parameters = with_slings(module.PARAMETERS, dict(zip(module.PARAMETERS, run_parameters(module, scenario))),
+                                 parameters)
+    p = run_parameters(module, scenario, parameters)
     names = list(module.DRIVE_RECORDS)
     windows = {n: (a, b) for n, a, b in scenario.windows}
     drive = _phase_drive(phase, machine)
@@ -136,31 +140,6 @@ def phase_setup(variant: str, phase: str, scenario: Scenario | None = None,
                       held=held, x_start=x_start, x_eq=x_eq, E_eq=E_eq, load_eq=x_eq[load],
                       limits=lim, stroke_limits=module.DRIVE_RECORDS[drive]["limits"], drive_names=names,
                       earlier=earlier, initial=scenario.initial_for(variant))
-
-
-def with_slings(module, scenario: Scenario, parameters: dict | None) -> dict | None:
-    """``parameters`` with the box's sling length following a changed ``hang_depth``, as the calibration and
-    the robustness study set it.
-
-    The model file keeps the sling length a parameter of its own (its default
-    is the reach to a top corner at the calibrated depth, docs/model.md), so
-    a hang depth alone would lower the box's column mount and leave its slings
-    as they are: its pendulum would not change.  The slings are scaled by
-    ``ℓ(D) / ℓ(D₀)``, ``ℓ(D) = √((D − c/2)² + (a/2)² + (b/2)²)`` the reach
-    to a top corner of the a × b × c box (m), so that the nominal depth gives
-    the model's own length exactly.  A ``sling_length`` given in
-    ``parameters`` is kept; models without slings are unchanged.
-    """
-    names = set(module.PARAMETERS)
-    sizes = ("box_size_x", "box_size_y", "box_size_z")
-    if not parameters or "hang_depth" not in parameters or "sling_length" in parameters \
-            or not {"sling_length", "hang_depth", *sizes} <= names:
-        return parameters
-    nominal = dict(zip(module.PARAMETERS, run_parameters(module, scenario)))
-    get = lambda n: parameters.get(n, nominal[n])  # noqa: E731
-    ratio = (sling_reach(get("hang_depth"), *map(get, sizes))
-             / sling_reach(nominal["hang_depth"], *(nominal[n] for n in sizes)))
-    return {**parameters, "sling_length": nominal["sling_length"] * ratio}
 
 
 def _statics_by_continuation(module, p_from: np.ndarray, p_to: np.ndarray, moved: list, steps: int = 8,

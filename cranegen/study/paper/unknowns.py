@@ -26,12 +26,12 @@ a rest inside a phase, where the paper's indicators see it.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ...errors import UserError
+from ..cycle.hang import sling_reach
 
 #: the paper's drive strokes (start, end) in each drive's display unit: what ``<phase>_stroke_scale`` multiplies
 PAPER_STROKES = {"d1_column_deg": (90.0, 0.0), "d2_cylinder1_m": (0.38, 0.68),
@@ -61,12 +61,6 @@ class Unknown:
 
     def from_unit(self, u: float) -> float:
         return self.low + (self.high - self.low) * u
-
-
-def sling_reach(depth: float, a: float, b: float, c: float) -> float:
-    """Length (m) of a sling from the hook to a top corner of an a × b × c box whose centre hangs ``depth``
-    below it: ``√((D − c/2)² + (a/2)² + (b/2)²)`` (the same formula as the model writer's, spec layer)."""
-    return math.sqrt((depth - c / 2) ** 2 + (a / 2) ** 2 + (b / 2) ** 2)
 
 
 class Space:

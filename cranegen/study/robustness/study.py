@@ -38,10 +38,10 @@ import numpy as np
 
 from ...errors import UserError
 from ...files import write_atomic, write_json
+from ..cycle.hang import sling_reach
 from ..cycle.machine import Machine, machine_of
 from ..cycle.indicators import relative_deviation
 from ..cycle.scenario import Scenario, default_scenario
-from ..paper.unknowns import sling_reach
 from ..sweep.spec import SweepPlan, build_run, classify, latin_hypercube
 
 #: the assumed numbers varied, where a variant has them (docs/spec.md §3–4).  ``hang_depth``
