@@ -12,10 +12,10 @@ from ...engine.driven import DrivenStepper, integrate_driven, law_reference, sta
 from ...engine.statics import solve_statics
 from ...errors import UserError
 from ..cycle import profiles as dp
+from ..cycle.hang import with_slings
 from ..cycle.machine import Machine, machine_of
 from ..cycle.scenario import Scenario, default_scenario
 from ..cycle.simulation import run_parameters
-from ..cycle.hang import with_slings
 
 
 OBSERVE_S = 1.0  # the residual energy is averaged over this time after the move, s
@@ -56,7 +56,6 @@ class PhaseSetup:
     drive_names: list = field(default_factory=list)
     earlier: tuple = ()  # the drives of the phases before this one (done when it begins)
     initial: dict = field(default_factory=dict)  # the scenario's [initial] of the cycle's start, for chain_start
-    chained: bool = False  # x_start is the cycle's state at the move's start (chain_start), not rest
 
     @property
     def variant(self) -> str:
@@ -96,8 +95,9 @@ def phase_setup(variant: str, phase: str, scenario: Scenario | None = None,
 
     ``parameters``: runtime parameters set last (SI; e.g. ``{"hang_depth": 1.2 * nominal}``, a sample of an
     uncertain parameter; a hang depth moves the box's slings with it,
-    :func:`~cranegen.study.cycle.hang.with_slings`, or the box's pendulum would not change); ``step``: the RK4 step of the setup's runs (s; default the scenario's for the
-    variant; it must divide the recording interval).
+    :func:`~cranegen.study.cycle.hang.with_slings`, or the box's pendulum would not change);
+    ``step``: the RK4 step of the setup's runs (s; default the scenario's for the variant; it must divide
+    the recording interval).
     """
     machine = machine_of(machine, scenario)
     scenario = scenario or default_scenario(machine)
@@ -208,7 +208,7 @@ def chain_start(setup: PhaseSetup, earlier: dict, step: float | None = None) -> 
             raise UserError(f"the cycle up to {setup.phase} on {setup.variant}: {run.failure}")
         x = np.array(run.X[-1], dtype=float)
         x[2 * len(setup.module.COORDINATES):] = 0.0
-    return replace(setup, x_start=x, chained=True)
+    return replace(setup, x_start=x)
 
 
 # -- evaluating a profile ----------------------------------------------------------

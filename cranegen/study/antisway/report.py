@@ -85,9 +85,9 @@ def cycle_markdown(cycle: list[dict]) -> list[str]:
     for prof in dict.fromkeys(r["profile"] for r in cycle):
         for model in dict.fromkeys(r["evaluated_model"] for r in cycle):
             cells = [r for r in cycle if (r["profile"], r["evaluated_model"]) == (prof, model)]
-            lines.append(f"| {prof} | {model} | " + " | ".join(
-                f"{r['residual_energy_J']:.4g}" + ("" if prof == "cycloidal" else f" ({r['ratio_to_cycloidal'] * 100:.3g} %)")
-                for r in cells) + " |")
+            share = lambda r: "" if prof == "cycloidal" else f" ({r['ratio_to_cycloidal'] * 100:.3g} %)"  # noqa: E731
+            lines.append(f"| {prof} | {model} | "
+                         + " | ".join(f"{r['residual_energy_J']:.4g}{share(r)}" for r in cells) + " |")
     for prof in (p for p in dict.fromkeys(r["profile"] for r in cycle) if p != "cycloidal"):
         bad = [r for r in cycle if r["profile"] == prof and not r["within_cycloid"]]
         lines.append("")
