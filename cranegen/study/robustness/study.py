@@ -38,7 +38,7 @@ import numpy as np
 
 from ...errors import UserError
 from ...files import write_atomic, write_json
-from ..cycle.hang import sling_reach
+from ..cycle.hang import scaled_sling_length, sling_reach
 from ..cycle.machine import Machine, machine_of
 from ..cycle.indicators import relative_deviation
 from ..cycle.scenario import Scenario, default_scenario
@@ -98,11 +98,8 @@ def lengths(variant: str, values: dict, defaults: dict) -> dict:
     if variant == "sphere" and get("sphere_radius") is not None:
         return {"rope_length": D - get("sphere_radius")}
     if variant == "box" and get("box_size_x") is not None:
-        sizes = ("box_size_x", "box_size_y", "box_size_z")
         # scaled so that the defaults give the model's own sling length exactly (1.4997 m, rounded in the spec)
-        ratio = (sling_reach(D, *(get(n) for n in sizes))
-                 / sling_reach(defaults["hang_depth"], *(defaults[n] for n in sizes)))
-        return {"sling_length": defaults["sling_length"] * ratio}
+        return {"sling_length": scaled_sling_length(values, defaults)}
     return {}
 
 
