@@ -12,7 +12,7 @@ bending in its plane (about the section's v axis, second moment
   ``P = m g``; the tip's height from the solved element angles by the planar
   chain ``z_tip = Σ_k ℓ_k sin Θ_k`` (``Θ_k`` the angle of element ``k``, the sum
   of the spring rotations before it).  Euler–Bernoulli: ``δ = PL³/(3EJ)``;
-  the division of :mod:`cranegen.spec.flexible` gives exactly
+  the division of :mod:`cranegen.model.flexible` gives exactly
   ``δ_n = δ (1 − 1/(4n²))``.
 * **first two bending frequencies** at zero gravity, the tip mass hanging
   slack: ``K φ = ω² M φ`` over the spring coordinates, ``M`` the generated
@@ -43,7 +43,7 @@ sys.path.insert(0, str(ROOT))
 
 import cranegen  # noqa: E402
 from cranegen.engine.statics import solve_statics  # noqa: E402
-from cranegen.spec import flexible, sections  # noqa: E402
+from cranegen.model import flexible, sections  # noqa: E402
 
 EXAMPLE = ROOT / "examples" / "models" / "cantilever.toml"
 # the example's numbers (the test reads the file back and checks they agree)

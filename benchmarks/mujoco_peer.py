@@ -2,7 +2,7 @@
 
 The issue asks for cranegen's speed "measured side by side with MuJoCo".  This
 module rebuilds each load variant as an MJCF model **only from**
-``cranegen.spec.describe.describe(build_model(variant))`` (the dict that
+``cranegen.model.describe.describe(build_model(variant))`` (the dict that
 ``cranegen describe <variant> --json`` prints) and times MuJoCo's own RK4.
 Any other machine works the same way: the checks and timings take
 ``package=DIR``, a folder written by ``cranegen build --model FILE -o DIR``
@@ -119,8 +119,8 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from cranegen.spec.describe import describe
-from cranegen.spec.model_file import build_model
+from cranegen.model.describe import describe
+from cranegen.model.file.reader import build_model
 
 #: world anchors of the support tendons lie this far from the rest points (m)
 SUPPORT_ANCHOR_DISTANCE = 1.0e5

@@ -1,6 +1,6 @@
 """cranegen — derive, compile and simulate the dynamics of a knuckle-boom crane with its load.
 
-Layers, imports pointing one way: :mod:`cranegen.spec` (the model as data)
+Layers, imports pointing one way: :mod:`cranegen.model` (the model as data)
 ← :mod:`cranegen.codegen` (SymPy derivation, CasADi lowering, C and Python
 emission) ← the generated modules (``cranegen.generated``) ←
 :mod:`cranegen.engine` (compile cache, back ends, statics, RK4) ←

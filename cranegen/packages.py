@@ -27,12 +27,12 @@ from .errors import UserError
 
 
 def _generator_digest() -> bytes:
-    """sha256 of the generator's own sources (spec, codegen, templates): a changed generator is another package."""
+    """sha256 of the generator's own sources (model, codegen, templates): a changed generator is another package."""
     root = Path(__file__).resolve().parent
     from .codegen.emit import TEMPLATES
 
     h = hashlib.sha256()
-    files = sorted([*(root / "spec").rglob("*.py"), *(root / "spec").rglob("*.toml"), *(root / "codegen").rglob("*.py"),
+    files = sorted([*(root / "model").rglob("*.py"), *(root / "model").rglob("*.toml"), *(root / "codegen").rglob("*.py"),
                     *Path(TEMPLATES).glob("*.in.*")])
     for f in files:
         h.update(f.name.encode() + b"\0" + f.read_bytes())
@@ -45,7 +45,7 @@ def _model_digest(model_path: Path) -> tuple[str, str]:
     import casadi
     import sympy
 
-    from .spec.model_file import extended_file, read_model_file
+    from .model.file.reader import extended_file, read_model_file
 
     name = read_model_file(model_path).name
     h = hashlib.sha256()

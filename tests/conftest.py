@@ -2,7 +2,7 @@
 
 The reference kinematics here is deliberately *independent* of
 :mod:`cranegen.codegen.derive`: it is rebuilt in CasADi from the JSON-ready
-description of the tree (``cranegen.spec.describe.describe``), with its own
+description of the tree (``cranegen.model.describe.describe``), with its own
 elementary transforms, ``T_i = T_parent · B_i · D(q)``, and its own kinetic
 energy ``E_k = ½ Σ_i tr(Ṫ_i H_i Ṫ_iᵀ)`` with ``Ṫ_i`` by forward-mode AD
 (``jtimes``).  The mass matrix and the Coriolis vector then follow from
@@ -23,8 +23,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from cranegen.spec.describe import describe
-from cranegen.spec.model_file import build_model
+from cranegen.model.describe import describe
+from cranegen.model.file.reader import build_model
 
 VARIANTS = ("lumped", "sphere", "box")
 REPO = Path(__file__).resolve().parents[1]

@@ -1,4 +1,4 @@
-"""The layers point one way: spec ← codegen ← generated ← engine ← study ← cli; the study's rooms too.
+"""The layers point one way: model ← codegen ← generated ← engine ← study ← cli; the study's rooms too.
 
 Every ``.py`` file under ``cranegen/`` and ``generated/`` (the package
 ``cranegen.generated``) is read with :mod:`ast`; every import in it — at
@@ -6,7 +6,7 @@ module level and inside functions, relative ones resolved to absolute names,
 and ``importlib.import_module`` with a literal (prefix of a) name — is an
 edge from the importing module's layer to the imported module's.  An edge
 that points up, from a lower layer to a higher one, fails the test, as does
-an engine or study module that imports SymPy, the model (``cranegen.spec``)
+an engine or study module that imports SymPy, the model (``cranegen.model``)
 or the code generator (``cranegen.codegen``): the generated module is the one
 contract between them.  The few deliberate exceptions are listed, with their
 reason, in :data:`ALLOWED`.  Inside the study, every module sits in a room
@@ -38,7 +38,7 @@ REPO = Path(__file__).resolve().parents[1]
 PACKAGE_DIRS = {"cranegen": "cranegen", "generated": "cranegen.generated"}
 
 #: bottom to top; a module may import its own layer and the layers below it
-LAYERS = ("shared", "spec", "codegen", "generated", "engine", "study", "cli")
+LAYERS = ("shared", "model", "codegen", "generated", "engine", "study", "cli")
 
 #: ``cranegen.<first component>`` → layer.  ``cranegen`` itself (the package
 #: ``__init__``: the version), ``cranegen.errors`` and ``cranegen.files`` are the
@@ -46,7 +46,7 @@ LAYERS = ("shared", "spec", "codegen", "generated", "engine", "study", "cli")
 LAYER_OF = {
     "errors": "shared",
     "files": "shared",
-    "spec": "spec",
+    "model": "model",
     "codegen": "codegen",
     "generated": "generated",
     "engine": "engine",
@@ -75,7 +75,7 @@ ROOMS = {
 #: layers that run the generated code and must not reach back past it
 READS_ONLY_GENERATED = ("engine", "study")
 #: what those layers may not import: SymPy (directly), the model, the generator
-FORBIDDEN_BELOW_GENERATED = ("sympy", "cranegen.spec", "cranegen.codegen")
+FORBIDDEN_BELOW_GENERATED = ("sympy", "cranegen.model", "cranegen.codegen")
 
 
 @dataclass(frozen=True)
@@ -302,7 +302,7 @@ def violations(root: Path, allowed=ALLOWED) -> list[tuple[str, str]]:
 
 def _report(found, kinds) -> str:
     lines = [message for kind, message in found if kind in kinds]
-    return f"{len(lines)} import(s) against the layering spec ← codegen ← generated ← engine ← study ← cli:\n  " \
+    return f"{len(lines)} import(s) against the layering model ← codegen ← generated ← engine ← study ← cli:\n  " \
            + "\n  ".join(lines)
 
 
@@ -352,7 +352,7 @@ def test_simulate_imports_no_sympy(tmp_path):
         from cranegen.cli import main
         rc = main(["simulate", "lumped", "-q", "-o", {str(tmp_path / "run")!r}])
         loaded = sorted(m for m in sys.modules if m.split(".")[0] == "sympy"
-                        or m.startswith(("cranegen.spec", "cranegen.codegen")))
+                        or m.startswith(("cranegen.model", "cranegen.codegen")))
         print(json.dumps({{"rc": rc, "loaded": loaded}}))
     """)
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
@@ -367,9 +367,9 @@ def test_simulate_imports_no_sympy(tmp_path):
 
 def _tree(root: Path, files: dict[str, str]) -> Path:
     """A fake source tree: the packages' ``__init__.py`` files plus ``files``."""
-    base = {f"cranegen/{p}/__init__.py": "" for p in ("spec", "codegen", "engine", "study", *(f"study/{r}" for r in ROOMS))}
+    base = {f"cranegen/{p}/__init__.py": "" for p in ("model", "codegen", "engine", "study", *(f"study/{r}" for r in ROOMS))}
     base |= {"cranegen/__init__.py": "__version__ = '0'\n", "cranegen/errors.py": "", "generated/__init__.py": "",
-             "cranegen/engine/variant.py": "", "cranegen/engine/integrate.py": "", "cranegen/spec/model.py": "",
+             "cranegen/engine/variant.py": "", "cranegen/engine/integrate.py": "", "cranegen/model/elements.py": "",
              "cranegen/codegen/build.py": "", "cranegen/cli.py": ""}
     for name, text in (base | files).items():
         path = root / name
@@ -379,20 +379,20 @@ def _tree(root: Path, files: dict[str, str]) -> Path:
 
 
 def test_checker_reports_a_back_edge(tmp_path):
-    root = _tree(tmp_path, {"cranegen/spec/x.py": "import math\n\nfrom ..engine import variant\n"})
+    root = _tree(tmp_path, {"cranegen/model/x.py": "import math\n\nfrom ..engine import variant\n"})
     found = violations(root)
     assert [k for k, _ in found] == ["upward"], found
     message = found[0][1]
-    for fragment in ("cranegen/spec/x.py:3", "`from ..engine import variant`", "layer 'spec' (cranegen.spec.x)",
+    for fragment in ("cranegen/model/x.py:3", "`from ..engine import variant`", "layer 'model' (cranegen.model.x)",
                      "higher layer 'engine' (cranegen.engine.variant)"):
         assert fragment in message, message
-    assert "cranegen/spec/x.py:3" in _report(found, {"upward"})
+    assert "cranegen/model/x.py:3" in _report(found, {"upward"})
 
 
 def test_checker_accepts_a_clean_tree(tmp_path):
     root = _tree(tmp_path, {
-        "cranegen/spec/x.py": "from . import model\nfrom ..errors import UserError\nimport cranegen\n",
-        "cranegen/codegen/emit.py": "import sympy\nfrom ..spec.model import x\nfrom .. import __version__\n",
+        "cranegen/model/x.py": "from . import model\nfrom ..errors import UserError\nimport cranegen\n",
+        "cranegen/codegen/emit.py": "import sympy\nfrom ..model.elements import x\nfrom .. import __version__\n",
         "generated/lumped.py": "import casadi\nfrom cranegen.engine.variant import bind_module\n",
         "cranegen/engine/integrate.py": "import importlib\nfrom .variant import y\n"
                                         "def load(v):\n    return importlib.import_module(f'cranegen.generated.{v}')\n",
@@ -400,18 +400,18 @@ def test_checker_accepts_a_clean_tree(tmp_path):
         "cranegen/study/paper/report.py": "from ...engine.integrate import simulate\nfrom ...errors import E\n"
                                           "from ..cycle.simulation import s\nfrom ..sweep import run\n",
         "cranegen/study/cycle/simulation.py": "from . import indicators\n",
-        "cranegen/cli.py": "def f():\n    from .spec.model import m\n    from .codegen import build\n",
+        "cranegen/cli.py": "def f():\n    from .model.elements import m\n    from .codegen import build\n",
         "cranegen/__main__.py": "from .cli import main\n",
     })
     assert violations(root) == []
 
 
 @pytest.mark.parametrize("files, kind, fragments", [
-    pytest.param({"cranegen/errors.py": "from .spec import model\n"}, "upward",
-                 ["cranegen/errors.py:1", "layer 'shared' (cranegen.errors)", "'spec' (cranegen.spec.model)"],
+    pytest.param({"cranegen/errors.py": "from .model import elements\n"}, "upward",
+                 ["cranegen/errors.py:1", "layer 'shared' (cranegen.errors)", "'model' (cranegen.model.elements)"],
                  id="shared module imports a layer"),
-    pytest.param({"cranegen/spec/x.py": "from cranegen import engine\n"}, "upward",
-                 ["cranegen/spec/x.py:1", "'engine' (cranegen.engine)"], id="from package import subpackage"),
+    pytest.param({"cranegen/model/x.py": "from cranegen import engine\n"}, "upward",
+                 ["cranegen/model/x.py:1", "'engine' (cranegen.engine)"], id="from package import subpackage"),
     pytest.param({"cranegen/engine/integrate.py": "import numpy\n\n\ndef run():\n    from ..study.cycle.scenario import s\n"},
                  "upward", ["cranegen/engine/integrate.py:5", "layer 'engine'", "'study' (cranegen.study.cycle.scenario)"],
                  id="lazy import inside a function"),
@@ -432,8 +432,8 @@ def test_checker_accepts_a_clean_tree(tmp_path):
     pytest.param({"cranegen/study/loose.py": "from .cycle import machine\n"}, "unassigned",
                  ["cranegen/study/loose.py: study module cranegen.study.loose is in no room"],
                  id="study module outside the rooms"),
-    pytest.param({"cranegen/engine/statics.py": "def f():\n    from cranegen.spec.model import VARIANTS\n"},
-                 "reach-back", ["cranegen/engine/statics.py:2", "layer 'spec' (cranegen.spec.model)"],
+    pytest.param({"cranegen/engine/statics.py": "def f():\n    from cranegen.model.elements import VARIANTS\n"},
+                 "reach-back", ["cranegen/engine/statics.py:2", "layer 'model' (cranegen.model.elements)"],
                  id="engine imports the model"),
     pytest.param({"cranegen/engine/backends.py": "from ..codegen import build\n"}, "reach-back",
                  ["cranegen/engine/backends.py:1", "layer 'codegen' (cranegen.codegen.build)"],

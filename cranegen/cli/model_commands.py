@@ -17,7 +17,7 @@ def cmd_build(args) -> int:
         raise UserError(f"cranegen build --model {args.model}: say where the package goes with -o DIR "
                         f"(generated/ holds the built-in crane only)")
     if args.model is not None:
-        from ..spec.model_file import read_model_file
+        from ..model.file.reader import read_model_file
 
         read_model_file(args.model)  # a bad file is reported before anything is written
     if args.check:
@@ -46,15 +46,15 @@ def cmd_build(args) -> int:
 
 
 def cmd_describe(args) -> int:
-    from ..spec.describe import describe, format_text
-    from ..spec.model_file import read_model_file
+    from ..model.describe import describe, format_text
+    from ..model.file.reader import read_model_file
 
     if args.model is not None and args.generated is not None:
         raise UserError("give --model FILE or --generated DIR, not both")
     path = args.model
     if args.generated is not None:
         from ..engine.variant import import_package
-        from ..spec.model_file import package_model
+        from ..model.file.reader import package_model
 
         import_package(args.generated)  # a folder that is no package is reported as such
         path = package_model(args.generated)

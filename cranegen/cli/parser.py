@@ -146,7 +146,7 @@ def build_parser() -> argparse.ArgumentParser:
                            "1: in this process)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
     c.add_argument("--write-model", type=Path, metavar="FILE",
-                   help="also write the calibrated model file for the best fit (cranegen/spec/models/"
+                   help="also write the calibrated model file for the best fit (cranegen/model/models/"
                         "paper-crane-calibrated.toml makes it the default; then `cranegen build`)")
     c.add_argument("-o", "--out", type=_folder, default=Path("results/calibration"), metavar="DIR",
                    help="output folder; a rerun into it reuses its runs (default results/calibration)")

@@ -34,8 +34,8 @@ def cmd_calibrate(args) -> int:
                        workers=args.workers, scheduler=args.scheduler, log=log, progress=_progress(args))
     if args.write_model is not None:
         from ..files import write_atomic
-        from ..spec.calibrated import calibrated_model_text
-        from ..spec.model_file import NOMINAL_MODEL, builtin_path
+        from ..model.calibrated import calibrated_model_text
+        from ..model.file.reader import NOMINAL_MODEL, builtin_path
 
         names = {rec["key"]: name for name, rec in machine.drives.items()}
         text = calibrated_model_text(builtin_path(NOMINAL_MODEL).read_text(), result["scenario"], names)

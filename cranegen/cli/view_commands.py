@@ -21,7 +21,7 @@ def _run_drawings(args, runs) -> list[dict]:
     """The drawing of each run's variant, at its parameters, from the model of --model/--generated (or the built-in)."""
     from ..engine.variant import import_package
     from ..packages import resolve
-    from ..spec.drawing import drawing
+    from ..model.drawing import drawing
 
     folder = resolve(args.model, args.generated, log=lambda text: _say(args, text))
     pkg = import_package(folder)
@@ -64,8 +64,8 @@ def cmd_view(args) -> int:
     from ..engine.statics import solve_statics
     from ..engine.variant import import_package
     from ..packages import resolve
-    from ..spec.drawing import drawing
-    from ..spec.model_file import builtin_names, builtin_path
+    from ..model.drawing import drawing
+    from ..model.file.reader import builtin_names, builtin_path
 
     model_file = args.model_file
     if model_file is not None and args.generated is not None:

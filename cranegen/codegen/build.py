@@ -9,7 +9,7 @@
     compile_library(c_file)            # stage 5: at first import, cached
 
 The model is a model file (default: the paper's crane shipped in
-``cranegen/spec/models``).  A package built from any other file carries a
+``cranegen/model/models``).  A package built from any other file carries a
 copy of it, ``model.toml``, so that it can be rebuilt and checked from
 itself alone.  ``check`` builds into a temporary directory and compares byte
 by byte.  :func:`serialized_functions` runs stages 1–3 for one variant and
@@ -26,8 +26,8 @@ import time
 from pathlib import Path
 
 from ..errors import GeneratedCodeMismatch, UserError
-from ..spec.describe import describe, fingerprint as description_fingerprint
-from ..spec.model_file import MODEL_COPY, ModelFile, builtin_path, extended_file, package_model, read_model_file
+from ..model.describe import describe, fingerprint as description_fingerprint
+from ..model.file.reader import MODEL_COPY, ModelFile, builtin_path, extended_file, package_model, read_model_file
 from .derive import derive
 from .emit import emit, emit_package_init, serialized
 from .functions import FunctionSet

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import casadi as ca
 import sympy as sp
 
-from ..spec.model import Model
+from ..model.elements import Model
 from .kinematics import Symbols, relative_transform
 
 

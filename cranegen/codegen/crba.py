@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..spec.model import Body, Joint
+from ..model.elements import Body, Joint
 from .kinematics import Symbols
 from .lower import hold
 from .spatial import Step, add, axis, body_chain, cross, held, joint_share, mul, unit

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from ..spec.model import Model
+from ..model.elements import Model
 from .constraints import constraint_equations, cut_joint_residuals, sympy_constraint_terms, ConstraintEquations
 from .drives import drive_reference
 from .forces import AppliedForces, add_contribution, wrench_forces

@@ -30,7 +30,7 @@ import sympy as sp
 
 from .. import __version__
 from ..files import write_atomic as _write_atomic
-from ..spec.describe import describe, fingerprint
+from ..model.describe import describe, fingerprint
 from .functions import FunctionSet, drive_span
 from .lanes import LANES, lane_function
 

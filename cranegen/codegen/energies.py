@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from ..spec.model import Body
+from ..model.elements import Body
 from .crba import mass_matrix
 from .kinematics import FrameKinematics, Symbols, body_kinematics, twist_matrix
 from .lower import hold, hold_entries
@@ -65,7 +65,7 @@ def world_pseudo_inertia(T: sp.Matrix, body: Body, sym: Symbols) -> sp.Matrix:
     With the world centre of mass ``c_w = R c + p`` and the columns ``r_a`` of
     ``R``: ``Ĥ₃ = Σ_a D_a r_a r_aᵀ + m c_w c_wᵀ``, ``D_a = ½ tr(I_c) − I_c,a``,
     ``Ĥ[:3, 3] = m c_w``, ``Ĥ[3, 3] = m`` — the same matrix as the product
-    ``T H Tᵀ`` with ``H`` of :func:`cranegen.spec.inertia.pseudo_inertia` (the
+    ``T H Tᵀ`` with ``H`` of :func:`cranegen.model.inertia.pseudo_inertia` (the
     tests compare the two), in about a third of the operations.
     """
     inertia = body.inertia

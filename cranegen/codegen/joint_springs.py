@@ -16,7 +16,7 @@ so its generated code is the same as before the element existed.
 
 from __future__ import annotations
 
-from ..spec.model import Model
+from ..model.elements import Model
 from .forces import ForceContribution
 from .kinematics import Symbols
 

@@ -34,8 +34,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from ..spec.model import Body
-from ..spec.transforms import constant_transform, exact, joint_transform
+from ..model.elements import Body
+from ..model.transforms import constant_transform, exact, joint_transform
 from .lower import hold_entries
 
 _ZERO4 = sp.zeros(4, 4)

@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..spec.model import Body
+from ..model.elements import Body
 from .kinematics import Symbols
 from .spatial import ZERO, Vec, add, axis, body_chain, cross, held, joint_share, scale, unit
 

@@ -28,7 +28,7 @@ from __future__ import annotations
 import sympy as sp
 from sympy.functions.elementary.piecewise import ExprCondPair
 
-from ..spec.model import Model
+from ..model.elements import Model
 from .forces import ForceContribution, point_wrench
 from .kinematics import FrameKinematics, Symbols, point_position, point_velocity
 from .lower import hold_entries

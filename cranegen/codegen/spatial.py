@@ -23,8 +23,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..spec.model import Body, Joint
-from ..spec.transforms import constant_transform, rotation
+from ..model.elements import Body, Joint
+from ..model.transforms import constant_transform, rotation
 from .kinematics import Symbols
 from .lower import hold
 

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..spec.model import Model
-from ..spec.transforms import exact
+from ..model.elements import Model
+from ..model.transforms import exact
 from .forces import ForceContribution, point_wrench
 from .kinematics import FrameKinematics, Symbols, point_position, point_velocity
 

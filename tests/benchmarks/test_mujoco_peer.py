@@ -15,8 +15,8 @@ if _ROOT not in sys.path:
     sys.path.insert(0, _ROOT)
 
 from benchmarks import mujoco_peer as mp  # noqa: E402
-from cranegen.spec.describe import describe  # noqa: E402
-from cranegen.spec.model_file import build_model, read_model_file  # noqa: E402
+from cranegen.model.describe import describe  # noqa: E402
+from cranegen.model.file.reader import build_model, read_model_file  # noqa: E402
 
 VARIANTS = read_model_file().variants
 

@@ -146,7 +146,7 @@ def _scene_pixels(page) -> np.ndarray:
 
 
 def test_animation_plays_in_headless_chromium(browser, animation):
-    from cranegen.spec.drawing import drawing
+    from cranegen.model.drawing import drawing
 
     page = browser.new_page(viewport={"width": 1100, "height": 760})
     errors, requests = [], []

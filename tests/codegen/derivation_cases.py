@@ -15,7 +15,7 @@ import pytest
 
 from cranegen.codegen.derive import derive
 from cranegen.codegen.lower import SympyToCasadi
-from cranegen.spec.model_file import build_model
+from cranegen.model.file.reader import build_model
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "models"
 CASES = [

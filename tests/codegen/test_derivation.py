@@ -21,7 +21,7 @@ from sympy.functions.elementary.piecewise import ExprCondPair
 
 from conftest import VARIANTS, generated, random_states, rel_err
 from cranegen.codegen.derive import derive
-from cranegen.spec.model_file import build_model
+from cranegen.model.file.reader import build_model
 
 N_STATES = 24
 
@@ -318,9 +318,9 @@ def test_compiled_equals_sympy_evaluation(variant, lambdified):
 def test_world_pseudo_inertia_equals_the_congruence():
     """``Ĥ = T H Tᵀ`` as the derivation builds it (by structure) equals the plain product, for every body."""
     from cranegen.codegen.energies import world_pseudo_inertia
-    from cranegen.spec.inertia import pseudo_inertia
-    from cranegen.spec.model_file import _evaluate
-    from cranegen.spec.transforms import rotation, translation
+    from cranegen.model.inertia import pseudo_inertia
+    from cranegen.model.file.reader import _evaluate
+    from cranegen.model.transforms import rotation, translation
 
     model = build_model("box")
     values = {p.name: p.default for p in model.parameters}

@@ -17,7 +17,7 @@ import numpy as np
 import sympy as sp
 
 from cranegen.codegen.derive import derive
-from cranegen.spec.model_file import read_model_file
+from cranegen.model.file.reader import read_model_file
 from derivation_cases import _evaluator
 
 REPO = Path(__file__).resolve().parents[2]

@@ -16,7 +16,7 @@ from pathlib import Path
 import sympy as sp
 
 from cranegen.codegen.derive import derive
-from cranegen.spec.model_file import read_model_file
+from cranegen.model.file.reader import read_model_file
 REPO = Path(__file__).resolve().parents[2]
 ONE_PART = REPO / "examples" / "models" / "cantilever.toml"
 SPRING = """

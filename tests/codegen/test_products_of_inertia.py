@@ -22,7 +22,7 @@ import pytest
 
 from cranegen.codegen.derive import derive
 from cranegen.codegen.energies import composite_bias_forces, composite_mass_matrix
-from cranegen.spec.model_file import read_model_file
+from cranegen.model.file.reader import read_model_file
 from derivation_cases import _evaluator
 
 D_PRINCIPAL = (40.0, 25.0, 55.0)  # kg m², principal moments of the counterweight
@@ -190,7 +190,7 @@ def test_crba_and_newton_euler_equal_the_world_pseudo_inertias_with_products(der
 
 
 def test_description_carries_the_full_tensor(derived):
-    from cranegen.spec.describe import describe
+    from cranegen.model.describe import describe
 
     (A, _), _ = derived
     w = next(b for b in describe(A)["bodies"] if b["name"] == "weight")

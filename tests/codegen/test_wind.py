@@ -28,7 +28,7 @@ import pytest
 from cranegen.codegen.kinematics import Symbols
 from cranegen.codegen.energies import body_kinematics
 from cranegen.codegen.wind import drag_force
-from cranegen.spec.model_file import read_model_file
+from cranegen.model.file.reader import read_model_file
 from derivation_cases import _evaluator
 
 RHO, CD, U = 1.225, 1.05, 12.0

@@ -24,8 +24,8 @@ import pytest
 
 from cranegen.codegen.build import package_model
 from cranegen.engine.statics import solve_statics
-from cranegen.spec.describe import describe
-from cranegen.spec.model_file import build_model
+from cranegen.model.describe import describe
+from cranegen.model.file.reader import build_model
 
 # physics-grade, and each builds a model: `make audit` and CI run these, `make test` leaves them out
 pytestmark = pytest.mark.audit

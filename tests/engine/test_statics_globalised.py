@@ -1,6 +1,6 @@
 """The globalised statics (issue 20) on a small machine: what plain Newton cannot do from a bad guess.
 
-The slewing arm of ``tests/spec/models`` (a 200 kg point load on a 1 m rope
+The slewing arm of ``tests/model/models`` (a 200 kg point load on a 1 m rope
 from the tip of a 3 m arm 2 m up), its residual derived and evaluated by
 CasADi (:class:`test_statics_sweep.DerivedStatics`, no compiling).  From a
 guess 3 m on the wrong side of the post, Newton fails in its 50 iterations;
@@ -17,10 +17,10 @@ import pytest
 
 from cranegen.engine.statics import solve_statics
 from cranegen.errors import NumericalFailure
-from cranegen.spec.model_file import read_model_file
+from cranegen.model.file.reader import read_model_file
 from test_statics_sweep import DerivedStatics
 
-MODEL = Path(__file__).resolve().parents[1] / "spec" / "models" / "slewing-arm.toml"
+MODEL = Path(__file__).resolve().parents[1] / "model" / "models" / "slewing-arm.toml"
 
 
 @pytest.fixture(scope="module")

@@ -39,9 +39,9 @@ from cranegen.codegen.statics_residual import statics_residual
 from cranegen.engine.newton import assemble
 from cranegen.engine.statics import ASSEMBLY_TOLERANCE, solve_statics
 from cranegen.errors import NumericalFailure
-from cranegen.spec import expressions
-from cranegen.spec.model import Parameter, Point
-from cranegen.spec.model_file import builtin_path, read_model_file
+from cranegen.model import expressions
+from cranegen.model.elements import Parameter, Point
+from cranegen.model.file.reader import builtin_path, read_model_file
 
 # physics-grade, and each builds a model: `make audit` and CI run these, `make test` leaves them out
 pytestmark = pytest.mark.audit

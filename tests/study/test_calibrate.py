@@ -147,8 +147,8 @@ def test_the_default_cycle_is_the_committed_calibration_and_meets_the_paper():
 
 
 def test_the_calibrated_model_file_is_the_nominal_one_with_the_committed_cycle():
-    from cranegen.spec.calibrated import calibrated_model_text
-    from cranegen.spec.model_file import builtin_path
+    from cranegen.model.calibrated import calibrated_model_text
+    from cranegen.model.file.reader import builtin_path
 
     record = cal.committed()
     names = {rec["key"]: name for name, rec in builtin_machine().drives.items()}

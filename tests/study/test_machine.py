@@ -18,7 +18,7 @@ from cranegen.study.cycle.scenario import default_scenario
 
 REPO = Path(__file__).resolve().parents[2]
 LUFFING = REPO / "examples" / "models" / "luffing-crane.toml"
-ARM_BALL = REPO / "tests" / "spec" / "models" / "slewing-arm-ball.toml"
+ARM_BALL = REPO / "tests" / "model" / "models" / "slewing-arm-ball.toml"
 
 STUDY_MODULES = [
     "cranegen.study.cycle.machine", "cranegen.study.cycle.scenario", "cranegen.study.cycle.simulation",

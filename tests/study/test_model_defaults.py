@@ -27,7 +27,7 @@ from cranegen.study.cycle.machine import Machine
 from cranegen.study.cycle.scenario import default_scenario, load_scenario, validate
 from cranegen.study.cycle.simulation import run_parameters
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "spec"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "model"))
 from test_model_file_errors import good_model  # noqa: E402
 
 HEAVY = '''

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from cranegen.errors import UserError
-from cranegen.spec.drawing import _solid_of_inertia, drawing
+from cranegen.model.drawing import _solid_of_inertia, drawing
 from cranegen.study.cycle.results import phase_numbers
 from cranegen.study.view.animation import frame_times, sample_at
 from cranegen.study.view.kinematics import body_poses, point_positions

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from cranegen.engine.statics import solve_statics
-from cranegen.spec.drawing import drawing
+from cranegen.model.drawing import drawing
 from cranegen.study.view.kinematics import body_poses, point_positions
 from cranegen.study.view.signals import support_forces
 

@@ -1,6 +1,6 @@
 """The machine as a generated package declares it: variants, phases, drives, steps, labels, parameters.
 
-The study never reads the model (:mod:`cranegen.spec`): every fact it needs
+The study never reads the model (:mod:`cranegen.model`): every fact it needs
 about the crane — the phase names and default windows, each drive's
 coordinate, phase, stroke, limits and label, the drive laws, a variant's
 default step and label, the runtime parameters and their units — is declared

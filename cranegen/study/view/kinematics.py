@@ -4,7 +4,7 @@ Every body's pose is ``T_i = T_parent · B_i · D(q_i)`` (4×4 homogeneous, m),
 ``D`` the product of its elementary joints in order (``Tx Ty Tz`` translate
 by the coordinate in m, ``Rx Ry Rz`` turn by it in rad) — the same chain the
 derivation writes symbolically, here evaluated for ``F`` frames of recorded
-coordinates at once.  The drawing (:func:`cranegen.spec.drawing.drawing`) is
+coordinates at once.  The drawing (:func:`cranegen.model.drawing.drawing`) is
 plain data, so a picture of a run needs neither SymPy nor compiled code.
 """
 

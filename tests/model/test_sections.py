@@ -1,7 +1,7 @@
 """Link masses and pseudo-inertias from the cross-sections (docs/spec.md §2).
 
 The expected values are recomputed here from the spec's own formulas and
-dimensions, not taken from :mod:`cranegen.spec.sections`.
+dimensions, not taken from :mod:`cranegen.model.sections`.
 """
 
 import math
@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from cranegen.spec.describe import describe
+from cranegen.model.describe import describe
 from cranegen.generated import box, lumped, sphere
-from cranegen.spec.model_file import build_model
+from cranegen.model.file.reader import build_model
 
 RHO = 7850.0
 

@@ -8,7 +8,7 @@ import random
 import pytest
 import sympy as sp
 
-from cranegen.spec.expressions import NeedsSymPy, at_defaults
+from cranegen.model.expressions import NeedsSymPy, at_defaults
 
 
 def _sympy(text: str, values: dict) -> float:
@@ -30,7 +30,7 @@ def test_the_model_files_expressions_equal_sympy(text):
 
 def test_double_arithmetic_would_not_do():
     """The reason for the care: Python floats give another last bit for a load the paper uses."""
-    from cranegen.spec.model_file import build_model
+    from cranegen.model.file.reader import build_model
 
     values = {p.name: p.default for p in build_model("box").parameters}
     plain = values["load_mass"] * (values["box_size_x"] ** 2 + values["box_size_z"] ** 2) / 12

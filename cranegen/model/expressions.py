@@ -64,7 +64,7 @@ def evaluate(text: str, values: dict[str, float]) -> float:
     """The value of a checked expression with its names bound to ``values``, in double precision.
 
     Used where a model's geometry is needed as numbers without SymPy (the
-    drawing of :mod:`cranegen.spec.drawing`); a name missing from ``values``
+    drawing of :mod:`cranegen.model.drawing`); a name missing from ``values``
     is an :class:`ExpressionError` that names it.
     """
     node = _tree(text)

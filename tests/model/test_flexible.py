@@ -1,6 +1,6 @@
 """Flexible links in rigid finite elements (``segments = n``) and joint spring-dampers (``[[springs]]``).
 
-Reading only, no derivation: the expansion of :mod:`cranegen.spec.flexible`
+Reading only, no derivation: the expansion of :mod:`cranegen.model.flexible`
 as data (element lengths, masses, stiffness, where children and points go),
 and bad inputs of the two new parts of the format, each one line and exit 2
 through ``cranegen describe`` like every other bad model file.
@@ -12,8 +12,8 @@ from fractions import Fraction
 
 import pytest
 
-from cranegen.spec import flexible, sections
-from cranegen.spec.model_file import read_model_file
+from cranegen.model import flexible, sections
+from cranegen.model.file.reader import read_model_file
 from test_model_file_errors import ARM, _check_one_line, before, describe, edit, good_model
 
 # the one-link machine of docs/model-format.md with a steel section and its link in 4 parts

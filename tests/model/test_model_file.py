@@ -1,9 +1,9 @@
 """Model files: built into packages anywhere, loaded, checked, composed; geometry as runtime parameters.
 
-The paper's crane ships as ``cranegen/spec/models/paper-crane.toml``; that
+The paper's crane ships as ``cranegen/model/models/paper-crane.toml``; that
 its build equals the committed ``generated/`` byte for byte is
 ``tests/codegen/test_reproducible.py``.  Here a small machine of our own
-(``tests/spec/models/slewing-arm.toml``: a post, an arm slewing about z, a
+(``tests/model/models/slewing-arm.toml``: a post, an arm slewing about z, a
 lumped load) and a file that composes a ball onto it
 (``slewing-arm-ball.toml``, ``extends = "slewing-arm.toml"``) go through the
 whole path a user takes.  Bad model files are ``test_model_file_errors.py``.
@@ -23,7 +23,7 @@ import pytest
 
 import cranegen
 from cranegen.cli import main
-from cranegen.spec.model_file import builtin_path, build_model, read_model_file
+from cranegen.model.file.reader import builtin_path, build_model, read_model_file
 
 MODELS = Path(__file__).resolve().parent / "models"
 ARM = MODELS / "slewing-arm.toml"

@@ -39,8 +39,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cranegen.spec.describe import describe
-from cranegen.spec.model_file import build_model, read_model_file
+from cranegen.model.describe import describe
+from cranegen.model.file.reader import build_model, read_model_file
 
 # physics-grade: `make audit` and CI run these, `make test` leaves them out (pyproject markers)
 pytestmark = pytest.mark.audit

@@ -13,12 +13,12 @@ import math
 import re
 from pathlib import Path
 
-from ..errors import UserError, did_you_mean
-from . import expressions
-from .model import Body, Point
+from ...errors import UserError, did_you_mean
+from .. import expressions
+from ..elements import Body, Point
 
 FORMAT = 1
-MODELS_DIR = Path(__file__).resolve().parent / "models"
+MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 # The default machine everywhere: the paper's crane with the cycle calibrated to the paper's lumped rows
 # (made from the nominal "paper-crane" by spec/calibrated.py; docs/calibration.md).  "paper-crane" is the
 # spec's nominal machine and cycle, available by name.

@@ -12,10 +12,10 @@ from __future__ import annotations
 import keyword
 import math
 
-from ..errors import did_you_mean
-from . import expressions, sections
-from .model import Body, CutJoint, Drive, Inertia, Joint, Parameter, Phase, Point, Support
-from .model_fields import (CONSTANT_OPS, FieldReader, JOINT_KINDS, SECTION_INERTIA, SECTION_SHAPES, STROKE_UNITS,
+from ...errors import did_you_mean
+from .. import expressions, sections
+from ..elements import Body, CutJoint, Drive, Inertia, Joint, Parameter, Phase, Point, Support
+from .fields import (CONSTANT_OPS, FieldReader, JOINT_KINDS, SECTION_INERTIA, SECTION_SHAPES, STROKE_UNITS,
                            _kind, _known, _why)
 
 

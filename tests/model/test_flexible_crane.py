@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cranegen.spec.model_file import build_model
+from cranegen.model.file.reader import build_model
 
 REPO = Path(__file__).resolve().parents[2]
 FLEX = REPO / "examples" / "models" / "paper-crane-flexible.toml"

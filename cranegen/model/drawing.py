@@ -32,8 +32,8 @@ from pathlib import Path
 
 from ..files import read_toml
 from . import expressions
-from .model import Model
-from .model_file import builtin_path, extended_file, read_model_file
+from .elements import Model
+from .file.reader import builtin_path, extended_file, read_model_file
 
 _AXIS = {"x": 0, "y": 1, "z": 2}
 

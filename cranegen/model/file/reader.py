@@ -1,7 +1,7 @@
 """Model files: a crane and its loads written in TOML, read into :class:`~.model.Model` s.
 
 ``docs/model-format.md`` documents every field with its unit; the paper's
-crane ships as ``cranegen/spec/models/paper-crane.toml`` and is the default
+crane ships as ``cranegen/model/models/paper-crane.toml`` and is the default
 everywhere.  :func:`read_model_file` reads and checks a file and returns a
 :class:`ModelFile`; ``ModelFile.model(variant)`` assembles the machine with
 one of its loads.
@@ -29,16 +29,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import UserError, did_you_mean
-from ..files import read_toml
-from .model import DRIVE_LAWS, Model, Parameter, Rope, Winch
+from ...errors import UserError, did_you_mean
+from ...files import read_toml
+from ..elements import DRIVE_LAWS, Model, Parameter, Rope, Winch
 # the file's constants live with the field readers; they are importable from here as before
-from .model_fields import (BUILTIN_MODEL, NOMINAL_MODEL, CONSTANT_OPS, FORMAT, JOINT_KINDS, MODELS_DIR,  # noqa: F401
+from .fields import (BUILTIN_MODEL, NOMINAL_MODEL, CONSTANT_OPS, FORMAT, JOINT_KINDS, MODELS_DIR,  # noqa: F401
                            REQUIRED_LOAD_PARAMETERS, REQUIRED_MACHINE_PARAMETERS, SECTION_INERTIA, SECTION_SHAPES,
                            STROKE_UNITS, _evaluate, _known)
-from .model_file_flex import FlexReading
-from .model_file_wind import WindReading
-from .model_machine import MachineSections
+from .flex_sections import FlexReading
+from .wind_sections import WindReading
+from .machine_sections import MachineSections
 
 
 def drive_laws(params, drives) -> tuple[str, ...]:

@@ -1,7 +1,7 @@
 """The pseudo-inertia matrix of a rigid body (docs/spec.md §2).
 
 One formula, written over any number type that has ``+ - * /``: floats
-(:mod:`cranegen.spec.describe` evaluates it at the parameter defaults) and
+(:mod:`cranegen.model.describe` evaluates it at the parameter defaults) and
 SymPy expressions (:mod:`cranegen.codegen.energies` builds the mass matrix
 from it).  Sharing it keeps the description and the derivation from
 drifting apart.

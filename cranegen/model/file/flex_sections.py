@@ -20,8 +20,8 @@ from __future__ import annotations
 
 from fractions import Fraction
 
-from . import flexible
-from .model import Body, Joint, JointSpring, Parameter
+from .. import flexible
+from ..elements import Body, Joint, JointSpring, Parameter
 
 
 def _exact(x) -> Fraction:

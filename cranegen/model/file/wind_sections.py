@@ -13,7 +13,7 @@ series).  The drag law is :class:`~.model.Wind`'s.
 
 from __future__ import annotations
 
-from .model import Parameter, Wind
+from ..elements import Parameter, Wind
 
 #: the shapes a wind table names, by the key that gives the shape's dimensions
 WIND_SHAPES = {"box": 3, "sphere": 1, "area": 1}

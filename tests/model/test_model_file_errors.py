@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from cranegen import cli
-from cranegen.spec.model_file import builtin_path
+from cranegen.model.file.reader import builtin_path
 
 # The minimal complete example of docs/model-format.md: a luffing link on a fixed post, one lumped load.
 GOOD = '''\

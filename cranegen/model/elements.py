@@ -1,7 +1,7 @@
 """The vocabulary of a crane model: plain, frozen data types (docs/spec.md §1–4).
 
 Nothing in here computes dynamics, and nothing in here is a number of a
-particular machine: a model file (:mod:`cranegen.spec.model_file`; the
+particular machine: a model file (:mod:`cranegen.model.file.reader`; the
 paper's crane is ``spec/models/paper-crane.toml``) is read into these types.
 Derivation code reads a :class:`Model` and never hard-codes a number of the
 crane.

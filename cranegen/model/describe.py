@@ -17,7 +17,7 @@ from fractions import Fraction
 
 from . import expressions
 from .inertia import pseudo_inertia
-from .model import Model
+from .elements import Model
 
 # The numbers of the description are exact where the model's are: a constant transform of numbers and
 # rotations by multiples of 90° is a product of rationals and 0, ±1, computed here in Fractions and rounded
@@ -48,7 +48,7 @@ def _evaluator(model: Model):
 
 
 def _fraction(x) -> Fraction:
-    """A model number exactly as :func:`cranegen.spec.transforms.exact` reads it (its decimal repr)."""
+    """A model number exactly as :func:`cranegen.model.transforms.exact` reads it (its decimal repr)."""
     f = float(x)
     return Fraction(int(f)) if f.is_integer() else Fraction(repr(f))
 
