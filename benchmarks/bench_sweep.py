@@ -40,7 +40,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from cranegen.study.sweep.run import run_sweep  # noqa: E402
-from cranegen.study.sweep.spec import load_sweep  # noqa: E402
+from cranegen.study.sweep.plan import load_sweep  # noqa: E402
 from cranegen.study.sweep.worker import run_one, warm  # noqa: E402
 
 

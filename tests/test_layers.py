@@ -57,16 +57,18 @@ LAYER_OF = {
 }
 
 #: the study's rooms (``cranegen.study.<room>``) → the rooms each may import besides itself.
-#: ``cycle`` (one run: machine, scenario, simulation, indicators, results, drive profiles) is the
-#: floor; ``sweep`` runs many cycles; ``paper`` (report, tables, figures, calibration, step study)
-#: uses sweeps for its calibration; ``robustness`` re-runs the calibration; ``antisway`` only cycles;
-#: ``view`` (animations, pictures and plots of run folders) reads what ``cycle`` writes.
+#: ``cycle`` (one run: machine, scenario, simulation, indicators, results, drive profiles, the step
+#: study) is the floor; ``sweep`` runs many cycles; ``calibration`` fits the cycle to the paper's
+#: lumped numbers on sweeps; ``paper`` (report, tables, figures) prints that fit beside its tables;
+#: ``robustness`` re-runs the calibration's equally good fits; ``antisway`` only cycles;
+#: ``view`` (animations, scenes and figures of run folders) reads what ``cycle`` writes.
 #: ``sensitivity`` (Sobol indices) samples the robustness study's assumed parameters.
 ROOMS = {
     "cycle": (),
     "sweep": ("cycle",),
-    "paper": ("cycle", "sweep"),
-    "robustness": ("cycle", "sweep", "paper"),
+    "calibration": ("cycle", "sweep"),
+    "paper": ("cycle", "calibration"),
+    "robustness": ("cycle", "sweep", "calibration"),
     "antisway": ("cycle",),
     "view": ("cycle",),
     "sensitivity": ("cycle", "sweep", "robustness"),
@@ -398,7 +400,7 @@ def test_checker_accepts_a_clean_tree(tmp_path):
                                         "def load(v):\n    return importlib.import_module(f'cranegen.generated.{v}')\n",
         "cranegen/engine/backends.py": "def fallback():\n    from ..codegen import build\n",
         "cranegen/study/paper/report.py": "from ...engine.integrate import simulate\nfrom ...errors import E\n"
-                                          "from ..cycle.simulation import s\nfrom ..sweep import run\n",
+                                          "from ..cycle.simulation import s\nfrom ..calibration import targets\n",
         "cranegen/study/cycle/simulation.py": "from . import indicators\n",
         "cranegen/cli.py": "def f():\n    from .model.elements import m\n    from .codegen import build\n",
         "cranegen/__main__.py": "from .cli import main\n",
@@ -421,9 +423,9 @@ def test_checker_accepts_a_clean_tree(tmp_path):
     pytest.param({"generated/lumped.py": "from cranegen.engine.integrate import simulate\n"}, "upward",
                  ["generated/lumped.py:1", "layer 'generated' (cranegen.generated.lumped)", "'engine'"],
                  id="generated imports more than the binder"),
-    pytest.param({"cranegen/study/paper/plots.py": "import sympy.printing\n"}, "reach-back",
-                 ["cranegen/study/paper/plots.py:1", "imports sympy"], id="study imports sympy"),
-    pytest.param({"cranegen/study/cycle/simulation.py": "def f():\n    from ..paper.plots import p\n"}, "room",
+    pytest.param({"cranegen/study/paper/figures.py": "import sympy.printing\n"}, "reach-back",
+                 ["cranegen/study/paper/figures.py:1", "imports sympy"], id="study imports sympy"),
+    pytest.param({"cranegen/study/cycle/simulation.py": "def f():\n    from ..paper.figures import p\n"}, "room",
                  ["cranegen/study/cycle/simulation.py:2", "room 'cycle'", "imports room 'paper'",
                   "builds on no other room"], id="cycle imports a room above it"),
     pytest.param({"cranegen/study/antisway/optimize.py": "from ..sweep.run import r\n"}, "room",

@@ -73,7 +73,7 @@ def cmd_simulate(args) -> int:
 def _plot_after_simulate(args, out: Path) -> None:
     """``simulate --plot``: the run's signals.png, drawn with the model the run used."""
     from ..study.view.runs import read_run
-    from ..study.view.signals import plot_runs
+    from ..study.view.figures import plot_runs
 
     run = read_run(out)
     files = plot_runs([run], out, None, _run_drawings(args, [run]))
@@ -144,7 +144,7 @@ def cmd_compare(args) -> int:
 
 def cmd_convergence(args) -> int:
     machine = _machine(args)
-    from ..study.paper.convergence import convergence_study, format_study, write_study
+    from ..study.cycle.convergence import convergence_study, format_study, write_study
 
     sc = _scenario(args, machine)
     sc.check_parameters_for(args.variant)

@@ -10,7 +10,7 @@ from .options import _keeps, _machine, _print_json, _progress, _say, _scenario
 
 
 def cmd_calibrate(args) -> int:
-    from ..study.paper.calibrate import calibrate
+    from ..study.calibration.calibrate import calibrate
 
     machine = _machine(args)
     sc = _scenario(args, machine)
@@ -105,7 +105,7 @@ def cmd_robustness(args) -> int:
 
 
 def cmd_sensitivity(args) -> int:
-    from ..study.sensitivity.spec import load_spec, with_budget
+    from ..study.sensitivity.plan import load_spec, with_budget
     from ..study.sensitivity.study import sensitivity
 
     spec = load_spec(args.spec, _machine(args))  # every mistake of the file before anything is created

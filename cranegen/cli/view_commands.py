@@ -50,7 +50,7 @@ def cmd_animate(args) -> int:
     writable_dir(args.out.parent if str(args.out.parent) else Path("."), "-o/--out folder")
     runs = [read_run(r) for r in args.runs]
     drawings = _run_drawings(args, runs)
-    from ..study.view.pictures import animate
+    from ..study.view.scenes import animate
 
     info = animate(runs, drawings, args.out, fps=args.fps)
     if args.json:
@@ -94,7 +94,7 @@ def cmd_view(args) -> int:
         module = getattr(pkg, v)
         qs.append(solve_statics(module, module.parameters()).q)
         drawings.append(drawing(model_file, v))
-    from ..study.view.pictures import view
+    from ..study.view.scenes import view
 
     info = view(drawings, qs, out, out.with_suffix(".png"), f"{name}: {', '.join(chosen)} at static equilibrium")
     if args.json:
@@ -108,7 +108,7 @@ def cmd_plot(args) -> int:
 
     runs = [read_run(r) for r in args.runs]
     out = writable_dir(args.out or runs[0].folder, "-o/--out")
-    from ..study.view.signals import plot_runs
+    from ..study.view.figures import plot_runs
 
     files = plot_runs(runs, out, args.signal, None if args.signal else _run_drawings(args, runs))
     if args.json:

@@ -30,7 +30,7 @@ from ..model.describe import describe, fingerprint as description_fingerprint
 from ..model.file.reader import MODEL_COPY, ModelFile, builtin_path, extended_file, package_model, read_model_file
 from .derive import derive
 from .emit import emit, emit_package_init, serialized
-from .functions import FunctionSet
+from .function_registry import FunctionSet
 
 REPO_GENERATED = Path(__file__).resolve().parents[2] / "generated"
 GENERATED_SUFFIXES = (".py", ".c", ".toml")

@@ -31,8 +31,8 @@ import sympy as sp
 from .. import __version__
 from ..files import write_atomic as _write_atomic
 from ..model.describe import describe, fingerprint
-from .functions import FunctionSet, drive_span
-from .lanes import LANES, lane_function
+from .function_registry import FunctionSet, drive_span
+from .batch_lanes import LANES, lane_function
 
 TEMPLATES = Path(__file__).resolve().parents[2] / "templates"
 if not TEMPLATES.is_dir():  # installed package: templates ship inside it
@@ -122,7 +122,7 @@ def c_sources(fs: FunctionSet) -> dict[str, str]:
 
 
 def batch_unit(fs: FunctionSet) -> str:
-    """File name of the unit that advances :data:`~cranegen.codegen.lanes.LANES` runs at once."""
+    """File name of the unit that advances :data:`~cranegen.codegen.batch_lanes.LANES` runs at once."""
     return f"{fs.variant}_batch.c"
 
 

@@ -1,6 +1,6 @@
 """Many runs of one variant at once: statics one by one, then RK4 over the lanes of the batched block.
 
-The generated ``<variant>_batch.c`` (:mod:`cranegen.codegen.lanes`) advances
+The generated ``<variant>_batch.c`` (:mod:`cranegen.codegen.batch_lanes`) advances
 ``BATCH_LANES`` runs side by side — the same model, each run its own
 parameters — and every lane computes exactly what the single block
 computes for that run.  :func:`integrate_many` gives, for each parameter

@@ -53,7 +53,7 @@ def calibrated_model_text(nominal: str, scenario: dict, drive_names: dict) -> st
     text = re.sub(r'^title = "([^"]*)"$', r'title = "\1, calibrated cycle (docs/calibration.md)"', text, count=1,
                   flags=re.M)
     header = ("# Written by `cranegen calibrate --write-model` from paper-crane.toml and the calibration\n"
-              "# (cranegen/study/paper/calibration.json); do not edit: rerun the calibration.\n")
+              "# (cranegen/study/calibration/calibration.json); do not edit: rerun the calibration.\n")
     text = header + text
     lines = []
     # in the order of the drives' names, whatever order the record lists them in: the parameter vector's order

@@ -135,7 +135,7 @@ def _run_with_series(folder: Path, variant: str, mass: float, amplitude: float) 
 
 
 def test_compare_figures_show_the_runs_under_their_labels(tmp_path, capsys, monkeypatch):
-    from cranegen.study.paper import plots
+    from cranegen.study.paper import figures as plots
 
     drawn = {}
     real_save = plots._save
@@ -178,16 +178,16 @@ def test_compare_figures_show_the_runs_under_their_labels(tmp_path, capsys, monk
 
 
 def test_compare_delta_figure_draws_eq7(tmp_path, capsys, monkeypatch):
-    from cranegen.study.paper import delta_figure
+    from cranegen.study.paper import delta_figures
 
     seen = {}
-    real = delta_figure.delta_bars
+    real = delta_figures.delta_bars
 
     def spy(records):
         seen["bars"] = real(records)
         return seen["bars"]
 
-    monkeypatch.setattr(delta_figure, "delta_bars", spy)
+    monkeypatch.setattr(delta_figures, "delta_bars", spy)
     import matplotlib.figure
 
     real_savefig = matplotlib.figure.Figure.savefig

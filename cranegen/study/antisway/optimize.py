@@ -50,7 +50,7 @@ from .design import (ACCEPTABLE_ITER, ACCEPTABLE_TOL, CONSTRAINT_SAMPLES, CONVER
     STARTS, parse_uncertain, samples)
 from .phase import (Evaluation, HORIZON_S, LIMIT_FACTOR, OBSERVE_S, PhaseSetup, chain_start, chained_reference,
     drive_phases, evaluate, phase_setup, residual_energy)
-from .sensitivity import (HANG_RANGE, MASS_RANGE, WIDTH_LEVEL, WIDTH_LEVELS, insensitivity_width,
+from .insensitivity import (HANG_RANGE, MASS_RANGE, WIDTH_LEVEL, WIDTH_LEVELS, insensitivity_width,
     insensitivity_widths, sensitivity_curves, sensitivity_grid)
 from .shapers import (EI_TOLERANCE, SHAPERS, baselines, pendulum_mode, shaper)
 

@@ -12,7 +12,7 @@ from ...engine.driven import DrivenStepper, integrate_driven, law_reference, sta
 from ...engine.statics import solve_statics
 from ...errors import UserError
 from ..cycle import profiles as dp
-from ..cycle.hang import with_slings
+from ..cycle.hang_depth import with_slings
 from ..cycle.machine import Machine, machine_of
 from ..cycle.scenario import Scenario, default_scenario
 from ..cycle.simulation import run_parameters
@@ -95,7 +95,7 @@ def phase_setup(variant: str, phase: str, scenario: Scenario | None = None,
 
     ``parameters``: runtime parameters set last (SI; e.g. ``{"hang_depth": 1.2 * nominal}``, a sample of an
     uncertain parameter; a hang depth moves the box's slings with it,
-    :func:`~cranegen.study.cycle.hang.with_slings`, or the box's pendulum would not change);
+    :func:`~cranegen.study.cycle.hang_depth.with_slings`, or the box's pendulum would not change);
     ``step``: the RK4 step of the setup's runs (s; default the scenario's for the variant; it must divide
     the recording interval).
     """

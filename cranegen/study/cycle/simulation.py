@@ -140,7 +140,7 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     from ...engine.driven import integrate_driven, law_reference
     from .profiles import profile_reference, read_profiles
 
-    if pieces:  # the driven units take the wind of one piece (codegen/functions.py _at_wind_time)
+    if pieces:  # the driven units take the wind of one piece (codegen/function_registry.py _at_wind_time)
         raise UserError(f"{scenario.source}: wind.gusts cannot be run with a drives file (allowed: a steady "
                         f"[wind] with --drives, or the gust series with the scenario's own drive law)")
 

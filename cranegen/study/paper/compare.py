@@ -24,7 +24,7 @@ kinetic energy against time for every load mass (Fig. 4, from each run's
 ``timeseries.npz`` or ``.csv``), the indicators E_max, Ē, Ê per phase as
 bars (Figs. 7 and 8 and the same for E_max) and the δ of eq. (7) (the
 report's Fig. 9), each run named by its label.  They are drawn by the
-report's functions (:mod:`.plots`, :mod:`.delta_figure`);
+report's functions (:mod:`.figures`, :mod:`.delta_figures`);
 :func:`indicator_figure_jobs` is what both commands call for the bars.
 """
 
@@ -147,8 +147,8 @@ def indicator_figure_jobs(records: list[dict], out_dir: Path, machine, quantitie
     delta_title : the δ figure's title (default: the report's)
     legend_title : what the bars of one phase differ in
     """
-    from .delta_figure import DEFAULT_TITLE, plot_delta
-    from .plots import plot_per_phase
+    from .delta_figures import DEFAULT_TITLE, plot_delta
+    from .figures import plot_per_phase
 
     jobs = []
     if delta_labels is not None:
@@ -194,7 +194,7 @@ def write_figures(runs: Sequence[tuple[str, Path, Mapping]], records: list[dict]
       (not drawn without deviations).
     """
     from ..cycle.machine import machine_of
-    from .plots import plot_kinetic_energy
+    from .figures import plot_kinetic_energy
 
     machine = machine_of(machine)
     out_dir = Path(out_dir)

@@ -27,7 +27,7 @@ from ..cycle import indicators as ind
 from ..cycle.machine import Machine, machine_of
 from ..cycle.progress import Progress
 from . import compare, tables
-from .targets import all_targets
+from ..calibration.targets import all_targets
 from ..cycle.results import TIMESERIES_FORMATS, write_run
 from ..cycle.scenario import Scenario, default_scenario
 from ..cycle.simulation import simulate
@@ -122,7 +122,7 @@ def draw(by: dict, records: list[dict], windows, variants, masses, out_dir: Path
     figure takes 0.3–0.6 s, most of it matplotlib's layout and PNG encoding).  ``machine`` names the
     drives and the variants (default: the built-in crane's).
     """
-    from . import plots  # matplotlib: imported here, not at the module's import (see run_report)
+    from . import figures  # matplotlib: imported here, not at the module's import (see run_report)
 
     machine = machine_of(machine)
     ref = by[(variants[0], masses[0])]
@@ -131,18 +131,18 @@ def draw(by: dict, records: list[dict], windows, variants, masses, out_dir: Path
     for name, rec in machine.drives.items():
         # SI → the unit a person reads (degrees for the column)
         drives[name] = (ref["drives"][name] / rec["display_factor"], rec["display_unit"], rec["label"])
-    jobs = [(plots.plot_drives, (t, drives, windows, out_dir / "fig3_drives.png"), {})]
+    jobs = [(figures.plot_drives, (t, drives, windows, out_dir / "fig3_drives.png"), {})]
     for mass in masses:
         energies = {v: by[(v, mass)]["E"] for v in variants}
         name = "fig4_kinetic_energy.png" if mass == masses[0] else f"fig4_kinetic_energy_{int(mass)}kg.png"
-        jobs.append((plots.plot_kinetic_energy, (t, energies, windows, out_dir / name),
+        jobs.append((figures.plot_kinetic_energy, (t, energies, windows, out_dir / name),
                      {"title": f"Kinetic energy of the load, {mass:g} kg", "machine": machine}))
     lump = by[("lumped", masses[0])] if "lumped" in variants else ref
     lump_ind = lump["summary"]["phases"]
     case = f"{machine.variant_label(lump['variant'])}, {lump['mass']:g} kg"  # the figures name the run they read
-    jobs.append((plots.plot_mean_illustration, (lump["t"], lump["E"], windows, lump_ind, out_dir / "fig5_mean.png"),
+    jobs.append((figures.plot_mean_illustration, (lump["t"], lump["E"], windows, lump_ind, out_dir / "fig5_mean.png"),
                  {"case": case}))
-    jobs.append((plots.plot_deviation_illustration,
+    jobs.append((figures.plot_deviation_illustration,
                  (lump["t"], lump["E"], windows, lump_ind, out_dir / "fig6_deviation.png"), {"case": case}))
     # Figs. 7, 8 and the δ chart: the code cranegen compare draws its bars with
     delta_labels = ({v: machine.variant_label(v) for v in variants} if "lumped" in variants and len(variants) > 1
@@ -223,7 +223,7 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
             f"on {min(jobs, cases)} worker{'s' if min(jobs, cases) > 1 else ''} into {out_dir}/")
         # matplotlib takes 2-4 s to import: after the first line (a report says what it does at once), and before
         # the pool's processes fork, so they inherit it for the figures
-        from . import plots  # noqa: F401
+        from . import figures  # noqa: F401
         by = run_cases(out_dir, scenario, variants, masses, step, pool, keep, log, progress)  # stage 1: run
         wall = time.perf_counter() - t0
         records = tabulate(by, variants, masses)  # stage 2: tabulate

@@ -6,7 +6,7 @@
 
 * **timing** — the cycles that fit the paper's lumped rows equally well:
   the calibration's spread-out fits within one point of its best worst error
-  (``band_fits`` of ``calibration.json``, :mod:`cranegen.study.paper.calibrate`),
+  (``band_fits`` of ``calibration.json``, :mod:`cranegen.study.calibration.calibrate`),
   each run with every variant at both masses.  Where the calibration left an
   unknown free, this is how far the predictions move with it.
 * **parameters** — the numbers the spec had to assume: rope and sling EA,
@@ -38,11 +38,11 @@ import numpy as np
 
 from ...errors import UserError
 from ...files import write_atomic, write_json
-from ..cycle.hang import scaled_sling_length, sling_reach
+from ..cycle.hang_depth import scaled_sling_length, sling_reach
 from ..cycle.machine import Machine, machine_of
 from ..cycle.indicators import relative_deviation
 from ..cycle.scenario import Scenario, default_scenario
-from ..sweep.spec import SweepPlan, build_run, classify, latin_hypercube
+from ..sweep.plan import SweepPlan, build_run, classify, latin_hypercube
 
 #: the assumed numbers varied, where a variant has them (docs/spec.md §3–4).  ``hang_depth``
 #: stands for the rope and sling lengths together (see :func:`lengths`).
@@ -317,18 +317,18 @@ def robustness(out: str | Path, scenario: Scenario | None = None, samples: int =
                         f"{REFERENCE!r} and at least one other (it has {', '.join(machine.variants)})")
     from ..sweep.run import dask_client
 
-    from ..paper.unknowns import Space
+    from ..calibration.unknowns import Space
 
     space = Space(machine)
     with dask_client(workers, scheduler, client) as cluster:  # one cluster for the four sweeps
         sweep = dict(client=cluster, progress=progress, log=log)
 
-        from ..paper.calibrate import committed
+        from ..calibration.calibrate import committed
 
         record = committed()
         fits = [_fit_changes(space, v) for v in record["band_fits"]] if record else []
         if not fits:
-            raise UserError("robustness: the committed calibration (cranegen/study/paper/calibration.json) has no "
+            raise UserError("robustness: the committed calibration (cranegen/study/calibration/calibration.json) has no "
                             "fits to run; rerun `cranegen calibrate`")
         fits = fits[:max_kept]
         studies = plan(base, fits, samples, seed, check_tornado_parameters(tornado_parameters, machine))

@@ -48,7 +48,7 @@ from ...errors import NumericalFailure
 from ...files import write_atomic, write_json
 from ..robustness.study import REFERENCE, TABLES, Study, _defaults, _plan, _rows, _value, _variant_point
 from ..cycle.indicators import relative_deviation
-from .spec import SensitivitySpec
+from .plan import SensitivitySpec
 
 CSV_COLUMNS = ("table", "mass_kg", "variant", "phase", "parameter", "S1", "S1_conf", "ST", "ST_conf")
 

@@ -3,7 +3,7 @@
 The pipeline, one stage per line of :func:`run_sweep`:
 
 1. read the sweep file and expand it into runs, each with its ``run_id``
-   (:mod:`cranegen.study.sweep.spec`);
+   (:mod:`cranegen.study.sweep.plan`);
 2. open the results folder and drop the runs it already holds
    (:mod:`cranegen.study.sweep.store`);
 3. record the runs the scenario rejected as ``bad_input`` rows;
@@ -39,7 +39,7 @@ from pathlib import Path
 
 from ...errors import Terminated, UserError  # Terminated: re-exported, the sweep raises it
 from ..cycle.progress import Progress as _SharedProgress
-from .spec import RunSpec, SweepPlan, load_sweep
+from .plan import RunSpec, SweepPlan, load_sweep
 from .store import ResultStore
 from .worker import WarmUp, run_package_batch, warm
 

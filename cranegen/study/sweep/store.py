@@ -31,7 +31,7 @@ import pyarrow.parquet as pq
 from ... import __version__
 from ...errors import UserError
 from ...files import write_atomic, write_json, writable_dir
-from .spec import SweepPlan
+from .plan import SweepPlan
 from .worker import place_columns, result_columns
 
 try:

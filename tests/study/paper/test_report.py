@@ -14,7 +14,7 @@ from cranegen.study.cycle.indicators import INDICATOR_KEYS, relative_deviation
 from cranegen.study.cycle.results import columns, summary, write_run
 from cranegen.study.cycle.scenario import default_scenario
 from cranegen.study.cycle.simulation import simulate
-from cranegen.study.paper.convergence import convergence_study, format_study
+from cranegen.study.cycle.convergence import convergence_study, format_study
 from cranegen.study.paper.report import run_report
 
 pytestmark = pytest.mark.slow

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import UserError
-from ..cycle.hang import sling_reach
+from ..cycle.hang_depth import sling_reach
 
 #: the paper's drive strokes (start, end) in each drive's display unit: what ``<phase>_stroke_scale`` multiplies
 PAPER_STROKES = {"d1_column_deg": (90.0, 0.0), "d2_cylinder1_m": (0.38, 0.68),

@@ -21,13 +21,13 @@ from pathlib import Path
 import pytest
 
 from cranegen import cli
-from cranegen.codegen.functions import drive_span
+from cranegen.codegen.function_registry import drive_span
 from cranegen.packages import package_for_model
 from cranegen.study.cycle.machine import Machine
 from cranegen.study.cycle.scenario import default_scenario, load_scenario, validate
 from cranegen.study.cycle.simulation import run_parameters
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "model"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "model"))
 from test_model_file_errors import good_model  # noqa: E402
 
 HEAVY = '''

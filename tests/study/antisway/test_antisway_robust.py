@@ -280,7 +280,7 @@ def test_committed_small_study_is_current(tmp_path):
     import json
     from pathlib import Path
 
-    committed = Path(__file__).resolve().parents[2] / "docs" / "antisway" / "small"
+    committed = Path(__file__).resolve().parents[3] / "docs" / "antisway" / "small"
     out = tmp_path / "small"
     assert main(["optimize", "lowering", "--evaluate", "lumped", "--sensitivity", "0", "-o", str(out), "-q"]) == 0
     old = {r["profile"]: r for r in _table(committed)}

@@ -5,7 +5,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from cranegen.study.paper import plots
+from cranegen.study.paper import figures as plots
 from cranegen.study.cycle.indicators import phase_indicators
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from cranegen import cli
-from cranegen.study.sensitivity.spec import DEFAULT_STEPS, load_spec
+from cranegen.study.sensitivity.plan import DEFAULT_STEPS, load_spec
 from cranegen.study.sensitivity.study import analyse, block, cells, problem, sample, top_half_width
 from cranegen.study.robustness.study import UNCERTAIN
 

@@ -44,8 +44,8 @@ def test_the_calibrated_crane_varies_its_hang_depth_as_a_parameter():
 
 
 def test_the_timing_study_runs_every_variant_through_each_calibration_fit():
-    from cranegen.study.paper.calibrate import committed
-    from cranegen.study.paper.unknowns import Space
+    from cranegen.study.calibration.calibrate import committed
+    from cranegen.study.calibration.unknowns import Space
 
     base = default_scenario()
     space = Space(base.machine)
@@ -150,7 +150,7 @@ def test_small_budgets_make_few_runs(monkeypatch, tmp_path, capsys):
 
 def test_the_default_budget_runs_every_fit_sample_and_parameter(monkeypatch, tmp_path, capsys):
     """The counter can fail: without the options the same study plans many more runs."""
-    from cranegen.study.paper.calibrate import committed
+    from cranegen.study.calibration.calibrate import committed
 
     rc, runs, out = _counted_robustness(monkeypatch, tmp_path, capsys, "--samples", "4")
     assert rc == 0, out.err

@@ -17,10 +17,10 @@ import textwrap
 from pathlib import Path
 
 from ...files import write_atomic, write_json
-from ..cycle.indicators import INDICATOR_KEYS as KEYS
-from ..cycle.machine import Machine, machine_of
-from ..cycle.scenario import Scenario, default_scenario
-from ..cycle.simulation import simulate
+from .indicators import INDICATOR_KEYS as KEYS
+from .machine import Machine, machine_of
+from .scenario import Scenario, default_scenario
+from .simulation import simulate
 
 
 def convergence_study(variant: str, scenario: Scenario | None = None,

@@ -16,29 +16,13 @@ from cranegen.errors import UserError
 from cranegen.study.cycle.machine import Machine, builtin_machine, machine_of
 from cranegen.study.cycle.scenario import default_scenario
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 LUFFING = REPO / "examples" / "models" / "luffing-crane.toml"
 ARM_BALL = REPO / "tests" / "model" / "models" / "slewing-arm-ball.toml"
 
-STUDY_MODULES = [
-    "cranegen.study.cycle.machine", "cranegen.study.cycle.scenario", "cranegen.study.cycle.simulation",
-    "cranegen.study.cycle.indicators", "cranegen.study.cycle.results", "cranegen.study.cycle.profiles",
-    "cranegen.study.cycle.motion", "cranegen.study.cycle.progress", "cranegen.study.cycle.hang",
-    "cranegen.study.paper.targets", "cranegen.study.paper.unknowns",
-    "cranegen.study.paper.evaluate", "cranegen.study.paper.search", "cranegen.study.paper.identifiability",
-    "cranegen.study.paper.report", "cranegen.study.paper.tables", "cranegen.study.paper.plots",
-    "cranegen.study.paper.calibrate", "cranegen.study.paper.convergence",
-    "cranegen.study.sweep.run", "cranegen.study.sweep.spec", "cranegen.study.sweep.store",
-    "cranegen.study.sweep.worker", "cranegen.study.robustness.study", "cranegen.study.robustness.figures",
-    "cranegen.study.antisway.optimize", "cranegen.study.antisway.report", "cranegen.study.antisway.phase",
-    "cranegen.study.antisway.shapers", "cranegen.study.antisway.design", "cranegen.study.antisway.sensitivity",
-    "cranegen.study.antisway.cycle_check",
-    "cranegen.study.cycle.wind", "cranegen.study.cycle.gusts", "cranegen.study.paper.compare",
-    "cranegen.study.paper.delta_figure",
-    "cranegen.study.view.animation", "cranegen.study.view.kinematics", "cranegen.study.view.meshes",
-    "cranegen.study.view.pictures", "cranegen.study.view.runs", "cranegen.study.view.signals",
-    "cranegen.study.sensitivity.spec", "cranegen.study.sensitivity.study", "cranegen.study.sensitivity.figures",
-]
+#: every module of the study, read off the tree (a new module is covered without being listed)
+STUDY_MODULES = sorted("cranegen." + ".".join(p.relative_to(REPO / "cranegen").with_suffix("").parts)
+                       for p in (REPO / "cranegen" / "study").rglob("*.py") if p.name != "__init__.py")
 
 
 def _run(code: str, timeout: int = 900) -> dict:
@@ -48,11 +32,11 @@ def _run(code: str, timeout: int = 900) -> dict:
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
-def test_every_study_module_is_listed():
-    """The import test below covers every module of the study (a new module joins the list)."""
-    found = sorted("cranegen." + ".".join(p.relative_to(REPO / "cranegen").with_suffix("").parts)
-                   for p in (REPO / "cranegen" / "study").rglob("*.py") if p.name != "__init__.py")
-    assert found == sorted(STUDY_MODULES)
+def test_the_study_has_modules_in_every_room():
+    """The tree-derived list sees the rooms (a wrong root would make the import test below vacuous)."""
+    rooms = {name.split(".")[2] for name in STUDY_MODULES}
+    assert {"cycle", "sweep", "calibration", "paper", "robustness", "antisway", "view", "sensitivity"} <= rooms
+    assert len(STUDY_MODULES) > 40
 
 
 def test_importing_the_study_reads_no_generated_package():

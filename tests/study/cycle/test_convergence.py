@@ -8,7 +8,7 @@ import json
 import pytest
 
 from cranegen import cli
-from cranegen.study.paper import convergence as cv
+from cranegen.study.cycle import convergence as cv
 
 
 def _study(phases: int, steps=(1e-3, 5e-4, 1e-4), failed=()) -> dict:

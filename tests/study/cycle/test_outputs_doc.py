@@ -9,7 +9,7 @@ import pytest
 
 from conftest import VARIANTS, generated
 
-DOC = Path(__file__).resolve().parents[2] / "docs" / "outputs.md"
+DOC = Path(__file__).resolve().parents[3] / "docs" / "outputs.md"
 
 
 def _rows() -> dict[str, str]:

@@ -12,12 +12,12 @@ import pytest
 from cranegen.errors import UserError
 from cranegen.study.cycle.machine import builtin_machine
 from cranegen.study.cycle.scenario import default_scenario
-from cranegen.study.paper import calibrate as cal
-from cranegen.study.paper.search import Problem, refine, worst
-from cranegen.study.paper.targets import all_targets, select
-from cranegen.study.paper.unknowns import Space
+from cranegen.study.calibration import calibrate as cal
+from cranegen.study.calibration.search import Problem, refine, worst
+from cranegen.study.calibration.targets import all_targets, select
+from cranegen.study.calibration.unknowns import Space
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 PHASES = ("lifting", "telescoping", "lowering", "rotation", "swinging")
 
 

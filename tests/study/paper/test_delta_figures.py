@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from cranegen.study.paper.delta_figure import delta_bars, plot_delta
+from cranegen.study.paper.delta_figures import delta_bars, plot_delta
 
 
 def _records():
@@ -35,7 +35,7 @@ def test_figures_5_and_6_name_the_run_they_read(tmp_path, monkeypatch):
     from matplotlib.axes import Axes
 
     from cranegen.study.cycle.indicators import phase_indicators
-    from cranegen.study.paper import plots
+    from cranegen.study.paper import figures as plots
 
     titles, original = [], Axes.set_title
     monkeypatch.setattr(Axes, "set_title", lambda self, text, *a, **k: (titles.append(text), original(self, text, *a, **k))[1])

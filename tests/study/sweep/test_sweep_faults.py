@@ -30,7 +30,7 @@ from cranegen.study.cycle.scenario import default_scenario
 from cranegen.study.cycle.simulation import simulate
 from cranegen.study.sweep import run as sweep_run
 from cranegen.study.sweep.run import Progress, make_batches, run_sweep, scheduler_address
-from cranegen.study.sweep.spec import load_sweep
+from cranegen.study.sweep.plan import load_sweep
 from cranegen.study.sweep.worker import run_batch
 
 LUMPED = """

@@ -30,7 +30,7 @@ from cranegen.errors import UserError
 from cranegen.study.cycle.machine import builtin_machine
 from cranegen.study.cycle.scenario import default_scenario
 from cranegen.study.sweep.run import estimated_seconds, make_batches, run_sweep
-from cranegen.study.sweep.spec import latin_hypercube, load_sweep
+from cranegen.study.sweep.plan import latin_hypercube, load_sweep
 from cranegen.study.sweep.store import ResultStore
 from cranegen.study.sweep.worker import run_batch, simulate_case
 
@@ -207,7 +207,7 @@ def test_bad_value_is_a_bad_input_run_and_the_others_go_on(tmp_path):
 
 
 def test_the_example_sweep_files_are_valid():
-    examples = Path(__file__).resolve().parents[2] / "examples" / "sweeps"
+    examples = Path(__file__).resolve().parents[3] / "examples" / "sweeps"
     sweeps = [p for p in sorted(examples.glob("*.toml")) if "variants" in p.read_text()]
     assert len(sweeps) >= 3
     for path in sweeps:

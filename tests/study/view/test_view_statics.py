@@ -15,7 +15,7 @@ import pytest
 from cranegen.engine.statics import solve_statics
 from cranegen.model.drawing import drawing
 from cranegen.study.view.kinematics import body_poses, point_positions
-from cranegen.study.view.signals import support_forces
+from cranegen.study.view.figures import support_forces
 
 from conftest import generated
 
