@@ -56,10 +56,10 @@ CASADI_SYMBOL_EXPORT int box_casadi_real_size(void) { return (int) sizeof(casadi
 
 static const casadi_int casadi_s0[3] = {42, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
-static const casadi_int casadi_s2[3] = {91, 1, 1};
+static const casadi_int casadi_s2[3] = {92, 1, 1};
 static const casadi_int casadi_s3[3] = {38, 1, 1};
 
-/* box_rhs:(x[42],t,p[91])->(x_dot[42]) */
+/* box_rhs:(x[42],t,p[92])->(x_dot[42]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -5401,7 +5401,7 @@ CASADI_SYMBOL_EXPORT int box_rhs_work_bytes(casadi_int *sz_arg, casadi_int* sz_r
   return 0;
 }
 
-/* box_outputs:(x[42],t,p[91])->(y[38]) */
+/* box_outputs:(x[42],t,p[92])->(y[38]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;

@@ -12,13 +12,13 @@ Element order of every array
 ----------------------------
 box_mass_matrix: mass matrix M(q), M_jk = sum_i tr(T_i,j H_i T_i,k^T)
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
-  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [92] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out M (kg | kg*m | kg*m^2): [20x20] rows x cols as in q and the constraint list
 box_dynamics: the paper's block form: M qdd + C^T lambda = f, C qdd = d
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
   in  t (s): [1] t
-  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [92] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out M (kg | kg*m | kg*m^2): [20x20] rows x cols as in q and the constraint list
   out f (N | N*m): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   out C (-): [8x20] rows x cols as in q and the constraint list
@@ -26,19 +26,19 @@ box_dynamics: the paper's block form: M qdd + C^T lambda = f, C qdd = d
 box_coriolis: Coriolis, gyroscopic and centrifugal terms e and applied forces Q (f = Q - e)
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
-  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [92] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out e (N | N*m): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   out Q (N | N*m): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
 box_constraints: constraint residual Phi(q, t) and its rate Phi_dot
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
   in  t (s): [1] t
-  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [92] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out Phi (m | rad): [8] loop1_x, loop1_z, loop2_x, loop2_y, d1, d2, d3, d4
   out Phi_dot (m/s | rad/s): [8] loop1_x, loop1_z, loop2_x, loop2_y, d1, d2, d3, d4
 box_drive_reference: reference r, r_dot, r_ddot of the drives d1..d4
   in  t (s): [1] t
-  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [92] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out r: [4] d1, d2, d3, d4
   out r_dot: [4] d1, d2, d3, d4
   out r_ddot: [4] d1, d2, d3, d4
@@ -46,44 +46,44 @@ box_accelerations: structured solve of the block system for qdd, lambda_j, lambd
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
   in  t (s): [1] t
-  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [92] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out qdd (m/s^2 | rad/s^2): [20] base_x_ddot, base_y_ddot, base_z_ddot, base_psi_ddot, base_theta_ddot, base_phi_ddot, ..., load_phi_ddot
   out lambda_j (N): [4] loop1_x, loop1_z, loop2_x, loop2_y
   out lambda_d (N*m | N): [4] d1, d2, d3, d4
 box_rhs: state derivative x_dot = [qd; qdd; P_constraint; P_dissipated]
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  t (s): [1] t
-  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [92] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out x_dot: [42] d/dt base_x, d/dt base_y, d/dt base_z, d/dt base_psi, d/dt base_theta, d/dt base_phi, ..., d/dt W_dissipated
 box_outputs: recorded quantities (energies J, powers W, multipliers, tensions N, residuals)
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  t (s): [1] t
-  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [92] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out y (see OUTPUT_UNITS): [38] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
 box_energy: kinetic energy of the whole system and of the load alone, J
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
-  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [92] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out E_kinetic (J): [1] E_kinetic
   out E_load (J): [1] E_load
 box_rhs_driven: x_dot of rhs with the drive reference u = [r; r_dot; r_ddot] as an input
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
-  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [92] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out x_dot: [42] d/dt base_x, d/dt base_y, d/dt base_z, d/dt base_psi, d/dt base_theta, d/dt base_phi, ..., d/dt W_dissipated
 box_outputs_driven: outputs with the drive reference u = [r; r_dot; r_ddot] as an input
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
-  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [92] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out y (see OUTPUT_UNITS): [38] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
 box_mechanical_energy: E_mechanical = E_kinetic + V_gravity + V_elastic and E_load (J) of a state
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
-  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [92] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out E_mechanical (J): [1] E_mechanical
   out E_load (J): [1] E_load
 box_statics: statics residual [f(q,0) - C^T lambda; Phi(q,0)] and its Jacobian w.r.t. z = [q; lambda]
   in  z: [28] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., lambda_d4
-  in  p (SI): [91] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sling_length
+  in  p (SI): [92] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out residual: [28] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., lambda_d4
   out jacobian: [28x28] rows x cols as in q and the constraint list
 """
@@ -412,7 +412,12 @@ PARAMETERS = {'gravity': (9.81, 'm/s^2', 'gravitational acceleration along -z'),
  'sling_damping': (1000.0, 'N*s/m', 'damping of each sling'),
  'sling_length': (1.502356122,
                   'm',
-                  'unstretched length of each sling: the reach to a top corner at hang_depth')}
+                  'unstretched length of each sling: the reach to a top corner at hang_depth and '
+                  'hang_offset'),
+ 'hang_offset': (0.0,
+                 '-',
+                 'the load centre hangs hang_depth + hang_offset x its half height below the hook '
+                 '(0 centres level with the lumped mass, 1 its top, -1 its bottom)')}
 #: the integrated state x = [q; qd; W_constraint; W_dissipated]
 STATE = ('base_x',
  'base_y',
@@ -555,7 +560,7 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'mechanical_energy': (('x', 'p'), ('E_mechanical', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
-MODEL_FINGERPRINT = 'fe940b278d0f86fd2fe23b001c34d92750911df9a954033276a6ff6daf283ca6'
+MODEL_FINGERPRINT = '3d9934f90c6abd401803c442475e88b8776c8c35cda2d428bc2d21cce045ac6d'
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = {'box.c': ('rhs', 'outputs'),
  'box_statics.c': ('statics',),
@@ -568,11 +573,11 @@ ADJOINT_UNIT = 'box_adjoint.c'
 BATCH_UNIT = 'box_batch.c'
 BATCH_LANES = 4
 #: sha256 of each C file
-SOURCE_SHA256 = {'box.c': '0fc3e26ce6009e98b489e6760cd0b4839feee8c02de0d5a466bbc10f378268f9',
- 'box_statics.c': '3ca7c7e3fc4bc38dde350ceb9126cb08ea8b024786ffe453d7d77bf9027e8169',
- 'box_driven.c': 'ef25a71aa2449644c299d5fbaf59981c46de815932ef6da80ff96b580a6d0c8a',
- 'box_adjoint.c': '41a9571b56383571b7636f04f686c9446ea1ce21fc524ba7df7be21667ec66d5',
- 'box_inspect.c': 'a6ecad80d93c52d15cbb8be217206733b3264cbe8989fc09de863aebdb4d791e',
- 'box_batch.c': '06c49ef9b889aedc180d1ffc08d70446cd172a87f1b41e94f551dd2021fd31da'}
+SOURCE_SHA256 = {'box.c': 'a700ab63a290b1cc880f68577ddcd247577b86779137fd4ad46484a160989a9a',
+ 'box_statics.c': '7dfc30e87c046998babfd00734dcc8aae3cba0ffdab7895ce440f44a4f5cc132',
+ 'box_driven.c': 'b9558e987005d71a0ebcdaea4b912e6fbbc2af3fd5333d5ffab80113be86ad2a',
+ 'box_adjoint.c': 'af00ba2666677e5e63dce0fe28235af96c42f1cff99beac394d4af295510c995',
+ 'box_inspect.c': '06380df9be3f0daba53a81f4c63566a46b5fe419f32f02c30bc4ee7cc4a43100',
+ 'box_batch.c': '6d815d90e1cb0c30b4c144eeaecb1628d7e47aa531c36e7546ceed1c837285a7'}
 
 _bind_module(globals())

@@ -60,12 +60,12 @@ CASADI_SYMBOL_EXPORT int box_adjoint_casadi_real_size(void) { return (int) sizeo
 
 static const casadi_int casadi_s0[3] = {42, 1, 1};
 static const casadi_int casadi_s1[3] = {12, 1, 1};
-static const casadi_int casadi_s2[3] = {91, 1, 1};
+static const casadi_int casadi_s2[3] = {92, 1, 1};
 static const casadi_int casadi_s3[4] = {42, 1, 0, 0};
 static const casadi_int casadi_s4[3] = {1, 1, 1};
 static const casadi_int casadi_s5[4] = {1, 1, 0, 0};
 
-/* box_rhs_driven:(x[42],u[12],p[91])->(x_dot[42]) */
+/* box_rhs_driven:(x[42],u[12],p[92])->(x_dot[42]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -4721,7 +4721,7 @@ CASADI_SYMBOL_EXPORT int box_rhs_driven_work_bytes(casadi_int *sz_arg, casadi_in
   return 0;
 }
 
-/* adj1_box_rhs_driven:(x[42],u[12],p[91],out_x_dot[42x1,0nz],adj_x_dot[42])->(adj_x[42],adj_u[12],adj_p[91]) */
+/* adj1_box_rhs_driven:(x[42],u[12],p[92],out_x_dot[42x1,0nz],adj_x_dot[42])->(adj_x[42],adj_u[12],adj_p[92]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0000, a0001, a0002, a0003, a0004, a0005, a0006, a0007, a0008, a0009, a0010, a0011;
   casadi_real a0012, a0013, a0014, a0015, a0016, a0017, a0018, a0019, a0020, a0021, a0022, a0023;
@@ -18000,6 +18000,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a0771=(a0771+a0914);
   a0771=(-a0771);
   if (res[2]!=0) res[2][90]=a0771;
+  if (res[2]!=0) res[2][91]=a0456;
   return 0;
 }
 
@@ -18086,7 +18087,7 @@ CASADI_SYMBOL_EXPORT int adj1_box_rhs_driven_work_bytes(casadi_int *sz_arg, casa
   return 0;
 }
 
-/* box_mechanical_energy:(x[42],p[91])->(E_mechanical,E_load) */
+/* box_mechanical_energy:(x[42],p[92])->(E_mechanical,E_load) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -20470,7 +20471,7 @@ CASADI_SYMBOL_EXPORT int box_mechanical_energy_work_bytes(casadi_int *sz_arg, ca
   return 0;
 }
 
-/* adj1_box_mechanical_energy:(x[42],p[91],out_E_mechanical[1x1,0nz],out_E_load[1x1,0nz],adj_E_mechanical,adj_E_load)->(adj_x[42],adj_p[91]) */
+/* adj1_box_mechanical_energy:(x[42],p[92],out_E_mechanical[1x1,0nz],out_E_load[1x1,0nz],adj_E_mechanical,adj_E_load)->(adj_x[42],adj_p[92]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -26934,6 +26935,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a403=(a403?a381:0);
   a387=(a387+a403);
   if (res[1]!=0) res[1][90]=a387;
+  if (res[1]!=0) res[1][91]=a341;
   return 0;
 }
 

@@ -30,7 +30,7 @@
 
 #define CRANEGEN_LANES 4
 #define CRANEGEN_NX 42
-#define CRANEGEN_NP 91
+#define CRANEGEN_NP 92
 #define CRANEGEN_NY 38
 #define CRANEGEN_EDGE 1e-9
 

@@ -59,13 +59,13 @@ CASADI_SYMBOL_EXPORT int box_driven_casadi_int_size(void) { return (int) sizeof(
 CASADI_SYMBOL_EXPORT int box_driven_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
 static const casadi_int casadi_s0[3] = {1, 1, 1};
-static const casadi_int casadi_s1[3] = {91, 1, 1};
+static const casadi_int casadi_s1[3] = {92, 1, 1};
 static const casadi_int casadi_s2[3] = {4, 1, 1};
 static const casadi_int casadi_s3[3] = {42, 1, 1};
 static const casadi_int casadi_s4[3] = {12, 1, 1};
 static const casadi_int casadi_s5[3] = {38, 1, 1};
 
-/* box_drive_reference:(t,p[91])->(r[4],r_dot[4],r_ddot[4]) */
+/* box_drive_reference:(t,p[92])->(r[4],r_dot[4],r_ddot[4]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -863,7 +863,7 @@ CASADI_SYMBOL_EXPORT int box_drive_reference_work_bytes(casadi_int *sz_arg, casa
   return 0;
 }
 
-/* box_rhs_driven:(x[42],u[12],p[91])->(x_dot[42]) */
+/* box_rhs_driven:(x[42],u[12],p[92])->(x_dot[42]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -5519,7 +5519,7 @@ CASADI_SYMBOL_EXPORT int box_rhs_driven_work_bytes(casadi_int *sz_arg, casadi_in
   return 0;
 }
 
-/* box_outputs_driven:(x[42],u[12],p[91])->(y[38]) */
+/* box_outputs_driven:(x[42],u[12],p[92])->(y[38]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -11424,7 +11424,7 @@ CASADI_SYMBOL_EXPORT int box_outputs_driven_work_bytes(casadi_int *sz_arg, casad
   return 0;
 }
 
-/* box_mechanical_energy:(x[42],p[91])->(E_mechanical,E_load) */
+/* box_mechanical_energy:(x[42],p[92])->(E_mechanical,E_load) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;

@@ -62,7 +62,7 @@ CASADI_SYMBOL_EXPORT int box_inspect_casadi_int_size(void) { return (int) sizeof
 CASADI_SYMBOL_EXPORT int box_inspect_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
 static const casadi_int casadi_s0[3] = {20, 1, 1};
-static const casadi_int casadi_s1[3] = {91, 1, 1};
+static const casadi_int casadi_s1[3] = {92, 1, 1};
 static const casadi_int casadi_s2[173] = 
   {20, 20, 0, 12, 24, 35, 48, 62,
   76, 83, 94, 102, 110, 117, 124, 132,
@@ -96,7 +96,7 @@ static const casadi_int casadi_s4[39] =
 static const casadi_int casadi_s5[3] = {8, 1, 1};
 static const casadi_int casadi_s6[3] = {4, 1, 1};
 
-/* box_mass_matrix:(q[20],p[91])->(M[20x20,150nz]) */
+/* box_mass_matrix:(q[20],p[92])->(M[20x20,150nz]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -1135,7 +1135,7 @@ CASADI_SYMBOL_EXPORT int box_mass_matrix_work_bytes(casadi_int *sz_arg, casadi_i
   return 0;
 }
 
-/* box_dynamics:(q[20],qd[20],t,p[91])->(M[20x20,150nz],f[20],C[8x20,16nz],d[8]) */
+/* box_dynamics:(q[20],qd[20],t,p[92])->(M[20x20,150nz],f[20],C[8x20,16nz],d[8]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -5654,7 +5654,7 @@ CASADI_SYMBOL_EXPORT int box_dynamics_work_bytes(casadi_int *sz_arg, casadi_int*
   return 0;
 }
 
-/* box_coriolis:(q[20],qd[20],p[91])->(e[20],Q[20]) */
+/* box_coriolis:(q[20],qd[20],p[92])->(e[20],Q[20]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -8435,7 +8435,7 @@ CASADI_SYMBOL_EXPORT int box_coriolis_work_bytes(casadi_int *sz_arg, casadi_int*
   return 0;
 }
 
-/* box_constraints:(q[20],qd[20],t,p[91])->(Phi[8],Phi_dot[8]) */
+/* box_constraints:(q[20],qd[20],t,p[92])->(Phi[8],Phi_dot[8]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -9215,7 +9215,7 @@ CASADI_SYMBOL_EXPORT int box_constraints_work_bytes(casadi_int *sz_arg, casadi_i
   return 0;
 }
 
-/* box_accelerations:(q[20],qd[20],t,p[91])->(qdd[20],lambda_j[4],lambda_d[4]) */
+/* box_accelerations:(q[20],qd[20],t,p[92])->(qdd[20],lambda_j[4],lambda_d[4]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -14438,7 +14438,7 @@ CASADI_SYMBOL_EXPORT int box_accelerations_work_bytes(casadi_int *sz_arg, casadi
   return 0;
 }
 
-/* box_energy:(q[20],qd[20],p[91])->(E_kinetic,E_load) */
+/* box_energy:(q[20],qd[20],p[92])->(E_kinetic,E_load) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;

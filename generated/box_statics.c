@@ -53,7 +53,7 @@ CASADI_SYMBOL_EXPORT int box_statics_casadi_int_size(void) { return (int) sizeof
 CASADI_SYMBOL_EXPORT int box_statics_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
 static const casadi_int casadi_s0[3] = {28, 1, 1};
-static const casadi_int casadi_s1[3] = {91, 1, 1};
+static const casadi_int casadi_s1[3] = {92, 1, 1};
 static const casadi_int casadi_s2[359] = 
   {28, 28, 0, 18, 36, 52, 70, 90,
   110, 131, 151, 169, 186, 193, 200, 208,
@@ -101,7 +101,7 @@ static const casadi_int casadi_s2[359] =
   10, 11, 7, 10, 11, 8, 12, 13,
   8, 12, 13, 6, 11, 13, 9};
 
-/* box_statics:(z[28],p[91])->(residual[28],jacobian[28x28,328nz]) */
+/* box_statics:(z[28],p[92])->(residual[28],jacobian[28x28,328nz]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;

@@ -12,13 +12,13 @@ Element order of every array
 ----------------------------
 sphere_mass_matrix: mass matrix M(q), M_jk = sum_i tr(T_i,j H_i T_i,k^T)
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
-  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
+  in  p (SI): [89] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out M (kg | kg*m | kg*m^2): [20x20] rows x cols as in q and the constraint list
 sphere_dynamics: the paper's block form: M qdd + C^T lambda = f, C qdd = d
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
   in  t (s): [1] t
-  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
+  in  p (SI): [89] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out M (kg | kg*m | kg*m^2): [20x20] rows x cols as in q and the constraint list
   out f (N | N*m): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   out C (-): [8x20] rows x cols as in q and the constraint list
@@ -26,19 +26,19 @@ sphere_dynamics: the paper's block form: M qdd + C^T lambda = f, C qdd = d
 sphere_coriolis: Coriolis, gyroscopic and centrifugal terms e and applied forces Q (f = Q - e)
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
-  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
+  in  p (SI): [89] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out e (N | N*m): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   out Q (N | N*m): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
 sphere_constraints: constraint residual Phi(q, t) and its rate Phi_dot
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
   in  t (s): [1] t
-  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
+  in  p (SI): [89] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out Phi (m | rad): [8] loop1_x, loop1_z, loop2_x, loop2_y, d1, d2, d3, d4
   out Phi_dot (m/s | rad/s): [8] loop1_x, loop1_z, loop2_x, loop2_y, d1, d2, d3, d4
 sphere_drive_reference: reference r, r_dot, r_ddot of the drives d1..d4
   in  t (s): [1] t
-  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
+  in  p (SI): [89] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out r: [4] d1, d2, d3, d4
   out r_dot: [4] d1, d2, d3, d4
   out r_ddot: [4] d1, d2, d3, d4
@@ -46,44 +46,44 @@ sphere_accelerations: structured solve of the block system for qdd, lambda_j, la
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
   in  t (s): [1] t
-  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
+  in  p (SI): [89] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out qdd (m/s^2 | rad/s^2): [20] base_x_ddot, base_y_ddot, base_z_ddot, base_psi_ddot, base_theta_ddot, base_phi_ddot, ..., load_phi_ddot
   out lambda_j (N): [4] loop1_x, loop1_z, loop2_x, loop2_y
   out lambda_d (N*m | N): [4] d1, d2, d3, d4
 sphere_rhs: state derivative x_dot = [qd; qdd; P_constraint; P_dissipated]
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  t (s): [1] t
-  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
+  in  p (SI): [89] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out x_dot: [42] d/dt base_x, d/dt base_y, d/dt base_z, d/dt base_psi, d/dt base_theta, d/dt base_phi, ..., d/dt W_dissipated
 sphere_outputs: recorded quantities (energies J, powers W, multipliers, tensions N, residuals)
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  t (s): [1] t
-  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
+  in  p (SI): [89] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out y (see OUTPUT_UNITS): [35] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
 sphere_energy: kinetic energy of the whole system and of the load alone, J
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
-  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
+  in  p (SI): [89] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out E_kinetic (J): [1] E_kinetic
   out E_load (J): [1] E_load
 sphere_rhs_driven: x_dot of rhs with the drive reference u = [r; r_dot; r_ddot] as an input
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
-  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
+  in  p (SI): [89] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out x_dot: [42] d/dt base_x, d/dt base_y, d/dt base_z, d/dt base_psi, d/dt base_theta, d/dt base_phi, ..., d/dt W_dissipated
 sphere_outputs_driven: outputs with the drive reference u = [r; r_dot; r_ddot] as an input
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
-  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
+  in  p (SI): [89] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out y (see OUTPUT_UNITS): [35] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
 sphere_mechanical_energy: E_mechanical = E_kinetic + V_gravity + V_elastic and E_load (J) of a state
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
-  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
+  in  p (SI): [89] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out E_mechanical (J): [1] E_mechanical
   out E_load (J): [1] E_load
 sphere_statics: statics residual [f(q,0) - C^T lambda; Phi(q,0)] and its Jacobian w.r.t. z = [q; lambda]
   in  z: [28] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., lambda_d4
-  in  p (SI): [88] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., sphere_radius
+  in  p (SI): [89] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out residual: [28] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., lambda_d4
   out jacobian: [28x28] rows x cols as in q and the constraint list
 """
@@ -407,7 +407,11 @@ PARAMETERS = {'gravity': (9.81, 'm/s^2', 'gravitational acceleration along -z'),
  'load_mass': (1000.0, 'kg', 'mass of the load'),
  'rope_EA': (12000000.0, 'N', 'axial stiffness EA of the main rope'),
  'rope_damping': (2000.0, 'N*s/m', 'damping of the main rope'),
- 'sphere_radius': (0.4, 'm', 'radius of the solid sphere')}
+ 'sphere_radius': (0.4, 'm', 'radius of the solid sphere'),
+ 'hang_offset': (0.0,
+                 '-',
+                 'the load centre hangs hang_depth + hang_offset x its half height below the hook '
+                 '(0 centres level with the lumped mass, 1 its top, -1 its bottom)')}
 #: the integrated state x = [q; qd; W_constraint; W_dissipated]
 STATE = ('base_x',
  'base_y',
@@ -544,7 +548,7 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'mechanical_energy': (('x', 'p'), ('E_mechanical', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
-MODEL_FINGERPRINT = '152e66a1c2e89d2d3c3b8750e5b5f8cd811da87cad204c19f8c82f2dcb427943'
+MODEL_FINGERPRINT = 'ca223b2bb83167483c763d358271a216ce8b011977faf56f0e24c92d864d5af2'
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = {'sphere.c': ('rhs', 'outputs'),
  'sphere_statics.c': ('statics',),
@@ -562,11 +566,11 @@ ADJOINT_UNIT = 'sphere_adjoint.c'
 BATCH_UNIT = 'sphere_batch.c'
 BATCH_LANES = 4
 #: sha256 of each C file
-SOURCE_SHA256 = {'sphere.c': '4962a572b31b3f93683e2752427fd0345f26147bcc4a31d3562d1e6d5ed1cfde',
- 'sphere_statics.c': '44632f6aca03d6218c1ac02d569aff49bea2f9ca0b0d134ddf48d6303f6f7d73',
- 'sphere_driven.c': '8559568cfebbbf0f39374734ed034de3a482de05f8eb0fdf60e93faab07aa147',
- 'sphere_adjoint.c': '7746ae1b89eed489bd2eb98e989cdeca9ff1e333e2591d835bcfdc59d18dc8ba',
- 'sphere_inspect.c': '5c4e4b4481a3da2e7e72dc0ed5a9b329bf7f3d7afab62b6eba729a24f848bc32',
- 'sphere_batch.c': '8e04893a8a89c846d860f40b077e65aac738018a0bf2a1bdc3be46d259847e09'}
+SOURCE_SHA256 = {'sphere.c': '0118dcffc41e889ec31649d902332b0953a14c78e640b42a2c19345610bea28d',
+ 'sphere_statics.c': '74b49a3142dbcd112b94e20a631455871789bafc91aa68a4aea1dea7b5ae6adf',
+ 'sphere_driven.c': 'b0b780992d2986c02549135f0118a6d1c335bac2c2bedecb1592b4c61c3cc149',
+ 'sphere_adjoint.c': 'fb1af764b54dddbc1cec96496f880803aa470e035a7e5125ad314ab7c1210785',
+ 'sphere_inspect.c': 'd641f06a43d16adbf48aef6a7844bfa57f5b88135d10e899b0ee2222e1ea2920',
+ 'sphere_batch.c': '1aee6127c2bf15fae57b015faf29750db479d822af6e9f11e6f75030864c7d4e'}
 
 _bind_module(globals())

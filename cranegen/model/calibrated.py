@@ -26,6 +26,10 @@ from ..errors import UserError
 
 NAME = "paper-crane-calibrated"
 
+#: how the rigid loads hang against the lumped mass (parameter ``hang_offset`` h of the sphere and the box):
+#: the load's centre ``hang_depth + h·r`` below the hook, r its half height (docs/model-form.md)
+HANG_OFFSET = 0.0
+
 
 def _fmt(x: float) -> str:
     return repr(round(float(x), 9))
@@ -91,10 +95,11 @@ def calibrated_model_text(nominal: str, scenario: dict, drive_names: dict) -> st
     return text
 
 
-def sling_reach(depth: float, a: float, b: float, c: float) -> float:
-    """Length (m) of a sling from the hook to a top corner of an a × b × c box whose centre hangs ``depth``
-    below the hook: ``√((D − c/2)² + (a/2)² + (b/2)²)``."""
-    return math.sqrt((depth - c / 2) ** 2 + (a / 2) ** 2 + (b / 2) ** 2)
+def sling_reach(depth: float, a: float, b: float, c: float, offset: float = 0.0) -> float:
+    """Length (m) of a sling from the hook to a top corner of an a × b × c box whose centre hangs
+    ``depth + offset·c/2`` below the hook: ``√((D + (h − 1)·c/2)² + (a/2)² + (b/2)²)`` (the study's
+    :func:`cranegen.study.cycle.hang_depth.sling_reach`, which the layers keep from importing this)."""
+    return math.sqrt((depth + (offset - 1.0) * c / 2) ** 2 + (a / 2) ** 2 + (b / 2) ** 2)
 
 
 def _hang_from_parameter(text: str, hang: float) -> str:
@@ -104,11 +109,18 @@ def _hang_from_parameter(text: str, hang: float) -> str:
     for line in ('rope_length = { default = 1.615, unit = "m", description = "unstretched length of the main rope" }\n',
                  'rope_length = { default = "1.615 - 0.40", unit = "m", description = "unstretched length of the main rope" }\n'):
         text = _once(text, line, "", "a rope length parameter")
+    offset = (f'hang_offset = {{ default = {_fmt(HANG_OFFSET)}, unit = "-", description = "the load centre hangs '
+              f'hang_depth + hang_offset x its half height below the hook (0 centres level with the lumped mass, '
+              f'1 its top, -1 its bottom)" }}\n')
+    text = _once(text, 'sphere_radius = { default = 0.40, unit = "m", description = "radius of the solid sphere" }\n',
+                 'sphere_radius = { default = 0.40, unit = "m", description = "radius of the solid sphere" }\n' + offset,
+                 "the sphere's radius")
     text = _once(text, 'sling_length = { default = 1.4997, unit = "m", description = "unstretched length of each sling" }',
-                 f'sling_length = {{ default = {_fmt(sling_reach(hang, 1.2, 0.8, 0.6))}, unit = "m", description = '
-                 f'"unstretched length of each sling: the reach to a top corner at hang_depth" }}',
+                 f'sling_length = {{ default = {_fmt(sling_reach(hang, 1.2, 0.8, 0.6, HANG_OFFSET))}, unit = "m", '
+                 f'description = "unstretched length of each sling: the reach to a top corner at hang_depth and '
+                 f'hang_offset" }}\n' + offset.rstrip("\n"),
                  "the box's sling length")
-    lengths = {"lumped": '"hang_depth"', "sphere": '"hang_depth - sphere_radius"'}
+    lengths = {"lumped": '"hang_depth"', "sphere": '"hang_depth + (hang_offset - 1)*sphere_radius"'}
     done = []
 
     def one(m):

@@ -157,7 +157,8 @@ class Space:
             return {}
         p = self.machine.module(table["sling_length"][1][0]).PARAMETERS
         a, b, c = (float(p[f"box_size_{k}"][0]) for k in "xyz")
-        return {"sling_length": round(sling_reach(depth, a, b, c), 12)}
+        offset = float(p["hang_offset"][0]) if "hang_offset" in p else 0.0
+        return {"sling_length": round(sling_reach(depth, a, b, c, offset), 12)}
 
     def values_of(self, scenario) -> dict:
         """The unknowns a scenario of this machine realises (the inverse of :meth:`changes`)."""

@@ -114,7 +114,7 @@ def _variant_point(variant: str, point: dict, defaults: dict) -> dict:
                 n in point for n in ("hang_depth", "box_size_x", "box_size_y", "box_size_z")):
             get = lambda n: point.get(n, defaults[n])  # noqa: E731
             out["sling_length"] = sling_reach(get("hang_depth"), get("box_size_x"), get("box_size_y"),
-                                              get("box_size_z"))
+                                              get("box_size_z"), defaults.get("hang_offset", 0.0))
         return out
     out = {k: v for k, v in point.items() if k != "hang_depth"}
     out.update(lengths(variant, point, defaults))
