@@ -155,6 +155,22 @@ def compile_library(c_file: Path, force: bool = False, optimization: str = "-O2"
     """
     compiler, _version = find_compiler()
     target = library_path(c_file, optimization)
+    cmd = [*shlex.split(compiler), *unit_flags(optimization), str(c_file)]
+
+    def make(tmp: str) -> None:
+        res = subprocess.run([*cmd, "-o", tmp, "-lm"], capture_output=True, text=True)
+        if res.returncode != 0:
+            raise RuntimeError(f"compiling {c_file.name} failed ({' '.join(cmd)}):\n{res.stderr[-4000:]}")
+
+    return _build_locked(target, make, force)
+
+
+def _build_locked(target: Path, make, force: bool = False) -> Path:
+    """``make(tmp)`` writes the library at the path ``tmp``; published at ``target`` with its hash stamp.
+
+    The lock and the atomic publication of the module docstring; a cached intact ``target`` is
+    returned as it is unless ``force``.
+    """
     target.parent.mkdir(parents=True, exist_ok=True)
     lock_path = target.with_suffix(".lock")
     if not force and _intact(target):
@@ -165,11 +181,8 @@ def compile_library(c_file: Path, force: bool = False, optimization: str = "-O2"
             return target
         fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.stem}.", suffix=".so")
         os.close(fd)
-        cmd = [*shlex.split(compiler), *unit_flags(optimization), str(c_file), "-o", tmp, "-lm"]
         try:
-            res = subprocess.run(cmd, capture_output=True, text=True)
-            if res.returncode != 0:
-                raise RuntimeError(f"compiling {c_file.name} failed ({' '.join(cmd)}):\n{res.stderr[-4000:]}")
+            make(tmp)
             stamp_tmp = tmp + ".sha256"
             with open(stamp_tmp, "w") as fh:
                 fh.write(_digest(Path(tmp)) + "\n")
@@ -180,6 +193,57 @@ def compile_library(c_file: Path, force: bool = False, optimization: str = "-O2"
             if os.path.exists(tmp):
                 os.unlink(tmp)
     return target
+
+
+def compile_bundle(files: dict[str, bytes], stem: str, optimizations: dict[str, str] | None = None,
+                   portable: bool = True) -> Path:
+    """One shared library of several C sources (and the headers they include), cached by content.
+
+    Parameters
+    ----------
+    files : file name -> its bytes; every ``.c`` is a translation unit, the rest (headers) are only
+        included by them
+    stem : the library's name in the cache (``<stem>-<key>.so``)
+    optimizations : ``.c`` name -> ``"-O2"`` or ``"-O0"`` (default ``-O2``)
+    portable : build for the compiler's default target, not ``-march=native`` (a library that is
+        shipped, e.g. in an FMU, runs on other machines of the platform; the numbers are the same
+        either way, ``-ffp-contract=off``)
+
+    The units are compiled in parallel in a scratch folder, by their bare names and with that folder
+    as the working directory, then linked: no path of this machine enters the library (the same
+    sources give the same bytes wherever they are built).
+    """
+    compiler, version = find_compiler()
+    levels = optimizations or {}
+    base = CFLAGS if portable else compile_flags()[0]
+    target_text = "" if portable else compile_flags()[1]
+    flags = {n: tuple(levels.get(n, "-O2") if f == "-O2" else f for f in base if f != "-shared")
+             for n in sorted(files) if n.endswith(".c")}
+    listing = b"".join(hashlib.sha256(n.encode()).digest() + hashlib.sha256(files[n]).digest() for n in sorted(files))
+    key = cache_key(listing, compiler, version, tuple(" ".join(flags[n]) for n in flags), target_text)
+    target = cache_dir() / f"{stem}-{key[:24]}.so"
+
+    def make(tmp: str) -> None:
+        with tempfile.TemporaryDirectory(prefix="cranegen-bundle-") as work:
+            for name, data in files.items():
+                Path(work, name).write_bytes(data)
+
+            def unit(name: str) -> str:
+                cmd = [*shlex.split(compiler), *flags[name], "-c", name, "-o", name[:-2] + ".o"]
+                res = subprocess.run(cmd, capture_output=True, text=True, cwd=work)
+                if res.returncode != 0:
+                    raise RuntimeError(f"compiling {name} failed ({' '.join(cmd)}):\n{res.stderr[-4000:]}")
+                return name[:-2] + ".o"
+
+            with ThreadPoolExecutor(max_workers=max(1, min(len(flags), os.cpu_count() or 1))) as pool:
+                objects = list(pool.map(unit, flags))
+            cmd = [*shlex.split(compiler), "-shared", "-o", "bundle.so", *objects, "-lm"]
+            res = subprocess.run(cmd, capture_output=True, text=True, cwd=work)
+            if res.returncode != 0:
+                raise RuntimeError(f"linking {stem} failed ({' '.join(cmd)}):\n{res.stderr[-4000:]}")
+            shutil.copyfile(Path(work, "bundle.so"), tmp)
+
+    return _build_locked(target, make)
 
 
 def compile_libraries(c_files: list[Path], optimizations: list[str] | None = None) -> list[Path]:

@@ -52,20 +52,20 @@ static void eval3(cg_fn f, const double** arg, double** res, cg_int* iw, double*
 
 /* Advance x (nx, in place) by n_out * substeps RK4 steps of size h.  U holds the reference of every
  * stage, 4 rows (nu each) per step, the steps in order; U_rec the reference at the end of every
- * interval (n_out rows).  Row i of X / Y receives the state / outputs after interval i.  Returns the
- * number of intervals completed: fewer than n_out when the state stops being finite or a residual
- * y[phi_first .. phi_first + n_phi) exceeds max_residual (that interval is still written), -1 when
- * out of memory. */
-cg_int cranegen_rk4_driven(void* rhs_fn, void* outputs_fn, const double** arg, double** res, cg_int* iw,
-                           double* w, cg_int nx, cg_int nu, cg_int ny, cg_int phi_first, cg_int n_phi,
-                           double* x, const double* U, double h, cg_int substeps, cg_int n_out,
-                           const double* p, const double* U_rec, double max_residual, double* X, double* Y) {
+ * interval (n_out rows).  Row i of X / Y receives the state / outputs after interval i.  buf is the
+ * caller's scratch of 5 nx doubles (the stages), so a caller that steps often (the FMU's C step API,
+ * templates/fmu/cranegen_step.c) allocates it once.  Returns the number of intervals completed: fewer
+ * than n_out when the state stops being finite or a residual y[phi_first .. phi_first + n_phi)
+ * exceeds max_residual (that interval is still written). */
+cg_int cranegen_rk4_driven_into(void* rhs_fn, void* outputs_fn, const double** arg, double** res, cg_int* iw,
+                                double* w, cg_int nx, cg_int nu, cg_int ny, cg_int phi_first, cg_int n_phi,
+                                double* x, const double* U, double h, cg_int substeps, cg_int n_out,
+                                const double* p, const double* U_rec, double max_residual, double* X, double* Y,
+                                double* buf) {
   cg_fn rhs = (cg_fn)rhs_fn, outputs = (cg_fn)outputs_fn;
-  double* buf = (double*)malloc(sizeof(double) * 5 * (size_t)nx);
   double *k1, *k2, *k3, *k4, *xs;
   const double half = h / 2, sixth = h / 6;
   cg_int i, s, j, n = 0;
-  if (!buf) return -1;
   k1 = buf;
   k2 = buf + nx;
   k3 = buf + 2 * nx;
@@ -99,6 +99,20 @@ cg_int cranegen_rk4_driven(void* rhs_fn, void* outputs_fn, const double** arg, d
       break;
     }
   }
+  return n;
+}
+
+/* cranegen_rk4_driven_into with its scratch allocated here (driven.py calls it once per block of
+ * steps); -1 when out of memory. */
+cg_int cranegen_rk4_driven(void* rhs_fn, void* outputs_fn, const double** arg, double** res, cg_int* iw,
+                           double* w, cg_int nx, cg_int nu, cg_int ny, cg_int phi_first, cg_int n_phi,
+                           double* x, const double* U, double h, cg_int substeps, cg_int n_out,
+                           const double* p, const double* U_rec, double max_residual, double* X, double* Y) {
+  double* buf = (double*)malloc(sizeof(double) * 5 * (size_t)nx);
+  cg_int n;
+  if (!buf) return -1;
+  n = cranegen_rk4_driven_into(rhs_fn, outputs_fn, arg, res, iw, w, nx, nu, ny, phi_first, n_phi, x, U, h,
+                               substeps, n_out, p, U_rec, max_residual, X, Y, buf);
   free(buf);
   return n;
 }
