@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed-test
 # machine's (~/.cache): what a run or a test finds there, the repository made.
 export CRANEGEN_CACHE ?= $(CURDIR)/$(VENV)/cranegen-cache
 
-.PHONY: install report antisway test test-fast audit build check bench bench-sweep calibrate convergence clean
+.PHONY: install report antisway test test-fast audit build check bench bench-sweep calibrate convergence fmu-harness clean
 
 # The tests include the MuJoCo peer's (mass-matrix agreement), so they install
 # the optional `bench` extra too.
@@ -78,6 +78,16 @@ calibrate: $(STAMP)
 
 convergence: $(STAMP)
 	$(BIN)/cranegen convergence box
+
+## the FMU real-time harness (benchmarks/fmu_harness.c): the box FMU stepped on the wall clock at 1 ms
+## communication steps, its real-time factor and worst step latency (bench/fmu_harness.json; docs/fmu.md)
+FMU_FLAGS ?= --native
+fmu-harness: $(STAMP)
+	mkdir -p bench/fmu-box
+	$(CC) -O2 -o bench/fmu_harness benchmarks/fmu_harness.c -ldl
+	$(BIN)/cranegen fmu box $(FMU_FLAGS) -o bench/box.fmu
+	cd bench/fmu-box && rm -rf ./* && unzip -q ../box.fmu
+	bench/fmu_harness bench/fmu-box 10 0.001 | tee bench/fmu_harness.json
 
 clean:
 	rm -rf results bench .pytest_cache

@@ -72,6 +72,7 @@ ROOMS = {
     "antisway": ("cycle",),
     "view": ("cycle",),
     "sensitivity": ("cycle", "sweep", "robustness"),
+    "fmu": (),  # reads the generated module and the engine only
 }
 
 #: layers that run the generated code and must not reach back past it

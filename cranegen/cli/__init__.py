@@ -24,6 +24,7 @@ import sys
 
 from ..errors import (INTERNAL_ERROR_EXIT, INTERRUPTED_EXIT, TERMINATED_EXIT, NumericalFailure, Terminated,
                       UserError)
+from .fmu_command import cmd_fmu
 from .model_commands import cmd_build, cmd_describe, cmd_scenario
 from .parser import build_parser
 from .run_commands import cmd_compare, cmd_convergence, cmd_report, cmd_simulate
@@ -36,7 +37,8 @@ __all__ = ["main", "build_parser"]
 COMMANDS = {"build": cmd_build, "describe": cmd_describe, "simulate": cmd_simulate, "report": cmd_report,
             "scenario": cmd_scenario, "calibrate": cmd_calibrate, "convergence": cmd_convergence,
             "sweep": cmd_sweep, "robustness": cmd_robustness, "optimize": cmd_optimize, "compare": cmd_compare,
-            "animate": cmd_animate, "view": cmd_view, "plot": cmd_plot, "sensitivity": cmd_sensitivity}
+            "animate": cmd_animate, "view": cmd_view, "plot": cmd_plot, "sensitivity": cmd_sensitivity,
+            "fmu": cmd_fmu}
 
 
 def _silence_stdout() -> None:

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..generated import VARIANTS  # data only: no CasADi, no SymPy
+from .fmu_command import fmu_parser
 from .options import (_Parser, _assignment, _common, _count, _keep_options, _model_options, _positive,
                       _folder, _power_of_two, _scenario_options, _workers_option)
 
@@ -202,6 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_options(rb)
     _common(rb)
     _see_parsers(sub)
+    fmu_parser(sub)
 
     se = sub.add_parser("sensitivity", help="Sobol indices of every cell of Tables 2-4 over the assumed parameters "
                                             "(SALib, sweeps on dask; resumable)")

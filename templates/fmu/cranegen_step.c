@@ -63,6 +63,8 @@ typedef struct {
   double x[CG_NX];
   double y[CG_NY];
   double drive[CG_ND][4]; /* r, r_dot, r_ddot, r_dddot at the current communication point */
+  double prev_acc[CG_ND]; /* the accelerations given at the previous communication point */
+  double prev_interval;   /* the previous interval, s (0 before the first) */
   double h, t0, max_residual, statics_norm;
   long long steps;
   int work_cycle, ready, statics_iterations;
@@ -79,6 +81,7 @@ struct cranegen_crane {
   double* U;
   long long U_steps;
   double U_rec[CG_NU];
+  double jerk[CG_ND]; /* the cubic term of this interval's reference: given, or estimated */
   double stages[5 * CG_NX]; /* cranegen_rk4_driven_into's scratch */
   double x_out[CG_NX];
   /* statics scratch */
@@ -131,7 +134,10 @@ cranegen_crane* cranegen_create(const double* p) {
   c->d.h = CG_DEFAULT_STEP;
   c->d.max_residual = 1e-6;
   c->d.work_cycle = 0;
-  for (k = 0; k < CG_ND; ++k) c->d.drive[k][0] = c->d.p[CG_DRIVE_START[k]];
+  for (k = 0; k < CG_ND; ++k) {
+    c->d.drive[k][0] = c->d.p[CG_DRIVE_START[k]];
+    c->d.drive[k][3] = NAN; /* estimated (reference_at) */
+  }
   /* the solved unknowns: every coordinate but the neutral ones, every multiplier */
   for (i = 0; i < CG_NZ; ++i) {
     int held = 0;
@@ -214,14 +220,19 @@ int cranegen_set_drive(cranegen_crane* c, int d, double r, double r_dot, double 
 }
 
 /* u = [r; r_dot; r_ddot] of every drive at tau (s) after the communication point: the Taylor polynomial
-   of the values given there (exact for a reference of cubic or lower degree over the interval) */
+   of the values given there (exact for a reference of cubic or lower degree over the interval).  Without
+   a jerk given (NAN) it is the backward difference of the accelerations given at this point and the
+   last: holding the acceleration instead would lag it by half an interval on average, a bias the
+   position integrates (a drive ramping its acceleration drifts by j h t / 2 in velocity, which the
+   Baumgarte terms only partly pull back: 2e-5 m of residual within 2 s at 1 ms, 1e-8 with the estimate) */
 static void reference_at(const cranegen_crane* c, double tau, double* u) {
   int k;
   for (k = 0; k < CG_ND; ++k) {
     const double* v = c->d.drive[k];
-    u[k] = v[0] + tau * (v[1] + tau * (v[2] / 2.0 + tau * v[3] / 6.0));
-    u[CG_ND + k] = v[1] + tau * (v[2] + tau * v[3] / 2.0);
-    u[2 * CG_ND + k] = v[2] + tau * v[3];
+    const double j = c->jerk[k];
+    u[k] = v[0] + tau * (v[1] + tau * (v[2] / 2.0 + tau * j / 6.0));
+    u[CG_ND + k] = v[1] + tau * (v[2] + tau * j / 2.0);
+    u[2 * CG_ND + k] = v[2] + tau * j;
   }
 }
 
@@ -359,6 +370,7 @@ int cranegen_solve_statics(cranegen_crane* c, double t0) {
   memcpy(c->d.x, c->z, sizeof(double) * CG_NQ);
   c->d.t0 = t0;
   c->d.steps = 0;
+  c->d.prev_interval = 0.0;
   {
     /* the tensions at rest, from the law's outputs at t = t0 as engine/statics.py does */
     int was = c->d.work_cycle;
@@ -413,6 +425,9 @@ int cranegen_step(cranegen_crane* c, double interval) {
   } else {
     int st = cranegen_reserve_steps(c, n), k;
     if (st) return st;
+    for (k = 0; k < CG_ND; ++k)
+      c->jerk[k] = !isnan(c->d.drive[k][3]) ? c->d.drive[k][3]
+                   : c->d.prev_interval > 0 ? (c->d.drive[k][2] - c->d.prev_acc[k]) / c->d.prev_interval : 0.0;
     for (s = 0; s < n; ++s)
       for (k = 0; k < 4; ++k) reference_at(c, ((double)s + STAGE[k]) * h, c->U + (s * 4 + k) * CG_NU);
     reference_at(c, (double)n * h, c->U_rec);
@@ -421,6 +436,11 @@ int cranegen_step(cranegen_crane* c, double interval) {
                                    c->d.p, c->U_rec, c->d.max_residual, c->x_out, c->d.y, c->stages);
   }
   c->d.steps += n;
+  {
+    int k;
+    for (k = 0; k < CG_ND; ++k) c->d.prev_acc[k] = c->d.drive[k][2];
+    c->d.prev_interval = interval;
+  }
   if (got < 1) {
     snprintf(text, sizeof text, "diverged in the interval ending at t = %.6f s: the state is not finite or a "
              "constraint residual exceeds max_residual = %g (max |Phi| = %.3e)",

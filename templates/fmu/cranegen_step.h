@@ -75,7 +75,8 @@ double cranegen_max_residual(const cranegen_crane* c);
 /* 1: the drives follow the model's own law of the parameters (cranegen simulate); 0: cranegen_set_drive */
 int cranegen_set_work_cycle(cranegen_crane* c, int on);
 /* drive d (0-based, as DRIVE_RECORDS) at the current communication point: position r (m or rad), its
-   first three derivatives; within the next interval the reference is their Taylor polynomial */
+   first three derivatives; within the next interval the reference is their Taylor polynomial.  r_dddot
+   NAN (the default): estimated as the backward difference of r_ddot over the last interval */
 int cranegen_set_drive(cranegen_crane* c, int d, double r, double r_dot, double r_ddot, double r_dddot);
 int cranegen_work_cycle(const cranegen_crane* c);
 /* derivative k (0: position ... 3: jerk) of drive d as last set (NAN out of range) */

@@ -77,7 +77,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 
 static void reset_inputs(instance* in) {
   int k;
-  memset(in->jerk, 0, sizeof in->jerk);
+  for (k = 0; k < CG_N_DRIVES; ++k) in->jerk[k] = NAN; /* estimated by the step API unless given */
   memset(in->rate, 0, sizeof in->rate);
   for (k = 0; k < CG_N_WIND; ++k) in->wind[k] = cranegen_parameter(in->crane, CG_WIND[k].param);
 }

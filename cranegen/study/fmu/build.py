@@ -81,7 +81,7 @@ def fmu_sources(module) -> dict[str, bytes]:
     return src
 
 
-def build_fmu(module, out: Path) -> dict:
+def build_fmu(module, out: Path, portable: bool = True) -> dict:
     """Write the FMU of ``module`` (a generated variant module) to ``out`` (``.fmu``).
 
     Returns what was built: the path, its size, its sha256, the GUID and the number of variables.
@@ -91,7 +91,7 @@ def build_fmu(module, out: Path) -> dict:
     desc = src.pop("modelDescription.xml")
     # the statics run once per start: -O0 compiles them in a fifth of the time (compiler.py)
     library = compiler.compile_bundle(src, f"{module.VARIANT}-fmu",
-                                      {f"{module.VARIANT}_statics.c": "-O0"}, portable=True)
+                                      {f"{module.VARIANT}_statics.c": "-O0"}, portable=portable)
     entries = {"modelDescription.xml": desc, f"binaries/{binaries}/{module.VARIANT}.so": library.read_bytes()}
     entries.update({f"sources/{name}": data for name, data in src.items()})
     out = Path(out)
