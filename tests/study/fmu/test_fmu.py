@@ -45,14 +45,15 @@ def _work_cycle_agreement(fmu: Path, variant: str, machine: Machine) -> dict:
     """max relative difference of E_load and the load's position between the FMU's work cycle and simulate's."""
     run = simulate(variant, default_scenario(machine), machine=machine)
     assert run.complete
+    load = list(machine.module(variant).LOAD_COORDINATES[:3])  # the load body's position (m)
     rec = run.t[1] - run.t[0]
     res = simulate_fmu(str(fmu), start_time=0.0, stop_time=float(run.t[-1]), step_size=rec, output_interval=rec,
                        start_values={**run.extra["parameters"], "work_cycle": True, "step_size": run.step},
-                       output=["E_load", "load_x", "load_y", "load_z"])
+                       output=["E_load", *load])
     assert len(res) == len(run.t)
     np.testing.assert_allclose(res["time"], run.t, rtol=0, atol=1e-9)
     out = {"E_load": _relative(res["E_load"], run.Y[:, run.output_names.index("E_load")])}
-    for c in ("load_x", "load_y", "load_z"):
+    for c in load:
         x = run.X[:, run.state_names.index(c)]
         out[c] = float(np.max(np.abs(res[c] - x)) / max(np.max(np.abs(x)), 1.0))
     return out
