@@ -410,11 +410,11 @@ PARAMETERS = {'gravity': (9.81, 'm/s^2', 'gravitational acceleration along -z'),
  'box_size_z': (0.6, 'm', 'box height along its local z'),
  'sling_EA': (6000000.0, 'N', 'axial stiffness EA of each sling'),
  'sling_damping': (1000.0, 'N*s/m', 'damping of each sling'),
- 'sling_length': (1.502356122,
+ 'sling_length': (1.771401286,
                   'm',
                   'unstretched length of each sling: the reach to a top corner at hang_depth and '
                   'hang_offset'),
- 'hang_offset': (0.0,
+ 'hang_offset': (1.0,
                  '-',
                  'the load centre hangs hang_depth + hang_offset x its half height below the hook '
                  '(0 centres level with the lumped mass, 1 its top, -1 its bottom)')}
@@ -560,7 +560,7 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'mechanical_energy': (('x', 'p'), ('E_mechanical', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
-MODEL_FINGERPRINT = '3d9934f90c6abd401803c442475e88b8776c8c35cda2d428bc2d21cce045ac6d'
+MODEL_FINGERPRINT = 'ac4b18bba072359749b847c18b4946abc75149d7271e47c95a6d39b5eeb4d7a2'
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = {'box.c': ('rhs', 'outputs'),
  'box_statics.c': ('statics',),

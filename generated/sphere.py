@@ -408,7 +408,7 @@ PARAMETERS = {'gravity': (9.81, 'm/s^2', 'gravitational acceleration along -z'),
  'rope_EA': (12000000.0, 'N', 'axial stiffness EA of the main rope'),
  'rope_damping': (2000.0, 'N*s/m', 'damping of the main rope'),
  'sphere_radius': (0.4, 'm', 'radius of the solid sphere'),
- 'hang_offset': (0.0,
+ 'hang_offset': (1.0,
                  '-',
                  'the load centre hangs hang_depth + hang_offset x its half height below the hook '
                  '(0 centres level with the lumped mass, 1 its top, -1 its bottom)')}
@@ -548,7 +548,7 @@ FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'mechanical_energy': (('x', 'p'), ('E_mechanical', 'E_load')),
  'statics': (('z', 'p'), ('residual', 'jacobian'))}
 #: sha256 of the model description this code was generated from
-MODEL_FINGERPRINT = 'ca223b2bb83167483c763d358271a216ce8b011977faf56f0e24c92d864d5af2'
+MODEL_FINGERPRINT = '81374599d99eca98962dabba1bc4103ed7c4caab1c4b8621ede9fd59d233adf6'
 #: the C translation units: file -> the function roles it holds (the first one also the RK4 block)
 C_UNITS = {'sphere.c': ('rhs', 'outputs'),
  'sphere_statics.c': ('statics',),

@@ -69,6 +69,7 @@ ROOMS = {
     "calibration": ("cycle", "sweep"),
     "paper": ("cycle", "calibration"),
     "robustness": ("cycle", "sweep", "calibration"),
+    "modelform": ("cycle", "sweep", "calibration"),
     "antisway": ("cycle",),
     "view": ("cycle",),
     "sensitivity": ("cycle", "sweep", "robustness"),

@@ -28,7 +28,7 @@ from .fmu_command import cmd_fmu
 from .model_commands import cmd_build, cmd_describe, cmd_scenario
 from .parser import build_parser
 from .run_commands import cmd_compare, cmd_convergence, cmd_report, cmd_simulate
-from .study_commands import cmd_calibrate, cmd_optimize, cmd_robustness, cmd_sensitivity, cmd_sweep
+from .study_commands import cmd_calibrate, cmd_model_form, cmd_optimize, cmd_robustness, cmd_sensitivity, cmd_sweep
 from .view_commands import cmd_animate, cmd_plot, cmd_view
 
 __all__ = ["main", "build_parser"]
@@ -36,7 +36,7 @@ __all__ = ["main", "build_parser"]
 
 COMMANDS = {"build": cmd_build, "describe": cmd_describe, "simulate": cmd_simulate, "report": cmd_report,
             "scenario": cmd_scenario, "calibrate": cmd_calibrate, "convergence": cmd_convergence,
-            "sweep": cmd_sweep, "robustness": cmd_robustness, "optimize": cmd_optimize, "compare": cmd_compare,
+            "sweep": cmd_sweep, "robustness": cmd_robustness, "model-form": cmd_model_form, "optimize": cmd_optimize, "compare": cmd_compare,
             "animate": cmd_animate, "view": cmd_view, "plot": cmd_plot, "sensitivity": cmd_sensitivity,
             "fmu": cmd_fmu}
 

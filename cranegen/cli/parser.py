@@ -183,6 +183,19 @@ def build_parser() -> argparse.ArgumentParser:
     _model_options(sw)
     _common(sw)
 
+    mf = sub.add_parser("model-form", help="how the loads hang: the structural alternatives against the paper's "
+                                           "Discussion (sweeps on dask; docs/model-form.md)")
+    mf.add_argument("-o", "--out", type=_folder, required=True, metavar="DIR",
+                    help="results folder (one resumable sweep inside it; a rerun runs only what is missing)")
+    mf.add_argument("--alternatives", metavar="LIST",
+                    help="comma-separated alternatives to run (default all: top-at-lumped, same-centre, "
+                         "bottom-at-lumped, same-rope-length, top-at-lumped-turned, top-at-lumped-stiff-base)")
+    where = mf.add_mutually_exclusive_group()
+    _workers_option(where, "worker processes of the local dask cluster, at least 1 (default: number of cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
+    _scenario_options(mf)
+    _common(mf)
+
     rb = sub.add_parser("robustness", help="how far the deviations of Tables 2-4 move under the timing and the "
                                            "assumed parameters (sweeps on dask)")
     rb.add_argument("-o", "--out", type=_folder, required=True, metavar="DIR",

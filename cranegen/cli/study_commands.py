@@ -1,4 +1,4 @@
-"""Commands of the many-run studies: ``calibrate``, ``sweep``, ``robustness``, ``sensitivity``, ``optimize``."""
+"""Commands of the many-run studies: ``calibrate``, ``sweep``, ``robustness``, ``model-form``, ``sensitivity``, ``optimize``."""
 
 from __future__ import annotations
 
@@ -101,6 +101,37 @@ def cmd_robustness(args) -> int:
                f"numbers, {s['timings_kept']} equally good fits run; {held} of {len(s['conclusions'])} "
                f"conclusions of the nominal tables hold over the whole range")
     _say(args, f"wrote {', '.join(s['files'])}, robustness.md and robustness.json to {args.out}/")
+    return 0
+
+
+def cmd_model_form(args) -> int:
+    from ..study.modelform.alternatives import by_name
+    from ..study.modelform.study import check_machine, model_form
+
+    machine = _machine(args)
+    sc = _scenario(args, machine)
+    check_machine(machine)
+    chosen = by_name(args.alternatives)  # before -o/--out is made: a typo leaves no folder behind
+    if args.scheduler is not None:
+        from ..study.sweep.run import scheduler_address
+
+        scheduler_address(args.scheduler)
+    writable_dir(args.out, "-o/--out")
+    quiet = args.quiet or args.json
+    _keeps(args, f"the finished runs are in {args.out}/runs/runs.parquet and the refits in {args.out}/refit/; "
+                 f"the same command runs only the missing ones")
+    s = model_form(args.out, args.alternatives, sc, workers=args.workers, scheduler=args.scheduler,
+                   progress=not quiet, log=(lambda *a: None) if quiet else (lambda text: print(text, file=sys.stderr)))
+    if args.json:
+        _print_json({name: {k: v for k, v in r.items() if k in ("lumped_worst_error", "signs", "within", "goal",
+                                                                  "mass_spread", "mass_invariant")}
+                     for name, r in s.items() if name != "_files"})
+        return 0
+    for alt in chosen:
+        r = s[alt.name]
+        _say(args, f"{alt.name}: signs {r['signs'][1000.0]}/7, within 5 points {r['within'][1000.0]}/7 at 1000 kg; "
+                   f"lumped worst {100 * r['lumped_worst_error']:.1f} %; mass spread {r['mass_spread']:.1f} points")
+    _say(args, f"wrote {', '.join(s['_files'])}")
     return 0
 
 

@@ -28,7 +28,7 @@ NAME = "paper-crane-calibrated"
 
 #: how the rigid loads hang against the lumped mass (parameter ``hang_offset`` h of the sphere and the box):
 #: the load's centre ``hang_depth + h·r`` below the hook, r its half height (docs/model-form.md)
-HANG_OFFSET = 0.0
+HANG_OFFSET = 1.0
 
 
 def _fmt(x: float) -> str:

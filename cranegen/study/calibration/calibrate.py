@@ -108,7 +108,7 @@ def calibrate(out: str | Path, machine=None, *, scenario=None, targets: str | No
         log(f"calibrate: {len(chosen)} targets, {len(space)} unknowns; stage 1: {samples} Sobol cycles "
             f"({len(ev.cache)} runs already in {out / 'evaluations.jsonl'})")
         sample(problem, samples, seed, log)
-        start_points = [space.values_of(base)] + [space.clip(s) for s in seeds]
+        start_points = [space.clip(space.values_of(base))] + [space.clip(s) for s in seeds]
         ranked = sorted(problem.history, key=lambda h: worst(h[1]))
         start_points += [v for v, _e in ranked[: max(0, starts - len(start_points))]]
         # every start as a whole cycle first: the causal pass evaluates cut runs only, so without this the

@@ -13,7 +13,9 @@ per driven phase (lifting, telescoping, lowering, rotation)
     ``<phase>_rest_before_s``  rest inside the phase window before the move (s)
     ``<phase>_rest_after_s``   rest inside the phase window after it (s)
     ``<phase>_ramp``           fraction of the move spent accelerating, ramped law (½: cycloidal)
-    ``<phase>_stroke_scale``   the drive's stroke as a multiple of the paper's
+    ``<phase>_stroke_scale``   the drive's stroke as a multiple of the paper's (only for the
+                               cylinders, which move the hook through a lever geometry we assume;
+                               the column's rotation and the telescope keep the paper's strokes)
 the free swing
     ``swinging_s``             length of the swinging window (s)
 the suspension, where the machine declares ``hang_depth``
@@ -40,8 +42,14 @@ PAPER_STROKES = {"d1_column_deg": (90.0, 0.0), "d2_cylinder1_m": (0.38, 0.68),
 #: move durations (s) per phase: about 0.4 to 2 times the spec's first-guess windows (2.1, 2.5, 3.9, 8.3 s)
 MOVE_RANGES = {"lifting": (1.0, 5.0), "telescoping": (0.8, 6.0), "lowering": (1.5, 8.0), "rotation": (3.0, 14.0)}
 REST_RANGE = (0.0, 2.0)
-RAMP_RANGE = (0.1, 0.5)
+#: the ramped law's ramp fraction: 0.5 is cycloidal; 0.2 of the shortest moves (1.5-2.5 s) is a 0.3-0.5 s
+#: ramp, about what a crane's proportional valves with their ramp settings and the oil column allow
+#: (docs/calibration.md); below that a drive would start as if by a step
+RAMP_RANGE = (0.2, 0.5)
 STROKE_SCALE_RANGE = (0.85, 1.15)
+#: drives that act on their coordinate directly (the column's rotation, the telescope): the paper's stroke is
+#: the stroke, with no lever geometry of ours between, so it is not an unknown
+DIRECT_STROKES = ("d1_column_deg", "d4_telescope_m")
 SWING_RANGE = (1.0, 12.0)
 HANG_DEPTH_RANGE = (1.2, 2.4)
 
@@ -97,9 +105,10 @@ class Space:
                 Unknown(f"{phase}_rest_before_s", *REST_RANGE, "s", "an operator's pause between two moves"),
                 Unknown(f"{phase}_rest_after_s", *REST_RANGE, "s", "an operator's pause between two moves"),
                 Unknown(f"{phase}_ramp", *RAMP_RANGE, "-", "cycloidal (0.5) to a flow-limited move with short ramps"),
-                Unknown(f"{phase}_stroke_scale", *STROKE_SCALE_RANGE, "-",
-                        "the paper's stroke moves the hook through its own lever geometry, which we assume"),
             ]
+            if machine.drives[drives[phase]]["key"] not in DIRECT_STROKES:
+                items.append(Unknown(f"{phase}_stroke_scale", *STROKE_SCALE_RANGE, "-",
+                                     "the paper's stroke moves the hook through its own lever geometry, which we assume"))
         items.append(Unknown(f"{self.free[0]}_s", *SWING_RANGE, "s", "the observed free swing: a few periods"))
         self.hang = "hang_depth" in machine.parameter_table()
         if self.hang:
@@ -141,7 +150,7 @@ class Space:
             motion[key] = {"rest_before": before, "rest_after": after, "law": "ramped",
                            "ramp": values[f"{phase}_ramp"]}
             s0, s1 = PAPER_STROKES[key]
-            strokes[key] = [s0, round(s0 + values[f"{phase}_stroke_scale"] * (s1 - s0), 9)]
+            strokes[key] = [s0, round(s0 + values.get(f"{phase}_stroke_scale", 1.0) * (s1 - s0), 9)]
         free = self.free[0]
         cycle[free] = [round(t, 6), round(t + values[f"{free}_s"], 6)]
         out = {"cycle": cycle, "motion": motion, "strokes": strokes}

@@ -109,7 +109,7 @@ def phase_indicators(t, energy, windows) -> list[dict]:
     ``t_1 … t_n`` inside it (both ends included):
 
     * ``E_max = max_j E(t_j)``
-    * ``E_mean = Ē = 1/(t_n - t_1) · ∫_{t_1}^{t_n} E dt`` (trapezoidal rule)
+    * ``E_mean = Ē = 1/(t_f - t_i) · ∫_{t_i}^{t_f} E dt`` (trapezoidal rule, E linear between samples)
     * ``E_dev = Ê = (1/n) Σ_j |E(t_j) - Ē|``
 
     Parameters
@@ -145,10 +145,12 @@ def phase_indicators(t, energy, windows) -> list[dict]:
     smallest grid spacing of the window bounds, so that floating-point noise
     in the stored times (2.0999999999 for 2.1) does not drop the end samples.
 
-    The mean divides by the span actually covered by the samples,
-    ``t_n - t_1``. When the window bounds lie on the grid, as they do for the
-    recorded 1 ms grid, this is ``t_f - t_i``; when they do not, it keeps the
-    mean of a constant equal to that constant.
+    The mean is taken over the window itself, eq. (5): where a window end
+    lies off the grid (by more than that tolerance), the piece between it and
+    the first (last) sample inside is added with E interpolated linearly at
+    the end, and the span is ``t_f - t_i``.  Where both ends lie on the grid
+    the span is the samples' own ``t_n - t_1``, so a stored 2.0999999999 s
+    changes nothing, and the mean of a constant is that constant either way.
     """
     t, energy = _validated_series(t, energy)
     windows = list(windows)
@@ -194,7 +196,17 @@ def phase_indicators(t, energy, windows) -> list[dict]:
         # Trapezoidal rule written out, so the result does not depend on the
         # numpy version's name for it (trapz / trapezoid).
         integral = float(np.sum(0.5 * (e_phase[1:] + e_phase[:-1]) * np.diff(t_phase)))
-        e_mean = integral / float(t_phase[-1] - t_phase[0])
+        # A window end off the grid: the piece between it and the nearest sample inside, with E there
+        # interpolated linearly between the samples around it (the trapezoidal rule's own assumption),
+        # so that the mean is eq. (5)'s, over exactly [t_i, t_f].
+        span = float(t_phase[-1] - t_phase[0])
+        for edge, sample, e_sample in ((t_start, t_phase[0], e_phase[0]), (t_end, t_phase[-1], e_phase[-1])):
+            gap = abs(float(sample) - edge)
+            if gap > tolerance:
+                e_edge = float(np.interp(edge, t, energy))
+                integral += 0.5 * (e_edge + float(e_sample)) * gap
+                span += gap
+        e_mean = integral / span
         e_dev = float(np.mean(np.abs(e_phase - e_mean)))
 
         results.append(

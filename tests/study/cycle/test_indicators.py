@@ -72,6 +72,23 @@ def test_mean_is_the_trapezoidal_integral_mean_not_the_sample_average():
     assert result["E_dev"] == pytest.approx(1.25)
 
 
+def test_mean_over_a_window_off_the_grid_is_the_integral_over_the_window_itself():
+    # E = a t is linear, so the trapezoidal rule with E interpolated at the ends is exact:
+    # Ē over [t_i, t_f] = a (t_i + t_f)/2 for window ends between samples (eq. (5) over the window).
+    # Over the samples' own span [0.501, 1.999] it would be a·1.25 too, but with E = a t², the
+    # span matters: compare with the exact (1/T)∫ a t² dt to the trapezoidal rule's O(dt²).
+    a = 800.0
+    t = grid(3.0)
+    result = only_phase(t, a * t, 0.5004, 1.9993)
+    assert result["E_mean"] == pytest.approx(a * (0.5004 + 1.9993) / 2, rel=1e-12)
+    t_i, t_f = 0.2507, 2.7431
+    result = only_phase(t, a * t**2, t_i, t_f)
+    exact = a * (t_f**3 - t_i**3) / 3 / (t_f - t_i)
+    assert result["E_mean"] == pytest.approx(exact, rel=1e-6)
+    span_of_samples = a * (2.743**3 - 0.251**3) / 3 / (2.743 - 0.251)
+    assert abs(span_of_samples / exact - 1) > 1e-5  # the samples' span (the old reading) misses by 4.8e-5
+
+
 def test_peak_outside_the_window_does_not_count():
     t = grid(2.0)
     energy = np.where(t > 1.5, 999.0, 10.0)
