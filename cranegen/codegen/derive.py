@@ -72,6 +72,7 @@ class Derivation:
     potential_elastic: sp.Expr
     dissipated_power: sp.Expr  # ≥ 0, W
     tensions: sp.Matrix  # rope / sling forces, N
+    pads: sp.Matrix  # one-sided supports' vertical forces, N (empty without them)
     Q_static: sp.Matrix  # the statics forces at rest (q̇ = 0, t = 0); residual [Q_static − Cᵀλ; Φ(q, 0)]
     Phi_static: sp.Matrix  # Φ(q, 0)
     lambdas: list  # λ symbols of the statics unknowns [q; λ]
@@ -148,6 +149,7 @@ def derive(model: Model) -> Derivation:
         drive_reference=sp.Matrix([list(r) for r in refs]),
         kinetic_energy=ic.kinetic_energy + il.kinetic_energy, load_kinetic_energy=il.kinetic_energy,
         potential_gravity=ic.potential_gravity + il.potential_gravity, potential_elastic=forces.potential,
-        dissipated_power=forces.dissipation, tensions=sp.Matrix(forces.tensions), Q_static=Q_static,
+        dissipated_power=forces.dissipation, tensions=sp.Matrix(forces.tensions),
+        pads=sp.Matrix(forces.pads), Q_static=Q_static,
         Phi_static=Phi_static, lambdas=lambdas, drive_index=drive_index,
     )

@@ -29,6 +29,7 @@ class ForceContribution:
     potential: list = field(default_factory=list)  # stored-energy terms, J
     dissipation: list = field(default_factory=list)  # dissipated-power terms, W
     tensions: list = field(default_factory=list)  # element forces recorded as outputs, N
+    pads: list = field(default_factory=list)  # one-sided supports' vertical forces, recorded as outputs, N
     wrenches: list = field(default_factory=list)  # (body, F, m): world force F (N) and moment m = p × F (N·m)
     wrenches_static: list = field(default_factory=list)  # the same for the statics forces
 
@@ -43,6 +44,7 @@ class AppliedForces:
     potential: sp.Expr = sp.Integer(0)
     dissipation: sp.Expr = sp.Integer(0)
     tensions: list = field(default_factory=list)
+    pads: list = field(default_factory=list)
     wrenches: dict = field(default_factory=dict)  # body -> [F, m] summed
     wrenches_static: dict = field(default_factory=dict)
 
@@ -58,6 +60,7 @@ def add_contribution(acc: AppliedForces, c: ForceContribution) -> None:
     for term in c.dissipation:
         acc.dissipation += term
     acc.tensions += c.tensions
+    acc.pads += c.pads
     for target, terms in ((acc.wrenches, c.wrenches), (acc.wrenches_static, c.wrenches_static)):
         for body, F, m in terms:
             if body in target:

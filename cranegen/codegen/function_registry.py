@@ -127,6 +127,7 @@ class FunctionSet:
         self.Vel = L.scalar(D.potential_elastic)
         self.Pdiss = L.scalar(D.dissipated_power)
         self.tension = L.matrix(D.tensions, "rope tensions")
+        self.pad = L.matrix(D.pads, "pad forces") if D.pads.shape[0] else None
         self.statics = statics_residual(L.matrix(D.Q_static, "statics forces"),
                                         L.matrix(D.Phi_static, "constraints Phi(q, 0)"), self.q, self.lam)
 
@@ -185,6 +186,8 @@ class FunctionSet:
             ("lambda_j", [f"lambda_{c}" for c in self.cut_names], ["N"] * self.ncut, [lam_j]),
             ("lambda_d", [f"lambda_{c}" for c in self.drive_names], [force[u] for u in drive_units], [lam_d]),
             ("tensions", [f"tension_{r.name}" for r in model.ropes], ["N"] * len(model.ropes), [self.tension]),
+            *((("pads", [f"pad_{s.name}" for s in model.supports if s.one_sided], ["N"] * self.pad.shape[0],
+                 [self.pad]),) if self.pad is not None else ()),  # only with one-sided supports (issue 31)
             ("Phi", [f"Phi_{c}" for c in self.constraint_names], ["m"] * self.ncut + drive_units, [Phi]),
             ("Phi_dot", [f"Phi_dot_{c}" for c in self.constraint_names],
              ["m/s"] * self.ncut + [f"{u}/s" for u in drive_units], [Phi_dot]),

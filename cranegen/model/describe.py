@@ -27,6 +27,11 @@ from .elements import Model
 # `cranegen describe` of the paper's crane never loads SymPy.
 
 
+_SUPPORT_LAW = {
+    "two-sided": "F = -K (p(q) - p(0)) - C dp/dt along inertial x, y, z",
+    "one-sided": "F_z = max(0, K_z c + C_z dc/dt) while c = z(0) - z(q) > 0, else 0; F_x = F_y = 0",
+}
+
 def _evaluator(model: Model):
     defaults = {p.name: p.default for p in model.parameters}
     values = None
@@ -170,9 +175,11 @@ def describe(model: Model) -> dict:
         "drive_window": "[t_start, t_end): the start value before, the end value from t_end on",
         "drive_laws": list(model.drive_laws),
         "supports": [{"name": s.name, "body": s.body, "position": list(s.position),
-                      "stiffness": [lookup[k].default for k in s.stiffness],
-                      "damping": [lookup[c].default for c in s.damping],
-                      "law": "F = -K (p(q) - p(0)) - C dp/dt along inertial x, y, z"} for s in model.supports],
+                      "stiffness": [lookup[k].default if k else 0.0 for k in s.stiffness],
+                      "damping": [lookup[c].default if c else 0.0 for c in s.damping],
+                      "law": _SUPPORT_LAW[s.contact],
+                      # named only where it is not the spec's, so a two-sided model's fingerprint stays as it was
+                      **({"contact": s.contact} if s.one_sided else {})} for s in model.supports],
         "ropes": [{"name": r.name, "point_a": r.point_a, "point_b": r.point_b,
                    "EA": lookup[r.axial_stiffness].default, "damping": lookup[r.damping].default,
                    "length": value(r.length),
@@ -245,7 +252,7 @@ def format_text(d: dict) -> str:
     lines.append("Supports:")
     for s in d["supports"]:
         lines.append(f"  {s['name']:<11} at {_vec(s['position'])} m, k {_vec(s['stiffness'], '.3g')} N/m, "
-                     f"c {_vec(s['damping'], '.3g')} N*s/m")
+                     f"c {_vec(s['damping'], '.3g')} N*s/m" + (", one-sided (pushes only)" if s.get("contact") == "one-sided" else ""))
     lines.append("Ropes:")
     for r in d["ropes"]:
         winch = (f", on winch {r['winch']['coordinate']} (radius {r['winch']['radius']:g} m: l0 at "

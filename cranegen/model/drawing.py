@@ -188,7 +188,8 @@ def drawing(model_path: str | Path | None, variant: str, overrides: dict[str, fl
         position = [float(v) for v in s.position]
         supports.append({"name": s.name, "body": s.body, "position": position,
                          "leg": _support_leg(position, solids.get(s.body)),
-                         "stiffness": [values[k] for k in s.stiffness], "damping": [values[c] for c in s.damping]})
+                         "stiffness": [values[k] if k else 0.0 for k in s.stiffness],
+                         "damping": [values[c] if c else 0.0 for c in s.damping], "contact": s.contact})
     return {
         "model": model.name,
         "variant": variant,

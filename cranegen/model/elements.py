@@ -158,14 +158,25 @@ class Drive:
 
 @dataclass(frozen=True)
 class Support:
-    """A spring-damper between a base point and its rest point on the ground,
-    acting along the inertial x, y, z axes: ``F = −K δ − C δ̇``."""
+    """A spring-damper between a base point and its rest point on the ground.
+
+    ``contact = "two-sided"`` (the spec's): along the inertial x, y, z axes,
+    ``F = −K δ − C δ̇``, pushing and pulling alike.  ``"one-sided"``: a pad,
+    vertical and friction-free, that pushes and never pulls,
+    ``F_z = max(0, K_z c + C_z ċ)`` while the compression ``c = −δ_z > 0``,
+    else 0 (N); its x and y entries are ``None`` (no force).
+    """
 
     name: str
     body: str
     position: tuple[float, float, float]
-    stiffness: tuple[str, str, str]  # parameter names kx, ky, kz
-    damping: tuple[str, str, str]  # parameter names cx, cy, cz
+    stiffness: tuple  # parameter names kx, ky, kz (kx, ky None for a one-sided pad)
+    damping: tuple  # parameter names cx, cy, cz (cx, cy None for a one-sided pad)
+    contact: str = "two-sided"
+
+    @property
+    def one_sided(self) -> bool:
+        return self.contact == "one-sided"
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,9 @@ from .fields import (CONSTANT_OPS, FieldReader, JOINT_KINDS, SECTION_INERTIA, SE
                            _kind, _known, _why)
 
 
+#: the contact laws of a support: pushes and pulls (the spec's), or a pad that only pushes (issue 31)
+SUPPORT_CONTACTS = ("two-sided", "one-sided")
+
 class MachineSections(FieldReader):
     """The machine's sections of a model file: cross-sections, parameters, phases, bodies and their joints
     and inertia, points, cut joints, drives, supports."""
@@ -436,7 +439,7 @@ class MachineSections(FieldReader):
         out = []
         for i, entry in enumerate(self.array(entries, "supports")):
             where = f"supports[{i}]"
-            self.keys(entry, where, ("name", "body", "position", "stiffness", "damping"))
+            self.keys(entry, where, ("name", "body", "position", "stiffness", "damping"), ("contact",))
             name = self.name(entry["name"], f"{where}.name")
             body = entry["body"]
             if body not in bodies:
@@ -444,16 +447,30 @@ class MachineSections(FieldReader):
             pos = tuple(self.number(v, f"{where}.position[{k}]")
                         for k, v in enumerate(self.array(entry["position"], f"{where}.position", 3)))
             body, pos = self._on_segment(body, pos, f"{where}.position", "support")
-            refs = []
-            for key in ("stiffness", "damping"):
-                row = self.array(entry[key], f"{where}.{key}", 3)
-                for k, v in enumerate(row):
-                    if not _known(v, names):
-                        self.fail(f"{where}.{key}[{k}]", f"undefined parameter {v!r}{did_you_mean(v, names)} "
-                                                         f"(allowed: a parameter name, N/m or N*s/m)")
-                refs.append(tuple(row))
-            out.append(Support(name, body, pos, refs[0], refs[1]))
+            contact = entry.get("contact", "two-sided")
+            if contact not in SUPPORT_CONTACTS:
+                self.fail(f"{where}.contact", f"unknown contact {contact!r} (allowed: {', '.join(SUPPORT_CONTACTS)})")
+            refs = [self._support_refs(entry[key], f"{where}.{key}", names, contact, unit)
+                    for key, unit in (("stiffness", "N/m"), ("damping", "N*s/m"))]
+            out.append(Support(name, body, pos, refs[0], refs[1], contact))
         self.unique([s.name for s in out], "supports", "support")
         return out
+
+    def _support_refs(self, value, field: str, names, contact: str, unit: str) -> tuple:
+        """Three parameter names (x, y, z) of a two-sided support; one (z) of a one-sided pad, stored ``(None, None, z)``."""
+        if contact == "one-sided":
+            if not isinstance(value, str):
+                self.fail(field, f"a one-sided support is vertical and friction-free: one parameter name "
+                                 f"K_z or C_z ({unit}), got {value!r}")
+            if not _known(value, names):
+                self.fail(field, f"undefined parameter {value!r}{did_you_mean(value, names)} "
+                                 f"(allowed: a parameter name, {unit})")
+            return (None, None, value)
+        row = self.array(value, field, 3)
+        for k, v in enumerate(row):
+            if not _known(v, names):
+                self.fail(f"{field}[{k}]", f"undefined parameter {v!r}{did_you_mean(v, names)} "
+                                           f"(allowed: a parameter name, {unit})")
+        return tuple(row)
 
     # -- loads and variants --------------------------------------------------------------
