@@ -40,7 +40,7 @@ from .drives import drive_reference
 from .forces import AppliedForces, add_contribution, wrench_forces
 from .joint_springs import joint_spring_forces
 from .wind import wind_forces
-from .energies import crane_inertial_terms, inertial_terms
+from .energies import crane_inertial_terms, inertial_terms, world_pseudo_inertia
 from .kinematics import Symbols
 from .ropes import rope_forces
 from .statics_residual import statics_terms
@@ -73,6 +73,7 @@ class Derivation:
     dissipated_power: sp.Expr  # ≥ 0, W
     tensions: sp.Matrix  # rope / sling forces, N
     pads: sp.Matrix  # one-sided supports' vertical forces, N (empty without them)
+    acting: list  # (name, p, F) of every support and machine-end rope, world m and N (empty without pads)
     Q_static: sp.Matrix  # the statics forces at rest (q̇ = 0, t = 0); residual [Q_static − Cᵀλ; Φ(q, 0)]
     Phi_static: sp.Matrix  # Φ(q, 0)
     lambdas: list  # λ symbols of the statics unknowns [q; λ]
@@ -150,6 +151,24 @@ def derive(model: Model) -> Derivation:
         kinetic_energy=ic.kinetic_energy + il.kinetic_energy, load_kinetic_energy=il.kinetic_energy,
         potential_gravity=ic.potential_gravity + il.potential_gravity, potential_elastic=forces.potential,
         dissipated_power=forces.dissipation, tensions=sp.Matrix(forces.tensions),
-        pads=sp.Matrix(forces.pads), Q_static=Q_static,
+        pads=sp.Matrix(forces.pads), acting=_acting(crane, kin, sym, forces.acting) if forces.pads else [],
+        Q_static=Q_static,
         Phi_static=Phi_static, lambdas=lambdas, drive_index=drive_index,
     )
+
+
+def _acting(crane: tuple, kin: dict, sym: Symbols, acting: list) -> list:
+    """The supports' and ropes' ``(name, p, F)`` and, first, the machine's weight at its centre of mass.
+
+    ``c = Σ m_b c_b / Σ m_b`` (m, world) from each body's world pseudo-inertia
+    (its last column holds ``m_b c_b`` and ``m_b``), ``F = (0, 0, −g Σ m_b)`` (N):
+    the dead weight a tipping check calls stabilising (docs/stability.md).
+    """
+    first, mass = sp.zeros(3, 1), sp.Integer(0)
+    for b in crane:
+        if b.inertia is not None:
+            Hw = world_pseudo_inertia(kin[b.name].T, b, sym)
+            first += Hw[:3, 3]
+            mass += Hw[3, 3]
+    g = sym.by_name["gravity"]
+    return [("machine_weight", first / mass, sp.Matrix([0, 0, -g * mass])), *acting]

@@ -30,6 +30,9 @@ class ForceContribution:
     dissipation: list = field(default_factory=list)  # dissipated-power terms, W
     tensions: list = field(default_factory=list)  # element forces recorded as outputs, N
     pads: list = field(default_factory=list)  # one-sided supports' vertical forces, recorded as outputs, N
+    # (name, p, F): where a support or a rope acts on the machine (world, m) and its force there (N), for the
+    # stability outputs of a model with one-sided supports (cranegen.study.cycle.stability)
+    acting: list = field(default_factory=list)
     wrenches: list = field(default_factory=list)  # (body, F, m): world force F (N) and moment m = p × F (N·m)
     wrenches_static: list = field(default_factory=list)  # the same for the statics forces
 
@@ -45,6 +48,7 @@ class AppliedForces:
     dissipation: sp.Expr = sp.Integer(0)
     tensions: list = field(default_factory=list)
     pads: list = field(default_factory=list)
+    acting: list = field(default_factory=list)
     wrenches: dict = field(default_factory=dict)  # body -> [F, m] summed
     wrenches_static: dict = field(default_factory=dict)
 
@@ -61,6 +65,7 @@ def add_contribution(acc: AppliedForces, c: ForceContribution) -> None:
         acc.dissipation += term
     acc.tensions += c.tensions
     acc.pads += c.pads
+    acc.acting += c.acting
     for target, terms in ((acc.wrenches, c.wrenches), (acc.wrenches_static, c.wrenches_static)):
         for body, F, m in terms:
             if body in target:

@@ -13,12 +13,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
+import sympy as sp
 
 from .constraints import constraint_terms
 from .derive import Derivation
 from .lower import SympyToCasadi
 from .solve import structured_accelerations
 from .statics_residual import statics_residual
+
+#: the recorded components of a force acting on the machine: its point (m) and the force (N), world axes
+ACTING_COMPONENTS = ("x", "y", "z", "Fx", "Fy", "Fz")
 
 
 def drive_span(names) -> str:
@@ -128,6 +132,10 @@ class FunctionSet:
         self.Pdiss = L.scalar(D.dissipated_power)
         self.tension = L.matrix(D.tensions, "rope tensions")
         self.pad = L.matrix(D.pads, "pad forces") if D.pads.shape[0] else None
+        # where each support and rope acts on the machine and with what force: x y z Fx Fy Fz each (issue 31)
+        self.acting_names = [f"{name}_{c}" for name, _p, _F in D.acting for c in ACTING_COMPONENTS]
+        self.acting = (L.matrix(sp.Matrix([v for _n, p, F in D.acting for v in (*p, *F)]), "acting forces")
+                       if D.acting else None)
         self.statics = statics_residual(L.matrix(D.Q_static, "statics forces"),
                                         L.matrix(D.Phi_static, "constraints Phi(q, 0)"), self.q, self.lam)
 
@@ -188,6 +196,8 @@ class FunctionSet:
             ("tensions", [f"tension_{r.name}" for r in model.ropes], ["N"] * len(model.ropes), [self.tension]),
             *((("pads", [f"pad_{s.name}" for s in model.supports if s.one_sided], ["N"] * self.pad.shape[0],
                  [self.pad]),) if self.pad is not None else ()),  # only with one-sided supports (issue 31)
+            *((("acting", self.acting_names, ["m", "m", "m", "N", "N", "N"] * len(self.D.acting), [self.acting]),)
+              if self.acting is not None else ()),
             ("Phi", [f"Phi_{c}" for c in self.constraint_names], ["m"] * self.ncut + drive_units, [Phi]),
             ("Phi_dot", [f"Phi_dot_{c}" for c in self.constraint_names],
              ["m/s"] * self.ncut + [f"{u}/s" for u in drive_units], [Phi_dot]),

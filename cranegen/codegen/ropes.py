@@ -94,6 +94,8 @@ def rope_forces(model: Model, kin: dict[str, FrameKinematics], sym: Symbols) -> 
         for body, p, sign in ((pa_.body, pa, -1), (pb_.body, pb, 1)):
             out.wrenches.append(point_wrench(body, p, sign * pull))
             out.wrenches_static.append(point_wrench(body, p, sign * pull_static))
+            if body in model.crane_bodies:  # the load's pull on the machine, for the stability outputs
+                out.acting.append((f"rope_{rope.name}", p, sign * pull))
         out.potential.append(_where(k_ax * stretch**2 / 2, taut))
         out.dissipation.append((N - elastic) * rate)
         out.tensions.append(N)
