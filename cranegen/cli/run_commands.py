@@ -59,6 +59,11 @@ def cmd_simulate(args) -> int:
     a = s["audit"]
     _say(args, f"audit: max |Phi| {a['max_constraint_residual']:.1e}, energy balance {a['energy_balance_relative']:.1e} "
                f"of the constraint work")
+    if "stability" in s:  # a machine on one-sided pads (docs/stability.md)
+        b = s["stability"]
+        lifts = ", ".join(f"{p} {len(v)}x" for p, v in b["lift_off_s"].items() if v) or "none"
+        _say(args, f"stability: margin {b['margin_at_rest']:.3f} at rest, min {b['margin_min']:.3f} at "
+                   f"t = {b['margin_min_t_s']:.3f} s about {b['margin_min_line']}; pad lift-offs: {lifts}")
     _say(args, "phase          E_max kJ  E_mean kJ  E_dev kJ")
     for ph in s["phases"]:
         _say(args, f"{ph['phase']} {ph['name']:<12} {ph['E_max'] / 1e3:8.4f} {ph['E_mean'] / 1e3:10.4f} "

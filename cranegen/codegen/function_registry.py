@@ -209,7 +209,10 @@ class FunctionSet:
             names += gnames
             units += gunits
             parts += gparts
-        return ca.vertcat(*parts), names, units
+        y = ca.vertcat(*parts)
+        # a structural zero (a pad's F_x) would be left out of the compiled output vector, shifting every
+        # later entry: the recorded vector is dense (the paper's already is, so its code is unchanged)
+        return (y if y.is_dense() else ca.densify(y)), names, units
 
     # -- registration ---------------------------------------------------
     def _at_wind_time(self, expr):

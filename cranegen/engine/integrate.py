@@ -39,6 +39,7 @@ class RunStatus(enum.Enum):
     DIVERGED = "diverged"  # the state became non-finite or a constraint residual exceeded its bound
     INTERRUPTED = "interrupted"  # Ctrl-C
     TIMED_OUT = "timed_out"  # stopped at its wall-clock deadline (a sweep's per-run timeout)
+    TIPPED = "tipped"  # the base tipped over its pads (a watch of the study layer said so: docs/stability.md)
 
 
 @dataclass
@@ -97,7 +98,8 @@ class Run:
 
 def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end: float,
               max_residual: float = math.inf, progress: bool = False, initial: dict | None = None,
-              deadline: float | None = None, pieces: list[tuple[int, np.ndarray]] | None = None) -> Run:
+              deadline: float | None = None, pieces: list[tuple[int, np.ndarray]] | None = None,
+              watch: Callable | None = None) -> Run:
     """Statics, then RK4 from rest (or from ``initial``) up to ``t_end``.
 
     Parameters
@@ -117,6 +119,8 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
     pieces : ``[(k, p_k), ...]`` with ``k >= 1`` increasing: from recording interval ``k`` (time
         ``k · record_interval``) on, the parameters are ``p_k`` (a gust series' wind pieces); ``p``
         holds before the first, and for the statics and the start row
+    watch : ``watch(Y) -> (row, reason) | None`` on each block's output rows: the run stops as TIPPED at
+        the first row it names, keeping the rows up to it (:func:`record_blocks`)
 
     Returns
     -------
@@ -166,7 +170,7 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
         return got_all, np.vstack(Xs), np.vstack(Ys)
 
     rows_x, rows_y, done, status, failure = record_blocks(advance, n_total, per_block, lambda i: i * rec, module,
-                                                          max_residual, bar, deadline)
+                                                          max_residual, bar, deadline, watch)
     rows_x.insert(0, x0[None, :])
     rows_y.insert(0, y0[None, :])
     wall = time.perf_counter() - wall0
@@ -180,7 +184,7 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
 
 
 def record_blocks(advance: Callable, n_total: int, per_block: int, time_of: Callable[[int], float], module,
-                  max_residual: float, bar=None, deadline: float | None = None
+                  max_residual: float, bar=None, deadline: float | None = None, watch: Callable | None = None
                   ) -> tuple[list, list, int, RunStatus, str | None]:
     """Record ``n_total`` intervals, ``per_block`` at a time, until done, diverged or Ctrl-C.
 
@@ -199,6 +203,14 @@ def record_blocks(advance: Callable, n_total: int, per_block: int, time_of: Call
         while done < n_total:
             k = min(per_block, n_total - done)
             got, X, Y = advance(done, k)
+            stop = watch(Y[:got]) if watch is not None and got else None
+            if stop is not None:  # keep the rows up to the one it names, then stop with its reason
+                row, reason = stop
+                rows_x.append(X[:row + 1])
+                rows_y.append(Y[:row + 1])
+                done += row + 1
+                status, failure = RunStatus.TIPPED, f"{reason} at t = {time_of(done):.3f} s"
+                break
             rows_x.append(X[:got])
             rows_y.append(Y[:got])
             done += got

@@ -15,6 +15,7 @@ import numpy as np
 
 from ...files import write_atomic, write_json, writable_dir
 from .simulation import CycleRun
+from .stability import has_pads, margins, stability_summary
 
 
 def phase_numbers(t: np.ndarray, windows: list[tuple[str, float, float]]) -> np.ndarray:
@@ -39,6 +40,10 @@ def columns(run: CycleRun) -> tuple[list[str], list[str], np.ndarray]:
     names = ["t"] + run.state_names[:2 * n] + run.output_names + ["phase"]
     units = ["s"] + run.coordinate_units + [u + "/s" for u in run.coordinate_units] + run.output_units + ["-"]
     data = np.column_stack([run.t, run.X[:, :2 * n], run.Y, phase_numbers(run.t, run.scenario.windows)])
+    if has_pads(run.output_names):  # a machine on one-sided pads: its tipping margin too
+        mu = margins(run.output_names, run.Y)["margin"]
+        names, units = names + ["stability_margin"], units + ["-"]
+        data = np.column_stack([data, np.where(np.isfinite(mu), mu, np.nan)])
     return names, units, data
 
 
@@ -101,6 +106,8 @@ def summary(run: CycleRun) -> dict:
         "statics": run.statics,
         "audit": run.audit(),
         "phases": run.indicators(),
+        # pad forces, lift-off and the tipping margin: only a model with one-sided supports records them
+        **({"stability": st} if (st := stability_summary(run.t, run.output_names, run.Y)) is not None else {}),
         "scenario": run.scenario.data,
         "parameters": run.extra.get("parameters"),
     }

@@ -18,6 +18,7 @@ from . import indicators as ind
 from .machine import Machine, machine_of
 from .progress import Progress
 from .scenario import Scenario, default_scenario
+from .stability import has_pads, tipping_watch
 from .wind import check_variant_has_wind
 
 
@@ -133,8 +134,9 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
         progress = _progress_factory
     pieces = wind_pieces(module, scenario, p)
     if drives is None:
+        watch = tipping_watch(module.OUTPUTS) if has_pads(module.OUTPUTS) else None
         run = integrate(module, p, h, scenario.record_interval, end, scenario.max_residual, progress,
-                        initial=scenario.initial_for(variant), deadline=deadline, pieces=pieces)
+                        initial=scenario.initial_for(variant), deadline=deadline, pieces=pieces, watch=watch)
         _record_inputs(run, module, p)
         return CycleRun(**vars(run), scenario=scenario)
     from ...engine.driven import integrate_driven, law_reference
