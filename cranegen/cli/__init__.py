@@ -30,11 +30,12 @@ from .parser import build_parser
 from .run_commands import cmd_compare, cmd_convergence, cmd_report, cmd_simulate
 from .study_commands import cmd_calibrate, cmd_optimize, cmd_robustness, cmd_sensitivity, cmd_sweep
 from .view_commands import cmd_animate, cmd_plot, cmd_view
+from .loadchart_command import cmd_loadchart
 
 __all__ = ["main", "build_parser"]
 
 
-COMMANDS = {"build": cmd_build, "describe": cmd_describe, "simulate": cmd_simulate, "report": cmd_report,
+COMMANDS = {"loadchart": cmd_loadchart, "build": cmd_build, "describe": cmd_describe, "simulate": cmd_simulate, "report": cmd_report,
             "scenario": cmd_scenario, "calibrate": cmd_calibrate, "convergence": cmd_convergence,
             "sweep": cmd_sweep, "robustness": cmd_robustness, "optimize": cmd_optimize, "compare": cmd_compare,
             "animate": cmd_animate, "view": cmd_view, "plot": cmd_plot, "sensitivity": cmd_sensitivity,

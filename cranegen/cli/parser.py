@@ -245,6 +245,20 @@ def _see_parsers(sub) -> None:
     vw.add_argument("-o", "--out", type=Path, metavar="FILE.html",
                     help="the HTML file; the PNG goes beside it (default results/<model>/view.html)")
     _common(vw)
+    lc = sub.add_parser("loadchart", help="the static load chart of a machine on one-sided pads: rated load over "
+                                          "radius x slewing angle (docs/stability.md)")
+    lc.add_argument("model", type=Path, metavar="MODEL", help="a model file with one-sided supports")
+    lc.add_argument("-o", "--out", type=_folder, metavar="DIR", required=True, help="output folder")
+    lc.add_argument("--variant", default="lumped", help="the load variant (default lumped)")
+    lc.add_argument("--factor", type=float, metavar="F",
+                    help="the margin the rated load keeps (default 1/0.85: 85 %% of the tipping load)")
+    lc.add_argument("--slew", default="0:315:8", metavar="GRID", help="slewing angles psi1, deg (default 0:315:8)")
+    lc.add_argument("--telescope", default="0:2.25:8", metavar="GRID",
+                    help="telescope extensions z4, m, which set the radius (default 0:2.25:8)")
+    lc.add_argument("--polar-mass", type=_positive("kg"), default=2000.0, metavar="KG",
+                    help="the load of the polar margin plot (default 2000 kg)")
+    _common(lc)
+
     pl = sub.add_parser("plot", help="figures of a run: load kinetic energy, sway, tensions, support and drive "
                                      "forces, with the phases shaded")
     pl.add_argument("runs", nargs="+", type=Path, metavar="RUN", help="run folders, overlaid")

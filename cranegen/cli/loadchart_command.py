@@ -1,0 +1,57 @@
+"""``cranegen loadchart [MODEL] -o DIR``: the static load chart of a machine on one-sided pads (docs/stability.md)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from ..errors import UserError
+from ..files import writable_dir
+from .options import _say
+
+
+def _grid(text: str, option: str, low: float, high: float, unit: str) -> list[float]:
+    """``"a:b:n"`` (n values from a to b) or ``"v1,v2,..."``, each within ``[low, high]``."""
+    import numpy as np
+
+    try:
+        if ":" in text:
+            a, b, n = text.split(":")
+            values = list(np.linspace(float(a), float(b), int(n)))
+            if int(n) < 1:
+                raise ValueError
+        else:
+            values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise UserError(f"{option}: {text!r} is not a grid (allowed: START:STOP:COUNT or V1,V2,..., in {unit})") from None
+    bad = [v for v in values if not (low <= v <= high)]
+    if bad:
+        raise UserError(f"{option}: {bad[0]:g} {unit} is outside [{low:g}, {high:g}] {unit} (allowed: values in it)")
+    return [round(v, 9) for v in values]
+
+
+def cmd_loadchart(args) -> int:
+    from ..packages import resolve
+    from ..study.cycle.machine import Machine
+    from ..study.stability.loadchart import load_chart, plot, polar_margins, write_csv
+
+    if args.factor is not None and not args.factor >= 1.0:
+        raise UserError(f"--factor: {args.factor:g} is below 1 (allowed: a margin >= 1, e.g. 1.176 = 1/0.85)")
+    folder = resolve(args.model, None, log=lambda text: _say(args, text))
+    machine = Machine.load(folder)
+    if args.variant not in machine.variants:
+        raise UserError(f"--variant: unknown variant {args.variant!r} (allowed: {', '.join(machine.variants)})")
+    module = machine.module(args.variant)
+    angles = _grid(args.slew, "--slew", -360.0, 360.0, "deg")
+    telescopes = _grid(args.telescope, "--telescope", 0.0, 2.25, "m")
+    factor = args.factor or 1 / 0.85
+    out = writable_dir(Path(args.out), "-o/--out")
+    t0 = time.perf_counter()
+    p = module.parameters()
+    rows = load_chart(module, p, angles, telescopes, factor, out, progress=not args.quiet)
+    write_csv(rows, out / "loadchart.csv")
+    polar = polar_margins(module, p, rows, args.polar_mass)
+    files = plot(rows, polar, args.polar_mass, factor, out, f"{module.MODEL_NAME}, {args.variant}: static load chart")
+    _say(args, f"loadchart: {len(rows)} points in {time.perf_counter() - t0:.1f} s; wrote {out / 'loadchart.csv'}, "
+               + ", ".join(str(f) for f in files))
+    return 0

@@ -1,0 +1,128 @@
+"""Load charts: the rated load over radius × slewing angle, by bisection on the tipping margin (docs/stability.md).
+
+At each grid point — the column slewed to ``ψ1`` (``d1_start``), the
+telescope out to ``z4`` (``d4_start``), which sets the radius ``r`` (m), the
+horizontal distance of the hanging load from the slewing axis — the rated
+load is the largest load mass ``m`` (kg) whose margin
+(:mod:`cranegen.study.cycle.stability`) stays ``μ(m) ≥ factor``:
+
+* static: ``μ`` at the static equilibrium with the load hanging at rest;
+* dynamic: the smallest ``μ`` of a run through a motion from that pose
+  (the scenario's work cycle, every drive but the slewing held at the
+  grid point's stroke), stopped early if it tips.
+
+``μ`` falls as ``m`` grows (the load's moment grows, the machine's does not),
+so the rated load is bracketed by doubling from ``m0`` and found by
+bisection to ``rtol``.  A static equilibrium that does not exist (the base
+on fewer than three pads: Newton fails) counts as tipped (``μ = 0``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...errors import NumericalFailure
+from ..cycle.stability import margins
+
+#: default rating factor: the rated load at 85 % of the tipping load (ASME B30.5's convention for outriggers)
+DEFAULT_FACTOR = 1 / 0.85
+
+
+@dataclass(frozen=True)
+class Point:
+    """One grid point: slewing angle (deg) and telescope extension (m)."""
+
+    slew_deg: float
+    telescope_m: float
+
+
+def _parameters(module, base_p: np.ndarray, point: Point, mass: float) -> np.ndarray:
+    names = list(module.PARAMETERS)
+    p = np.array(base_p, dtype=float)
+    for name, value in (("load_mass", mass), ("d1_start", np.radians(point.slew_deg)),
+                        ("d4_start", point.telescope_m)):
+        p[names.index(name)] = value
+    return p
+
+
+def _guess(module, point: Point) -> np.ndarray:
+    """The model's guess with the column and the hanging load turned to the point's slewing angle."""
+    coords = list(module.COORDINATES)
+    q = np.array(module.INITIAL_GUESS, dtype=float)
+    turn = np.radians(point.slew_deg) - q[coords.index("psi1")]
+    c, s = np.cos(turn), np.sin(turn)
+    ix, iy = coords.index("load_x"), coords.index("load_y")
+    q[ix], q[iy] = c * q[ix] - s * q[iy], s * q[ix] + c * q[iy]
+    q[coords.index("psi1")] += turn
+    q[coords.index("z4")] = point.telescope_m
+    return q
+
+
+def static_margin(module, base_p: np.ndarray, point: Point, mass: float, q0=None) -> tuple[float, float, object]:
+    """``(μ, r, q)``: the margin and the radius (m) at the static equilibrium of ``mass`` at ``point``.
+
+    ``μ = 0`` (and ``r`` NaN) where no equilibrium on three or more pads exists.
+    """
+    from ...engine.statics import solve_statics
+
+    p = _parameters(module, base_p, point, mass)
+    try:
+        st = solve_statics(module, p, q0=_guess(module, point) if q0 is None else q0)
+    except NumericalFailure:
+        return 0.0, float("nan"), None
+    n = len(module.COORDINATES)
+    y = module.outputs(np.concatenate([st.q, np.zeros(n), [0.0, 0.0]]), 0.0, p)
+    m = margins(list(module.OUTPUTS), y[None, :])
+    coords = list(module.COORDINATES)
+    r = float(np.hypot(st.q[coords.index("load_x")], st.q[coords.index("load_y")]))
+    if m["contacts"][0] < 3:
+        return 0.0, r, st.q
+    return float(m["margin"][0]), r, st.q
+
+
+def rated_load(margin_of, factor: float, m0: float = 500.0, rtol: float = 1e-3, m_max: float = 1e6) -> dict:
+    """The largest ``m`` with ``margin_of(m) ≥ factor``, by doubling from ``m0`` then bisection to ``rtol``.
+
+    Returns ``{"rated_kg", "evaluations", "margin_at_rated"}``; ``rated_kg`` is 0 if even ``m0/1024``
+    fails and ``m_max`` if the margin never falls below ``factor`` up to it.
+    """
+    calls = 0
+
+    def ok(m):
+        nonlocal calls
+        calls += 1
+        return margin_of(m) >= factor
+
+    lo, hi = 0.0, m0
+    while ok(hi):
+        lo, hi = hi, 2 * hi
+        if hi > m_max:
+            return {"rated_kg": m_max, "evaluations": calls, "bracket": [lo, m_max]}
+    if lo == 0.0:  # even m0 fails: look below it
+        hi_fail = hi
+        while hi_fail > m0 / 1024 and not ok(hi_fail / 2):
+            hi_fail /= 2
+        lo, hi = (hi_fail / 2, hi_fail) if hi_fail > m0 / 1024 else (0.0, hi_fail)
+    while hi - lo > rtol * max(hi, 1.0):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return {"rated_kg": lo, "evaluations": calls, "bracket": [lo, hi]}
+
+
+def static_point(module, base_p: np.ndarray, point: Point, factor: float, rtol: float = 1e-3) -> dict:
+    """The static rated load at ``point`` and the margin at it (one grid cell of ``loadchart.csv``)."""
+    cache = {}
+
+    def margin_of(m):
+        mu, r, _q = static_margin(module, base_p, point, m)
+        cache[m] = (mu, r)
+        return mu
+
+    res = rated_load(margin_of, factor, rtol=rtol)
+    mu, r, _q = static_margin(module, base_p, point, max(res["rated_kg"], 1e-6))
+    tip = rated_load(margin_of, 1.0, m0=max(res["rated_kg"], 1.0), rtol=rtol)
+    return {"slew_deg": point.slew_deg, "telescope_m": point.telescope_m, "radius_m": r,
+            "rated_kg": res["rated_kg"], "tipping_kg": tip["rated_kg"], "margin_at_rated": mu,
+            "evaluations": res["evaluations"] + tip["evaluations"] + 1}
