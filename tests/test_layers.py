@@ -73,6 +73,7 @@ ROOMS = {
     "view": ("cycle",),
     "sensitivity": ("cycle", "sweep", "robustness"),
     "fmu": (),  # reads the generated module and the engine only
+    "stability": ("cycle",),
 }
 
 #: layers that run the generated code and must not reach back past it
