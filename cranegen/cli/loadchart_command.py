@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..errors import UserError
 from ..files import writable_dir
-from .options import _say
+from .options import _print_json, _say
 
 
 def _grid(text: str, option: str, low: float, high: float, unit: str) -> list[float]:
@@ -48,10 +48,13 @@ def cmd_loadchart(args) -> int:
     out = writable_dir(Path(args.out), "-o/--out")
     t0 = time.perf_counter()
     p = module.parameters()
-    rows = load_chart(module, p, angles, telescopes, factor, out, progress=not args.quiet)
+    rows = load_chart(module, p, angles, telescopes, factor, out, progress=not args.quiet and not args.json)
     write_csv(rows, out / "loadchart.csv")
     polar = polar_margins(module, p, rows, args.polar_mass)
     files = plot(rows, polar, args.polar_mass, factor, out, f"{module.MODEL_NAME}, {args.variant}: static load chart")
+    if args.json:
+        _print_json({"out": str(out), "factor": factor, "points": rows})
+        return 0
     _say(args, f"loadchart: {len(rows)} points in {time.perf_counter() - t0:.1f} s; wrote {out / 'loadchart.csv'}, "
                + ", ".join(str(f) for f in files))
     return 0

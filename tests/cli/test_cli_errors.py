@@ -474,7 +474,7 @@ def _options(subparser) -> dict:
 def test_option_names_are_consistent_across_subcommands():
     commands = _subcommands()
     results = {"build", "describe", "simulate", "report", "calibrate", "convergence", "sweep", "robustness",
-               "optimize", "compare", "animate", "view", "plot", "sensitivity"}
+               "optimize", "compare", "animate", "view", "plot", "sensitivity", "loadchart"}
     for name, sp in commands.items():
         opts = _options(sp)
         assert {"-q", "--quiet"} <= set(opts), f"{name} lacks -q/--quiet"

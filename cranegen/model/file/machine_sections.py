@@ -470,7 +470,7 @@ class MachineSections(FieldReader):
         for k, v in enumerate(row):
             if not _known(v, names):
                 self.fail(f"{field}[{k}]", f"undefined parameter {v!r}{did_you_mean(v, names)} "
-                                           f"(allowed: a parameter name, {unit})")
+                                           f"(allowed: a parameter name, N/m or N*s/m)")
         return tuple(row)
 
     # -- loads and variants --------------------------------------------------------------
