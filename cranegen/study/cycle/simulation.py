@@ -57,8 +57,9 @@ def simulate_many(variant: str, scenarios: list[Scenario], step: float | None = 
     from ...engine.batched import integrate_many
 
     module = scenarios[0].machine.module(variant)
-    if any(sc.wind_pieces() for sc in scenarios):
-        # the batched block holds each lane's parameters through a call: gust series run one at a time
+    if any(sc.wind_pieces() or sc.initial_for(variant) for sc in scenarios):
+        # the batched block holds each lane's parameters through a call, and starts every lane from its
+        # statics at rest: gust series and starts away from rest ([initial]) run one at a time
         return [_simulate_or_failure(variant, sc, step, timeout) for sc in scenarios]
     if any(sc.machine is not scenarios[0].machine for sc in scenarios):
         raise ValueError("simulate_many: the scenarios are for different machines")
