@@ -28,8 +28,10 @@ class Alternative:
     ``offset`` is the rigid loads' ``hang_offset``; ``slings`` how the box's sling length follows
     (``"reach"``: to the top corners at that offset, ``"rope"``: as long as the lumped rope); ``yaw_deg``
     turns the rigid loads about the vertical from their start (deg); ``support_scale`` multiplies every
-    support's stiffness.  ``refit``: the alternative changes the lumped mass's own run, so the lumped row is
-    fitted again before the rigid loads are compared.
+    support's stiffness, ``rope_scale`` the rope's and the slings' (their damping by the square root, so
+    each keeps its damping ratio).  A candidate that changes the lumped mass's own run has its lumped row
+    fitted again before the rigid loads are compared; a *probe* (``candidate=False``) is not a candidate
+    default but evidence of what a mechanism does to the deviations, and is never refitted.
     """
 
     name: str
@@ -39,10 +41,17 @@ class Alternative:
     slings: str = "reach"
     yaw_deg: float = 0.0
     support_scale: float = 1.0
+    rope_scale: float = 1.0
+    candidate: bool = True
     changes_lumped: bool = field(init=False)
 
     def __post_init__(self):
-        object.__setattr__(self, "changes_lumped", self.support_scale != 1.0)
+        object.__setattr__(self, "changes_lumped", self.support_scale != 1.0 or self.rope_scale != 1.0)
+
+    @property
+    def refit(self) -> bool:
+        """Whether the lumped row is fitted again first: a candidate that changes the lumped mass's run."""
+        return self.candidate and self.changes_lumped
 
     def scenario_changes(self, defaults: dict) -> dict:
         """The scenario changes (TOML layout) that realise this alternative on a machine whose parameters
@@ -52,12 +61,13 @@ class Alternative:
         parameters = {"hang_offset": self.offset}
         parameters["sling_length"] = D if self.slings == "rope" else sling_reach(D, a, b, c, self.offset)
         for name, value in defaults.items():
-            # a stiffer base of the same build: stiffness × s, damping × √s, so every support keeps its
-            # damping ratio
-            if self.support_scale != 1.0 and name.endswith(("_kz", "_kxy")):
-                parameters[name] = value * self.support_scale
-            elif self.support_scale != 1.0 and name.endswith(("_cz", "_cxy")):
-                parameters[name] = value * math.sqrt(self.support_scale)
+            # a stiffer element of the same build: stiffness × s, damping × √s, so it keeps its damping ratio
+            for scale, stiff, damp in ((self.support_scale, ("_kz", "_kxy"), ("_cz", "_cxy")),
+                                       (self.rope_scale, ("_EA",), ("rope_damping", "sling_damping"))):
+                if scale != 1.0 and name.endswith(stiff):
+                    parameters[name] = value * scale
+                elif scale != 1.0 and name.endswith(damp):
+                    parameters[name] = value * math.sqrt(scale)
         out: dict = {"parameters": parameters}
         if self.yaw_deg:
             out["initial"] = {"load_psi": {"offset": math.radians(self.yaw_deg), "velocity": 0.0}}
@@ -91,6 +101,17 @@ ALTERNATIVES: tuple[Alternative, ...] = (
                 "the supports' stiffnesses are assumed (docs/spec.md §3); a base ten times stiffer shows what of "
                 "the deviations, and of their dependence on the load mass, the base's own motion carries",
                 offset=1.0, support_scale=10.0),
+    # probes: not candidates, evidence of what moves the deviations and their dependence on the mass
+    Alternative("probe-stiff-ropes", "probe: the default with ropes and slings ten times stiffer",
+                "the ropes' and slings' axial modes (rope 14 Hz at 1000 kg, 10 Hz at 2000 kg) depend on the load "
+                "mass; ten times stiffer, they leave the drives' band", offset=1.0, rope_scale=10.0, candidate=False),
+    Alternative("probe-stiff-base", "probe: the default on a base ten times stiffer, not refitted",
+                "the base's own motion, whose share grows with the load mass, without refitting the lumped row",
+                offset=1.0, support_scale=10.0, candidate=False),
+    Alternative("probe-offset-half", "probe: halfway between the centres level and the tops level (h = 0.5)",
+                "a point between two rules, to see whether the deviations move smoothly with the hang", offset=0.5, candidate=False),
+    Alternative("probe-offset-minus-half", "probe: halfway between the centres level and the bottoms level "
+                "(h = -0.5)", "as above, on the other side", offset=-0.5, candidate=False),
 )
 
 

@@ -63,6 +63,24 @@ def statements_table(alternatives, results: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def mass_cells(result: dict, n: int = 5) -> list[tuple[float, tuple]]:
+    """The ``n`` cells ``(variant, indicator, phase)`` whose δ differs most between the two masses, with the
+    difference (points), largest first."""
+    m1, m2 = MASSES
+    spreads = [(abs(d - result["deltas"][(v, k, ph, m2)]), (v, k, ph))
+               for (v, k, ph, m), d in result["deltas"].items() if m == m1 and math.isfinite(d)]
+    return sorted(spreads, key=lambda s: (-s[0], s[1]))[:n]
+
+
+def mass_table(alternatives, results: dict) -> str:
+    """Markdown: per alternative the five cells that move most with the load mass."""
+    lines = ["| alternative | the five cells that move most between 1000 and 2000 kg (points) |", "|---|---|"]
+    for alt in alternatives:
+        cells = ", ".join(f"{v} {SYMBOL[k]} {ph} {s:.2f}" for s, (v, k, ph) in mass_cells(results[alt.name]))
+        lines.append(f"| `{alt.name}` | {cells} |")
+    return "\n".join(lines) + "\n"
+
+
 def delta_table(name: str, result: dict, machine) -> str:
     """Markdown: the alternative's δ (%) of every cell, rows (variant, indicator, mass), columns phases."""
     phases = machine.phase_names
@@ -106,7 +124,8 @@ def write_results(out: Path, alternatives, results: dict, machine) -> list[Path]
                for alt in alternatives}
     files.append(write_json(out / "summary.json", summary))
     text = ["# Model-form study: the alternatives against the paper's Discussion", "",
-            statements_table(alternatives, results), "## Every deviation, per alternative", "",
+            statements_table(alternatives, results), "## What moves with the load mass", "",
+            mass_table(alternatives, results), "## Every deviation, per alternative", "",
             "δ = (X_variant − X_lumped)/X_variant · 100 % (eq. (7)), %.", ""]
     text += [delta_table(alt.name, results[alt.name], machine) for alt in alternatives]
     write_atomic(out / "model-form.md", "\n".join(text))

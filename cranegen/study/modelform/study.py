@@ -157,7 +157,7 @@ def model_form(out: str | Path, alternatives: str | None = None, scenario: Scena
     with dask_client(workers, scheduler, client) as cluster:
         for alt in chosen:
             scenarios[alt.name] = alternative_scenario(base, alt)
-            if alt.changes_lumped:
+            if alt.refit:
                 scenarios[alt.name], refits[alt.name] = refit(scenarios[alt.name], alt, out, cluster, log)
         sweep, ids = plan(scenarios)
         log(f"model-form: {len(chosen)} alternatives, {len(sweep.runs)} distinct runs "
