@@ -26,9 +26,10 @@ from ..errors import UserError
 
 NAME = "paper-crane-calibrated"
 
-#: how the rigid loads hang against the lumped mass (parameter ``hang_offset`` h of the sphere and the box):
+#: how the rigid loads hang against the lumped mass (parameter ``hang_offset`` h of the sphere and the box; 0: the
+#: centres equally deep, the structure the paper's Discussion favours among the defensible ones):
 #: the load's centre ``hang_depth + h·r`` below the hook, r its half height (docs/model-form.md)
-HANG_OFFSET = 1.0
+HANG_OFFSET = 0.0
 
 
 def _fmt(x: float) -> str:

@@ -74,16 +74,17 @@ class Alternative:
         return out
 
 
-#: the default's structure (``hang_offset`` = 1 in the calibrated model; docs/model-form.md says why)
-DEFAULT = "top-at-lumped"
+#: the default's structure (``hang_offset`` = 0 in the calibrated model): the paper's Discussion decided it
+#: against the one chosen first, ``top-at-lumped`` (docs/model-form.md says how)
+DEFAULT = "same-centre"
 
 ALTERNATIVES: tuple[Alternative, ...] = (
-    Alternative("top-at-lumped", "the load's top where the lumped mass is (the default)",
+    Alternative("top-at-lumped", "the load's top where the lumped mass is (chosen first, before the comparison)",
                 "one crane and one rigging: the lumped mass is the load idealised as a point at the end of its "
                 "suspension, and a body of finite size hangs below that point; the paper's initial position is "
                 "the end of the suspension in all three models (the sphere's rope as long as the lumped rope, "
                 "the box's top face centred at the lumped mass's depth)", offset=1.0),
-    Alternative("same-centre", "the centres of mass equally deep (the spec's reading, the former default)",
+    Alternative("same-centre", "the centres of mass equally deep (the spec's reading; the default)",
                 "the paper's initial position read as every load's centre of mass: the three are compared as "
                 "pendulums of one depth; the sphere's rope is shorter by R, the box's top face c/2 higher",
                 offset=0.0),

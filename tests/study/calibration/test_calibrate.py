@@ -39,7 +39,10 @@ def test_a_point_of_the_unknowns_is_a_scenario_and_back():
     space = Space(builtin_machine())
     base = default_scenario()
     values = space.values_of(base)
-    assert set(values) == set(space.names) and len(space) == 22
+    # 5 per driven phase less the stroke scales of the column's rotation and the telescope (the paper's strokes:
+    # no lever geometry between the drive and its coordinate), the free swing, the hang depth
+    assert set(values) == set(space.names) and len(space) == 20
+    assert "rotation_stroke_scale" not in space.names and "telescoping_stroke_scale" not in space.names
     rng = np.random.default_rng(3)
     point = space.from_unit(rng.random(len(space)))
     changes = space.changes(point)
@@ -141,9 +144,14 @@ def test_the_default_cycle_is_the_committed_calibration_and_meets_the_paper():
         assert model == pytest.approx(row["model_J"], rel=1e-9)
         errors.append(model / row["paper_J"] - 1)
     assert len(errors) == 30 and max(abs(e) for e in errors) == pytest.approx(record["worst_error"], rel=1e-9)
-    assert record["worst_error"] <= 0.10  # the issue's bound over all 30 numbers
-    # the E_max rows: the issue's 3 % (the committed fit: 2.68 %, docs/calibration.md)
-    assert max(abs(r["error"]) for r in record["fit"] if r["indicator"] == "E_max") <= 0.03
+    # Issue 18's bounds (10 % over all 30, 3 % on the E_max rows) held only with the column's and the
+    # telescope's strokes moved (-7.6 deg, 0.995 m) and the lowering ramp at 0.1; with the paper's strokes
+    # and ramps >= 0.2 (issue 30) the best fit found is 15.7 % and 4.1 % (docs/calibration.md says what
+    # conflicts): the committed record must be no worse than that
+    assert record["worst_error"] <= 0.158
+    assert max(abs(r["error"]) for r in record["fit"] if r["indicator"] == "E_max") <= 0.042
+    # the strokes the paper gives for drives acting directly are the scenario's
+    assert sc.data["strokes"]["d1_column_deg"] == [90.0, 0.0] and sc.data["strokes"]["d4_telescope_m"] == [1.42, 0.92]
 
 
 def test_the_calibrated_model_file_is_the_nominal_one_with_the_committed_cycle():

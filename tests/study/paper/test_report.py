@@ -26,7 +26,10 @@ SHORT = {"cycle": {"lifting": [0.0, 0.05], "telescoping": [0.05, 0.1], "lowering
          # the moves fill their short phases: no rests
          "motion": {k: {"rest_before": 0.0, "rest_after": 0.0, "ramp": 0.5}  # cycloids
                     for k in ("d1_column_deg", "d2_cylinder1_m", "d3_cylinder2_m", "d4_telescope_m")},
-         "integration": {"step_box_s": 5e-4}}
+         "integration": {"step_box_s": 5e-4},
+         # the spec's hang depth, not the calibration's: the step study's convergence below is measured with
+         # the short cycle's slack rope, whose kink falls where the rope's length puts it in the step grid
+         "parameters": {"hang_depth": 1.615}}
 VARIANTS = ("lumped", "box")
 MASSES = (1000.0, 1500.0)
 
