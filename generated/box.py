@@ -572,12 +572,16 @@ ADJOINT_UNIT = 'box_adjoint.c'
 #: the unit that advances BATCH_LANES runs at once (rhs, outputs and their RK4 block over the runs)
 BATCH_UNIT = 'box_batch.c'
 BATCH_LANES = 4
+#: the first and last RK4 stages of a step sit this fraction of the step inside it (CRANEGEN_EDGE of the C
+#: blocks): the right limit of its start and the left limit of its end, so a drive's acceleration jumping at
+#: a step boundary costs RK4 no order; the engine's other steppers read it from here
+RK4_STAGE_OFFSET = 1e-09
 #: sha256 of each C file
-SOURCE_SHA256 = {'box.c': 'a700ab63a290b1cc880f68577ddcd247577b86779137fd4ad46484a160989a9a',
+SOURCE_SHA256 = {'box.c': '43222a719890c2ced7ac82d8d51b5325d384abf6f082da9ea07ad3238a46c478',
  'box_statics.c': '7dfc30e87c046998babfd00734dcc8aae3cba0ffdab7895ce440f44a4f5cc132',
  'box_driven.c': 'b9558e987005d71a0ebcdaea4b912e6fbbc2af3fd5333d5ffab80113be86ad2a',
  'box_adjoint.c': 'af00ba2666677e5e63dce0fe28235af96c42f1cff99beac394d4af295510c995',
  'box_inspect.c': '06380df9be3f0daba53a81f4c63566a46b5fe419f32f02c30bc4ee7cc4a43100',
- 'box_batch.c': '6d815d90e1cb0c30b4c144eeaecb1628d7e47aa531c36e7546ceed1c837285a7'}
+ 'box_batch.c': '265d4d27a03624161b0f80bf180cb65afda7e0b79cd9022cbbd93af9142bfea1'}
 
 _bind_module(globals())

@@ -32,7 +32,7 @@
 #define CRANEGEN_NX 42
 #define CRANEGEN_NP 92
 #define CRANEGEN_NY 38
-#define CRANEGEN_EDGE 1e-9
+#define CRANEGEN_EDGE 1e-09  /* RK4_STAGE_OFFSET of cranegen/codegen/emit.py */
 
 typedef double cranegen_lanes __attribute__((vector_size(32)));
 #define CRANEGEN_SPLAT(c) ((cranegen_lanes){(c), (c), (c), (c)})

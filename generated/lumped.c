@@ -10809,14 +10809,15 @@ CASADI_SYMBOL_EXPORT int lumped_outputs_work_bytes(casadi_int *sz_arg, casadi_in
  *
  * Time is t0 + (i * substeps + s) * h, computed from integers at each step,
  * so it does not accumulate rounding error.  The k1 and k4 stages are
- * evaluated 1e-9 h inside the step (the right limit of its start, the left
+ * evaluated CRANEGEN_EDGE h inside the step (the right limit of its start, the left
  * limit of its end): with drive windows [t_start, t_end) on the step grid, a
  * jump of a drive's acceleration then falls between two steps and costs RK4
  * no order of accuracy.
  * ------------------------------------------------------------------------ */
 
 #define CRANEGEN_NX 36
-#define CRANEGEN_EDGE 1e-9  /* the first and last RK4 stages sit this fraction of h inside the step */
+#define CRANEGEN_EDGE 1e-09  /* the first and last RK4 stages sit this fraction of h inside the step
+                                   (RK4_STAGE_OFFSET of cranegen/codegen/emit.py) */
 #define CRANEGEN_NY 35
 
 typedef struct {

@@ -545,12 +545,16 @@ ADJOINT_UNIT = 'lumped_adjoint.c'
 #: the unit that advances BATCH_LANES runs at once (rhs, outputs and their RK4 block over the runs)
 BATCH_UNIT = 'lumped_batch.c'
 BATCH_LANES = 4
+#: the first and last RK4 stages of a step sit this fraction of the step inside it (CRANEGEN_EDGE of the C
+#: blocks): the right limit of its start and the left limit of its end, so a drive's acceleration jumping at
+#: a step boundary costs RK4 no order; the engine's other steppers read it from here
+RK4_STAGE_OFFSET = 1e-09
 #: sha256 of each C file
-SOURCE_SHA256 = {'lumped.c': '11cba2f38f5fe90ca4733f3c201a2928d570c2b5f5294225f8731d58702dc7c4',
+SOURCE_SHA256 = {'lumped.c': '40b3a1f25c382e7c8f73209ee94ce7de0cee9f4cc3046cf255966042e66e0b67',
  'lumped_statics.c': '731b1509ee42df821fa90decc587b2a7ae9e50a86e09d1cd695a54cbc6a005e9',
  'lumped_driven.c': '0f56ffcd552231c5184acf97875c25f3d2570a6ca9b3de3eeb8dd0878c222033',
  'lumped_adjoint.c': '6229dfe84d5829b55af3143c2d1cd24302368fda4eb944839b2fc0e288c9479b',
  'lumped_inspect.c': '9580bf0dbda8c5e6342bea5e7b8ecdb6f2d850f6991cadfdc660c3acb187fca5',
- 'lumped_batch.c': '4c91f56d0f44dc398d7c921c23732a8c65ac9ce1150401a63a6441253e82c38d'}
+ 'lumped_batch.c': '2d2686cd45c5b0827aefb3bd59f8d17e94d4840041edc46c08b8bd295a91ca78'}
 
 _bind_module(globals())

@@ -565,12 +565,16 @@ ADJOINT_UNIT = 'sphere_adjoint.c'
 #: the unit that advances BATCH_LANES runs at once (rhs, outputs and their RK4 block over the runs)
 BATCH_UNIT = 'sphere_batch.c'
 BATCH_LANES = 4
+#: the first and last RK4 stages of a step sit this fraction of the step inside it (CRANEGEN_EDGE of the C
+#: blocks): the right limit of its start and the left limit of its end, so a drive's acceleration jumping at
+#: a step boundary costs RK4 no order; the engine's other steppers read it from here
+RK4_STAGE_OFFSET = 1e-09
 #: sha256 of each C file
-SOURCE_SHA256 = {'sphere.c': '0118dcffc41e889ec31649d902332b0953a14c78e640b42a2c19345610bea28d',
+SOURCE_SHA256 = {'sphere.c': '12d36b0e689b8cf23896161871299c9b4dc8071ea0aa885abf253e015312f27f',
  'sphere_statics.c': '74b49a3142dbcd112b94e20a631455871789bafc91aa68a4aea1dea7b5ae6adf',
  'sphere_driven.c': 'b0b780992d2986c02549135f0118a6d1c335bac2c2bedecb1592b4c61c3cc149',
  'sphere_adjoint.c': 'fb1af764b54dddbc1cec96496f880803aa470e035a7e5125ad314ab7c1210785',
  'sphere_inspect.c': 'd641f06a43d16adbf48aef6a7844bfa57f5b88135d10e899b0ee2222e1ea2920',
- 'sphere_batch.c': '1aee6127c2bf15fae57b015faf29750db479d822af6e9f11e6f75030864c7d4e'}
+ 'sphere_batch.c': '641018df600c90e18002b1c3cff5312b917c5d062b10222161e847ef1c13b5cc'}
 
 _bind_module(globals())

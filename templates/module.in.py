@@ -69,6 +69,10 @@ ADJOINT_UNIT = ${adjoint_unit}
 #: the unit that advances BATCH_LANES runs at once (rhs, outputs and their RK4 block over the runs)
 BATCH_UNIT = ${batch_unit}
 BATCH_LANES = ${batch_lanes}
+#: the first and last RK4 stages of a step sit this fraction of the step inside it (CRANEGEN_EDGE of the C
+#: blocks): the right limit of its start and the left limit of its end, so a drive's acceleration jumping at
+#: a step boundary costs RK4 no order; the engine's other steppers read it from here
+RK4_STAGE_OFFSET = ${stage_offset}
 #: sha256 of each C file
 SOURCE_SHA256 = ${source_sha256}
 

@@ -32,7 +32,7 @@
 #define CRANEGEN_NX ${nx}
 #define CRANEGEN_NP ${np}
 #define CRANEGEN_NY ${ny}
-#define CRANEGEN_EDGE 1e-9
+#define CRANEGEN_EDGE ${stage_offset}  /* RK4_STAGE_OFFSET of cranegen/codegen/emit.py */
 
 typedef double cranegen_lanes __attribute__((vector_size(${lane_bytes})));
 #define CRANEGEN_SPLAT(c) ((cranegen_lanes){${splat}})

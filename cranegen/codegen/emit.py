@@ -34,6 +34,14 @@ from ..model.describe import describe, fingerprint
 from .function_registry import FunctionSet, drive_span
 from .batch_lanes import LANES, lane_function
 
+#: The first and last RK4 stages of a step are evaluated this fraction of the step h inside it, at the
+#: right limit of its start and the left limit of its end: with drive windows on the step grid, a jump of
+#: a drive's acceleration then falls between two steps and costs RK4 no order.  Far above the rounding of
+#: t, far below any physics.  The one definition: rendered into the C blocks (``CRANEGEN_EDGE`` of
+#: ``templates/rk4_block.in.c`` and ``rk4_batch.in.c``) and declared in every generated module
+#: (``RK4_STAGE_OFFSET``), where the engine's CasADi and driven steppers and the FMU read it.
+RK4_STAGE_OFFSET = 1e-9
+
 TEMPLATES = Path(__file__).resolve().parents[2] / "templates"
 if not TEMPLATES.is_dir():  # installed package: templates ship inside it
     TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
@@ -137,6 +145,7 @@ def _rk4_batch(fs: FunctionSet) -> str:
         lane_bytes=8 * LANES, splat=", ".join(["(c)"] * LANES), nx=rhs.size1_in(0), np=rhs.size1_in(2),
         ny=out.size1_out(0), phi_first=phi_first, n_phi=phi_stop - phi_first,
         rhs_lanes=lane_function(rhs, f"{name}_rhs_lanes"), outputs_lanes=lane_function(out, f"{name}_outputs_lanes"),
+        stage_offset=repr(RK4_STAGE_OFFSET),
     )
 
 
@@ -151,7 +160,7 @@ def _rk4_block(fs: FunctionSet) -> str:
         "rk4_block.in.c", variant=name, nx=rhs.size1_in(0), ny=ny,
         sz_arg=max(rhs.sz_arg(), out.sz_arg()), sz_res=max(rhs.sz_res(), out.sz_res()),
         sz_iw=max(1, rhs.sz_iw(), out.sz_iw()), sz_w=max(1, rhs.sz_w(), out.sz_w()),
-        phi_first=phi_first, n_phi=ncons,
+        phi_first=phi_first, n_phi=ncons, stage_offset=repr(RK4_STAGE_OFFSET),
     )
 
 
@@ -213,6 +222,7 @@ def module_source(fs: FunctionSet, source_sha: dict) -> str:
         adjoint_unit=repr(adjoint_unit(fs)),
         batch_unit=repr(batch_unit(fs)),
         batch_lanes=LANES,
+        stage_offset=repr(RK4_STAGE_OFFSET),
     )
 
 

@@ -43,9 +43,6 @@ def _as_ptr(a: np.ndarray):
     return a.ctypes.data_as(_P_DOUBLE)
 
 
-#: the first and last RK4 stages sit this fraction of the step inside it (CRANEGEN_EDGE of the C block)
-EDGE = 1e-9
-
 #: the roles a run needs: the units holding them are compiled when the back end opens
 RUN_ROLES = ("rhs", "outputs", "statics")
 #: roles a run calls a few times (the statics solve, inspection): a unit holding only these is
@@ -241,14 +238,17 @@ class CasadiBackend:
     ----------
     functions : role → ``casadi.Function`` (the serialized functions, in ``FUNCTIONS`` order)
     phi : slice of the constraint residuals Φ among the outputs
+    stage_offset : the module's ``RK4_STAGE_OFFSET``: the first and last RK4 stages sit this fraction of
+        the step inside it, as in its C block
     """
 
     name = "casadi"
     batch_lanes = 0  # no batched block: many runs are stepped one at a time
 
-    def __init__(self, functions: dict, phi: slice):
+    def __init__(self, functions: dict, phi: slice, stage_offset: float):
         self.functions = functions
         self._phi = phi
+        self._edge = stage_offset
         self._step = None
 
     @classmethod
@@ -256,7 +256,7 @@ class CasadiBackend:
         """The serialized functions of a generated module, from the cache or regenerated into it."""
         fns = ca.StringDeserializer(_serialized_text(namespace).strip()).unpack()
         start, stop = namespace["OUTPUT_SLICES"]["Phi"]
-        return cls(dict(zip(namespace["FUNCTIONS"], fns)), slice(start, stop))
+        return cls(dict(zip(namespace["FUNCTIONS"], fns)), slice(start, stop), namespace["RK4_STAGE_OFFSET"])
 
     def differentiable(self, role: str) -> ca.Function:
         """``role`` itself: CasADi differentiates its own expression graph."""
@@ -266,8 +266,8 @@ class CasadiBackend:
         """One classical RK4 step ``x + h/6 (k1 + 2 k2 + 2 k3 + k4)`` over the ``rhs`` function.
 
         ``t1`` and ``t4`` are the times of the first and the last stage, the right
-        limit of the step's start and the left limit of its end (:data:`EDGE`,
-        as in the C block, ``templates/rk4_block.in.c``).
+        limit of the step's start and the left limit of its end (the module's
+        ``RK4_STAGE_OFFSET``, as in the C block, ``templates/rk4_block.in.c``).
         """
         if self._step is None:
             rhs = self.functions["rhs"]
@@ -288,8 +288,8 @@ class CasadiBackend:
         for i in range(n_out):
             for s in range(substeps):
                 t = t0 + (step0 + i * substeps + s) * h
-                t_first = t + EDGE * h
-                t_last = t0 + (step0 + i * substeps + s + 1) * h - EDGE * h
+                t_first = t + self._edge * h
+                t_last = t0 + (step0 + i * substeps + s + 1) * h - self._edge * h
                 x[:] = np.asarray(step(x, t, h, t_first, t_last, p)).ravel()
             X[i] = x
             Y[i] = np.asarray(outputs(x, t0 + (step0 + (i + 1) * substeps) * h, p)).ravel()

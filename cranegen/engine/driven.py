@@ -8,7 +8,7 @@ block,
 ``x_{k+1} = x_k + h/6 (k1 + 2 k2 + 2 k3 + k4)``,
 
 with the four stages at ``t_k + εh``, ``t_k + h/2`` (twice) and
-``t_{k+1} − εh`` (:data:`~cranegen.engine.backends.EDGE`), so a profile whose
+``t_{k+1} − εh`` (ε the generated module's ``RK4_STAGE_OFFSET``), so a profile whose
 acceleration jumps at a step boundary costs no order — the same stage times as
 the law's runs, and with the same reference a driven run equals a law run to
 rounding.
@@ -42,20 +42,25 @@ from typing import Callable
 
 import numpy as np
 
-from .backends import EDGE
 from .initial import initial_state
 from .integrate import BLOCK_SECONDS, Run, _progress_bar, record_blocks
 from .statics import solve_statics
 
-#: the four RK4 stage times of a step, as fractions of h from the step's start
-STAGE_FRACTIONS = (EDGE, 0.5, 0.5, 1.0 - EDGE)
 BLOCK_STEPS = 2000  # steps per CasADi call of a run: progress and Ctrl-C granularity
 
 
-def stage_times(t0: float, h: float, n: int, first: int = 0) -> np.ndarray:
-    """``(n, 4)`` stage times (s) of steps ``first … first+n−1`` from ``t0`` (time from integers)."""
+def stage_fractions(module) -> tuple[float, float, float, float]:
+    """The four RK4 stage times of a step as fractions of h from its start: ``(ε, 1/2, 1/2, 1 − ε)``,
+    ε the module's ``RK4_STAGE_OFFSET`` (the stages of its compiled block)."""
+    edge = module.RK4_STAGE_OFFSET
+    return (edge, 0.5, 0.5, 1.0 - edge)
+
+
+def stage_times(module, t0: float, h: float, n: int, first: int = 0) -> np.ndarray:
+    """``(n, 4)`` stage times (s) of steps ``first … first+n−1`` from ``t0`` (time from integers), at
+    :func:`stage_fractions` of ``module``'s step."""
     k = np.arange(first, first + n, dtype=float)[:, None]
-    return t0 + (k + np.asarray(STAGE_FRACTIONS)[None, :]) * h
+    return t0 + (k + np.asarray(stage_fractions(module))[None, :]) * h
 
 
 class DrivenStepper:
@@ -253,7 +258,7 @@ def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np
     def advance(done: int, k: int):
         nonlocal current
         n_steps = k * substeps
-        T = stage_times(t0, h, n_steps, first=done * substeps)  # (n_steps, 4)
+        T = stage_times(module, t0, h, n_steps, first=done * substeps)  # (n_steps, 4)
         U = reference(T)  # (n_steps, 4, nu)
         U_rec = reference(t0 + (done + 1 + np.arange(k)) * rec)  # (k, nu): at the recorded times
         if fast is not None:

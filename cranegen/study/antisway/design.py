@@ -83,7 +83,7 @@ class ResidualProblem:
         self.stepper = stepper or DrivenStepper(s.module, differentiable=True)
         nd, nu = len(s.drive_names), self.stepper.nu
         k = s.drive_names.index(s.drive)
-        tau = ((stage_times(s.t_start, h, N) - s.t_start) / T).ravel()  # column 4j + stage of step j
+        tau = ((stage_times(s.module, s.t_start, h, N) - s.t_start) / T).ravel()  # column 4j + stage of step j
         delta = s.end - s.start
         G, const = self._affine(tau, delta, T)
         U0 = np.zeros((nu, 4 * N))

@@ -278,7 +278,7 @@ def residual_energy(setup: PhaseSetup, profile: dp.Profile, stepper: DrivenStepp
     computed in one compiled call (no recording): what the sensitivity curves evaluate many times."""
     stepper = stepper or DrivenStepper(setup.module)
     N, cols = _observed_columns(setup, profile.t_end - setup.t_start, observe)
-    u = setup.reference(profile)(stage_times(setup.t_start, setup.step, N))  # (N, 4, nu)
+    u = setup.reference(profile)(stage_times(setup.module, setup.t_start, setup.step, N))  # (N, 4, nu)
     U = np.ascontiguousarray(u.transpose(2, 0, 1).reshape(stepper.nu, 4 * N))
     X = np.asarray(stepper.steps(N)(setup.x_start, U, setup.step, setup.p))
     if not np.isfinite(X).all():

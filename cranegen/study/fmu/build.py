@@ -23,7 +23,6 @@ import zipfile
 from pathlib import Path
 
 from ...engine import compiler
-from ...engine.backends import EDGE
 from ...errors import UserError
 from .description import model_description, model_header, variables_header
 from .variables import fmu_variables
@@ -69,7 +68,7 @@ def fmu_sources(module) -> dict[str, bytes]:
     for name in ENGINE_FILES:
         src[name] = (ENGINE / name).read_bytes()
     variables = fmu_variables(module)
-    src["cranegen_model.h"] = model_header(module, EDGE).encode()
+    src["cranegen_model.h"] = model_header(module, module.RK4_STAGE_OFFSET).encode()
     # the GUID names this content: every source and the description with the GUID left out
     digest = hashlib.sha256()
     for name in sorted(src):

@@ -109,7 +109,7 @@ def model_header(module, edge: float) -> str:
              f"#define CG_TENSION_FIRST {t0}", f"#define CG_N_TENSIONS {t1 - t0}",
              f"#define CG_GRAVITY {names.index('gravity')}",
              f"#define CG_DEFAULT_STEP {_num(module.DEFAULT_STEP)}",
-             f"#define CG_EDGE {_num(edge)} /* the RK4 stages' offset inside a step, as engine/backends.py EDGE */",
+             f"#define CG_EDGE {_num(edge)} /* the RK4 stages' offset inside a step, the module's RK4_STAGE_OFFSET */",
              f"#define CG_N_HELD {len(held)}", f"#define CG_N_MASS {len(masses)}",
              _array("double", "CG_DEFAULTS", [v[0] for v in module.PARAMETERS.values()], _num),
              _array("double", "CG_INITIAL_GUESS", list(module.INITIAL_GUESS), _num),
