@@ -101,12 +101,13 @@ def build_parser() -> argparse.ArgumentParser:
     _common(r)
 
     cm = sub.add_parser("compare", help="Tables 2-4 (eq. (7) deviations) between any runs, against a reference "
-                                         "you name")
+                                         "run")
     cm.add_argument("runs", nargs="+", metavar="[LABEL=]DIR",
                     help="run folders (cranegen simulate -o DIR, or a report's runs/<case>); LABEL names a run "
                          "(default: its load variant)")
-    cm.add_argument("--reference", required=True, metavar="LABEL",
-                    help="the run (label) the deviations are taken from, in each load-mass group")
+    cm.add_argument("--reference", metavar="LABEL",
+                    help="the run (label) the deviations are taken from, in each load-mass group (default: the "
+                         "run whose load is the lumped mass, else the first run)")
     cm.add_argument("--any-cycle", action="store_true",
                     help="compare runs of different cycles (phase windows, law, strokes) anyway")
     cm.add_argument("-o", "--out", type=_folder, metavar="DIR",

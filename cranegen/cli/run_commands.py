@@ -136,6 +136,9 @@ def cmd_compare(args) -> int:
 
     runs = compare.labelled(args.runs)
     compare.check_same_cycle(runs, args.any_cycle)
+    if args.reference is None:
+        args.reference = compare.default_reference(runs)
+        _say(args, f"reference: {args.reference!r} (allowed: --reference LABEL to name another)")
     records = compare.table_records([(label, s) for label, _f, s in runs], args.reference)
     if args.out is not None:
         writable_dir(args.out, "-o/--out")

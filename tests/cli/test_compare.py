@@ -211,3 +211,19 @@ def test_compare_delta_figure_draws_eq7(tmp_path, capsys, monkeypatch):
     # the δ chart names the user's reference and labels
     (legend,) = [leg for title, leg in seen["figures"] if title == "Deviation δ from 'calm' of the same load mass, eq. (7)"]
     assert legend == ["windy, 1000 kg"]
+
+
+@pytest.mark.parametrize("variants, expected", [(("box", "lumped", "sphere"), "lumped"), (("box", "sphere"), "box")])
+def test_reference_defaults_to_the_lumped_mass_else_the_first_run(tmp_path, capsys, variants, expected):
+    folders = [_run(tmp_path / v, v, 1000.0, [1000.0 + 100 * k, 200.0]) for k, v in enumerate(variants)]
+    code, out, err = _cli(capsys, "compare", *folders, "--json")
+    assert code == 0, err
+    records = {(r["variant"], r["phase"]): r for r in json.loads(out)["records"]}
+    assert records[(expected, 1)]["delta_E_max"] is None  # the reference: no deviation of its own
+    ref = 1000.0 + 100 * variants.index(expected)
+    for k, v in enumerate(variants):
+        if v != expected:
+            run = 1000.0 + 100 * k
+            assert records[(v, 1)]["delta_E_max"] == pytest.approx((run - ref) / run * 100, rel=1e-14)
+    code, out, err = _cli(capsys, "compare", *folders)
+    assert code == 0 and f"reference: {expected!r}" in out, err

@@ -1,11 +1,12 @@
-"""The paper's indicators for any runs: Tables 2–4 with eq. (7) deviations against a reference the user names.
+"""The paper's indicators for any runs: Tables 2–4 with eq. (7) deviations against a reference run.
 
 A *run* is a folder that ``cranegen simulate`` (or ``cranegen report``, in
 ``runs/``) wrote: its ``summary.json`` holds the load mass, the variant, the
 per-phase indicators E_max, Ē, Ê (J) and the scenario it ran.  Each run
 gets a *label* — its variant, or the name given as ``LABEL=DIR`` — and the
 runs are grouped by load mass; in every group the run labelled
-``reference`` is the reference of eq. (7),
+``reference`` is the reference of eq. (7) (by default the lumped mass's run,
+else the first: :func:`default_reference`),
 
 ``δX = (X_run − X_reference)/X_run · 100 %``,
 
@@ -95,6 +96,18 @@ def labelled(specs: Sequence[str]) -> list[tuple[str, Path, dict]]:
         seen[key] = folder
         runs.append((label, folder, s))
     return runs
+
+
+#: the variant of the paper's reference load (eq. (7)): the lumped mass
+LUMPED = "lumped"
+
+
+def default_reference(runs: Sequence[tuple[str, Path, Mapping]]) -> str:
+    """The label ``compare`` takes as the reference when none is named: the first run whose load is the
+    lumped mass (the paper's reference of eq. (7), as in the report), else the first run."""
+    if not runs:
+        raise UserError("no runs to compare (allowed: one or more run folders)")
+    return next((label for label, _f, s in runs if s["variant"] == LUMPED), runs[0][0])
 
 
 def table_records(runs: Sequence[tuple[str, Mapping]], reference: str | None) -> list[dict]:
