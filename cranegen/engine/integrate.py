@@ -80,19 +80,31 @@ class Run:
         """Constraint and energy audit over the recorded samples.
 
         Energy balance: ``E_mech(t) − E_mech(0) = W_constraint(t) − W_dissipated(t)``
-        (J), both works integrated by RK4 with the state; its largest
-        violation is also given relative to the largest constraint work.
+        (J), both works integrated by RK4 with the state.  Its largest violation
+        is also given relative to the balance's largest term,
+
+        ``energy_balance_relative = max|E − E(0) − W_c + W_d| / max(max|E − E(0)|, max|W_c|, max|W_d|)``,
+
+        a scale that is not zero whenever anything moved: a run without
+        constraint work (a free swing, the crane at rest) is measured against
+        its change of energy or its dissipation, not against a work of
+        rounding size.  A run in which all three stay zero balances exactly
+        (0, not 0/0).
         """
         E = self.column("E_mechanical")
-        W = self.column("W_constraint") - self.column("W_dissipated")
-        balance = E - E[0] - W
-        work_scale = float(np.max(np.abs(self.column("W_constraint")))) or 1.0
+        W_c, W_d = self.column("W_constraint"), self.column("W_dissipated")
+        balance = E - E[0] - (W_c - W_d)
+        worst = float(np.max(np.abs(balance)))
+        constraint_work = float(np.max(np.abs(W_c)))
+        # |balance| ≤ |ΔE| + |W_c| + |W_d|, so scale = 0 means every term, the balance too, is exactly 0
+        scale = max(float(np.max(np.abs(E - E[0]))), constraint_work, float(np.max(np.abs(W_d))))
         return {
             "max_constraint_residual": float(np.max(np.abs(self.Y[:, slice(*self.phi_columns)]))),
-            "energy_balance_max_abs_J": float(np.max(np.abs(balance))),
-            "energy_balance_relative": float(np.max(np.abs(balance)) / work_scale),
-            "constraint_work_max_abs_J": work_scale,
-            "dissipated_J": float(self.column("W_dissipated")[-1]),
+            "energy_balance_max_abs_J": worst,
+            "energy_balance_relative": worst / scale if scale > 0 else 0.0,
+            "energy_balance_scale_J": scale,
+            "constraint_work_max_abs_J": constraint_work,
+            "dissipated_J": float(W_d[-1]),
         }
 
 
