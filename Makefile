@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed-test
 # machine's (~/.cache): what a run or a test finds there, the repository made.
 export CRANEGEN_CACHE ?= $(CURDIR)/$(VENV)/cranegen-cache
 
-.PHONY: install report antisway test test-fast audit build check bench bench-sweep calibrate convergence fmu-harness clean
+.PHONY: install report antisway test test-fast audit build check bench ci-time bench-sweep calibrate convergence fmu-harness clean
 
 # The tests include the MuJoCo peer's (mass-matrix agreement), so they install
 # the optional `bench` extra too.
@@ -62,11 +62,16 @@ build: $(STAMP)
 check: $(STAMP)
 	$(BIN)/cranegen build --check
 
-## speed, side by side with MuJoCo, and CI on a fresh clone (about 4 min more; BENCH_FLAGS=--quick skips it): bench/results.json;
+## speed, side by side with MuJoCo (a few minutes): bench/results.json; CI's wall time is `make ci-time`;
 ## BENCH_FLAGS=--box-steps: only the box step, rigid and with booms in 4 and 8 parts (bench/box_steps.json);
 ## BENCH_FLAGS=--driven: only `simulate box` with its law beside `--drives` runs, medians and ratios (bench/driven.json)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py $(BENCH_FLAGS)
+
+## the wall time of CI (.ci/run: install, make test, make audit, build --check) on a fresh clone of HEAD,
+## 20 minutes and more on 2 cores: bench/ci_time.json
+ci-time: $(STAMP)
+	$(BIN)/python benchmarks/ci_time.py
 
 ## sweep speed: runs/s with 1 and 2 workers, scaling, overhead (bench/sweep.json); BENCH_FLAGS=--large adds client RSS over 2,000 runs
 bench-sweep: $(STAMP)

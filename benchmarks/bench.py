@@ -23,10 +23,9 @@ Measures, on this machine and in this process tree:
   ``bench/driven.json``;
 * the wall time of ``cranegen build`` (clean, into a temporary folder), of the
   first compile (empty cache) and of ``cranegen report``;
-* the wall time of CI on a fresh clone of the committed HEAD (``.ci/run``:
-  a new ``.venv``, the install, ``make test``, ``build --check``), unless
-  ``--quick`` is given.  pip's download cache of this machine is used, so a
-  machine that downloads every wheel takes longer.
+
+Speed only: the wall time of CI on a fresh clone is ``make ci-time``
+(``benchmarks/ci_time.py``), a target of its own.
 
 Writes ``bench/results.json`` and prints a table.  Ratios are of medians
 measured in this same run.  ``--box-steps`` measures only the three box steps
@@ -137,19 +136,6 @@ def timed(cmd: list[str], env=None) -> float:
     return time.perf_counter() - t0
 
 
-def fresh_clone_ci() -> dict:
-    """Wall time (s) of ``.ci/run`` in a fresh clone of HEAD, and whether it passed."""
-    with tempfile.TemporaryDirectory(prefix="cranegen-fresh-") as tmp:
-        clone = Path(tmp) / "clone"
-        subprocess.run(["git", "clone", "--quiet", str(ROOT), str(clone)], check=True)
-        env = {k: v for k, v in os.environ.items() if k not in ("CRANEGEN_CACHE", "VIRTUAL_ENV")}
-        t0 = time.perf_counter()
-        res = subprocess.run(["bash", ".ci/run"], cwd=clone, env=env, capture_output=True, text=True)
-        wall = time.perf_counter() - t0
-    tail = (res.stdout + res.stderr).strip().splitlines()[-3:]
-    return {"wall_s": wall, "passed": res.returncode == 0, "tail": tail}
-
-
 def box_steps_only() -> int:
     """``--box-steps``: the rigid box step and the flexible ones (4 and 8 parts) side by side, one process, bench/box_steps.json."""
     parts = next((tuple(int(x) for x in a.split("=", 1)[1].split(",")) for a in sys.argv[1:]
@@ -238,7 +224,6 @@ def main() -> int:
         return box_steps_only()
     if "--driven" in sys.argv[1:]:
         return driven_only()
-    quick = "--quick" in sys.argv[1:]
     results: dict = {"machine": {"cores": os.cpu_count(), "python": sys.version.split()[0]}}
     with tempfile.TemporaryDirectory() as tmp:
         results["build_s"] = timed([sys.executable, "-m", "cranegen", "build", "--quiet", "--out", tmp])
@@ -303,12 +288,6 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         results["report_s"] = timed([sys.executable, "-m", "cranegen", "report", "--quiet", "-o", tmp])
     print(f"cranegen report (six cases, {os.cpu_count()} cores): {results['report_s']:.1f} s")
-
-    if not quick:
-        ci = fresh_clone_ci()
-        results["fresh_clone_ci"] = ci
-        print(f"fresh clone, .ci/run (install, make test, build --check): {ci['wall_s'] / 60:.1f} min, "
-              f"{'passed' if ci['passed'] else 'FAILED: ' + ' | '.join(ci['tail'])}")
 
     out = ROOT / "bench" / "results.json"
     out.parent.mkdir(exist_ok=True)
