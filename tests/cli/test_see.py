@@ -172,9 +172,12 @@ def test_animation_plays_in_headless_chromium(browser, animation):
     assert "phase: " in title and "t = " in title and "phase: lifting" not in title
     drawn = page.evaluate("() => document.querySelector('.js-plotly-plot').data"
                           ".filter(d => d.meta && d.meta.role === 'bodies').map(d => [d.meta.track, d.meta.bodies])")
+    # the three runs' machines coincide: drawn once (track "machine"), each run's load under its own track
+    machine = sorted(n for t, names in drawn if t == "machine" for n in names)
     for track, variant in zip(("lumped 1000 kg", "sphere 1000 kg", "box 1000 kg"), ("lumped", "sphere", "box")):
         expected = sorted(b["name"] for b in drawing(None, variant)["bodies"] if b["shape"] is not None)
-        assert sorted(n for t, names in drawn if t == track for n in names) == expected
+        own = sorted(n for t, names in drawn if t == track for n in names)
+        assert own == ["load"] and sorted(machine + own) == expected
     assert errors == []
     assert requests == [animation.as_uri()]
     page.close()

@@ -10,7 +10,12 @@ server for its viewer; pythreejs a Jupyter kernel.)
 
 Each run is a *track* of the figure: every drawn body of its crane a
 ``Mesh3d`` (a point mass a marker), its ropes, its support legs and its named
-points ``Scatter3d`` lines and markers, all in the run's colour.  A frame
+points ``Scatter3d`` lines and markers, and the path of its load's centre over
+the whole run (one line, drawn once), in the run's colour.  Runs whose
+machines coincide (the load models of one cycle: their cranes differ by less
+than :data:`SAME_MACHINE_M`) share one machine, drawn once in grey, so that
+the legend's colours are the loads' — one machine over another would show
+only the last one's colour.  A frame
 holds the world coordinates of every vertex at one time; frames are taken at
 ``fps`` per simulated second (the recorded samples are 1 ms apart: the frames
 are a decimation of them, each the last sample at or before the frame's
@@ -31,6 +36,11 @@ from .meshes import solid_mesh
 #: one colour per overlaid run, in order (colour-blind safe: Okabe–Ito)
 TRACK_COLOURS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
 MACHINE_OPACITY, LOAD_OPACITY = 0.55, 0.7  # loads of overlaid runs show through each other
+#: the colour of a machine the tracks share
+MACHINE_GREY = "#9a9a9a"
+#: two tracks' machines are drawn as one when none of their vertices is further apart than this in any
+#: frame (m): under a pixel of a picture of the whole crane, where one drawn over the other hides it
+SAME_MACHINE_M = 0.01
 DEFAULT_FPS = 10.0
 SPEEDS = (0.25, 0.5, 1.0, 2.0)
 
@@ -117,13 +127,46 @@ def _track_geometry(track: Track) -> list[dict]:
     if names:
         elements.append({"kind": "points", "names": names,
                          "xyz": np.stack([points[n] for n in names], axis=1)})
+    elements.append({"kind": "path", "xyz": poses[d["load_body"]][:, :3, 3]})
     return elements
 
 
-def _trace(element: dict, frame: int, colour: str, label: str, first: bool, machine_colour: str | None = None) -> dict:
+def is_machine(element: dict) -> bool:
+    """Whether a drawn element is the machine's (its solids, its support legs), not the load's.
+
+    The named points stay with each track: a load's own (the box's sling corners) are among them, and
+    they are drawn in one dark grey for every track, so overlaid they hide no colour."""
+    return (element["kind"] in ("mesh", "point_mass") and not element["load"]) or element.get("name") == "supports"
+
+
+def machines_coincide(geometry: list[list[dict]]) -> bool:
+    """Whether every track's machine is the first's to :data:`SAME_MACHINE_M` in every frame."""
+    def machine(elements):
+        return [e for e in elements if is_machine(e) and "xyz" in e]
+
+    first = machine(geometry[0])
+    for elements in geometry[1:]:
+        other = machine(elements)
+        if len(other) != len(first):
+            return False
+        for a, b in zip(first, other):
+            if a["xyz"].shape[1:] != b["xyz"].shape[1:]:
+                return False
+            n = min(len(a["xyz"]), len(b["xyz"]))  # a shorter run stays at its last sample: frames are equal in count
+            if n == 0 or np.max(np.abs(a["xyz"][:n] - b["xyz"][:n])) > SAME_MACHINE_M:
+                return False
+    return True
+
+
+def _trace(element: dict, frame: int, colour: str, label: str, first: bool) -> dict:
     """The plotly trace of one element at one frame (the full trace for frame 0, coordinates after)."""
     import plotly.graph_objects as go
 
+    if element["kind"] == "path":  # drawn once, the whole run: no frame moves it
+        xyz = element["xyz"].astype(np.float32)
+        return go.Scatter3d(x=xyz[:, 0], y=xyz[:, 1], z=xyz[:, 2], mode="lines", line={"width": 2, "color": colour},
+                            opacity=0.8, hovertext=f"{label}: path of the load", hoverinfo="text",
+                            meta={"role": "path", "track": label}, legendgroup=label, name=label, showlegend=False)
     if element["kind"] in ("mesh", "point_mass", "points"):
         xyz = element["xyz"][frame].astype(np.float32)
     else:
@@ -134,8 +177,7 @@ def _trace(element: dict, frame: int, colour: str, label: str, first: bool, mach
     common = {"legendgroup": label, "name": label, "showlegend": False}
     if element["kind"] == "mesh":
         tri = element["triangles"]
-        shade = colour if element["load"] or machine_colour is None else machine_colour
-        return go.Mesh3d(**coords, i=tri[:, 0], j=tri[:, 1], k=tri[:, 2], color=shade, flatshading=True,
+        return go.Mesh3d(**coords, i=tri[:, 0], j=tri[:, 1], k=tri[:, 2], color=colour, flatshading=True,
                          opacity=LOAD_OPACITY if element["load"] else MACHINE_OPACITY,
                          hovertext=element["hover"], hoverinfo="text",
                          meta={"role": "bodies", "bodies": element["bodies"], "track": label}, **common)
@@ -164,9 +206,12 @@ def _bounds(tracks_elements: list[list[dict]]) -> tuple[np.ndarray, np.ndarray]:
     return low - pad, high + pad
 
 
-def figure(tracks: list[Track], times: np.ndarray, captions: list[str], title: str, fps: float = DEFAULT_FPS,
-           machine_colour: str | None = None):
+def figure(tracks: list[Track], times: np.ndarray, captions: list[str], title: str, fps: float = DEFAULT_FPS):
     """The plotly figure of ``tracks`` overlaid: one frame per time, captions as frame titles.
+
+    Every track's load, ropes and load path are drawn in its colour (:data:`TRACK_COLOURS`, the legend's);
+    its machine too, unless the machines coincide (:func:`machines_coincide`): then the first track's is
+    drawn once, in :data:`MACHINE_GREY`, as the legend's "machine".
 
     Parameters
     ----------
@@ -175,21 +220,29 @@ def figure(tracks: list[Track], times: np.ndarray, captions: list[str], title: s
     captions : what each frame's title says (time and phase)
     title : the first line of every title
     fps : frames per simulated second, for the player's speeds
-    machine_colour : one colour for every track's machine (the loads keep their track's colour),
-        for tracks whose machines coincide, as the variants of one model at rest do
     """
     import plotly.graph_objects as go
 
     geometry = [_track_geometry(track) for track in tracks]
-    data, legend = [], []
+    shared = len(tracks) > 1 and machines_coincide(geometry)
+    # (element, colour, label) of every trace that moves, in the frames' order; the load paths stay put
+    moving, paths = [], []
+    if shared:
+        moving += [(e, MACHINE_GREY, "machine") for e in geometry[0] if is_machine(e)]
     for k, (track, elements) in enumerate(zip(tracks, geometry)):
         colour = TRACK_COLOURS[k % len(TRACK_COLOURS)]
         for e in elements:
-            data.append(_trace(e, 0, colour, track.label, True, machine_colour))
-        # the legend entry: the track's first trace
-        first = len(data) - len(elements)
-        data[first].showlegend = True
-        legend.append(colour)
+            if e["kind"] == "path":
+                paths.append((e, colour, track.label))
+            elif not (shared and is_machine(e)):
+                moving.append((e, colour, track.label))
+    data = [_trace(e, 0, colour, label, True) for e, colour, label in moving]
+    # one legend entry per track, on its load (in the track's colour), and one for a shared machine
+    for label in dict.fromkeys(label for _e, _c, label in moving):
+        entry = next((k for k, (e, _c, lab) in enumerate(moving) if lab == label and e.get("load")),
+                     next(k for k, (_e, _c, lab) in enumerate(moving) if lab == label))
+        data[entry].showlegend = True
+    statics = [_trace(e, 0, colour, label, True) for e, colour, label in paths]
     low, high = _bounds(geometry)
     ground = go.Mesh3d(x=[low[0], high[0], high[0], low[0]], y=[low[1], low[1], high[1], high[1]], z=[0, 0, 0, 0],
                        i=[0, 0], j=[1, 2], k=[2, 3], color="#dddddd", opacity=0.5, hoverinfo="skip",
@@ -205,13 +258,13 @@ def figure(tracks: list[Track], times: np.ndarray, captions: list[str], title: s
     layout = go.Layout(title={"text": f"{title}<br><sub>{captions[0]}</sub>"}, scene=scene,
                        legend={"x": 0.01, "y": 0.98}, margin={"l": 0, "r": 0, "t": 60, "b": 0},
                        uirevision="keep")  # the camera stays where the user turned it
-    fig = go.Figure(data=data + [ground], layout=layout)
+    fig = go.Figure(data=data + statics + [ground], layout=layout)
     if len(times) == 1:
         return fig
     traces = list(range(len(data)))
     frames = []
     for f in range(len(times)):
-        frame_data = [_trace(e, f, "", "", False) for elements in geometry for e in elements]
+        frame_data = [_trace(e, f, "", "", False) for e, _colour, _label in moving]
         frames.append(go.Frame(name=f"{f}", data=frame_data, traces=traces,
                                layout={"title": {"text": f"{title}<br><sub>{captions[f]}</sub>"}}))
     fig.frames = frames

@@ -1,7 +1,8 @@
 """What ``cranegen animate`` and ``cranegen view`` write: runs in motion, a model at rest.
 
-:func:`animate` overlays recorded runs, one colour each, in one HTML page
-(:mod:`.animation`); :func:`view` draws each load variant of a model at its
+:func:`animate` overlays recorded runs in one HTML page (:mod:`.animation`):
+each run's load, ropes and load path in its colour, the machine once in grey
+when the runs' machines coincide, else each in its run's colour; :func:`view` draws each load variant of a model at its
 static equilibrium in one frame, as HTML (names on hover) and as a PNG drawn
 with matplotlib from the same meshes — the check after writing a model file.
 """
@@ -12,12 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .animation import DEFAULT_FPS, TRACK_COLOURS, Track, figure, frame_times, sample_at, write_html
+from .animation import DEFAULT_FPS, MACHINE_GREY, TRACK_COLOURS, Track, figure, frame_times, sample_at, write_html
 from .kinematics import body_poses, point_positions, transform_points
 from .meshes import solid_mesh
 from .runs import RunFiles, phase_at
-
-MACHINE_GREY = "#9a9a9a"
 
 
 def animate(runs: list[RunFiles], drawings: list[dict], out: str | Path, fps: float = DEFAULT_FPS,
@@ -45,9 +44,8 @@ def view(drawings: list[dict], qs: list[np.ndarray], out_html: str | Path, out_p
          title: str) -> dict:
     """Write one frame of every drawing at its coordinates ``q`` (HTML, and a PNG unless ``out_png`` is None)."""
     tracks = [Track(d["variant_label"], d, np.atleast_2d(q)) for d, q in zip(drawings, qs)]
-    # the variants' machines coincide at rest: one grey machine, each load in its colour, seen through
-    fig = figure(tracks, np.zeros(1), ["static equilibrium at the parameter defaults"], title,
-                 machine_colour=MACHINE_GREY)
+    # the variants' machines coincide at rest: figure draws one grey machine, each load in its colour
+    fig = figure(tracks, np.zeros(1), ["static equilibrium at the parameter defaults"], title)
     written = {"html": str(write_html(fig, out_html))}
     if out_png is not None:
         written["png"] = str(_png(tracks, out_png, title))
