@@ -278,3 +278,36 @@ def fresh_build(tmp_path_factory) -> FreshBuild:
     differ = sorted(set(fresh) ^ set(committed))
     differ += [name for name in sorted(set(fresh) & set(committed)) if fresh[name] != committed[name]]
     return FreshBuild(out, sorted(differ))
+
+
+@pytest.fixture
+def view_figures(monkeypatch):
+    """The ``(tracks, Figure)`` of every picture ``cranegen view`` draws (its PNG) while the test runs."""
+    from cranegen.study.view import scenes
+
+    drawn, draw = [], scenes.view_figure
+    monkeypatch.setattr(scenes, "view_figure", lambda tracks, title: drawn.append((tracks, draw(tracks, title)))
+                        or drawn[-1][1])
+    return drawn
+
+
+def check_view_figure(tracks, fig) -> None:
+    """The plotted data of a ``cranegen view`` picture against its inputs: a legend entry per variant in its
+    colour, and every rope of every variant drawn between its two points, hanging (its ends at different
+    heights) above the ground."""
+    from cranegen.study.view.animation import TRACK_COLOURS
+    from cranegen.study.view.kinematics import body_poses, point_positions
+
+    (ax,) = fig.axes
+    legend = ax.get_legend()
+    assert [t.get_text() for t in legend.get_texts()] == [t.label for t in tracks]
+    assert [h.get_color() for h in legend.legend_handles] == [TRACK_COLOURS[k] for k in range(len(tracks))]
+    lines = [np.asarray(line.get_data_3d()).T for line in ax.get_lines()]
+    for k, track in enumerate(tracks):
+        d = track.drawing
+        points = point_positions(d, body_poses(d, track.q[:1]))
+        mine = [xyz for line, xyz in zip(ax.get_lines(), lines) if line.get_color() == TRACK_COLOURS[k]]
+        for rope in d["ropes"]:
+            a, b = points[rope["a"]][0], points[rope["b"]][0]
+            assert any(len(xyz) == 2 and np.allclose(xyz, [a, b], rtol=0, atol=1e-12) for xyz in mine), rope
+            assert abs(a[2] - b[2]) > 0 and min(a[2], b[2]) > 0, rope

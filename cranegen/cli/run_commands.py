@@ -58,7 +58,7 @@ def cmd_simulate(args) -> int:
                + ", ".join(f"{k} {v:.1f} N" for k, v in st["rope_tensions_N"].items()))
     a = s["audit"]
     _say(args, f"audit: max |Phi| {a['max_constraint_residual']:.1e}, energy balance {a['energy_balance_relative']:.1e} "
-               f"of the constraint work")
+               f"of its largest term")
     if "stability" in s:  # a machine on one-sided pads (docs/stability.md)
         b = s["stability"]
         lifts = ", ".join(f"{p} {len(v)}x" for p, v in b["lift_off_s"].items() if v) or "none"

@@ -24,19 +24,54 @@ pytestmark = pytest.mark.slow
 MAX_BYTES = 8_000_000
 
 
+#: the (Figure, file name) of every figure the module's runs drew (`simulate --plot`), read back by the tests
+DRAWN = []
+
+
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
+    from cranegen.study.view import figures
+
     root = tmp_path_factory.mktemp("see")
     folders = []
-    for v in ("lumped", "sphere", "box"):
-        assert main(["simulate", v, "-q", "-o", str(root / f"{v}_1000kg")] + (["--plot"] if v == "lumped" else [])) == 0
-        folders.append(root / f"{v}_1000kg")
+    draw = figures.runs_figure
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(figures, "runs_figure", lambda *a, **k: DRAWN.append(draw(*a, **k)) or DRAWN[-1])
+        for v in ("lumped", "sphere", "box"):
+            assert main(["simulate", v, "-q", "-o", str(root / f"{v}_1000kg")]
+                        + (["--plot"] if v == "lumped" else [])) == 0
+            folders.append(root / f"{v}_1000kg")
     return folders
 
 
 def test_simulate_plot_draws_the_runs_signals(runs):
-    assert (runs[0] / "signals.png").stat().st_size > 50_000
-    assert not (runs[1] / "signals.png").exists()
+    """The figure `simulate --plot` saved, read back: each panel's lines are the run's recorded columns."""
+    assert (runs[0] / "signals.png").is_file() and not (runs[1] / "signals.png").exists()
+    ((fig, name),) = DRAWN
+    assert name == "signals.png"
+    with np.load(runs[0] / "timeseries.npz") as z:
+        names, data = list(z["names"]), z["data"]
+    t = data[:, 0]
+    panels = {ax.get_ylabel(): ax for ax in fig.axes}
+    assert list(panels) == ["E_load (kJ)", "sway angle (deg)", "rope tension (kN)", "support F_z (kN)",
+                            "λ_d (kN·m | kN)"]
+    for ylabel, columns in (("E_load (kJ)", ["E_load"]), ("rope tension (kN)", ["tension_rope"]),
+                            ("λ_d (kN·m | kN)", ["lambda_d1", "lambda_d2", "lambda_d3", "lambda_d4"])):
+        lines = panels[ylabel].get_lines()
+        assert [line.get_label() for line in lines] == columns
+        for line, column in zip(lines, columns):
+            np.testing.assert_array_equal(line.get_xdata(), t)
+            np.testing.assert_array_equal(line.get_ydata(), data[:, names.index(column)] / 1e3)
+    sway = panels["sway angle (deg)"].get_lines()[0].get_ydata()
+    assert np.all((sway >= 0) & (sway < 90)) and sway.max() > 0.1  # the load swings, hanging below the hook
+    # at rest, at t = 0, the supports carry the weight of everything (the statics the run starts from)
+    s = json.loads((runs[0] / "summary.json").read_text())
+    weight = s["parameters"]["gravity"] * sum(v for k, v in s["parameters"].items() if k.endswith("_mass"))
+    supports = [line.get_ydata()[0] for line in panels["support F_z (kN)"].get_lines()]
+    from cranegen.model.drawing import drawing
+
+    assert len(supports) == len(drawing(None, "lumped")["supports"])
+    assert sum(supports) * 1e3 == pytest.approx(weight, rel=1e-6)
 
 
 @pytest.fixture(scope="module")
@@ -108,10 +143,15 @@ def test_plot_writes_the_default_panels_and_named_signals(runs, tmp_path):
 
 # a minutes-long cross-check under load: `make audit` (CI runs it too), so `make test` stays within 3 min
 @pytest.mark.audit
-def test_view_of_the_shipped_model_draws_every_variant(tmp_path):
+def test_view_of_the_shipped_model_draws_every_variant(tmp_path, view_figures):
+    from conftest import check_view_figure
+
     out = tmp_path / "view.html"
     assert main(["view", "paper-crane", "-o", str(out), "-q"]) == 0
-    assert out.with_suffix(".png").stat().st_size > 20_000
+    assert out.with_suffix(".png").is_file()
+    ((tracks, fig),) = view_figures
+    assert [t.drawing["variant"] for t in tracks] == ["lumped", "sphere", "box"]
+    check_view_figure(tracks, fig)
     html = out.read_text()
     for body in ("boom1", "cyl2_rod", "telescope"):
         assert f"paper-crane" in html and body in html

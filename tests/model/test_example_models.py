@@ -414,10 +414,18 @@ def test_mujoco_mass_matrix(machine, load, packages, modules, descriptions):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("machine", list(FILES))
-def test_view_draws_every_load_of_each_example_at_rest(machine, packages, tmp_path):
+def test_view_draws_every_load_of_each_example_at_rest(machine, packages, tmp_path, view_figures):
+    from conftest import check_view_figure
+
+    from cranegen import cli
+
     out = tmp_path / "view.html"
-    _cli("view", "--generated", packages[machine], "-o", out, "-q")
-    assert out.with_suffix(".png").stat().st_size > 20_000
+    # in this process, so that the picture it draws can be read back (the view reads its package when asked)
+    assert cli.main(["view", "--generated", str(packages[machine]), "-o", str(out), "-q"]) == 0
+    assert out.with_suffix(".png").is_file()
+    ((tracks, fig),) = view_figures
+    assert [t.drawing["variant"] for t in tracks] == list(read_model_file(FILES[machine]).variants)
+    check_view_figure(tracks, fig)
     html = out.read_text()
     for load in read_model_file(FILES[machine]).variants:
         label = build_model(load, FILES[machine]).variant_label

@@ -36,14 +36,25 @@ DEFAULT_TITLE = "Deviation δ of the rigid loads from the lumped mass, eq. (7): 
 
 def plot_delta(records: list[dict], path: str | Path, labels: dict[str, str] | None = None,
                title: str = DEFAULT_TITLE) -> Path:
+    """Write :func:`delta_figure` of ``records`` to the PNG ``path``; return it."""
+    import matplotlib.pyplot as plt
+
+    from ...files import write_atomic
+
+    fig = delta_figure(records, labels, title)
+    out = write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    plt.close(fig)
+    return out
+
+
+def delta_figure(records: list[dict], labels: dict[str, str] | None = None, title: str = DEFAULT_TITLE):
     """Bars of δ (%) of every compared run against the reference (the report's: the rigid loads against
-    the lumped mass), per phase and mass.
+    the lumped mass), per phase and mass: a matplotlib Figure, one panel per indicator.
 
     Parameters
     ----------
     records : table records (``mass_kg``, ``variant``, ``phase``, ``name``, ``delta_*`` in %;
         ``delta_*`` None for the reference), the report's or ``cranegen compare``'s
-    path : PNG file to write
     labels : variant (or run label) -> how the legend names it (default: itself)
     title : the figure's title (default: the report's)
     """
@@ -51,8 +62,6 @@ def plot_delta(records: list[dict], path: str | Path, labels: dict[str, str] | N
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from ...files import write_atomic
 
     phases, groups, values = delta_bars(records)
     fig, axes = plt.subplots(len(INDICATORS), 1, figsize=(10, 3.0 * len(INDICATORS)), sharex=True, squeeze=False)
@@ -75,6 +84,4 @@ def plot_delta(records: list[dict], path: str | Path, labels: dict[str, str] | N
     axes[0, 0].set_title(title)
     axes[-1, 0].set_xticks(x, [f"{ph} {name}" for ph, name in phases])
     fig.tight_layout()
-    out = write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
-    plt.close(fig)
-    return out
+    return fig

@@ -65,7 +65,7 @@ def _label_phases(ax, windows) -> None:
 
 def plot_runs(runs: list[RunFiles], out_dir: str | Path, signals: list[str] | None = None,
               drawings: list[dict] | None = None) -> list[Path]:
-    """Write the figure(s) of ``runs`` into ``out_dir``; return the files.
+    """Write the figure(s) of ``runs`` (:func:`runs_figure`) into ``out_dir``; return the files.
 
     Parameters
     ----------
@@ -75,14 +75,27 @@ def plot_runs(runs: list[RunFiles], out_dir: str | Path, signals: list[str] | No
     drawings : each run's drawing (for the sway angle and the support forces;
         without them those two panels are left out)
     """
+    import matplotlib.pyplot as plt
+
+    from ...files import write_atomic
+
+    fig, filename = runs_figure(runs, signals, drawings)
+    path = write_atomic(Path(out_dir) / filename, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    plt.close(fig)
+    return [path]
+
+
+def runs_figure(runs: list[RunFiles], signals: list[str] | None = None, drawings: list[dict] | None = None):
+    """The matplotlib Figure of ``runs`` (the default panels, or one per name of ``signals``) and its file name.
+
+    Every run is overlaid in its style of :data:`RUN_STYLES`, over the first run's phase windows; the
+    parameters are :func:`plot_runs`'s.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ...files import write_atomic
-
-    out_dir = Path(out_dir)
     windows = runs[0].phase_windows()
     if signals:
         for name in signals:  # every name checked before anything is drawn
@@ -110,9 +123,7 @@ def plot_runs(runs: list[RunFiles], out_dir: str | Path, signals: list[str] | No
     axes[-1, 0].set_xlabel("t (s)")
     fig.suptitle(", ".join(r.label for r in runs), y=0.995)
     fig.tight_layout()
-    path = write_atomic(out_dir / filename, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
-    plt.close(fig)
-    return [path]
+    return fig, filename
 
 
 def _default_panels(runs: list[RunFiles], drawings: list[dict] | None) -> list:

@@ -53,14 +53,28 @@ def view(drawings: list[dict], qs: list[np.ndarray], out_html: str | Path, out_p
 
 
 def _png(tracks: list[Track], path, title: str) -> Path:
-    """The same picture as the HTML's first frame, drawn by matplotlib (a fixed camera)."""
+    """Write :func:`view_figure` to the PNG ``path``; return it."""
+    import matplotlib.pyplot as plt
+
+    from ...files import write_atomic
+
+    fig = view_figure(tracks, title)
+    out = write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    plt.close(fig)
+    return out
+
+
+def view_figure(tracks: list[Track], title: str):
+    """The same picture as the HTML's first frame, drawn by matplotlib (a fixed camera): a Figure.
+
+    Each track's load, ropes and support legs in its colour of :data:`TRACK_COLOURS` (a legend entry
+    per track), the machine's solids in :data:`MACHINE_GREY`.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-
-    from ...files import write_atomic
 
     fig = plt.figure(figsize=(9, 7))
     ax = fig.add_subplot(projection="3d")
@@ -101,6 +115,4 @@ def _png(tracks: list[Track], path, title: str) -> Path:
     ax.legend(loc="upper left")
     ax.set_title(title)
     fig.tight_layout()
-    out = write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
-    plt.close(fig)
-    return out
+    return fig

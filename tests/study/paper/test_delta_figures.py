@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from cranegen.study.paper.delta_figures import delta_bars, plot_delta
+from cranegen.study.paper.delta_figures import INDICATORS, delta_bars, delta_figure, plot_delta
 
 
 def _records():
@@ -27,7 +27,32 @@ def test_bars_are_the_tables_deltas_in_their_order(tmp_path):
     partial = [r for r in _records() if not (r["variant"] == "box" and r["phase"] == 2)]
     assert math.isnan(delta_bars(partial)[2]["delta_E_dev"][(1000.0, "box")][1])
     out = plot_delta(_records(), tmp_path / "fig9_delta.png", {"sphere": "sphere", "box": "box"})
-    assert out.stat().st_size > 10_000
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_figure_draws_each_groups_deltas_as_its_bars():
+    """Read back from the Figure: a panel per indicator, a bar per (group, phase) at its δ, the legend's names."""
+    import matplotlib.pyplot as plt
+
+    phases, groups, values = delta_bars(_records())
+    fig = delta_figure(_records(), {"sphere": "Sphere", "box": "Box"})
+    try:
+        assert len(fig.axes) == len(INDICATORS)
+        for ax, (key, _title) in zip(fig.axes, INDICATORS):
+            bars = ax.containers
+            assert len(bars) == len(groups)
+            for container, group in zip(bars, groups):
+                assert [b.get_height() for b in container] == values[key][group]
+                assert len(container) == len(phases)
+            # the two masses of one load share its colour; the second mass is hatched
+            colour = {g: bars[k][0].get_facecolor()[:3] for k, g in enumerate(groups)}
+            assert colour[(1000.0, "box")] == colour[(2000.0, "box")] != colour[(1000.0, "sphere")]
+            assert bars[groups.index((2000.0, "box"))][0].get_hatch() == "//"
+        names = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+        assert names == ["Sphere, 1000 kg", "Box, 1000 kg", "Sphere, 2000 kg", "Box, 2000 kg"]
+        assert [t.get_text() for t in fig.axes[-1].get_xticklabels()] == ["1 lifting", "2 telescoping"]
+    finally:
+        plt.close(fig)
 
 
 def test_figures_5_and_6_name_the_run_they_read(tmp_path, monkeypatch):
