@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed-test
 # machine's (~/.cache): what a run or a test finds there, the repository made.
 export CRANEGEN_CACHE ?= $(CURDIR)/$(VENV)/cranegen-cache
 
-.PHONY: install report antisway test test-fast audit build check bench ci-time bench-sweep calibrate convergence fmu-harness clean
+.PHONY: install report antisway test test-fast audit build check architecture bench ci-time bench-sweep calibrate convergence fmu-harness clean
 
 # The tests include the MuJoCo peer's (mass-matrix agreement), so they install
 # the optional `bench` extra too.
@@ -57,6 +57,10 @@ test-fast: $(STAMP)
 ## regenerate generated/ from the model
 build: $(STAMP)
 	$(BIN)/cranegen build
+
+## rewrite the module table of docs/architecture.md from the files (tests/test_architecture.py checks it)
+architecture: $(STAMP)
+	$(BIN)/python tests/architecture_tree.py --write
 
 ## fail if generated/ differs from a fresh build (what CI runs)
 check: $(STAMP)

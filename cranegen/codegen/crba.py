@@ -1,7 +1,7 @@
 """Mass matrix by the composite-rigid-body algorithm in body-local frames (docs/spec.md §5).
 
 The frames, steps and spatial vectors are those of :mod:`.spatial`
-(Featherstone's convention as pairs of 3-vectors), as in :mod:`.recursive`.  A spatial inertia in a
+(Featherstone's convention as pairs of 3-vectors), as in :mod:`.rnea`.  A spatial inertia in a
 frame is ten numbers: the mass ``m`` (kg), the first moment ``h = m c``
 about the frame's origin (kg·m) and the rotational inertia ``J`` about the
 origin (kg·m², symmetric 3×3).  It maps a motion ``(ω, v)`` to the momentum
@@ -36,7 +36,7 @@ Nothing here forms a world transform; the world-frame composite
 pseudo-inertias of :func:`.inertia.composite_mass_matrix` stay as the
 reference the tests compare this with.
 
-Every propagated value is held (:func:`.lower.hold`), as in :mod:`.recursive`:
+Every propagated value is held (:func:`.lower.hold`), as in :mod:`.rnea`:
 SymPy would flatten a partial sum into each later one.
 """
 

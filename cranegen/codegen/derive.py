@@ -8,12 +8,12 @@ block form
 assembled from one module per contribution:
 
 * :mod:`.kinematics` — ``T_i``, the world twists of the joints, ``V_i`` and ``A_i`` along the tree;
-* :mod:`.inertia` — gravity, kinetic and potential energy by composite bodies
-  (the crane's terms derived once and shared by every load variant);
-* :mod:`.crba` — ``M`` by composite rigid bodies in body-local frames
-  (about a third of the operations of the world-frame composite sums);
-* :mod:`.recursive` — ``e`` by recursive Newton–Euler in body-local frames
-  (about a third of the operations of the world-frame composite sums);
+* :mod:`.energies` — gravity, kinetic and potential energy by composite bodies
+  (the crane's terms derived once and shared by every load variant), with
+  ``M`` from :mod:`.crba` (composite rigid bodies in body-local frames, on the
+  spatial vectors of :mod:`.spatial`) and ``e`` from :mod:`.rnea` (recursive
+  Newton–Euler in body-local frames), each about a third of the operations
+  of the world-frame composite sums;
 * :mod:`.supports`, :mod:`.ropes` — the force elements, as world wrenches (:mod:`.forces`);
 * :mod:`.joint_springs` — spring-dampers on joint coordinates (rigid finite elements);
 * :mod:`.wind` — drag on a load that declares wind;

@@ -18,7 +18,7 @@ world twists ``Ω̂_j`` of :mod:`.kinematics` (``∂T_i/∂q_j = Ω̂_j T_i``):
   ``q̈ = 0``.  This is Lagrange's ``d/dt ∂E/∂q̇_j − ∂E/∂q_j`` minus
   ``(M q̈)_j``, equal to ``Ṁq̇ − ∂E_k/∂q``; the tests check that identity by
   an independent route.  The generated code takes ``e`` from the cheaper
-  body-frame recursion of :mod:`.recursive`; :func:`composite_bias_forces`
+  body-frame recursion of :mod:`.rnea`; :func:`composite_bias_forces`
   keeps this route as the reference the tests compare it with;
 * gravity along −z: ``V_g = g Σ_i Ĥ_i[z, 4]`` (J) and
   ``Q_g,j = −g (Ω̂_j Ĝ_j)_z`` with ``Ĝ_j = Σ_(i below j) Ĥ_i e_4``
@@ -49,7 +49,7 @@ _ZERO4 = sp.zeros(4, 4)
 @dataclass
 class InertialTerms:
     """The inertial and gravity terms of a set of bodies, over all of ``q`` (``M`` by :mod:`.crba`,
-    ``e`` by :mod:`.recursive`)."""
+    ``e`` by :mod:`.rnea`)."""
 
     kinematics: dict[str, FrameKinematics]
     M: sp.Matrix  # n×n mass matrix
@@ -125,7 +125,7 @@ def _subtree_sums(bodies: tuple[Body, ...], own: dict) -> dict:
 
 def inertial_terms(bodies: tuple[Body, ...], sym: Symbols) -> InertialTerms:
     """``M``, ``e``, ``Q_g``, ``E_k`` and ``V_g`` of ``bodies`` (module docstring; ``M`` by
-    :func:`.crba.mass_matrix`, ``e`` by :func:`.recursive.bias_forces`)."""
+    :func:`.crba.mass_matrix`, ``e`` by :func:`.rnea.bias_forces`)."""
     kin = body_kinematics(bodies, sym)
     names = [s.name for s in sym.q]
     index = {n: i for i, n in enumerate(names)}

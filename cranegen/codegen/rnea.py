@@ -27,7 +27,7 @@ passes through the body's joints in reverse; ``e_j = s_j · (n, F)`` there
 (one component, since ``s_j`` is a unit vector).  The constant transforms
 ``B`` are mostly signed permutations, the joint transforms hold one cosine
 and sine, so a step costs a few dozen operations and no world quantity is
-formed — against the world-frame composite sums of :mod:`.inertia`, which
+formed — against the world-frame composite sums of :mod:`.energies`, which
 remain the reference route (the tests compare the two).
 
 SymPy flattens a sum inside a sum, so a recursion of plain expressions

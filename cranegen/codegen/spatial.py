@@ -1,6 +1,6 @@
 """Spatial vectors in body-local frames, and the rigid steps between frames (docs/spec.md §1).
 
-Shared by the recursions of :mod:`.recursive` (``e``) and :mod:`.crba` (``M``).
+Shared by the recursions of :mod:`.rnea` (``e``) and :mod:`.crba` (``M``).
 Featherstone's convention, written as pairs of 3-vectors (tuples of three
 SymPy scalars), each in the frame that carries it:
 

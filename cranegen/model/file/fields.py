@@ -3,8 +3,8 @@
 :class:`FieldReader` holds the file's name and fails with one line — the
 file, the field, what is wrong and what is allowed; its readers check a
 table's keys, a name, a number, an array, an expression in parameter names.
-The sections of the machine are read by :mod:`.model_machine`, the loads and
-the whole file by :mod:`.model_file`.
+The sections of the machine are read by :mod:`.machine_sections`, the loads and
+the whole file by :mod:`.reader`.
 """
 
 from __future__ import annotations

@@ -9,9 +9,9 @@ Two parts of the format (``docs/model-format.md``, "Flexible links" and
 * ``segments = n`` on a body whose inertia is a section prism, with ``E``
   (and for ``flex = "3d"`` also ``G``) in its section: the body becomes ``n + 1``
   rigid finite elements joined by ``n`` (or ``3n``) spring-dampers
-  (:mod:`.flexible` states the division and the stiffness).
+  (:mod:`cranegen.model.flexible` states the division and the stiffness).
 
-:class:`FlexReading` is mixed into the reader of :mod:`.model_file`; it
+:class:`FlexReading` is mixed into the reader of :mod:`.reader`; it
 uses the reader's ``fail``, ``number``, ``keys`` … so every mistake is the
 same one line naming file, field and what is allowed.
 """

@@ -4,7 +4,7 @@
 transforms, joints, inertia), ``[points]``, ``[[cut_joints]]``,
 ``[[drives]]``, ``[[supports]]``: one method per section of
 :class:`MachineSections`, on top of the typed field readers of
-:mod:`.model_fields`.  The loads and the whole file: :mod:`.model_file`.
+:mod:`.fields`.  The loads and the whole file: :mod:`.reader`.
 """
 
 from __future__ import annotations

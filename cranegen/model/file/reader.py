@@ -20,8 +20,8 @@ the same file always gives the same generated code.
 
 The reading is in three modules: this one (the file as a whole: its format,
 an extension of another file, the loads and their ropes, the assembled
-variants), :mod:`.model_machine` (the machine's sections) and
-:mod:`.model_fields` (the typed checks of one field).
+variants), :mod:`.machine_sections` (the machine's sections) and
+:mod:`.fields` (the typed checks of one field).
 """
 
 from __future__ import annotations

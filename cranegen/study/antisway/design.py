@@ -1,5 +1,8 @@
-"""The IPOPT design problems: the residual swing energy of one model as a CasADi function, and the
-smooth worst case over the design members with the drive-effort term."""
+"""The IPOPT design problems: one model's residual swing energy, and the worst case over members.
+
+The residual swing energy of one model is a CasADi function of the profile's
+coefficients; the robust design minimises the smooth worst case over the
+design members with the drive-effort term."""
 
 from __future__ import annotations
 

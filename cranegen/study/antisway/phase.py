@@ -1,5 +1,7 @@
-"""One phase of the cycle as the anti-sway design sees it: the setup (statics at the phase start, the
-drive, its window), a profile's run and its residual swing energy."""
+"""One phase of the cycle as the anti-sway design sees it: its setup, a profile's run, the residual swing.
+
+The setup is the statics at the phase start, the drive and its window; a
+profile's run gives its residual swing energy."""
 
 from __future__ import annotations
 

@@ -8,6 +8,8 @@ compiled by :func:`cranegen.engine.compiler.compile_bundle`.
 - :mod:`.variables`: the FMU's variables and their value references
 - :mod:`.description`: ``modelDescription.xml`` and the C headers rendered from the same list
 - :mod:`.build`: the sources, the library and the reproducible zip
+
+Builds on no other room.
 """
 
 from .build import build_fmu, fmu_sources
