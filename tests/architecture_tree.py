@@ -1,8 +1,8 @@
 """The module tree of ``docs/architecture.md``, made from the filesystem: ``make architecture`` rewrites it.
 
 One row per package and per module of ``cranegen/`` (and the engine's C
-file), and one for ``generated/``: its path and the first line of its docstring (a package's is its
-``__init__.py``'s; a C file's is the first line of its opening comment).  The
+file), and one for ``generated/``: its path and its docstring's summary, the first sentence of its
+first paragraph (a package's is its ``__init__.py``'s; a C file's is that of its opening comment).  The
 rows go between the page's two markers; ``tests/test_architecture.py`` fails
 when the page and the tree differ.
 
@@ -13,6 +13,7 @@ Usage: ``python tests/architecture_tree.py`` prints the rows;
 from __future__ import annotations
 
 import ast
+import re
 import sys
 from pathlib import Path
 
@@ -33,8 +34,12 @@ def first_line(path: Path) -> str:
         if doc is not None:
             doc = "\n".join(line.strip(" *-") for line in doc.splitlines() if line.strip(" *-"))
     if not doc or not doc.strip():
-        raise ValueError(f"{path.relative_to(REPO)} has no docstring: the architecture page lists its first line")
-    return doc.strip().splitlines()[0].strip()
+        raise ValueError(f"{path.relative_to(REPO)} has no docstring: the architecture page lists its summary")
+    # the summary: the first paragraph's first sentence (a summary that wraps onto a second line stays whole)
+    paragraph = " ".join(line.strip() for line in doc.strip().split("\n\n")[0].splitlines())
+    # a sentence ends at . ! ? before a capital or the end (not "Figs. 3–8" nor "eq. (7)")
+    sentence = re.match(r"(.*?[.!?])(\s+[A-Z]|$)", paragraph)
+    return sentence.group(1) if sentence else paragraph
 
 
 def _cell(text: str) -> str:
@@ -64,7 +69,7 @@ def table() -> str:
     """The block between the markers: the table's head and its rows."""
     # the generated package (cranegen.generated): one row; the page's prose says what its files are
     generated = f"| `generated/` | {_cell(first_line(REPO / 'generated' / '__init__.py'))} |"
-    return "\n".join(["| path | what it is (the first line of its docstring) |", "| --- | --- |", *rows(), generated])
+    return "\n".join(["| path | what it is (its docstring's first sentence) |", "| --- | --- |", *rows(), generated])
 
 
 def page_block(text: str) -> str:

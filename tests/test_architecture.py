@@ -42,6 +42,8 @@ def test_the_table_is_made_from_the_files(tmp_path):
         tree.REPO = tmp_path
         assert tree.rows(root)[:3] == ["| `cranegen/` | The package. |", "| `cranegen/room/` | A room. |",
                                        "| `cranegen/room/job.py` | Does the job \\| well. |"]
+        (root / "room" / "wraps.py").write_text('"""A summary that wraps\nonto a second line, eq. (7). More."""\n')
+        assert "| `cranegen/room/wraps.py` | A summary that wraps onto a second line, eq. (7). |" in tree.rows(root)
         (root / "room" / "bare.py").write_text("x = 1\n")
         with pytest.raises(ValueError, match="bare.py has no docstring"):
             tree.rows(root)
