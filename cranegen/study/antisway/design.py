@@ -1,5 +1,8 @@
-"""The IPOPT design problems: the residual swing energy of one model as a CasADi function, and the
-smooth worst case over the design members with the drive-effort term."""
+"""The IPOPT design problems: one model's residual swing energy, and the worst case over members.
+
+The residual swing energy of one model is a CasADi function of the profile's
+coefficients; the robust design minimises the smooth worst case over the
+design members with the drive-effort term."""
 
 from __future__ import annotations
 
@@ -83,7 +86,7 @@ class ResidualProblem:
         self.stepper = stepper or DrivenStepper(s.module, differentiable=True)
         nd, nu = len(s.drive_names), self.stepper.nu
         k = s.drive_names.index(s.drive)
-        tau = ((stage_times(s.t_start, h, N) - s.t_start) / T).ravel()  # column 4j + stage of step j
+        tau = ((stage_times(s.module, s.t_start, h, N) - s.t_start) / T).ravel()  # column 4j + stage of step j
         delta = s.end - s.start
         G, const = self._affine(tau, delta, T)
         U0 = np.zeros((nu, 4 * N))
