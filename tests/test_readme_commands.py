@@ -22,7 +22,7 @@ def command_lines() -> dict[str, list[str]]:
     shown: dict[str, list[str]] = {}
     current = None
     for line in block.splitlines():
-        m = re.match(r"cranegen (\w+)", line)
+        m = re.match(r"cranegen ([\w-]+)", line)
         if m:
             current = m.group(1)
         assert current is not None, f"a line before the first command: {line!r}"
