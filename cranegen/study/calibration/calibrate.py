@@ -91,7 +91,7 @@ def calibrate(out: str | Path, machine=None, *, scenario=None, targets: str | No
     t0 = time.perf_counter()
     base = scenario or default_scenario(machine)
     machine = base.machine
-    space = Space(machine)
+    space = Space(machine, base.data["parameters"])
     chosen = select(targets, machine.phase_names)
     out = writable_dir(out, "calibration output")
     for v in (REFERENCE, *PREDICTED):

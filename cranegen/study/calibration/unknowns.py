@@ -79,12 +79,16 @@ class Space:
     machine : the :class:`~cranegen.study.cycle.machine.Machine` calibrated; its drives must have their
         own law and ramp parameters (``<drive>_law``, ``<drive>_ramp``), and its ``hang_depth`` parameter,
         where it has one, joins the unknowns
+    parameters : the base scenario's parameter overrides (SI, by name): the box's sling length that follows
+        a hang depth is the reach at the scenario's ``hang_offset`` and box sizes where it sets them, else
+        at the model's
     """
 
-    def __init__(self, machine):
+    def __init__(self, machine, parameters: dict | None = None):
         from ..cycle.motion import own_law
 
         self.machine = machine
+        self.overrides = dict(parameters or {})
         drives = {rec["phase"]: name for name, rec in machine.drives.items()}
         self.driven = tuple(p for p in machine.phase_names if p in drives)
         self.free = tuple(p for p in machine.phase_names if p not in drives)
@@ -165,9 +169,9 @@ class Space:
         if "sling_length" not in table:
             return {}
         p = self.machine.module(table["sling_length"][1][0]).PARAMETERS
-        a, b, c = (float(p[f"box_size_{k}"][0]) for k in "xyz")
-        offset = float(p["hang_offset"][0]) if "hang_offset" in p else 0.0
-        return {"sling_length": round(sling_reach(depth, a, b, c, offset), 12)}
+        value = lambda name: float(self.overrides.get(name, p[name][0]) if name in p else 0.0)  # noqa: E731
+        a, b, c = (value(f"box_size_{k}") for k in "xyz")
+        return {"sling_length": round(sling_reach(depth, a, b, c, value("hang_offset")), 12)}
 
     def values_of(self, scenario) -> dict:
         """The unknowns a scenario of this machine realises (the inverse of :meth:`changes`)."""

@@ -141,3 +141,19 @@ def test_evaluate_and_write_read_back_from_known_rows(tmp_path):
     assert len(rows_back) == 2 * 3 * 5 * 2  # sphere, box x three indicators x five phases x two masses
     assert all(float(r["delta_pct"]) == pytest.approx(20.0) for r in rows_back)
     assert {f.name for f in files} >= {"deviations.csv", "statements.csv", "lumped.csv", "summary.json", "model-form.md"}
+
+
+def test_a_refit_keeps_the_alternatives_slings():
+    """The calibration's sling length follows the hang depth at the *scenario's* hang offset: a refit of an
+    alternative that hangs the box deeper must not put its slings back at the model's default offset."""
+    from cranegen.study.calibration.unknowns import Space
+    from cranegen.study.cycle.hang_depth import sling_reach
+
+    base = default_scenario()
+    alt = alternative_scenario(base, by_name("top-at-lumped")[0])
+    d = defaults_of(base.machine)
+    space = Space(base.machine, alt.data["parameters"])
+    values = dict(space.values_of(alt), hang_depth_m=1.9)
+    sling = space.changes(values)["parameters"]["sling_length"]
+    assert sling == pytest.approx(sling_reach(1.9, d["box_size_x"], d["box_size_y"], d["box_size_z"], 1.0), abs=1e-12)
+    assert sling != pytest.approx(Space(base.machine).changes(values)["parameters"]["sling_length"], abs=1e-3)
