@@ -104,7 +104,7 @@ ALTERNATIVES: tuple[Alternative, ...] = (
                 offset=1.0, support_scale=10.0),
     # probes: not candidates, evidence of what moves the deviations and their dependence on the mass
     Alternative("probe-stiff-ropes", "probe: the default with ropes and slings ten times stiffer",
-                "the ropes' and slings' axial modes (rope 14 Hz at 1000 kg, 10 Hz at 2000 kg) depend on the load "
+                "the ropes' and slings' axial modes (the lumped rope: 13 Hz at 1000 kg, 9.3 Hz at 2000 kg) depend on the load "
                 "mass; ten times stiffer, they leave the drives' band", offset=1.0, rope_scale=10.0, candidate=False),
     Alternative("probe-stiff-base", "probe: the default on a base ten times stiffer, not refitted",
                 "the base's own motion, whose share grows with the load mass, without refitting the lumped row",

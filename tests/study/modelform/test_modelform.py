@@ -157,3 +157,13 @@ def test_a_refit_keeps_the_alternatives_slings():
     sling = space.changes(values)["parameters"]["sling_length"]
     assert sling == pytest.approx(sling_reach(1.9, d["box_size_x"], d["box_size_y"], d["box_size_z"], 1.0), abs=1e-12)
     assert sling != pytest.approx(Space(base.machine).changes(values)["parameters"]["sling_length"], abs=1e-3)
+
+
+def test_the_page_shows_the_committed_study_s_table():
+    """docs/model-form.md quotes the statements table of the committed study (docs/model-form/) verbatim."""
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[3]
+    generated = (repo / "docs" / "model-form" / "model-form.md").read_text()
+    table = generated.split("\n\n")[1]
+    assert table.startswith("| alternative |") and table in (repo / "docs" / "model-form.md").read_text()
