@@ -43,8 +43,10 @@ def test_a_chained_phase_is_the_cycle_at_that_phase(lumped_cycle):
         ev = antisway.evaluate(chained, cyc[ph], "cycloidal", earlier=dict(earlier))
         rest = antisway.evaluate(s, cyc[ph], "cycloidal")
         if ph == phases[0]:
-            assert np.array_equal(chained.x_start, s.x_start)
-            assert ev.residual_energy_J == rest.residual_energy_J
+            # the calibrated cycle holds the crane at rest for the first move's rest before it (0.97 ms):
+            # the chained start is the statics held that long, equal to RK4's rounding (measured 2e-12)
+            assert np.allclose(chained.x_start, s.x_start, rtol=0, atol=1e-10)
+            assert ev.residual_energy_J == pytest.approx(rest.residual_energy_J, rel=1e-10)
         else:
             assert not np.allclose(chained.x_start, s.x_start)
             assert abs(ev.residual_energy_J - rest.residual_energy_J) > 0.1 * rest.residual_energy_J
