@@ -60,10 +60,27 @@ def _guess(module, point: Point) -> np.ndarray:
     return q
 
 
+def upright(module, y: np.ndarray) -> bool:
+    """Whether an equilibrium's machine stands on its pads: its centre of mass above the pads' mean height.
+
+    The one-sided residual has a second root for heavy loads: the whole
+    machine turned over about a horizontal axis (base roll ``φ ≈ −π``), its
+    pads pushing up from under a machine that hangs below the ground (an
+    equilibrium of the springs, not of a crane on the ground).  Newton from
+    the upright guess can fall into it once the upright base is about to tip;
+    it counts as tipped.
+    """
+    names = list(module.OUTPUTS)
+    pads = [n for n in names if n.startswith("support_") and n.endswith("_z")
+            and f"pad_{n[len('support_'):-2]}" in names]
+    return bool(y[names.index("machine_weight_z")] > np.mean([y[names.index(n)] for n in pads]))
+
+
 def static_margin(module, base_p: np.ndarray, point: Point, mass: float, q0=None) -> tuple[float, float, object]:
     """``(μ, r, q)``: the margin and the radius (m) at the static equilibrium of ``mass`` at ``point``.
 
-    ``μ = 0`` (and ``r`` NaN) where no equilibrium on three or more pads exists.
+    ``μ = 0`` (and ``r`` NaN) where no equilibrium on three or more pads exists, and where the one
+    found is not :func:`upright`.
     """
     from ...engine.statics import solve_statics
 
@@ -77,7 +94,7 @@ def static_margin(module, base_p: np.ndarray, point: Point, mass: float, q0=None
     m = margins(list(module.OUTPUTS), y[None, :])
     coords = list(module.COORDINATES)
     r = float(np.hypot(st.q[coords.index("load_x")], st.q[coords.index("load_y")]))
-    if m["contacts"][0] < 3:
+    if m["contacts"][0] < 3 or not upright(module, y):
         return 0.0, r, st.q
     return float(m["margin"][0]), r, st.q
 

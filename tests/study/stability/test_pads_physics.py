@@ -72,29 +72,65 @@ def test_four_pads_equal_the_closed_form_of_a_rigid_base_on_equal_springs(module
     assert np.max(np.abs(N - closed) / np.abs(closed)) <= 1e-9, (N, closed)
 
 
-@pytest.mark.xfail(strict=True, reason="open (issue 31): 9420 kg against the rigid hand balance's 9242 kg (1.9 %); "
-                   "the base's 7 mrad tilt on the pads at tipping moves the hook ~35 mm out; with 100x stiffer "
-                   "pads the statics fail at light loads: the comparison on the deformed pose is not written yet")
-def test_static_tipping_load_against_a_hand_moment_balance(module):
-    """Slewed to the side, the crane tips about the pads at y = 2.3 m: m_tip g (y_hook − 2.3) = W (2.3 − y_c)."""
-    pt = Point(90.0, 0.0)
-    # pads 100x stiffer than the example's: the hand balance is the rigid crane's (on the example's pads the
-    # base tilts 7 mrad about the line at tipping, moving the hook out by ~35 mm: 1.9 % of the load's arm)
-    stiff = {}
-    res = static_point(module, module.parameters(**stiff), pt, 1 / 0.85, rtol=1e-5)
-    # the hand balance on the rigid crane: the pose at a light load with the base put back at its rest
-    st, _col = _equilibrium(module, pt, 100.0, **stiff)
+def _rigid_pose(module, point):
+    """The machine's weight W (N), centre of mass c and hook h (m) with the base put back at its rest (a rigid crane).
+
+    The crane's links are rigid in the lumped variant, so the pose of every body relative to the base is the
+    statics' at any load (here 100 kg); only the base moves on its pads.
+    """
+    st, _col = _equilibrium(module, point, 100.0)
     q = st.q.copy()
     coords = list(module.COORDINATES)
     for c in ("base_x", "base_y", "base_z", "base_psi", "base_theta", "base_phi"):
         q[coords.index(c)] = 0.0
-    p = _parameters(module, module.parameters(**stiff), pt, 100.0)
+    p = _parameters(module, module.parameters(), point, 100.0)
     y = module.outputs(np.concatenate([q, np.zeros(len(q)), [0.0, 0.0]]), 0.0, p)
     col = {k: y[i] for i, k in enumerate(module.OUTPUTS)}
-    W, y_c, y_hook = -col["machine_weight_Fz"], col["machine_weight_y"], col["rope_rope_y"]
-    hand = W * (2.3 - y_c) / (9.81 * (y_hook - 2.3))
+    return (-col["machine_weight_Fz"], np.array([col[f"machine_weight_{k}"] for k in "xyz"]),
+            np.array([col[f"rope_rope_{k}"] for k in "xyz"]))
+
+
+def hand_tipping_load(W, c, h, K, g=9.81, half_track=2.3, wheelbase=4.5, iterations=20):
+    """The load m (kg) that tips the crane about the pads 1 and 3 (y = b = 2.3 m), by hand on the deformed pose.
+
+    At tipping pads 2 and 4 carry nothing, so pads 1 (x = 0) and 3 (x = L = 4.5 m) carry everything:
+    ``N3 = (W c_x + m g h_x) / L``, ``N1 = W + m g − N3`` (N).  Pad 1 sinks ``N1 / K`` while pad 2 (at
+    y = −b, touching, unloaded) does not: the base rolls ``φ = N1 / (2 b K)`` (rad) towards the load, which
+    moves every point at height z outwards by ``φ z`` (the pads, at z = 0, stay).  The moments of the two
+    weights about the line then balance:
+
+    ``W (b − c_y − φ c_z) = m g (h_y + φ h_z − b)`` (N·m),
+
+    solved for m by fixed-point iteration from the rigid crane's ``φ = 0``.  The load hangs plumb below the
+    hook ``h``; the pitch from N1 ≠ N3 moves points along x only (no arm about a line along x).
+    """
+    m = 0.0
+    for _ in range(iterations):
+        N1 = W + m * g - (W * c[0] + m * g * h[0]) / wheelbase
+        phi = N1 / (2 * half_track * K)
+        m = W * (half_track - c[1] - phi * c[2]) / (g * (h[1] + phi * h[2] - half_track))
+    return m, phi
+
+
+def test_static_tipping_load_against_a_hand_moment_balance(module):
+    """Slewed to the side, the crane tips about the pads at y = 2.3 m: the chart's tipping load is the hand's.
+
+    Measured: 9072.0 kg against the hand's 9073.0 kg on the deformed pose (0.01 %; the rigid crane's 9242 kg is
+    1.9 % off: the base rolls 10 mrad on the pads at tipping, moving the hook 31 mm and the centre of mass
+    11 mm outwards).  Before the upright check the bisection accepted the turned-over root of the statics
+    above 9072 kg and found 9420 kg.
+    """
+    pt = Point(90.0, 0.0)
+    res = static_point(module, module.parameters(), pt, 1 / 0.85, rtol=1e-5)
+    W, c, h = _rigid_pose(module, pt)
+    K = module.parameters()[list(module.PARAMETERS).index("outrigger_kz")]
+    hand, phi = hand_tipping_load(W, c, h, K)
+    assert 5e-3 < phi < 2e-2  # the roll that matters: ~10 mrad
     assert abs(res["tipping_kg"] - hand) <= 5e-3 * hand, (res["tipping_kg"], hand)
-    # the rated load is 85 % of the tipping load where the tipping line does not change before it
+    # just below the tipping load the statics stand upright on three pads, the far side's outrigger2 nearly free
+    st, col = _equilibrium(module, pt, 0.999 * res["tipping_kg"])
+    assert col["machine_weight_z"] > 0 and col["pad_outrigger4"] == 0.0
+    assert 0 < col["pad_outrigger2"] < 1e-2 * col["pad_outrigger1"]
     assert res["rated_kg"] <= res["tipping_kg"]
 
 
