@@ -136,26 +136,41 @@ def test_static_tipping_load_against_a_hand_moment_balance(module):
 
 @pytest.mark.audit
 def test_a_pad_lifts_and_lands_energy_and_step_convergence(module):
-    """3000 kg through the default cycle: outrigger4 lifts and lands; energy closes; the step converges across it."""
+    """3000 kg through the default cycle: outrigger4 lifts and lands; energy closes; the step error is first order.
+
+    The pad's force jumps by C ċ at touch-down, so every error after it is ``A h g(θ_h)`` (θ_h where the event
+    falls in its step, :mod:`cranegen.study.stability.convergence`): halving the step does not halve the error,
+    but the error over ``h g(θ_h) − h_r g(θ_r)`` is one constant.  Measured (docs/stability.md): pad_outrigger2
+    0.5 s after touch-down, −331.1 N per (s·(−)) at every step from 5e-4 to 3.1e-5 s against 7.8e-6 s.
+    """
+    from cranegen.packages import resolve
+    from cranegen.study.cycle.machine import Machine
     from cranegen.study.cycle.scenario import default_scenario
     from cranegen.study.cycle.simulation import simulate
     from cranegen.study.cycle.stability import stability_summary
-    from cranegen.packages import resolve
-    from cranegen.study.cycle.machine import Machine
+    from cranegen.study.stability.convergence import convergence_table, touch_down_time
 
     machine = Machine.load(resolve(OUTRIGGERS, None, log=lambda text: None))
     sc = default_scenario(machine)
-    runs = {h: simulate("lumped", sc, step=h, parameters={"load_mass": 3000.0}, machine=machine)
-            for h in (1e-3, 5e-4, 2.5e-4, 1.25e-4)}
-    ref = runs[1.25e-4]
+    steps = (5e-4, 2.5e-4, 1.25e-4, 6.25e-5)
+    h_ref = 1.5625e-5
+    runs = {h: simulate("lumped", sc, step=h, t_end=2.0, parameters={"load_mass": 3000.0}, machine=machine)
+            for h in (*steps, h_ref)}
+    ref = runs.pop(h_ref)
     lifts = stability_summary(ref.t, ref.output_names, ref.Y)["lift_off_s"]["outrigger4"]
     assert lifts and lifts[0][1] < ref.t[-1]  # it lifts and lands again
-    for run in runs.values():
+    for run in (*runs.values(), ref):
         assert run.complete and run.audit()["energy_balance_relative"] <= 1e-6
+    z = ref.Y[:, ref.output_names.index("support_outrigger4_z")]
+    t_e = touch_down_time(ref.t, z, lifts[0][0])
+    assert lifts[0][1] < t_e < lifts[0][1] + 1e-3
+    rows = convergence_table(runs, ref, "pad_outrigger2", t_e + 0.5, t_e)
+    A = [r["normalised"] for r in rows]
+    assert max(A) - min(A) <= 0.01 * abs(np.mean(A)), rows  # one constant: first order in h g(θ)
+    for r in rows:
+        assert abs(r["error"] - r["predicted"]) <= 0.01 * abs(r["error"]), r
+    # before the touch-down (lift-off is a kink, the rest smooth) the errors are below 1 % of the event's
     k = ref.output_names.index("pad_outrigger2")
-    a, b = lifts[0]
-    window = (ref.t >= a - 0.2) & (ref.t <= b + 0.2)  # across the lift-off and the touch-down
-    err = {h: np.max(np.abs(r.Y[window, k] - ref.Y[window, k])) for h, r in runs.items() if h != 1.25e-4}
-    # measured, not yet asserted: 0.18, 0.50, 0.50 N of ~30 kN at 1e-3, 5e-4, 2.5e-4 s (not falling with the
-    # step: an error floor not explained yet; issue 31 left open on this point)
-    print("pad_outrigger2 max error across the event (N):", err, "lift-off", lifts)
+    before = ref.t < lifts[0][1]
+    for h, run in runs.items():
+        assert np.max(np.abs(run.Y[before, k] - ref.Y[before, k])) <= 1e-2 * max(abs(r["error"]) for r in rows)
