@@ -33,10 +33,14 @@ def _grid(text: str, option: str, low: float, high: float, unit: str) -> list[fl
 def cmd_loadchart(args) -> int:
     from ..packages import resolve
     from ..study.cycle.machine import Machine
-    from ..study.stability.loadchart import load_chart, plot, polar_margins, write_csv
 
     if args.factor is not None and not args.factor >= 1.0:
         raise UserError(f"--factor: {args.factor:g} is below 1 (allowed: a margin >= 1, e.g. 1.176 = 1/0.85)")
+    scheduler = getattr(args, "scheduler", None)
+    if scheduler is not None:
+        from ..study.sweep.run import scheduler_address
+
+        scheduler = scheduler_address(scheduler)  # before anything is made
     folder = resolve(args.model, None, log=lambda text: _say(args, text))
     machine = Machine.load(folder)
     if args.variant not in machine.variants:
@@ -44,17 +48,52 @@ def cmd_loadchart(args) -> int:
     module = machine.module(args.variant)
     angles = _grid(args.slew, "--slew", -360.0, 360.0, "deg")
     telescopes = _grid(args.telescope, "--telescope", 0.0, 2.25, "m")
+    motion = None
+    if getattr(args, "dynamic", None) is not None:
+        from ..study.stability.motion import motion_of
+
+        motion = motion_of(machine, args.variant, args.dynamic)
     factor = args.factor or 1 / 0.85
     out = writable_dir(Path(args.out), "-o/--out")
     t0 = time.perf_counter()
-    p = module.parameters()
-    rows = load_chart(module, p, angles, telescopes, factor, out, progress=not args.quiet and not args.json)
-    write_csv(rows, out / "loadchart.csv")
-    polar = polar_margins(module, p, rows, args.polar_mass)
-    files = plot(rows, polar, args.polar_mass, factor, out, f"{module.MODEL_NAME}, {args.variant}: static load chart")
+    rows = _chart(args, machine, module, angles, telescopes, factor, out, motion, scheduler)
+    files = _write(args, module, rows, factor, out, motion)
     if args.json:
-        _print_json({"out": str(out), "factor": factor, "points": rows})
+        _print_json({"out": str(out), "factor": factor, "mode": rows[0]["mode"] if rows else None,
+                     "seconds": round(time.perf_counter() - t0, 1), "points": rows})
         return 0
-    _say(args, f"loadchart: {len(rows)} points in {time.perf_counter() - t0:.1f} s; wrote {out / 'loadchart.csv'}, "
+    _say(args, f"loadchart: {len(rows)} points in {time.perf_counter() - t0:.1f} s; wrote "
                + ", ".join(str(f) for f in files))
     return 0
+
+
+def _chart(args, machine, module, angles, telescopes, factor, out, motion, scheduler):
+    """The chart's rows: on a dask cluster (the sweep engine's) unless ``--workers 1``."""
+    from ..study.stability.loadchart import load_chart
+
+    progress = not args.quiet and not args.json
+    p = module.parameters()
+    workers = getattr(args, "workers", None)
+    if workers == 1 and scheduler is None:
+        return load_chart(module, p, angles, telescopes, factor, out, progress, motion)
+    from ..study.sweep.run import dask_client
+    from ..study.sweep.worker import WarmUp
+
+    with dask_client(workers, scheduler) as client:
+        client.register_plugin(WarmUp([args.variant], machine.directory, ignore_sigint=scheduler is None),
+                               name=WarmUp.name)
+        return load_chart(module, p, angles, telescopes, factor, out, progress, motion, client,
+                          None if machine.directory is None else str(machine.directory))
+
+
+def _write(args, module, rows, factor, out, motion) -> list:
+    """``loadchart.csv`` and the figures (``loadchart-<phase>.*`` for a dynamic chart)."""
+    from ..study.stability.loadchart import plot, polar_margins, write_csv
+
+    stem = "loadchart" if motion is None else f"loadchart-{motion.phase}"
+    what = "static load chart" if motion is None else f"dynamic load chart (min margin through {motion.phase})"
+    p = module.parameters()
+    csv = write_csv(rows, out / f"{stem}.csv")
+    polar = polar_margins(module, p, rows, args.polar_mass)
+    figures = plot(rows, polar, args.polar_mass, factor, out, f"{module.MODEL_NAME}, {args.variant}: {what}", stem)
+    return [csv, *figures]

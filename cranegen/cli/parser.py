@@ -259,8 +259,8 @@ def _see_parsers(sub) -> None:
     vw.add_argument("-o", "--out", type=Path, metavar="FILE.html",
                     help="the HTML file; the PNG goes beside it (default results/<model>/view.html)")
     _common(vw)
-    lc = sub.add_parser("loadchart", help="the static load chart of a machine on one-sided pads: rated load over "
-                                          "radius x slewing angle (docs/stability.md)")
+    lc = sub.add_parser("loadchart", help="the load chart of a machine on one-sided pads, static or through a "
+                                          "motion: rated load over radius x slewing angle (docs/stability.md)")
     lc.add_argument("model", type=Path, metavar="MODEL", help="a model file with one-sided supports")
     lc.add_argument("-o", "--out", type=_folder, metavar="DIR", required=True, help="output folder")
     lc.add_argument("--variant", default="lumped", help="the load variant (default lumped)")
@@ -271,6 +271,13 @@ def _see_parsers(sub) -> None:
                     help="telescope extensions z4, m, which set the radius (default 0:2.25:8)")
     lc.add_argument("--polar-mass", type=_positive("kg"), default=2000.0, metavar="KG",
                     help="the load of the polar margin plot (default 2000 kg)")
+    lc.add_argument("--dynamic", nargs="?", const="rotation", metavar="PHASE",
+                    help="the dynamic chart: the smallest margin through PHASE's drives moving from each grid "
+                         "point (default rotation); without it the static chart")
+    where = lc.add_mutually_exclusive_group()
+    _workers_option(where, "worker processes of the local dask cluster, at least 1 (default: number of cores; "
+                           "1: in this process)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a running dask scheduler, e.g. tcp://host:8786")
     _common(lc)
 
     pl = sub.add_parser("plot", help="figures of a run: load kinetic energy, sway, tensions, support and drive "

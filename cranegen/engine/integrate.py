@@ -111,7 +111,7 @@ class Run:
 def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end: float,
               max_residual: float = math.inf, progress: bool = False, initial: dict | None = None,
               deadline: float | None = None, pieces: list[tuple[int, np.ndarray]] | None = None,
-              watch: Callable | None = None) -> Run:
+              watch: Callable | None = None, q0: np.ndarray | None = None) -> Run:
     """Statics, then RK4 from rest (or from ``initial``) up to ``t_end``.
 
     Parameters
@@ -133,6 +133,7 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
         holds before the first, and for the statics and the start row
     watch : ``watch(Y) -> (row, reason) | None`` on each block's output rows: the run stops as TIPPED at
         the first row it names, keeping the rows up to it (:func:`record_blocks`)
+    q0 : the statics' starting coordinates (default the model's guess; a load chart's slewed pose)
 
     Returns
     -------
@@ -149,7 +150,7 @@ def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end:
     substeps = round(rec / h)
     n_total = int(math.ceil(t_end / rec - 1e-6))
     wall0 = time.perf_counter()
-    st = solve_statics(module, p)
+    st = solve_statics(module, p, q0=q0)
     x0 = initial_state(module, p, st.q, initial or {})
     y0 = module.outputs(x0, 0.0, p)
     out_names = list(module.OUTPUTS)

@@ -474,7 +474,7 @@ def _options(subparser) -> dict:
 def test_option_names_are_consistent_across_subcommands():
     commands = _subcommands()
     results = {"build", "describe", "simulate", "report", "calibrate", "convergence", "sweep", "robustness",
-               "optimize", "compare", "animate", "view", "plot", "sensitivity", "loadchart"}
+               "optimize", "compare", "animate", "view", "plot", "sensitivity", "loadchart", "model-form", "fmu"}
     for name, sp in commands.items():
         opts = _options(sp)
         assert {"-q", "--quiet"} <= set(opts), f"{name} lacks -q/--quiet"
@@ -483,7 +483,7 @@ def test_option_names_are_consistent_across_subcommands():
             assert opts["-o"] is opts["--out"], f"{name}: -o and --out are one option"
         for opt in ("--scenario", "--set"):
             assert (opt in opts) == (name in {"simulate", "report", "calibrate", "convergence", "robustness",
-                                              "optimize"}), (name, opt)
+                                              "optimize", "model-form"}), (name, opt)
         assert ("--mass" in opts) == (name in {"simulate", "convergence"}), name
         if "--set" in opts:
             assert opts["--set"].metavar == "NAME=VALUE"
@@ -497,12 +497,12 @@ def test_option_names_are_consistent_across_subcommands():
 
 
 #: the commands that run work in parallel (optimize runs IPOPT in one process)
-PARALLEL = {"report", "calibrate", "sweep", "robustness", "sensitivity"}
+PARALLEL = {"report", "calibrate", "sweep", "robustness", "sensitivity", "model-form", "loadchart"}
 #: the commands that run or read a model, and so take --model FILE (and --generated DIR, but build)
 USE_A_MODEL = {"build", "describe", "simulate", "report", "scenario", "calibrate", "convergence", "sweep",
                "robustness", "sensitivity", "animate", "plot", "optimize"}
-#: -o names one HTML file here (the documented exception); everywhere else -o is a folder
-ONE_FILE = {"animate", "view"}
+#: -o names one file here (the documented exceptions: an HTML page, an FMU archive); everywhere else a folder
+ONE_FILE = {"animate": "FILE.html", "view": "FILE.html", "fmu": "FILE.fmu"}
 
 
 def test_one_convention_for_workers_out_and_model():
@@ -512,7 +512,7 @@ def test_one_convention_for_workers_out_and_model():
     for name, sp in commands.items():
         opts = _options(sp)
         if "-o" in opts:
-            assert opts["-o"].metavar == ("FILE.html" if name in ONE_FILE else "DIR"), name
+            assert opts["-o"].metavar == ONE_FILE.get(name, "DIR"), name
             if name not in ONE_FILE:
                 assert opts["-o"].type is _folder, f"{name}: -o DIR refuses a file name"
         if name in USE_A_MODEL:
@@ -526,7 +526,8 @@ def test_one_convention_for_workers_out_and_model():
 @pytest.mark.parametrize("command", sorted(PARALLEL))
 def test_the_old_jobs_spelling_still_works_and_says_so(command, capsys):
     argv = {"sweep": ["sweep", "x.toml", "-o", "d"], "sensitivity": ["sensitivity", "-o", "d"],
-            "robustness": ["robustness", "-o", "d"]}.get(command, [command])
+            "robustness": ["robustness", "-o", "d"], "model-form": ["model-form", "-o", "d"],
+            "loadchart": ["loadchart", "m.toml", "-o", "d"]}.get(command, [command])
     args = cli.build_parser().parse_args([*argv, "--jobs", "3"])
     assert args.workers == 3
     err = capsys.readouterr().err

@@ -99,47 +99,85 @@ def static_margin(module, base_p: np.ndarray, point: Point, mass: float, q0=None
     return float(m["margin"][0]), r, st.q
 
 
-def rated_load(margin_of, factor: float, m0: float = 500.0, rtol: float = 1e-3, m_max: float = 1e6) -> dict:
-    """The largest ``m`` with ``margin_of(m) ≥ factor``, by doubling from ``m0`` then bisection to ``rtol``.
+def search(factor: float, m0: float = 500.0, rtol: float = 1e-3, m_max: float = 1e6):
+    """Generator: the largest ``m`` with ``μ(m) ≥ factor``, by doubling from ``m0`` then bisection to ``rtol``.
 
-    Returns ``{"rated_kg", "evaluations", "margin_at_rated"}``; ``rated_kg`` is 0 if even ``m0/1024``
-    fails and ``m_max`` if the margin never falls below ``factor`` up to it.
+    It yields the masses to try (kg) and is sent their margins; it returns
+    ``{"rated_kg", "evaluations", "bracket"}``: ``rated_kg`` is 0 if even
+    ``m0/1024`` fails and ``m_max`` if the margin never falls below
+    ``factor`` up to it.  A generator, so that the load chart can run one
+    step of every grid point's search as one batch (:mod:`.rounds`).
     """
-    calls = 0
-
-    def ok(m):
-        nonlocal calls
-        calls += 1
-        return margin_of(m) >= factor
-
+    calls = 1
     lo, hi = 0.0, m0
-    while ok(hi):
+    while (yield hi) >= factor:
         lo, hi = hi, 2 * hi
         if hi > m_max:
             return {"rated_kg": m_max, "evaluations": calls, "bracket": [lo, m_max]}
+        calls += 1
     if lo == 0.0:  # even m0 fails: look below it
         hi_fail = hi
-        while hi_fail > m0 / 1024 and not ok(hi_fail / 2):
+        while hi_fail > m0 / 1024:
+            calls += 1
+            if (yield hi_fail / 2) >= factor:
+                break
             hi_fail /= 2
         lo, hi = (hi_fail / 2, hi_fail) if hi_fail > m0 / 1024 else (0.0, hi_fail)
     while hi - lo > rtol * max(hi, 1.0):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+        calls += 1
+        if (yield mid) >= factor:
+            lo = mid
+        else:
+            hi = mid
     return {"rated_kg": lo, "evaluations": calls, "bracket": [lo, hi]}
+
+
+def run_search(gen, evaluate):
+    """Drive a generator of :func:`search` or :func:`point_search` with ``evaluate(m)``; its result."""
+    try:
+        m = next(gen)
+        while True:
+            m = gen.send(evaluate(m))
+    except StopIteration as stop:
+        return stop.value
+
+
+def rated_load(margin_of, factor: float, m0: float = 500.0, rtol: float = 1e-3, m_max: float = 1e6) -> dict:
+    """:func:`search` with ``margin_of(m)`` called in turn."""
+    return run_search(search(factor, m0, rtol, m_max), margin_of)
+
+
+def point_search(factor: float, rtol: float = 1e-3):
+    """Generator: one grid point's rated load (``μ ≥ factor``), tipping load (``μ ≥ 1``) and margin at rated.
+
+    Yields masses (kg), is sent ``(μ, r)`` (margin and radius, m); a mass is
+    asked once.  Returns ``{"radius_m", "rated_kg", "tipping_kg",
+    "margin_at_rated", "evaluations"}``.
+    """
+    seen = {}
+
+    def through(gen):
+        m = next(gen)
+        while True:
+            if m not in seen:
+                seen[m] = yield m
+            try:
+                m = gen.send(seen[m][0])
+            except StopIteration as stop:
+                return stop.value
+
+    res = yield from through(search(factor, rtol=rtol))
+    tip = yield from through(search(1.0, m0=max(res["rated_kg"], 1.0), rtol=rtol))
+    m_r = max(res["rated_kg"], 1e-6)
+    if m_r not in seen:
+        seen[m_r] = yield m_r
+    mu, r = seen[m_r]
+    return {"radius_m": r, "rated_kg": res["rated_kg"], "tipping_kg": tip["rated_kg"], "margin_at_rated": mu,
+            "evaluations": len(seen)}
 
 
 def static_point(module, base_p: np.ndarray, point: Point, factor: float, rtol: float = 1e-3) -> dict:
     """The static rated load at ``point`` and the margin at it (one grid cell of ``loadchart.csv``)."""
-    cache = {}
-
-    def margin_of(m):
-        mu, r, _q = static_margin(module, base_p, point, m)
-        cache[m] = (mu, r)
-        return mu
-
-    res = rated_load(margin_of, factor, rtol=rtol)
-    mu, r, _q = static_margin(module, base_p, point, max(res["rated_kg"], 1e-6))
-    tip = rated_load(margin_of, 1.0, m0=max(res["rated_kg"], 1.0), rtol=rtol)
-    return {"slew_deg": point.slew_deg, "telescope_m": point.telescope_m, "radius_m": r,
-            "rated_kg": res["rated_kg"], "tipping_kg": tip["rated_kg"], "margin_at_rated": mu,
-            "evaluations": res["evaluations"] + tip["evaluations"] + 1}
+    res = run_search(point_search(factor, rtol), lambda m: static_margin(module, base_p, point, m)[:2])
+    return {"slew_deg": point.slew_deg, "telescope_m": point.telescope_m} | res

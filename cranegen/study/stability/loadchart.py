@@ -11,7 +11,6 @@ resumes where it stopped (:func:`load_chart`).
 from __future__ import annotations
 
 import json
-import sys
 import time
 from pathlib import Path
 
@@ -19,13 +18,24 @@ import numpy as np
 
 from ...errors import UserError
 from ...files import write_atomic
-from .chart import Point, static_margin, static_point
+from .chart import Point, point_search, static_margin
 
 CSV_COLUMNS = ("slew_deg", "telescope_m", "radius_m", "rated_kg", "tipping_kg", "margin_at_rated", "evaluations")
 
 
-def load_chart(module, base_p, angles, telescopes, factor: float, out: Path, progress: bool = True) -> list[dict]:
-    """Every grid point's static rated load (:func:`static_point`), resumed from ``out/points.jsonl``."""
+def load_chart(module, base_p, angles, telescopes, factor: float, out: Path, progress: bool = True,
+               motion=None, client=None, package: str | None = None) -> list[dict]:
+    """Every grid point's rated load, static (``motion`` None) or through ``motion`` (:mod:`.motion`).
+
+    The points' bisections run together, one round of runs at a time
+    (:mod:`.rounds`): on ``client`` (a dask client, the machine's ``package``
+    folder loaded in its workers) or, without one, in this process.  A point
+    already in ``out/points.jsonl`` for the same mode, factor and model is
+    taken from there; evaluations already in ``out/evaluations.jsonl`` are
+    replayed.  Rows in grid order.
+    """
+    from .rounds import dask_evaluator, fingerprint, local_evaluator, mode_of, run_rounds, say
+
     names = list(module.PARAMETERS)
     for needed in ("d1_start", "d4_start", "load_mass"):
         if needed not in names:
@@ -34,29 +44,36 @@ def load_chart(module, base_p, angles, telescopes, factor: float, out: Path, pro
     if "machine_weight_Fz" not in module.OUTPUTS:
         raise UserError(f"loadchart: the model {module.MODEL_NAME} has no one-sided supports "
                         f"(allowed: a model with contact = \"one-sided\" pads, docs/stability.md)")
+    tag = {"mode": mode_of(motion), "fingerprint": fingerprint(module, base_p, motion)}
     log = out / "points.jsonl"
     done = {}
-    if log.exists():
-        for line in log.read_text().splitlines():
-            row = json.loads(line)
-            if row.get("factor") == factor:
-                done[(row["slew_deg"], row["telescope_m"])] = row
+    for row in _rows(log):
+        if row.get("factor") == factor and row.get("mode", "static") == tag["mode"] \
+                and row.get("fingerprint") == tag["fingerprint"]:
+            done[(row["slew_deg"], row["telescope_m"])] = row
     grid = [Point(float(a), float(z)) for a in angles for z in telescopes]
-    t0 = time.perf_counter()
-    rows = []
-    with log.open("a") as fh:
-        for k, pt in enumerate(grid, 1):
-            row = done.get((pt.slew_deg, pt.telescope_m))
-            if row is None:
-                row = static_point(module, base_p, pt, factor) | {"factor": factor}
-                fh.write(json.dumps(row) + "\n")
-                fh.flush()
-            rows.append(row)
-            if progress:
-                print(f"loadchart: {k}/{len(grid)} points, {time.perf_counter() - t0:.0f} s "
-                      f"(slew {pt.slew_deg:g} deg, telescope {pt.telescope_m:g} m: rated {row['rated_kg']:.0f} kg)",
-                      file=sys.stderr)
-    return rows
+    todo = {pt: point_search(factor) for pt in grid if (pt.slew_deg, pt.telescope_m) not in done}
+    if todo:
+        many = (dask_evaluator(client, package, module.VARIANT, base_p, motion) if client is not None
+                else local_evaluator(module, base_p, motion))
+        t0 = time.perf_counter()
+        got = run_rounds(todo, out / "evaluations.jsonl", tag, many, log=say if progress else None)
+        rows = [{"slew_deg": pt.slew_deg, "telescope_m": pt.telescope_m} | res | tag | {"factor": factor}
+                for pt, res in got["results"].items()]
+        with log.open("a") as fh:
+            fh.write("".join(json.dumps(r) + "\n" for r in rows))
+        for r in rows:
+            done[(r["slew_deg"], r["telescope_m"])] = r
+        if progress:
+            say(f"loadchart: {len(todo)} points in {got['rounds']} rounds of {got['runs']} runs, "
+                f"{time.perf_counter() - t0:.0f} s")
+    return [done[(pt.slew_deg, pt.telescope_m)] for pt in grid]
+
+
+def _rows(path: Path) -> list[dict]:
+    from .rounds import _read_jsonl
+
+    return _read_jsonl(path)
 
 
 def write_csv(rows: list[dict], path: Path) -> Path:
@@ -71,8 +88,9 @@ def polar_margins(module, base_p, rows: list[dict], mass: float) -> list[dict]:
              "margin": static_margin(module, base_p, Point(r["slew_deg"], r["telescope_m"]), mass)[0]} for r in rows]
 
 
-def plot(rows: list[dict], polar: list[dict], mass: float, factor: float, out: Path, title: str) -> list[Path]:
-    """``loadchart.png`` and ``margin_polar.png`` (module docstring)."""
+def plot(rows: list[dict], polar: list[dict], mass: float, factor: float, out: Path, title: str,
+         stem: str = "loadchart") -> list[Path]:
+    """``<stem>.png`` and ``margin_polar.png`` (module docstring; the polar plot is the static margin)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -89,7 +107,7 @@ def plot(rows: list[dict], polar: list[dict], mass: float, factor: float, out: P
     ax.set_title(title, fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(title="slewing ψ1", fontsize=7, ncol=2)
-    files = [out / "loadchart.png"]
+    files = [out / f"{stem}.png"]
     fig.tight_layout()
     fig.savefig(files[0], dpi=120)
     plt.close(fig)
