@@ -81,7 +81,8 @@ PSEUDO_TRANSIENT_ITERATIONS = 500
 ASSEMBLY_TOLERANCE = 1e-6
 
 
-def solve_statics(module, p: np.ndarray, q0=None, tol: float = 1e-9, max_iter: int = 50) -> StaticsResult:
+def solve_statics(module, p: np.ndarray, q0=None, tol: float = 1e-9, max_iter: int = 50,
+                  globalise: bool = True) -> StaticsResult:
     """Solve ``R(z) = 0`` from the initial guess of ``module`` (a generated module).
 
     Parameters
@@ -91,6 +92,8 @@ def solve_statics(module, p: np.ndarray, q0=None, tol: float = 1e-9, max_iter: i
     q0 : starting coordinates, default ``module.INITIAL_GUESS``
     tol : convergence threshold on the scaled residual ``max |R_i| / s_i``
     max_iter : plain Newton iterations before the globalised solve takes over
+    globalise : False: plain Newton only (a caller whose ``q0`` is next to the equilibrium it wants, e.g.
+        a load chart, where a failure means that equilibrium does not exist)
 
     Raises
     ------
@@ -152,6 +155,8 @@ def solve_statics(module, p: np.ndarray, q0=None, tol: float = 1e-9, max_iter: i
         first = f"Newton: singular Jacobian at iteration {err.iteration} (max |scaled residual| = {err.norm:.3e}){hint}"
         newton_iterations = err.iteration
     case = f"{module.VARIANT}: statics"
+    if not globalise:
+        raise NumericalFailure(f"{case}: {first} (plain Newton only)")
     # 2. from the guess: close the loops and the drives (assembly), the multipliers by least squares,
     # then pseudo-transient continuation (module docstring)
     q_free, c_rows = free[free < n], free[free >= n]

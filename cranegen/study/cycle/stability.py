@@ -160,6 +160,6 @@ def tipping_watch(output_names) -> callable:
         k = int(bad[0])
         lifted = [p for i, p in enumerate(m["pads"]) if not m["touching"][k, i]]
         return k, (f"the base tipped: pads {', '.join(lifted)} lifted, {m['contacts'][k]} in contact, "
-                   f"margin {m['margin'][k]:.3f} < 1 about {m['line'][k] or 'no line'}")
+                   f"margin {np.floor(m['margin'][k] * 1e4) / 1e4:.4f} < 1 about {m['line'][k] or 'no line'}")
 
     return watch

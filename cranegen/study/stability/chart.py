@@ -47,16 +47,38 @@ def _parameters(module, base_p: np.ndarray, point: Point, mass: float) -> np.nda
     return p
 
 
-def _guess(module, point: Point) -> np.ndarray:
-    """The model's guess with the column and the hanging load turned to the point's slewing angle."""
+def _hook(module, q: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The machine end of the load's first rope (m, world) at the coordinates ``q``, at rest."""
+    n = len(module.COORDINATES)
+    y = module.outputs(np.concatenate([q, np.zeros(n), [0.0, 0.0]]), 0.0, p)
+    names = list(module.OUTPUTS)
+    rope = next(k[:-2] for k in names if k.startswith("rope_") and k.endswith("_x"))
+    return np.array([y[names.index(f"{rope}_{c}")] for c in "xyz"])
+
+
+def _guess(module, point: Point, p: np.ndarray | None = None) -> np.ndarray:
+    """The model's guess with the column turned to the point's slewing angle and the load under the hook.
+
+    The load's centre is put plumb below the hook at the guess's own drop
+    (hook height minus load height in the model's guess: the rope taut), so
+    that Newton starts next to the upright equilibrium: a load left at the
+    model's radius while the telescope moves it is far off, and the one-sided
+    residual then has turned-over roots to fall into (:func:`upright`).
+    Without ``p`` (the parameters) the load is only turned with the column.
+    """
     coords = list(module.COORDINATES)
-    q = np.array(module.INITIAL_GUESS, dtype=float)
+    q0 = np.array(module.INITIAL_GUESS, dtype=float)
+    q = q0.copy()
     turn = np.radians(point.slew_deg) - q[coords.index("psi1")]
     c, s = np.cos(turn), np.sin(turn)
-    ix, iy = coords.index("load_x"), coords.index("load_y")
+    ix, iy, iz = coords.index("load_x"), coords.index("load_y"), coords.index("load_z")
     q[ix], q[iy] = c * q[ix] - s * q[iy], s * q[ix] + c * q[iy]
     q[coords.index("psi1")] += turn
     q[coords.index("z4")] = point.telescope_m
+    if p is not None:
+        drop = _hook(module, q0, p)[2] - q0[iz]
+        hook = _hook(module, q, p)
+        q[ix], q[iy], q[iz] = hook[0], hook[1], hook[2] - drop
     return q
 
 
@@ -80,13 +102,15 @@ def static_margin(module, base_p: np.ndarray, point: Point, mass: float, q0=None
     """``(μ, r, q)``: the margin and the radius (m) at the static equilibrium of ``mass`` at ``point``.
 
     ``μ = 0`` (and ``r`` NaN) where no equilibrium on three or more pads exists, and where the one
-    found is not :func:`upright`.
+    found is not :func:`upright`.  Plain Newton from :func:`_guess` (the load under the hook, the base at
+    rest: millimetres from the upright equilibrium where it exists); where it fails the crane has tipped
+    (the globalised solve would look for an equilibrium far from the upright pose, e.g. turned over).
     """
     from ...engine.statics import solve_statics
 
     p = _parameters(module, base_p, point, mass)
     try:
-        st = solve_statics(module, p, q0=_guess(module, point) if q0 is None else q0)
+        st = solve_statics(module, p, q0=_guess(module, point, p) if q0 is None else q0, globalise=False)
     except NumericalFailure:
         return 0.0, float("nan"), None
     n = len(module.COORDINATES)

@@ -83,7 +83,7 @@ def dynamic_margin(module, base_p: np.ndarray, point: Point, mass: float, motion
     p, T = motion_parameters(module, base_p, point, mass, motion)
     try:
         run = integrate(module, p, motion.step, motion.record_interval, T + motion.after, motion.max_residual,
-                        watch=tipping_watch(module.OUTPUTS), q0=_guess(module, point))
+                        watch=tipping_watch(module.OUTPUTS), q0=_guess(module, point, p))
     except NumericalFailure:
         return 0.0, float("nan")
     coords = list(module.COORDINATES)

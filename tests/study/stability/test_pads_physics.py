@@ -22,7 +22,7 @@ def module():
 
 def _equilibrium(module, point, mass, **set_):
     p = _parameters(module, module.parameters(**set_), point, mass)
-    st = solve_statics(module, p, q0=_guess(module, point))
+    st = solve_statics(module, p, q0=_guess(module, point, p))
     n = len(module.COORDINATES)
     y = module.outputs(np.concatenate([st.q, np.zeros(n), [0.0, 0.0]]), 0.0, p)
     col = {k: y[i] for i, k in enumerate(module.OUTPUTS)}
@@ -115,7 +115,7 @@ def hand_tipping_load(W, c, h, K, g=9.81, half_track=2.3, wheelbase=4.5, iterati
 def test_static_tipping_load_against_a_hand_moment_balance(module):
     """Slewed to the side, the crane tips about the pads at y = 2.3 m: the chart's tipping load is the hand's.
 
-    Measured: 9072.0 kg against the hand's 9073.0 kg on the deformed pose (0.01 %; the rigid crane's 9242 kg is
+    Measured: 9072.2 kg against the hand's 9073.0 kg on the deformed pose (0.01 %; the rigid crane's 9242 kg is
     1.9 % off: the base rolls 10 mrad on the pads at tipping, moving the hook 31 mm and the centre of mass
     11 mm outwards).  Before the upright check the bisection accepted the turned-over root of the statics
     above 9072 kg and found 9420 kg.
