@@ -90,7 +90,7 @@ def polar_margins(module, base_p, rows: list[dict], mass: float) -> list[dict]:
 
 def plot(rows: list[dict], polar: list[dict], mass: float, factor: float, out: Path, title: str,
          stem: str = "loadchart") -> list[Path]:
-    """``<stem>.png`` and ``margin_polar.png`` (module docstring; the polar plot is the static margin)."""
+    """``<stem>.png`` and ``margin_polar<rest of stem>.png`` (module docstring; the polar plot is the static margin)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -119,7 +119,7 @@ def plot(rows: list[dict], polar: list[dict], mass: float, factor: float, out: P
     sc = ax.scatter(th, r, c=mu, cmap="RdYlGn", vmin=0.0, vmax=5.0, s=60)
     fig.colorbar(sc, ax=ax, label=f"static margin with {mass:g} kg (capped at 5)")
     ax.set_title(f"tipping margin, load {mass:g} kg; ψ1 = 0 along base x (rear)", fontsize=9)
-    files.append(out / "margin_polar.png")
+    files.append(out / f"{stem.replace('loadchart', 'margin_polar', 1)}.png")
     fig.tight_layout()
     fig.savefig(files[1], dpi=120)
     plt.close(fig)
