@@ -1,4 +1,4 @@
-"""``cranegen loadchart [MODEL] -o DIR``: the static load chart of a machine on one-sided pads (docs/stability.md)."""
+"""``cranegen loadchart MODEL -o DIR [--dynamic [PHASE]]``: the load chart of a machine on one-sided pads (docs/stability.md)."""
 
 from __future__ import annotations
 

@@ -1,11 +1,12 @@
-"""``cranegen loadchart``: the static load chart of a machine on one-sided pads, written into a folder.
+"""``cranegen loadchart``: the static or dynamic load chart of a machine on one-sided pads, written into a folder.
 
 ``loadchart.csv`` (one row per grid point: slewing angle, telescope, radius,
 rated and tipping load, margin at the rated load), ``loadchart.png`` (rated
 load against radius, one curve per slewing sector) and ``margin_polar.png``
-(the margin of a reference load over slewing angle and radius).  Each point
-is appended to ``points.jsonl`` as it is found, so an interrupted chart
-resumes where it stopped (:func:`load_chart`).
+(the static margin of a reference load over slewing angle and radius); a
+dynamic chart's are ``loadchart-<phase>.*``.  Every evaluation goes to
+``evaluations.jsonl`` and every finished point to ``points.jsonl`` as they
+are found, so an interrupted chart resumes where it stopped (:func:`load_chart`).
 """
 
 from __future__ import annotations

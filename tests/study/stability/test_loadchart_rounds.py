@@ -58,6 +58,8 @@ def test_the_chart_on_a_dask_cluster_equals_the_local_one(machine, tmp_path):
 
     module = machine.module("lumped")
     p = module.parameters()
+    for sub in ("local", "dask"):
+        (tmp_path / sub).mkdir()
     local = load_chart(module, p, [45.0, 135.0], [0.5], FACTOR, tmp_path / "local", progress=False)
     with dask_client(2) as client:
         client.register_plugin(WarmUp(["lumped"], machine.directory), name=WarmUp.name)
