@@ -62,7 +62,7 @@ typedef struct {
   double p[CG_NP];
   double x[CG_NX];
   double y[CG_NY];
-  double drive[CG_ND][4]; /* r, r_dot, r_ddot, r_dddot at the current communication point */
+  double drive[CG_ND][CRANEGEN_DRIVE_ORDER + 1]; /* r, r_dot, ... its 5th derivative at the communication point */
   double prev_acc[CG_ND]; /* the accelerations given at the previous communication point */
   double prev_interval;   /* the previous interval, s (0 before the first) */
   double h, t0, max_residual, statics_norm;
@@ -81,7 +81,7 @@ struct cranegen_crane {
   double* U;
   long long U_steps;
   double U_rec[CG_NU];
-  double jerk[CG_ND]; /* the cubic term of this interval's reference: given, or estimated */
+  double coef[CG_ND][CRANEGEN_DRIVE_ORDER + 1]; /* this interval's reference: the derivatives, the jerk estimated */
   double stages[5 * CG_NX]; /* cranegen_rk4_driven_into's scratch */
   double x_out[CG_NX];
   /* statics scratch */
@@ -136,7 +136,7 @@ cranegen_crane* cranegen_create(const double* p) {
   c->d.work_cycle = 0;
   for (k = 0; k < CG_ND; ++k) {
     c->d.drive[k][0] = c->d.p[CG_DRIVE_START[k]];
-    c->d.drive[k][3] = NAN; /* estimated (reference_at) */
+    c->d.drive[k][3] = NAN; /* estimated (cranegen_step); the 4th and 5th derivatives 0 (calloc) */
   }
   /* the solved unknowns: every coordinate but the neutral ones, every multiplier */
   for (i = 0; i < CG_NZ; ++i) {
@@ -202,7 +202,7 @@ int cranegen_set_max_residual(cranegen_crane* c, double bound) {
 double cranegen_max_residual(const cranegen_crane* c) { return c->d.max_residual; }
 int cranegen_work_cycle(const cranegen_crane* c) { return c->d.work_cycle; }
 double cranegen_drive(const cranegen_crane* c, int d, int k) {
-  return (d >= 0 && d < CG_ND && k >= 0 && k < 4) ? c->d.drive[d][k] : NAN;
+  return (d >= 0 && d < CG_ND && k >= 0 && k <= CRANEGEN_DRIVE_ORDER) ? c->d.drive[d][k] : NAN;
 }
 
 int cranegen_set_work_cycle(cranegen_crane* c, int on) {
@@ -216,23 +216,47 @@ int cranegen_set_drive(cranegen_crane* c, int d, double r, double r_dot, double 
   c->d.drive[d][1] = r_dot;
   c->d.drive[d][2] = r_ddot;
   c->d.drive[d][3] = r_dddot;
+  c->d.drive[d][4] = 0.0; /* a cubic: the higher terms only from cranegen_set_drive_derivative */
+  c->d.drive[d][5] = 0.0;
+  return CRANEGEN_OK;
+}
+
+int cranegen_set_drive_derivative(cranegen_crane* c, int d, int k, double value) {
+  if (d < 0 || d >= CG_ND) return fail(c, CRANEGEN_BAD_ARGUMENT, "drive index out of range");
+  if (k < 0 || k > CRANEGEN_DRIVE_ORDER)
+    return fail(c, CRANEGEN_BAD_ARGUMENT, "a drive's reference has derivatives 0 to 5 (a quintic per interval)");
+  c->d.drive[d][k] = value;
   return CRANEGEN_OK;
 }
 
 /* u = [r; r_dot; r_ddot] of every drive at tau (s) after the communication point: the Taylor polynomial
-   of the values given there (exact for a reference of cubic or lower degree over the interval).  Without
-   a jerk given (NAN) it is the backward difference of the accelerations given at this point and the
-   last: holding the acceleration instead would lag it by half an interval on average, a bias the
-   position integrates (a drive ramping its acceleration drifts by j h t / 2 in velocity, which the
-   Baumgarte terms only partly pull back: 2e-5 m of residual within 2 s at 1 ms, 1e-8 with the estimate) */
+   of degree 5 of the derivatives given there, so a piece of a polynomial profile up to degree 5 (the
+   spline profiles of cranegen/study/cycle/profiles.py are quintic) is reproduced exactly within the
+   interval.  A cubic (the 4th and 5th derivatives not given) leaves r''''(t) tau^2 / 2 in the acceleration:
+   the anti-sway spline's load 2.3e-6 of its E_load away from `simulate --drives` at 1 ms, 4e-11 quintic
+   (docs/fmu.md).  Without a jerk given (NAN) it is the backward difference of the accelerations given at
+   this point and the last (cranegen_step): holding the acceleration instead would lag it by half an
+   interval on average, a bias the position integrates (a drive ramping its acceleration drifts by
+   j h t / 2 in velocity, which the Baumgarte terms only partly pull back: 2e-5 m of residual within 2 s
+   at 1 ms, 1e-8 with the estimate) */
 static void reference_at(const cranegen_crane* c, double tau, double* u) {
   int k;
   for (k = 0; k < CG_ND; ++k) {
-    const double* v = c->d.drive[k];
-    const double j = c->jerk[k];
-    u[k] = v[0] + tau * (v[1] + tau * (v[2] / 2.0 + tau * j / 6.0));
-    u[CG_ND + k] = v[1] + tau * (v[2] + tau * j / 2.0);
-    u[2 * CG_ND + k] = v[2] + tau * j;
+    const double* a = c->coef[k];
+    /* Horner from the top term: sum a_m tau^m / m!, and its first two derivatives */
+    u[k] = a[0] + tau * (a[1] + tau * (a[2] / 2.0 + tau * (a[3] / 6.0 + tau * (a[4] / 24.0 + tau * a[5] / 120.0))));
+    u[CG_ND + k] = a[1] + tau * (a[2] + tau * (a[3] / 2.0 + tau * (a[4] / 6.0 + tau * a[5] / 24.0)));
+    u[2 * CG_ND + k] = a[2] + tau * (a[3] + tau * (a[4] / 2.0 + tau * a[5] / 6.0));
+  }
+}
+
+/* this interval's coefficients: the derivatives given, the jerk estimated when not given (NAN) */
+static void interval_coefficients(cranegen_crane* c) {
+  int k, m;
+  for (k = 0; k < CG_ND; ++k) {
+    for (m = 0; m <= CRANEGEN_DRIVE_ORDER; ++m) c->coef[k][m] = c->d.drive[k][m];
+    if (isnan(c->d.drive[k][3]))
+      c->coef[k][3] = c->d.prev_interval > 0 ? (c->d.drive[k][2] - c->d.prev_acc[k]) / c->d.prev_interval : 0.0;
   }
 }
 
@@ -245,6 +269,7 @@ static void eval_outputs(cranegen_crane* c) {
     c->res[0] = c->d.y;
     CG_FN(outputs)(c->arg, c->res, c->iw, c->w, 0);
   } else {
+    interval_coefficients(c);
     reference_at(c, 0.0, c->U_rec);
     c->arg[0] = c->d.x;
     c->arg[1] = c->U_rec;
@@ -425,9 +450,7 @@ int cranegen_step(cranegen_crane* c, double interval) {
   } else {
     int st = cranegen_reserve_steps(c, n), k;
     if (st) return st;
-    for (k = 0; k < CG_ND; ++k)
-      c->jerk[k] = !isnan(c->d.drive[k][3]) ? c->d.drive[k][3]
-                   : c->d.prev_interval > 0 ? (c->d.drive[k][2] - c->d.prev_acc[k]) / c->d.prev_interval : 0.0;
+    interval_coefficients(c);
     for (s = 0; s < n; ++s)
       for (k = 0; k < 4; ++k) reference_at(c, ((double)s + STAGE[k]) * h, c->U + (s * 4 + k) * CG_NU);
     reference_at(c, (double)n * h, c->U_rec);

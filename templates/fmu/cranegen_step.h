@@ -14,6 +14,7 @@
  *   cranegen_set_step(c, 1e-4);                        the internal RK4 step, s
  *   cranegen_set_work_cycle(c, 1);                     1: the model's own drive law; 0: drive inputs
  *   cranegen_set_drive(c, d, r, r_dot, r_ddot, r_dddot); driven: the reference at the current time
+ *   cranegen_set_drive_derivative(c, d, 4, r4);       (and 5: a quintic profile's piece, exactly)
  *   cranegen_solve_statics(c, t0);                     static equilibrium at rest, time t0
  *   while (...) { cranegen_set_drive(...); cranegen_step(c, 1e-3); y = cranegen_outputs(c); }
  *   cranegen_free(c);
@@ -74,12 +75,19 @@ int cranegen_set_max_residual(cranegen_crane* c, double bound);
 double cranegen_max_residual(const cranegen_crane* c);
 /* 1: the drives follow the model's own law of the parameters (cranegen simulate); 0: cranegen_set_drive */
 int cranegen_set_work_cycle(cranegen_crane* c, int on);
+/* the highest derivative of a drive's reference: within an interval it is a polynomial of this degree */
+#define CRANEGEN_DRIVE_ORDER 5
 /* drive d (0-based, as DRIVE_RECORDS) at the current communication point: position r (m or rad), its
-   first three derivatives; within the next interval the reference is their Taylor polynomial.  r_dddot
-   NAN (the default): estimated as the backward difference of r_ddot over the last interval */
+   first three derivatives, the 4th and 5th set to 0; within the next interval the reference is the
+   Taylor polynomial of the derivatives given.  r_dddot NAN (the default): estimated as the backward
+   difference of r_ddot over the last interval */
 int cranegen_set_drive(cranegen_crane* c, int d, double r, double r_dot, double r_ddot, double r_dddot);
+/* derivative k (0 ... CRANEGEN_DRIVE_ORDER) of drive d's reference at the current communication point,
+   the others unchanged: with all six of a quintic profile's piece, the interval follows that piece
+   exactly.  Each stays until set again (the jerk NAN: estimated, as above) */
+int cranegen_set_drive_derivative(cranegen_crane* c, int d, int k, double value);
 int cranegen_work_cycle(const cranegen_crane* c);
-/* derivative k (0: position ... 3: jerk) of drive d as last set (NAN out of range) */
+/* derivative k (0: position ... 5) of drive d as last set (NAN out of range) */
 double cranegen_drive(const cranegen_crane* c, int d, int k);
 
 /* The static equilibrium at rest (Newton-Raphson on the generated statics residual, as

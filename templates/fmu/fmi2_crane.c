@@ -36,7 +36,6 @@ typedef struct {
   fmi2CallbackFunctions cb;
   int logging, mode, dirty;
   double start_time;
-  double jerk[CG_N_DRIVES]; /* the acceleration inputs' first derivatives (fmi2SetRealInputDerivatives) */
   double rate[WIND_SLOTS];   /* the wind inputs' first derivatives */
   double wind[WIND_SLOTS];   /* the wind inputs */
 } instance;
@@ -44,7 +43,7 @@ typedef struct {
 /* what fmi2GetFMUstate keeps: the crane's snapshot and the wrapper's own fields */
 typedef struct {
   int mode, dirty;
-  double start_time, jerk[CG_N_DRIVES], rate[WIND_SLOTS], wind[WIND_SLOTS];
+  double start_time, rate[WIND_SLOTS], wind[WIND_SLOTS];
 } wrapper_state;
 
 static void logf_(instance* in, fmi2Status status, const char* category, const char* fmt, ...) {
@@ -77,7 +76,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 
 static void reset_inputs(instance* in) {
   int k;
-  for (k = 0; k < CG_N_DRIVES; ++k) in->jerk[k] = NAN; /* estimated by the step API unless given */
+  /* the drives' derivatives live in the crane (cranegen_create: the jerk estimated unless given) */
   memset(in->rate, 0, sizeof in->rate);
   for (k = 0; k < CG_N_WIND; ++k) in->wind[k] = cranegen_parameter(in->crane, CG_WIND[k].param);
 }
@@ -249,16 +248,7 @@ static fmi2Status set_real(instance* in, const cg_var* v, double x) {
     case V_MAXRES:
       if (cranegen_set_max_residual(c, x)) return error(in, "%s", cranegen_message(c));
       break;
-    case V_POS: case V_VEL: case V_ACC: {
-      int d = v->index, k = v->kind - V_POS;
-      double u[4];
-      int j;
-      for (j = 0; j < 4; ++j) u[j] = cranegen_drive(c, d, j);
-      u[k] = x;
-      u[3] = in->jerk[d];
-      cranegen_set_drive(c, d, u[0], u[1], u[2], u[3]);
-      break;
-    }
+    case V_POS: case V_VEL: case V_ACC: cranegen_set_drive_derivative(c, v->index, v->kind - V_POS, x); break;
     case V_WIND: in->wind[v->index] = x; break;
     default: break;
   }
@@ -335,7 +325,6 @@ static void save(const instance* in, char* out) {
   w.mode = in->mode;
   w.dirty = in->dirty;
   w.start_time = in->start_time;
-  memcpy(w.jerk, in->jerk, sizeof w.jerk);
   memcpy(w.rate, in->rate, sizeof w.rate);
   memcpy(w.wind, in->wind, sizeof w.wind);
   memcpy(out, &w, sizeof w);
@@ -348,7 +337,6 @@ static void load(instance* in, const char* from) {
   in->mode = w.mode;
   in->dirty = w.dirty;
   in->start_time = w.start_time;
-  memcpy(in->jerk, w.jerk, sizeof w.jerk);
   memcpy(in->rate, w.rate, sizeof w.rate);
   memcpy(in->wind, w.wind, sizeof w.wind);
   cranegen_restore(in->crane, from + sizeof w);
@@ -423,9 +411,13 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
   return error((instance*)c, "%s", "directional derivatives are not provided (providesDirectionalDerivative=false)");
 }
 
-/* order 1 of a position = its velocity input, of a velocity = its acceleration, of an acceleration = the
-   jerk (the cubic term of the interval's reference); order 2 of a position = its acceleration; order 1 of
-   a wind input = its rate of change */
+/* A drive's reference within the next interval is the Taylor polynomial of degree CRANEGEN_DRIVE_ORDER (5)
+   of its derivatives at the communication point: derivative k is the position input for k = 0, the
+   velocity input 1, the acceleration input 2, and derivative `order` of an input is derivative
+   (its own + order), so the jerk is order 1 of the acceleration (or 2 of the velocity, 3 of the
+   position) and the 5th derivative order 3 of the acceleration.  FMI 2.0 declares no highest order
+   (only canInterpolateInputs): a derivative past the 5th is refused.  Each value stays until set again,
+   the last one set wins.  Order 1 of a wind input is its rate of change. */
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                        const fmi2Integer order[], const fmi2Real value[]) {
   instance* in = (instance*)c;
@@ -436,15 +428,12 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
     if (vr[i] >= CG_N_REALS) return error(in, "%s", "fmi2SetRealInputDerivatives: unknown value reference");
     v = &CG_REALS[vr[i]];
     if (v->kind == V_POS || v->kind == V_VEL || v->kind == V_ACC) {
-      int d = v->index, k = v->kind - V_POS + order[i];
-      double u[4];
-      int j;
-      if (order[i] < 1 || k > 3) return error(in, "%s", "fmi2SetRealInputDerivatives: order out of range");
-      for (j = 0; j < 3; ++j) u[j] = cranegen_drive(in->crane, d, j);
-      u[3] = in->jerk[d];
-      u[k] = value[i];
-      if (k == 3) in->jerk[d] = value[i];
-      cranegen_set_drive(in->crane, d, u[0], u[1], u[2], u[3]);
+      int k = v->kind - V_POS + order[i];
+      if (order[i] < 1 || k > CRANEGEN_DRIVE_ORDER)
+        return error(in, "%s", "fmi2SetRealInputDerivatives: order out of range (a drive's reference has "
+                     "derivatives up to the 5th: order 1-5 of a position, 1-4 of a velocity, 1-3 of an "
+                     "acceleration)");
+      cranegen_set_drive_derivative(in->crane, v->index, k, value[i]);
     } else if (v->kind == V_WIND && order[i] == 1) {
       in->rate[v->index] = value[i];
     } else {

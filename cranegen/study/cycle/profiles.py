@@ -193,6 +193,36 @@ class Profile:
             s, sd, sdd = s + A * a, sd + A * ad / Tb, sdd + A * add / Tb**2
         return s, sd, sdd
 
+    def derivatives(self, t: np.ndarray, order: int = DEGREE) -> np.ndarray:
+        """``r, ṙ, …, r^(order)`` (SI) at times ``t`` (s), shape ``(order + 1, *t.shape)``; a spline only.
+
+        Right-sided: at a breakpoint (the window's ends, the knots) the derivatives of the piece that
+        starts there, so the Taylor polynomial of degree 5 at a time is the spline itself up to its
+        next breakpoint — what an FMU's drive inputs and their derivatives carry through one
+        communication interval (docs/fmu.md).  The window is half-open, as :meth:`normalised`.
+        """
+        if self.kind != "spline":
+            raise ValueError(f"drive {self.drive}: derivatives past the acceleration of a {self.kind} profile "
+                             f"are not implemented (a spline's are its polynomial pieces')")
+        t = np.asarray(t, dtype=float)
+        T = self.duration
+        tau = np.atleast_1d((t - self.t_start) / T)
+        out = np.zeros((order + 1, tau.size))
+        out[0] = np.where(tau < 0.0, self.start, self.end)
+        inside = (tau >= 0.0) & (tau < 1.0)
+        b, a = self.pieces()
+        x = tau[inside]
+        i = np.clip(np.searchsorted(b, x, side="right") - 1, 0, len(a) - 1)
+        d = x - b[i]
+        delta = self.end - self.start
+        for m in range(order + 1):
+            # d^m/dτ^m Σ a_k d^k = Σ_{k ≥ m} a_k k!/(k − m)! d^(k − m), by Horner from the top term
+            v = np.zeros_like(d)
+            for k in range(DEGREE, m - 1, -1):
+                v = v * d + a[i, k] * (math.factorial(k) // math.factorial(k - m))
+            out[m, inside] = (self.start if m == 0 else 0.0) + delta * v / T**m
+        return out.reshape((order + 1, *t.shape))
+
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``r``, ``ṙ``, ``r̈`` (SI) at times ``t`` (s)."""
         s, sd, sdd = self.normalised(t)

@@ -93,6 +93,81 @@ def _slave(fmu: Path, tmp: Path, messages: list):
     return s, vr, md
 
 
+ANTISWAY = REPO / "docs" / "antisway" / "drives_robust.json"
+
+
+def _driven_agreement(fmu: Path, variant: str, tmp: Path, order: int) -> dict:
+    """max relative difference of E_load and the load's position between the FMU driven through its inputs by
+    the robust anti-sway profile and `simulate --drives` of the same file.
+
+    At every 1 ms communication point the inputs take the spline's position, velocity and acceleration there
+    and the acceleration's input derivatives 1 … ``order`` − 2 its higher derivatives (right-sided: the piece
+    the interval ahead follows), so the FMU's reference within an interval is the spline's Taylor
+    polynomial of degree ``order``: the spline itself with ``order`` = 5, away from a breakpoint.
+    """
+    from cranegen.study.cycle.profiles import read_profiles
+
+    machine = Machine.load()
+    module = machine.module(variant)
+    run = simulate(variant, drives=ANTISWAY)
+    assert run.complete
+    profiles = read_profiles(ANTISWAY, module.DRIVE_RECORDS)
+    drives = list(module.DRIVE_RECORDS)
+    assert sorted(profiles) == sorted(drives)  # every drive follows a spline: its derivatives are known
+    t = run.t
+    D = np.stack([profiles[d].derivatives(t, order) for d in drives], axis=-1)  # (order + 1, len(t), nd)
+    s, vr, _md = _slave(fmu, tmp, [])
+    pr = run.extra["parameters"]
+    s.setReal([vr[k] for k in pr if k in vr], [pr[k] for k in pr if k in vr])
+    ins = [vr[f"{d}_{q}"] for q in ("position", "velocity", "acceleration") for d in drives]
+    acc = ins[2 * len(drives):]
+    higher = [(vr_acc, m - 2) for m in range(3, order + 1) for vr_acc in acc]
+    s.setReal(ins, list(D[:3, 0].ravel()))
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    out = [vr[n] for n in ("E_load", *module.LOAD_COORDINATES[:3])]
+    Y = [s.getReal(out)]
+    for i in range(1, len(t)):
+        s.setReal(ins, list(D[:3, i - 1].ravel()))
+        if higher:
+            s.setRealInputDerivatives([v for v, _ in higher], [k for _, k in higher], list(D[3:, i - 1].ravel()))
+        s.doStep(t[i - 1], t[i] - t[i - 1])
+        Y.append(s.getReal(out))
+    s.terminate()
+    s.freeInstance()
+    Y = np.array(Y)
+    diff = {"E_load": _relative(Y[:, 0], run.Y[:, run.output_names.index("E_load")])}
+    for j, c in enumerate(module.LOAD_COORDINATES[:3], start=1):
+        x = run.X[:, run.state_names.index(c)]
+        diff[c] = float(np.max(np.abs(Y[:, j] - x)) / max(np.max(np.abs(x)), 1.0))
+    return diff
+
+
+def test_lumped_driven_by_the_antisway_spline(lumped_fmu, tmp_path):
+    """Driven through its inputs by the robust anti-sway spline at 1 ms: with the spline's derivatives to the
+    5th the FMU is within 1e-6 of `simulate --drives` (E_load and the load's position); with the jerk
+    alone (a cubic per interval) the acceleration misses the 4th derivative's τ²/2 term and E_load is
+    past it: the test sees the higher derivatives used."""
+    quintic = _driven_agreement(lumped_fmu, "lumped", tmp_path / "q", order=5)
+    assert max(quintic.values()) <= 1e-6, quintic
+    cubic = _driven_agreement(lumped_fmu, "lumped", tmp_path / "c", order=3)
+    assert cubic["E_load"] > 1e-6 > quintic["E_load"], (cubic, quintic)
+
+
+def test_input_derivatives_past_the_fifth_are_refused(lumped_fmu, tmp_path):
+    from fmpy.fmi1 import FMICallException
+
+    s, vr, _md = _slave(lumped_fmu, tmp_path, [])
+    s.setRealInputDerivatives([vr["d1_acceleration"]], [3], [0.5])  # the 5th derivative: taken
+    s.setRealInputDerivatives([vr["d1_position"]], [5], [0.5])
+    with pytest.raises(FMICallException):
+        s.setRealInputDerivatives([vr["d1_acceleration"]], [4], [0.5])
+    with pytest.raises(FMICallException):
+        s.setRealInputDerivatives([vr["d1_velocity"]], [0], [0.5])
+    s.freeInstance()
+
+
 def test_fmu_state_rolls_back_bit_for_bit(lumped_fmu, tmp_path):
     s, vr, _md = _slave(lumped_fmu, tmp_path, [])
     s.setBoolean([vr["work_cycle"]], [True])
@@ -178,43 +253,12 @@ def test_fmu_validates_and_equals_simulate(model, variant, tmp_path):
 
 @pytest.mark.audit
 def test_box_driven_by_the_antisway_profile(tmp_path):
-    """The robust anti-sway profile, sampled at the 1 ms communication points with its velocity,
-    acceleration and (one-sided) jerk, against `simulate --drives` of the same file."""
-    from cranegen.engine.driven import law_reference
-    from cranegen.study.cycle.profiles import profile_reference, read_profiles
-
-    drives = REPO / "docs" / "antisway" / "drives_robust.json"
-    machine = Machine.load()
-    module = machine.module("box")
-    run = simulate("box", drives=drives)
-    assert run.complete
-    p = np.array([run.extra["parameters"][k] for k in module.PARAMETERS])
-    ref = profile_reference(read_profiles(drives, module.DRIVE_RECORDS), list(module.DRIVE_RECORDS),
-                            law_reference(module, p))
-    nd, t = len(module.DRIVE_RECORDS), run.t
-    U, dl = ref(t), 1e-6
-    jerk = (ref(t + 2 * dl)[:, 2 * nd:] - ref(t + dl)[:, 2 * nd:]) / dl  # right-sided: the interval ahead
+    """The box through its inputs: the robust anti-sway spline to 1e-6 of `simulate --drives` (10 RK4 steps
+    of 0.1 ms per 1 ms interval, each stage on the interval's quintic)."""
     fmu = tmp_path / "box.fmu"
-    build_fmu(module, fmu)
-    s, vr, _md = _slave(fmu, tmp_path / "x", [])
-    pr = run.extra["parameters"]
-    s.setReal([vr[k] for k in pr if k in vr], [pr[k] for k in pr if k in vr])
-    ins = [vr[f"{d}_{q}"] for q in ("position", "velocity", "acceleration") for d in module.DRIVE_RECORDS]
-    s.setReal(ins, list(U[0]))
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    s.exitInitializationMode()
-    out = [vr[n] for n in ("E_load", "load_x", "load_y", "load_z")]
-    Y = [s.getReal(out)]
-    for i in range(1, len(t)):
-        s.setReal(ins, list(U[i - 1]))
-        s.setRealInputDerivatives(ins[2 * nd:], [1] * nd, list(jerk[i - 1]))
-        s.doStep(t[i - 1], t[i] - t[i - 1])
-        Y.append(s.getReal(out))
-    Y = np.array(Y)
-    for j, c in enumerate(("load_x", "load_y", "load_z"), start=1):
-        x = run.X[:, run.state_names.index(c)]
-        assert np.max(np.abs(Y[:, j] - x)) <= 1e-6 * max(np.max(np.abs(x)), 1.0), c
+    build_fmu(Machine.load().module("box"), fmu)
+    diff = _driven_agreement(fmu, "box", tmp_path / "x", order=5)
+    assert max(diff.values()) <= 1e-6, diff
 
 
 @pytest.mark.audit
