@@ -69,6 +69,7 @@ check: $(STAMP)
 ## speed, side by side with MuJoCo (a few minutes): bench/results.json; CI's wall time is `make ci-time`;
 ## BENCH_FLAGS=--box-steps: only the box step, rigid and with booms in 4 and 8 parts (bench/box_steps.json);
 ## BENCH_FLAGS=--driven: only `simulate box` with its law beside `--drives` runs, medians and ratios (bench/driven.json)
+## BENCH_FLAGS=--fmu: only the box FMU's step (portable, native) beside the engine's, and each FMU on the wall clock (bench/fmu.json)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py $(BENCH_FLAGS)
 

@@ -21,6 +21,12 @@ Measures, on this machine and in this process tree:
   (``wall_time_s`` of summary.json), and the median ratio of each round's
   neighbours (issue 23: at most 1.5); ``--driven`` measures only these:
   ``bench/driven.json``;
+* the FMU's step beside the engine's (issue 32): the box FMU (``cranegen fmu``, portable and
+  ``--native``) stepped through its FMI functions by ``benchmarks/fmu_harness.c`` back to back
+  (``free``: µs per 1 ms ``fmi2DoStep``, divided by its internal RK4 steps) and the engine's compiled
+  block (``step_us``), in alternating rounds: medians and the median of each round's ratio
+  FMU/engine; then one run of each FMU on the wall clock (real-time factor, median and worst step
+  latency); ``--fmu`` measures only these: ``bench/fmu.json``;
 * the wall time of ``cranegen build`` (clean, into a temporary folder), of the
   first compile (empty cache) and of ``cranegen report``;
 
@@ -219,11 +225,88 @@ def driven_only() -> int:
     return 0
 
 
+HARNESS = ROOT / "benchmarks" / "fmu_harness.c"
+
+
+def _harness(exe: Path, folder: Path, seconds: float, step: float, free: bool) -> dict:
+    res = subprocess.run([str(exe), str(folder), f"{seconds:g}", f"{step:g}", *(["free"] if free else [])],
+                         capture_output=True, text=True, check=True)
+    return json.loads(res.stdout)
+
+
+def fmu_vs_native(variant: str = "box", rounds: int = 5, seconds: float = 2.0, paced_seconds: float = 5.0) -> dict:
+    """The FMU's RK4 step beside the engine's compiled block, alternating, ``rounds`` times.
+
+    Each round: the engine's ``step_us(variant)`` (µs per RK4 step, a block of 5000 from the equilibrium),
+    then each FMU (portable, native) stepped by the harness back to back for ``seconds`` of the work cycle
+    at 1 ms communication steps (its median ``fmi2DoStep``, divided by the internal steps per interval:
+    µs per RK4 step, the FMI call and the outputs included).  Then one paced run of each FMU for
+    ``paced_seconds`` (:file:`benchmarks/fmu_harness.c` on the wall clock).  Returns the medians, the median
+    over rounds of each round's ratio FMU/engine, the paced runs and the load average before and after.
+    """
+    import shutil
+    import zipfile
+
+    from cranegen.study.fmu import build_fmu
+
+    m = load_variant(variant)
+    step = 1e-3
+    substeps = round(step / m.DEFAULT_STEP)
+    load_before = os.getloadavg()
+    with tempfile.TemporaryDirectory(prefix="cranegen-fmu-bench-") as tmp:
+        exe = Path(tmp) / "fmu_harness"
+        cc = shutil.which("cc") or shutil.which("gcc")
+        subprocess.run([cc, "-O2", "-o", str(exe), str(HARNESS), "-ldl"], check=True)
+        folders = {}
+        for kind in ("portable", "native"):
+            fmu = Path(tmp) / f"{variant}-{kind}.fmu"
+            build_fmu(m, fmu, portable=kind == "portable")
+            folders[kind] = Path(tmp) / kind
+            zipfile.ZipFile(fmu).extractall(folders[kind])
+        samples = {"engine": [], **{f"fmu_{k}": [] for k in folders}}
+        for _ in range(rounds):
+            samples["engine"].append(step_us(variant)["median_us"])
+            for kind, folder in folders.items():
+                run = _harness(exe, folder, seconds, step, free=True)
+                samples[f"fmu_{kind}"].append(run["step_median_us"] / substeps)
+        paced = {kind: _harness(exe, folder, paced_seconds, step, free=False) for kind, folder in folders.items()}
+    res = {"variant": variant, "rounds": rounds, "communication_step_s": step, "internal_steps": substeps,
+           "load_average_before": load_before, "load_average_after": os.getloadavg(), "cases": {}, "paced": paced}
+    for case, smp in samples.items():
+        res["cases"][case] = {"median_us_per_rk4_step": statistics.median(smp), "samples_us": smp,
+                              "ratio_to_engine": statistics.median(a / b for a, b in zip(smp, samples["engine"]))}
+    return res
+
+
+def print_fmu(res: dict) -> None:
+    for case, c in res["cases"].items():
+        print(f"{res['variant']} RK4 step, {case:<13} {c['median_us_per_rk4_step']:6.2f} us/step (median of "
+              f"{res['rounds']} alternating rounds); ratio to the engine's block {c['ratio_to_engine']:.2f}")
+    for kind, r in res["paced"].items():
+        print(f"  FMU {kind:<8} on the wall clock at {r['communication_step_s'] * 1e3:g} ms: real-time factor "
+              f"{r['real_time_factor']:.1f}, step median {r['step_median_us']:.0f} us, p99 {r['step_p99_us']:.0f} us, "
+              f"worst {r['step_worst_us']:.0f} us, {r['deadlines_missed']} deadlines missed")
+    print(f"  load average before {res['load_average_before'][0]:.2f}, after {res['load_average_after'][0]:.2f}")
+
+
+def fmu_only() -> int:
+    """``--fmu``: the FMU's step beside the engine's, bench/fmu.json."""
+    res = fmu_vs_native()
+    print_fmu(res)
+    out = ROOT / "bench" / "fmu.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps({"machine": {"cores": os.cpu_count()}, **res}, indent=2))
+    print(f"wrote {out.relative_to(ROOT)}")
+    return 0
+
+
 def main() -> int:
     if "--box-steps" in sys.argv[1:]:
         return box_steps_only()
     if "--driven" in sys.argv[1:]:
         return driven_only()
+    if "--fmu" in sys.argv[1:]:
+        return fmu_only()
     results: dict = {"machine": {"cores": os.cpu_count(), "python": sys.version.split()[0]}}
     with tempfile.TemporaryDirectory() as tmp:
         results["build_s"] = timed([sys.executable, "-m", "cranegen", "build", "--quiet", "--out", tmp])
@@ -284,6 +367,9 @@ def main() -> int:
 
     results["driven"] = driven_vs_law()
     print_driven(results["driven"])
+
+    results["fmu"] = fmu_vs_native()
+    print_fmu(results["fmu"])
 
     with tempfile.TemporaryDirectory() as tmp:
         results["report_s"] = timed([sys.executable, "-m", "cranegen", "report", "--quiet", "-o", tmp])

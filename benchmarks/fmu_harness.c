@@ -1,7 +1,7 @@
 /* ------------------------------------------------------------------------
  * Real-time harness for a cranegen FMU (`make fmu-harness`, docs/fmu.md).
  *
- *   fmu_harness DIR [SECONDS] [STEP]
+ *   fmu_harness DIR [SECONDS] [STEP] [free]
  *
  * DIR is an unzipped FMU (modelDescription.xml, binaries/linux64/<id>.so).
  * The harness loads the library with dlopen, instantiates it through its FMI
@@ -10,7 +10,10 @@
  * fmi2DoStep started at its deadline (clock_nanosleep, CLOCK_MONOTONIC).
  * It prints one JSON line: the real-time factor (simulated time over the
  * time the steps took), the worst and median step latency, and the deadlines
- * missed (a step that ended after the next one was due).
+ * missed (a step that ended after the next one was due).  With `free` the
+ * steps run back to back, no wall clock (the step time beside the engine's
+ * own, benchmarks/bench.py --fmu); the real-time factor is then the same
+ * simulated time over the steps' time.
  * ------------------------------------------------------------------------ */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -77,9 +80,9 @@ int main(int argc, char** argv) {
   void* c;
   struct callbacks cb = {(void*)logger, (void*)calloc, (void*)free, NULL, NULL};
   unsigned int vr_cycle = 0;
-  int on = 1;
+  int on = 1, paced = !(argc > 4 && strcmp(argv[4], "free") == 0);
   if (argc < 2) {
-    fprintf(stderr, "usage: fmu_harness UNZIPPED_FMU_DIR [SECONDS] [STEP]\n");
+    fprintf(stderr, "usage: fmu_harness UNZIPPED_FMU_DIR [SECONDS] [STEP] [free]\n");
     return 2;
   }
   snprintf(path, sizeof path, "%s/modelDescription.xml", argv[1]);
@@ -118,7 +121,7 @@ int main(int argc, char** argv) {
     t0 = now();
     for (i = 0; i < n; ++i) {
       double a, b;
-      clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &due, NULL);
+      if (paced) clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &due, NULL);
       a = now();
       if (dostep(c, (double)i * step, step, 1)) {
         fprintf(stderr, "fmu_harness: fmi2DoStep failed at t = %g s\n", (double)i * step);
@@ -132,7 +135,7 @@ int main(int argc, char** argv) {
         due.tv_nsec -= 1000000000L;
         due.tv_sec += 1;
       }
-      if (b > (double)due.tv_sec + 1e-9 * (double)due.tv_nsec) ++missed;
+      if (paced && b > (double)due.tv_sec + 1e-9 * (double)due.tv_nsec) ++missed;
     }
   }
   {
@@ -142,9 +145,9 @@ int main(int argc, char** argv) {
     qsort(lat, (size_t)n, sizeof(double), cmp);
     printf("{\"fmu\": \"%s\", \"steps\": %ld, \"communication_step_s\": %g, \"simulated_s\": %g, \"wall_s\": %.6f, "
            "\"real_time_factor\": %.3f, \"step_median_us\": %.2f, \"step_p99_us\": %.2f, \"step_worst_us\": %.2f, "
-           "\"deadlines_missed\": %ld}\n",
+           "\"deadlines_missed\": %ld, \"paced\": %s}\n",
            id, n, step, (double)n * step, wall, (double)n * step / busy, 1e6 * lat[n / 2],
-           1e6 * lat[(long)(0.99 * (double)(n - 1))], 1e6 * worst, missed);
+           1e6 * lat[(long)(0.99 * (double)(n - 1))], 1e6 * worst, missed, paced ? "true" : "false");
   }
   ((free_fn)sym(lib, "fmi2FreeInstance"))(c);
   return 0;
