@@ -57,7 +57,7 @@ CASADI_SYMBOL_EXPORT int box_casadi_real_size(void) { return (int) sizeof(casadi
 static const casadi_int casadi_s0[3] = {42, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
 static const casadi_int casadi_s2[3] = {92, 1, 1};
-static const casadi_int casadi_s3[3] = {38, 1, 1};
+static const casadi_int casadi_s3[3] = {62, 1, 1};
 
 /* box_rhs:(x[42],t,p[92])->(x_dot[42]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -5401,7 +5401,7 @@ CASADI_SYMBOL_EXPORT int box_rhs_work_bytes(casadi_int *sz_arg, casadi_int* sz_r
   return 0;
 }
 
-/* box_outputs:(x[42],t,p[92])->(y[38]) */
+/* box_outputs:(x[42],t,p[92])->(y[62]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -10471,22 +10471,22 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a334=(a334-a146);
   a249=(a249+a239);
   a050=(a249*a050);
-  a304=(a304*a232);
-  a306=(a306*a221);
-  a304=(a304+a306);
-  a309=(a309*a092);
-  a304=(a304+a309);
-  a311=(a311*a289);
-  a304=(a304+a311);
-  a316=(a316*a188);
-  a304=(a304+a316);
-  a318=(a318*a085);
-  a304=(a304+a318);
-  a320=(a320*a194);
-  a304=(a304+a320);
-  a076=(a076*a217);
-  a304=(a304+a076);
-  a050=(a050-a304);
+  a239=(a304*a232);
+  a146=(a306*a221);
+  a239=(a239+a146);
+  a146=(a309*a092);
+  a239=(a239+a146);
+  a146=(a311*a289);
+  a239=(a239+a146);
+  a146=(a316*a188);
+  a239=(a239+a146);
+  a146=(a318*a085);
+  a239=(a239+a146);
+  a146=(a320*a194);
+  a239=(a239+a146);
+  a146=(a076*a217);
+  a239=(a239+a146);
+  a050=(a050-a239);
   a069=(a069+a074);
   a133=(a069*a133);
   a050=(a050+a133);
@@ -10520,43 +10520,43 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a047=(a047-a164);
   a047=(a073*a047);
   a334=(a334-a047);
-  a191=(a191*a232);
-  a249=(a249*a253);
-  a069=(a069*a181);
-  a249=(a249+a069);
-  a158=(a158*a284);
-  a249=(a249+a158);
-  a238=(a238*a285);
-  a249=(a249+a238);
-  a008=(a008*a208);
-  a249=(a249+a008);
-  a235=(a235*a215);
-  a249=(a249+a235);
-  a233=(a233*a211);
-  a249=(a249+a233);
-  a044=(a044*a268);
-  a249=(a249+a044);
-  a191=(a191-a249);
-  a011=(a011*a221);
-  a191=(a191+a011);
-  a324=(a324*a092);
-  a191=(a191+a324);
-  a121=(a121*a289);
-  a191=(a191+a121);
-  a280=(a280*a188);
-  a191=(a191+a280);
-  a068=(a068*a085);
-  a191=(a191+a068);
-  a328=(a328*a194);
-  a191=(a191+a328);
-  a066=(a066*a217);
-  a191=(a191+a066);
-  a191=(a191+a186);
-  a066=(a191*a037);
-  a334=(a334-a066);
-  a066=(a065*a322);
-  a066=(a066*a037);
-  a334=(a334-a066);
+  a232=(a191*a232);
+  a253=(a249*a253);
+  a181=(a069*a181);
+  a253=(a253+a181);
+  a284=(a158*a284);
+  a253=(a253+a284);
+  a285=(a238*a285);
+  a253=(a253+a285);
+  a208=(a008*a208);
+  a253=(a253+a208);
+  a215=(a235*a215);
+  a253=(a253+a215);
+  a211=(a233*a211);
+  a253=(a253+a211);
+  a268=(a044*a268);
+  a253=(a253+a268);
+  a232=(a232-a253);
+  a221=(a011*a221);
+  a232=(a232+a221);
+  a092=(a324*a092);
+  a232=(a232+a092);
+  a289=(a121*a289);
+  a232=(a232+a289);
+  a188=(a280*a188);
+  a232=(a232+a188);
+  a085=(a068*a085);
+  a232=(a232+a085);
+  a194=(a328*a194);
+  a232=(a232+a194);
+  a217=(a066*a217);
+  a232=(a232+a217);
+  a232=(a232+a186);
+  a217=(a232*a037);
+  a334=(a334-a217);
+  a217=(a065*a322);
+  a217=(a217*a037);
+  a334=(a334-a217);
   a065=(a065*a307);
   a065=(a065*a016);
   a334=(a334-a065);
@@ -10565,14 +10565,14 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a237=(a237-a065);
   a065=(a237*a040);
   a244=(a244*a053);
-  a066=(a244*a339);
-  a065=(a065+a066);
+  a217=(a244*a339);
+  a065=(a065+a217);
   a346=(a346*a053);
-  a066=(a346*a111);
-  a065=(a065+a066);
+  a217=(a346*a111);
+  a065=(a065+a217);
   a350=(a350*a053);
-  a066=(a350*a359);
-  a065=(a065+a066);
+  a217=(a350*a359);
+  a065=(a065+a217);
   a334=(a334-a065);
   a065=(a393*a067);
   a334=(a334-a065);
@@ -10654,8 +10654,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a379=(a379+a064);
   a070=(a070*a307);
   a379=(a379-a070);
-  a191=(a039*a191);
-  a379=(a379+a191);
+  a232=(a039*a232);
+  a379=(a379+a232);
   a050=(a042*a050);
   a379=(a379+a050);
   a031=(a031*a272);
@@ -11431,8 +11431,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a272=(a325*a240);
   a195=(a195-a272);
   a272=-8.4899999999999998e-01;
-  a191=(a013*a138);
-  a272=(a272+a191);
+  a232=(a013*a138);
+  a272=(a272+a232);
   a070=(a201*a139);
   a272=(a272+a070);
   a070=(a228*a207);
@@ -11459,8 +11459,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a195=sqrt(a195);
   a171=(a171/a195);
   a139=(a247*a139);
-  a191=(a191-a139);
-  a139=(a191/a252);
+  a232=(a232-a139);
+  a139=(a232/a252);
   a307=(a139*a122);
   a064=(a176*a139);
   a064=(a064/a267);
@@ -11509,11 +11509,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a114=(a114-a013);
   a037=(a223*a037);
   a114=(a114+a037);
-  a191=(a191*a129);
+  a232=(a232*a129);
   a070=(a070*a200);
-  a191=(a191+a070);
-  a191=(a191+a016);
-  a325=(a325*a191);
+  a232=(a232+a070);
+  a232=(a232+a016);
+  a325=(a325*a232);
   a114=(a114+a325);
   a201=(a201+a101);
   a247=(a247*a138);
@@ -11777,7 +11777,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a386=(a386+a002);
   a002=(a171*a240);
   a386=(a386+a002);
-  a002=(a363*a191);
+  a002=(a363*a232);
   a386=(a386+a002);
   a386=(a386+a095);
   a386=(a386-a190);
@@ -11910,11 +11910,59 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][30]=a377;
   if (res[0]!=0) res[0][31]=a096;
   if (res[0]!=0) res[0][32]=a240;
-  if (res[0]!=0) res[0][33]=a191;
+  if (res[0]!=0) res[0][33]=a232;
   if (res[0]!=0) res[0][34]=a275;
   if (res[0]!=0) res[0][35]=a161;
   if (res[0]!=0) res[0][36]=a369;
   if (res[0]!=0) res[0][37]=a365;
+  a306=(-a306);
+  if (res[0]!=0) res[0][38]=a306;
+  a011=(-a011);
+  if (res[0]!=0) res[0][39]=a011;
+  a069=(-a069);
+  if (res[0]!=0) res[0][40]=a069;
+  a304=(-a304);
+  if (res[0]!=0) res[0][41]=a304;
+  a191=(-a191);
+  if (res[0]!=0) res[0][42]=a191;
+  a249=(-a249);
+  if (res[0]!=0) res[0][43]=a249;
+  a311=(-a311);
+  if (res[0]!=0) res[0][44]=a311;
+  a121=(-a121);
+  if (res[0]!=0) res[0][45]=a121;
+  a238=(-a238);
+  if (res[0]!=0) res[0][46]=a238;
+  a309=(-a309);
+  if (res[0]!=0) res[0][47]=a309;
+  a324=(-a324);
+  if (res[0]!=0) res[0][48]=a324;
+  a158=(-a158);
+  if (res[0]!=0) res[0][49]=a158;
+  a320=(-a320);
+  if (res[0]!=0) res[0][50]=a320;
+  a328=(-a328);
+  if (res[0]!=0) res[0][51]=a328;
+  a233=(-a233);
+  if (res[0]!=0) res[0][52]=a233;
+  a316=(-a316);
+  if (res[0]!=0) res[0][53]=a316;
+  a280=(-a280);
+  if (res[0]!=0) res[0][54]=a280;
+  a008=(-a008);
+  if (res[0]!=0) res[0][55]=a008;
+  a076=(-a076);
+  if (res[0]!=0) res[0][56]=a076;
+  a066=(-a066);
+  if (res[0]!=0) res[0][57]=a066;
+  a044=(-a044);
+  if (res[0]!=0) res[0][58]=a044;
+  a318=(-a318);
+  if (res[0]!=0) res[0][59]=a318;
+  a068=(-a068);
+  if (res[0]!=0) res[0][60]=a068;
+  a235=(-a235);
+  if (res[0]!=0) res[0][61]=a235;
   return 0;
 }
 
@@ -12017,7 +12065,7 @@ CASADI_SYMBOL_EXPORT int box_outputs_work_bytes(casadi_int *sz_arg, casadi_int* 
 #define CRANEGEN_NX 42
 #define CRANEGEN_EDGE 1e-09  /* the first and last RK4 stages sit this fraction of h inside the step
                                    (RK4_STAGE_OFFSET of cranegen/codegen/emit.py) */
-#define CRANEGEN_NY 38
+#define CRANEGEN_NY 62
 
 typedef struct {
   const casadi_real* arg[3];

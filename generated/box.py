@@ -55,11 +55,11 @@ box_rhs: state derivative x_dot = [qd; qdd; P_constraint; P_dissipated]
   in  t (s): [1] t
   in  p (SI): [92] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out x_dot: [42] d/dt base_x, d/dt base_y, d/dt base_z, d/dt base_psi, d/dt base_theta, d/dt base_phi, ..., d/dt W_dissipated
-box_outputs: recorded quantities (energies J, powers W, multipliers, tensions N, residuals)
+box_outputs: recorded quantities (energies J, powers W, multipliers, tensions N, residuals, support forces N)
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  t (s): [1] t
   in  p (SI): [92] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
-  out y (see OUTPUT_UNITS): [38] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
+  out y (see OUTPUT_UNITS): [62] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., support_wheel4_Fz
 box_energy: kinetic energy of the whole system and of the load alone, J
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
@@ -75,7 +75,7 @@ box_outputs_driven: outputs with the drive reference u = [r; r_dot; r_ddot] as a
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
   in  p (SI): [92] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
-  out y (see OUTPUT_UNITS): [38] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
+  out y (see OUTPUT_UNITS): [62] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., support_wheel4_Fz
 box_mechanical_energy: E_mechanical = E_kinetic + V_gravity + V_elastic and E_load (J) of a state
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  p (SI): [92] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
@@ -499,7 +499,31 @@ OUTPUTS = ('E_load',
  'Phi_dot_d1',
  'Phi_dot_d2',
  'Phi_dot_d3',
- 'Phi_dot_d4')
+ 'Phi_dot_d4',
+ 'support_outrigger1_Fx',
+ 'support_outrigger1_Fy',
+ 'support_outrigger1_Fz',
+ 'support_outrigger2_Fx',
+ 'support_outrigger2_Fy',
+ 'support_outrigger2_Fz',
+ 'support_outrigger3_Fx',
+ 'support_outrigger3_Fy',
+ 'support_outrigger3_Fz',
+ 'support_outrigger4_Fx',
+ 'support_outrigger4_Fy',
+ 'support_outrigger4_Fz',
+ 'support_wheel1_Fx',
+ 'support_wheel1_Fy',
+ 'support_wheel1_Fz',
+ 'support_wheel2_Fx',
+ 'support_wheel2_Fy',
+ 'support_wheel2_Fz',
+ 'support_wheel3_Fx',
+ 'support_wheel3_Fy',
+ 'support_wheel3_Fz',
+ 'support_wheel4_Fx',
+ 'support_wheel4_Fy',
+ 'support_wheel4_Fz')
 OUTPUT_UNITS = ('J',
  'J',
  'J',
@@ -537,14 +561,39 @@ OUTPUT_UNITS = ('J',
  'rad/s',
  'm/s',
  'm/s',
- 'm/s')
+ 'm/s',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N')
 #: group -> (start, stop) into OUTPUTS: scalars, lambda_j, lambda_d, tensions, Phi, Phi_dot
 OUTPUT_SLICES = {'scalars': (0, 10),
  'lambda_j': (10, 14),
  'lambda_d': (14, 18),
  'tensions': (18, 22),
  'Phi': (22, 30),
- 'Phi_dot': (30, 38)}
+ 'Phi_dot': (30, 38),
+ 'supports': (38, 62)}
 #: function roles -> (input names, output names)
 FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'dynamics': (('q', 'qd', 't', 'p'), ('M', 'f', 'C', 'd')),
@@ -577,11 +626,11 @@ BATCH_LANES = 4
 #: a step boundary costs RK4 no order; the engine's other steppers read it from here
 RK4_STAGE_OFFSET = 1e-09
 #: sha256 of each C file
-SOURCE_SHA256 = {'box.c': '43222a719890c2ced7ac82d8d51b5325d384abf6f082da9ea07ad3238a46c478',
+SOURCE_SHA256 = {'box.c': 'b03e91d753bc6f3853a42c566b0b50ed1d7b475757519decac5b56e6d3498cb3',
  'box_statics.c': '7dfc30e87c046998babfd00734dcc8aae3cba0ffdab7895ce440f44a4f5cc132',
- 'box_driven.c': 'b9558e987005d71a0ebcdaea4b912e6fbbc2af3fd5333d5ffab80113be86ad2a',
+ 'box_driven.c': 'ff21889de803026e9e9d3ff91cbaeee1c51694ca3883d416a4db5ce5a953bb8a',
  'box_adjoint.c': 'af00ba2666677e5e63dce0fe28235af96c42f1cff99beac394d4af295510c995',
  'box_inspect.c': '06380df9be3f0daba53a81f4c63566a46b5fe419f32f02c30bc4ee7cc4a43100',
- 'box_batch.c': '265d4d27a03624161b0f80bf180cb65afda7e0b79cd9022cbbd93af9142bfea1'}
+ 'box_batch.c': 'b85199b52735732c72af0690e250577498322883c60bfbacea0fa674418a3268'}
 
 _bind_module(globals())

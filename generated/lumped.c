@@ -57,7 +57,7 @@ CASADI_SYMBOL_EXPORT int lumped_casadi_real_size(void) { return (int) sizeof(cas
 static const casadi_int casadi_s0[3] = {36, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
 static const casadi_int casadi_s2[3] = {87, 1, 1};
-static const casadi_int casadi_s3[3] = {35, 1, 1};
+static const casadi_int casadi_s3[3] = {59, 1, 1};
 
 /* lumped_rhs:(x[36],t,p[87])->(x_dot[36]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -4706,7 +4706,7 @@ CASADI_SYMBOL_EXPORT int lumped_rhs_work_bytes(casadi_int *sz_arg, casadi_int* s
   return 0;
 }
 
-/* lumped_outputs:(x[36],t,p[87])->(y[35]) */
+/* lumped_outputs:(x[36],t,p[87])->(y[59]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -9267,22 +9267,22 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a319=(a319-a243);
   a241=(a241+a214);
   a032=(a241*a032);
-  a290=(a290*a187);
-  a292=(a292*a065);
-  a290=(a290+a292);
-  a294=(a294*a197);
-  a290=(a290+a294);
-  a296=(a296*a023);
-  a290=(a290+a296);
-  a301=(a301*a066);
-  a290=(a290+a301);
-  a303=(a303*a167);
-  a290=(a290+a303);
-  a305=(a305*a161);
-  a290=(a290+a305);
-  a048=(a048*a186);
-  a290=(a290+a048);
-  a032=(a032-a290);
+  a214=(a290*a187);
+  a243=(a292*a065);
+  a214=(a214+a243);
+  a243=(a294*a197);
+  a214=(a214+a243);
+  a243=(a296*a023);
+  a214=(a214+a243);
+  a243=(a301*a066);
+  a214=(a214+a243);
+  a243=(a303*a167);
+  a214=(a214+a243);
+  a243=(a305*a161);
+  a214=(a214+a243);
+  a243=(a048*a186);
+  a214=(a214+a243);
+  a032=(a032-a214);
   a364=(a364+a273);
   a110=(a364*a110);
   a032=(a032+a110);
@@ -9317,44 +9317,44 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a020=(a020-a137);
   a020=(a045*a020);
   a319=(a319-a020);
-  a129=(a129*a187);
-  a241=(a241*a217);
-  a364=(a364*a135);
-  a241=(a241+a364);
-  a131=(a131*a265);
-  a241=(a241+a131);
-  a033=(a033*a269);
-  a241=(a241+a033);
-  a271=(a271*a198);
-  a241=(a241+a271);
-  a211=(a211*a259);
-  a241=(a241+a211);
-  a209=(a209*a181);
-  a241=(a241+a209);
-  a017=(a017*a175);
-  a241=(a241+a017);
-  a129=(a129-a241);
-  a307=(a307*a065);
-  a129=(a129+a307);
-  a309=(a309*a197);
-  a129=(a129+a309);
-  a130=(a130*a023);
-  a129=(a129+a130);
-  a266=(a266*a066);
-  a129=(a129+a266);
-  a040=(a040*a167);
-  a129=(a129+a040);
-  a313=(a313*a161);
-  a129=(a129+a313);
-  a038=(a038*a186);
-  a129=(a129+a038);
-  a038=(a057?a246:0);
-  a129=(a129+a038);
-  a038=(a129*a012);
-  a319=(a319-a038);
-  a038=(a037*a287);
-  a038=(a038*a011);
-  a319=(a319-a038);
+  a187=(a129*a187);
+  a217=(a241*a217);
+  a135=(a364*a135);
+  a217=(a217+a135);
+  a265=(a131*a265);
+  a217=(a217+a265);
+  a269=(a033*a269);
+  a217=(a217+a269);
+  a198=(a271*a198);
+  a217=(a217+a198);
+  a259=(a211*a259);
+  a217=(a217+a259);
+  a181=(a209*a181);
+  a217=(a217+a181);
+  a175=(a017*a175);
+  a217=(a217+a175);
+  a187=(a187-a217);
+  a065=(a307*a065);
+  a187=(a187+a065);
+  a197=(a309*a197);
+  a187=(a187+a197);
+  a023=(a130*a023);
+  a187=(a187+a023);
+  a066=(a266*a066);
+  a187=(a187+a066);
+  a167=(a040*a167);
+  a187=(a187+a167);
+  a161=(a313*a161);
+  a187=(a187+a161);
+  a186=(a038*a186);
+  a187=(a187+a186);
+  a186=(a057?a246:0);
+  a187=(a187+a186);
+  a186=(a187*a012);
+  a319=(a319-a186);
+  a186=(a037*a287);
+  a186=(a186*a011);
+  a319=(a319-a186);
   a037=(a037*a083);
   a037=(a037*a012);
   a319=(a319-a037);
@@ -9363,14 +9363,14 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a213=(a213-a037);
   a037=(a213*a007);
   a223=(a223*a026);
-  a038=(a223*a324);
-  a037=(a037+a038);
+  a186=(a223*a324);
+  a037=(a037+a186);
   a331=(a331*a026);
-  a038=(a331*a114);
-  a037=(a037+a038);
+  a186=(a331*a114);
+  a037=(a037+a186);
   a335=(a335*a026);
-  a038=(a335*a344);
-  a037=(a037+a038);
+  a186=(a335*a344);
+  a037=(a037+a186);
   a319=(a319-a037);
   a037=(a378*a039);
   a319=(a319-a037);
@@ -9452,8 +9452,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a284=(a284+a021);
   a042=(a042*a287);
   a284=(a284-a042);
-  a129=(a016*a129);
-  a284=(a284+a129);
+  a187=(a016*a187);
+  a284=(a284+a187);
   a032=(a013*a032);
   a284=(a284+a032);
   a014=(a014*a165);
@@ -10247,8 +10247,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a165=(a310*a025);
   a168=(a168-a165);
   a165=-8.4899999999999998e-01;
-  a129=(a010*a111);
-  a165=(a165+a129);
+  a187=(a010*a111);
+  a165=(a165+a187);
   a042=(a174*a112);
   a165=(a165+a042);
   a042=(a201*a180);
@@ -10275,8 +10275,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a168=sqrt(a168);
   a144=(a144/a168);
   a112=(a094*a112);
-  a129=(a129-a112);
-  a112=(a129/a232);
+  a187=(a187-a112);
+  a112=(a187/a232);
   a287=(a112*a087);
   a021=(a164*a112);
   a021=(a021/a247);
@@ -10325,11 +10325,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a092=(a092-a010);
   a012=(a196*a012);
   a092=(a092+a012);
-  a129=(a129*a102);
+  a187=(a187*a102);
   a042=(a042*a173);
-  a129=(a129+a042);
-  a129=(a129+a011);
-  a310=(a310*a129);
+  a187=(a187+a042);
+  a187=(a187+a011);
+  a310=(a310*a187);
   a092=(a092+a310);
   a174=(a174+a074);
   a094=(a094*a111);
@@ -10599,7 +10599,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a371=(a371+a177);
   a177=(a144*a025);
   a371=(a371+a177);
-  a177=(a348*a129);
+  a177=(a348*a187);
   a371=(a371+a177);
   a371=(a371+a068);
   a371=(a371-a163);
@@ -10711,11 +10711,59 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][27]=a362;
   if (res[0]!=0) res[0][28]=a053;
   if (res[0]!=0) res[0][29]=a025;
-  if (res[0]!=0) res[0][30]=a129;
+  if (res[0]!=0) res[0][30]=a187;
   if (res[0]!=0) res[0][31]=a142;
   if (res[0]!=0) res[0][32]=a138;
   if (res[0]!=0) res[0][33]=a354;
   if (res[0]!=0) res[0][34]=a350;
+  a292=(-a292);
+  if (res[0]!=0) res[0][35]=a292;
+  a307=(-a307);
+  if (res[0]!=0) res[0][36]=a307;
+  a364=(-a364);
+  if (res[0]!=0) res[0][37]=a364;
+  a290=(-a290);
+  if (res[0]!=0) res[0][38]=a290;
+  a129=(-a129);
+  if (res[0]!=0) res[0][39]=a129;
+  a241=(-a241);
+  if (res[0]!=0) res[0][40]=a241;
+  a296=(-a296);
+  if (res[0]!=0) res[0][41]=a296;
+  a130=(-a130);
+  if (res[0]!=0) res[0][42]=a130;
+  a033=(-a033);
+  if (res[0]!=0) res[0][43]=a033;
+  a294=(-a294);
+  if (res[0]!=0) res[0][44]=a294;
+  a309=(-a309);
+  if (res[0]!=0) res[0][45]=a309;
+  a131=(-a131);
+  if (res[0]!=0) res[0][46]=a131;
+  a305=(-a305);
+  if (res[0]!=0) res[0][47]=a305;
+  a313=(-a313);
+  if (res[0]!=0) res[0][48]=a313;
+  a209=(-a209);
+  if (res[0]!=0) res[0][49]=a209;
+  a301=(-a301);
+  if (res[0]!=0) res[0][50]=a301;
+  a266=(-a266);
+  if (res[0]!=0) res[0][51]=a266;
+  a271=(-a271);
+  if (res[0]!=0) res[0][52]=a271;
+  a048=(-a048);
+  if (res[0]!=0) res[0][53]=a048;
+  a038=(-a038);
+  if (res[0]!=0) res[0][54]=a038;
+  a017=(-a017);
+  if (res[0]!=0) res[0][55]=a017;
+  a303=(-a303);
+  if (res[0]!=0) res[0][56]=a303;
+  a040=(-a040);
+  if (res[0]!=0) res[0][57]=a040;
+  a211=(-a211);
+  if (res[0]!=0) res[0][58]=a211;
   return 0;
 }
 
@@ -10818,7 +10866,7 @@ CASADI_SYMBOL_EXPORT int lumped_outputs_work_bytes(casadi_int *sz_arg, casadi_in
 #define CRANEGEN_NX 36
 #define CRANEGEN_EDGE 1e-09  /* the first and last RK4 stages sit this fraction of h inside the step
                                    (RK4_STAGE_OFFSET of cranegen/codegen/emit.py) */
-#define CRANEGEN_NY 35
+#define CRANEGEN_NY 59
 
 typedef struct {
   const casadi_real* arg[3];

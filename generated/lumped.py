@@ -55,11 +55,11 @@ lumped_rhs: state derivative x_dot = [qd; qdd; P_constraint; P_dissipated]
   in  t (s): [1] t
   in  p (SI): [87] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_damping
   out x_dot: [36] d/dt base_x, d/dt base_y, d/dt base_z, d/dt base_psi, d/dt base_theta, d/dt base_phi, ..., d/dt W_dissipated
-lumped_outputs: recorded quantities (energies J, powers W, multipliers, tensions N, residuals)
+lumped_outputs: recorded quantities (energies J, powers W, multipliers, tensions N, residuals, support forces N)
   in  x (state): [36] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  t (s): [1] t
   in  p (SI): [87] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_damping
-  out y (see OUTPUT_UNITS): [35] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
+  out y (see OUTPUT_UNITS): [59] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., support_wheel4_Fz
 lumped_energy: kinetic energy of the whole system and of the load alone, J
   in  q (m | rad): [17] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_z
   in  qd (m/s | rad/s): [17] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_z_dot
@@ -75,7 +75,7 @@ lumped_outputs_driven: outputs with the drive reference u = [r; r_dot; r_ddot] a
   in  x (state): [36] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
   in  p (SI): [87] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_damping
-  out y (see OUTPUT_UNITS): [35] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
+  out y (see OUTPUT_UNITS): [59] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., support_wheel4_Fz
 lumped_mechanical_energy: E_mechanical = E_kinetic + V_gravity + V_elastic and E_load (J) of a state
   in  x (state): [36] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  p (SI): [87] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., rope_damping
@@ -470,7 +470,31 @@ OUTPUTS = ('E_load',
  'Phi_dot_d1',
  'Phi_dot_d2',
  'Phi_dot_d3',
- 'Phi_dot_d4')
+ 'Phi_dot_d4',
+ 'support_outrigger1_Fx',
+ 'support_outrigger1_Fy',
+ 'support_outrigger1_Fz',
+ 'support_outrigger2_Fx',
+ 'support_outrigger2_Fy',
+ 'support_outrigger2_Fz',
+ 'support_outrigger3_Fx',
+ 'support_outrigger3_Fy',
+ 'support_outrigger3_Fz',
+ 'support_outrigger4_Fx',
+ 'support_outrigger4_Fy',
+ 'support_outrigger4_Fz',
+ 'support_wheel1_Fx',
+ 'support_wheel1_Fy',
+ 'support_wheel1_Fz',
+ 'support_wheel2_Fx',
+ 'support_wheel2_Fy',
+ 'support_wheel2_Fz',
+ 'support_wheel3_Fx',
+ 'support_wheel3_Fy',
+ 'support_wheel3_Fz',
+ 'support_wheel4_Fx',
+ 'support_wheel4_Fy',
+ 'support_wheel4_Fz')
 OUTPUT_UNITS = ('J',
  'J',
  'J',
@@ -505,14 +529,39 @@ OUTPUT_UNITS = ('J',
  'rad/s',
  'm/s',
  'm/s',
- 'm/s')
+ 'm/s',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N')
 #: group -> (start, stop) into OUTPUTS: scalars, lambda_j, lambda_d, tensions, Phi, Phi_dot
 OUTPUT_SLICES = {'scalars': (0, 10),
  'lambda_j': (10, 14),
  'lambda_d': (14, 18),
  'tensions': (18, 19),
  'Phi': (19, 27),
- 'Phi_dot': (27, 35)}
+ 'Phi_dot': (27, 35),
+ 'supports': (35, 59)}
 #: function roles -> (input names, output names)
 FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'dynamics': (('q', 'qd', 't', 'p'), ('M', 'f', 'C', 'd')),
@@ -550,11 +599,11 @@ BATCH_LANES = 4
 #: a step boundary costs RK4 no order; the engine's other steppers read it from here
 RK4_STAGE_OFFSET = 1e-09
 #: sha256 of each C file
-SOURCE_SHA256 = {'lumped.c': '40b3a1f25c382e7c8f73209ee94ce7de0cee9f4cc3046cf255966042e66e0b67',
+SOURCE_SHA256 = {'lumped.c': '60ed2e1b71fd18f750937ab29f26b656568567cbe81d71f79ccb70a46c8f57cb',
  'lumped_statics.c': '731b1509ee42df821fa90decc587b2a7ae9e50a86e09d1cd695a54cbc6a005e9',
- 'lumped_driven.c': '0f56ffcd552231c5184acf97875c25f3d2570a6ca9b3de3eeb8dd0878c222033',
+ 'lumped_driven.c': '957f9fedfd633784aa692a3b93b0c8c3afc29f27cabb8e258cadc27d5478cc44',
  'lumped_adjoint.c': '6229dfe84d5829b55af3143c2d1cd24302368fda4eb944839b2fc0e288c9479b',
  'lumped_inspect.c': '9580bf0dbda8c5e6342bea5e7b8ecdb6f2d850f6991cadfdc660c3acb187fca5',
- 'lumped_batch.c': '2d2686cd45c5b0827aefb3bd59f8d17e94d4840041edc46c08b8bd295a91ca78'}
+ 'lumped_batch.c': '2f9c815ee288eaed8cd91461b30cd6b5ab89891f3e2a5fae47e76fd076244186'}
 
 _bind_module(globals())

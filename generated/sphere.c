@@ -57,7 +57,7 @@ CASADI_SYMBOL_EXPORT int sphere_casadi_real_size(void) { return (int) sizeof(cas
 static const casadi_int casadi_s0[3] = {42, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
 static const casadi_int casadi_s2[3] = {89, 1, 1};
-static const casadi_int casadi_s3[3] = {35, 1, 1};
+static const casadi_int casadi_s3[3] = {59, 1, 1};
 
 /* sphere_rhs:(x[42],t,p[89])->(x_dot[42]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -5033,7 +5033,7 @@ CASADI_SYMBOL_EXPORT int sphere_rhs_work_bytes(casadi_int *sz_arg, casadi_int* s
   return 0;
 }
 
-/* sphere_outputs:(x[42],t,p[89])->(y[35]) */
+/* sphere_outputs:(x[42],t,p[89])->(y[59]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -9821,22 +9821,22 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a320=(a320-a078);
   a255=(a255+a232);
   a044=(a255*a044);
-  a291=(a291*a226);
-  a293=(a293*a215);
-  a291=(a291+a293);
-  a295=(a295*a087);
-  a291=(a291+a295);
-  a297=(a297*a283);
-  a291=(a291+a297);
-  a302=(a302*a088);
-  a291=(a291+a302);
-  a304=(a304*a188);
-  a291=(a291+a304);
-  a306=(a306*a182);
-  a291=(a291+a306);
-  a070=(a070*a207);
-  a291=(a291+a070);
-  a044=(a044-a291);
+  a232=(a291*a226);
+  a078=(a293*a215);
+  a232=(a232+a078);
+  a078=(a295*a087);
+  a232=(a232+a078);
+  a078=(a297*a283);
+  a232=(a232+a078);
+  a078=(a302*a088);
+  a232=(a232+a078);
+  a078=(a304*a188);
+  a232=(a232+a078);
+  a078=(a306*a182);
+  a232=(a232+a078);
+  a078=(a070*a207);
+  a232=(a232+a078);
+  a044=(a044-a232);
   a365=(a365+a028);
   a128=(a365*a128);
   a044=(a044+a128);
@@ -9871,44 +9871,44 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a011=(a011-a159);
   a011=(a067*a011);
   a320=(a320-a011);
-  a138=(a138*a226);
-  a255=(a255*a247);
-  a365=(a365*a175);
-  a255=(a255+a365);
-  a153=(a153*a278);
-  a255=(a255+a153);
-  a054=(a054*a279);
-  a255=(a255+a054);
-  a005=(a005*a202);
-  a255=(a255+a005);
-  a229=(a229*a209);
-  a255=(a255+a229);
-  a227=(a227*a205);
-  a255=(a255+a227);
-  a007=(a007*a262);
-  a255=(a255+a007);
-  a138=(a138-a255);
-  a308=(a308*a215);
-  a138=(a138+a308);
-  a310=(a310*a087);
-  a138=(a138+a310);
-  a105=(a105*a283);
-  a138=(a138+a105);
-  a242=(a242*a088);
-  a138=(a138+a242);
-  a062=(a062*a188);
-  a138=(a138+a062);
-  a314=(a314*a182);
-  a138=(a138+a314);
-  a060=(a060*a207);
-  a138=(a138+a060);
-  a060=(a079?a192:0);
-  a138=(a138+a060);
-  a060=(a138*a029);
-  a320=(a320-a060);
-  a060=(a059*a288);
-  a060=(a060*a016);
-  a320=(a320-a060);
+  a226=(a138*a226);
+  a247=(a255*a247);
+  a175=(a365*a175);
+  a247=(a247+a175);
+  a278=(a153*a278);
+  a247=(a247+a278);
+  a279=(a054*a279);
+  a247=(a247+a279);
+  a202=(a005*a202);
+  a247=(a247+a202);
+  a209=(a229*a209);
+  a247=(a247+a209);
+  a205=(a227*a205);
+  a247=(a247+a205);
+  a262=(a007*a262);
+  a247=(a247+a262);
+  a226=(a226-a247);
+  a215=(a308*a215);
+  a226=(a226+a215);
+  a087=(a310*a087);
+  a226=(a226+a087);
+  a283=(a105*a283);
+  a226=(a226+a283);
+  a088=(a242*a088);
+  a226=(a226+a088);
+  a188=(a062*a188);
+  a226=(a226+a188);
+  a182=(a314*a182);
+  a226=(a226+a182);
+  a207=(a060*a207);
+  a226=(a226+a207);
+  a207=(a079?a192:0);
+  a226=(a226+a207);
+  a207=(a226*a029);
+  a320=(a320-a207);
+  a207=(a059*a288);
+  a207=(a207*a016);
+  a320=(a320-a207);
   a059=(a059*a086);
   a059=(a059*a029);
   a320=(a320-a059);
@@ -9917,14 +9917,14 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a231=(a231-a059);
   a059=(a231*a033);
   a126=(a126*a047);
-  a060=(a126*a325);
-  a059=(a059+a060);
+  a207=(a126*a325);
+  a059=(a059+a207);
   a332=(a332*a047);
-  a060=(a332*a122);
-  a059=(a059+a060);
+  a207=(a332*a122);
+  a059=(a059+a207);
   a336=(a336*a047);
-  a060=(a336*a345);
-  a059=(a059+a060);
+  a207=(a336*a345);
+  a059=(a059+a207);
   a320=(a320-a059);
   a059=(a379*a061);
   a320=(a320-a059);
@@ -10006,8 +10006,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a285=(a285+a058);
   a064=(a064*a288);
   a285=(a285-a064);
-  a138=(a004*a138);
-  a285=(a285+a138);
+  a226=(a004*a226);
+  a285=(a285+a226);
   a044=(a038*a044);
   a285=(a285+a044);
   a041=(a041*a009);
@@ -10801,8 +10801,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a009=(a311*a046);
   a189=(a189-a009);
   a009=-8.4899999999999998e-01;
-  a138=(a013*a133);
-  a009=(a009+a138);
+  a226=(a013*a133);
+  a009=(a009+a226);
   a064=(a195*a134);
   a009=(a009+a064);
   a064=(a222*a201);
@@ -10829,8 +10829,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a189=sqrt(a189);
   a165=(a165/a189);
   a134=(a092*a134);
-  a138=(a138-a134);
-  a134=(a138/a246);
+  a226=(a226-a134);
+  a134=(a226/a246);
   a288=(a134*a109);
   a058=(a185*a134);
   a058=(a058/a261);
@@ -10879,11 +10879,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a114=(a114-a013);
   a029=(a217*a029);
   a114=(a114+a029);
-  a138=(a138*a124);
+  a226=(a226*a124);
   a064=(a064*a194);
-  a138=(a138+a064);
-  a138=(a138+a016);
-  a311=(a311*a138);
+  a226=(a226+a064);
+  a226=(a226+a016);
+  a311=(a311*a226);
   a114=(a114+a311);
   a195=(a195+a096);
   a092=(a092*a133);
@@ -11153,7 +11153,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a372=(a372+a002);
   a002=(a165*a046);
   a372=(a372+a002);
-  a002=(a349*a138);
+  a002=(a349*a226);
   a372=(a372+a002);
   a372=(a372+a090);
   a372=(a372-a184);
@@ -11265,11 +11265,59 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][27]=a363;
   if (res[0]!=0) res[0][28]=a075;
   if (res[0]!=0) res[0][29]=a046;
-  if (res[0]!=0) res[0][30]=a138;
+  if (res[0]!=0) res[0][30]=a226;
   if (res[0]!=0) res[0][31]=a130;
   if (res[0]!=0) res[0][32]=a170;
   if (res[0]!=0) res[0][33]=a355;
   if (res[0]!=0) res[0][34]=a351;
+  a293=(-a293);
+  if (res[0]!=0) res[0][35]=a293;
+  a308=(-a308);
+  if (res[0]!=0) res[0][36]=a308;
+  a365=(-a365);
+  if (res[0]!=0) res[0][37]=a365;
+  a291=(-a291);
+  if (res[0]!=0) res[0][38]=a291;
+  a138=(-a138);
+  if (res[0]!=0) res[0][39]=a138;
+  a255=(-a255);
+  if (res[0]!=0) res[0][40]=a255;
+  a297=(-a297);
+  if (res[0]!=0) res[0][41]=a297;
+  a105=(-a105);
+  if (res[0]!=0) res[0][42]=a105;
+  a054=(-a054);
+  if (res[0]!=0) res[0][43]=a054;
+  a295=(-a295);
+  if (res[0]!=0) res[0][44]=a295;
+  a310=(-a310);
+  if (res[0]!=0) res[0][45]=a310;
+  a153=(-a153);
+  if (res[0]!=0) res[0][46]=a153;
+  a306=(-a306);
+  if (res[0]!=0) res[0][47]=a306;
+  a314=(-a314);
+  if (res[0]!=0) res[0][48]=a314;
+  a227=(-a227);
+  if (res[0]!=0) res[0][49]=a227;
+  a302=(-a302);
+  if (res[0]!=0) res[0][50]=a302;
+  a242=(-a242);
+  if (res[0]!=0) res[0][51]=a242;
+  a005=(-a005);
+  if (res[0]!=0) res[0][52]=a005;
+  a070=(-a070);
+  if (res[0]!=0) res[0][53]=a070;
+  a060=(-a060);
+  if (res[0]!=0) res[0][54]=a060;
+  a007=(-a007);
+  if (res[0]!=0) res[0][55]=a007;
+  a304=(-a304);
+  if (res[0]!=0) res[0][56]=a304;
+  a062=(-a062);
+  if (res[0]!=0) res[0][57]=a062;
+  a229=(-a229);
+  if (res[0]!=0) res[0][58]=a229;
   return 0;
 }
 
@@ -11372,7 +11420,7 @@ CASADI_SYMBOL_EXPORT int sphere_outputs_work_bytes(casadi_int *sz_arg, casadi_in
 #define CRANEGEN_NX 42
 #define CRANEGEN_EDGE 1e-09  /* the first and last RK4 stages sit this fraction of h inside the step
                                    (RK4_STAGE_OFFSET of cranegen/codegen/emit.py) */
-#define CRANEGEN_NY 35
+#define CRANEGEN_NY 59
 
 typedef struct {
   const casadi_real* arg[3];

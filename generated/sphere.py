@@ -55,11 +55,11 @@ sphere_rhs: state derivative x_dot = [qd; qdd; P_constraint; P_dissipated]
   in  t (s): [1] t
   in  p (SI): [89] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
   out x_dot: [42] d/dt base_x, d/dt base_y, d/dt base_z, d/dt base_psi, d/dt base_theta, d/dt base_phi, ..., d/dt W_dissipated
-sphere_outputs: recorded quantities (energies J, powers W, multipliers, tensions N, residuals)
+sphere_outputs: recorded quantities (energies J, powers W, multipliers, tensions N, residuals, support forces N)
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  t (s): [1] t
   in  p (SI): [89] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
-  out y (see OUTPUT_UNITS): [35] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
+  out y (see OUTPUT_UNITS): [59] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., support_wheel4_Fz
 sphere_energy: kinetic energy of the whole system and of the load alone, J
   in  q (m | rad): [20] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., load_phi
   in  qd (m/s | rad/s): [20] base_x_dot, base_y_dot, base_z_dot, base_psi_dot, base_theta_dot, base_phi_dot, ..., load_phi_dot
@@ -75,7 +75,7 @@ sphere_outputs_driven: outputs with the drive reference u = [r; r_dot; r_ddot] a
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  u (m | rad, per s, per s^2): [12] r_d1, r_d2, r_d3, r_d4, r_dot_d1, r_dot_d2, r_dot_d3, r_dot_d4, r_ddot_d1, r_ddot_d2, r_ddot_d3, r_ddot_d4
   in  p (SI): [89] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
-  out y (see OUTPUT_UNITS): [35] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., Phi_dot_d4
+  out y (see OUTPUT_UNITS): [59] E_load, E_kinetic, V_gravity, V_elastic, E_mechanical, P_drive, ..., support_wheel4_Fz
 sphere_mechanical_energy: E_mechanical = E_kinetic + V_gravity + V_elastic and E_load (J) of a state
   in  x (state): [42] base_x, base_y, base_z, base_psi, base_theta, base_phi, ..., W_dissipated
   in  p (SI): [89] gravity, base_mass, base_com_x, base_com_y, base_com_z, base_Ixx, ..., hang_offset
@@ -490,7 +490,31 @@ OUTPUTS = ('E_load',
  'Phi_dot_d1',
  'Phi_dot_d2',
  'Phi_dot_d3',
- 'Phi_dot_d4')
+ 'Phi_dot_d4',
+ 'support_outrigger1_Fx',
+ 'support_outrigger1_Fy',
+ 'support_outrigger1_Fz',
+ 'support_outrigger2_Fx',
+ 'support_outrigger2_Fy',
+ 'support_outrigger2_Fz',
+ 'support_outrigger3_Fx',
+ 'support_outrigger3_Fy',
+ 'support_outrigger3_Fz',
+ 'support_outrigger4_Fx',
+ 'support_outrigger4_Fy',
+ 'support_outrigger4_Fz',
+ 'support_wheel1_Fx',
+ 'support_wheel1_Fy',
+ 'support_wheel1_Fz',
+ 'support_wheel2_Fx',
+ 'support_wheel2_Fy',
+ 'support_wheel2_Fz',
+ 'support_wheel3_Fx',
+ 'support_wheel3_Fy',
+ 'support_wheel3_Fz',
+ 'support_wheel4_Fx',
+ 'support_wheel4_Fy',
+ 'support_wheel4_Fz')
 OUTPUT_UNITS = ('J',
  'J',
  'J',
@@ -525,14 +549,39 @@ OUTPUT_UNITS = ('J',
  'rad/s',
  'm/s',
  'm/s',
- 'm/s')
+ 'm/s',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N',
+ 'N')
 #: group -> (start, stop) into OUTPUTS: scalars, lambda_j, lambda_d, tensions, Phi, Phi_dot
 OUTPUT_SLICES = {'scalars': (0, 10),
  'lambda_j': (10, 14),
  'lambda_d': (14, 18),
  'tensions': (18, 19),
  'Phi': (19, 27),
- 'Phi_dot': (27, 35)}
+ 'Phi_dot': (27, 35),
+ 'supports': (35, 59)}
 #: function roles -> (input names, output names)
 FUNCTIONS = {'mass_matrix': (('q', 'p'), ('M',)),
  'dynamics': (('q', 'qd', 't', 'p'), ('M', 'f', 'C', 'd')),
@@ -570,11 +619,11 @@ BATCH_LANES = 4
 #: a step boundary costs RK4 no order; the engine's other steppers read it from here
 RK4_STAGE_OFFSET = 1e-09
 #: sha256 of each C file
-SOURCE_SHA256 = {'sphere.c': '12d36b0e689b8cf23896161871299c9b4dc8071ea0aa885abf253e015312f27f',
+SOURCE_SHA256 = {'sphere.c': '4b4265a9531760d21e1ba61a885878d7782be4cef8ffe15e7cd44201e53d5add',
  'sphere_statics.c': '74b49a3142dbcd112b94e20a631455871789bafc91aa68a4aea1dea7b5ae6adf',
- 'sphere_driven.c': 'b0b780992d2986c02549135f0118a6d1c335bac2c2bedecb1592b4c61c3cc149',
+ 'sphere_driven.c': '3ec05583ab90112e27f3dec69b97bad5ea3a03880dc434612f98557d59d13625',
  'sphere_adjoint.c': 'fb1af764b54dddbc1cec96496f880803aa470e035a7e5125ad314ab7c1210785',
  'sphere_inspect.c': 'd641f06a43d16adbf48aef6a7844bfa57f5b88135d10e899b0ee2222e1ea2920',
- 'sphere_batch.c': '641018df600c90e18002b1c3cff5312b917c5d062b10222161e847ef1c13b5cc'}
+ 'sphere_batch.c': 'f3049ffdde2b1a2cfd68d24854f198c43ab9a062f4459a25f9cdd49607e6fb0d'}
 
 _bind_module(globals())

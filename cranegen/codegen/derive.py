@@ -74,6 +74,7 @@ class Derivation:
     tensions: sp.Matrix  # rope / sling forces, N
     pads: sp.Matrix  # one-sided supports' vertical forces, N (empty without them)
     acting: list  # (name, p, F) of every support and machine-end rope, world m and N (empty without pads)
+    support_forces: list  # (name, F) of every support: its force on the machine, N (issue 32's outputs)
     Q_static: sp.Matrix  # the statics forces at rest (q̇ = 0, t = 0); residual [Q_static − Cᵀλ; Φ(q, 0)]
     Phi_static: sp.Matrix  # Φ(q, 0)
     lambdas: list  # λ symbols of the statics unknowns [q; λ]
@@ -152,6 +153,7 @@ def derive(model: Model) -> Derivation:
         potential_gravity=ic.potential_gravity + il.potential_gravity, potential_elastic=forces.potential,
         dissipated_power=forces.dissipation, tensions=sp.Matrix(forces.tensions),
         pads=sp.Matrix(forces.pads), acting=_acting(crane, kin, sym, forces.acting) if forces.pads else [],
+        support_forces=[(name, F) for name, _p, F in forces.acting if name.startswith("support_")],
         Q_static=Q_static,
         Phi_static=Phi_static, lambdas=lambdas, drive_index=drive_index,
     )

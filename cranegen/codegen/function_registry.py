@@ -136,6 +136,11 @@ class FunctionSet:
         self.acting_names = [f"{name}_{c}" for name, _p, _F in D.acting for c in ACTING_COMPONENTS]
         self.acting = (L.matrix(sp.Matrix([v for _n, p, F in D.acting for v in (*p, *F)]), "acting forces")
                        if D.acting else None)
+        # every support's force on the machine (issue 32: an FMU's outputs); a model with pads records them in
+        # its acting group already, under the same names
+        self.support_names = [f"{name}_F{c}" for name, _F in D.support_forces for c in "xyz"]
+        self.support = (L.matrix(sp.Matrix([v for _n, F in D.support_forces for v in F]), "support forces")
+                        if D.support_forces and self.acting is None else None)
         self.statics = statics_residual(L.matrix(D.Q_static, "statics forces"),
                                         L.matrix(D.Phi_static, "constraints Phi(q, 0)"), self.q, self.lam)
 
@@ -201,6 +206,9 @@ class FunctionSet:
             ("Phi", [f"Phi_{c}" for c in self.constraint_names], ["m"] * self.ncut + drive_units, [Phi]),
             ("Phi_dot", [f"Phi_dot_{c}" for c in self.constraint_names],
              ["m/s"] * self.ncut + [f"{u}/s" for u in drive_units], [Phi_dot]),
+            # last, so every column recorded before them keeps its place
+            *((("supports", self.support_names, ["N"] * len(self.support_names), [self.support]),)
+              if self.support is not None else ()),
         )
         names, units, parts = [], [], []
         self.output_slices = {}
@@ -280,7 +288,8 @@ class FunctionSet:
                  [Px, Pt, Pp], [x, t, p], [Pxdot], [rhs])
         y, names, units = self._outputs(x, lam_j, lam_d, self.Phi, self.Phi_dot)
         self.output_units = tuple(units)
-        self.add("outputs", "recorded quantities (energies J, powers W, multipliers, tensions N, residuals)",
+        self.add("outputs", "recorded quantities (energies J, powers W, multipliers, tensions N, residuals, "
+                 "support forces N)",
                  [Px, Pt, Pp], [x, t, p], [Port("y", tuple(names), "see OUTPUT_UNITS")], [y])
         self.add("energy", "kinetic energy of the whole system and of the load alone, J",
                  [Pq, Pqd, Pp], [q, qd, p], [Port("E_kinetic", ("E_kinetic",), "J"), Port("E_load", ("E_load",), "J")],

@@ -6,6 +6,10 @@ along the inertial x, y, z axes:
 ``F = −K δ − C δ̇``, ``δ = p(q) − p(0)`` (N, m, m/s),
 ``Q_j = Fᵀ ∂p/∂q_j`` (as a wrench on the base, :func:`~.forces.wrench_forces`), ``V = ½ Σ_a K_a δ_a²`` (J), ``P = Σ_a C_a δ̇_a²`` (W).
 
+``F`` itself is recorded (the outputs ``support_<name>_Fx/_Fy/_Fz``, N, the ground's force on the
+base; with pads in the stability group, beside the point): the outrigger loads a tool needs (issue
+32's FMU), with ``δ̇`` exact from ``q̇`` where a recorded run would difference sampled heights.
+
 The statics forces omit the damper (``δ̇ = 0`` at rest).
 
 A one-sided support (a pad, issue 31) is vertical and friction-free and

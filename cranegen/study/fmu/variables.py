@@ -106,4 +106,6 @@ def fmu_variables(module) -> list[Variable]:
 
 _OUTPUT_TEXT = {"scalars": "energy, power or work:", "lambda_j": "cut-joint reaction (Lagrange multiplier)",
                 "lambda_d": "drive force or torque (Lagrange multiplier of the drive constraint)",
-                "tensions": "rope or sling tension", "Phi": "constraint residual", "Phi_dot": "constraint rate"}
+                "tensions": "rope or sling tension", "Phi": "constraint residual", "Phi_dot": "constraint rate",
+                "supports": "support force on the base (ground on the base, inertial axis; the code generator's "
+                            "F = -K delta - C delta_dot, docs/spec.md §3)"}
