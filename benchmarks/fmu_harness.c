@@ -10,7 +10,9 @@
  * fmi2DoStep started at its deadline (clock_nanosleep, CLOCK_MONOTONIC).
  * It prints one JSON line: the real-time factor (simulated time over the
  * time the steps took), the worst and median step latency, and the deadlines
- * missed (a step that ended after the next one was due).  With `free` the
+ * missed (a step that ended after the next one was due), and which copy of
+ * the step functions ran (cranegen_kernels: x86-64-v3 or x86-64, the
+ * library's C step API beside its FMI functions).  With `free` the
  * steps run back to back, no wall clock (the step time beside the engine's
  * own, benchmarks/bench.py --fmu); the real-time factor is then the same
  * simulated time over the steps' time.
@@ -80,6 +82,7 @@ int main(int argc, char** argv) {
   void* c;
   struct callbacks cb = {(void*)logger, (void*)calloc, (void*)free, NULL, NULL};
   unsigned int vr_cycle = 0;
+  const char* kernels = "unknown";
   int on = 1, paced = !(argc > 4 && strcmp(argv[4], "free") == 0);
   if (argc < 2) {
     fprintf(stderr, "usage: fmu_harness UNZIPPED_FMU_DIR [SECONDS] [STEP] [free]\n");
@@ -106,6 +109,11 @@ int main(int argc, char** argv) {
   if (!lib) {
     fprintf(stderr, "fmu_harness: %s\n", dlerror());
     return 2;
+  }
+  {
+    /* not an FMI function: present in a library cranegen built, looked up without failing */
+    const char* (*which)(void) = (const char* (*)(void))dlsym(lib, "cranegen_kernels");
+    if (which) kernels = which();
   }
   c = ((instantiate_fn)sym(lib, "fmi2Instantiate"))("harness", 1, guid, "", &cb, 0, 0);
   if (!c) return 3;
@@ -145,9 +153,9 @@ int main(int argc, char** argv) {
     qsort(lat, (size_t)n, sizeof(double), cmp);
     printf("{\"fmu\": \"%s\", \"steps\": %ld, \"communication_step_s\": %g, \"simulated_s\": %g, \"wall_s\": %.6f, "
            "\"real_time_factor\": %.3f, \"step_median_us\": %.2f, \"step_p99_us\": %.2f, \"step_worst_us\": %.2f, "
-           "\"deadlines_missed\": %ld, \"paced\": %s}\n",
+           "\"deadlines_missed\": %ld, \"paced\": %s, \"kernels\": \"%s\"}\n",
            id, n, step, (double)n * step, wall, (double)n * step / busy, 1e6 * lat[n / 2],
-           1e6 * lat[(long)(0.99 * (double)(n - 1))], 1e6 * worst, missed, paced ? "true" : "false");
+           1e6 * lat[(long)(0.99 * (double)(n - 1))], 1e6 * worst, missed, paced ? "true" : "false", kernels);
   }
   ((free_fn)sym(lib, "fmi2FreeInstance"))(c);
   return 0;

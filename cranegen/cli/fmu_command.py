@@ -18,8 +18,9 @@ def fmu_parser(sub) -> None:
     _model_options(f)
     f.add_argument("-o", "--out", type=Path, required=True, metavar="FILE.fmu", help="the FMU to write")
     f.add_argument("--native", action="store_true",
-                   help="build the library for this machine's CPU (-march=native: about 10 %% faster, runs only "
-                        "on CPUs with its instruction set; the numbers are the same)")
+                   help="build the library for this machine's CPU (-march=native; runs only on CPUs with its "
+                        "instruction set). The portable default already runs an x86-64-v3 copy of the step "
+                        "where the CPU has AVX2, as fast on this machine (docs/fmu.md); the numbers are the same")
     _common(f)
 
 

@@ -26,6 +26,7 @@
 #include <string.h>
 
 #include "cranegen_model.h"
+#include "cranegen_kernels.h"
 #include "cranegen_step.h"
 
 typedef long long cg_int; /* casadi_int of the generated code */
@@ -47,6 +48,17 @@ int CG_FN(outputs_driven_work)(cg_int* sz_arg, cg_int* sz_res, cg_int* sz_iw, cg
 int CG_FN(statics)(const double** arg, double** res, cg_int* iw, double* w, int mem);
 int CG_FN(statics_work)(cg_int* sz_arg, cg_int* sz_res, cg_int* sz_iw, cg_int* sz_w);
 const cg_int* CG_FN(statics_sparsity_out)(cg_int i);
+typedef long long (*cg_rk4_fn)(double* x, double t0, long long step0, double h, long long substeps, long long n_out,
+                               const double* p, double max_residual, double* x_out, double* y_out);
+#if CG_KERNELS_V3
+/* the same units compiled for x86-64-v3 (cranegen_kernels.h) */
+#define CG_FN3(role) CG_CAT(CG_FN(role), _v3)
+long long CG_FN3(rk4_block)(double* x, double t0, long long step0, double h, long long substeps, long long n_out,
+                            const double* p, double max_residual, double* x_out, double* y_out);
+int CG_FN3(outputs)(const double** arg, double** res, cg_int* iw, double* w, int mem);
+int CG_FN3(rhs_driven)(const double** arg, double** res, cg_int* iw, double* w, int mem);
+int CG_FN3(outputs_driven)(const double** arg, double** res, cg_int* iw, double* w, int mem);
+#endif
 cg_int cranegen_rk4_driven_into(void* rhs_fn, void* outputs_fn, const double** arg, double** res, cg_int* iw,
                                 double* w, cg_int nx, cg_int nu, cg_int ny, cg_int phi_first, cg_int n_phi,
                                 double* x, const double* U, double h, cg_int substeps, cg_int n_out,
@@ -72,6 +84,9 @@ typedef struct {
 
 struct cranegen_crane {
   cg_dynamic d;
+  /* the step functions of this crane: the plain copy or the x86-64-v3 one (cranegen_kernels.h) */
+  cg_rk4_fn rk4_block;
+  cg_fn outputs, rhs_driven, outputs_driven;
   /* CasADi work area, sized by the largest of the functions called */
   const double** arg;
   double** res;
@@ -91,6 +106,20 @@ struct cranegen_crane {
   double scale[CG_NZ];
   char message[CG_MSG];
 };
+
+/* 1 if this CPU runs the x86-64-v3 copy and the environment does not ask for the plain one */
+static int use_v3(void) {
+#if CG_KERNELS_V3
+  const char* forced = getenv("CRANEGEN_KERNELS");
+  if (forced && strcmp(forced, "x86-64") == 0) return 0;
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("x86-64-v3") != 0;
+#else
+  return 0;
+#endif
+}
+
+const char* cranegen_kernels(void) { return use_v3() ? "x86-64-v3" : CG_V3_COPY ? "x86-64" : "build flags"; }
 
 int cranegen_n_parameters(void) { return CG_NP; }
 int cranegen_n_state(void) { return CG_NX; }
@@ -130,6 +159,18 @@ cranegen_crane* cranegen_create(const double* p) {
     cranegen_free(c);
     return NULL;
   }
+  c->rk4_block = CG_FN(rk4_block);
+  c->outputs = CG_FN(outputs);
+  c->rhs_driven = CG_FN(rhs_driven);
+  c->outputs_driven = CG_FN(outputs_driven);
+#if CG_KERNELS_V3
+  if (use_v3()) {
+    c->rk4_block = CG_FN3(rk4_block);
+    c->outputs = CG_FN3(outputs);
+    c->rhs_driven = CG_FN3(rhs_driven);
+    c->outputs_driven = CG_FN3(outputs_driven);
+  }
+#endif
   memcpy(c->d.p, p ? p : CG_DEFAULTS, sizeof(c->d.p));
   c->d.h = CG_DEFAULT_STEP;
   c->d.max_residual = 1e-6;
@@ -267,7 +308,7 @@ static void eval_outputs(cranegen_crane* c) {
     c->arg[1] = &t;
     c->arg[2] = c->d.p;
     c->res[0] = c->d.y;
-    CG_FN(outputs)(c->arg, c->res, c->iw, c->w, 0);
+    c->outputs(c->arg, c->res, c->iw, c->w, 0);
   } else {
     interval_coefficients(c);
     reference_at(c, 0.0, c->U_rec);
@@ -275,7 +316,7 @@ static void eval_outputs(cranegen_crane* c) {
     c->arg[1] = c->U_rec;
     c->arg[2] = c->d.p;
     c->res[0] = c->d.y;
-    CG_FN(outputs_driven)(c->arg, c->res, c->iw, c->w, 0);
+    c->outputs_driven(c->arg, c->res, c->iw, c->w, 0);
   }
 }
 
@@ -446,7 +487,7 @@ int cranegen_step(cranegen_crane* c, double interval) {
   }
   if (c->d.work_cycle) {
     /* the generated block, as cranegen/engine/integrate.py calls it: time from the step count */
-    got = CG_FN(rk4_block)(c->d.x, c->d.t0, c->d.steps, h, n, 1, c->d.p, c->d.max_residual, c->x_out, c->d.y);
+    got = c->rk4_block(c->d.x, c->d.t0, c->d.steps, h, n, 1, c->d.p, c->d.max_residual, c->x_out, c->d.y);
   } else {
     int st = cranegen_reserve_steps(c, n), k;
     if (st) return st;
@@ -454,7 +495,7 @@ int cranegen_step(cranegen_crane* c, double interval) {
     for (s = 0; s < n; ++s)
       for (k = 0; k < 4; ++k) reference_at(c, ((double)s + STAGE[k]) * h, c->U + (s * 4 + k) * CG_NU);
     reference_at(c, (double)n * h, c->U_rec);
-    got = cranegen_rk4_driven_into((void*)CG_FN(rhs_driven), (void*)CG_FN(outputs_driven), c->arg, c->res, c->iw,
+    got = cranegen_rk4_driven_into((void*)c->rhs_driven, (void*)c->outputs_driven, c->arg, c->res, c->iw,
                                    c->w, CG_NX, CG_NU, CG_NY, CG_PHI_FIRST, CG_N_PHI, c->d.x, c->U, h, n, 1,
                                    c->d.p, c->U_rec, c->d.max_residual, c->x_out, c->d.y, c->stages);
   }

@@ -43,6 +43,11 @@ typedef struct cranegen_crane cranegen_crane;
 #define CRANEGEN_DIVERGED 3      /* the state stopped being finite or |Phi| exceeded max_residual */
 #define CRANEGEN_NO_MEMORY 4
 
+/* the copy of the generated step functions a crane created now runs: "x86-64-v3" (AVX2), "x86-64" (the
+   plain copy of a portable build) or "build flags" (a build with one copy: --native, or a compiler
+   without the second; cranegen_kernels.h).  The same numbers either way */
+const char* cranegen_kernels(void);
+
 /* sizes of the arrays below (the variant's, as in cranegen_model.h) */
 int cranegen_n_parameters(void);
 int cranegen_n_state(void);

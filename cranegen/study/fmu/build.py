@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import platform
+import re
 import sys
 import uuid
 import zipfile
@@ -33,10 +34,12 @@ if not TEMPLATES.is_dir():
     TEMPLATES = Path(__file__).resolve().parents[2] / "templates" / "fmu"
 ENGINE = Path(compiler.__file__).resolve().parent
 #: the hand-written C of every FMU (templates/fmu/) and the engine's driven RK4
-TEMPLATE_FILES = ("cranegen_step.h", "cranegen_step.c", "fmi2_decl.h", "fmi2_crane.c")
+TEMPLATE_FILES = ("cranegen_step.h", "cranegen_step.c", "cranegen_kernels.h", "fmi2_decl.h", "fmi2_crane.c")
 ENGINE_FILES = ("driven_block.c",)
 #: the generated units an FMU links: the law's RK4 block and outputs, the driven functions, the statics
 UNIT_SUFFIXES = ("", "_driven", "_statics")
+#: the units a portable library carries a second time, for x86-64-v3 (templates/fmu/cranegen_kernels.h)
+V3_UNIT_SUFFIXES = ("", "_driven")
 #: a fixed date for every zip entry (the earliest a zip can hold): an FMU has no build time
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
@@ -49,9 +52,30 @@ def platform_folder() -> str:
                     f"{platform.machine()}); the FMU's sources/ compile elsewhere with any C compiler")
 
 
-def fmu_sources(module) -> dict[str, bytes]:
+def v3_unit(name: str, source: bytes) -> bytes:
+    """The unit that compiles the generated unit ``name`` again for x86-64-v3, its functions renamed ``*_v3``.
+
+    Every function the unit exports (``CASADI_SYMBOL_EXPORT``: CasADi's and the RK4 block's) is renamed
+    by a macro before the unit is included, and CasADi's internal names take its ``CODEGEN_PREFIX``, so
+    both copies link into one library.  ``cranegen_kernels.h`` decides whether the copy is built (GCC 12+, x86-64).
+    """
+    exported = sorted({m.decode() for m in re.findall(rb"^CASADI_SYMBOL_EXPORT\s+[^;{(=]*?\b(\w+)\s*\(", source, re.M)})
+    lines = [f"/* Rendered by cranegen fmu: {name} again, compiled for x86-64-v3 (AVX2) under names ending in _v3;",
+             "   cranegen_step.c runs this copy where the CPU has it (cranegen_kernels.h). */",
+             '#include "cranegen_model.h"', '#include "cranegen_kernels.h"', "#if CG_KERNELS_V3", '#pragma GCC target("arch=x86-64-v3")']
+    # CasADi's internal helpers that are not static (casadi_sq) take its own prefix hook
+    lines += ["#define CASADI_CODEGEN_PREFIX", f"#define CODEGEN_PREFIX {name[:-2]}_v3_"]
+    lines += [f"#define {n} {n}_v3" for n in exported]
+    lines += [f'#include "{name}"', "#else", "typedef int cranegen_no_v3_copy; /* ISO C: a unit declares something */",
+              "#endif", ""]
+    return "\n".join(lines).encode()
+
+
+def fmu_sources(module, v3: bool = True) -> dict[str, bytes]:
     """The C files of ``module``'s FMU: generated units, templates, the engine's loop, rendered headers.
 
+    ``v3``: with the x86-64-v3 copies of the step units (:func:`v3_unit`; a portable build's, not a
+    ``-march=native`` one's, which has the CPU's own instructions already).
     Returns file name -> bytes, ``modelDescription.xml`` included (under that name).
     """
     src: dict[str, bytes] = {}
@@ -63,12 +87,14 @@ def fmu_sources(module) -> dict[str, bytes]:
             raise UserError(f"{folder / name} does not match {module.VARIANT}.py: rebuild the package "
                             f"(cranegen build)")
         src[name] = data
+        if v3 and suffix in V3_UNIT_SUFFIXES:
+            src[f"{module.VARIANT}{suffix}_v3.c"] = v3_unit(name, data)
     for name in TEMPLATE_FILES:
         src[name] = (TEMPLATES / name).read_bytes()
     for name in ENGINE_FILES:
         src[name] = (ENGINE / name).read_bytes()
     variables = fmu_variables(module)
-    src["cranegen_model.h"] = model_header(module, module.RK4_STAGE_OFFSET).encode()
+    src["cranegen_model.h"] = model_header(module, module.RK4_STAGE_OFFSET, v3).encode()
     # the GUID names this content: every source and the description with the GUID left out
     digest = hashlib.sha256()
     for name in sorted(src):
@@ -86,7 +112,7 @@ def build_fmu(module, out: Path, portable: bool = True) -> dict:
     Returns what was built: the path, its size, its sha256, the GUID and the number of variables.
     """
     binaries = platform_folder()
-    src = fmu_sources(module)
+    src = fmu_sources(module, v3=portable)
     desc = src.pop("modelDescription.xml")
     # the statics run once per start: -O0 compiles them in a fifth of the time (compiler.py)
     library = compiler.compile_bundle(src, f"{module.VARIANT}-fmu",

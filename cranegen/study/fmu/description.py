@@ -90,8 +90,11 @@ def _array(ctype: str, name: str, values: list, fmt=str) -> str:
     return f"static const {ctype} {name}[{max(1, len(values))}] = {{{body}}};"
 
 
-def model_header(module, edge: float) -> str:
-    """``cranegen_model.h``: the variant's constants for ``templates/fmu/cranegen_step.c``."""
+def model_header(module, edge: float, v3: bool = True) -> str:
+    """``cranegen_model.h``: the variant's constants for ``templates/fmu/cranegen_step.c``.
+
+    ``v3``: the sources hold the x86-64-v3 copies of the step units (``templates/fmu/cranegen_kernels.h``).
+    """
     names = list(module.PARAMETERS)
     nq = len(module.COORDINATES)
     phi0, phi1 = module.OUTPUT_SLICES["Phi"]
@@ -111,6 +114,7 @@ def model_header(module, edge: float) -> str:
              f"#define CG_DEFAULT_STEP {_num(module.DEFAULT_STEP)}",
              f"#define CG_EDGE {_num(edge)} /* the RK4 stages' offset inside a step, the module's RK4_STAGE_OFFSET */",
              f"#define CG_N_HELD {len(held)}", f"#define CG_N_MASS {len(masses)}",
+             f"#define CG_V3_COPY {int(v3)} /* the x86-64-v3 copies <variant>_v3.c, <variant>_driven_v3.c */",
              _array("double", "CG_DEFAULTS", [v[0] for v in module.PARAMETERS.values()], _num),
              _array("double", "CG_INITIAL_GUESS", list(module.INITIAL_GUESS), _num),
              _array("int", "CG_HELD", held), _array("int", "CG_MASS_PARAMS", masses),

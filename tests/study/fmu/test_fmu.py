@@ -155,6 +155,53 @@ def test_lumped_driven_by_the_antisway_spline(lumped_fmu, tmp_path):
     assert cubic["E_load"] > 1e-6 > quintic["E_load"], (cubic, quintic)
 
 
+def test_v3_and_plain_copies_give_the_same_numbers(lumped_fmu, tmp_path, monkeypatch):
+    """The portable library's two copies of the step functions (templates/fmu/cranegen_kernels.h): the
+    x86-64-v3 one on this CPU, the plain one forced by CRANEGEN_KERNELS=x86-64, bit for bit the same."""
+    import ctypes
+
+    folder = Path(extract(str(lumped_fmu), str(tmp_path / "lib")))
+    lib = ctypes.CDLL(str(folder / "binaries" / "linux64" / "lumped.so"))
+    lib.cranegen_kernels.restype = ctypes.c_char_p
+    runs = {}
+    for forced in (None, "x86-64"):
+        if forced:
+            monkeypatch.setenv("CRANEGEN_KERNELS", forced)
+        kernels = lib.cranegen_kernels().decode()
+        s, vr, _md = _slave(lumped_fmu, tmp_path / kernels, [])
+        s.setBoolean([vr["work_cycle"]], [True])
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+        out = [vr[n] for n in ("E_load", "load_x", "load_z", "tension_rope", "support_outrigger1_z")]
+        rows = []
+        for k in range(1500):  # into the lifting: the load moving
+            s.doStep(k * 1e-3, 1e-3)
+            rows.append(s.getReal(out))
+        s.freeInstance()
+        runs[kernels] = rows
+    flags = set(next(line for line in Path("/proc/cpuinfo").read_text().splitlines()
+                     if line.startswith("flags")).split(":", 1)[1].split())
+    v3 = {"avx2", "fma", "bmi1", "bmi2", "movbe", "f16c", "abm"} <= flags  # x86-64-v3's features (lzcnt: abm)
+    assert set(runs) == ({"x86-64-v3", "x86-64"} if v3 else {"x86-64"})
+    first, second = runs.values()
+    assert first == second and first[0] != first[-1]
+
+
+def test_supports_are_outputs_and_carry_the_weight(lumped_fmu, tmp_path):
+    s, vr, md = _slave(lumped_fmu, tmp_path, [])
+    names = [v.name for v in md.modelVariables if v.name.startswith("support_") and v.causality == "output"]
+    assert len(names) == 3 * 8 and "support_outrigger1_z" in names  # the default crane's eight supports
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    F = np.array(s.getReal([vr[n] for n in names])).reshape(-1, 3)
+    masses = [v.name for v in md.modelVariables if v.causality == "parameter" and v.name.endswith("_mass")]
+    weight = s.getReal([vr["gravity"]])[0] * sum(s.getReal([vr[n] for n in masses]))
+    assert abs(F[:, 2].sum() - weight) <= 1e-9 * weight and np.all(np.abs(F[:, :2].sum(axis=0)) <= 1e-9 * weight)
+    s.freeInstance()
+
+
 def test_input_derivatives_past_the_fifth_are_refused(lumped_fmu, tmp_path):
     from fmpy.fmi1 import FMICallException
 
@@ -281,15 +328,17 @@ def test_fmu_built_twice_is_byte_identical(tmp_path, monkeypatch):
 
 @pytest.mark.audit
 def test_real_time_harness(tmp_path):
-    """The box FMU (native build) on the wall clock at 1 ms communication steps: real-time factor >= 10."""
+    """The box FMU as shipped (portable: its x86-64-v3 copy on this CPU, templates/fmu/cranegen_kernels.h) on
+    the wall clock at 1 ms communication steps: real-time factor >= 10."""
     cc = shutil.which("cc") or shutil.which("gcc")
     exe = tmp_path / "fmu_harness"
     subprocess.run([cc, "-O2", "-o", str(exe), str(REPO / "benchmarks" / "fmu_harness.c"), "-ldl"], check=True)
     fmu = tmp_path / "box.fmu"
-    build_fmu(Machine.load().module("box"), fmu, portable=False)
+    build_fmu(Machine.load().module("box"), fmu)
     folder = tmp_path / "box"
     zipfile.ZipFile(fmu).extractall(folder)
     res = subprocess.run([str(exe), str(folder), "3", "0.001"], capture_output=True, text=True, check=True)
     report = json.loads(res.stdout)
     assert report["steps"] == 3000 and report["step_worst_us"] >= report["step_median_us"] > 0
-    assert report["real_time_factor"] >= 10, report
+    assert report["kernels"] in ("x86-64-v3", "x86-64")
+    assert report["real_time_factor"] >= 10, (report, os.getloadavg())
