@@ -173,7 +173,7 @@ def test_v3_and_plain_copies_give_the_same_numbers(lumped_fmu, tmp_path, monkeyp
         s.setupExperiment(startTime=0.0)
         s.enterInitializationMode()
         s.exitInitializationMode()
-        out = [vr[n] for n in ("E_load", "load_x", "load_z", "tension_rope", "support_outrigger1_z")]
+        out = [vr[n] for n in ("E_load", "load_x", "load_z", "tension_rope", "support_outrigger1_Fz")]
         rows = []
         for k in range(1500):  # into the lifting: the load moving
             s.doStep(k * 1e-3, 1e-3)
@@ -191,7 +191,7 @@ def test_v3_and_plain_copies_give_the_same_numbers(lumped_fmu, tmp_path, monkeyp
 def test_supports_are_outputs_and_carry_the_weight(lumped_fmu, tmp_path):
     s, vr, md = _slave(lumped_fmu, tmp_path, [])
     names = [v.name for v in md.modelVariables if v.name.startswith("support_") and v.causality == "output"]
-    assert len(names) == 3 * 8 and "support_outrigger1_z" in names  # the default crane's eight supports
+    assert len(names) == 3 * 8 and "support_outrigger1_Fz" in names  # the default crane's eight supports
     s.setupExperiment(startTime=0.0)
     s.enterInitializationMode()
     s.exitInitializationMode()
