@@ -89,15 +89,16 @@ calibrate: $(STAMP)
 convergence: $(STAMP)
 	$(BIN)/cranegen convergence box
 
-## the FMU real-time harness (benchmarks/fmu_harness.c): the box FMU stepped on the wall clock at 1 ms
-## communication steps, its real-time factor and worst step latency (bench/fmu_harness.json; docs/fmu.md)
-FMU_FLAGS ?= --native
+## the FMU real-time harness (benchmarks/fmu_harness.c): the box FMU as shipped (portable; FMU_FLAGS=--native
+## for this CPU's build) stepped on the wall clock at 1 ms communication steps, its real-time factor and worst
+## step latency (bench/fmu_harness.json; docs/fmu.md); HARNESS_MODE=rt: real-time scheduling where allowed
+FMU_FLAGS ?=
 fmu-harness: $(STAMP)
 	mkdir -p bench/fmu-box
 	$(CC) -O2 -o bench/fmu_harness benchmarks/fmu_harness.c -ldl
 	$(BIN)/cranegen fmu box $(FMU_FLAGS) -o bench/box.fmu
 	cd bench/fmu-box && rm -rf ./* && unzip -q ../box.fmu
-	bench/fmu_harness bench/fmu-box 10 0.001 | tee bench/fmu_harness.json
+	bench/fmu_harness bench/fmu-box 10 0.001 $(HARNESS_MODE) | tee bench/fmu_harness.json
 
 clean:
 	rm -rf results bench .pytest_cache

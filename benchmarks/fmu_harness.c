@@ -1,7 +1,7 @@
 /* ------------------------------------------------------------------------
  * Real-time harness for a cranegen FMU (`make fmu-harness`, docs/fmu.md).
  *
- *   fmu_harness DIR [SECONDS] [STEP] [free]
+ *   fmu_harness DIR [SECONDS] [STEP] [free | rt]
  *
  * DIR is an unzipped FMU (modelDescription.xml, binaries/linux64/<id>.so).
  * The harness loads the library with dlopen, instantiates it through its FMI
@@ -15,10 +15,16 @@
  * library's C step API beside its FMI functions).  With `free` the
  * steps run back to back, no wall clock (the step time beside the engine's
  * own, benchmarks/bench.py --fmu); the real-time factor is then the same
- * simulated time over the steps' time.
+ * simulated time over the steps' time.  With `rt` the paced loop asks for
+ * real-time scheduling (SCHED_FIFO, priority 10, memory locked), as a
+ * hardware-in-the-loop host runs it: no other job preempts a step, so the
+ * worst latency is the step's own; where the system refuses, it runs as
+ * usual and says so ("scheduling": "other").
  * ------------------------------------------------------------------------ */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <sched.h>
+#include <sys/mman.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -83,7 +89,7 @@ int main(int argc, char** argv) {
   struct callbacks cb = {(void*)logger, (void*)calloc, (void*)free, NULL, NULL};
   unsigned int vr_cycle = 0;
   const char* kernels = "unknown";
-  int on = 1, paced = !(argc > 4 && strcmp(argv[4], "free") == 0);
+  int on = 1, paced = !(argc > 4 && strcmp(argv[4], "free") == 0), fifo = 0;
   if (argc < 2) {
     fprintf(stderr, "usage: fmu_harness UNZIPPED_FMU_DIR [SECONDS] [STEP] [free]\n");
     return 2;
@@ -122,6 +128,13 @@ int main(int argc, char** argv) {
   if (((component_fn)sym(lib, "fmi2EnterInitializationMode"))(c)) return 3;
   if (((component_fn)sym(lib, "fmi2ExitInitializationMode"))(c)) return 3;
   n = (long)(seconds / step + 0.5);
+  if (argc > 4 && strcmp(argv[4], "rt") == 0) {
+    struct sched_param sp;
+    memset(&sp, 0, sizeof sp);
+    sp.sched_priority = 10;
+    fifo = sched_setscheduler(0, SCHED_FIFO, &sp) == 0;
+    if (fifo) mlockall(MCL_CURRENT | MCL_FUTURE);
+  }
   lat = (double*)calloc((size_t)n, sizeof(double));
   {
     dostep_fn dostep = (dostep_fn)sym(lib, "fmi2DoStep");
@@ -153,9 +166,9 @@ int main(int argc, char** argv) {
     qsort(lat, (size_t)n, sizeof(double), cmp);
     printf("{\"fmu\": \"%s\", \"steps\": %ld, \"communication_step_s\": %g, \"simulated_s\": %g, \"wall_s\": %.6f, "
            "\"real_time_factor\": %.3f, \"step_median_us\": %.2f, \"step_p99_us\": %.2f, \"step_worst_us\": %.2f, "
-           "\"deadlines_missed\": %ld, \"paced\": %s, \"kernels\": \"%s\"}\n",
+           "\"deadlines_missed\": %ld, \"paced\": %s, \"kernels\": \"%s\", \"scheduling\": \"%s\"}\n",
            id, n, step, (double)n * step, wall, (double)n * step / busy, 1e6 * lat[n / 2],
-           1e6 * lat[(long)(0.99 * (double)(n - 1))], 1e6 * worst, missed, paced ? "true" : "false", kernels);
+           1e6 * lat[(long)(0.99 * (double)(n - 1))], 1e6 * worst, missed, paced ? "true" : "false", kernels, fifo ? "fifo" : "other");
   }
   ((free_fn)sym(lib, "fmi2FreeInstance"))(c);
   return 0;
