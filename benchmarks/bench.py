@@ -237,10 +237,12 @@ def _harness(exe: Path, folder: Path, seconds: float, step: float, free: bool) -
 def fmu_vs_native(variant: str = "box", rounds: int = 5, seconds: float = 2.0, paced_seconds: float = 5.0) -> dict:
     """The FMU's RK4 step beside the engine's compiled block, alternating, ``rounds`` times.
 
-    Each round: the engine's ``step_us(variant)`` (µs per RK4 step, a block of 5000 from the equilibrium),
-    then each FMU (portable, native) stepped by the harness back to back for ``seconds`` of the work cycle
-    at 1 ms communication steps (its median ``fmi2DoStep``, divided by the internal steps per interval:
-    µs per RK4 step, the FMI call and the outputs included).  Then one paced run of each FMU for
+    Each round: the engine's ``step_us(variant)`` (µs per RK4 step, a block of 5000 from the equilibrium,
+    timed whole), then each FMU (portable, native) stepped by the harness back to back for ``seconds`` of
+    the work cycle at 1 ms communication steps, timed whole too (the harness's wall time over its RK4
+    steps, the FMI calls and outputs included): like for like, as a loaded machine's preemptions fall
+    into both.  The median ``fmi2DoStep`` per RK4 step is kept beside it (``median_call_us``), which
+    leaves the preempted calls out.  Then one paced run of each FMU for
     ``paced_seconds`` (:file:`benchmarks/fmu_harness.c` on the wall clock).  Returns the medians, the median
     over rounds of each round's ratio FMU/engine, the paced runs and the load average before and after.
     """
@@ -264,24 +266,28 @@ def fmu_vs_native(variant: str = "box", rounds: int = 5, seconds: float = 2.0, p
             folders[kind] = Path(tmp) / kind
             zipfile.ZipFile(fmu).extractall(folders[kind])
         samples = {"engine": [], **{f"fmu_{k}": [] for k in folders}}
+        calls = {f"fmu_{k}": [] for k in folders}
         for _ in range(rounds):
             samples["engine"].append(step_us(variant)["median_us"])
             for kind, folder in folders.items():
                 run = _harness(exe, folder, seconds, step, free=True)
-                samples[f"fmu_{kind}"].append(run["step_median_us"] / substeps)
+                samples[f"fmu_{kind}"].append(run["wall_s"] / (run["steps"] * substeps) * 1e6)
+                calls[f"fmu_{kind}"].append(run["step_median_us"] / substeps)
         paced = {kind: _harness(exe, folder, paced_seconds, step, free=False) for kind, folder in folders.items()}
     res = {"variant": variant, "rounds": rounds, "communication_step_s": step, "internal_steps": substeps,
            "load_average_before": load_before, "load_average_after": os.getloadavg(), "cases": {}, "paced": paced}
     for case, smp in samples.items():
         res["cases"][case] = {"median_us_per_rk4_step": statistics.median(smp), "samples_us": smp,
-                              "ratio_to_engine": statistics.median(a / b for a, b in zip(smp, samples["engine"]))}
+                              "ratio_to_engine": statistics.median(a / b for a, b in zip(smp, samples["engine"])),
+                              **({"median_call_us": statistics.median(calls[case])} if case in calls else {})}
     return res
 
 
 def print_fmu(res: dict) -> None:
     for case, c in res["cases"].items():
+        call = f"; median fmi2DoStep {c['median_call_us']:.2f} us per RK4 step" if "median_call_us" in c else ""
         print(f"{res['variant']} RK4 step, {case:<13} {c['median_us_per_rk4_step']:6.2f} us/step (median of "
-              f"{res['rounds']} alternating rounds); ratio to the engine's block {c['ratio_to_engine']:.2f}")
+              f"{res['rounds']} alternating rounds); ratio to the engine's block {c['ratio_to_engine']:.2f}{call}")
     for kind, r in res["paced"].items():
         print(f"  FMU {kind:<8} on the wall clock at {r['communication_step_s'] * 1e3:g} ms: real-time factor "
               f"{r['real_time_factor']:.1f}, step median {r['step_median_us']:.0f} us, p99 {r['step_p99_us']:.0f} us, "
