@@ -69,6 +69,7 @@ check: $(STAMP)
 ## speed, side by side with MuJoCo (a few minutes): bench/results.json; CI's wall time is `make ci-time`;
 ## BENCH_FLAGS=--box-steps: only the box step, rigid and with booms in 4 and 8 parts (bench/box_steps.json);
 ## BENCH_FLAGS=--driven: only `simulate box` with its law beside `--drives` runs, medians and ratios (bench/driven.json)
+## BENCH_FLAGS=--fmu: only the box FMU's step (portable, native) beside the engine's, and each FMU on the wall clock (bench/fmu.json)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py $(BENCH_FLAGS)
 
@@ -88,15 +89,16 @@ calibrate: $(STAMP)
 convergence: $(STAMP)
 	$(BIN)/cranegen convergence box
 
-## the FMU real-time harness (benchmarks/fmu_harness.c): the box FMU stepped on the wall clock at 1 ms
-## communication steps, its real-time factor and worst step latency (bench/fmu_harness.json; docs/fmu.md)
-FMU_FLAGS ?= --native
+## the FMU real-time harness (benchmarks/fmu_harness.c): the box FMU as shipped (portable; FMU_FLAGS=--native
+## for this CPU's build) stepped on the wall clock at 1 ms communication steps, its real-time factor and worst
+## step latency (bench/fmu_harness.json; docs/fmu.md); HARNESS_MODE=rt: real-time scheduling where allowed
+FMU_FLAGS ?=
 fmu-harness: $(STAMP)
 	mkdir -p bench/fmu-box
 	$(CC) -O2 -o bench/fmu_harness benchmarks/fmu_harness.c -ldl
 	$(BIN)/cranegen fmu box $(FMU_FLAGS) -o bench/box.fmu
 	cd bench/fmu-box && rm -rf ./* && unzip -q ../box.fmu
-	bench/fmu_harness bench/fmu-box 10 0.001 | tee bench/fmu_harness.json
+	bench/fmu_harness bench/fmu-box 10 0.001 $(HARNESS_MODE) | tee bench/fmu_harness.json
 
 clean:
 	rm -rf results bench .pytest_cache

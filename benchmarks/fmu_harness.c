@@ -1,7 +1,7 @@
 /* ------------------------------------------------------------------------
  * Real-time harness for a cranegen FMU (`make fmu-harness`, docs/fmu.md).
  *
- *   fmu_harness DIR [SECONDS] [STEP]
+ *   fmu_harness DIR [SECONDS] [STEP] [free | rt]
  *
  * DIR is an unzipped FMU (modelDescription.xml, binaries/linux64/<id>.so).
  * The harness loads the library with dlopen, instantiates it through its FMI
@@ -10,10 +10,21 @@
  * fmi2DoStep started at its deadline (clock_nanosleep, CLOCK_MONOTONIC).
  * It prints one JSON line: the real-time factor (simulated time over the
  * time the steps took), the worst and median step latency, and the deadlines
- * missed (a step that ended after the next one was due).
+ * missed (a step that ended after the next one was due), and which copy of
+ * the step functions ran (cranegen_kernels: x86-64-v3 or x86-64, the
+ * library's C step API beside its FMI functions).  With `free` the
+ * steps run back to back, no wall clock (the step time beside the engine's
+ * own, benchmarks/bench.py --fmu); the real-time factor is then the same
+ * simulated time over the steps' time.  With `rt` the paced loop asks for
+ * real-time scheduling (SCHED_FIFO, priority 10, memory locked), as a
+ * hardware-in-the-loop host runs it: no other job preempts a step, so the
+ * worst latency is the step's own; where the system refuses, it runs as
+ * usual and says so ("scheduling": "other").
  * ------------------------------------------------------------------------ */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <sched.h>
+#include <sys/mman.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -77,9 +88,10 @@ int main(int argc, char** argv) {
   void* c;
   struct callbacks cb = {(void*)logger, (void*)calloc, (void*)free, NULL, NULL};
   unsigned int vr_cycle = 0;
-  int on = 1;
+  const char* kernels = "unknown";
+  int on = 1, paced = !(argc > 4 && strcmp(argv[4], "free") == 0), fifo = 0;
   if (argc < 2) {
-    fprintf(stderr, "usage: fmu_harness UNZIPPED_FMU_DIR [SECONDS] [STEP]\n");
+    fprintf(stderr, "usage: fmu_harness UNZIPPED_FMU_DIR [SECONDS] [STEP] [free]\n");
     return 2;
   }
   snprintf(path, sizeof path, "%s/modelDescription.xml", argv[1]);
@@ -104,6 +116,11 @@ int main(int argc, char** argv) {
     fprintf(stderr, "fmu_harness: %s\n", dlerror());
     return 2;
   }
+  {
+    /* not an FMI function: present in a library cranegen built, looked up without failing */
+    const char* (*which)(void) = (const char* (*)(void))dlsym(lib, "cranegen_kernels");
+    if (which) kernels = which();
+  }
   c = ((instantiate_fn)sym(lib, "fmi2Instantiate"))("harness", 1, guid, "", &cb, 0, 0);
   if (!c) return 3;
   if (((setup_fn)sym(lib, "fmi2SetupExperiment"))(c, 0, 0.0, 0.0, 0, 0.0)) return 3;
@@ -111,6 +128,13 @@ int main(int argc, char** argv) {
   if (((component_fn)sym(lib, "fmi2EnterInitializationMode"))(c)) return 3;
   if (((component_fn)sym(lib, "fmi2ExitInitializationMode"))(c)) return 3;
   n = (long)(seconds / step + 0.5);
+  if (argc > 4 && strcmp(argv[4], "rt") == 0) {
+    struct sched_param sp;
+    memset(&sp, 0, sizeof sp);
+    sp.sched_priority = 10;
+    fifo = sched_setscheduler(0, SCHED_FIFO, &sp) == 0;
+    if (fifo) mlockall(MCL_CURRENT | MCL_FUTURE);
+  }
   lat = (double*)calloc((size_t)n, sizeof(double));
   {
     dostep_fn dostep = (dostep_fn)sym(lib, "fmi2DoStep");
@@ -118,7 +142,7 @@ int main(int argc, char** argv) {
     t0 = now();
     for (i = 0; i < n; ++i) {
       double a, b;
-      clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &due, NULL);
+      if (paced) clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &due, NULL);
       a = now();
       if (dostep(c, (double)i * step, step, 1)) {
         fprintf(stderr, "fmu_harness: fmi2DoStep failed at t = %g s\n", (double)i * step);
@@ -132,7 +156,7 @@ int main(int argc, char** argv) {
         due.tv_nsec -= 1000000000L;
         due.tv_sec += 1;
       }
-      if (b > (double)due.tv_sec + 1e-9 * (double)due.tv_nsec) ++missed;
+      if (paced && b > (double)due.tv_sec + 1e-9 * (double)due.tv_nsec) ++missed;
     }
   }
   {
@@ -142,9 +166,9 @@ int main(int argc, char** argv) {
     qsort(lat, (size_t)n, sizeof(double), cmp);
     printf("{\"fmu\": \"%s\", \"steps\": %ld, \"communication_step_s\": %g, \"simulated_s\": %g, \"wall_s\": %.6f, "
            "\"real_time_factor\": %.3f, \"step_median_us\": %.2f, \"step_p99_us\": %.2f, \"step_worst_us\": %.2f, "
-           "\"deadlines_missed\": %ld}\n",
+           "\"deadlines_missed\": %ld, \"paced\": %s, \"kernels\": \"%s\", \"scheduling\": \"%s\"}\n",
            id, n, step, (double)n * step, wall, (double)n * step / busy, 1e6 * lat[n / 2],
-           1e6 * lat[(long)(0.99 * (double)(n - 1))], 1e6 * worst, missed);
+           1e6 * lat[(long)(0.99 * (double)(n - 1))], 1e6 * worst, missed, paced ? "true" : "false", kernels, fifo ? "fifo" : "other");
   }
   ((free_fn)sym(lib, "fmi2FreeInstance"))(c);
   return 0;

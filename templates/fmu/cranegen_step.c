@@ -26,6 +26,7 @@
 #include <string.h>
 
 #include "cranegen_model.h"
+#include "cranegen_kernels.h"
 #include "cranegen_step.h"
 
 typedef long long cg_int; /* casadi_int of the generated code */
@@ -47,6 +48,17 @@ int CG_FN(outputs_driven_work)(cg_int* sz_arg, cg_int* sz_res, cg_int* sz_iw, cg
 int CG_FN(statics)(const double** arg, double** res, cg_int* iw, double* w, int mem);
 int CG_FN(statics_work)(cg_int* sz_arg, cg_int* sz_res, cg_int* sz_iw, cg_int* sz_w);
 const cg_int* CG_FN(statics_sparsity_out)(cg_int i);
+typedef long long (*cg_rk4_fn)(double* x, double t0, long long step0, double h, long long substeps, long long n_out,
+                               const double* p, double max_residual, double* x_out, double* y_out);
+#if CG_KERNELS_V3
+/* the same units compiled for x86-64-v3 (cranegen_kernels.h) */
+#define CG_FN3(role) CG_CAT(CG_FN(role), _v3)
+long long CG_FN3(rk4_block)(double* x, double t0, long long step0, double h, long long substeps, long long n_out,
+                            const double* p, double max_residual, double* x_out, double* y_out);
+int CG_FN3(outputs)(const double** arg, double** res, cg_int* iw, double* w, int mem);
+int CG_FN3(rhs_driven)(const double** arg, double** res, cg_int* iw, double* w, int mem);
+int CG_FN3(outputs_driven)(const double** arg, double** res, cg_int* iw, double* w, int mem);
+#endif
 cg_int cranegen_rk4_driven_into(void* rhs_fn, void* outputs_fn, const double** arg, double** res, cg_int* iw,
                                 double* w, cg_int nx, cg_int nu, cg_int ny, cg_int phi_first, cg_int n_phi,
                                 double* x, const double* U, double h, cg_int substeps, cg_int n_out,
@@ -62,7 +74,7 @@ typedef struct {
   double p[CG_NP];
   double x[CG_NX];
   double y[CG_NY];
-  double drive[CG_ND][4]; /* r, r_dot, r_ddot, r_dddot at the current communication point */
+  double drive[CG_ND][CRANEGEN_DRIVE_ORDER + 1]; /* r, r_dot, ... its 5th derivative at the communication point */
   double prev_acc[CG_ND]; /* the accelerations given at the previous communication point */
   double prev_interval;   /* the previous interval, s (0 before the first) */
   double h, t0, max_residual, statics_norm;
@@ -72,6 +84,9 @@ typedef struct {
 
 struct cranegen_crane {
   cg_dynamic d;
+  /* the step functions of this crane: the plain copy or the x86-64-v3 one (cranegen_kernels.h) */
+  cg_rk4_fn rk4_block;
+  cg_fn outputs, rhs_driven, outputs_driven;
   /* CasADi work area, sized by the largest of the functions called */
   const double** arg;
   double** res;
@@ -81,7 +96,7 @@ struct cranegen_crane {
   double* U;
   long long U_steps;
   double U_rec[CG_NU];
-  double jerk[CG_ND]; /* the cubic term of this interval's reference: given, or estimated */
+  double coef[CG_ND][CRANEGEN_DRIVE_ORDER + 1]; /* this interval's reference: the derivatives, the jerk estimated */
   double stages[5 * CG_NX]; /* cranegen_rk4_driven_into's scratch */
   double x_out[CG_NX];
   /* statics scratch */
@@ -91,6 +106,20 @@ struct cranegen_crane {
   double scale[CG_NZ];
   char message[CG_MSG];
 };
+
+/* 1 if this CPU runs the x86-64-v3 copy and the environment does not ask for the plain one */
+static int use_v3(void) {
+#if CG_KERNELS_V3
+  const char* forced = getenv("CRANEGEN_KERNELS");
+  if (forced && strcmp(forced, "x86-64") == 0) return 0;
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("x86-64-v3") != 0;
+#else
+  return 0;
+#endif
+}
+
+const char* cranegen_kernels(void) { return use_v3() ? "x86-64-v3" : CG_V3_COPY ? "x86-64" : "build flags"; }
 
 int cranegen_n_parameters(void) { return CG_NP; }
 int cranegen_n_state(void) { return CG_NX; }
@@ -130,13 +159,25 @@ cranegen_crane* cranegen_create(const double* p) {
     cranegen_free(c);
     return NULL;
   }
+  c->rk4_block = CG_FN(rk4_block);
+  c->outputs = CG_FN(outputs);
+  c->rhs_driven = CG_FN(rhs_driven);
+  c->outputs_driven = CG_FN(outputs_driven);
+#if CG_KERNELS_V3
+  if (use_v3()) {
+    c->rk4_block = CG_FN3(rk4_block);
+    c->outputs = CG_FN3(outputs);
+    c->rhs_driven = CG_FN3(rhs_driven);
+    c->outputs_driven = CG_FN3(outputs_driven);
+  }
+#endif
   memcpy(c->d.p, p ? p : CG_DEFAULTS, sizeof(c->d.p));
   c->d.h = CG_DEFAULT_STEP;
   c->d.max_residual = 1e-6;
   c->d.work_cycle = 0;
   for (k = 0; k < CG_ND; ++k) {
     c->d.drive[k][0] = c->d.p[CG_DRIVE_START[k]];
-    c->d.drive[k][3] = NAN; /* estimated (reference_at) */
+    c->d.drive[k][3] = NAN; /* estimated (cranegen_step); the 4th and 5th derivatives 0 (calloc) */
   }
   /* the solved unknowns: every coordinate but the neutral ones, every multiplier */
   for (i = 0; i < CG_NZ; ++i) {
@@ -202,7 +243,7 @@ int cranegen_set_max_residual(cranegen_crane* c, double bound) {
 double cranegen_max_residual(const cranegen_crane* c) { return c->d.max_residual; }
 int cranegen_work_cycle(const cranegen_crane* c) { return c->d.work_cycle; }
 double cranegen_drive(const cranegen_crane* c, int d, int k) {
-  return (d >= 0 && d < CG_ND && k >= 0 && k < 4) ? c->d.drive[d][k] : NAN;
+  return (d >= 0 && d < CG_ND && k >= 0 && k <= CRANEGEN_DRIVE_ORDER) ? c->d.drive[d][k] : NAN;
 }
 
 int cranegen_set_work_cycle(cranegen_crane* c, int on) {
@@ -216,23 +257,47 @@ int cranegen_set_drive(cranegen_crane* c, int d, double r, double r_dot, double 
   c->d.drive[d][1] = r_dot;
   c->d.drive[d][2] = r_ddot;
   c->d.drive[d][3] = r_dddot;
+  c->d.drive[d][4] = 0.0; /* a cubic: the higher terms only from cranegen_set_drive_derivative */
+  c->d.drive[d][5] = 0.0;
+  return CRANEGEN_OK;
+}
+
+int cranegen_set_drive_derivative(cranegen_crane* c, int d, int k, double value) {
+  if (d < 0 || d >= CG_ND) return fail(c, CRANEGEN_BAD_ARGUMENT, "drive index out of range");
+  if (k < 0 || k > CRANEGEN_DRIVE_ORDER)
+    return fail(c, CRANEGEN_BAD_ARGUMENT, "a drive's reference has derivatives 0 to 5 (a quintic per interval)");
+  c->d.drive[d][k] = value;
   return CRANEGEN_OK;
 }
 
 /* u = [r; r_dot; r_ddot] of every drive at tau (s) after the communication point: the Taylor polynomial
-   of the values given there (exact for a reference of cubic or lower degree over the interval).  Without
-   a jerk given (NAN) it is the backward difference of the accelerations given at this point and the
-   last: holding the acceleration instead would lag it by half an interval on average, a bias the
-   position integrates (a drive ramping its acceleration drifts by j h t / 2 in velocity, which the
-   Baumgarte terms only partly pull back: 2e-5 m of residual within 2 s at 1 ms, 1e-8 with the estimate) */
+   of degree 5 of the derivatives given there, so a piece of a polynomial profile up to degree 5 (the
+   spline profiles of cranegen/study/cycle/profiles.py are quintic) is reproduced exactly within the
+   interval.  A cubic (the 4th and 5th derivatives not given) leaves r''''(t) tau^2 / 2 in the acceleration:
+   the anti-sway spline's load 2.3e-6 of its E_load away from `simulate --drives` at 1 ms, 4e-11 quintic
+   (docs/fmu.md).  Without a jerk given (NAN) it is the backward difference of the accelerations given at
+   this point and the last (cranegen_step): holding the acceleration instead would lag it by half an
+   interval on average, a bias the position integrates (a drive ramping its acceleration drifts by
+   j h t / 2 in velocity, which the Baumgarte terms only partly pull back: 2e-5 m of residual within 2 s
+   at 1 ms, 1e-8 with the estimate) */
 static void reference_at(const cranegen_crane* c, double tau, double* u) {
   int k;
   for (k = 0; k < CG_ND; ++k) {
-    const double* v = c->d.drive[k];
-    const double j = c->jerk[k];
-    u[k] = v[0] + tau * (v[1] + tau * (v[2] / 2.0 + tau * j / 6.0));
-    u[CG_ND + k] = v[1] + tau * (v[2] + tau * j / 2.0);
-    u[2 * CG_ND + k] = v[2] + tau * j;
+    const double* a = c->coef[k];
+    /* Horner from the top term: sum a_m tau^m / m!, and its first two derivatives */
+    u[k] = a[0] + tau * (a[1] + tau * (a[2] / 2.0 + tau * (a[3] / 6.0 + tau * (a[4] / 24.0 + tau * a[5] / 120.0))));
+    u[CG_ND + k] = a[1] + tau * (a[2] + tau * (a[3] / 2.0 + tau * (a[4] / 6.0 + tau * a[5] / 24.0)));
+    u[2 * CG_ND + k] = a[2] + tau * (a[3] + tau * (a[4] / 2.0 + tau * a[5] / 6.0));
+  }
+}
+
+/* this interval's coefficients: the derivatives given, the jerk estimated when not given (NAN) */
+static void interval_coefficients(cranegen_crane* c) {
+  int k, m;
+  for (k = 0; k < CG_ND; ++k) {
+    for (m = 0; m <= CRANEGEN_DRIVE_ORDER; ++m) c->coef[k][m] = c->d.drive[k][m];
+    if (isnan(c->d.drive[k][3]))
+      c->coef[k][3] = c->d.prev_interval > 0 ? (c->d.drive[k][2] - c->d.prev_acc[k]) / c->d.prev_interval : 0.0;
   }
 }
 
@@ -243,14 +308,15 @@ static void eval_outputs(cranegen_crane* c) {
     c->arg[1] = &t;
     c->arg[2] = c->d.p;
     c->res[0] = c->d.y;
-    CG_FN(outputs)(c->arg, c->res, c->iw, c->w, 0);
+    c->outputs(c->arg, c->res, c->iw, c->w, 0);
   } else {
+    interval_coefficients(c);
     reference_at(c, 0.0, c->U_rec);
     c->arg[0] = c->d.x;
     c->arg[1] = c->U_rec;
     c->arg[2] = c->d.p;
     c->res[0] = c->d.y;
-    CG_FN(outputs_driven)(c->arg, c->res, c->iw, c->w, 0);
+    c->outputs_driven(c->arg, c->res, c->iw, c->w, 0);
   }
 }
 
@@ -421,17 +487,15 @@ int cranegen_step(cranegen_crane* c, double interval) {
   }
   if (c->d.work_cycle) {
     /* the generated block, as cranegen/engine/integrate.py calls it: time from the step count */
-    got = CG_FN(rk4_block)(c->d.x, c->d.t0, c->d.steps, h, n, 1, c->d.p, c->d.max_residual, c->x_out, c->d.y);
+    got = c->rk4_block(c->d.x, c->d.t0, c->d.steps, h, n, 1, c->d.p, c->d.max_residual, c->x_out, c->d.y);
   } else {
     int st = cranegen_reserve_steps(c, n), k;
     if (st) return st;
-    for (k = 0; k < CG_ND; ++k)
-      c->jerk[k] = !isnan(c->d.drive[k][3]) ? c->d.drive[k][3]
-                   : c->d.prev_interval > 0 ? (c->d.drive[k][2] - c->d.prev_acc[k]) / c->d.prev_interval : 0.0;
+    interval_coefficients(c);
     for (s = 0; s < n; ++s)
       for (k = 0; k < 4; ++k) reference_at(c, ((double)s + STAGE[k]) * h, c->U + (s * 4 + k) * CG_NU);
     reference_at(c, (double)n * h, c->U_rec);
-    got = cranegen_rk4_driven_into((void*)CG_FN(rhs_driven), (void*)CG_FN(outputs_driven), c->arg, c->res, c->iw,
+    got = cranegen_rk4_driven_into((void*)c->rhs_driven, (void*)c->outputs_driven, c->arg, c->res, c->iw,
                                    c->w, CG_NX, CG_NU, CG_NY, CG_PHI_FIRST, CG_N_PHI, c->d.x, c->U, h, n, 1,
                                    c->d.p, c->U_rec, c->d.max_residual, c->x_out, c->d.y, c->stages);
   }

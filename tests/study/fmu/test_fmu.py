@@ -93,6 +93,128 @@ def _slave(fmu: Path, tmp: Path, messages: list):
     return s, vr, md
 
 
+ANTISWAY = REPO / "docs" / "antisway" / "drives_robust.json"
+
+
+def _driven_agreement(fmu: Path, variant: str, tmp: Path, order: int) -> dict:
+    """max relative difference of E_load and the load's position between the FMU driven through its inputs by
+    the robust anti-sway profile and `simulate --drives` of the same file.
+
+    At every 1 ms communication point the inputs take the spline's position, velocity and acceleration there
+    and the acceleration's input derivatives 1 … ``order`` − 2 its higher derivatives (right-sided: the piece
+    the interval ahead follows), so the FMU's reference within an interval is the spline's Taylor
+    polynomial of degree ``order``: the spline itself with ``order`` = 5, away from a breakpoint.
+    """
+    from cranegen.study.cycle.profiles import read_profiles
+
+    machine = Machine.load()
+    module = machine.module(variant)
+    run = simulate(variant, drives=ANTISWAY)
+    assert run.complete
+    profiles = read_profiles(ANTISWAY, module.DRIVE_RECORDS)
+    drives = list(module.DRIVE_RECORDS)
+    assert sorted(profiles) == sorted(drives)  # every drive follows a spline: its derivatives are known
+    t = run.t
+    D = np.stack([profiles[d].derivatives(t, order) for d in drives], axis=-1)  # (order + 1, len(t), nd)
+    s, vr, _md = _slave(fmu, tmp, [])
+    pr = run.extra["parameters"]
+    s.setReal([vr[k] for k in pr if k in vr], [pr[k] for k in pr if k in vr])
+    ins = [vr[f"{d}_{q}"] for q in ("position", "velocity", "acceleration") for d in drives]
+    acc = ins[2 * len(drives):]
+    higher = [(vr_acc, m - 2) for m in range(3, order + 1) for vr_acc in acc]
+    s.setReal(ins, list(D[:3, 0].ravel()))
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    out = [vr[n] for n in ("E_load", *module.LOAD_COORDINATES[:3])]
+    Y = [s.getReal(out)]
+    for i in range(1, len(t)):
+        s.setReal(ins, list(D[:3, i - 1].ravel()))
+        if higher:
+            s.setRealInputDerivatives([v for v, _ in higher], [k for _, k in higher], list(D[3:, i - 1].ravel()))
+        s.doStep(t[i - 1], t[i] - t[i - 1])
+        Y.append(s.getReal(out))
+    s.terminate()
+    s.freeInstance()
+    Y = np.array(Y)
+    diff = {"E_load": _relative(Y[:, 0], run.Y[:, run.output_names.index("E_load")])}
+    for j, c in enumerate(module.LOAD_COORDINATES[:3], start=1):
+        x = run.X[:, run.state_names.index(c)]
+        diff[c] = float(np.max(np.abs(Y[:, j] - x)) / max(np.max(np.abs(x)), 1.0))
+    return diff
+
+
+def test_lumped_driven_by_the_antisway_spline(lumped_fmu, tmp_path):
+    """Driven through its inputs by the robust anti-sway spline at 1 ms: with the spline's derivatives to the
+    5th the FMU is within 1e-6 of `simulate --drives` (E_load and the load's position); with the jerk
+    alone (a cubic per interval) the acceleration misses the 4th derivative's τ²/2 term and E_load is
+    past it: the test sees the higher derivatives used."""
+    quintic = _driven_agreement(lumped_fmu, "lumped", tmp_path / "q", order=5)
+    assert max(quintic.values()) <= 1e-6, quintic
+    cubic = _driven_agreement(lumped_fmu, "lumped", tmp_path / "c", order=3)
+    assert cubic["E_load"] > 1e-6 > quintic["E_load"], (cubic, quintic)
+
+
+def test_v3_and_plain_copies_give_the_same_numbers(lumped_fmu, tmp_path, monkeypatch):
+    """The portable library's two copies of the step functions (templates/fmu/cranegen_kernels.h): the
+    x86-64-v3 one on this CPU, the plain one forced by CRANEGEN_KERNELS=x86-64, bit for bit the same."""
+    import ctypes
+
+    folder = Path(extract(str(lumped_fmu), str(tmp_path / "lib")))
+    lib = ctypes.CDLL(str(folder / "binaries" / "linux64" / "lumped.so"))
+    lib.cranegen_kernels.restype = ctypes.c_char_p
+    runs = {}
+    for forced in (None, "x86-64"):
+        if forced:
+            monkeypatch.setenv("CRANEGEN_KERNELS", forced)
+        kernels = lib.cranegen_kernels().decode()
+        s, vr, _md = _slave(lumped_fmu, tmp_path / kernels, [])
+        s.setBoolean([vr["work_cycle"]], [True])
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+        out = [vr[n] for n in ("E_load", "load_x", "load_z", "tension_rope", "support_outrigger1_Fz")]
+        rows = []
+        for k in range(1500):  # into the lifting: the load moving
+            s.doStep(k * 1e-3, 1e-3)
+            rows.append(s.getReal(out))
+        s.freeInstance()
+        runs[kernels] = rows
+    flags = set(next(line for line in Path("/proc/cpuinfo").read_text().splitlines()
+                     if line.startswith("flags")).split(":", 1)[1].split())
+    v3 = {"avx2", "fma", "bmi1", "bmi2", "movbe", "f16c", "abm"} <= flags  # x86-64-v3's features (lzcnt: abm)
+    assert set(runs) == ({"x86-64-v3", "x86-64"} if v3 else {"x86-64"})
+    first, second = runs.values()
+    assert first == second and first[0] != first[-1]
+
+
+def test_supports_are_outputs_and_carry_the_weight(lumped_fmu, tmp_path):
+    s, vr, md = _slave(lumped_fmu, tmp_path, [])
+    names = [v.name for v in md.modelVariables if v.name.startswith("support_") and v.causality == "output"]
+    assert len(names) == 3 * 8 and "support_outrigger1_Fz" in names  # the default crane's eight supports
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    F = np.array(s.getReal([vr[n] for n in names])).reshape(-1, 3)
+    masses = [v.name for v in md.modelVariables if v.causality == "parameter" and v.name.endswith("_mass")]
+    weight = s.getReal([vr["gravity"]])[0] * sum(s.getReal([vr[n] for n in masses]))
+    assert abs(F[:, 2].sum() - weight) <= 1e-9 * weight and np.all(np.abs(F[:, :2].sum(axis=0)) <= 1e-9 * weight)
+    s.freeInstance()
+
+
+def test_input_derivatives_past_the_fifth_are_refused(lumped_fmu, tmp_path):
+    from fmpy.fmi1 import FMICallException
+
+    s, vr, _md = _slave(lumped_fmu, tmp_path, [])
+    s.setRealInputDerivatives([vr["d1_acceleration"]], [3], [0.5])  # the 5th derivative: taken
+    s.setRealInputDerivatives([vr["d1_position"]], [5], [0.5])
+    with pytest.raises(FMICallException):
+        s.setRealInputDerivatives([vr["d1_acceleration"]], [4], [0.5])
+    with pytest.raises(FMICallException):
+        s.setRealInputDerivatives([vr["d1_velocity"]], [0], [0.5])
+    s.freeInstance()
+
+
 def test_fmu_state_rolls_back_bit_for_bit(lumped_fmu, tmp_path):
     s, vr, _md = _slave(lumped_fmu, tmp_path, [])
     s.setBoolean([vr["work_cycle"]], [True])
@@ -178,43 +300,12 @@ def test_fmu_validates_and_equals_simulate(model, variant, tmp_path):
 
 @pytest.mark.audit
 def test_box_driven_by_the_antisway_profile(tmp_path):
-    """The robust anti-sway profile, sampled at the 1 ms communication points with its velocity,
-    acceleration and (one-sided) jerk, against `simulate --drives` of the same file."""
-    from cranegen.engine.driven import law_reference
-    from cranegen.study.cycle.profiles import profile_reference, read_profiles
-
-    drives = REPO / "docs" / "antisway" / "drives_robust.json"
-    machine = Machine.load()
-    module = machine.module("box")
-    run = simulate("box", drives=drives)
-    assert run.complete
-    p = np.array([run.extra["parameters"][k] for k in module.PARAMETERS])
-    ref = profile_reference(read_profiles(drives, module.DRIVE_RECORDS), list(module.DRIVE_RECORDS),
-                            law_reference(module, p))
-    nd, t = len(module.DRIVE_RECORDS), run.t
-    U, dl = ref(t), 1e-6
-    jerk = (ref(t + 2 * dl)[:, 2 * nd:] - ref(t + dl)[:, 2 * nd:]) / dl  # right-sided: the interval ahead
+    """The box through its inputs: the robust anti-sway spline to 1e-6 of `simulate --drives` (10 RK4 steps
+    of 0.1 ms per 1 ms interval, each stage on the interval's quintic)."""
     fmu = tmp_path / "box.fmu"
-    build_fmu(module, fmu)
-    s, vr, _md = _slave(fmu, tmp_path / "x", [])
-    pr = run.extra["parameters"]
-    s.setReal([vr[k] for k in pr if k in vr], [pr[k] for k in pr if k in vr])
-    ins = [vr[f"{d}_{q}"] for q in ("position", "velocity", "acceleration") for d in module.DRIVE_RECORDS]
-    s.setReal(ins, list(U[0]))
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    s.exitInitializationMode()
-    out = [vr[n] for n in ("E_load", "load_x", "load_y", "load_z")]
-    Y = [s.getReal(out)]
-    for i in range(1, len(t)):
-        s.setReal(ins, list(U[i - 1]))
-        s.setRealInputDerivatives(ins[2 * nd:], [1] * nd, list(jerk[i - 1]))
-        s.doStep(t[i - 1], t[i] - t[i - 1])
-        Y.append(s.getReal(out))
-    Y = np.array(Y)
-    for j, c in enumerate(("load_x", "load_y", "load_z"), start=1):
-        x = run.X[:, run.state_names.index(c)]
-        assert np.max(np.abs(Y[:, j] - x)) <= 1e-6 * max(np.max(np.abs(x)), 1.0), c
+    build_fmu(Machine.load().module("box"), fmu)
+    diff = _driven_agreement(fmu, "box", tmp_path / "x", order=5)
+    assert max(diff.values()) <= 1e-6, diff
 
 
 @pytest.mark.audit
@@ -237,15 +328,17 @@ def test_fmu_built_twice_is_byte_identical(tmp_path, monkeypatch):
 
 @pytest.mark.audit
 def test_real_time_harness(tmp_path):
-    """The box FMU (native build) on the wall clock at 1 ms communication steps: real-time factor >= 10."""
+    """The box FMU as shipped (portable: its x86-64-v3 copy on this CPU, templates/fmu/cranegen_kernels.h) on
+    the wall clock at 1 ms communication steps: real-time factor >= 10."""
     cc = shutil.which("cc") or shutil.which("gcc")
     exe = tmp_path / "fmu_harness"
     subprocess.run([cc, "-O2", "-o", str(exe), str(REPO / "benchmarks" / "fmu_harness.c"), "-ldl"], check=True)
     fmu = tmp_path / "box.fmu"
-    build_fmu(Machine.load().module("box"), fmu, portable=False)
+    build_fmu(Machine.load().module("box"), fmu)
     folder = tmp_path / "box"
     zipfile.ZipFile(fmu).extractall(folder)
     res = subprocess.run([str(exe), str(folder), "3", "0.001"], capture_output=True, text=True, check=True)
     report = json.loads(res.stdout)
     assert report["steps"] == 3000 and report["step_worst_us"] >= report["step_median_us"] > 0
-    assert report["real_time_factor"] >= 10, report
+    assert report["kernels"] in ("x86-64-v3", "x86-64")
+    assert report["real_time_factor"] >= 10, (report, os.getloadavg())
