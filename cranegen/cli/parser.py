@@ -226,9 +226,17 @@ def build_parser() -> argparse.ArgumentParser:
     se.add_argument("-o", "--out", type=_folder, required=True, metavar="DIR",
                     help="results folder; the same command again continues the study in it")
     se.add_argument("--samples", type=_power_of_two(), metavar="N",
-                    help="base samples N of the first round, a power of 2 from 2 to 1048576 (N·(D+2) points for "
-                         "D parameters, each run on every load model at every mass); without --max-samples the "
-                         "only round, a fixed budget (default: the file's n_start, 64, doubled up to n_max)")
+                    help="the first round's N, a power of 2 from 2 to 1048576: design points (pce) or base "
+                         "samples (saltelli: N·(D+2) points for D parameters); each point runs every load model at "
+                         "every mass; without --max-samples the only round, a fixed budget (default: the file's "
+                         "n_start, 128 for pce and 64 for saltelli, doubled up to n_max)")
+    se.add_argument("--method", choices=("pce", "saltelli"), default=None,
+                    help="pce: a sparse polynomial-chaos surrogate per cell on one Sobol' design (indices from its "
+                         "coefficients, bootstrap intervals, leave-one-out Q²); saltelli: SALib's sampling "
+                         "estimator (default: the file's method, else pce)")
+    se.add_argument("--compare", type=Path, metavar="DIR",
+                    help="pce only: a Saltelli study's folder (or its sensitivity.csv) whose indices stand beside "
+                         "the surrogate's, e.g. docs/sensitivity/saltelli")
     se.add_argument("--max-samples", type=_power_of_two(), metavar="N",
                     help="the largest N the study grows to, a power of 2 from 2 to 1048576, at least the first "
                          "round's (default: the file's n_max, 1024; with --samples alone, that N)")

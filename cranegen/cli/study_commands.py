@@ -137,10 +137,16 @@ def cmd_model_form(args) -> int:
 
 def cmd_sensitivity(args) -> int:
     from ..study.sensitivity.plan import load_spec, with_budget
-    from ..study.sensitivity.study import sensitivity
 
-    spec = load_spec(args.spec, _machine(args))  # every mistake of the file before anything is created
+    spec = load_spec(args.spec, _machine(args), args.method)  # every mistake of the file before anything is created
     spec = with_budget(spec, args.samples, args.max_samples)  # ... and of the budget options
+    if args.compare is not None:
+        if spec.method != "pce":
+            raise UserError(f"sensitivity: --compare is for --method pce (it puts a Saltelli study beside the "
+                            f"surrogate); this study's method is {spec.method}")
+        from ..study.sensitivity.compare import read_saltelli
+
+        read_saltelli(args.compare, spec)
     if args.scheduler is not None:
         from ..study.sweep.run import scheduler_address
 
@@ -148,15 +154,29 @@ def cmd_sensitivity(args) -> int:
     writable_dir(args.out, "-o/--out")
     quiet = args.quiet or args.json
     _keeps(args, f"the finished runs are in {args.out / 'runs'}/runs.parquet; the same command continues the study")
-    s = sensitivity(args.out, spec, workers=args.workers, scheduler=args.scheduler, progress=not quiet,
-                    log=(lambda *a: None) if quiet else (lambda text: print(text, file=sys.stderr)))
+    kw = dict(workers=args.workers, scheduler=args.scheduler, progress=not quiet,
+              log=(lambda *a: None) if quiet else (lambda text: print(text, file=sys.stderr)))
+    if spec.method == "pce":
+        from ..study.sensitivity.pce_study import pce_sensitivity
+
+        s = pce_sensitivity(args.out, spec, compare=args.compare, **kw)
+    else:
+        from ..study.sensitivity.study import sensitivity
+
+        s = sensitivity(args.out, spec, **kw)
     if args.json:
         _print_json(s)
         return 0
     last = s["rounds"][-1]
-    _say(args, f"sensitivity: N = {s['N']} ({last['runs']} runs), {s['cells']} cells; ST half-width of the top "
-               f"{s['top']} at most {last['worst_top_half_width']:.3f} (target {s['half_width_target']:g}): "
-               f"{'met' if s['criterion_met'] else 'not met at n_max'}")
+    if spec.method == "pce":
+        _say(args, f"sensitivity (pce): N = {s['N']} ({last['runs']} runs), {s['cells']} cells, "
+                   f"{last['cells_good']} with Q² >= {s['q2_target']:g} ({100 * last['good_share']:.0f} %); their "
+                   f"top-{s['top']} ST half-width at most {last['worst_top_half_width_good']:.3f} (target "
+                   f"{s['half_width_target']:g}): {'met' if s['criterion_met'] and s['share_met'] else 'not met'}")
+    else:
+        _say(args, f"sensitivity: N = {s['N']} ({last['runs']} runs), {s['cells']} cells; ST half-width of the top "
+                   f"{s['top']} at most {last['worst_top_half_width']:.3f} (target {s['half_width_target']:g}): "
+                   f"{'met' if s['criterion_met'] else 'not met at n_max'}")
     _say(args, f"wrote {', '.join(s['files'])} and sensitivity.json to {args.out}/")
     return 0
 

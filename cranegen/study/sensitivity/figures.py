@@ -5,6 +5,11 @@
   mass, with its confidence half-width as an error bar;
 * ``sensitivity_heatmap.png`` — ST of every parameter (rows) in every cell
   (columns: table, mass, model, phase), white where a cell has no variance.
+
+Results of the PCE method carry each cell's Q²: a cell whose surrogate is
+poor (Q² below ``spec.q2_min``) has hatched bars and its Q² in the legend,
+and its heat-map column is labelled ``(poor Q² …)`` — its indices are shown,
+not trusted.
 """
 
 from __future__ import annotations
@@ -29,6 +34,11 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
+def _poor(spec, r) -> bool:
+    """A PCE cell whose surrogate is poor (a Saltelli result has no Q²: never)."""
+    return r is not None and "q2" in r and r["q2"] < getattr(spec, "q2_min", -1.0)
+
+
 def draw_phase_bars(path: Path, spec, results: dict, phase: int) -> Path:
     """Bars of ST per parameter in ``phase`` (numbered from 1), one panel per table."""
     series = [(v, m) for v in spec.variants if v != REFERENCE for m in spec.masses]
@@ -42,13 +52,15 @@ def draw_phase_bars(path: Path, spec, results: dict, phase: int) -> Path:
             r = results.get((table, m, v, phase))
             if r is None:
                 continue
+            poor = _poor(spec, r)
             ax.bar(x + (k - (len(series) - 1) / 2) * width, r["ST"], width, yerr=r["ST_conf"], capsize=2,
-                   label=f"{v}, {m:g} kg")
+                   label=f"{v}, {m:g} kg" + (f" (poor: Q² {r['q2']:.2f})" if poor else ""),
+                   hatch="//" if poor else None, alpha=0.5 if poor else 1.0)
         ax.set_ylabel("ST")
         name = spec.machine.phase_names[phase - 1]
         ax.set_title(f"{_QUANTITY.get(table, f'Table {table}')}, phase {phase} ({name})", fontsize=10)
         ax.grid(axis="y", alpha=0.3)
-    axes[0, 0].legend(fontsize=8, ncol=len(series))
+        ax.legend(fontsize=7, ncol=len(series))
     axes[-1, 0].set_xticks(x)
     axes[-1, 0].set_xticklabels(names, rotation=60, ha="right", fontsize=8)
     fig.tight_layout()
@@ -67,7 +79,9 @@ def draw_heatmap(path: Path, spec, results: dict) -> Path:
     ax.set_yticks(range(len(spec.parameters)))
     ax.set_yticklabels(spec.parameters, fontsize=8)
     ax.set_xticks(range(len(keys)))
-    ax.set_xticklabels([f"T{t} {m:g} {v} p{p}" for t, m, v, p in keys], rotation=90, fontsize=6)
+    ax.set_xticklabels([f"T{t} {m:g} {v} p{p}" + (f" (poor Q² {results[(t, m, v, p)]['q2']:.2f})"
+                                                   if _poor(spec, results[(t, m, v, p)]) else "")
+                        for t, m, v, p in keys], rotation=90, fontsize=6)
     fig.colorbar(im, ax=ax, label="ST (total-order Sobol index)")
     ax.set_title("ST of each assumed parameter in each cell of Tables 2-4", fontsize=10)
     fig.tight_layout()

@@ -2,17 +2,23 @@
 
 A TOML file, every key optional::
 
+    method = "pce"          # "pce": a sparse polynomial-chaos surrogate; "saltelli": SALib's sampling estimator
     parameters = ["rope_EA", "outrigger_kz"]   # default: the robustness study's 17 assumed parameters
     spread = 0.2            # each parameter uniform in default·(1 ± spread)
     masses = [1000.0, 2000.0]                  # kg: the tables' two load masses
-    n_start = 64            # base samples N of the first round (a power of 2)
+    n_start = 128           # first round's N (a power of 2): base samples (saltelli, default 64) or design
+                            # points (pce, default 128)
     n_max = 1024            # N is doubled until the criterion holds or N reaches this (a power of 2)
     half_width = 0.05       # criterion: the ST confidence half-width of the top five of every cell
     top = 5                 # ... of this many largest ST per cell
     seed = 1                # scrambling of the Sobol sequence and of the bootstrap
     resamples = 200         # bootstrap resamples of the confidence intervals
     confidence = 0.95       # level of the confidence intervals
-    second_order = false    # also S2 (N·(2D+2) runs per round instead of N·(D+2))
+    second_order = false    # saltelli only: also S2 (N·(2D+2) runs per round instead of N·(D+2))
+    degree = 3              # pce only: the largest total degree tried (1, 2, ... while Q² improves)
+    q_norm = 0.75           # pce only: hyperbolic truncation of the candidate basis, in (0, 1]
+    q2 = 0.95               # pce only: a cell's surrogate is good at this leave-one-out Q² or above ...
+    q2_share = 0.8          # pce only: ... and N grows while fewer than this share of cells have a good one
     scenario = "base.toml"  # base scenario, relative to this file (default: the built-in one)
 
     [steps]                 # RK4 step per load model, s (default below)
@@ -34,8 +40,14 @@ from ..cycle.machine import Machine, machine_of
 from ..cycle.scenario import Scenario, default_scenario, load_scenario
 from ..robustness.study import MASSES, REFERENCE, SPREAD, uncertain_parameters
 
-KEYS = ("parameters", "spread", "masses", "n_start", "n_max", "half_width", "top", "seed", "resamples",
-        "confidence", "second_order", "scenario", "steps")
+KEYS = ("method", "parameters", "spread", "masses", "n_start", "n_max", "half_width", "top", "seed", "resamples",
+        "confidence", "second_order", "degree", "q_norm", "q2", "q2_share", "scenario", "steps")
+METHODS = ("pce", "saltelli")
+#: the keys only one method reads: a file giving one to the other method is a mistake, not a silent no-op
+METHOD_KEYS = {"second_order": "saltelli", "degree": "pce", "q_norm": "pce", "q2": "pce", "q2_share": "pce"}
+#: the first round's N per method when the file does not say: Saltelli's N is base samples (N·(D+2) points),
+#: the surrogate's N is points (a PCE of degree 3 in 17 inputs has ~100 selected terms to fit)
+N_START = {"saltelli": 64, "pce": 128}
 
 #: RK4 step per load model (s).  Sobol indices need the δ of a cell, a difference of a percent or more
 #: between two models, not the tenth digit: at 0.5 ms the rigid loads' phase indicators agree with
@@ -50,6 +62,7 @@ class SensitivitySpec:
 
     path: Path | None
     parameters: list[str]
+    method: str = "pce"
     spread: float = SPREAD
     masses: tuple[float, ...] = MASSES
     n_start: int = 64
@@ -60,6 +73,10 @@ class SensitivitySpec:
     resamples: int = 200
     confidence: float = 0.95
     second_order: bool = False
+    degree: int = 3
+    q_norm: float = 0.75
+    q2_min: float = 0.95
+    q2_share: float = 0.8
     base: Scenario = field(default_factory=default_scenario)
     steps: dict = field(default_factory=dict)  # variant -> RK4 step (s)
 
@@ -92,8 +109,18 @@ def _power_of_two(value, f: str, key: str, what: str) -> int:
     return n
 
 
-def load_spec(path: str | Path | None, machine: Machine | None = None) -> SensitivitySpec:
+def _method(value, where: str) -> str:
+    if value not in METHODS:
+        raise UserError(f"{where}: expected one of {', '.join(METHODS)} (pce: the polynomial-chaos surrogate, "
+                        f"saltelli: SALib's sampling estimator), got {value!r}")
+    return value
+
+
+def load_spec(path: str | Path | None, machine: Machine | None = None, method: str | None = None) -> SensitivitySpec:
     """Read and check a sensitivity file (None: every default) for ``machine`` (default: the built-in crane).
+
+    ``method`` (the command line's ``--method``) overrides the file's ``method``; the defaults of
+    ``n_start`` follow the method used (:data:`N_START`).
 
     Raises
     ------
@@ -107,13 +134,21 @@ def load_spec(path: str | Path | None, machine: Machine | None = None) -> Sensit
                         f"{REFERENCE!r} and at least one other (it has {', '.join(machine.variants)})")
     if path is None:
         base = default_scenario(machine)
-        return SensitivitySpec(None, allowed_params, base=base, steps=_steps({}, "defaults", base))
+        m = method or "pce"
+        return SensitivitySpec(None, allowed_params, method=m, n_start=N_START[m], base=base,
+                               steps=_steps({}, "defaults", base))
     path = Path(path)
     f = str(path)
     data = read_toml(path, "sensitivity file")
     for key in data:
         if key not in KEYS:
             raise UserError(f"{f}: unknown key {key!r}{did_you_mean(key, KEYS)} (allowed: {', '.join(KEYS)})")
+    chosen = method or _method(data.get("method", "pce"), f"{f}: method")
+    for key, owner in METHOD_KEYS.items():
+        if key in data and owner != chosen:
+            how = "--method" if method else "method"
+            raise UserError(f"{f}: {key}: a key of method {owner}, and this study's method is {chosen} ({how}); "
+                            f"drop it or use method {owner}")
     params = data.get("parameters", allowed_params)
     if params == "all":
         params = allowed_params
@@ -132,10 +167,10 @@ def load_spec(path: str | Path | None, machine: Machine | None = None) -> Sensit
         raise UserError(f"{f}: masses: expected a non-empty list of load masses > 0 (kg), e.g. [1000.0, 2000.0], "
                         f"got {masses!r}")
     spec = SensitivitySpec(
-        path, list(params),
+        path, list(params), method=chosen,
         spread=_number(data.get("spread", SPREAD), f, "spread", 0, 0.9, "a fraction of the default", open_low=True),
         masses=tuple(float(m) for m in masses),
-        n_start=_power_of_two(data.get("n_start", 64), f, "n_start", "base samples of the first round"),
+        n_start=_power_of_two(data.get("n_start", N_START[chosen]), f, "n_start", "base samples of the first round"),
         n_max=_power_of_two(data.get("n_max", 1024), f, "n_max", "largest base sample"),
         half_width=_number(data.get("half_width", 0.05), f, "half_width", 0, 1, "ST confidence half-width",
                            open_low=True),
@@ -151,6 +186,12 @@ def load_spec(path: str | Path | None, machine: Machine | None = None) -> Sensit
     if not isinstance(second, bool):
         raise UserError(f"{f}: second_order: expected true or false, got {second!r}")
     spec.second_order = second
+    spec.degree = _number(data.get("degree", 3), f, "degree", 1, 12, "largest total degree of the expansion",
+                          integer=True)
+    spec.q_norm = _number(data.get("q_norm", 0.75), f, "q_norm", 0, 1, "hyperbolic truncation of the basis",
+                          open_low=True)
+    spec.q2_min = _number(data.get("q2", 0.95), f, "q2", 0, 1, "leave-one-out Q² of a good surrogate", open_low=True)
+    spec.q2_share = _number(data.get("q2_share", 0.8), f, "q2_share", 0, 1, "share of cells with a good surrogate")
     if spec.n_max < spec.n_start:
         raise UserError(f"{f}: n_max ({spec.n_max}) is below n_start ({spec.n_start}); give n_max >= n_start")
     if "scenario" in data:

@@ -108,6 +108,12 @@ def cell_outputs(spec: SensitivitySpec, study: Study, rows: dict, n_points: int)
     return out
 
 
+def read_rows(folder: Path) -> dict:
+    """run_id -> row of a sweep folder's ``runs.parquet`` (empty if it has none yet); both methods read
+    their runs through this one door (the robustness study's reader)."""
+    return _rows(folder)
+
+
 def analyse(spec: SensitivitySpec, y: np.ndarray) -> dict | None:
     """S1, ST (and S2) with confidence half-widths of one cell; None if it has no variance or too few points."""
     from SALib.analyze import sobol
@@ -151,7 +157,7 @@ def sensitivity(out: str | Path, spec: SensitivitySpec, *, workers: int | None =
             log(f"sensitivity: N = {n}: {len(points)} points x {len(spec.variants)} models x {len(spec.masses)} "
                 f"masses = {len(study.plan.runs)} runs")
             swept = run_sweep(study.plan, out / "runs", client=cluster, progress=progress, log=log, label="sensitivity")
-            rows = _rows(out / "runs")
+            rows = read_rows(out / "runs")
             outputs = cell_outputs(spec, study, rows, len(points))
             results = {c: analyse(spec, y) for c, y in outputs.items()}
             widths = [top_half_width(spec, r) for r in results.values() if r is not None]

@@ -38,7 +38,7 @@ BAD = {
                                                                                      "<= 2"]),
     "masses negative": ('masses = [-1000.0]\n', ["masses: expected a non-empty list of load masses > 0"]),
     "confidence above 1": ('confidence = 1.5\n', ["confidence: expected a number >= 0.5"]),
-    "second_order not bool": ('second_order = "yes"\n', ["second_order: expected true or false"]),
+    "second_order not bool": ('method = "saltelli"\nsecond_order = "yes"\n', ["second_order: expected true or false"]),
     "steps unknown model": ('[steps]\ncube = 1e-3\n', ["steps.cube: unknown load model"]),
     "step not dividing the record": ('[steps]\nbox = 3e-4\n', ["steps.box"]),
     "missing scenario": ('scenario = "nowhere.toml"\n', ["scenario = 'nowhere.toml'", "does not exist"]),
@@ -101,6 +101,7 @@ def counted_runs(monkeypatch):
 
 
 TINY = """
+    method = "saltelli"
     parameters = ["rope_EA", "box_size_x"]
     masses = [1000.0]
     n_start = 2
@@ -139,7 +140,7 @@ def test_the_budget_options_set_the_rounds_and_so_the_runs(budget, rounds, tmp_p
 ])
 def test_a_bad_budget_is_one_line_naming_the_option_and_its_range(argv, message, tmp_path, capsys):
     out = tmp_path / "out"
-    assert cli.main(["sensitivity", "-o", str(out), *argv]) == 2
+    assert cli.main(["sensitivity", "-o", str(out), "--method", "saltelli", *argv]) == 2
     captured = capsys.readouterr()
     err = captured.err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("cranegen: error: ") and message in err[0], err
@@ -147,7 +148,7 @@ def test_a_bad_budget_is_one_line_naming_the_option_and_its_range(argv, message,
 
 
 def test_the_defaults_are_the_robustness_study_s_17_parameters():
-    spec = load_spec(None)
+    spec = load_spec(None, method="saltelli")
     assert spec.parameters == list(UNCERTAIN) and len(spec.parameters) == 17
     assert spec.steps == DEFAULT_STEPS and spec.masses == (1000.0, 2000.0)
     assert len(cells(spec)) == 3 * 2 * 2 * 5  # tables x masses x rigid models x phases
@@ -156,7 +157,7 @@ def test_the_defaults_are_the_robustness_study_s_17_parameters():
 
 
 def test_the_points_of_n_are_the_first_of_2n(tmp_path):
-    spec = load_spec(spec_file(tmp_path, 'parameters = ["rope_EA", "sling_EA", "outrigger_kz"]\n'))
+    spec = load_spec(spec_file(tmp_path, 'method = "saltelli"\nparameters = ["rope_EA", "sling_EA", "outrigger_kz"]\n'))
     a, b = sample(spec, 8), sample(spec, 16)
     assert a.shape == (8 * block(spec), 3)
     np.testing.assert_array_equal(a, b[:len(a)])
@@ -164,7 +165,8 @@ def test_the_points_of_n_are_the_first_of_2n(tmp_path):
 
 def test_the_analysis_finds_the_indices_of_a_known_function(tmp_path):
     # Y = 4 x1 + 2 x2 + 0 x3 on [-1, 1]^3 (linear: S1 = ST = a_i^2 / sum a^2 = 0.8, 0.2, 0)
-    spec = load_spec(spec_file(tmp_path, 'parameters = ["rope_EA", "sling_EA", "outrigger_kz"]\nresamples = 100\n'))
+    spec = load_spec(spec_file(tmp_path, 'method = "saltelli"\nparameters = ["rope_EA", "sling_EA", "outrigger_kz"]\n'
+                                         'resamples = 100\n'))
     pr = problem(spec)
     x = sample(spec, 1024)
     lo = np.array([b[0] for b in pr["bounds"]])
@@ -187,6 +189,7 @@ def test_the_analysis_finds_the_indices_of_a_known_function(tmp_path):
 @pytest.mark.audit
 def test_a_tiny_study_runs_end_to_end_grows_and_resumes(tmp_path, capsys):
     spec = spec_file(tmp_path, """
+        method = "saltelli"
         parameters = ["rope_EA", "box_size_x"]
         masses = [1000.0]
         n_start = 2
