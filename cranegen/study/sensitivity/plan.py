@@ -116,6 +116,27 @@ def _method(value, where: str) -> str:
     return value
 
 
+def _chosen_method(data: dict, f: str, method: str | None) -> str:
+    """The study's method (the command line's over the file's), and no key of the other method in the file."""
+    chosen = method or _method(data.get("method", "pce"), f"{f}: method")
+    for key, owner in METHOD_KEYS.items():
+        if key in data and owner != chosen:
+            how = "--method" if method else "method"
+            raise UserError(f"{f}: {key}: a key of method {owner}, and this study's method is {chosen} ({how}); "
+                            f"drop it or use method {owner}")
+    return chosen
+
+
+def _surrogate_keys(spec: SensitivitySpec, data: dict, f: str) -> None:
+    """The PCE method's keys into ``spec`` (their defaults where the file has none)."""
+    spec.degree = _number(data.get("degree", 3), f, "degree", 1, 12, "largest total degree of the expansion",
+                          integer=True)
+    spec.q_norm = _number(data.get("q_norm", 0.75), f, "q_norm", 0, 1, "hyperbolic truncation of the basis",
+                          open_low=True)
+    spec.q2_min = _number(data.get("q2", 0.95), f, "q2", 0, 1, "leave-one-out Q² of a good surrogate", open_low=True)
+    spec.q2_share = _number(data.get("q2_share", 0.8), f, "q2_share", 0, 1, "share of cells with a good surrogate")
+
+
 def load_spec(path: str | Path | None, machine: Machine | None = None, method: str | None = None) -> SensitivitySpec:
     """Read and check a sensitivity file (None: every default) for ``machine`` (default: the built-in crane).
 
@@ -143,12 +164,7 @@ def load_spec(path: str | Path | None, machine: Machine | None = None, method: s
     for key in data:
         if key not in KEYS:
             raise UserError(f"{f}: unknown key {key!r}{did_you_mean(key, KEYS)} (allowed: {', '.join(KEYS)})")
-    chosen = method or _method(data.get("method", "pce"), f"{f}: method")
-    for key, owner in METHOD_KEYS.items():
-        if key in data and owner != chosen:
-            how = "--method" if method else "method"
-            raise UserError(f"{f}: {key}: a key of method {owner}, and this study's method is {chosen} ({how}); "
-                            f"drop it or use method {owner}")
+    chosen = _chosen_method(data, f, method)
     params = data.get("parameters", allowed_params)
     if params == "all":
         params = allowed_params
@@ -186,12 +202,7 @@ def load_spec(path: str | Path | None, machine: Machine | None = None, method: s
     if not isinstance(second, bool):
         raise UserError(f"{f}: second_order: expected true or false, got {second!r}")
     spec.second_order = second
-    spec.degree = _number(data.get("degree", 3), f, "degree", 1, 12, "largest total degree of the expansion",
-                          integer=True)
-    spec.q_norm = _number(data.get("q_norm", 0.75), f, "q_norm", 0, 1, "hyperbolic truncation of the basis",
-                          open_low=True)
-    spec.q2_min = _number(data.get("q2", 0.95), f, "q2", 0, 1, "leave-one-out Q² of a good surrogate", open_low=True)
-    spec.q2_share = _number(data.get("q2_share", 0.8), f, "q2_share", 0, 1, "share of cells with a good surrogate")
+    _surrogate_keys(spec, data, f)
     if spec.n_max < spec.n_start:
         raise UserError(f"{f}: n_max ({spec.n_max}) is below n_start ({spec.n_start}); give n_max >= n_start")
     if "scenario" in data:
