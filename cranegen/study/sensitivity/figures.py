@@ -9,7 +9,9 @@
 Results of the PCE method carry each cell's Q²: a cell whose surrogate is
 poor (Q² below ``spec.q2_min``) has hatched bars and its Q² in the legend,
 and its heat-map column is labelled ``(poor Q² …)`` — its indices are shown,
-not trusted.
+not trusted; where the results carry a Saltelli estimate (``saltelli_ST``,
+``--compare``), a poor cell's bars have it beside them as crosses with its
+interval.
 """
 
 from __future__ import annotations
@@ -53,9 +55,13 @@ def draw_phase_bars(path: Path, spec, results: dict, phase: int) -> Path:
             if r is None:
                 continue
             poor = _poor(spec, r)
-            ax.bar(x + (k - (len(series) - 1) / 2) * width, r["ST"], width, yerr=r["ST_conf"], capsize=2,
-                   label=f"{v}, {m:g} kg" + (f" (poor: Q² {r['q2']:.2f})" if poor else ""),
-                   hatch="//" if poor else None, alpha=0.5 if poor else 1.0)
+            at = x + (k - (len(series) - 1) / 2) * width
+            bars = ax.bar(at, r["ST"], width, yerr=r["ST_conf"], capsize=2,
+                          label=f"{v}, {m:g} kg" + (f" (poor: Q² {r['q2']:.2f})" if poor else ""),
+                          hatch="//" if poor else None, alpha=0.5 if poor else 1.0)
+            if poor and r.get("saltelli_ST") is not None:  # the sampling estimate beside the doubtful one
+                ax.errorbar(at, r["saltelli_ST"], yerr=r["saltelli_ST_conf"], fmt="x", ms=4, capsize=1.5, lw=0.8,
+                            color=bars.patches[0].get_facecolor(), label=f"{v}, {m:g} kg: Saltelli")
         ax.set_ylabel("ST")
         name = spec.machine.phase_names[phase - 1]
         ax.set_title(f"{_QUANTITY.get(table, f'Table {table}')}, phase {phase} ({name})", fontsize=10)

@@ -149,6 +149,10 @@ def write_pce_results(out: Path, spec: SensitivitySpec, results: dict, summary: 
     from .pce_report import markdown, parameter_rows
 
     rows, columns = parameter_rows(spec, results, saltelli)
+    for cell, r in results.items():  # the figures draw the Saltelli estimate beside a poor cell's
+        s = (saltelli or {}).get(cell)
+        if r is not None and s is not None:
+            r["saltelli_ST"], r["saltelli_ST_conf"] = s["ST"], s["ST_conf"]
     files = {"sensitivity.csv": write_atomic(out / "sensitivity.csv", _csv(rows, columns))}
     per_cell = []
     for (table, m, v, p), r in results.items():

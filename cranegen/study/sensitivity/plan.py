@@ -8,7 +8,8 @@ A TOML file, every key optional::
     masses = [1000.0, 2000.0]                  # kg: the tables' two load masses
     n_start = 128           # first round's N (a power of 2): base samples (saltelli, default 64) or design
                             # points (pce, default 128)
-    n_max = 1024            # N is doubled until the criterion holds or N reaches this (a power of 2)
+    n_max = 512             # N is doubled until the criterion holds or N reaches this (a power of 2;
+                            # default 512 for pce, 1024 for saltelli)
     half_width = 0.05       # criterion: the ST confidence half-width of the top five of every cell
     top = 5                 # ... of this many largest ST per cell
     seed = 1                # scrambling of the Sobol sequence and of the bootstrap
@@ -48,6 +49,10 @@ METHOD_KEYS = {"second_order": "saltelli", "degree": "pce", "q_norm": "pce", "q2
 #: the first round's N per method when the file does not say: Saltelli's N is base samples (N·(D+2) points),
 #: the surrogate's N is points (a PCE of degree 3 in 17 inputs has ~100 selected terms to fit)
 N_START = {"saltelli": 64, "pce": 128}
+#: the largest N per method when the file does not say: 512 points are five times the terms a degree-3
+#: expansion of a cell selects; the cells whose Q² stays low there did not gain from 128 to 256 either
+#: (docs/sensitivity/README.md), so more points would buy time, not good cells
+N_MAX = {"saltelli": 1024, "pce": 512}
 
 #: RK4 step per load model (s).  Sobol indices need the δ of a cell, a difference of a percent or more
 #: between two models, not the tenth digit: at 0.5 ms the rigid loads' phase indicators agree with
@@ -156,7 +161,7 @@ def load_spec(path: str | Path | None, machine: Machine | None = None, method: s
     if path is None:
         base = default_scenario(machine)
         m = method or "pce"
-        return SensitivitySpec(None, allowed_params, method=m, n_start=N_START[m], base=base,
+        return SensitivitySpec(None, allowed_params, method=m, n_start=N_START[m], n_max=N_MAX[m], base=base,
                                steps=_steps({}, "defaults", base))
     path = Path(path)
     f = str(path)
@@ -187,7 +192,7 @@ def load_spec(path: str | Path | None, machine: Machine | None = None, method: s
         spread=_number(data.get("spread", SPREAD), f, "spread", 0, 0.9, "a fraction of the default", open_low=True),
         masses=tuple(float(m) for m in masses),
         n_start=_power_of_two(data.get("n_start", N_START[chosen]), f, "n_start", "base samples of the first round"),
-        n_max=_power_of_two(data.get("n_max", 1024), f, "n_max", "largest base sample"),
+        n_max=_power_of_two(data.get("n_max", N_MAX[chosen]), f, "n_max", "largest base sample"),
         half_width=_number(data.get("half_width", 0.05), f, "half_width", 0, 1, "ST confidence half-width",
                            open_low=True),
         top=_number(data.get("top", min(5, len(params))), f, "top", 1, len(params), "ST per cell the criterion checks",

@@ -270,3 +270,32 @@ def test_a_tiny_pce_study_runs_end_to_end_marks_its_cells_and_resumes(tmp_path, 
     assert sphere_box and all(float(f[7]) < 0.05 for f in sphere_box if f[7])
     assert cli.main(["sensitivity", str(spec), "-o", str(out), "--workers", "1", "--json"]) == 0
     assert [r["ran_now"] for r in json.loads(capsys.readouterr().out)["rounds"]] == [0, 0]
+
+
+def test_the_figures_mark_a_poor_cell_and_draw_the_saltelli_estimate_beside_it(tmp_path, monkeypatch):
+    import matplotlib.axes
+
+    from cranegen.study.sensitivity import figures
+    from cranegen.study.sensitivity.study import cells
+
+    spec = load_spec(None)
+    d = len(spec.parameters)
+    results = {c: _result(0.99, np.linspace(1, 0, d), 0.02) for c in cells(spec)}
+    poor = (2, 1000.0, "box", 5)
+    results[poor] = {**_result(0.6, np.linspace(0.5, 0, d), 0.1), "saltelli_ST": np.linspace(0.8, 0, d),
+                     "saltelli_ST_conf": np.full(d, 0.2)}
+    drawn = []
+    real = matplotlib.axes.Axes.errorbar
+
+    def errorbar(self, *a, **kw):
+        if not str(kw.get("label", "_")).startswith("_"):  # bars draw their error bars unlabelled ("_nolegend_")
+            drawn.append(kw["label"])
+        return real(self, *a, **kw)
+
+    monkeypatch.setattr(matplotlib.axes.Axes, "errorbar", errorbar)
+    assert figures.draw_phase_bars(tmp_path / "p5.png", spec, results, 5).stat().st_size > 0
+    assert drawn == ["box, 1000 kg: Saltelli"]  # one poor series in phase 5, none elsewhere
+    drawn.clear()
+    figures.draw_phase_bars(tmp_path / "p4.png", spec, results, 4)
+    assert drawn == []
+    assert figures.draw_heatmap(tmp_path / "h.png", spec, results).stat().st_size > 0
