@@ -274,9 +274,11 @@ def test_a_tiny_pce_study_runs_end_to_end_marks_its_cells_and_resumes(tmp_path, 
     assert good == s["rounds"][-1]["cells_good"] and len(cells_csv) == 1 + 30
     md = (out / "sensitivity.md").read_text()
     assert md.count("**poor surrogate**") == 30 - good - s["rounds"][-1]["cells_without_variance"]
-    # the sphere's cells do not depend on the box's size: LARS leaves it (almost) out
-    sphere_box = [ln.split(",") for ln in lines[1:] if ",sphere," in ln and ",box_size_x," in ln]
-    assert sphere_box and all(float(f[7]) < 0.05 for f in sphere_box if f[7])
+    # the sphere's cells do not depend on the box's size: a good surrogate leaves it (almost) out (a poor one
+    # may not: at 16 points LARS can pick it up by chance, as it does in the default study's poor cells)
+    sphere_box = [f for f in (ln.split(",") for ln in lines[1:]) if f[2] == "sphere" and f[4] == "box_size_x"]
+    good_sphere_box = [f for f in sphere_box if f[10] == "true"]
+    assert good_sphere_box and all(float(f[7]) < 0.05 for f in good_sphere_box), good_sphere_box
     assert cli.main(["sensitivity", str(spec), "-o", str(out), "--workers", "1", "--json"]) == 0
     assert [r["ran_now"] for r in json.loads(capsys.readouterr().out)["rounds"]] == [0, 0]
 
