@@ -54,6 +54,18 @@ def test_saltelli_finds_the_ishigami_indices_inside_its_intervals(tmp_path):
     assert len(u) == 1024 * block(spec)
 
 
+def test_saltelli_finds_the_g_function_indices_inside_its_intervals(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('method = "saltelli"\nparameters = ["rope_EA", "sling_EA", "outrigger_kz", "wheel_kz", '
+                    '"wheel_kxy"]\nresamples = 100\n')
+    spec = load_spec(path)
+    lo, hi = (np.array(b) for b in zip(*problem(spec)["bounds"]))
+    r = saltelli_analyse(spec, benchmarks.g_function((sample(spec, 1024) - lo) / (hi - lo)))
+    s1, st = benchmarks.g_indices()
+    assert np.all(np.abs(r["ST"] - st) <= r["ST_conf"]), (r["ST"], r["ST_conf"], st)
+    assert np.all(np.abs(r["S1"] - s1) <= r["S1_conf"]), (r["S1"], r["S1_conf"], s1)
+
+
 @pytest.mark.audit  # ~20-40 s: a degree-12 expansion in 5 inputs
 @pytest.mark.parametrize("n", [512, 1024])
 def test_pce_finds_the_g_function_indices(n):
