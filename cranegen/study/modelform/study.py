@@ -17,7 +17,6 @@ import math
 from pathlib import Path
 
 from ...errors import UserError
-from ...files import write_atomic, write_json
 from ..calibration.targets import MASSES, all_targets
 from ..cycle.indicators import INDICATOR_KEYS, relative_deviation
 from ..cycle.machine import Machine

@@ -11,7 +11,6 @@ import math
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 from cranegen.engine.statics import solve_statics
