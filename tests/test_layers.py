@@ -72,7 +72,7 @@ ROOMS = {
     "modelform": ("cycle", "sweep", "calibration"),
     "antisway": ("cycle",),
     "view": ("cycle",),
-    "sensitivity": ("cycle", "sweep", "robustness"),
+    "sensitivity": ("cycle", "sweep", "calibration", "robustness"),
     "fmu": (),  # reads the generated module and the engine only
     "stability": ("cycle",),
 }

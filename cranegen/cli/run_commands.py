@@ -93,7 +93,9 @@ def _report_cases(args, allowed: tuple[str, ...]) -> tuple[tuple[str, ...] | Non
         if v not in allowed:
             raise UserError(f"cranegen report: argument --variants: unknown variant {v!r}"
                             f"{did_you_mean(v, allowed)} (allowed: {', '.join(allowed)})")
-    masses = tuple(args.masses) if args.masses else (1000.0, 2000.0)
+    from ..study.calibration.targets import MASSES  # the paper's
+
+    masses = tuple(args.masses) if args.masses else MASSES
     if args.scenario is not None:
         load = read_toml(args.scenario, "scenario file").get("load", {})
         mass = load.get("mass_kg") if isinstance(load, dict) else None

@@ -24,6 +24,7 @@ from ...errors import UserError, did_you_mean
 
 CSV = Path(__file__).resolve().parent / "paper-lumped.csv"
 INDICATORS = ("E_max", "E_mean", "E_dev")
+#: the paper's two load masses (kg): its tables' cases, and every study's default; defined here only
 MASSES = (1000.0, 2000.0)
 
 

@@ -80,6 +80,15 @@ class Machine:
         """The variant's own ``load_mass`` default (kg): what it runs at unless a scenario sets the mass."""
         return float(self.module(variant).PARAMETERS["load_mass"][0])
 
+    def parameter_defaults(self) -> dict[str, float]:
+        """Every variant's runtime parameters at their defaults (SI), by name; a name several variants
+        share takes the first variant's value (they are one parameter of one machine)."""
+        out: dict[str, float] = {}
+        for variant in self.variants:
+            for name, (value, _unit, _what) in self.module(variant).PARAMETERS.items():
+                out.setdefault(name, float(value))
+        return out
+
     def default_step(self, variant: str) -> float:
         """The variant's default RK4 step (s)."""
         return float(self.module(variant).DEFAULT_STEP)

@@ -22,19 +22,11 @@ from ..cycle.indicators import INDICATOR_KEYS, relative_deviation
 from ..cycle.machine import Machine
 from ..cycle.scenario import Scenario, default_scenario
 from ..sweep.plan import SweepPlan, build_run, classify
+from ..sweep.store import indicator_value, read_rows
 from .alternatives import Alternative, by_name
 from .statements import MASS_POINTS, STATEMENTS, mass_spread, score
 
 REFERENCE = "lumped"
-
-
-def defaults_of(machine: Machine) -> dict:
-    """Every variant's parameters at their defaults (SI), by name (the first variant that has one wins)."""
-    out: dict = {}
-    for variant in machine.variants:
-        for name, (value, _unit, _what) in machine.module(variant).PARAMETERS.items():
-            out.setdefault(name, float(value))
-    return out
 
 
 def check_machine(machine: Machine) -> None:
@@ -49,7 +41,7 @@ def check_machine(machine: Machine) -> None:
 
 def alternative_scenario(base: Scenario, alternative: Alternative) -> Scenario:
     """The default scenario with ``alternative``'s rule applied (before any refit)."""
-    return base.with_changes(alternative.scenario_changes(defaults_of(base.machine)),
+    return base.with_changes(alternative.scenario_changes(base.machine.parameter_defaults()),
                              f"model-form alternative {alternative.name}")
 
 
@@ -89,23 +81,10 @@ def plan(scenarios: dict[str, Scenario]) -> tuple[SweepPlan, dict]:
     return whole, ids
 
 
-def _rows(folder: Path) -> dict:
-    import pyarrow.parquet as pq
-
-    path = folder / "runs.parquet"
-    return {r["run_id"]: r for r in pq.read_table(path).to_pylist()} if path.is_file() else {}
-
-
-def _value(row: dict | None, key: str, phase: str) -> float:
-    if row is None or row.get("status") != "ok" or row.get(f"{key}_{phase}") is None:
-        return math.nan
-    return float(row[f"{key}_{phase}"])
-
-
 def evaluate(name: str, ids: dict, rows: dict, machine: Machine) -> dict:
     """One alternative's results: the lumped fit, every δ, the statements met, the mass spread."""
     phases = machine.phase_names
-    value = lambda variant, key, phase, mass: _value(rows.get(ids[(name, variant, mass)]), key, phase)  # noqa: E731
+    value = lambda variant, key, phase, mass: indicator_value(rows.get(ids[(name, variant, mass)]), key, phase)  # noqa: E731
     errors = {t.key: value(REFERENCE, t.indicator, phases[t.phase - 1], t.mass) / t.value - 1.0
               for t in all_targets()}
     deltas = {}
@@ -162,7 +141,7 @@ def model_form(out: str | Path, alternatives: str | None = None, scenario: Scena
         log(f"model-form: {len(chosen)} alternatives, {len(sweep.runs)} distinct runs "
             f"({len(base.machine.variants)} load models x {len(MASSES)} masses each)")
         run_sweep(sweep, out / "runs", client=cluster, progress=progress, log=log, label="model-form")
-    rows = _rows(out / "runs")
+    rows = read_rows(out / "runs")
     results = {alt.name: evaluate(alt.name, ids, rows, base.machine) for alt in chosen}
     for name, record in refits.items():
         results[name]["refit"] = {"worst_error": record["worst_error"], "values": record["values"]}

@@ -27,12 +27,11 @@ from ..cycle import indicators as ind
 from ..cycle.machine import Machine, machine_of
 from ..cycle.progress import Progress
 from . import compare, tables
-from ..calibration.targets import all_targets
+from ..calibration.targets import MASSES, all_targets
 from ..cycle.results import TIMESERIES_FORMATS, write_run
 from ..cycle.scenario import Scenario, default_scenario
 from ..cycle.simulation import simulate
 
-MASSES = (1000.0, 2000.0)
 
 
 #: in a worker of the report's pool: the event that says the report was interrupted (see _stopped_on_interrupt)

@@ -31,125 +31,23 @@ from __future__ import annotations
 
 import math
 import statistics
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ...errors import UserError
 from ...files import write_atomic, write_json
-from ..cycle.hang_depth import scaled_sling_length, sling_reach
+from ..calibration.targets import MASSES
 from ..cycle.machine import Machine, machine_of
 from ..cycle.indicators import relative_deviation
 from ..cycle.scenario import Scenario, default_scenario
-from ..sweep.plan import SweepPlan, build_run, classify, latin_hypercube
+from ..sweep.store import indicator_value, read_rows
+from ..sweep.plan import latin_hypercube
+from .plan import (REFERENCE, SPREAD, TABLES, Study, parameter_defaults, plan_of_points, uncertain_parameters,
+                   variant_point)
 
-#: the assumed numbers varied, where a variant has them (docs/spec.md §3–4).  ``hang_depth``
-#: stands for the rope and sling lengths together (see :func:`lengths`).
-UNCERTAIN = ("hang_depth", "rope_EA", "rope_damping", "sling_EA", "sling_damping",
-             "sphere_radius", "box_size_x", "box_size_y", "box_size_z",
-             "outrigger_kxy", "outrigger_kz", "outrigger_cxy", "outrigger_cz",
-             "wheel_kxy", "wheel_kz", "wheel_cxy", "wheel_cz")
-
-SPREAD = 0.20  # ±20 % of the default
-MASSES = (1000.0, 2000.0)
-REFERENCE = "lumped"
-TABLES = {2: "E_max", 3: "E_mean", 4: "E_dev"}
 MAX_KEPT = 30  # at most this many of the calibration's fits run every variant
 CSV_COLUMNS = ("table", "mass_kg", "variant", "phase", "delta_min", "delta_median", "delta_max", "n")
-
-
-@dataclass
-class Study:
-    """A sweep plan and what each of its keys means: key -> run_id."""
-
-    name: str
-    plan: SweepPlan
-    ids: dict  # (sample, variant, mass) -> run_id
-    machine: Machine  # the machine of the plan's base scenario
-
-
-def uncertain_parameters(machine: Machine | None = None) -> list[str]:
-    """The names of :data:`UNCERTAIN` that some variant of ``machine`` (default: the built-in crane) has."""
-    table = machine_of(machine).parameter_table()
-    return [n for n in UNCERTAIN if n in table or (n == "hang_depth" and "rope_length" in table)]
-
-
-def lengths(variant: str, values: dict, defaults: dict) -> dict:
-    """The rope or sling lengths that hang ``variant``'s centre of mass ``hang_depth`` below the hook.
-
-    The paper's three loads hang their centres equally deep (the lumped rope's
-    length, 1.615 m), so the load models are compared at one geometry; an
-    uncertain length moves all three together, and a changed load size keeps
-    the depth: the lumped rope is the depth, the sphere's rope the depth less
-    its radius, and each of the box's slings reaches a top corner,
-    ``ℓ = √((D − c/2)² + (a/2)² + (b/2)²)``.  Depth and sizes come from
-    ``values`` where sampled, else the defaults (for which these formulas give
-    the defaults: 1.615, 1.215 and, scaled to the spec's rounded value, 1.4997 m).
-    Other variants keep their lengths.
-    """
-    geometry = ("hang_depth", "sphere_radius", "box_size_x", "box_size_y", "box_size_z")
-    if not any(n in values for n in geometry) or "hang_depth" not in defaults:
-        return {}
-    get = lambda n: values.get(n, defaults.get(n))  # noqa: E731
-    D = get("hang_depth")
-    if variant == "lumped":
-        return {"rope_length": D}
-    if variant == "sphere" and get("sphere_radius") is not None:
-        return {"rope_length": D - get("sphere_radius")}
-    if variant == "box" and get("box_size_x") is not None:
-        # scaled so that the defaults give the model's own sling length exactly (1.4997 m, rounded in the spec)
-        return {"sling_length": scaled_sling_length(values, defaults)}
-    return {}
-
-
-def _variant_point(variant: str, point: dict, defaults: dict) -> dict:
-    """``point`` with ``hang_depth`` turned into ``variant``'s own lengths (unless the machine has
-    ``hang_depth`` as a parameter, as the calibrated crane does: its ropes take their lengths from it)."""
-    if defaults.get("_hang_is_parameter"):
-        # the machine moves its ropes and column with hang_depth itself; the box's slings are set to reach
-        # the top corners at the depth and sizes of the point
-        out = dict(point)
-        if variant == "box" and "sling_length" in defaults and any(
-                n in point for n in ("hang_depth", "box_size_x", "box_size_y", "box_size_z")):
-            get = lambda n: point.get(n, defaults[n])  # noqa: E731
-            out["sling_length"] = sling_reach(get("hang_depth"), get("box_size_x"), get("box_size_y"),
-                                              get("box_size_z"), defaults.get("hang_offset", 0.0))
-        return out
-    out = {k: v for k, v in point.items() if k != "hang_depth"}
-    out.update(lengths(variant, point, defaults))
-    return out
-
-
-def _defaults(machine: Machine | None = None) -> dict:
-    machine = machine_of(machine)
-    out = {}
-    for v in machine.variants:
-        for name, (default, _u, _d) in machine.module(v).PARAMETERS.items():
-            out.setdefault(name, float(default))
-    out["_hang_is_parameter"] = "hang_depth" in out
-    if not out["_hang_is_parameter"] and REFERENCE in machine.variants and \
-            "rope_length" in machine.module(REFERENCE).PARAMETERS:
-        out["hang_depth"] = float(machine.module(REFERENCE).PARAMETERS["rope_length"][0])
-    return out
-
-
-def _plan(name: str, base: Scenario, variants, points) -> Study:
-    """A sweep plan of explicit points ``(key, variant, {varied name: value})``."""
-    names = []
-    for _key, _variant, point in points:
-        names += [n for n in point if n not in names]
-    quantities = [classify(n, tuple(variants), f"robustness {name}", base.machine) for n in names]
-    plan = SweepPlan(Path(f"robustness-{name}"), tuple(variants), base, quantities, [], 0)
-    ids, seen = {}, set()
-    for key, variant, point in points:
-        run = build_run(plan, variant, point)
-        plan.expanded += 1
-        ids[key] = run.run_id
-        if run.run_id not in seen:
-            seen.add(run.run_id)
-            plan.runs.append(run)
-    return Study(name, plan, ids, base.machine)
 
 
 # -- the three studies ----------------------------------------------------------------------
@@ -158,10 +56,10 @@ def timing_cases_study(base: Scenario, fits: list[dict]) -> Study:
     """Every variant at both masses through each of ``fits`` (scenario changes, as the calibration
     records them in ``band_fits``), key ``(fit, variant, mass)``."""
     machine = base.machine
-    study = _plan("timing", base, machine.variants, [])
+    study = plan_of_points("timing", base, machine.variants, [])
     for k, changes in enumerate(fits):
         fit_base = base.with_changes(changes, f"calibration fit {k}")
-        one = _plan("timing", fit_base, machine.variants,
+        one = plan_of_points("timing", fit_base, machine.variants,
                     [((k, v, m), v, {"load_mass": m}) for v in machine.variants for m in MASSES])
         study.ids.update(one.ids)
         study.plan.runs += [r for r in one.plan.runs if r.run_id not in {x.run_id for x in study.plan.runs}]
@@ -171,7 +69,7 @@ def timing_cases_study(base: Scenario, fits: list[dict]) -> Study:
 
 def parameter_study(base: Scenario, samples: int, seed: int) -> Study:
     machine = base.machine
-    defaults = _defaults(machine)
+    defaults = parameter_defaults(machine)
     names = uncertain_parameters(machine)
     ranges = {n: (defaults[n] * (1 - SPREAD), defaults[n] * (1 + SPREAD)) for n in names}
     # the nominal point (every default) first: the δ the conclusions are read from
@@ -179,22 +77,22 @@ def parameter_study(base: Scenario, samples: int, seed: int) -> Study:
     for k, point in enumerate(latin_hypercube(ranges, samples, seed)):
         for v in machine.variants:
             for m in MASSES:
-                points.append(((k, v, m), v, {**_variant_point(v, point, defaults), "load_mass": m}))
-    return _plan("parameters", base, machine.variants, points)
+                points.append(((k, v, m), v, {**variant_point(v, point, defaults), "load_mass": m}))
+    return plan_of_points("parameters", base, machine.variants, points)
 
 
 def tornado_study(base: Scenario, names=None) -> Study:
     machine = base.machine
-    defaults = _defaults(machine)
+    defaults = parameter_defaults(machine)
     points = []
     for v in machine.variants:
         points.append(((("nominal", 1.0), v, MASSES[0]), v, {"load_mass": MASSES[0]}))
     for n in names or uncertain_parameters(machine):
         for factor in (1 - SPREAD, 1 + SPREAD):
             for v in machine.variants:
-                point = _variant_point(v, {n: defaults[n] * factor}, defaults)
+                point = variant_point(v, {n: defaults[n] * factor}, defaults)
                 points.append((((n, factor), v, MASSES[0]), v, {**point, "load_mass": MASSES[0]}))
-    return _plan("tornado", base, machine.variants, points)
+    return plan_of_points("tornado", base, machine.variants, points)
 
 
 def _fit_changes(space, values: dict) -> dict:
@@ -204,26 +102,10 @@ def _fit_changes(space, values: dict) -> dict:
 
 # -- reading results ------------------------------------------------------------------------
 
-def _rows(out: Path) -> dict:
-    import pyarrow.parquet as pq
-
-    path = out / "runs.parquet"
-    if not path.is_file():
-        return {}
-    return {r["run_id"]: r for r in pq.read_table(path).to_pylist()}
-
-
-def _value(row, key: str, phase: str) -> float:
-    if row is None or row.get("status") != "ok":
-        return math.nan
-    v = row.get(f"{key}_{phase}")
-    return math.nan if v is None else float(v)
-
-
 def _delta(study: Study, rows: dict, sample, variant: str, mass: float, key: str, phase: str) -> float:
     """δ (%) of ``variant`` against the lumped mass at one sample, mass and phase (NaN if either failed)."""
-    a = _value(rows.get(study.ids.get((sample, variant, mass))), key, phase)
-    ref = _value(rows.get(study.ids.get((sample, REFERENCE, mass))), key, phase)
+    a = indicator_value(rows.get(study.ids.get((sample, variant, mass))), key, phase)
+    ref = indicator_value(rows.get(study.ids.get((sample, REFERENCE, mass))), key, phase)
     return relative_deviation(a, ref) if math.isfinite(a) and math.isfinite(ref) and a != 0 else math.nan
 
 
@@ -348,18 +230,18 @@ def robustness(out: str | Path, scenario: Scenario | None = None, samples: int =
             f"time, ±{100 * SPREAD:g} %, {MASSES[0]:g} kg")
         run_sweep(tornado.plan, out / "tornado", label="robustness 3/3 tornado", **sweep)
 
-    d_timing = deltas(timing, _rows(out / "timing"), range(len(fits)))
-    d_params = deltas(params, _rows(out / "parameters"), range(samples))
+    d_timing = deltas(timing, read_rows(out / "timing"), range(len(fits)))
+    d_params = deltas(params, read_rows(out / "parameters"), range(samples))
     d_all = {k: d_timing[k] + d_params[k] for k in d_timing}
-    nominal = deltas(params, _rows(out / "parameters"), ["nominal"])
+    nominal = deltas(params, read_rows(out / "parameters"), ["nominal"])
     files = {
         "robustness.csv": write_csv(out / "robustness.csv", summary_rows(d_all)),
         "robustness_timing.csv": write_csv(out / "robustness_timing.csv", summary_rows(d_timing)),
         "robustness_parameters.csv": write_csv(out / "robustness_parameters.csv", summary_rows(d_params)),
     }
-    tor = tornado_rows(tornado, _rows(out / "tornado"), tornado_parameters or uncertain_parameters(machine))
+    tor = tornado_rows(tornado, read_rows(out / "tornado"), tornado_parameters or uncertain_parameters(machine))
     files["tornado.csv"] = write_csv(out / "tornado.csv", tor, TORNADO_COLUMNS)
-    conclusions = check_conclusions(nominal, d_all, params, _rows(out / "parameters"), range(samples))
+    conclusions = check_conclusions(nominal, d_all, params, read_rows(out / "parameters"), range(samples))
     summary = {
         "calibration": {"worst_error_percent": round(100 * record["worst_error"], 3),
                         "tolerance_points": 100 * record["tolerance"], "fits_within_tolerance":

@@ -6,6 +6,7 @@ runs one Sobol' design and fits a polynomial-chaos surrogate per cell
 Saltelli estimator (both grow the sample until the indices are sure enough);
 :mod:`.compare` puts a Saltelli study beside a PCE one, :mod:`.pce_report`
 writes the PCE tables, :mod:`.figures` draws both, and :mod:`.benchmarks`
-holds the functions with known indices they are checked on.  Builds on the rooms ``cycle``, ``sweep`` and
-``robustness`` (whose assumed parameters and ranges it samples).
+holds the functions with known indices they are checked on.  Builds on the rooms ``cycle``, ``sweep``,
+``calibration`` (the paper's load masses) and ``robustness`` (whose assumed
+parameters and ranges it samples).
 """

@@ -25,7 +25,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ...files import write_atomic  # noqa: E402
-from ..robustness.study import REFERENCE, TABLES  # noqa: E402
+from ..robustness.plan import REFERENCE, TABLES  # noqa: E402
 
 _QUANTITY = {2: "Table 2: E_max", 3: "Table 3: Ē", 4: "Table 4: Ê"}
 
@@ -42,7 +42,16 @@ def _poor(spec, r) -> bool:
 
 
 def draw_phase_bars(path: Path, spec, results: dict, phase: int) -> Path:
-    """Bars of ST per parameter in ``phase`` (numbered from 1), one panel per table."""
+    """:func:`phase_bars_figure` written to ``path`` (PNG)."""
+    return _save(phase_bars_figure(spec, results, phase), path)
+
+
+def phase_bars_figure(spec, results: dict, phase: int):
+    """Bars of ST per parameter in ``phase`` (numbered from 1), one panel per table (a matplotlib Figure).
+
+    Each panel's bar containers are the (model, mass) series in the order of ``spec.variants`` × ``spec.masses``
+    (the reference left out), a bar per parameter of ``spec.parameters`` at its ST.
+    """
     series = [(v, m) for v in spec.variants if v != REFERENCE for m in spec.masses]
     names = spec.parameters
     x = np.arange(len(names))
@@ -70,11 +79,17 @@ def draw_phase_bars(path: Path, spec, results: dict, phase: int) -> Path:
     axes[-1, 0].set_xticks(x)
     axes[-1, 0].set_xticklabels(names, rotation=60, ha="right", fontsize=8)
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
 
 
 def draw_heatmap(path: Path, spec, results: dict) -> Path:
-    """ST over parameters (rows) × cells (columns)."""
+    """:func:`heatmap_figure` written to ``path`` (PNG)."""
+    return _save(heatmap_figure(spec, results), path)
+
+
+def heatmap_figure(spec, results: dict):
+    """ST over parameters (rows) × cells (columns, in the order of ``results``), as a matplotlib Figure;
+    its image holds ST clipped to [0, 1], NaN (white) where a cell has no variance."""
     keys = list(results)
     grid = np.full((len(spec.parameters), len(keys)), np.nan)
     for j, key in enumerate(keys):
@@ -91,4 +106,4 @@ def draw_heatmap(path: Path, spec, results: dict) -> Path:
     fig.colorbar(im, ax=ax, label="ST (total-order Sobol index)")
     ax.set_title("ST of each assumed parameter in each cell of Tables 2-4", fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return fig

@@ -33,7 +33,8 @@ from ...errors import NumericalFailure
 from ...files import write_atomic, write_json
 from .compare import agreement, read_saltelli
 from .plan import SensitivitySpec
-from .study import _csv, _jsonable, cell_outputs, cells, problem, read_rows, run_cost, study_plan
+from ..sweep.store import read_rows
+from .study import _csv, _jsonable, cell_outputs, cells, problem, run_cost, study_plan
 
 CELL_COLUMNS = ("table", "mass_kg", "variant", "phase", "q2", "degree", "terms", "good", "top_half_width", "n_used")
 

@@ -39,7 +39,8 @@ from ...errors import UserError, did_you_mean
 from ...files import read_toml
 from ..cycle.machine import Machine, machine_of
 from ..cycle.scenario import Scenario, default_scenario, load_scenario
-from ..robustness.study import MASSES, REFERENCE, SPREAD, uncertain_parameters
+from ..calibration.targets import MASSES
+from ..robustness.plan import REFERENCE, SPREAD, uncertain_parameters
 
 KEYS = ("method", "parameters", "spread", "masses", "n_start", "n_max", "half_width", "top", "seed", "resamples",
         "confidence", "second_order", "degree", "q_norm", "q2", "q2_share", "scenario", "steps")

@@ -46,7 +46,8 @@ import numpy as np
 
 from ...errors import NumericalFailure
 from ...files import write_atomic, write_json
-from ..robustness.study import REFERENCE, TABLES, Study, _defaults, _plan, _rows, _value, _variant_point
+from ..robustness.plan import REFERENCE, TABLES, Study, parameter_defaults, plan_of_points, variant_point
+from ..sweep.store import indicator_value, read_rows
 from ..cycle.indicators import relative_deviation
 from .plan import SensitivitySpec
 
@@ -55,7 +56,7 @@ CSV_COLUMNS = ("table", "mass_kg", "variant", "phase", "parameter", "S1", "S1_co
 
 def problem(spec: SensitivitySpec) -> dict:
     """SALib's problem: the parameters and their ranges ``default·(1 ± spread)``."""
-    defaults = _defaults(spec.machine)
+    defaults = parameter_defaults(spec.machine)
     return {"num_vars": len(spec.parameters), "names": list(spec.parameters),
             "bounds": [[defaults[n] * (1 - spec.spread), defaults[n] * (1 + spec.spread)] for n in spec.parameters]}
 
@@ -75,15 +76,15 @@ def block(spec: SensitivitySpec) -> int:
 
 def study_plan(spec: SensitivitySpec, points: np.ndarray) -> Study:
     """Every point with every load model at every mass: key ``(row, variant, mass)``."""
-    defaults = _defaults(spec.machine)
+    defaults = parameter_defaults(spec.machine)
     runs = []
     for i, row in enumerate(points):
         values = dict(zip(spec.parameters, (float(x) for x in row)))
         for v in spec.variants:
             for m in spec.masses:
-                runs.append(((i, v, m), v, {**_variant_point(v, values, defaults), "load_mass": m,
+                runs.append(((i, v, m), v, {**variant_point(v, values, defaults), "load_mass": m,
                                             "step": spec.steps[v]}))
-    return _plan("sensitivity", spec.base, spec.variants, runs)
+    return plan_of_points("sensitivity", spec.base, spec.variants, runs)
 
 
 def cells(spec: SensitivitySpec) -> list[tuple]:
@@ -100,18 +101,12 @@ def cell_outputs(spec: SensitivitySpec, study: Study, rows: dict, n_points: int)
         key, phase = TABLES[table], spec.machine.phase_names[p - 1]
         y = np.full(n_points, np.nan)
         for i in range(n_points):
-            a = _value(rows.get(study.ids.get((i, v, m))), key, phase)
-            ref = _value(rows.get(study.ids.get((i, REFERENCE, m))), key, phase)
+            a = indicator_value(rows.get(study.ids.get((i, v, m))), key, phase)
+            ref = indicator_value(rows.get(study.ids.get((i, REFERENCE, m))), key, phase)
             if math.isfinite(a) and math.isfinite(ref) and a != 0:
                 y[i] = relative_deviation(a, ref)
         out[cell] = y
     return out
-
-
-def read_rows(folder: Path) -> dict:
-    """run_id -> row of a sweep folder's ``runs.parquet`` (empty if it has none yet); both methods read
-    their runs through this one door (the robustness study's reader)."""
-    return _rows(folder)
 
 
 def analyse(spec: SensitivitySpec, y: np.ndarray) -> dict | None:

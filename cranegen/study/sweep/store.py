@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import time
 from pathlib import Path
@@ -38,6 +39,23 @@ try:
     import fcntl
 except ImportError:  # pragma: no cover - not on Linux/macOS: no lock
     fcntl = None
+
+def read_rows(folder: str | Path) -> dict[str, dict]:
+    """``run_id`` -> row of a sweep folder's consolidated ``runs.parquet`` (empty if it has none yet).
+
+    The one reader the studies built on sweeps (robustness, sensitivity, model-form) take their rows from.
+    """
+    path = Path(folder) / "runs.parquet"
+    return {r["run_id"]: r for r in pq.read_table(path).to_pylist()} if path.is_file() else {}
+
+
+def indicator_value(row: dict | None, key: str, phase: str) -> float:
+    """The indicator column ``<key>_<phase>`` of a run's row (J), NaN where the run has no row, did not
+    end ``ok`` or has no value for that phase (it stopped before)."""
+    if row is None or row.get("status") != "ok" or row.get(f"{key}_{phase}") is None:
+        return math.nan
+    return float(row[f"{key}_{phase}"])
+
 
 _ARROW_TYPES = {"parameter": pa.float64(), "load_mass": pa.float64(), "duration": pa.float64(),
                 "step": pa.float64(), "law": pa.string(), "window": pa.list_(pa.float64()),

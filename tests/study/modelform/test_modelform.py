@@ -19,7 +19,7 @@ from cranegen.study.cycle.scenario import default_scenario
 from cranegen.study.cycle.simulation import run_parameters
 from cranegen.study.modelform.alternatives import ALTERNATIVES, DEFAULT, by_name
 from cranegen.study.modelform.statements import STATEMENTS, mass_spread, score
-from cranegen.study.modelform.study import alternative_scenario, defaults_of
+from cranegen.study.modelform.study import alternative_scenario
 
 
 def _load_z(variant: str, scenario) -> tuple[float, float]:
@@ -38,7 +38,7 @@ def test_each_rule_hangs_the_rigid_loads_where_it_says(name):
     alt = by_name(name)[0]
     base = default_scenario()
     scenario = alternative_scenario(base, alt)
-    d = defaults_of(base.machine)
+    d = base.machine.parameter_defaults()
     D, R, c = d["hang_depth"], d["sphere_radius"], d["box_size_z"]
     a, b = d["box_size_x"], d["box_size_y"]
     z_lumped, W = _load_z("lumped", scenario)
@@ -62,7 +62,7 @@ def test_each_rule_hangs_the_rigid_loads_where_it_says(name):
 def test_the_default_model_hangs_its_rigid_loads_by_the_default_rule():
     """The calibrated model's own hang_offset and sling length are the default alternative's."""
     base = default_scenario()
-    d = defaults_of(base.machine)
+    d = base.machine.parameter_defaults()
     rule = by_name(DEFAULT)[0]
     changes = rule.scenario_changes(d)["parameters"]
     assert d["hang_offset"] == rule.offset
@@ -150,7 +150,7 @@ def test_a_refit_keeps_the_alternatives_slings():
 
     base = default_scenario()
     alt = alternative_scenario(base, by_name("top-at-lumped")[0])
-    d = defaults_of(base.machine)
+    d = base.machine.parameter_defaults()
     space = Space(base.machine, alt.data["parameters"])
     values = dict(space.values_of(alt), hang_depth_m=1.9)
     sling = space.changes(values)["parameters"]["sling_length"]

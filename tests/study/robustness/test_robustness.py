@@ -8,6 +8,7 @@ import math
 
 import pytest
 
+from cranegen.study.robustness import plan as rp
 from cranegen.study.robustness import study as rb
 from cranegen.study.cycle.indicators import relative_deviation
 from cranegen.study.cycle.scenario import default_scenario
@@ -20,26 +21,26 @@ def test_lengths_keep_every_load_hanging_at_one_depth():
     d = {"hang_depth": 1.615, "sphere_radius": 0.4, "box_size_x": 1.2, "box_size_y": 0.8, "box_size_z": 0.6,
          "sling_length": 1.4997, "_hang_is_parameter": False}
     # the defaults give the model's own lengths
-    assert rb.lengths("lumped", {"hang_depth": 1.615}, d) == {"rope_length": 1.615}
-    assert rb.lengths("sphere", {"hang_depth": 1.615}, d)["rope_length"] == pytest.approx(1.215, abs=1e-12)
-    assert rb.lengths("box", {"hang_depth": 1.615}, d)["sling_length"] == pytest.approx(1.4997, abs=1e-12)
+    assert rp.lengths("lumped", {"hang_depth": 1.615}, d) == {"rope_length": 1.615}
+    assert rp.lengths("sphere", {"hang_depth": 1.615}, d)["rope_length"] == pytest.approx(1.215, abs=1e-12)
+    assert rp.lengths("box", {"hang_depth": 1.615}, d)["sling_length"] == pytest.approx(1.4997, abs=1e-12)
     # a deeper hang or a bigger load moves the lengths so the centre stays at the depth
     D, R = 1.9, 0.45
-    assert rb.lengths("sphere", {"hang_depth": D, "sphere_radius": R}, d)["rope_length"] == pytest.approx(D - R)
+    assert rp.lengths("sphere", {"hang_depth": D, "sphere_radius": R}, d)["rope_length"] == pytest.approx(D - R)
     a, b, c = 1.3, 0.7, 0.5
-    sling = rb.lengths("box", {"hang_depth": D, "box_size_x": a, "box_size_y": b, "box_size_z": c}, d)["sling_length"]
+    sling = rp.lengths("box", {"hang_depth": D, "box_size_x": a, "box_size_y": b, "box_size_z": c}, d)["sling_length"]
     exact = math.sqrt((D - c / 2) ** 2 + (a / 2) ** 2 + (b / 2) ** 2)
     # the lengths are scaled by 1.4997/1.49974 (the spec rounds the default sling): 2.8e-5 relative
     assert sling == pytest.approx(exact * 1.4997 / math.sqrt((1.615 - 0.3) ** 2 + 0.6 ** 2 + 0.4 ** 2), rel=1e-12)
-    assert rb.lengths("lumped", {"rope_EA": 1.0}, d) == {}
+    assert rp.lengths("lumped", {"rope_EA": 1.0}, d) == {}
 
 
 def test_the_calibrated_crane_varies_its_hang_depth_as_a_parameter():
     """The default machine declares hang_depth (its ropes and its column mount follow): it is varied as is."""
-    d = rb._defaults()
+    d = rp.parameter_defaults()
     assert d["_hang_is_parameter"] and "rope_length" not in d
-    assert rb._variant_point("lumped", {"hang_depth": 1.9}, d) == {"hang_depth": 1.9}
-    box = rb._variant_point("box", {"hang_depth": 1.9}, d)
+    assert rp.variant_point("lumped", {"hang_depth": 1.9}, d) == {"hang_depth": 1.9}
+    box = rp.variant_point("box", {"hang_depth": 1.9}, d)
     assert box["sling_length"] == pytest.approx(math.sqrt((1.9 - 0.3) ** 2 + 0.6 ** 2 + 0.4 ** 2), rel=1e-15)
 
 

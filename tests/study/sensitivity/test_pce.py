@@ -295,30 +295,53 @@ def test_a_tiny_pce_study_runs_end_to_end_marks_its_cells_and_resumes(tmp_path, 
     assert [r["ran_now"] for r in json.loads(capsys.readouterr().out)["rounds"]] == [0, 0]
 
 
-def test_the_figures_mark_a_poor_cell_and_draw_the_saltelli_estimate_beside_it(tmp_path, monkeypatch):
-    import matplotlib.axes
+def test_the_figures_mark_a_poor_cell_and_draw_the_saltelli_estimate_beside_it(tmp_path):
+    """Read back from the Figures: each bar is its cell's ST, a poor cell's bars are hatched with its Q² in the
+    legend and the Saltelli estimate beside them; the heat map's image is the ST of every cell."""
+    import matplotlib.pyplot as plt
 
     from cranegen.study.sensitivity import figures
     from cranegen.study.sensitivity.study import cells
 
     spec = load_spec(None)
     d = len(spec.parameters)
-    results = {c: _result(0.99, np.linspace(1, 0, d), 0.02) for c in cells(spec)}
+    rng = np.random.default_rng(3)
+    results = {c: _result(0.99, rng.uniform(0, 1, d), 0.02) for c in cells(spec)}
     poor = (2, 1000.0, "box", 5)
     results[poor] = {**_result(0.6, np.linspace(0.5, 0, d), 0.1), "saltelli_ST": np.linspace(0.8, 0, d),
                      "saltelli_ST_conf": np.full(d, 0.2)}
-    drawn = []
-    real = matplotlib.axes.Axes.errorbar
-
-    def errorbar(self, *a, **kw):
-        if not str(kw.get("label", "_")).startswith("_"):  # bars draw their error bars unlabelled ("_nolegend_")
-            drawn.append(kw["label"])
-        return real(self, *a, **kw)
-
-    monkeypatch.setattr(matplotlib.axes.Axes, "errorbar", errorbar)
-    assert figures.draw_phase_bars(tmp_path / "p5.png", spec, results, 5).stat().st_size > 0
-    assert drawn == ["box, 1000 kg: Saltelli"]  # one poor series in phase 5, none elsewhere
-    drawn.clear()
-    figures.draw_phase_bars(tmp_path / "p4.png", spec, results, 4)
-    assert drawn == []
-    assert figures.draw_heatmap(tmp_path / "h.png", spec, results).stat().st_size > 0
+    series = [(v, m) for v in spec.variants if v != "lumped" for m in spec.masses]
+    for phase in (4, 5):
+        fig = figures.phase_bars_figure(spec, results, phase)
+        try:
+            assert len(fig.axes) == 3  # Tables 2, 3, 4
+            for ax, table in zip(fig.axes, (2, 3, 4)):
+                bars = [c for c in ax.containers if hasattr(c, "patches")]
+                assert len(bars) == len(series)
+                for container, (v, m) in zip(bars, series):
+                    r = results[(table, m, v, phase)]
+                    np.testing.assert_allclose([b.get_height() for b in container], r["ST"])
+                    is_poor = (table, m, v, phase) == poor
+                    assert {b.get_hatch() for b in container} == ({"//"} if is_poor else {None})
+                labels = ax.get_legend_handles_labels()[1]
+                crosses = [ln for ln in ax.lines if ln.get_marker() == "x"]
+                if (table, phase) == poor[::3]:
+                    assert "box, 1000 kg (poor: Q² 0.60)" in labels and "box, 1000 kg: Saltelli" in labels
+                    assert len(crosses) == 1
+                    np.testing.assert_allclose(crosses[0].get_ydata(), results[poor]["saltelli_ST"])
+                else:
+                    assert not crosses and not any("poor" in lab or "Saltelli" in lab for lab in labels)
+        finally:
+            plt.close(fig)
+    fig = figures.heatmap_figure(spec, results)
+    try:
+        ax = fig.axes[0]
+        image = np.asarray(ax.images[0].get_array())
+        assert image.shape == (d, len(results))
+        for j, cell in enumerate(results):
+            np.testing.assert_allclose(image[:, j], np.clip(results[cell]["ST"], 0, 1))
+        poor_labels = [t.get_text() for t in ax.get_xticklabels() if "poor" in t.get_text()]
+        assert poor_labels == ["T2 1000 box p5 (poor Q² 0.60)"]
+    finally:
+        plt.close(fig)
+    assert figures.draw_heatmap(tmp_path / "h.png", spec, results).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -13,7 +13,7 @@ import pytest
 from cranegen import cli
 from cranegen.study.sensitivity.plan import DEFAULT_STEPS, load_spec
 from cranegen.study.sensitivity.study import analyse, block, cells, problem, sample, top_half_width
-from cranegen.study.robustness.study import UNCERTAIN
+from cranegen.study.robustness.plan import UNCERTAIN
 
 
 def spec_file(tmp_path, text: str):
@@ -95,7 +95,7 @@ def counted_runs(monkeypatch):
 
     monkeypatch.setattr(run, "run_sweep", sweep)
     monkeypatch.setattr(run, "dask_client", lambda *a, **kw: nullcontext())
-    monkeypatch.setattr(study, "_rows", lambda out: _Rows())
+    monkeypatch.setattr(study, "read_rows", lambda out: _Rows())
     monkeypatch.setattr(study, "write_results", lambda out, spec, results, summary: {})
     return asked
 
@@ -212,9 +212,9 @@ def test_a_tiny_study_runs_end_to_end_grows_and_resumes(tmp_path, capsys):
     assert 2 * 4 < first["runs"] < 2 * 4 * 3 and second["runs"] > first["runs"]
     assert second["ran_now"] == second["runs"] - first["runs"]  # the first round's runs are not rerun
     assert not s["criterion_met"]
-    for name in ("sensitivity.csv", "sensitivity.md", "sensitivity_heatmap.png", "sensitivity_phase1.png",
-                 "sensitivity_phase5.png"):
-        assert (out / name).stat().st_size > 0
+    for name in ("sensitivity_heatmap.png", "sensitivity_phase1.png", "sensitivity_phase5.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name  # what they draw: tests/study/sensitivity/test_pce.py
+    assert "rope_EA" in (out / "sensitivity.md").read_text()  # its per-cell table names the parameters
     lines = (out / "sensitivity.csv").read_text().splitlines()
     assert lines[0] == "table,mass_kg,variant,phase,parameter,S1,S1_conf,ST,ST_conf"
     assert len(lines) == 1 + 3 * 1 * 2 * 5 * 2  # tables x masses x models x phases x parameters
