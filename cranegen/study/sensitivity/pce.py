@@ -37,9 +37,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: candidate total degrees, tried in order until Q² stops improving
-DEGREES = (1, 2, 3)
-Q_NORM = 0.75
+#: the largest total degree tried by default, and the candidates, in order until Q² stops improving.  The
+#: late phases' δ varies with the hang depth more than a cubic follows (the free swing's phase at the
+#: window's end): on the default study's 256 points, degree ≤ 5 at q = 0.5 makes 55 of 60 cells good
+#: where degree ≤ 3 at q = 0.75 made 48 (docs/sensitivity.md)
+DEGREE_MAX = 5
+DEGREES = tuple(range(1, DEGREE_MAX + 1))
+#: hyperbolic q-norm of the candidate basis: 0.5 keeps every univariate term up to degree 5 and of the
+#: interactions only the bilinear ones (17 inputs: 222 candidates at degree 5)
+Q_NORM = 0.5
 
 
 @dataclass

@@ -34,6 +34,7 @@ from ...files import write_atomic, write_json
 from .compare import agreement, read_saltelli
 from .plan import SensitivitySpec
 from ..sweep.store import read_rows
+from ..robustness.plan import REFERENCE, parameter_defaults
 from .study import _csv, _jsonable, cell_outputs, cells, problem, run_cost, study_plan
 
 CELL_COLUMNS = ("table", "mass_kg", "variant", "phase", "q2", "degree", "terms", "good", "top_half_width", "n_used")
@@ -61,18 +62,67 @@ def top_half_width(spec: SensitivitySpec, result: dict) -> float:
     return float(np.max(conf)) if np.all(np.isfinite(conf)) else math.inf
 
 
-def fit_cells(spec: SensitivitySpec, x: np.ndarray, outputs: dict, cluster=None) -> dict:
-    """Cell -> :func:`.pce.analyse` of its δ over the design ``x`` (on the Dask cluster's workers if given)."""
+def cell_inputs(spec: SensitivitySpec) -> dict[str, list[int]]:
+    """Per rigid load model, the indices (into ``spec.parameters``) of the parameters its cells' runs read.
+
+    A cell's δ compares a run of its model with the reference's at the same point, so a parameter that
+    neither run reads (the box's size for the sphere, the sphere's radius for the box) has no effect on it:
+    its S1 and ST are 0, exactly.  It is found as the runs' content says it: a parameter is read by the
+    cells of ``v`` if moving it alone from its default changes the run of ``v`` or of the reference
+    (:func:`~cranegen.study.sweep.plan.build_run` keys a run by what it runs).
+    """
+    defaults = parameter_defaults(spec.machine)
+    nominal = np.array([[defaults[n] for n in spec.parameters]])
+
+    def run_ids(point: np.ndarray, variant: str) -> set:
+        study = study_plan(spec, point)
+        return {study.ids[(0, v, m)] for v in (variant, REFERENCE) for m in spec.masses}
+
+    out = {}
+    for v in spec.variants:
+        if v == REFERENCE:
+            continue
+        at_default = run_ids(nominal, v)
+        moved = []
+        for j in range(len(spec.parameters)):
+            point = nominal.copy()
+            point[0, j] *= 1 + spec.spread
+            if run_ids(point, v) != at_default:
+                moved.append(j)
+        out[v] = moved
+    return out
+
+
+def _on_inputs(x, y, lo, hi, inputs: list[int], d: int, kw: dict) -> dict | None:
+    """:func:`.pce.analyse` of ``y`` over the columns ``inputs`` of ``x``, its indices spread back over all
+    ``d`` parameters (0, with a zero half-width, for those the cell does not read)."""
     from .pce import analyse
 
+    if not inputs:  # the cell reads none of the parameters: nothing of its δ is theirs
+        return None
+    r = analyse(x[:, inputs], y, lo[inputs], hi[inputs], **kw)
+    if r is None:
+        return None
+    for key in ("S1", "ST", "S1_conf", "ST_conf"):
+        full = np.zeros(d)
+        full[inputs] = r[key]
+        r[key] = full
+    return r
+
+
+def fit_cells(spec: SensitivitySpec, x: np.ndarray, outputs: dict, cluster=None) -> dict:
+    """Cell -> :func:`.pce.analyse` of its δ over the design ``x``, on the parameters the cell reads
+    (:func:`cell_inputs`), on the Dask cluster's workers if given."""
     lo, hi = bounds(spec)
     kw = dict(degrees=tuple(range(1, spec.degree + 1)), q_norm=spec.q_norm, resamples=spec.resamples,
               confidence=spec.confidence, seed=spec.seed)
+    inputs = cell_inputs(spec)
     keys = list(outputs)
+    d = x.shape[1]
     if cluster is None:
-        return {c: analyse(x, outputs[c], lo, hi, **kw) for c in keys}
+        return {c: _on_inputs(x, outputs[c], lo, hi, inputs[c[2]], d, kw) for c in keys}
     xs = cluster.scatter(x, broadcast=True)
-    futures = [cluster.submit(analyse, xs, outputs[c], lo, hi, pure=False, **kw) for c in keys]
+    futures = [cluster.submit(_on_inputs, xs, outputs[c], lo, hi, inputs[c[2]], d, kw, pure=False) for c in keys]
     return dict(zip(keys, cluster.gather(futures)))
 
 

@@ -16,8 +16,8 @@ A TOML file, every key optional::
     resamples = 200         # bootstrap resamples of the confidence intervals
     confidence = 0.95       # level of the confidence intervals
     second_order = false    # saltelli only: also S2 (N·(2D+2) runs per round instead of N·(D+2))
-    degree = 3              # pce only: the largest total degree tried (1, 2, ... while Q² improves)
-    q_norm = 0.75           # pce only: hyperbolic truncation of the candidate basis, in (0, 1]
+    degree = 5              # pce only: the largest total degree tried (1, 2, ... while Q² improves)
+    q_norm = 0.5            # pce only: hyperbolic truncation of the candidate basis, in (0, 1]
     q2 = 0.95               # pce only: a cell's surrogate is good at this leave-one-out Q² or above ...
     q2_share = 0.8          # pce only: ... and N grows while fewer than this share of cells have a good one
     scenario = "base.toml"  # base scenario, relative to this file (default: the built-in one)
@@ -41,6 +41,7 @@ from ..cycle.machine import Machine, machine_of
 from ..cycle.scenario import Scenario, default_scenario, load_scenario
 from ..calibration.targets import MASSES
 from ..robustness.plan import REFERENCE, SPREAD, uncertain_parameters
+from .pce import DEGREE_MAX, Q_NORM
 
 KEYS = ("method", "parameters", "spread", "masses", "n_start", "n_max", "half_width", "top", "seed", "resamples",
         "confidence", "second_order", "degree", "q_norm", "q2", "q2_share", "scenario", "steps")
@@ -48,11 +49,10 @@ METHODS = ("pce", "saltelli")
 #: the keys only one method reads: a file giving one to the other method is a mistake, not a silent no-op
 METHOD_KEYS = {"second_order": "saltelli", "degree": "pce", "q_norm": "pce", "q2": "pce", "q2_share": "pce"}
 #: the first round's N per method when the file does not say: Saltelli's N is base samples (N·(D+2) points),
-#: the surrogate's N is points (a PCE of degree 3 in 17 inputs has ~100 selected terms to fit)
+#: the surrogate's N is points (a cell's sparse PCE in 17 inputs selects tens of terms, up to ~100)
 N_START = {"saltelli": 64, "pce": 128}
-#: the largest N per method when the file does not say: 512 points are five times the terms a degree-3
-#: expansion of a cell selects; the cells whose Q² stays low there did not gain from 128 to 256 either
-#: (docs/sensitivity/README.md), so more points would buy time, not good cells
+#: the largest N per method when the file does not say: for the surrogate 512 points, twice the design at
+#: which the default study met its criterion (256) and a bound on its cost (3,072 runs)
 N_MAX = {"saltelli": 1024, "pce": 512}
 
 #: RK4 step per load model (s).  Sobol indices need the δ of a cell, a difference of a percent or more
@@ -79,8 +79,8 @@ class SensitivitySpec:
     resamples: int = 200
     confidence: float = 0.95
     second_order: bool = False
-    degree: int = 3
-    q_norm: float = 0.75
+    degree: int = DEGREE_MAX
+    q_norm: float = Q_NORM
     q2_min: float = 0.95
     q2_share: float = 0.8
     base: Scenario = field(default_factory=default_scenario)
@@ -135,9 +135,9 @@ def _chosen_method(data: dict, f: str, method: str | None) -> str:
 
 def _surrogate_keys(spec: SensitivitySpec, data: dict, f: str) -> None:
     """The PCE method's keys into ``spec`` (their defaults where the file has none)."""
-    spec.degree = _number(data.get("degree", 3), f, "degree", 1, 12, "largest total degree of the expansion",
+    spec.degree = _number(data.get("degree", DEGREE_MAX), f, "degree", 1, 12, "largest total degree of the expansion",
                           integer=True)
-    spec.q_norm = _number(data.get("q_norm", 0.75), f, "q_norm", 0, 1, "hyperbolic truncation of the basis",
+    spec.q_norm = _number(data.get("q_norm", Q_NORM), f, "q_norm", 0, 1, "hyperbolic truncation of the basis",
                           open_low=True)
     spec.q2_min = _number(data.get("q2", 0.95), f, "q2", 0, 1, "leave-one-out Q² of a good surrogate", open_low=True)
     spec.q2_share = _number(data.get("q2_share", 0.8), f, "q2_share", 0, 1, "share of cells with a good surrogate")
