@@ -626,11 +626,11 @@ BATCH_LANES = 4
 #: a step boundary costs RK4 no order; the engine's other steppers read it from here
 RK4_STAGE_OFFSET = 1e-09
 #: sha256 of each C file
-SOURCE_SHA256 = {'box.c': 'b03e91d753bc6f3853a42c566b0b50ed1d7b475757519decac5b56e6d3498cb3',
- 'box_statics.c': '7dfc30e87c046998babfd00734dcc8aae3cba0ffdab7895ce440f44a4f5cc132',
- 'box_driven.c': 'ff21889de803026e9e9d3ff91cbaeee1c51694ca3883d416a4db5ce5a953bb8a',
+SOURCE_SHA256 = {'box.c': '00528e8d223de17f417def25d908fec8034a6f1e2517c2f0e7f5d89a0cf5fa1b',
+ 'box_statics.c': '6e528066a118e945ae940f53ba09668dda1110cf60a2b5d85de4fac3b488c2d3',
+ 'box_driven.c': 'bc79bb145f33ccd69bbf19a99ce6d1e2832aff8b2beeb44c7fccd2714a741600',
  'box_adjoint.c': 'af00ba2666677e5e63dce0fe28235af96c42f1cff99beac394d4af295510c995',
- 'box_inspect.c': '06380df9be3f0daba53a81f4c63566a46b5fe419f32f02c30bc4ee7cc4a43100',
- 'box_batch.c': 'b85199b52735732c72af0690e250577498322883c60bfbacea0fa674418a3268'}
+ 'box_inspect.c': '62cf90a923bc84695c208bc55052009b5dc75f74854faa5923ed27ea9fff460b',
+ 'box_batch.c': 'b21e0223a3b31dc90f037bfe2042d3205f2f376be8667f7bb856779607c646db'}
 
 _bind_module(globals())

@@ -599,11 +599,11 @@ BATCH_LANES = 4
 #: a step boundary costs RK4 no order; the engine's other steppers read it from here
 RK4_STAGE_OFFSET = 1e-09
 #: sha256 of each C file
-SOURCE_SHA256 = {'lumped.c': '60ed2e1b71fd18f750937ab29f26b656568567cbe81d71f79ccb70a46c8f57cb',
- 'lumped_statics.c': '731b1509ee42df821fa90decc587b2a7ae9e50a86e09d1cd695a54cbc6a005e9',
- 'lumped_driven.c': '957f9fedfd633784aa692a3b93b0c8c3afc29f27cabb8e258cadc27d5478cc44',
+SOURCE_SHA256 = {'lumped.c': '5daf9507981d87d09a46957236d7f5b82bdac9bc59c0ffac36744ae6cd1186ee',
+ 'lumped_statics.c': '21f1aab2a0a7443be4b98260cfed623c97d996012908c326d31476e7883253b0',
+ 'lumped_driven.c': '514f510edc0f1bcd765c8b6d9bb7ee00c7756f5d3602c81431533f79baebc7ab',
  'lumped_adjoint.c': '6229dfe84d5829b55af3143c2d1cd24302368fda4eb944839b2fc0e288c9479b',
- 'lumped_inspect.c': '9580bf0dbda8c5e6342bea5e7b8ecdb6f2d850f6991cadfdc660c3acb187fca5',
- 'lumped_batch.c': '2f9c815ee288eaed8cd91461b30cd6b5ab89891f3e2a5fae47e76fd076244186'}
+ 'lumped_inspect.c': '1a18ad628fad7ee2d1a85f1d5e891eeca9c29d4d75a0c254976033440999c738',
+ 'lumped_batch.c': '349d5775d41e13d1ca46344bcddb399b6a324be861fbfdfa8b4e8c1dedb8c4d2'}
 
 _bind_module(globals())

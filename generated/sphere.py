@@ -619,11 +619,11 @@ BATCH_LANES = 4
 #: a step boundary costs RK4 no order; the engine's other steppers read it from here
 RK4_STAGE_OFFSET = 1e-09
 #: sha256 of each C file
-SOURCE_SHA256 = {'sphere.c': '4b4265a9531760d21e1ba61a885878d7782be4cef8ffe15e7cd44201e53d5add',
- 'sphere_statics.c': '74b49a3142dbcd112b94e20a631455871789bafc91aa68a4aea1dea7b5ae6adf',
- 'sphere_driven.c': '3ec05583ab90112e27f3dec69b97bad5ea3a03880dc434612f98557d59d13625',
+SOURCE_SHA256 = {'sphere.c': 'b8a41deb84953e2896b650bd7ec6e0b62cc9c847e55b8a6532f3da55c6d5a426',
+ 'sphere_statics.c': '70fb997b3e4ecc623da78698c7d7cff9c729b2aa54d571a5fb49c7da103d7506',
+ 'sphere_driven.c': 'e55cc0b13bd49e68579c091d8c6d676f158cde5675a6c83f6d81a95134d6452a',
  'sphere_adjoint.c': 'fb1af764b54dddbc1cec96496f880803aa470e035a7e5125ad314ab7c1210785',
- 'sphere_inspect.c': 'd641f06a43d16adbf48aef6a7844bfa57f5b88135d10e899b0ee2222e1ea2920',
- 'sphere_batch.c': 'f3049ffdde2b1a2cfd68d24854f198c43ab9a062f4459a25f9cdd49607e6fb0d'}
+ 'sphere_inspect.c': '866f6d39853dcd638d09e10ebf473b596ceb7e88423825adb3d5683a704513e2',
+ 'sphere_batch.c': '7b3def210b21f45bf5596451ca51f5b325c205da17177abbf7bc60ed56508704'}
 
 _bind_module(globals())
