@@ -244,13 +244,29 @@ class FunctionSet:
         self.registered.append(Registered(role, description, tuple(inputs), tuple(outputs), fn))
 
     def _register_all(self):
+        """Register every function, in the order the generated units list them."""
+        self._register_blocks()
+        # The integrated state carries the work of the constraint forces and
+        # the dissipated energy, so the energy audit is as exact as RK4.
+        x = ca.vertcat(self.q, self.qd, ca.SX.sym("W", 2))
+        xnames = tuple(self.coords) + self.port_qd.elements + ("W_constraint", "W_dissipated")
+        Px, Pxdot = Port("x", xnames, "state"), Port("x_dot", tuple(f"d/dt {s}" for s in xnames))
+        names = self._register_run(x, Px, Pxdot)
+        self._register_driven(x, Px, Pxdot, names)
+        self._register_statics()
+
+    def _matrix_port(self, name, unit, rows) -> Port:
+        """A matrix port with a row per name of ``rows`` and a column per coordinate (elements row by row)."""
+        cols = tuple(self.coords)
+        return Port(name, tuple(f"{r}|{c}" for r in rows for c in cols), unit, (len(rows), len(cols)))
+
+    def _register_blocks(self):
+        """The blocks of the equations of motion: ``M``, the block form, ``e`` and ``Q``, ``Φ``, ``r``, ``q̈``."""
         q, qd, t, p = self.q, self.qd, self.t, self.p
         Pq, Pqd, Pt, Pp = self.port_q, self.port_qd, self.port_t, self.port_p
         coords = tuple(self.coords)
-        mat = lambda name, unit, rows, cols=coords: Port(name, tuple(f"{r}|{c}" for r in rows for c in cols), unit,
-                                                        (len(rows), len(cols)))
-        Mport = mat("M", "kg | kg*m | kg*m^2", coords)
-        Cport = mat("C", "-", self.constraint_names)
+        Mport = self._matrix_port("M", "kg | kg*m | kg*m^2", coords)
+        Cport = self._matrix_port("C", "-", self.constraint_names)
         fport = Port("f", coords, "N | N*m")
         dport = Port("d", self.constraint_names, "m/s^2 | rad/s^2")
         qddport = Port("qdd", tuple(f"{c}_ddot" for c in coords), "m/s^2 | rad/s^2")
@@ -272,33 +288,35 @@ class FunctionSet:
                  [Pt, Pp], [t, p], [Port("r", self.drive_names), Port("r_dot", self.drive_names),
                                      Port("r_ddot", self.drive_names)],
                  [self.ref[:, 0], self.ref[:, 1], self.ref[:, 2]])
-
-        qdd, lam_j, lam_d = self._accelerations()
+        self.qdd_lam = self._accelerations()
         self.add("accelerations", "structured solve of the block system for qdd, lambda_j, lambda_d",
-                 [Pq, Pqd, Pt, Pp], [q, qd, t, p], [qddport, ljport, ldport], [qdd, lam_j, lam_d])
+                 [Pq, Pqd, Pt, Pp], [q, qd, t, p], [qddport, ljport, ldport], list(self.qdd_lam))
 
-        # The integrated state carries the work of the constraint forces and
-        # the dissipated energy, so the energy audit is as exact as RK4.
-        x = ca.vertcat(q, qd, ca.SX.sym("W", 2))
-        xnames = coords + Pqd.elements + ("W_constraint", "W_dissipated")
-        Px = Port("x", xnames, "state")
-        Pxdot = Port("x_dot", tuple(f"d/dt {s}" for s in xnames))
+    def _register_run(self, x, Px, Pxdot):
+        """What a run steps and records: ``rhs``, ``outputs``, ``energy``; returns the output names."""
+        q, qd, t, p = self.q, self.qd, self.t, self.p
+        qdd, lam_j, lam_d = self.qdd_lam
         rhs = self._state_derivative(qdd, lam_j, lam_d)
         self.add("rhs", "state derivative x_dot = [qd; qdd; P_constraint; P_dissipated]",
-                 [Px, Pt, Pp], [x, t, p], [Pxdot], [rhs])
+                 [Px, self.port_t, self.port_p], [x, t, p], [Pxdot], [rhs])
         y, names, units = self._outputs(x, lam_j, lam_d, self.Phi, self.Phi_dot)
         self.output_units = tuple(units)
         self.add("outputs", "recorded quantities (energies J, powers W, multipliers, tensions N, residuals, "
                  "support forces N)",
-                 [Px, Pt, Pp], [x, t, p], [Port("y", tuple(names), "see OUTPUT_UNITS")], [y])
+                 [Px, self.port_t, self.port_p], [x, t, p], [Port("y", tuple(names), "see OUTPUT_UNITS")], [y])
         self.add("energy", "kinetic energy of the whole system and of the load alone, J",
-                 [Pq, Pqd, Pp], [q, qd, p], [Port("E_kinetic", ("E_kinetic",), "J"), Port("E_load", ("E_load",), "J")],
+                 [self.port_q, self.port_qd, self.port_p], [q, qd, p],
+                 [Port("E_kinetic", ("E_kinetic",), "J"), Port("E_load", ("E_load",), "J")],
                  [self.Ek, self.Ek_load])
+        return names
 
-        # The same state derivative and outputs with the drive reference as an
-        # input instead of the law of the parameters: any drive profile (an
-        # optimised one, an input shaper's) runs through them, and the
-        # adjoint unit differentiates them for the optimiser.
+    def _register_driven(self, x, Px, Pxdot, names):
+        """``rhs`` and ``outputs`` with the drive reference as an input, and the mechanical energy.
+
+        Any drive profile (an optimised one, an input shaper's) runs through
+        them, and the adjoint unit differentiates them for the optimiser.
+        """
+        p, Pp = self.p, self.port_p
         nd = len(self.drive_names)
         u = ca.SX.sym("u", 3 * nd)
         Pu = Port("u", tuple(f"{k}_{dr}" for k in ("r", "r_dot", "r_ddot") for dr in self.drive_names),
@@ -315,13 +333,17 @@ class FunctionSet:
         self.add("mechanical_energy", "E_mechanical = E_kinetic + V_gravity + V_elastic and E_load (J) of a state",
                  [Px, Pp], [x, p], [Port("E_mechanical", ("E_mechanical",), "J"), Port("E_load", ("E_load",), "J")],
                  [self.Ek + self.Vg + self.Vel, self.Ek_load])
-        # Statics: exact Jacobian of the residual by CasADi's algorithmic
-        # differentiation (SymPy's own jacobian took ~40 s per variant).
-        z = ca.vertcat(q, self.lam)
-        znames = coords + tuple(f"lambda_{c}" for c in self.constraint_names)
+
+    def _register_statics(self):
+        """The statics residual and its exact Jacobian by CasADi's algorithmic differentiation.
+
+        (SymPy's own jacobian took ~40 s per variant.)
+        """
+        z = ca.vertcat(self.q, self.lam)
+        znames = tuple(self.coords) + tuple(f"lambda_{c}" for c in self.constraint_names)
         R = self.statics
         self.add("statics", "statics residual [f(q,0) - C^T lambda; Phi(q,0)] and its Jacobian w.r.t. z = [q; lambda]",
-                 [Port("z", znames), Pp], [z, p],
+                 [Port("z", znames), self.port_p], [z, self.p],
                  [Port("residual", znames), Port("jacobian", tuple(f"{a}|{b}" for a in znames for b in znames), "",
                                                   (len(znames), len(znames)))],
                  [R, ca.jacobian(R, z)])
