@@ -62,9 +62,10 @@ def _sin_cos(angle):
 def quintic(tau):
     """The quintic ``s = 10τ³ − 15τ⁴ + 6τ⁵``, ``s' = 30τ²(1 − τ)²``, ``s'' = 60τ(1 − τ)(1 − 2τ)`` in factored form.
 
-    ``τ`` is held (:func:`.lower.hold`), so the generated code computes it
-    once and these 17 operations from it; SymPy's expansion in ``t − t_start``
-    and powers of the window length took 45 per drive.
+    ``τ`` is held (:func:`.lower.hold`), so the generated code computes the
+    three from the one ``τ`` in 15 operations: 16 fewer a drive than SymPy's
+    expansion in ``t − t_start`` and powers of the window length.  (It rounds
+    differently from that expansion, by a unit in the last place.)
     """
     x = hold(tau)
     w = 1 - x
