@@ -437,25 +437,31 @@ CASES = {
                                       'stiffness = ["gravity", "gravity", "gravity"]\n'
                                       'damping = [["gravity"], "gravity", "gravity"]\n\n'),
         "supports[0].damping[0]", ["undefined parameter ['gravity']"]),
-    # -- loads
-    "no loads": (
-        G[:G.index("[loads.lumped]")],
-        "loads", ["missing (required)"]),
-    "empty loads table": (
-        G[:G.index("[loads.lumped]")] + "[loads]\n",
-        "loads", ["no load variants (allowed: one or more [loads.<name>] tables)"]),
-    "rope EA that is a number": (
-        edit(G, ('EA = "rope_EA"', "EA = 1.0e7")),
-        "loads.lumped.ropes[0].EA", ["(allowed: the name of a parameter, N)"]),
-    "rope between two machine points": (
-        edit(G, ('to = "load_attachment"', 'to = "tip"')),
-        "loads.lumped.ropes[0]", ["both ends are on body 'link': a rope runs between two bodies"]),
-    "neutral coordinate that is not the load's": (
-        edit(G, ("step = 1e-3", 'step = 1e-3\nneutral = ["luff"]')),
-        "loads.lumped.neutral[0]", ["'luff' is not a coordinate of the load (allowed: load_x, load_y, load_z)"]),
-    "variants naming no load": (
-        edit(G, ('title = "', 'variants = ["lumpd"]\ntitle = "')),
-        "variants", ["no load 'lumpd'; did you mean 'lumped'?"]),
+    # -- parents, products of inertia, a machine that nothing constrains
+    # the allowed parents are the bodies listed before this one (a parent must come first)
+    "unknown parent of the first body names no later body": (
+        edit(TWO, ('parent = "world"', 'parent = "post"')),
+        "bodies[0].parent", ["unknown parent 'post' (allowed: world)"]),
+    "unknown parent of the second body names the first": (
+        edit(TWO, ('parent = "link"', 'parent = "lnk"')),
+        "bodies[1].parent", ["unknown parent 'lnk'; did you mean 'link'? (allowed: world, link)"]),
+    # -- products of inertia
+    "impossible product of inertia": (  # eigenvalues of [[10, 40], [40, 20]] go negative
+        edit(TWO, ("principal = [0.1, 4.0, 4.0] }", "principal = [10, 20, 25], products = [40.0, 0, 0] }")),
+        "bodies[1].inertia.products", ["not a physical inertia", "principal moments are >= 0"]),
+    "products breaking the triangle inequality": (  # positive definite, but 1.991 > 0.909 + 1
+        edit(TWO, ("principal = [0.1, 4.0, 4.0] }", "principal = [1.0, 1.0, 1.9], products = [0, 0.3, 0] }")),
+        "bodies[1].inertia.products", ["principal moments [0.909167, 1.0, 1.99083]", "no more than the sum"]),
+    "products with an undefined parameter": (
+        edit(TWO, ("principal = [0.1, 4.0, 4.0] }", 'principal = [0.1, 4.0, 4.0], products = ["arm_Ixy", 0, 0] }')),
+        "bodies[1].inertia.products[0]", ["undefined parameter 'arm_Ixy'"]),
+    "products not three": (
+        edit(TWO, ("principal = [0.1, 4.0, 4.0] }", "principal = [0.1, 4.0, 4.0], products = [0, 0] }")),
+        "bodies[1].inertia.products", ["expected 3 entries, got 2"]),
+    # a machine with nothing to hold it: derive once failed here with a SymPy TypeError
+    "no drive and no cut joint": (
+        G[:G.index("[[drives]]")] + G[G.index("[loads.lumped]"):],
+        "drives", ["no drive and no cut joint", "allowed: at least one [[drives]] entry"]),
     # -- the file
     "unsupported format": (
         edit(G, ("format = 1", "format = 2")),

@@ -1,21 +1,27 @@
-"""Reading one field of a model file: the typed checks every section uses, and the file's constants.
+"""Reading one field of a model file: the context every section reader is given, and the file's constants.
 
-:class:`FieldReader` holds the file's name and fails with one line — the
-file, the field, what is wrong and what is allowed; its readers check a
-table's keys, a name, a number, an array, an expression in parameter names.
-The sections of the machine are read by :mod:`.machine_sections`, the loads and
-the whole file by :mod:`.reader`.
+:class:`FileContext` is what the section readers share, passed to each of
+them explicitly: the file's name and path, the typed checks of one field
+(a table's keys, a name, a number, an array, an expression in parameter
+names), each failing with one line — the file, the field, what is wrong and
+what is allowed — and :class:`Seen`, what the machine's sections read so far
+tell the later ones (the sections' materials, the links in segments and
+their springs).  The section readers are free functions in
+:mod:`.machine_sections`, :mod:`.body_sections`, :mod:`.inertia_sections`,
+:mod:`.flex_sections`, :mod:`.wind_sections` and :mod:`.load_sections`;
+:mod:`.reader` composes them into the whole file.
 """
 
 from __future__ import annotations
 
 import math
 import re
+from dataclasses import dataclass, field as _field
 from pathlib import Path
 
 from ...errors import UserError, did_you_mean
 from .. import expressions
-from ..elements import Body, Point
+from ..elements import Body, JointSpring, Point
 
 FORMAT = 1
 MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
@@ -54,13 +60,35 @@ def _kind(value) -> str:
     return {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "a list",
             dict: "a table"}.get(type(value), type(value).__name__)
 
-class FieldReader:
-    """Reads the fields of one model file; every ``fail`` is one line: file, field, what is wrong and
-    what is allowed."""
+@dataclass
+class Seen:
+    """What the machine's sections read so far tell the later ones (fresh for each reading of a machine).
+
+    Attributes
+    ----------
+    materials : section name -> ``{"E", "G", "J_t"}`` (Pa, Pa, m^4) of the ``[sections]`` that give ``E``
+    segmented : link name -> ``(Division, axis index)`` of the bodies in ``segments``
+    segment_springs : the spring-dampers joining the elements of the links in segments
+    """
+
+    materials: dict = _field(default_factory=dict)
+    segmented: dict = _field(default_factory=dict)
+    segment_springs: list[JointSpring] = _field(default_factory=list)
+
+
+class FileContext:
+    """The reading of one model file, given to every section reader: its name, its path, the typed checks
+    of one field and what the sections read so far have seen; every ``fail`` is one line: file, field,
+    what is wrong and what is allowed."""
 
     def __init__(self, shown: str, path: Path):
-        self.shown = shown
+        self.shown = shown  # the name errors give: a shipped model's file name, else the path as given
         self.path = path
+        self.seen = Seen()
+
+    def begin_machine(self) -> None:
+        """Forget what an earlier reading of a machine saw (a base file's machine is read twice: extends)."""
+        self.seen = Seen()
 
     def fail(self, field: str, message: str):
         raise UserError(f"{self.shown}: {field}: {message}")
@@ -170,7 +198,6 @@ class FieldReader:
                 self.fail(field, f"duplicate {what} name {n!r}")
             seen.add(n)
 
-    # -- the file ----------------------------------------------------------------
 
 def _evaluate(value, values: dict) -> float:
     """A checked expression at the parameter defaults, in double precision."""

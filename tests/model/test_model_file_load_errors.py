@@ -1,8 +1,12 @@
-"""More bad model files (issue 20): one line naming the file, the field and what is allowed; exit code 2.
+"""Bad loads in model files: one line naming the file, the field and what is allowed; exit code 2.
 
-The cases are small edits of the one-link machine of ``docs/model-format.md``
-(:mod:`test_model_file_errors` holds it and the helpers), read through the
-real command line, ``cranegen describe VARIANT --model FILE``.
+The loads' part of :mod:`test_model_file_errors` (which holds the good
+machine and the helpers; the machine's sections and the file as a whole are
+checked there): the loads table, ropes, winch drums, hook blocks (more
+bodies in a load, ropes between any two bodies).  Each case is a small edit
+of the one-link machine of ``docs/model-format.md`` or of the tower crane of
+``examples/models/tower-crane.toml``, read through the real command line,
+``cranegen describe VARIANT --model FILE``.
 """
 
 from __future__ import annotations
@@ -10,10 +14,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from test_model_file_errors import ARM, _check_one_line, before, describe, edit, good_model
+from test_model_file_errors import _check_one_line, describe, edit, good_model
 
 G = good_model()
-TWO = before(G, "[points]\n", ARM)  # link, then arm on the link's tip
 # the tower crane: a slewing jib, a trolley and a hoist rope on a winch drum
 TOWER_FILE = (Path(__file__).resolve().parents[2] / "examples" / "models" / "tower-crane.toml").read_text()
 TOWER = TOWER_FILE[:TOWER_FILE.index("\n# The hook block (150 kg)")]  # the machine and its lumped load
@@ -22,26 +25,25 @@ TOWER_HOOK = TOWER_FILE[:TOWER_FILE.index("\n# The hook block and a 2 t box")]
 WINCH = 'winch = { coordinate = "winch", radius = "drum_radius" }'
 
 CASES = {
-    # the allowed parents are the bodies listed before this one (a parent must come first)
-    "unknown parent of the first body names no later body": (
-        edit(TWO, ('parent = "world"', 'parent = "post"')),
-        "bodies[0].parent", ["unknown parent 'post' (allowed: world)"]),
-    "unknown parent of the second body names the first": (
-        edit(TWO, ('parent = "link"', 'parent = "lnk"')),
-        "bodies[1].parent", ["unknown parent 'lnk'; did you mean 'link'? (allowed: world, link)"]),
-    # -- products of inertia
-    "impossible product of inertia": (  # eigenvalues of [[10, 40], [40, 20]] go negative
-        edit(TWO, ("principal = [0.1, 4.0, 4.0] }", "principal = [10, 20, 25], products = [40.0, 0, 0] }")),
-        "bodies[1].inertia.products", ["not a physical inertia", "principal moments are >= 0"]),
-    "products breaking the triangle inequality": (  # positive definite, but 1.991 > 0.909 + 1
-        edit(TWO, ("principal = [0.1, 4.0, 4.0] }", "principal = [1.0, 1.0, 1.9], products = [0, 0.3, 0] }")),
-        "bodies[1].inertia.products", ["principal moments [0.909167, 1.0, 1.99083]", "no more than the sum"]),
-    "products with an undefined parameter": (
-        edit(TWO, ("principal = [0.1, 4.0, 4.0] }", 'principal = [0.1, 4.0, 4.0], products = ["arm_Ixy", 0, 0] }')),
-        "bodies[1].inertia.products[0]", ["undefined parameter 'arm_Ixy'"]),
-    "products not three": (
-        edit(TWO, ("principal = [0.1, 4.0, 4.0] }", "principal = [0.1, 4.0, 4.0], products = [0, 0] }")),
-        "bodies[1].inertia.products", ["expected 3 entries, got 2"]),
+    # -- the loads table, ropes, neutral coordinates, variants
+    "no loads": (
+        G[:G.index("[loads.lumped]")],
+        "loads", ["missing (required)"]),
+    "empty loads table": (
+        G[:G.index("[loads.lumped]")] + "[loads]\n",
+        "loads", ["no load variants (allowed: one or more [loads.<name>] tables)"]),
+    "rope EA that is a number": (
+        edit(G, ('EA = "rope_EA"', "EA = 1.0e7")),
+        "loads.lumped.ropes[0].EA", ["(allowed: the name of a parameter, N)"]),
+    "rope between two machine points": (
+        edit(G, ('to = "load_attachment"', 'to = "tip"')),
+        "loads.lumped.ropes[0]", ["both ends are on body 'link': a rope runs between two bodies"]),
+    "neutral coordinate that is not the load's": (
+        edit(G, ("step = 1e-3", 'step = 1e-3\nneutral = ["luff"]')),
+        "loads.lumped.neutral[0]", ["'luff' is not a coordinate of the load (allowed: load_x, load_y, load_z)"]),
+    "variants naming no load": (
+        edit(G, ('title = "', 'variants = ["lumpd"]\ntitle = "')),
+        "variants", ["no load 'lumpd'; did you mean 'lumped'?"]),
     # -- hoisting: a rope on a winch
     "winch without a drive": (  # the d2 table taken out: the drum would spin free
         edit(TOWER, ('[[drives]]\nname = "d2"\ncoordinate = "winch"\nphase = "hoisting"\n'
@@ -89,10 +91,6 @@ CASES = {
         edit(TOWER_HOOK, ('hook_eye = { body = "hook", position = [0, 0, 0] }\nload_eye',
                           'hook_eye = { body = "hok", position = [0, 0, 0] }\nload_eye')),
         "loads.hook.points.hook_eye.body", ["unknown body 'hok'; did you mean 'hook'? (allowed: load, hook)"]),
-    # a machine with nothing to hold it: derive once failed here with a SymPy TypeError
-    "no drive and no cut joint": (
-        G[:G.index("[[drives]]")] + G[G.index("[loads.lumped]"):],
-        "drives", ["no drive and no cut joint", "allowed: at least one [[drives]] entry"]),
 }
 
 
