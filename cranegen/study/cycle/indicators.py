@@ -161,52 +161,16 @@ def phase_indicators(t, energy, windows) -> list[dict]:
     results: list[dict] = []
     previous_end = -np.inf
     for phase, window in enumerate(windows, start=1):
-        try:
-            name, t_start, t_end = window
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"window {phase} must be a (name, t_start, t_end) tuple, got "
-                f"{window!r}"
-            ) from None
-        t_start, t_end = float(t_start), float(t_end)
-        label = f"window {phase} ({name!r}, {t_start} s to {t_end} s)"
-
-        if not t_end > t_start:
-            raise ValueError(f"{label} is empty: t_end must be greater than t_start")
-        if t_start < previous_end - tolerance:
-            raise ValueError(
-                f"{label} starts before the previous window ends at "
-                f"{previous_end} s; windows must be in order and not overlap"
-            )
-        if t_start < t[0] - tolerance or t_end > t[-1] + tolerance:
-            raise ValueError(
-                f"{label} lies outside the recorded data, which spans "
-                f"{t[0]} s to {t[-1]} s"
-            )
-
+        name, t_start, t_end = _checked_window(phase, window, previous_end, t, tolerance)
         inside = window_samples(t, t_start, t_end)
         t_phase = t[inside]
         e_phase = energy[inside]
         if t_phase.size < 2:
             raise ValueError(
-                f"{label} holds {t_phase.size} sample(s); at least 2 are needed "
-                "for the integral mean"
+                f"{_window_label(phase, name, t_start, t_end)} holds {t_phase.size} sample(s); at least 2 are "
+                "needed for the integral mean"
             )
-
-        # Trapezoidal rule written out, so the result does not depend on the
-        # numpy version's name for it (trapz / trapezoid).
-        integral = float(np.sum(0.5 * (e_phase[1:] + e_phase[:-1]) * np.diff(t_phase)))
-        # A window end off the grid: the piece between it and the nearest sample inside, with E there
-        # interpolated linearly between the samples around it (the trapezoidal rule's own assumption),
-        # so that the mean is eq. (5)'s, over exactly [t_i, t_f].
-        span = float(t_phase[-1] - t_phase[0])
-        for edge, sample, e_sample in ((t_start, t_phase[0], e_phase[0]), (t_end, t_phase[-1], e_phase[-1])):
-            gap = abs(float(sample) - edge)
-            if gap > tolerance:
-                e_edge = float(np.interp(edge, t, energy))
-                integral += 0.5 * (e_edge + float(e_sample)) * gap
-                span += gap
-        e_mean = integral / span
+        e_mean = _window_mean(t, energy, t_phase, e_phase, t_start, t_end, tolerance)
         e_dev = float(np.mean(np.abs(e_phase - e_mean)))
 
         results.append(
@@ -223,6 +187,61 @@ def phase_indicators(t, energy, windows) -> list[dict]:
         )
         previous_end = t_end
     return results
+
+
+def _window_label(phase: int, name, t_start: float, t_end: float) -> str:
+    """How an error names a window: its number, name and bounds (s)."""
+    return f"window {phase} ({name!r}, {t_start} s to {t_end} s)"
+
+
+def _checked_window(phase: int, window, previous_end: float, t: np.ndarray,
+                    tolerance: float) -> tuple[object, float, float]:
+    """``(name, t_start, t_end)`` of window number ``phase``: not empty, after the previous one (which ends
+    at ``previous_end``, s) and within the recorded times ``t``, to ``tolerance`` (s); else a ValueError."""
+    try:
+        name, t_start, t_end = window
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"window {phase} must be a (name, t_start, t_end) tuple, got "
+            f"{window!r}"
+        ) from None
+    t_start, t_end = float(t_start), float(t_end)
+    label = _window_label(phase, name, t_start, t_end)
+
+    if not t_end > t_start:
+        raise ValueError(f"{label} is empty: t_end must be greater than t_start")
+    if t_start < previous_end - tolerance:
+        raise ValueError(
+            f"{label} starts before the previous window ends at "
+            f"{previous_end} s; windows must be in order and not overlap"
+        )
+    if t_start < t[0] - tolerance or t_end > t[-1] + tolerance:
+        raise ValueError(
+            f"{label} lies outside the recorded data, which spans "
+            f"{t[0]} s to {t[-1]} s"
+        )
+    return name, t_start, t_end
+
+
+def _window_mean(t: np.ndarray, energy: np.ndarray, t_phase: np.ndarray, e_phase: np.ndarray, t_start: float,
+                 t_end: float, tolerance: float) -> float:
+    """Ē = 1/(t_f - t_i) ∫ E dt (J) over the window ``[t_start, t_end]`` (s), eq. (5), from its samples
+    ``t_phase``, ``e_phase`` (E linear between samples; an end off the grid by more than ``tolerance`` adds
+    the piece between it and the nearest sample inside, E interpolated there from ``t``, ``energy``)."""
+    # Trapezoidal rule written out, so the result does not depend on the
+    # numpy version's name for it (trapz / trapezoid).
+    integral = float(np.sum(0.5 * (e_phase[1:] + e_phase[:-1]) * np.diff(t_phase)))
+    # A window end off the grid: the piece between it and the nearest sample inside, with E there
+    # interpolated linearly between the samples around it (the trapezoidal rule's own assumption),
+    # so that the mean is eq. (5)'s, over exactly [t_i, t_f].
+    span = float(t_phase[-1] - t_phase[0])
+    for edge, sample, e_sample in ((t_start, t_phase[0], e_phase[0]), (t_end, t_phase[-1], e_phase[-1])):
+        gap = abs(float(sample) - edge)
+        if gap > tolerance:
+            e_edge = float(np.interp(edge, t, energy))
+            integral += 0.5 * (e_edge + float(e_sample)) * gap
+            span += gap
+    return integral / span
 
 
 def relative_deviation(x_variant, x_lumped):

@@ -10,14 +10,13 @@ The functions reproduce the paper's Figures 3-8:
 
 Every figure shades the phase windows and labels them (1 lifting,
 2 telescoping, ...), is saved at 120 dpi and closed, so that a batch run
-does not accumulate open figures. Energies come in J and are plotted in kJ,
-the unit of the paper's tables.
+does not accumulate open figures (the look they share: :mod:`.figure_style`).
+Energies come in J and are plotted in kJ, the unit of the paper's tables.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from contextlib import contextmanager
 from pathlib import Path
 
 import matplotlib
@@ -29,9 +28,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
-from ...files import write_atomic  # noqa: E402
 from ..cycle.machine import Machine, machine_of  # noqa: E402
 from ..cycle.indicators import INDICATOR_KEYS, window_samples  # noqa: E402
+from .figure_style import (DPI, _LABEL_BOX, _QUANTITY_NAMES, _QUANTITY_SYMBOLS, _as_series, _as_time,  # noqa: E402, F401
+                           _bar_colour, _closing, _save, _shade_phases, _variant_rank, _variant_style)
 
 __all__ = [
     "plot_drives",
@@ -40,120 +40,6 @@ __all__ = [
     "plot_deviation_illustration",
     "plot_per_phase",
 ]
-
-DPI = 120
-
-# One light colour per phase, the same in every figure, so a reader can match
-# phases between figures at a glance.
-_PHASE_COLOURS = ("#4c72b0", "#55a868", "#c44e52", "#8172b2", "#ccb974")
-_PHASE_ALPHA = 0.10
-
-# Fixed style per load variant: the curves often lie on top of each other, so
-# they differ in dash pattern as well as colour.
-_VARIANT_STYLES = {
-    "lumped": {"color": "black", "linestyle": "-"},
-    "sphere": {"color": "tab:blue", "linestyle": "--"},
-    "box": {"color": "tab:red", "linestyle": ":"},
-}
-
-# Value labels sit on top of curves; a translucent white box keeps them legible.
-_LABEL_BOX = {
-    "boxstyle": "round,pad=0.15", "facecolor": "white", "edgecolor": "none", "alpha": 0.8,
-}
-
-_QUANTITY_SYMBOLS = {
-    "E_max": r"$E_{max}$",
-    "E_mean": r"$\bar{E}$",
-    "E_dev": r"$\hat{E}$",
-}
-_QUANTITY_NAMES = {
-    "E_max": "maximum",
-    "E_mean": "integral mean",
-    "E_dev": "average deviation from the integral mean",
-}
-
-
-def _shade_phases(ax, windows: Sequence, label: bool = True) -> None:
-    """Shade each phase window and, optionally, write its number and name.
-
-    The labels sit inside the top of the axes, over headroom added above the
-    data, so that they never hide a curve.
-    """
-    for index, (name, t_start, t_end) in enumerate(windows):
-        colour = _PHASE_COLOURS[index % len(_PHASE_COLOURS)]
-        ax.axvspan(t_start, t_end, color=colour, alpha=_PHASE_ALPHA, linewidth=0, zorder=0)
-        ax.axvline(t_start, color="0.6", linewidth=0.6, zorder=0.5)
-    if windows:
-        ax.axvline(windows[-1][2], color="0.6", linewidth=0.6, zorder=0.5)
-    if not label:
-        return
-    low, high = ax.get_ylim()
-    ax.set_ylim(low, high + 0.22 * (high - low))
-    for index, (name, t_start, t_end) in enumerate(windows):
-        # x in data units, y in axes units: the label stays at the top
-        # whatever the data range.
-        ax.text(
-            0.5 * (t_start + t_end),
-            0.985,
-            f"{index + 1}\n{name}",
-            transform=ax.get_xaxis_transform(),
-            ha="center",
-            va="top",
-            fontsize=8,
-            color="0.25",
-        )
-
-
-def _as_time(t) -> np.ndarray:
-    t = np.asarray(t, dtype=float)
-    if t.ndim != 1 or t.size < 2:
-        raise ValueError(f"t must be a 1-D array of at least 2 times, got shape {t.shape}")
-    return t
-
-
-def _as_series(t: np.ndarray, values, what: str) -> np.ndarray:
-    values = np.asarray(values, dtype=float)
-    if values.shape != t.shape:
-        raise ValueError(f"{what} has shape {values.shape} but t has shape {t.shape}")
-    return values
-
-
-@contextmanager
-def _closing(fig):
-    """Close ``fig`` when the block ends, also when it raises.
-
-    pyplot keeps every figure alive until closed; a batch of runs, or one bad
-    input, must not leave figures behind.
-    """
-    try:
-        yield fig
-    finally:
-        plt.close(fig)
-
-
-def _save(fig, path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # atomic, like every result file; the format is named because the temporary file has no .png suffix
-    return write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=DPI, format=path.suffix.lstrip(".") or "png"))
-
-
-def _variant_style(variant: str, index: int, machine: Machine) -> dict:
-    """Line style of a variant; unknown variants take the next default colour."""
-    style = {"color": f"C{index % 10}", "linestyle": "-"} | _VARIANT_STYLES.get(variant, {})
-    return style | {"label": machine.variant_label(variant) if variant in machine.variants else variant}
-
-
-def _variant_rank(variant: str, machine: Machine) -> tuple:
-    # The paper's order first, any other variant after them alphabetically.
-    order = machine.variants
-    known = order.index(variant) if variant in order else len(order)
-    return (known, variant)
-
-
-def _bar_colour(variant: str, index: int, machine: Machine) -> str:
-    # Black bars swallow the white hatching; the reference is grey instead.
-    return "0.35" if variant == "lumped" else _variant_style(variant, index, machine)["color"]
 
 
 def plot_drives(t, drives: Mapping[str, tuple], windows: Sequence, path) -> Path:
@@ -458,16 +344,8 @@ def plot_per_phase(
     # Bars grouped mass-major within a phase (1000 kg: lumped, sphere, box;
     # then 2000 kg ...), with a small gap between the mass sub-groups.
     series = [(mass, variant) for mass in masses for variant in variants]
-    bar_width = 0.8 / (len(series) + 0.5 * (len(masses) - 1))
-    offsets = []
-    position = -0.4
-    for index, (mass, _) in enumerate(series):
-        if index > 0 and mass != series[index - 1][0]:
-            position += 0.5 * bar_width
-        offsets.append(position + 0.5 * bar_width)
-        position += bar_width
+    bar_width, offsets = _bar_offsets(series, masses)
 
-    hatches = ["", "///", "...", "xx"]
     fig, ax = plt.subplots(figsize=(10, 5), layout="constrained")
     with _closing(fig):
         x = np.arange(len(phases), dtype=float)
@@ -477,7 +355,7 @@ def plot_per_phase(
                 x + offset, heights, width=bar_width,
                 color=_bar_colour(variant, variants.index(variant), machine),
                 alpha=0.85, edgecolor="white", linewidth=0.5,
-                hatch=hatches[masses.index(mass) % len(hatches)],
+                hatch=_HATCHES[masses.index(mass) % len(_HATCHES)],
             )
             # Phases differ tenfold in energy; printed values keep the small bars
             # readable without a log axis.
@@ -494,21 +372,42 @@ def plot_per_phase(
             title
             or f"{symbol}: {_QUANTITY_NAMES[quantity]} of the load kinetic energy per phase"
         )
-        # Two short legends instead of one long one: colour = variant,
-        # hatching = load mass.
-        variant_handles = [
-            Patch(
-                facecolor=_bar_colour(v, i, machine), alpha=0.85, label=_variant_style(v, i, machine)["label"],
-            )
-            for i, v in enumerate(variants)
-        ]
-        mass_handles = [
-            Patch(facecolor="white", edgecolor="0.3", hatch=hatches[i % len(hatches)],
-                  label=f"{mass:g} kg")
-            for i, mass in enumerate(masses)
-        ]
-        # Figure-level "outside" legends, so the constrained layout makes room
-        # for both instead of clipping one.
-        fig.legend(handles=variant_handles, title=legend_title, loc="outside right upper")
-        fig.legend(handles=mass_handles, title="load mass", loc="outside right lower")
+        _per_phase_legends(fig, variants, masses, machine, legend_title)
         return _save(fig, path)
+
+
+#: the hatching of the bars of each load mass, in the order of the masses
+_HATCHES = ["", "///", "...", "xx"]
+
+
+def _bar_offsets(series: list[tuple[float, str]], masses: list[float]) -> tuple[float, list[float]]:
+    """The width of one bar and the offset of each bar of ``series`` from its phase's tick (in tick
+    spacings): the bars fill 0.8 of the spacing, with half a bar's gap between the mass sub-groups."""
+    bar_width = 0.8 / (len(series) + 0.5 * (len(masses) - 1))
+    offsets = []
+    position = -0.4
+    for index, (mass, _) in enumerate(series):
+        if index > 0 and mass != series[index - 1][0]:
+            position += 0.5 * bar_width
+        offsets.append(position + 0.5 * bar_width)
+        position += bar_width
+    return bar_width, offsets
+
+
+def _per_phase_legends(fig, variants: list[str], masses: list[float], machine: Machine, legend_title: str) -> None:
+    """Two short legends instead of one long one: colour = variant, hatching = load mass."""
+    variant_handles = [
+        Patch(
+            facecolor=_bar_colour(v, i, machine), alpha=0.85, label=_variant_style(v, i, machine)["label"],
+        )
+        for i, v in enumerate(variants)
+    ]
+    mass_handles = [
+        Patch(facecolor="white", edgecolor="0.3", hatch=_HATCHES[i % len(_HATCHES)],
+              label=f"{mass:g} kg")
+        for i, mass in enumerate(masses)
+    ]
+    # Figure-level "outside" legends, so the constrained layout makes room
+    # for both instead of clipping one.
+    fig.legend(handles=variant_handles, title=legend_title, loc="outside right upper")
+    fig.legend(handles=mass_handles, title="load mass", loc="outside right lower")
