@@ -107,29 +107,61 @@ def calibrate(out: str | Path, machine=None, *, scenario=None, targets: str | No
         problem = Problem(space, chosen, ev, emphasis)
         log(f"calibrate: {len(chosen)} targets, {len(space)} unknowns; stage 1: {samples} Sobol cycles "
             f"({len(ev.cache)} runs already in {out / 'evaluations.jsonl'})")
-        sample(problem, samples, seed, log)
-        start_points = [space.clip(space.values_of(base))] + [space.clip(s) for s in seeds]
-        ranked = sorted(problem.history, key=lambda h: worst(h[1]))
-        start_points += [v for v, _e in ranked[: max(0, starts - len(start_points))]]
-        # every start as a whole cycle first: the causal pass evaluates cut runs only, so without this the
-        # start (the committed calibration) might never enter the history, and a rerun could end worse
-        problem.evaluate(start_points)
-        for k, start in enumerate(start_points, 1):
-            log(f"stage 2: refinement {k}/{len(start_points)}")
-            refine(problem, start, iterations, rounds, log, causal)
-        best, err = problem.best()
-        log(f"best: worst error {100 * worst(err):.2f} % (E_max {100 * worst(_of(chosen, err, 'E_max')):.2f} %), "
-            f"merit {100 * problem.merit(err):.2f} %, rms log-ratio {rms_log(err):.4f}")
-        fits = ident.near_best(problem, tolerance)
-        log(f"stage 3: {len(fits)} fits within {100 * tolerance:g} point(s) of the best")
-        block = Block(problem, space.names, problem.targets, best)
-        sigma = ident.local_std(problem, best, block.jac(space.to_unit(best)))
-        unknown_rows = ident.spreads(problem, fits, sigma)
-        band_points = ident.spread_out(space, fits, band_fits)
-        predicted = [v for v in PREDICTED if v in machine.variants]
-        band = ident.prediction_band(ev, problem, band_points, predicted, MASSES, log) if predicted else []
+        best, err, start_points = _search(problem, space, base, samples, seed, starts, seeds, iterations, rounds,
+                                          log, causal)
+        fits, unknown_rows, band_points, band = _identify(problem, ev, space, best, tolerance, band_fits, machine,
+                                                          log)
         runs = ev.runs
-    record = {
+    search = {"samples": samples, "seed": seed, "starts": len(start_points), "iterations": iterations,
+              "rounds": rounds, "evaluated_cycles": len(problem.history), "runs_made": runs,
+              "seconds": round(time.perf_counter() - t0, 1)}
+    record = _record(problem, space, chosen, best, err, emphasis, fits, tolerance, unknown_rows, band,
+                     band_points, search)
+    _write_outputs(out, record, unknown_rows, band, runs, log)
+    return record
+
+
+def _search(problem: Problem, space: Space, base, samples: int, seed: int, starts: int, seeds, iterations: int,
+            rounds: int, log, causal: bool) -> tuple:
+    """Stages 1 and 2: Sobol samples, then a refinement from each start (the base scenario's cycle, the
+    ``seeds`` and the best samples); ``(best values, their errors, the starts)``."""
+    sample(problem, samples, seed, log)
+    start_points = [space.clip(space.values_of(base))] + [space.clip(s) for s in seeds]
+    ranked = sorted(problem.history, key=lambda h: worst(h[1]))
+    start_points += [v for v, _e in ranked[: max(0, starts - len(start_points))]]
+    # every start as a whole cycle first: the causal pass evaluates cut runs only, so without this the
+    # start (the committed calibration) might never enter the history, and a rerun could end worse
+    problem.evaluate(start_points)
+    for k, start in enumerate(start_points, 1):
+        log(f"stage 2: refinement {k}/{len(start_points)}")
+        refine(problem, start, iterations, rounds, log, causal)
+    best, err = problem.best()
+    log(f"best: worst error {100 * worst(err):.2f} % (E_max {100 * worst(_of(problem.targets, err, 'E_max')):.2f} %), "
+        f"merit {100 * problem.merit(err):.2f} %, rms log-ratio {rms_log(err):.4f}")
+    return best, err, start_points
+
+
+def _identify(problem: Problem, ev: Evaluator, space: Space, best: dict, tolerance: float, band_fits: int,
+              machine, log) -> tuple[list, list[dict], list, list[dict]]:
+    """Stage 3: the fits within ``tolerance`` of the best, each unknown's spread over them, and the
+    sphere's and box's prediction band over ``band_fits`` of them; ``(fits, unknown rows, band points,
+    band rows)``."""
+    fits = ident.near_best(problem, tolerance)
+    log(f"stage 3: {len(fits)} fits within {100 * tolerance:g} point(s) of the best")
+    block = Block(problem, space.names, problem.targets, best)
+    sigma = ident.local_std(problem, best, block.jac(space.to_unit(best)))
+    unknown_rows = ident.spreads(problem, fits, sigma)
+    band_points = ident.spread_out(space, fits, band_fits)
+    predicted = [v for v in PREDICTED if v in machine.variants]
+    band = ident.prediction_band(ev, problem, band_points, predicted, MASSES, log) if predicted else []
+    return fits, unknown_rows, band_points, band
+
+
+def _record(problem: Problem, space: Space, chosen, best: dict, err, emphasis, fits, tolerance: float,
+            unknown_rows: list[dict], band: list[dict], band_points, search: dict) -> dict:
+    """The record ``calibration.json`` holds: the objective, the best fit target by target, the unknowns'
+    spreads, the prediction band and how the search went."""
+    return {
         "what": "the cycle's unknowns fitted to the paper's lumped-mass numbers (docs/calibration.md)",
         "objective": "reported: worst |X/X* - 1|; searched: sum of w_i ln(X_i/X*_i)^2 with Lawson's weights",
         "emphasis": emphasis or {},
@@ -146,10 +178,12 @@ def calibrate(out: str | Path, machine=None, *, scenario=None, targets: str | No
         "tolerance": tolerance,
         "prediction_band": band,
         "band_fits": band_points,
-        "search": {"samples": samples, "seed": seed, "starts": len(start_points), "iterations": iterations,
-                   "rounds": rounds, "evaluated_cycles": len(problem.history), "runs_made": runs,
-                   "seconds": round(time.perf_counter() - t0, 1)},
+        "search": search,
     }
+
+
+def _write_outputs(out: Path, record: dict, unknown_rows: list[dict], band: list[dict], runs: int, log) -> None:
+    """``calibration.json`` and its tables: ``fit.csv``, ``unknowns.csv`` and (with a band) ``predictions.csv``."""
     write_json(out / "calibration.json", record)
     _write_csv(out / "fit.csv", record["fit"])
     _write_csv(out / "unknowns.csv", unknown_rows)
@@ -157,7 +191,6 @@ def calibrate(out: str | Path, machine=None, *, scenario=None, targets: str | No
         _write_csv(out / "predictions.csv", band)
     log(f"calibrate: {out / 'calibration.json'}, fit.csv, unknowns.csv, predictions.csv "
         f"({runs} runs made, {record['search']['seconds']:.0f} s)")
-    return record
 
 
 def _of(targets, errors, indicator: str) -> list[float]:
