@@ -1,6 +1,6 @@
 """``cranegen sweep``: many runs of the work cycle on a dask cluster, results on disk as they arrive.
 
-The pipeline, one stage per line of :func:`run_sweep`:
+The pipeline, in the stages of :func:`run_sweep` (each a function below):
 
 1. read the sweep file and expand it into runs, each with its ``run_id``
    (:mod:`cranegen.study.sweep.plan`);
@@ -8,8 +8,9 @@ The pipeline, one stage per line of :func:`run_sweep`:
    (:mod:`cranegen.study.sweep.store`);
 3. record the runs the scenario rejected as ``bad_input`` rows;
 4. compile the variants' code once, on the client, before any worker starts;
-5. start a ``LocalCluster`` (or connect to ``--scheduler``) and load the
-   generated code in every worker (:class:`~cranegen.study.sweep.worker.WarmUp`);
+5. start a ``LocalCluster`` (or connect to ``--scheduler``, or start Slurm
+   jobs: :mod:`cranegen.study.sweep.cluster`) and load the generated code in
+   every worker (:class:`~cranegen.study.sweep.worker.WarmUp`);
 6. pack the runs into batches of about :data:`BATCH_SECONDS` of work and
    submit them, longest first;
 7. write each finished batch as a part file, consolidate ``runs.parquet`` /
@@ -27,10 +28,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
-import logging
 import math
-import os
-import shutil
 import signal
 import sys
 import time
@@ -42,15 +40,9 @@ from ..cycle.progress import Progress as _SharedProgress
 from .plan import RunSpec, SweepPlan, load_sweep
 from .store import ResultStore
 from .worker import WarmUp, run_package_batch, warm
+# where the runs go; importable from here as before (the CLI and the studies import them from run)
+from .cluster import SLURM_DEFAULTS, check_cluster, cluster_options, dask_client, scheduler_address  # noqa: F401
 
-#: the address forms --scheduler takes
-ADDRESS_FORMS = "tcp://HOST:PORT, tls://HOST:PORT or HOST:PORT (PORT 1-65535)"
-#: how long the client tries to reach a --scheduler before it gives up
-CONNECT_TIMEOUT = "20s"
-#: batch systems whose jobs can hold a sweep's workers (dask-jobqueue)
-CLUSTERS = ("slurm",)
-#: a Slurm job's defaults: one single-threaded worker process per core, as a local cluster has
-SLURM_DEFAULTS = {"cores": 1, "processes": 1, "memory": "2GB", "walltime": "01:00:00"}
 #: warn when no worker has been connected for this long, and again as often (s)
 NO_WORKER_SECONDS = 10.0
 
@@ -133,137 +125,6 @@ class Progress(_SharedProgress):
 
 # -- the cluster -------------------------------------------------------------------------
 
-def default_workers() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
-
-
-def cluster_options(pairs) -> dict:
-    """``--cluster-option NAME=VALUE`` lines as keywords of the jobqueue cluster (a number where it reads as one)."""
-    out = {}
-    for text in pairs or ():
-        name, eq, value = text.partition("=")
-        if not eq or not name.strip() or not value.strip():
-            raise UserError(f"--cluster-option {text!r}: expected NAME=VALUE, e.g. queue=debug, cores=4, "
-                            f"memory=8GB, walltime=02:00:00 (the keywords of dask_jobqueue.SLURMCluster)")
-        value = value.strip()
-        for cast in (int, float):
-            try:
-                value = cast(value)
-                break
-            except ValueError:
-                continue
-        out[name.strip()] = value
-    return out
-
-
-def check_cluster(cluster: str | None, options: dict | None = None, jobs: int | None = None) -> None:
-    """Fail early, before anything is created, on a batch system that cannot be used here."""
-    if cluster is None:
-        if options:
-            raise UserError("--cluster-option is for --cluster slurm (the keywords of its jobs)")
-        if jobs is not None:
-            raise UserError("--cluster-jobs is for --cluster slurm (how many batch jobs hold workers)")
-        return
-    if cluster not in CLUSTERS:
-        raise UserError(f"--cluster {cluster!r}: unknown batch system (allowed: {', '.join(CLUSTERS)})")
-    if shutil.which("sbatch") is None:
-        raise UserError("--cluster slurm: sbatch not found on PATH; run on a Slurm login node (or bring one up "
-                        "with benchmarks/slurm_sweep.sh)")
-    try:
-        import dask_jobqueue  # noqa: F401
-    except ImportError:
-        raise UserError("--cluster slurm needs dask-jobqueue: pip install dask-jobqueue") from None
-
-
-@contextlib.contextmanager
-def _slurm_client(options: dict, jobs: int, log_directory: str | None = None):
-    """A SLURMCluster of ``jobs`` jobs (each ``processes`` workers) and its client; the jobs end with it."""
-    from dask_jobqueue import SLURMCluster
-    from distributed import Client
-
-    from ...engine.compiler import cache_dir
-
-    settings = {**SLURM_DEFAULTS, **options}
-    # the workers find the compiled code where the client compiled it
-    settings.setdefault("job_script_prologue", [f"export CRANEGEN_CACHE={cache_dir()}"])
-    if log_directory is not None:  # the jobs' own output, not in the folder the command was started from
-        settings.setdefault("log_directory", log_directory)
-    try:
-        cluster = SLURMCluster(**settings)
-    except (TypeError, ValueError) as err:
-        raise UserError(f"--cluster-option: {err}") from None
-    with cluster, Client(cluster) as c:
-        cluster.scale(jobs=jobs)
-        yield c
-
-
-@contextlib.contextmanager
-def dask_client(workers: int | None = None, scheduler: str | None = None, client=None,
-                cluster: str | None = None, options: dict | None = None, jobs: int | None = None,
-                log_directory: str | None = None):
-    """A dask ``Client``: ``client`` as given, one to ``scheduler``, one of a batch system's jobs (``cluster``
-    "slurm", with ``options`` and ``jobs``), or a LocalCluster started and closed here."""
-    if client is not None:
-        yield client
-        return
-    from distributed import Client, LocalCluster
-
-    if cluster is not None:
-        check_cluster(cluster, options, jobs)
-        with _slurm_client(options or {}, jobs or 1, log_directory) as c:
-            yield c
-        return
-
-    if scheduler is not None:
-        scheduler = scheduler_address(scheduler)
-        try:
-            c = Client(scheduler, timeout=CONNECT_TIMEOUT)
-        except (OSError, TimeoutError) as err:
-            raise UserError(f"--scheduler {scheduler!r}: cannot connect ({err}); start one with `dask scheduler` "
-                            f"and workers with `dask worker {scheduler}`, or leave --scheduler out for a local "
-                            f"cluster") from None
-        with c:
-            yield c
-        return
-    n = workers or default_workers()
-    # Ctrl-C reaches the whole process group; the client handles it and closes the cluster, so the
-    # workers ignore it (a worker inherits SIG_IGN through its start; WarmUp keeps it after a restart)
-    with _sigint_ignored():
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                               silence_logs=logging.ERROR)
-    with cluster, Client(cluster) as c:
-        yield c
-
-
-def scheduler_address(text) -> str:
-    """``text`` as a dask scheduler address ``proto://host:port``, or a UserError saying what is allowed.
-
-    Checked before anything is created or contacted: a typo must not leave a
-    results folder behind or surface as an internal error of the client.
-    """
-    where = "--scheduler"
-    if not isinstance(text, str) or not text.strip():
-        raise UserError(f"{where}: empty address (allowed: {ADDRESS_FORMS}); leave --scheduler out for a local "
-                        f"cluster")
-    text = text.strip()
-    scheme, sep, rest = text.partition("://")
-    if not sep:
-        scheme, rest = "tcp", text
-    if scheme not in ("tcp", "tls"):
-        raise UserError(f"{where} {text!r}: protocol {scheme!r} is not a dask scheduler's (allowed: {ADDRESS_FORMS})")
-    host, colon, port = rest.rpartition(":")
-    if not colon or not host or "/" in rest or any(c.isspace() for c in rest):
-        raise UserError(f"{where} {text!r}: expected a host and a port (allowed: {ADDRESS_FORMS})")
-    if host.startswith("[") != host.endswith("]"):
-        raise UserError(f"{where} {text!r}: unbalanced brackets around an IPv6 host (allowed: {ADDRESS_FORMS})")
-    if not port.isdigit() or not 1 <= int(port) <= 65535:
-        raise UserError(f"{where} {text!r}: port {port!r} is not a number in 1-65535 (allowed: {ADDRESS_FORMS})")
-    return f"{scheme}://{host}:{int(port)}"
-
-
 @contextlib.contextmanager
 def sigterm_as_interrupt():
     """Within: SIGTERM raises :class:`Terminated` in the main thread (once; a second one is ignored)."""
@@ -280,19 +141,6 @@ def sigterm_as_interrupt():
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
-
-
-@contextlib.contextmanager
-def _sigint_ignored():
-    try:
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except ValueError:  # not the main thread: nothing to do
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 def _n_workers(client) -> int:
@@ -351,61 +199,91 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
     """
     log = log or (lambda text: print(text, file=sys.stderr))
     t_start = time.perf_counter()
-    if run_timeout is not None and not run_timeout > 0:
-        raise UserError(f"--run-timeout: expected a number of seconds > 0, got {run_timeout!r}")
-    if scheduler is not None and client is None:
-        scheduler = scheduler_address(scheduler)  # before anything exists
-    check_cluster(cluster, cluster_options, jobs)
-    plan = spec if isinstance(spec, SweepPlan) else load_sweep(spec, machine)  # 1. the runs
-    machine = plan.base.machine
-    if plan.runs and all(r.status == "bad_input" for r in plan.runs):  # the file is wrong, not one value
-        raise UserError(f"every run of the sweep is rejected, e.g. {plan.runs[0].message}")
-    for note in plan.notes:
-        if progress:
-            log(f"sweep: {note}")
+    plan, scheduler = _read_plan(spec, machine, scheduler, client, run_timeout, cluster, cluster_options, jobs,
+                                 progress, log)                                   # 1. the runs
     with contextlib.ExitStack() as stack:
         stack.enter_context(sigterm_as_interrupt())
         if scheduler is not None and client is None:  # reach it before the folder is made
             client = stack.enter_context(dask_client(scheduler=scheduler))
         store = stack.enter_context(ResultStore(out, plan))
-        done = store.done_ids()                                           # 2. what the folder holds
-        todo = [r for r in plan.runs if r.run_id not in done]
-        rejected = [r for r in todo if r.status == "bad_input"]
-        todo = [r for r in todo if r.status != "bad_input"]
-        store.append([_bad_input_row(r) for r in rejected])               # 3. rejected runs are results
-        summary = {"out": str(store.out), "runs": len(plan.runs), "expanded": plan.expanded,
-                   "skipped": len(plan.runs) - len(todo) - len(rejected), "executed": 0,
-                   "recorded_now": len(rejected), "internal_errors": 0, "lost_batches": 0, "errors": []}
+        todo, summary = _pending(store, plan)                                     # 2., 3.
         if not todo:
             _finish_despite_sigterm(store, plan, summary)
         else:
-            for v in sorted({r.variant for r in todo}):                   # 4. compile once, here
-                warm(v, machine)
-            ts_dir = None
-            if keep_timeseries:
-                ts_dir = store.out / "timeseries"
-                ts_dir.mkdir(exist_ok=True)
-            package = machine.directory  # the machine the workers run (None: the built-in crane)
-            lanes = min(machine.module(v).BATCH_LANES for v in {r.variant for r in todo}) if batched else 1
-            with dask_client(workers, None, client, cluster, cluster_options, jobs,
-                             str(store.out / "slurm-logs")) as c:                          # 5. the cluster
-                c.register_plugin(WarmUp(sorted({r.variant for r in todo}), package,
-                                         ignore_sigint=client is None), name=WarmUp.name)
-                n = _n_workers(c)
-                batches = make_batches(todo, n, batch_seconds, lanes)     # 6. the tasks
-                summary.update(workers=n, batches=len(batches))
-                t0 = time.perf_counter()
-                try:
-                    _collect(c, batches, store, summary, Progress(len(todo), progress, log, progress_seconds, label),
-                             consolidate_seconds, on_result, None if ts_dir is None else str(ts_dir.resolve()),
-                             package, run_timeout, no_worker_seconds, log if progress else (lambda text: None))
-                finally:
-                    summary["compute_wall_s"] = time.perf_counter() - t0
-                    _finish_despite_sigterm(store, plan, summary)          # 7. the tables, also after Ctrl-C
+            _run_pending(todo, store, plan, summary, workers=workers, client=client, cluster=cluster,
+                         cluster_options=cluster_options, jobs=jobs, keep_timeseries=keep_timeseries,
+                         batched=batched, batch_seconds=batch_seconds, progress=progress, log=log,
+                         progress_seconds=progress_seconds, label=label, consolidate_seconds=consolidate_seconds,
+                         on_result=on_result, run_timeout=run_timeout, no_worker_seconds=no_worker_seconds)
     summary["wall_time_s"] = time.perf_counter() - t_start
     if summary.get("compute_wall_s"):
         summary["runs_per_s"] = summary["executed"] / summary["compute_wall_s"]
     return summary
+
+
+def _read_plan(spec, machine, scheduler: str | None, client, run_timeout: float | None, cluster: str | None,
+               cluster_options: dict | None, jobs: int | None, progress: bool, log) -> tuple[SweepPlan, str | None]:
+    """Stage 1: the settings checked and the sweep read, before anything is created; ``(plan, the
+    scheduler's address normalised)``.  A sweep whose every run the scenario rejects is a UserError."""
+    if run_timeout is not None and not run_timeout > 0:
+        raise UserError(f"--run-timeout: expected a number of seconds > 0, got {run_timeout!r}")
+    if scheduler is not None and client is None:
+        scheduler = scheduler_address(scheduler)  # before anything exists
+    check_cluster(cluster, cluster_options, jobs)
+    plan = spec if isinstance(spec, SweepPlan) else load_sweep(spec, machine)
+    if plan.runs and all(r.status == "bad_input" for r in plan.runs):  # the file is wrong, not one value
+        raise UserError(f"every run of the sweep is rejected, e.g. {plan.runs[0].message}")
+    for note in plan.notes:
+        if progress:
+            log(f"sweep: {note}")
+    return plan, scheduler
+
+
+def _pending(store: ResultStore, plan: SweepPlan) -> tuple[list[RunSpec], dict]:
+    """Stages 2 and 3: the runs the folder does not hold yet, the rejected ones among them recorded as
+    ``bad_input`` rows; ``(the runs to compute, the summary so far)``."""
+    done = store.done_ids()
+    todo = [r for r in plan.runs if r.run_id not in done]
+    rejected = [r for r in todo if r.status == "bad_input"]
+    todo = [r for r in todo if r.status != "bad_input"]
+    store.append([_bad_input_row(r) for r in rejected])  # rejected runs are results
+    summary = {"out": str(store.out), "runs": len(plan.runs), "expanded": plan.expanded,
+               "skipped": len(plan.runs) - len(todo) - len(rejected), "executed": 0,
+               "recorded_now": len(rejected), "internal_errors": 0, "lost_batches": 0, "errors": []}
+    return todo, summary
+
+
+def _run_pending(todo: list[RunSpec], store: ResultStore, plan: SweepPlan, summary: dict, *, workers, client,
+                 cluster, cluster_options, jobs, keep_timeseries: bool, batched: bool, batch_seconds: float,
+                 progress: bool, log, progress_seconds, label: str, consolidate_seconds: float, on_result,
+                 run_timeout, no_worker_seconds: float) -> None:
+    """Stages 4 to 7 (the keywords are :func:`run_sweep`'s): compile the variants once here, start the
+    cluster and warm its workers, pack ``todo`` into batches, collect them into ``store`` and write its
+    tables, also after Ctrl-C or SIGTERM."""
+    machine = plan.base.machine
+    for v in sorted({r.variant for r in todo}):                   # 4. compile once, here
+        warm(v, machine)
+    ts_dir = None
+    if keep_timeseries:
+        ts_dir = store.out / "timeseries"
+        ts_dir.mkdir(exist_ok=True)
+    package = machine.directory  # the machine the workers run (None: the built-in crane)
+    lanes = min(machine.module(v).BATCH_LANES for v in {r.variant for r in todo}) if batched else 1
+    with dask_client(workers, None, client, cluster, cluster_options, jobs,
+                     str(store.out / "slurm-logs")) as c:                          # 5. the cluster
+        c.register_plugin(WarmUp(sorted({r.variant for r in todo}), package,
+                                 ignore_sigint=client is None), name=WarmUp.name)
+        n = _n_workers(c)
+        batches = make_batches(todo, n, batch_seconds, lanes)     # 6. the tasks
+        summary.update(workers=n, batches=len(batches))
+        t0 = time.perf_counter()
+        try:
+            _collect(c, batches, store, summary, Progress(len(todo), progress, log, progress_seconds, label),
+                     consolidate_seconds, on_result, None if ts_dir is None else str(ts_dir.resolve()),
+                     package, run_timeout, no_worker_seconds, log if progress else (lambda text: None))
+        finally:
+            summary["compute_wall_s"] = time.perf_counter() - t0
+            _finish_despite_sigterm(store, plan, summary)          # 7. the tables, also after Ctrl-C
 
 
 def _bad_input_row(run: RunSpec) -> dict:

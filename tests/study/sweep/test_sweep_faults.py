@@ -28,7 +28,7 @@ from cranegen import cli
 from cranegen.engine.integrate import RunStatus
 from cranegen.study.cycle.scenario import default_scenario
 from cranegen.study.cycle.simulation import simulate
-from cranegen.study.sweep import run as sweep_run
+from cranegen.study.sweep import cluster as sweep_cluster
 from cranegen.study.sweep.run import Progress, make_batches, run_sweep, scheduler_address
 from cranegen.study.sweep.plan import load_sweep
 from cranegen.study.sweep.worker import run_batch
@@ -87,7 +87,7 @@ def test_good_addresses_are_normalised():
 
 
 def test_an_unreachable_scheduler_is_exit_2_and_creates_nothing(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(sweep_run, "CONNECT_TIMEOUT", "1s")
+    monkeypatch.setattr(sweep_cluster, "CONNECT_TIMEOUT", "1s")  # the client is made in sweep.cluster
     spec = sweep_file(tmp_path, LUMPED.format(n=2))
     out = tmp_path / "out"
     assert cli.main(["sweep", str(spec), "-o", str(out), "--scheduler", "tcp://127.0.0.1:9"]) == 2
