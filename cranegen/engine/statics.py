@@ -102,63 +102,94 @@ def solve_statics(module, p: np.ndarray, q0=None, tol: float = 1e-9, max_iter: i
         (the message names the variant, the worst equation, and both
         attempts), or a rope is slack at the equilibrium found.
     """
-    coords = list(module.COORDINATES)
-    n = len(coords)
-    nl = len(module.CONSTRAINTS)
-    z = np.zeros(n + nl)
-    z[:n] = module.INITIAL_GUESS if q0 is None else q0
-    held = [coords.index(c) for c in module.NEUTRAL_COORDINATES]
-    free = np.array([i for i in range(n + nl) if i not in held])
-    names = list(module.PARAMETERS)
-    weight = p[names.index("gravity")] * sum(p[i] for i, k in enumerate(names) if k.endswith("_mass"))
-    scale = np.ones(n + nl)
-    scale[:n] = weight
-    scale = scale[free]
-    unknowns = [*coords, *(f"constraint {c}" for c in module.CONSTRAINTS)]
+    problem = _StaticsProblem(module, p)
+    z = np.zeros(problem.n + len(module.CONSTRAINTS))
+    z[:problem.n] = module.INITIAL_GUESS if q0 is None else q0
+    # 1. plain Newton from the guess: the path every model that converged before still takes
+    res, first, newton_iterations = _plain_newton(problem, z, tol, max_iter)
+    if res is not None:
+        return res
+    if not globalise:
+        raise NumericalFailure(f"{problem.case}: {first} (plain Newton only)")
+    # 2. from the guess: close the loops and the drives (assembly), the multipliers by least squares,
+    # then pseudo-transient continuation (module docstring)
+    return _globalised(problem, z, tol, max_iter, first, newton_iterations)
 
-    def residual(z):
-        return module.statics(z, p)
 
-    def finish(sol, method: str, newton_iterations: int) -> StaticsResult:
+class _StaticsProblem:
+    """``R(z) = 0`` of one generated module at parameters ``p``: the unknowns ``z = (q, λ)``, those solved
+    for (``free``: all but the load's neutral coordinates), the residual's scale (the weight of the masses,
+    N, for the force equations; 1 for the constraints) and the result read off a solution."""
+
+    def __init__(self, module, p: np.ndarray):
+        self.module, self.p = module, p
+        self.coords = list(module.COORDINATES)
+        self.n = n = len(self.coords)
+        nl = len(module.CONSTRAINTS)
+        held = [self.coords.index(c) for c in module.NEUTRAL_COORDINATES]
+        self.free = np.array([i for i in range(n + nl) if i not in held])
+        names = list(module.PARAMETERS)
+        weight = p[names.index("gravity")] * sum(p[i] for i, k in enumerate(names) if k.endswith("_mass"))
+        scale = np.ones(n + nl)
+        scale[:n] = weight
+        self.scale = scale[self.free]
+        self.unknowns = [*self.coords, *(f"constraint {c}" for c in module.CONSTRAINTS)]
+        self.case = f"{module.VARIANT}: statics"
+
+    def residual(self, z):
+        return self.module.statics(z, self.p)
+
+    def finish(self, sol, method: str, newton_iterations: int) -> StaticsResult:
+        """The result of solution ``sol``: q, λ, the ropes' tensions (N) and the base's sag (m)."""
+        module, n = self.module, self.n
         q = sol.z[:n].copy()
         res = StaticsResult(q=q, lambdas=sol.z[n:].copy(), iterations=sol.iterations, residual_norm=sol.norm,
                             history=sol.history, residual_abs=float(np.max(np.abs(sol.residual))), method=method,
                             newton_iterations=newton_iterations)
         x = np.concatenate([q, np.zeros(n), [0.0, 0.0]])
-        y = module.outputs(x, 0.0, p)
+        y = module.outputs(x, 0.0, self.p)
         start, _stop = module.OUTPUT_SLICES["tensions"]
         res.tensions = {r: float(y[start + k]) for k, r in enumerate(module.ROPES)}
         # a machine on a rigid base (no base_z coordinate) does not sag
-        res.base_sag = float(q[coords.index("base_z")]) if "base_z" in coords else 0.0
+        res.base_sag = float(q[self.coords.index("base_z")]) if "base_z" in self.coords else 0.0
         return res
 
+    @staticmethod
     def slack(res: StaticsResult) -> list[str]:
         return [r for r, v in res.tensions.items() if not v > 0]
 
-    def worst(sol) -> str:
-        bad = np.abs(sol.residual) / scale
-        return unknowns[free[int(np.nanargmax(np.where(np.isfinite(bad), bad, np.inf)))]]
+    def worst(self, sol) -> str:
+        """The unknown whose equation has the largest scaled residual at ``sol``."""
+        bad = np.abs(sol.residual) / self.scale
+        return self.unknowns[self.free[int(np.nanargmax(np.where(np.isfinite(bad), bad, np.inf)))]]
 
-    # 1. plain Newton from the guess: the path every model that converged before still takes
+
+def _plain_newton(problem: _StaticsProblem, z: np.ndarray, tol: float,
+                  max_iter: int) -> tuple[StaticsResult | None, str, int]:
+    """Plain Newton from ``z``: ``(the result, or None if it failed or left a rope slack; what happened, in
+    words for a later message; its iterations)``."""
     try:
-        sol = newton(residual, z, free, scale, tol, max_iter)
-        first = (f"Newton: max |scaled residual| = {sol.norm:.3e} (largest in the {worst(sol)} equation) after "
-                 f"{sol.iterations} iterations")
+        sol = newton(problem.residual, z, problem.free, problem.scale, tol, max_iter)
+        first = (f"Newton: max |scaled residual| = {sol.norm:.3e} (largest in the {problem.worst(sol)} equation) "
+                 f"after {sol.iterations} iterations")
         if sol.converged:
-            res = finish(sol, "newton", sol.iterations)
-            if not slack(res):
-                return res
-            first = f"Newton: converged with rope(s) {', '.join(slack(res))} slack"
-        newton_iterations = sol.iterations
+            res = problem.finish(sol, "newton", sol.iterations)
+            if not problem.slack(res):
+                return res, first, sol.iterations
+            first = f"Newton: converged with rope(s) {', '.join(problem.slack(res))} slack"
+        return None, first, sol.iterations
     except SingularJacobian as err:
-        hint = f"; no equation depends on {', '.join(unknowns[i] for i in err.dead)}" if err.dead else ""
+        hint = f"; no equation depends on {', '.join(problem.unknowns[i] for i in err.dead)}" if err.dead else ""
         first = f"Newton: singular Jacobian at iteration {err.iteration} (max |scaled residual| = {err.norm:.3e}){hint}"
-        newton_iterations = err.iteration
-    case = f"{module.VARIANT}: statics"
-    if not globalise:
-        raise NumericalFailure(f"{case}: {first} (plain Newton only)")
-    # 2. from the guess: close the loops and the drives (assembly), the multipliers by least squares,
-    # then pseudo-transient continuation (module docstring)
+        return None, first, err.iteration
+
+
+def _globalised(problem: _StaticsProblem, z: np.ndarray, tol: float, max_iter: int, first: str,
+                newton_iterations: int) -> StaticsResult:
+    """The globalised solve from ``z``: assembly of the loops and drives, least-squares multipliers, then
+    pseudo-transient continuation; a NumericalFailure (ending with ``first``, what plain Newton did) if any
+    stage fails or a rope is slack at the equilibrium."""
+    residual, free, n, case, unknowns = problem.residual, problem.free, problem.n, problem.case, problem.unknowns
     q_free, c_rows = free[free < n], free[free >= n]
     start = assemble(residual, z, q_free, c_rows, 1e-12, max_iter)
     R0, _J0 = residual(start)
@@ -171,17 +202,17 @@ def solve_statics(module, p: np.ndarray, q0=None, tol: float = 1e-9, max_iter: i
             f"for that loop or drive stroke?); before it, {first}")
     start = least_squares_multipliers(residual, start, q_free, c_rows)
     try:
-        sol = pseudo_transient(residual, start, free, scale, free < n, tol, PSEUDO_TRANSIENT_ITERATIONS)
+        sol = pseudo_transient(residual, start, free, problem.scale, free < n, tol, PSEUDO_TRANSIENT_ITERATIONS)
     except SingularJacobian as err:
         raise NumericalFailure(f"{case}: singular Jacobian in the pseudo-transient continuation at iteration "
                                f"{err.iteration} (max |scaled residual| = {err.norm:.3e}); before it, {first}") from None
     if not sol.converged:
         raise NumericalFailure(
-            f"{case} did not converge: max |scaled residual| = {sol.norm:.3e} (largest in the {worst(sol)} equation) "
-            f"after {sol.iterations} pseudo-transient iterations (tolerance {tol:g}); residual history "
+            f"{case} did not converge: max |scaled residual| = {sol.norm:.3e} (largest in the {problem.worst(sol)} "
+            f"equation) after {sol.iterations} pseudo-transient iterations (tolerance {tol:g}); residual history "
             f"{', '.join(f'{h:.2e}' for h in sol.history[-5:])}; before it, {first}")
-    res = finish(sol, "pseudo-transient", newton_iterations)
-    if slack(res):
-        raise NumericalFailure(f"{case}: rope(s) {', '.join(slack(res))} are slack at equilibrium; "
+    res = problem.finish(sol, "pseudo-transient", newton_iterations)
+    if problem.slack(res):
+        raise NumericalFailure(f"{case}: rope(s) {', '.join(problem.slack(res))} are slack at equilibrium; "
                                f"the load cannot hang from them")
     return res

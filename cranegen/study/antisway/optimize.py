@@ -157,23 +157,7 @@ def optimize_phase(phase: str, design="lumped", scenario: Scenario | None = None
     mode = pendulum_mode(problem.members[0].setup) if start in ("zvd", "best") else None
 
     def solve(pr, what=""):
-        """The solve from ``start``; ``best``: from both starts, the lower objective (where the limits are
-        active the problem has more than one local minimum: lifting in 0.65 of a period)."""
-        tried = []
-        for kind in (("cycloid", "zvd") if start == "best" else (start,)):
-            name = f"{phase} {label}{what}" + (f" from {kind}" if start == "best" else "")
-            with Progress(None, name, "iteration", enabled=progress, failures=False) as bar:
-                def told(f, bar=bar):
-                    bar.note(f"objective {f:.4g}")
-                    bar.update()
-
-                r = pr.solve(pr.start(kind, mode), max_iter=max_iter, on_iteration=told)
-            r["start"] = kind
-            tried.append(r)
-        best = min(tried, key=lambda r: (not r["converged"], r["objective"]))
-        if start == "best":
-            best["starts"] = {r["start"]: {"objective": r["objective"], "status": r["status"]} for r in tried}
-        return best
+        return _solve_from_start(pr, f"{phase} {label}{what}", start, mode, max_iter, progress)
 
     result = solve(problem)
     log(f"{phase} {label} on {','.join(design)} ({len(problem.members)} members, start {result['start']}): worst residual "
@@ -192,15 +176,50 @@ def optimize_phase(phase: str, design="lumped", scenario: Scenario | None = None
         raise UserError(f"--objective time: even the scenario's {phase} window "
                         f"({problem.members[0].setup.duration:g} s) leaves {max(result['residuals_J']):.3g} J "
                         f"> the bound; lengthen the window or raise --bound")
+
+    def problem_of(window: float):
+        return design_problem(phase, design, _with_window(scenario, phase, window), uncertain, step, steppers, chain)
+
+    s, pr, r, history, hi = _shortest_window(phase, scenario, problem, result, problem_of, solve, meets, log)
+    r = {**r, "bounds_J": bounds, "window_search": history, "phase_window_s": hi}
+    return s, pr, r
+
+
+def _solve_from_start(pr, name: str, start: str, mode, max_iter: int, progress: bool) -> dict:
+    """The solve of design problem ``pr`` from ``start``; ``best``: from both starts, the lower objective
+    (where the limits are active the problem has more than one local minimum: lifting in 0.65 of a
+    period).  ``name`` names the progress bar; ``mode`` is the pendulum mode a ZVD start shapes."""
+    tried = []
+    for kind in (("cycloid", "zvd") if start == "best" else (start,)):
+        with Progress(None, name + (f" from {kind}" if start == "best" else ""), "iteration", enabled=progress,
+                      failures=False) as bar:
+            def told(f, bar=bar):
+                bar.note(f"objective {f:.4g}")
+                bar.update()
+
+            r = pr.solve(pr.start(kind, mode), max_iter=max_iter, on_iteration=told)
+        r["start"] = kind
+        tried.append(r)
+    best = min(tried, key=lambda r: (not r["converged"], r["objective"]))
+    if start == "best":
+        best["starts"] = {r["start"]: {"objective": r["objective"], "status": r["status"]} for r in tried}
+    return best
+
+
+def _shortest_window(phase: str, scenario: Scenario, problem, result: dict, problem_of, solve, meets, log):
+    """Bisection on the length of ``phase``'s window (s) for the shortest whose design ``meets`` the bound,
+    from the scenario's window (``problem``, ``result``: met) down to a quarter of it, six halvings (1.2 %
+    of the window).  ``problem_of(window)`` is the design problem in a window that long (the move is that
+    less the drive's rests), ``solve(problem, what)`` its solve.  Returns ``(setup, problem, result,
+    history, window)`` of the shortest window met."""
     best = (problem.members[0].setup, problem, result)
-    # bisection on the phase's window (what _with_window sets); the move is that less the drive's rests
     t0, t1 = dict((n, (a, b)) for n, a, b in scenario.windows)[phase]
     lo, hi = 0.25 * (t1 - t0), t1 - t0
     history = [{"window_s": hi, "move_s": problem.members[0].setup.duration,
                 "worst_residual_J": max(result["residuals_J"]), "meets_bound": True}]
     for _ in range(6):  # bisection: 1.2 % of the window
         mid = 0.5 * (lo + hi)
-        pr = design_problem(phase, design, _with_window(scenario, phase, mid), uncertain, step, steppers, chain)
+        pr = problem_of(mid)
         r = solve(pr, f" window {mid:.3f} s")
         ok = meets(r)
         history.append({"window_s": mid, "move_s": pr.members[0].setup.duration,
@@ -212,9 +231,7 @@ def optimize_phase(phase: str, design="lumped", scenario: Scenario | None = None
             hi, best = mid, (pr.members[0].setup, pr, r)
         else:
             lo = mid
-    s, pr, r = best
-    r = {**r, "bounds_J": bounds, "window_search": history, "phase_window_s": hi}
-    return s, pr, r
+    return (*best, history, hi)
 
 
 def study_phase(phase: str, design="lumped", evaluate_on: tuple[str, ...] = ("lumped", "sphere", "box"),
@@ -258,34 +275,9 @@ def study_phase(phase: str, design="lumped", evaluate_on: tuple[str, ...] = ("lu
     profiles = dict(baselines(base, mode))
     for name, (setup, problem, result) in solved.items():
         profiles[name] = problem.members[0].profile(result["coefficients"], label=name)
-    evals = []
-    log(f"{phase}: running {len(profiles)} profiles on {', '.join(evaluate_on)}")
-    with Progress(len(profiles) * len(evaluate_on), f"{phase} evaluation", "run", enabled=progress,
-                  final=False, failures=False) as bar:
-        say = bar.around(log)
-        for variant in evaluate_on:
-            s_base = base if variant == design[0] else phase_setup(variant, phase, scenario)
-            for name, prof in profiles.items():
-                s = s_base
-                if prof.t_end != s_base.t_end and name in solved:  # a shortened window (--objective time)
-                    s = phase_setup(variant, phase, _with_window(scenario, phase, prof.duration))
-                earlier = None
-                if chains is not None:
-                    earlier = chains.get(name, {})
-                    s = chain_start(s, earlier)
-                ev = evaluate(s, prof, name, earlier=earlier)
-                evals.append(ev)
-                bar.update()
-                say(f"  {name:<10} on {variant:<7}: residual {ev.residual_energy_J:10.4g} J, "
-                    f"max position error {ev.max_position_error_m * 1e3:8.3f} mm")
-    optimization = {}
-    for name, (setup, problem, result) in solved.items():
-        optimization[name] = {**{k: v for k, v in result.items() if k != "coefficients"},
-                              "coefficients": [float(c) for c in result["coefficients"]], "n_free": N_FREE,
-                              "limits": {"velocity": setup.limits[0], "acceleration": setup.limits[1]},
-                              "design_step_s": setup.step, "design": list(designs[name][0]),
-                              "uncertain": {k: d for k, d in designs[name][1]},
-                              "steps": int(round((setup.duration + OBSERVE_S) / setup.step))}
+    evals = _evaluate_profiles(phase, profiles, solved, base, design[0], evaluate_on, scenario, chains, progress,
+                               log)
+    optimization = _optimization_record(solved, designs)
     optimization["total_s"] = time.perf_counter() - wall
     study = PhaseStudy(phase=phase, design=",".join(design), mode=mode, profiles=profiles, evaluations=evals,
                        optimization=optimization, window_s=solved["optimized"][0].duration,
@@ -300,3 +292,45 @@ def study_phase(phase: str, design="lumped", evaluate_on: tuple[str, ...] = ("lu
                                                    step=step, log=bar.around(log), done=bar.update)
         optimization["sensitivity_s"] = time.perf_counter() - t
     return study
+
+
+def _evaluate_profiles(phase: str, profiles: dict, solved: dict, base, design: str, evaluate_on, scenario,
+                       chains: dict | None, progress: bool, log) -> list:
+    """Every profile run on every model of ``evaluate_on``: in the scenario's window (``base`` is the setup
+    of model ``design``), an optimised spline in its own (shorter under ``--objective time``), from where
+    the earlier phases of ``chains`` leave the crane."""
+    evals = []
+    log(f"{phase}: running {len(profiles)} profiles on {', '.join(evaluate_on)}")
+    with Progress(len(profiles) * len(evaluate_on), f"{phase} evaluation", "run", enabled=progress,
+                  final=False, failures=False) as bar:
+        say = bar.around(log)
+        for variant in evaluate_on:
+            s_base = base if variant == design else phase_setup(variant, phase, scenario)
+            for name, prof in profiles.items():
+                s = s_base
+                if prof.t_end != s_base.t_end and name in solved:  # a shortened window (--objective time)
+                    s = phase_setup(variant, phase, _with_window(scenario, phase, prof.duration))
+                earlier = None
+                if chains is not None:
+                    earlier = chains.get(name, {})
+                    s = chain_start(s, earlier)
+                ev = evaluate(s, prof, name, earlier=earlier)
+                evals.append(ev)
+                bar.update()
+                say(f"  {name:<10} on {variant:<7}: residual {ev.residual_energy_J:10.4g} J, "
+                    f"max position error {ev.max_position_error_m * 1e3:8.3f} mm")
+    return evals
+
+
+def _optimization_record(solved: dict, designs: dict) -> dict:
+    """What each design's solve did, JSON-ready: IPOPT's result, the spline's coefficients, the limits, the
+    design models and their uncertain parameters, the steps of the design problem."""
+    optimization = {}
+    for name, (setup, problem, result) in solved.items():
+        optimization[name] = {**{k: v for k, v in result.items() if k != "coefficients"},
+                              "coefficients": [float(c) for c in result["coefficients"]], "n_free": N_FREE,
+                              "limits": {"velocity": setup.limits[0], "acceleration": setup.limits[1]},
+                              "design_step_s": setup.step, "design": list(designs[name][0]),
+                              "uncertain": {k: d for k, d in designs[name][1]},
+                              "steps": int(round((setup.duration + OBSERVE_S) / setup.step))}
+    return optimization
