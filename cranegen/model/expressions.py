@@ -14,6 +14,7 @@ has always evaluated it (SymPy's 17-digit arithmetic, without SymPy).  The deriv
 from __future__ import annotations
 
 import ast
+from fractions import Fraction
 
 _BINARY = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow)
 _UNARY = (ast.UAdd, ast.USub)
@@ -110,78 +111,102 @@ def at_defaults(text: str, defaults: dict[str, float]) -> float:
     number layer, without importing SymPy.  A float literal or a
     non-integer power raises :class:`NeedsSymPy`: the caller then asks SymPy.
     """
-    from fractions import Fraction
-
     from mpmath import libmp
 
     rnd = libmp.round_nearest
-    prec60 = libmp.dps_to_prec(17)
-
-    # a value is a Fraction (SymPy's Integer and Rational) or a pair (mpf, prec) (SymPy's Float)
-    def as_mpf(x, prec):
-        if isinstance(x, Fraction):
-            return libmp.from_rational(x.numerator, x.denominator, prec, rnd)
-        return x[0]
-
-    def float_op(op, a, b):  # Float on the left, as Float.__add__ & co. compute it
-        prec = max(a[1], b[1]) if isinstance(b, tuple) else a[1]
-        return op(a[0], as_mpf(b, prec), prec, rnd), prec
-
-    def zero_is_integer(x):  # Float._new gives SymPy's Integer zero for a zero result
-        return Fraction(0) if isinstance(x, tuple) and x[0] == libmp.fzero else x
-
-    def binary(kind, a, b):
-        if isinstance(a, Fraction) and isinstance(b, Fraction):
-            if kind == "Pow":
-                if b.denominator != 1:
-                    raise NeedsSymPy(text)
-                return a ** int(b)
-            if kind == "Add":
-                return a + b
-            if kind == "Sub":
-                return a - b
-            return a * b if kind == "Mult" else a / b
-        if kind == "Pow":
-            if not (isinstance(b, Fraction) and b.denominator == 1) or isinstance(a, Fraction):
-                raise NeedsSymPy(text)
-            e = int(b)
-            if e == 0:
-                return Fraction(1)
-            if e == 1:
-                return a
-            return zero_is_integer((libmp.mpf_pow_int(a[0], e, a[1], rnd), a[1]))
-        if isinstance(a, tuple):
-            op = {"Add": libmp.mpf_add, "Sub": libmp.mpf_sub, "Mult": libmp.mpf_mul, "Div": libmp.mpf_div}[kind]
-            return zero_is_integer(float_op(op, a, b))
-        # a rational on the left of a Float: Rational.__add__ & co. hand the operation to the Float
-        if kind == "Add":
-            return binary("Add", b, a)
-        if kind == "Mult":
-            return binary("Mult", b, a)
-        if kind == "Sub":  # -other + self
-            return binary("Add", (libmp.mpf_neg(b[0]), b[1]), a)
-        inverse = zero_is_integer((libmp.mpf_pow_int(b[0], -1, b[1], rnd), b[1]))  # self*(1/other)
-        return binary("Mult", inverse, a) if isinstance(inverse, tuple) else a * inverse
-
-    def value(n: ast.expr):
-        if isinstance(n, ast.Constant):
-            if isinstance(n.value, float):
-                raise NeedsSymPy(text)
-            return Fraction(n.value)
-        if isinstance(n, ast.Name):
-            return libmp.from_float(float(defaults[n.id]), prec60, rnd), prec60
-        if isinstance(n, ast.UnaryOp):
-            v = value(n.operand)
-            if isinstance(n.op, ast.UAdd):
-                return v
-            return -v if isinstance(v, Fraction) else zero_is_integer((libmp.mpf_neg(v[0]), v[1]))
-        return binary(type(n.op).__name__, value(n.left), value(n.right))
-
     try:
-        result = value(_tree(text))
+        result = _SymPyArithmetic(text, defaults).value(_tree(text))
     except ZeroDivisionError:
         raise NeedsSymPy(text) from None
     if isinstance(result, Fraction):
         return libmp.to_float(libmp.from_rational(result.numerator, result.denominator, 53, rnd))
     sign, man, exp, bc = result[0]
     return libmp.to_float(libmp.normalize(sign, man, exp, bc, 53, rnd) if man else result[0])
+
+
+class _SymPyArithmetic:
+    """SymPy's arithmetic of one expression ``text`` in mpmath's number layer (:func:`at_defaults`).
+
+    A value is a :class:`~fractions.Fraction` (SymPy's Integer and Rational) or a pair ``(mpf, prec)``
+    (SymPy's Float: each name at ``defaults`` a 17-digit Float, 60 bits); an operation is rounded to the
+    larger precision of its operands, as ``Float.__add__`` & co. round it.
+    """
+
+    def __init__(self, text: str, defaults: dict[str, float]):
+        from mpmath import libmp
+
+        self.text, self.defaults, self.libmp = text, defaults, libmp
+        self.rnd = libmp.round_nearest
+        self.prec60 = libmp.dps_to_prec(17)
+
+    def as_mpf(self, x, prec):
+        if isinstance(x, Fraction):
+            return self.libmp.from_rational(x.numerator, x.denominator, prec, self.rnd)
+        return x[0]
+
+    def float_op(self, op, a, b):
+        """Float on the left, as Float.__add__ & co. compute it."""
+        prec = max(a[1], b[1]) if isinstance(b, tuple) else a[1]
+        return op(a[0], self.as_mpf(b, prec), prec, self.rnd), prec
+
+    def zero_is_integer(self, x):
+        """Float._new gives SymPy's Integer zero for a zero result."""
+        return Fraction(0) if isinstance(x, tuple) and x[0] == self.libmp.fzero else x
+
+    def binary(self, kind: str, a, b):
+        """``a <kind> b`` for the AST operator names Add, Sub, Mult, Div and Pow."""
+        if isinstance(a, Fraction) and isinstance(b, Fraction):
+            return self._rational(kind, a, b)
+        if kind == "Pow":
+            return self._float_power(a, b)
+        libmp = self.libmp
+        if isinstance(a, tuple):
+            op = {"Add": libmp.mpf_add, "Sub": libmp.mpf_sub, "Mult": libmp.mpf_mul, "Div": libmp.mpf_div}[kind]
+            return self.zero_is_integer(self.float_op(op, a, b))
+        # a rational on the left of a Float: Rational.__add__ & co. hand the operation to the Float
+        if kind == "Add":
+            return self.binary("Add", b, a)
+        if kind == "Mult":
+            return self.binary("Mult", b, a)
+        if kind == "Sub":  # -other + self
+            return self.binary("Add", (libmp.mpf_neg(b[0]), b[1]), a)
+        inverse = self.zero_is_integer((libmp.mpf_pow_int(b[0], -1, b[1], self.rnd), b[1]))  # self*(1/other)
+        return self.binary("Mult", inverse, a) if isinstance(inverse, tuple) else a * inverse
+
+    def _rational(self, kind: str, a: Fraction, b: Fraction) -> Fraction:
+        """Exact arithmetic of two rationals (a non-integer power is SymPy's to do)."""
+        if kind == "Pow":
+            if b.denominator != 1:
+                raise NeedsSymPy(self.text)
+            return a ** int(b)
+        if kind == "Add":
+            return a + b
+        if kind == "Sub":
+            return a - b
+        return a * b if kind == "Mult" else a / b
+
+    def _float_power(self, a, b):
+        """A Float to an integer power (a rational base or another exponent is SymPy's to do)."""
+        if not (isinstance(b, Fraction) and b.denominator == 1) or isinstance(a, Fraction):
+            raise NeedsSymPy(self.text)
+        e = int(b)
+        if e == 0:
+            return Fraction(1)
+        if e == 1:
+            return a
+        return self.zero_is_integer((self.libmp.mpf_pow_int(a[0], e, a[1], self.rnd), a[1]))
+
+    def value(self, n: ast.expr):
+        """The value of the expression tree ``n`` (a float literal is SymPy's to do)."""
+        if isinstance(n, ast.Constant):
+            if isinstance(n.value, float):
+                raise NeedsSymPy(self.text)
+            return Fraction(n.value)
+        if isinstance(n, ast.Name):
+            return self.libmp.from_float(float(self.defaults[n.id]), self.prec60, self.rnd), self.prec60
+        if isinstance(n, ast.UnaryOp):
+            v = self.value(n.operand)
+            if isinstance(n.op, ast.UAdd):
+                return v
+            return -v if isinstance(v, Fraction) else self.zero_is_integer((self.libmp.mpf_neg(v[0]), v[1]))
+        return self.binary(type(n.op).__name__, self.value(n.left), self.value(n.right))
