@@ -189,8 +189,6 @@ def robustness(out: str | Path, scenario: Scenario | None = None, samples: int =
     max_kept : the calibration's fits the timing study runs, at most (``--timing-samples``)
     tornado_parameters : the parameters varied one at a time (default: every uncertain one)
     """
-    from ..sweep.run import run_sweep
-
     out = Path(out)
     machine = machine_of(machine, scenario)
     base = scenario or default_scenario(machine)
@@ -204,32 +202,53 @@ def robustness(out: str | Path, scenario: Scenario | None = None, samples: int =
     space = Space(machine)
     with dask_client(workers, scheduler, client) as cluster:  # one cluster for the four sweeps
         sweep = dict(client=cluster, progress=progress, log=log)
-
-        from ..calibration.calibrate import committed
-
-        record = committed()
-        fits = [_fit_changes(space, v) for v in record["band_fits"]] if record else []
-        if not fits:
-            raise UserError("robustness: the committed calibration (cranegen/study/calibration/calibration.json) has no "
-                            "fits to run; rerun `cranegen calibrate`")
-        fits = fits[:max_kept]
+        record, fits = _committed_fits(space, max_kept)
         studies = plan(base, fits, samples, seed, check_tornado_parameters(tornado_parameters, machine))
-        timing, params, tornado = studies["timing"], studies["parameters"], studies["tornado"]
-        # the budget up front, each part with the option that sets it: a user sees what a small run costs
-        log(f"robustness: {sum(len(s.plan.runs) for s in studies.values())} runs — timing "
-            f"{len(timing.plan.runs)} (--timing-samples), parameters {len(params.plan.runs)} (--samples), "
-            f"tornado {len(tornado.plan.runs)} (--tornado-parameters)")
-        log(f"robustness 1/3: {len(fits)} of the calibration's spread-out fits within "
-            f"{100 * record['tolerance']:g} point(s) of its best ({100 * record['worst_error']:.2f} %), every "
-            f"variant at {', '.join(f'{m:g}' for m in MASSES)} kg")
-        run_sweep(timing.plan, out / "timing", label="robustness 1/3 timing", **sweep)
-        log(f"robustness 2/3: {samples} samples of {len(uncertain_parameters(machine))} parameters within "
-            f"±{100 * SPREAD:g} %, every variant at both masses")
-        run_sweep(params.plan, out / "parameters", label="robustness 2/3 parameters", **sweep)
-        log(f"robustness 3/3: {len(tornado_parameters or uncertain_parameters(machine))} parameter(s) one at a "
-            f"time, ±{100 * SPREAD:g} %, {MASSES[0]:g} kg")
-        run_sweep(tornado.plan, out / "tornado", label="robustness 3/3 tornado", **sweep)
+        _run_studies(studies, out, record, fits, samples, tornado_parameters, machine, sweep, log)
+    return _write_results(out, studies, record, fits, samples, tornado_parameters, machine)
 
+
+def _committed_fits(space, max_kept: int) -> tuple[dict, list[dict]]:
+    """The committed calibration's record and its spread-out fits (at most ``max_kept``), as scenario
+    changes; a UserError if it has none."""
+    from ..calibration.calibrate import committed
+
+    record = committed()
+    fits = [_fit_changes(space, v) for v in record["band_fits"]] if record else []
+    if not fits:
+        raise UserError("robustness: the committed calibration (cranegen/study/calibration/calibration.json) has no "
+                        "fits to run; rerun `cranegen calibrate`")
+    return record, fits[:max_kept]
+
+
+def _run_studies(studies: dict, out: Path, record: dict, fits: list, samples: int, tornado_parameters,
+                 machine: Machine, sweep: dict, log) -> None:
+    """The three sweeps (timing, parameters, tornado) into ``out``'s folders of those names, the budget
+    logged up front; ``sweep`` the keywords of :func:`~cranegen.study.sweep.run.run_sweep`."""
+    from ..sweep.run import run_sweep
+
+    timing, params, tornado = studies["timing"], studies["parameters"], studies["tornado"]
+    # the budget up front, each part with the option that sets it: a user sees what a small run costs
+    log(f"robustness: {sum(len(s.plan.runs) for s in studies.values())} runs — timing "
+        f"{len(timing.plan.runs)} (--timing-samples), parameters {len(params.plan.runs)} (--samples), "
+        f"tornado {len(tornado.plan.runs)} (--tornado-parameters)")
+    log(f"robustness 1/3: {len(fits)} of the calibration's spread-out fits within "
+        f"{100 * record['tolerance']:g} point(s) of its best ({100 * record['worst_error']:.2f} %), every "
+        f"variant at {', '.join(f'{m:g}' for m in MASSES)} kg")
+    run_sweep(timing.plan, out / "timing", label="robustness 1/3 timing", **sweep)
+    log(f"robustness 2/3: {samples} samples of {len(uncertain_parameters(machine))} parameters within "
+        f"±{100 * SPREAD:g} %, every variant at both masses")
+    run_sweep(params.plan, out / "parameters", label="robustness 2/3 parameters", **sweep)
+    log(f"robustness 3/3: {len(tornado_parameters or uncertain_parameters(machine))} parameter(s) one at a "
+        f"time, ±{100 * SPREAD:g} %, {MASSES[0]:g} kg")
+    run_sweep(tornado.plan, out / "tornado", label="robustness 3/3 tornado", **sweep)
+
+
+def _write_results(out: Path, studies: dict, record: dict, fits: list, samples: int, tornado_parameters,
+                   machine: Machine) -> dict:
+    """The δ of every run, the tables (CSV), ``robustness.json`` and ``.md`` with the conclusions checked,
+    and the figures; returns the summary (``files``: the tables' and figures' names)."""
+    timing, params, tornado = studies["timing"], studies["parameters"], studies["tornado"]
     d_timing = deltas(timing, read_rows(out / "timing"), range(len(fits)))
     d_params = deltas(params, read_rows(out / "parameters"), range(samples))
     d_all = {k: d_timing[k] + d_params[k] for k in d_timing}
