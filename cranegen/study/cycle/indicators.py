@@ -162,31 +162,35 @@ def phase_indicators(t, energy, windows) -> list[dict]:
     previous_end = -np.inf
     for phase, window in enumerate(windows, start=1):
         name, t_start, t_end = _checked_window(phase, window, previous_end, t, tolerance)
-        inside = window_samples(t, t_start, t_end)
-        t_phase = t[inside]
-        e_phase = energy[inside]
-        if t_phase.size < 2:
-            raise ValueError(
-                f"{_window_label(phase, name, t_start, t_end)} holds {t_phase.size} sample(s); at least 2 are "
-                "needed for the integral mean"
-            )
-        e_mean = _window_mean(t, energy, t_phase, e_phase, t_start, t_end, tolerance)
-        e_dev = float(np.mean(np.abs(e_phase - e_mean)))
-
-        results.append(
-            {
-                "phase": phase,
-                "name": str(name),
-                "t_start": t_start,
-                "t_end": t_end,
-                "n_samples": int(t_phase.size),
-                "E_max": float(np.max(e_phase)),
-                "E_mean": e_mean,
-                "E_dev": e_dev,
-            }
-        )
+        results.append(_window_indicators(phase, name, t_start, t_end, t, energy, tolerance))
         previous_end = t_end
     return results
+
+
+def _window_indicators(phase: int, name, t_start: float, t_end: float, t: np.ndarray, energy: np.ndarray,
+                       tolerance: float) -> dict:
+    """The row of window number ``phase``, ``[t_start, t_end]`` (s): its samples of ``energy`` (J) at the
+    times ``t``, E_max, Ē (:func:`_window_mean`) and Ê; at least two samples, else a ValueError."""
+    inside = window_samples(t, t_start, t_end)
+    t_phase = t[inside]
+    e_phase = energy[inside]
+    if t_phase.size < 2:
+        raise ValueError(
+            f"{_window_label(phase, name, t_start, t_end)} holds {t_phase.size} sample(s); at least 2 are "
+            "needed for the integral mean"
+        )
+    e_mean = _window_mean(t, energy, t_phase, e_phase, t_start, t_end, tolerance)
+    e_dev = float(np.mean(np.abs(e_phase - e_mean)))
+    return {
+        "phase": phase,
+        "name": str(name),
+        "t_start": t_start,
+        "t_end": t_end,
+        "n_samples": int(t_phase.size),
+        "E_max": float(np.max(e_phase)),
+        "E_mean": e_mean,
+        "E_dev": e_dev,
+    }
 
 
 def _window_label(phase: int, name, t_start: float, t_end: float) -> str:

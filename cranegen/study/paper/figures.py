@@ -332,15 +332,7 @@ def plot_per_phase(
     if not records:
         raise ValueError("records is empty: nothing to plot")
 
-    values = {
-        (float(r["mass_kg"]), r["variant"], int(r["phase"])): float(r[quantity]) / 1000.0
-        for r in records
-    }
-    phases = sorted({key[2] for key in values})
-    # the records' own phase names (a run of another machine has its own), else the machine's
-    phase_names = {int(r["phase"]): r["name"] for r in records if r.get("name")}
-    masses = sorted({key[0] for key in values})
-    variants = sorted({key[1] for key in values}, key=lambda v: _variant_rank(v, machine))
+    values, phases, phase_names, masses, variants = _per_phase_table(records, quantity, machine)
     # Bars grouped mass-major within a phase (1000 kg: lumped, sphere, box;
     # then 2000 kg ...), with a small gap between the mass sub-groups.
     series = [(mass, variant) for mass in masses for variant in variants]
@@ -374,6 +366,22 @@ def plot_per_phase(
         )
         _per_phase_legends(fig, variants, masses, machine, legend_title)
         return _save(fig, path)
+
+
+def _per_phase_table(records: list[Mapping], quantity: str, machine: Machine) -> tuple:
+    """``(values, phases, phase names, masses, variants)`` of the bars: ``quantity`` in kJ by (mass, variant,
+    phase); the phases in order, named as the records name them (else as ``machine`` does); the masses
+    ascending; the variants in the paper's order (:func:`~.figure_style._variant_rank`)."""
+    values = {
+        (float(r["mass_kg"]), r["variant"], int(r["phase"])): float(r[quantity]) / 1000.0
+        for r in records
+    }
+    phases = sorted({key[2] for key in values})
+    # the records' own phase names (a run of another machine has its own), else the machine's
+    phase_names = {int(r["phase"]): r["name"] for r in records if r.get("name")}
+    masses = sorted({key[0] for key in values})
+    variants = sorted({key[1] for key in values}, key=lambda v: _variant_rank(v, machine))
+    return values, phases, phase_names, masses, variants
 
 
 #: the hatching of the bars of each load mass, in the order of the masses

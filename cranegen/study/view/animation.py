@@ -224,8 +224,36 @@ def figure(tracks: list[Track], times: np.ndarray, captions: list[str], title: s
     import plotly.graph_objects as go
 
     geometry = [_track_geometry(track) for track in tracks]
+    moving, paths = _coloured_elements(tracks, geometry)
+    data = [_trace(e, 0, colour, label, True) for e, colour, label in moving]
+    # one legend entry per track, on its load (in the track's colour), and one for a shared machine
+    for label in dict.fromkeys(label for _e, _c, label in moving):
+        entry = next((k for k, (e, _c, lab) in enumerate(moving) if lab == label and e.get("load")),
+                     next(k for k, (_e, _c, lab) in enumerate(moving) if lab == label))
+        data[entry].showlegend = True
+    statics = [_trace(e, 0, colour, label, True) for e, colour, label in paths]
+    low, high = _bounds(geometry)
+    layout = go.Layout(title={"text": f"{title}<br><sub>{captions[0]}</sub>"}, scene=_scene(low, high),
+                       legend={"x": 0.01, "y": 0.98}, margin={"l": 0, "r": 0, "t": 60, "b": 0},
+                       uirevision="keep")  # the camera stays where the user turned it
+    fig = go.Figure(data=data + statics + [_ground(low, high)], layout=layout)
+    if len(times) == 1:
+        return fig
+    traces = list(range(len(data)))
+    frames = []
+    for f in range(len(times)):
+        frame_data = [_trace(e, f, "", "", False) for e, _colour, _label in moving]
+        frames.append(go.Frame(name=f"{f}", data=frame_data, traces=traces,
+                               layout={"title": {"text": f"{title}<br><sub>{captions[f]}</sub>"}}))
+    fig.frames = frames
+    _add_player(fig, times, fps)
+    return fig
+
+
+def _coloured_elements(tracks: list[Track], geometry: list[list[dict]]) -> tuple[list, list]:
+    """``(moving, paths)``: ``(element, colour, label)`` of every trace that moves, in the frames' order
+    (a shared machine first, grey, as "machine"), and of the load paths, which stay put."""
     shared = len(tracks) > 1 and machines_coincide(geometry)
-    # (element, colour, label) of every trace that moves, in the frames' order; the load paths stay put
     moving, paths = [], []
     if shared:
         moving += [(e, MACHINE_GREY, "machine") for e in geometry[0] if is_machine(e)]
@@ -236,38 +264,33 @@ def figure(tracks: list[Track], times: np.ndarray, captions: list[str], title: s
                 paths.append((e, colour, track.label))
             elif not (shared and is_machine(e)):
                 moving.append((e, colour, track.label))
-    data = [_trace(e, 0, colour, label, True) for e, colour, label in moving]
-    # one legend entry per track, on its load (in the track's colour), and one for a shared machine
-    for label in dict.fromkeys(label for _e, _c, label in moving):
-        entry = next((k for k, (e, _c, lab) in enumerate(moving) if lab == label and e.get("load")),
-                     next(k for k, (_e, _c, lab) in enumerate(moving) if lab == label))
-        data[entry].showlegend = True
-    statics = [_trace(e, 0, colour, label, True) for e, colour, label in paths]
-    low, high = _bounds(geometry)
-    ground = go.Mesh3d(x=[low[0], high[0], high[0], low[0]], y=[low[1], low[1], high[1], high[1]], z=[0, 0, 0, 0],
-                       i=[0, 0], j=[1, 2], k=[2, 3], color="#dddddd", opacity=0.5, hoverinfo="skip",
-                       showlegend=False, meta={"role": "ground"})
+    return moving, paths
+
+
+def _ground(low: np.ndarray, high: np.ndarray):
+    """The ground plane z = 0 under the scene's box from ``low`` to ``high`` (m)."""
+    import plotly.graph_objects as go
+
+    return go.Mesh3d(x=[low[0], high[0], high[0], low[0]], y=[low[1], low[1], high[1], high[1]], z=[0, 0, 0, 0],
+                     i=[0, 0], j=[1, 2], k=[2, 3], color="#dddddd", opacity=0.5, hoverinfo="skip",
+                     showlegend=False, meta={"role": "ground"})
+
+
+def _scene(low: np.ndarray, high: np.ndarray) -> dict:
+    """The 3-D scene: the box from ``low`` to ``high`` (m) at true proportions, seen from the front left."""
     span = high - low
-    scene = {"xaxis": {"range": [low[0], high[0]], "title": {"text": "x (m)"}},
-             "yaxis": {"range": [low[1], high[1]], "title": {"text": "y (m)"}},
-             "zaxis": {"range": [low[2], high[2]], "title": {"text": "z (m)"}},
-             "aspectmode": "manual",
-             "aspectratio": {"x": span[0] / span.max() * 1.6, "y": span[1] / span.max() * 1.6,
-                             "z": span[2] / span.max() * 1.6},
-             "camera": {"eye": {"x": 1.5, "y": -1.6, "z": 0.9}}}
-    layout = go.Layout(title={"text": f"{title}<br><sub>{captions[0]}</sub>"}, scene=scene,
-                       legend={"x": 0.01, "y": 0.98}, margin={"l": 0, "r": 0, "t": 60, "b": 0},
-                       uirevision="keep")  # the camera stays where the user turned it
-    fig = go.Figure(data=data + statics + [ground], layout=layout)
-    if len(times) == 1:
-        return fig
-    traces = list(range(len(data)))
-    frames = []
-    for f in range(len(times)):
-        frame_data = [_trace(e, f, "", "", False) for e, _colour, _label in moving]
-        frames.append(go.Frame(name=f"{f}", data=frame_data, traces=traces,
-                               layout={"title": {"text": f"{title}<br><sub>{captions[f]}</sub>"}}))
-    fig.frames = frames
+    return {"xaxis": {"range": [low[0], high[0]], "title": {"text": "x (m)"}},
+            "yaxis": {"range": [low[1], high[1]], "title": {"text": "y (m)"}},
+            "zaxis": {"range": [low[2], high[2]], "title": {"text": "z (m)"}},
+            "aspectmode": "manual",
+            "aspectratio": {"x": span[0] / span.max() * 1.6, "y": span[1] / span.max() * 1.6,
+                            "z": span[2] / span.max() * 1.6},
+            "camera": {"eye": {"x": 1.5, "y": -1.6, "z": 0.9}}}
+
+
+def _add_player(fig, times: np.ndarray, fps: float) -> None:
+    """The player under the scene: play buttons at :data:`SPEEDS` (``fps`` frames per simulated second at
+    1x), pause, and a slider over the frame ``times`` (s)."""
     period_ms = 1000.0 / fps
 
     def play(speed):
@@ -288,7 +311,6 @@ def figure(tracks: list[Track], times: np.ndarray, captions: list[str], title: s
                   "pad": {"t": 30}, "ticklen": 2, "minorticklen": 0, "font": {"size": 9},
                   "currentvalue": {"prefix": "t = ", "suffix": " s", "visible": True},
                   "transition": {"duration": 0}}])
-    return fig
 
 
 def write_html(fig, path: str | Path) -> Path:
