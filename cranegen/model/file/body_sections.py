@@ -21,7 +21,10 @@ from .inertia_sections import read_inertia
 
 
 def read_bodies(ctx: FileContext, entries, params: dict, secs: dict, field: str, taken: set,
-                            parent_default: str | None = None, single: bool = False) -> tuple[list[Body], dict]:
+                parent_default: str | None = None, single: bool = False) -> tuple[list[Body], dict]:
+    """Bodies ``entries`` (the machine's, or a load's with ``taken`` its names) in file order, and the section
+    parameters of each body with a section inertia: ``(bodies, {body: parameters})``; a parent must be
+    listed first, the tree has no cycle; ``single``: one table, errors name ``field`` itself."""
     entries = ctx.array(entries, field)
     raw = []
     for i, entry in enumerate(entries):
@@ -65,7 +68,7 @@ def read_bodies(ctx: FileContext, entries, params: dict, secs: dict, field: str,
         joints = _joints(ctx, entry.get("joints", []), f"{where}.joints")
         if "segments" in entry:  # a flexible link: n + 1 rigid elements (spec/flexible.py)
             elements, section_params[name] = segment_link(ctx, name, label, parent, B, joints, entry, where,
-                                                               params, secs)
+                                                          params, secs)
             bodies += elements
             continue
         for key in SEGMENT_KEYS[1:]:
@@ -74,7 +77,7 @@ def read_bodies(ctx: FileContext, entries, params: dict, secs: dict, field: str,
         inertia, extra = None, []
         if "inertia" in entry:
             inertia, extra = read_inertia(ctx, entry["inertia"], f"{where}.inertia", name, label, params, secs,
-                                               joints)
+                                          joints)
         if extra:
             section_params[name] = extra
         bodies.append(Body(name, label, parent, B, joints, inertia))
@@ -82,6 +85,7 @@ def read_bodies(ctx: FileContext, entries, params: dict, secs: dict, field: str,
 
 
 def _constant(ctx: FileContext, ops, field: str) -> tuple[tuple, ...]:
+    """A body's constant transform ``B``: ``["Tr", x, y, z]`` (m) and ``["Rx"|"Ry"|"Rz", degrees]`` entries."""
     out = []
     for i, op in enumerate(ctx.array(ops, field)):
         where = f"{field}[{i}]"
@@ -99,6 +103,8 @@ def _constant(ctx: FileContext, ops, field: str) -> tuple[tuple, ...]:
 
 
 def _joints(ctx: FileContext, joints, field: str) -> tuple[Joint, ...]:
+    """A body's joints: a list of ``{ kind, coordinate, unit, initial | initial_deg }``, or ``{ free = prefix }``
+    for six free coordinates."""
     if isinstance(joints, dict):  # six free coordinates Tr(x,y,z)·Rz(ψ)·Ry(θ)·Rx(φ)
         ctx.keys(joints, field, ("free",), ("position", "angles_deg"))
         prefix = ctx.name(joints["free"], f"{field}.free")
@@ -140,6 +146,7 @@ def _joints(ctx: FileContext, joints, field: str) -> tuple[Joint, ...]:
 
 
 def check_expressions_late(ctx: FileContext, bodies: list[Body], names, field: str, single: bool = False) -> None:
+    """The expressions in ``bodies`` (B, mass, centre, moments, products) name only parameters ``names``."""
     for i, b in enumerate(bodies):
         where = field if single else f"{field}[{i}]"
         for k, op in enumerate(b.constant):

@@ -155,6 +155,8 @@ def child_on_segment(ctx: FileContext, parent: str, B: tuple, field: str):
 
 
 def read_joint_springs(ctx: FileContext, entries, bodies: list[Body], names, values: dict) -> list[JointSpring]:
+    """``[[springs]]`` on the machine's coordinates (stiffness and damping >= 0 at the defaults), then the
+    springs of the links in segments; every name once."""
     coords = [j.coordinate for b in bodies for j in b.joints]
     out = []
     for i, entry in enumerate(ctx.array(entries, "springs")):

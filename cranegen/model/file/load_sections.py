@@ -159,7 +159,7 @@ def _neutral(ctx: FileContext, entry, field: str, load_bodies: list[tuple[Body, 
 
 
 def _hung(ctx: FileContext, load_bodies: list[str], crane_bodies: list[str], ropes: list[Rope], points: dict,
-                      field: str) -> None:
+          field: str) -> None:
     """Every body of the load hangs from the machine through a chain of ropes (else it would fall)."""
     links: dict[str, set] = {}
     for r in ropes:
@@ -182,7 +182,9 @@ def _hung(ctx: FileContext, load_bodies: list[str], crane_bodies: list[str], rop
 
 
 def _ropes(ctx: FileContext, entries, field: str, points: dict, load_bodies: list[str], names, values,
-                       machine) -> list[Rope]:
+           machine) -> list[Rope]:
+    """A load's ropes: each between two points of different bodies, at least one of the load, its ``EA``
+    and ``damping`` parameter names, its unstretched length > 0 at the defaults, maybe on a winch drum."""
     out = []
     entries = ctx.array(entries, field)
     if not entries:

@@ -114,6 +114,8 @@ def _check_drive_parameters(ctx: FileContext, drives: list[Drive], drive_params:
 
 
 def read_sections(ctx: FileContext, table) -> dict:
+    """``[sections]``: each name's cross-section (:mod:`cranegen.model.sections`) and density (kg/m^3), and
+    its material for links in segments (:func:`.flex_sections.read_material`)."""
     out = {}
     for name, entry in ctx.mapping(table, "sections").items():
         field = f"sections.{name}"
@@ -179,6 +181,7 @@ def read_parameters(ctx: FileContext, table, field: str, taken=()) -> tuple[dict
 
 
 def read_phases(ctx: FileContext, table) -> tuple[Phase, ...]:
+    """``[phases]``: the named windows ``[start, end]`` (s) of the work cycle, in order, none overlapping."""
     out: list[Phase] = []
     for name, window in ctx.mapping(table, "phases").items():
         where = f"phases.{name}"
@@ -197,6 +200,8 @@ def read_phases(ctx: FileContext, table) -> tuple[Phase, ...]:
 
 
 def read_points(ctx: FileContext, table, field: str, bodies, names, default_body: str | None = None) -> list[Point]:
+    """Points ``table`` by name: a body (``default_body`` when the table may leave it out) and a position in
+    its frame (m, expressions in ``names``), moved onto the element of a link in segments."""
     out = []
     for name, entry in ctx.mapping(table, field).items():
         where = f"{field}.{name}"
@@ -215,6 +220,8 @@ def read_points(ctx: FileContext, table, field: str, bodies, names, default_body
 
 
 def read_cut_joints(ctx: FileContext, entries, points: list[Point], bodies: list[Body]) -> list[CutJoint]:
+    """``[[cut_joints]]``: two points on different bodies held together along ``components`` of ``frame``, a
+    common ancestor of both bodies."""
     by_point = {p.name: p for p in points}
     parents = {b.name: b.parent for b in bodies}
     out = []
@@ -257,6 +264,8 @@ def _rest(ctx: FileContext, value, where: str, phase) -> tuple[float, float]:
 
 
 def read_drives(ctx: FileContext, entries, bodies: list[Body], phases) -> tuple[list[Drive], list[Parameter]]:
+    """``[[drives]]``: each drive's coordinate, phase, stroke (in ``stroke_unit``) and limits, and the four
+    parameters it defines: ``(drives, parameters)``."""
     joints = {j.coordinate: j for b in bodies for j in b.joints}
     phase = {ph.name: ph for ph in phases}
     out, params = [], []
@@ -307,6 +316,8 @@ def read_drives(ctx: FileContext, entries, bodies: list[Body], phases) -> tuple[
 
 
 def read_supports(ctx: FileContext, entries, bodies, names) -> list[Support]:
+    """``[[supports]]``: a contact point on a body with its stiffness and damping parameters (two-sided:
+    three of each, x y z; one-sided: one, z)."""
     out = []
     for i, entry in enumerate(ctx.array(entries, "supports")):
         where = f"supports[{i}]"

@@ -75,6 +75,7 @@ def package_model(directory: str | Path) -> Path:
 
 
 def builtin_names() -> tuple[str, ...]:
+    """The names of the model files shipped with cranegen."""
     return tuple(sorted(p.stem for p in MODELS_DIR.glob("*.toml")))
 
 
@@ -133,6 +134,7 @@ def _read_file(ctx: FileContext, data: dict) -> ModelFile:
 
 
 def _format(ctx: FileContext, value) -> None:
+    """The file's ``format`` is the one this reader reads."""
     if value != FORMAT:
         ctx.fail("format", f"unsupported format {value!r} (allowed: {FORMAT})")
 
