@@ -22,7 +22,6 @@ MAX_MODULE_LINES = 500
 FUNCTION_EXEMPT = {
     ("cli/parser.py", "build_parser"),  # the parser's tables: a list of options, not steps
     ("engine/integrate.py", "integrate"),  # removed when the engine.run helper's rewrite of integrate lands
-    ("codegen/function_registry.py", "_register_all"),  # removed when the function-registry helper's split lands
 }
 #: modules allowed over MAX_MODULE_LINES
 MODULE_EXEMPT = {
