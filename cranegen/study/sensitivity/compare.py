@@ -63,8 +63,15 @@ def read_saltelli(path: Path, spec: SensitivitySpec) -> dict:
 
 def agreement(spec: SensitivitySpec, results: dict, saltelli: dict) -> dict:
     """Shares of the Saltelli top-``top`` entries whose interval holds the PCE index (ST and S1), over every
-    cell both have, and over the cells with a good surrogate."""
-    counts = {k: [0, 0] for k in ("ST", "S1", "ST_good", "S1_good")}
+    cell both have, over the cells with a good surrogate, and over the *material* entries: those whose
+    Saltelli ST is at least the study's target half-width ``half_width`` (0.05).
+
+    Below that an index is zero at the study's precision, and a cell with two or three parameters that
+    matter fills its top five with such entries, whose Jansen intervals at small N shrink with the index
+    itself (often to 1e-5 and less): they hold a PCE ST of 0.0003 no better than one of 0.03.  Both
+    shares are reported; neither replaces the other.
+    """
+    counts = {k: [0, 0] for k in ("ST", "S1", "ST_good", "S1_good", "ST_material")}
     for cell, r in results.items():
         s = saltelli.get(cell)
         if r is None or s is None or not np.all(np.isfinite(s["ST"])):
@@ -73,8 +80,11 @@ def agreement(spec: SensitivitySpec, results: dict, saltelli: dict) -> dict:
         for k in np.argsort(-s["ST"])[:spec.top]:
             for name in ("ST", "S1"):
                 inside = abs(r[name][k] - s[name][k]) <= s[f"{name}_conf"][k]
-                for key in ((name, f"{name}_good") if good else (name,)):
+                keys = [name] + ([f"{name}_good"] if good else [])
+                if name == "ST" and s["ST"][k] >= spec.half_width:
+                    keys.append("ST_material")
+                for key in keys:
                     counts[key][0] += bool(inside)
                     counts[key][1] += 1
     return {f"{k}_inside_share": (a / b if b else math.nan) for k, (a, b) in counts.items()} | \
-        {"entries": counts["ST"][1], "entries_good": counts["ST_good"][1]}
+        {"entries": counts["ST"][1], "entries_good": counts["ST_good"][1], "entries_material": counts["ST_material"][1]}

@@ -54,7 +54,9 @@ def markdown(spec: SensitivitySpec, results: dict, summary: dict, saltelli: dict
         a = summary["saltelli"]
         lines.append(f"- against the Saltelli study ({a['source']}): of its top-{spec.top} entries, the PCE ST lies "
                      f"inside its interval in {100 * a['ST_inside_share']:.0f} % ({a['entries']} entries), the "
-                     f"PCE S1 in {100 * a['S1_inside_share']:.0f} %")
+                     f"PCE S1 in {100 * a['S1_inside_share']:.0f} %; of the entries whose Saltelli ST is at least "
+                     f"{spec.half_width:g} ({a.get('entries_material', 0)}), the PCE ST in "
+                     f"{100 * a.get('ST_material_inside_share', math.nan):.0f} %")
     lines += ["", "## The three largest ST per cell", "",
               "| table | mass, kg | model | phase | Q² | ST (± half-width) |",
               "| ---: | ---: | :--- | ---: | ---: | :--- |"]

@@ -178,6 +178,12 @@ def test_the_agreement_counts_the_saltelli_top_entries_whose_interval_holds_the_
     pce_st[[0, 1]] += [0.05, 0.2]  # the first inside its interval, the second outside
     a = agreement(spec, {("c",): _result(0.99, pce_st, 0.01)}, sal)
     assert a["entries"] == 5 and a["ST_inside_share"] == pytest.approx(4 / 5)
+    # material entries: Saltelli ST >= the target half-width 0.05 (st[k] = 1 - k/16: all five top ones)
+    assert a["entries_material"] == 5 and a["ST_material_inside_share"] == pytest.approx(4 / 5)
+    sal[("c",)]["ST"][2:5] = 0.01  # three of the top five now immaterial (the rest stay below them)
+    sal[("c",)]["ST"][5:] = 0.0
+    a = agreement(spec, {("c",): _result(0.99, pce_st, 0.01)}, sal)
+    assert a["entries"] == 5 and a["entries_material"] == 2 and a["ST_material_inside_share"] == pytest.approx(1 / 2)
 
 
 class _NoRows(dict):
@@ -235,13 +241,19 @@ def test_the_committed_pce_study_meets_its_criterion_and_agrees_with_the_saltell
     assert a == pytest.approx({k: v for k, v in summary["saltelli"].items() if k != "source"})  # as written
 
 
-@pytest.mark.xfail(strict=True, reason="issue 34's bar for ST is not met: 58 % of the Saltelli top-5 ST intervals "
-                                       "hold the PCE ST (81 % in good cells); most misses are ST < 0.05, where the "
-                                       "N = 64 intervals are a few thousandths wide (docs/sensitivity/README.md)")
+@pytest.mark.xfail(strict=True, reason="issue 34's bar for ST on all top-5 entries is not met: 61 % of the Saltelli "
+                                       "top-5 ST intervals hold the PCE ST; the misses are entries whose Saltelli ST "
+                                       "is ~0 with an interval ~0 wide (docs/sensitivity/README.md)")
 def test_the_committed_pce_st_lie_inside_the_saltelli_intervals_for_90_percent_of_the_top_5():
-    spec = load_spec(None)
     summary = json.loads((REPO / "docs/sensitivity/sensitivity.json").read_text())
     assert summary["saltelli"]["ST_inside_share"] >= 0.9
+
+
+def test_the_committed_pce_st_lie_inside_the_saltelli_intervals_where_the_saltelli_st_is_material():
+    """Of the Saltelli top-5 entries with ST >= the target half-width (0.05), >= 90 % hold the PCE ST."""
+    summary = json.loads((REPO / "docs/sensitivity/sensitivity.json").read_text())
+    a = summary["saltelli"]
+    assert a["entries_material"] >= 100 and a["ST_material_inside_share"] >= 0.9, a
 
 
 def test_the_bootstrap_s_indices_from_coefficients_are_openturns_indices():
@@ -286,11 +298,11 @@ def test_a_tiny_pce_study_runs_end_to_end_marks_its_cells_and_resumes(tmp_path, 
     assert good == s["rounds"][-1]["cells_good"] and len(cells_csv) == 1 + 30
     md = (out / "sensitivity.md").read_text()
     assert md.count("**poor surrogate**") == 30 - good - s["rounds"][-1]["cells_without_variance"]
-    # the sphere's cells do not depend on the box's size: a good surrogate leaves it (almost) out (a poor one
-    # may not: at 16 points LARS can pick it up by chance, as it does in the default study's poor cells)
+    # the sphere's runs do not read the box's size: its cells' surrogates leave it out, good or poor
     sphere_box = [f for f in (ln.split(",") for ln in lines[1:]) if f[2] == "sphere" and f[4] == "box_size_x"]
-    good_sphere_box = [f for f in sphere_box if f[10] == "true"]
-    assert good_sphere_box and all(float(f[7]) < 0.05 for f in good_sphere_box), good_sphere_box
+    assert len(sphere_box) == 3 * 5 and all(float(f[5]) == float(f[7]) == 0.0 for f in sphere_box), sphere_box
+    box_box = [f for f in (ln.split(",") for ln in lines[1:]) if f[2] == "box" and f[4] == "box_size_x"]
+    assert any(float(f[7]) > 0 for f in box_box)  # the box's own size is not left out
     assert cli.main(["sensitivity", str(spec), "-o", str(out), "--workers", "1", "--json"]) == 0
     assert [r["ran_now"] for r in json.loads(capsys.readouterr().out)["rounds"]] == [0, 0]
 
@@ -345,3 +357,17 @@ def test_the_figures_mark_a_poor_cell_and_draw_the_saltelli_estimate_beside_it(t
     finally:
         plt.close(fig)
     assert figures.draw_heatmap(tmp_path / "h.png", spec, results).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_each_models_cells_are_fitted_on_the_parameters_its_runs_read():
+    """The sphere's runs (and the lumped mass's) do not read the box's size or its slings; the box's do not
+    read the sphere's radius: those are left out of the cells' inputs, and only those."""
+    from cranegen.study.sensitivity.pce_study import cell_inputs
+
+    spec = load_spec(None)
+    names = spec.parameters
+    inputs = {v: {names[j] for j in js} for v, js in cell_inputs(spec).items()}
+    assert set(inputs) == {"sphere", "box"}
+    box_only = {"box_size_x", "box_size_y", "box_size_z", "sling_EA", "sling_damping"}
+    assert inputs["sphere"] == set(names) - box_only
+    assert inputs["box"] == set(names) - {"sphere_radius"}
