@@ -3,10 +3,10 @@
 The generated ``<variant>_batch.c`` (:mod:`cranegen.codegen.batch_lanes`) advances
 ``BATCH_LANES`` runs side by side — the same model, each run its own
 parameters — and every lane computes exactly what the single block
-computes for that run.  :func:`integrate_many` gives, for each parameter
-vector, the :class:`~cranegen.engine.integrate.Run` that
-:func:`~cranegen.engine.integrate.integrate` gives (the same rows, status
-and failure text), so a caller may use either.
+computes for that run.  :func:`~cranegen.engine.run.run_many` gives, for each
+parameter vector, the :class:`~cranegen.engine.integrate.Run` that
+:func:`~cranegen.engine.run.run` gives (the same rows, status and failure
+text), so a caller may use either.
 
 A group of lanes runs for the longest of its runs' end times; a run whose
 end comes first keeps only its own rows (the steps after its end change no
@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,31 +28,21 @@ from ..errors import NumericalFailure
 from .integrate import BLOCK_SECONDS, Run, RunStatus, diagnose, timed_out_text
 from .statics import solve_statics
 
+if TYPE_CHECKING:
+    from .run import Stop
+
 
 def batch_lanes(module) -> int:
     """Runs the module's batched block advances at once (0: none, e.g. without a C compiler)."""
     return int(getattr(module.compiled.load(), "batch_lanes", 0))
 
 
-def integrate_many(module, ps: list[np.ndarray], step: float, record_interval: float, t_ends: list[float],
-                   max_residual: float = math.inf, timeout: float | None = None) -> list:
+def _lanes_run(module, ps: list[np.ndarray], step: float, record_interval: float, t_ends: list[float],
+               stop: Stop) -> list:
     """Statics, then RK4 from rest, for every parameter vector of ``ps``, ``batch_lanes(module)`` at a time.
 
-    Parameters
-    ----------
-    module : generated variant module (with ``BATCH_UNIT``)
-    ps : parameter vectors (SI), one per run
-    step : RK4 step h (s), the same for all; must divide ``record_interval``
-    record_interval : spacing of the recorded samples (s)
-    t_ends : end time of each run (s)
-    max_residual : a constraint residual above this stops that run as diverged (m or rad)
-    timeout : wall-clock seconds a group of lanes may take; its unfinished runs then stop as TIMED_OUT
-
-    Returns
-    -------
-    list
-        Per run, in order: a :class:`Run` like :func:`~cranegen.engine.integrate.integrate`'s, or the
-        :class:`~cranegen.errors.NumericalFailure` its statics raised.
+    The batched run of :func:`cranegen.engine.run.run_many`, whose docstring gives the arguments
+    (``t_ends`` the grids' end times); ``stop.timeout`` is each group of lanes' wall-clock limit.
     """
     lanes = batch_lanes(module)
     if lanes < 1:
@@ -72,7 +63,7 @@ def integrate_many(module, ps: list[np.ndarray], step: float, record_interval: f
     for g in range(0, len(started), lanes):
         group = started[g:g + lanes]
         runs = _advance_group(module, [ps[i] for i, *_ in group], [x0 for _, _, x0, _, _ in group], h, rec,
-                              [t_ends[i] for i, *_ in group], max_residual, lanes, timeout)
+                              [t_ends[i] for i, *_ in group], stop, lanes)
         for (i, st, x0, y0, w_statics), (rows_x, rows_y, done, status, failure, wall) in zip(group, runs):
             phi = module.OUTPUT_SLICES["Phi"]
             results[i] = Run(
@@ -88,7 +79,7 @@ def integrate_many(module, ps: list[np.ndarray], step: float, record_interval: f
     return results
 
 
-def _advance_group(module, ps, x0s, h, rec, t_ends, max_residual, lanes, timeout):
+def _advance_group(module, ps, x0s, h, rec, t_ends, stop, lanes):
     """Step up to ``lanes`` runs together; per run ``(rows_x, rows_y, done, status, failure, wall share)``."""
     backend = module.compiled.backend
     k_real = len(ps)
@@ -105,7 +96,7 @@ def _advance_group(module, ps, x0s, h, rec, t_ends, max_residual, lanes, timeout
     state = [{"x": [], "y": [], "done": 0, "status": RunStatus.COMPLETE, "failure": None, "active": True}
              for _ in range(k_real)]
     t_start = time.perf_counter()
-    deadline = None if timeout is None else t_start + timeout
+    deadline, max_residual = stop.deadline_from(t_start), stop.max_residual
     done = 0
     try:
         while done < n_max and any(s["active"] for s in state):

@@ -13,7 +13,7 @@ acceleration jumps at a step boundary costs no order — the same stage times as
 the law's runs, and with the same reference a driven run equals a law run to
 rounding.
 
-A run of a profile (:func:`integrate_driven`, ``simulate --drives``) on the C
+A run of a profile (:func:`cranegen.engine.run.run` with a ``reference``, ``simulate --drives``) on the C
 back end is stepped by a compiled loop (``driven_block.c`` beside this file,
 compiled into the engine's cache): the reference at every stage time of a
 block of steps is computed once, vectorised (the profiles in numpy, the law's
@@ -38,13 +38,16 @@ import functools
 import math
 import time
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
 from .initial import initial_state
 from .integrate import BLOCK_SECONDS, Run, _progress_bar, record_blocks
 from .statics import solve_statics
+
+if TYPE_CHECKING:
+    from .run import Grid
 
 BLOCK_STEPS = 2000  # steps per CasADi call of a run: progress and Ctrl-C granularity
 
@@ -207,41 +210,23 @@ def compiled_driven(module) -> CompiledDriven | None:
     return CompiledDriven(module) if getattr(backend, "name", "") == "c" else None
 
 
-def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np.ndarray], step: float,
-                     record_interval: float, t_end: float, t0: float = 0.0, x0: np.ndarray | None = None,
-                     max_residual: float = math.inf, progress: bool = False,
-                     stepper: DrivenStepper | None = None, initial: dict | None = None) -> Run:
-    """Statics (unless ``x0`` is given), then RK4 of ``rhs_driven`` from ``t0`` to ``t_end``.
+def _driven_run(module, p: np.ndarray, reference: Callable[[np.ndarray], np.ndarray], grid: Grid,
+                max_residual: float, deadline: float | None, watch: Callable | None, *,
+                initial: dict | None, x0: np.ndarray | None, q0: np.ndarray | None, progress,
+                stepper: DrivenStepper | None) -> Run:
+    """Statics (unless ``x0`` is given), then RK4 of ``rhs_driven`` along ``reference`` on ``grid``.
 
-    Parameters
-    ----------
-    module : generated variant module
-    p : parameter vector (SI); the statics solve uses its drive law at t = 0,
-        so its drive starts must equal the reference's values at ``t0``
-    reference : times (any shape, s) -> ``u = [r; ṙ; r̈]`` of every drive,
-        shape ``(*times.shape, 3 × n_drives)`` (SI)
-    step, record_interval : RK4 step h and recording spacing (s); h divides the spacing
-    t_end : end time (s)
-    t0 : start time (s)
-    x0 : start state ``[q; q̇; W; W]`` (default: the equilibrium at rest from ``p``)
-    max_residual : a constraint residual above this stops the run as diverged (m or rad)
-    initial : {coordinate: (offset, velocity)} (SI) applied to the equilibrium (without ``x0`` only)
-
-    Returns
-    -------
-    Run
-        As :func:`cranegen.engine.integrate.integrate`, recorded at
-        ``t0 + k × record_interval``.
+    The driven run of :func:`cranegen.engine.run.run`, whose docstring gives the arguments; recorded
+    at ``t0 + k × record_interval``.
     """
-    h, rec = float(step), float(record_interval)
-    substeps = round(rec / h)
-    n_total = int(math.ceil((t_end - t0) / rec - 1e-6))
+    h, rec, t0 = float(grid.step), float(grid.record_interval), grid.t0
+    substeps, n_total = grid.substeps, grid.intervals
     wall0 = time.perf_counter()
     fast = compiled_driven(module) if stepper is None else None
     stepper = stepper or (None if fast else DrivenStepper(module))
     statics = {}
     if x0 is None:
-        st = solve_statics(module, p)
+        st = solve_statics(module, p, q0=q0)
         x = initial_state(module, p, st.q, initial or {})
         statics = st.report(module.COORDINATES)
     else:
@@ -271,7 +256,7 @@ def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np
         return (k if ok.all() else int(np.argmin(ok))), X, Y
 
     rows_x, rows_y, done, status, failure = record_blocks(advance, n_total, per_block, lambda i: t0 + i * rec, module,
-                                                          max_residual, bar)
+                                                          max_residual, bar, deadline, watch)
     rows_x.insert(0, x[None, :])
     rows_y.insert(0, y0[None, :])
     return Run(
@@ -285,7 +270,7 @@ def integrate_driven(module, p: np.ndarray, reference: Callable[[np.ndarray], np
 
 
 def law_reference(module, p: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
-    """The reference of the parameters' drive law, as :func:`integrate_driven` takes it.
+    """The reference of the parameters' drive law, as :func:`cranegen.engine.run.run` takes it.
 
     It evaluates the generated ``drive_reference(t, p)``; with it a driven run
     reproduces a run of the law.

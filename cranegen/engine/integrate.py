@@ -22,12 +22,16 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import Terminated
 from .initial import initial_state
 from .statics import solve_statics
+
+if TYPE_CHECKING:
+    from .run import Grid
 
 BLOCK_SECONDS = 0.25  # simulated time per compiled call: progress and Ctrl-C granularity
 
@@ -108,47 +112,16 @@ class Run:
         }
 
 
-def integrate(module, p: np.ndarray, step: float, record_interval: float, t_end: float,
-              max_residual: float = math.inf, progress: bool = False, initial: dict | None = None,
-              deadline: float | None = None, pieces: list[tuple[int, np.ndarray]] | None = None,
-              watch: Callable | None = None, q0: np.ndarray | None = None) -> Run:
-    """Statics, then RK4 from rest (or from ``initial``) up to ``t_end``.
+def _law_run(module, p: np.ndarray, grid: Grid, max_residual: float, deadline: float | None,
+             watch: Callable | None, *, initial: dict | None, q0: np.ndarray | None,
+             pieces: list[tuple[int, np.ndarray]] | None, progress) -> Run:
+    """Statics, then the compiled RK4 block of the law from rest (or ``initial``) on ``grid``.
 
-    Parameters
-    ----------
-    module : generated variant module
-    p : parameter vector (SI), e.g. ``module.parameters(load_mass=2000.0)``
-    step : RK4 step h (s); must divide ``record_interval``
-    record_interval : spacing of the recorded samples (s)
-    t_end : end time (s); the grid covers it
-    max_residual : a constraint residual above this stops the run as diverged (m or rad)
-    progress : show a progress bar on stderr (when it is a terminal); or a callable ``(total, label) -> bar``
-        that makes the bar (the study's :class:`~cranegen.study.cycle.progress.Progress`: timed lines off a
-        terminal)
-    initial : {coordinate: (offset, velocity)} (SI) applied to the equilibrium before the first step
-        (:func:`cranegen.engine.initial.initial_state`); default: start at rest
-    deadline : ``time.perf_counter()`` after which the run stops as TIMED_OUT (checked between blocks)
-    pieces : ``[(k, p_k), ...]`` with ``k >= 1`` increasing: from recording interval ``k`` (time
-        ``k · record_interval``) on, the parameters are ``p_k`` (a gust series' wind pieces); ``p``
-        holds before the first, and for the statics and the start row
-    watch : ``watch(Y) -> (row, reason) | None`` on each block's output rows: the run stops as TIPPED at
-        the first row it names, keeping the rows up to it (:func:`record_blocks`)
-    q0 : the statics' starting coordinates (default the model's guess; a load chart's slewed pose)
-
-    Returns
-    -------
-    Run
-        With ``status`` COMPLETE, DIVERGED (``failure`` names the time and the
-        quantity; the offending row is kept), INTERRUPTED (Ctrl-C) or TIMED_OUT.
-
-    Raises
-    ------
-    NumericalFailure
-        The statics did not converge (before t = 0: no time series).
+    The law's run of :func:`cranegen.engine.run.run`, whose docstring gives the arguments; one
+    compiled call per block of :data:`BLOCK_SECONDS`, and per parameter piece inside a block.
     """
-    h, rec = float(step), float(record_interval)
-    substeps = round(rec / h)
-    n_total = int(math.ceil(t_end / rec - 1e-6))
+    h, rec = float(grid.step), float(grid.record_interval)
+    substeps, n_total = grid.substeps, grid.intervals
     wall0 = time.perf_counter()
     st = solve_statics(module, p, q0=q0)
     x0 = initial_state(module, p, st.q, initial or {})

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from cranegen.cli import main
-from cranegen.engine.driven import DrivenStepper, integrate_driven, law_reference
+from cranegen.engine import Grid, Stop, run
+from cranegen.engine.driven import DrivenStepper, law_reference
 from cranegen.engine.integrate import RunStatus
 from cranegen.errors import UserError
 from cranegen.study.cycle import profiles as dp
@@ -75,8 +76,8 @@ def test_compiled_loop_equals_the_casadi_graph():
                              np.linspace(0.0, 1.0, 14)[1:-1] ** 1.3)
     p[list(lumped.PARAMETERS).index("d1_end")] = 0.9
     ref = dp.profile_reference({"d1": prof}, list(lumped.DRIVE_RECORDS), law_reference(lumped, p))
-    fast = integrate_driven(lumped, p, ref, 1e-3, 1e-2, 3.0)
-    graph = integrate_driven(lumped, p, ref, 1e-3, 1e-2, 3.0, stepper=DrivenStepper(lumped))
+    fast = run(lumped, p, Grid(1e-3, 1e-2, 3.0), reference=ref)
+    graph = run(lumped, p, Grid(1e-3, 1e-2, 3.0), reference=ref, stepper=DrivenStepper(lumped))
     assert fast.extra["stepping"] == "compiled loop" and graph.extra["stepping"] == "casadi graph"
     assert fast.complete and fast.X.shape == graph.X.shape
     assert np.array_equal(fast.X, graph.X) and np.array_equal(fast.Y, graph.Y)
@@ -88,9 +89,9 @@ def test_compiled_loop_stops_where_the_graph_does():
 
     p = lumped.parameters()
     ref = law_reference(lumped, p)
-    kw = dict(max_residual=1e-9)
-    fast = integrate_driven(lumped, p, ref, 1e-3, 1e-3, 9.0, **kw)
-    graph = integrate_driven(lumped, p, ref, 1e-3, 1e-3, 9.0, stepper=DrivenStepper(lumped), **kw)
+    grid, stop = Grid(1e-3, 1e-3, 9.0), Stop(max_residual=1e-9)
+    fast = run(lumped, p, grid, stop, reference=ref)
+    graph = run(lumped, p, grid, stop, reference=ref, stepper=DrivenStepper(lumped))
     assert fast.status is graph.status is RunStatus.DIVERGED
     assert fast.failure == graph.failure and np.array_equal(fast.t, graph.t)
 

@@ -27,8 +27,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cranegen.engine.driven import integrate_driven
-from cranegen.engine.integrate import integrate
+from cranegen.engine import Grid, run as engine_run
 from cranegen.engine.statics import solve_statics
 
 # physics-grade, and each builds a model: `make audit` and CI run these, `make test` leaves them out
@@ -75,7 +74,7 @@ def _reference(slew_rate: float):
 
 def _run(module, slew_rate: float, damping: float):
     p = module.parameters(rope_damping=damping)
-    return integrate_driven(module, p, _reference(slew_rate), 1e-3, 1e-3, T_END), p
+    return engine_run(module, p, Grid(1e-3, 1e-3, T_END), reference=_reference(slew_rate)), p
 
 
 @pytest.mark.slow
@@ -115,7 +114,7 @@ def test_tension_is_newtons_law_while_the_jib_slews(module):
 @pytest.mark.slow
 def test_energy_balance_of_the_cycle_includes_the_winch(module):
     p = module.parameters()
-    run = integrate(module, p, 1e-3, 1e-3, 36.0)
+    run = engine_run(module, p, Grid(1e-3, 1e-3, 36.0))
     assert run.complete, run.failure
     audit = run.audit()
     assert audit["energy_balance_relative"] <= 1e-9, audit
@@ -137,7 +136,7 @@ def _swing_period(module, theta: float) -> tuple[float, float]:
     length = l0 * (1 + st.tensions["hoist"] / p[names.index("rope_EA")])
     a = math.radians(1.0)
     initial = {"load_x": (length * math.sin(a), 0.0), "load_z": (length * (1 - math.cos(a)), 0.0)}
-    run = integrate(module, p, 1e-3, 1e-3, 4.0 * 2 * math.pi * math.sqrt(length / G), initial=initial)
+    run = engine_run(module, p, Grid(1e-3, 1e-3, 4.0 * 2 * math.pi * math.sqrt(length / G)), initial=initial)
     assert run.complete, run.failure
     x = run.column("load_x") - st.q[list(module.COORDINATES).index("load_x")]
     idx = np.nonzero((x[:-1] < 0) & (x[1:] >= 0))[0]

@@ -10,7 +10,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ...engine.driven import DrivenStepper, integrate_driven, law_reference, stage_times
+from ... import engine
+from ...engine.driven import DrivenStepper, law_reference, stage_times
 from ...engine.statics import solve_statics
 from ...errors import UserError
 from ..cycle import profiles as dp
@@ -204,8 +205,8 @@ def chain_start(setup: PhaseSetup, earlier: dict, step: float | None = None) -> 
     if setup.t_start > 1e-12 or setup.initial:
         n = max(1, int(math.ceil(setup.t_start / h - 1e-9)))
         hh = setup.t_start / n if setup.t_start > 1e-12 else h
-        run = integrate_driven(setup.module, setup.p, chained_reference(setup, earlier), hh,
-                               max(setup.t_start, hh), setup.t_start, initial=setup.initial)
+        run = engine.run(setup.module, setup.p, engine.Grid(hh, max(setup.t_start, hh), setup.t_start),
+                         reference=chained_reference(setup, earlier), initial=setup.initial)
         if not run.complete:
             raise UserError(f"the cycle up to {setup.phase} on {setup.variant}: {run.failure}")
         x = np.array(run.X[-1], dtype=float)
@@ -244,8 +245,8 @@ def evaluate(setup: PhaseSetup, profile: dp.Profile, name: str, horizon: float =
     if earlier:
         reference = chained_reference(setup, {**earlier, setup.drive: profile})
         move_end = max(move_end, *(prof.t_end for prof in earlier.values()))
-    run = integrate_driven(module, setup.p, reference, setup.step, setup.record_interval,
-                           move_end + max(horizon, observe), t0=setup.t_start, x0=setup.x_start)
+    grid = engine.Grid(setup.step, setup.record_interval, move_end + max(horizon, observe), t0=setup.t_start)
+    run = engine.run(module, setup.p, grid, reference=reference, x0=setup.x_start)
     if not run.complete:
         raise UserError(f"{name} profile on {module.VARIANT}: {run.failure}")
     E_res = run.column("E_mechanical") - setup.E_eq

@@ -1,7 +1,8 @@
 """One run of a scenario's work cycle: the scenario becomes parameters, the engine integrates.
 
 :func:`simulate` is what the commands, the report, the calibration and the
-sweeps call.  Its :class:`CycleRun` is the engine's :class:`~cranegen.engine.integrate.Run`
+sweeps call; it hands the engine's one entry point (:func:`cranegen.engine.run`) its grid and stop
+settings.  Its :class:`CycleRun` is the engine's :class:`~cranegen.engine.integrate.Run`
 plus the scenario, which gives the phase windows for the indicators.
 """
 
@@ -12,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ...engine.integrate import Run, RunStatus, integrate
+from ... import engine
+from ...engine import Grid, Run, RunStatus, Stop
 from ...errors import NumericalFailure, UserError
 from . import indicators as ind
 from .machine import Machine, machine_of
@@ -54,8 +56,6 @@ def simulate_many(variant: str, scenarios: list[Scenario], step: float | None = 
     defaults to the first scenario's step of the variant; ``timeout`` is the
     wall-clock seconds each group of lanes may take.
     """
-    from ...engine.batched import integrate_many
-
     module = scenarios[0].machine.module(variant)
     if any(sc.wind_pieces() or sc.initial_for(variant) for sc in scenarios):
         # the batched block holds each lane's parameters through a call, and starts every lane from its
@@ -69,7 +69,9 @@ def simulate_many(variant: str, scenarios: list[Scenario], step: float | None = 
         raise ValueError("simulate_many: the scenarios differ in record_interval or max_residual")
     ps = [run_parameters(module, sc) for sc in scenarios]
     h = scenarios[0].checked_step(step, "step") if step is not None else scenarios[0].step(variant)
-    runs = integrate_many(module, ps, h, recs.pop(), [sc.t_end for sc in scenarios], bounds.pop(), timeout)
+    rec = recs.pop()
+    runs = engine.run_many(module, ps, [Grid(h, rec, sc.t_end) for sc in scenarios],
+                           Stop(max_residual=bounds.pop(), timeout=timeout))
     return [r if not isinstance(r, Run) else CycleRun(**vars(r), scenario=sc) for r, sc in zip(runs, scenarios)]
 
 
@@ -136,11 +138,12 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     pieces = wind_pieces(module, scenario, p)
     if drives is None:
         watch = tipping_watch(module.OUTPUTS) if has_pads(module.OUTPUTS) else None
-        run = integrate(module, p, h, scenario.record_interval, end, scenario.max_residual, progress,
-                        initial=scenario.initial_for(variant), deadline=deadline, pieces=pieces, watch=watch)
+        run = engine.run(module, p, Grid(h, scenario.record_interval, end),
+                         Stop(max_residual=scenario.max_residual, deadline=deadline, watch=watch),
+                         initial=scenario.initial_for(variant), pieces=pieces, progress=progress)
         _record_inputs(run, module, p)
         return CycleRun(**vars(run), scenario=scenario)
-    from ...engine.driven import integrate_driven, law_reference
+    from ...engine.driven import law_reference
     from .profiles import profile_reference, read_profiles
 
     if pieces:  # the driven units take the wind of one piece (codegen/function_registry.py _at_wind_time)
@@ -155,8 +158,8 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
     if t_end is None:
         end = max(end, *(prof.t_end for prof in profiles.values()))
     ref = profile_reference(profiles, list(module.DRIVE_RECORDS), law_reference(module, p))
-    run = integrate_driven(module, p, ref, h, scenario.record_interval, end, max_residual=scenario.max_residual,
-                           progress=progress, initial=scenario.initial_for(variant))
+    run = engine.run(module, p, Grid(h, scenario.record_interval, end), Stop(max_residual=scenario.max_residual),
+                     reference=ref, initial=scenario.initial_for(variant), progress=progress)
     run.extra["drives_file"] = "(profiles)" if isinstance(drives, dict) else Path(drives).name
     _record_inputs(run, module, p)
     return CycleRun(**vars(run), scenario=scenario)

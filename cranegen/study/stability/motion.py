@@ -78,17 +78,18 @@ def motion_parameters(module, base_p: np.ndarray, point: Point, mass: float, mot
 
 def dynamic_margin(module, base_p: np.ndarray, point: Point, mass: float, motion: Motion) -> tuple[float, float]:
     """``(μ_dyn, r)``: the smallest margin through ``motion`` and the start radius (m) (module docstring)."""
-    from ...engine.integrate import RunStatus, integrate
+    from ... import engine
 
     p, T = motion_parameters(module, base_p, point, mass, motion)
     try:
-        run = integrate(module, p, motion.step, motion.record_interval, T + motion.after, motion.max_residual,
-                        watch=tipping_watch(module.OUTPUTS), q0=_guess(module, point, p))
+        run = engine.run(module, p, engine.Grid(motion.step, motion.record_interval, T + motion.after),
+                         engine.Stop(max_residual=motion.max_residual, watch=tipping_watch(module.OUTPUTS)),
+                         q0=_guess(module, point, p))
     except NumericalFailure:
         return 0.0, float("nan")
     coords = list(module.COORDINATES)
     r = float(np.hypot(run.X[0, coords.index("load_x")], run.X[0, coords.index("load_y")]))
     m = margins(list(module.OUTPUTS), run.Y)
-    if m["contacts"][0] < 3 or not upright(module, run.Y[0]) or run.status is not RunStatus.COMPLETE:
+    if m["contacts"][0] < 3 or not upright(module, run.Y[0]) or run.status is not engine.RunStatus.COMPLETE:
         return 0.0, r
     return float(m["margin"].min()), r

@@ -86,13 +86,13 @@ def test_profile_file_round_trip_and_errors(tmp_path):
 
 def test_driven_run_of_the_law_equals_the_compiled_law_run():
     """rhs_driven fed the law's reference is rhs: the same cycle to rounding."""
-    from cranegen.engine.driven import integrate_driven, law_reference
-    from cranegen.engine.integrate import integrate
+    from cranegen.engine import Grid, run
+    from cranegen.engine.driven import law_reference
     from cranegen.generated import lumped
 
     p = lumped.parameters()
-    a = integrate(lumped, p, 1e-3, 1e-2, 9.0)
-    b = integrate_driven(lumped, p, law_reference(lumped, p), 1e-3, 1e-2, 9.0)
+    a = run(lumped, p, Grid(1e-3, 1e-2, 9.0))
+    b = run(lumped, p, Grid(1e-3, 1e-2, 9.0), reference=law_reference(lumped, p))
     assert b.complete and a.X.shape == b.X.shape
     assert np.max(np.abs(a.X - b.X)) < 1e-9
     assert np.max(np.abs(a.Y - b.Y)) < 1e-9 * np.max(np.abs(a.Y))
@@ -119,15 +119,16 @@ def test_gradient_equals_central_differences(lifting):
     straddling one is no reference (at ±0.05 it does go slack, and there the
     two differ by percent).
     """
-    from cranegen.engine.driven import integrate_driven
+    from cranegen.engine import Grid, run as engine_run
 
     setup, problem = lifting
     rng = np.random.default_rng(13)
     c0 = problem.initial()
     for _ in range(3):
         c = c0 + 0.01 * rng.standard_normal(c0.size)
-        run = integrate_driven(setup.module, setup.p, setup.reference(problem.profile(c)), setup.step,
-                               setup.record_interval, setup.t_end + 1.0, t0=setup.t_start, x0=setup.x_start)
+        grid = Grid(setup.step, setup.record_interval, setup.t_end + 1.0, t0=setup.t_start)
+        run = engine_run(setup.module, setup.p, grid, reference=setup.reference(problem.profile(c)),
+                         x0=setup.x_start)
         assert run.column("tension_rope").min() > 1e3
         J, g = (np.asarray(v).ravel() for v in problem.gradient(c))
         h = 1e-5
