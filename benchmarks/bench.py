@@ -56,6 +56,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from cranegen.engine.variant import load_variant  # noqa: E402
+from cranegen.study.cycle.machine import builtin_machine  # noqa: E402
 from cranegen.study.cycle.scenario import default_scenario  # noqa: E402
 from cranegen.engine.statics import solve_statics  # noqa: E402
 
@@ -69,7 +70,7 @@ def module_step_us(m, h: float | None = None, steps_per_repeat: int = 5000, repe
                    p: np.ndarray | None = None) -> dict:
     """Median µs per RK4 step of generated module ``m`` at step ``h`` (default: its own), from its equilibrium
     under parameters ``p`` (default: the built-in crane's default scenario)."""
-    sc = default_scenario()
+    sc = default_scenario(builtin_machine())
     p = m.parameters(**sc.parameter_overrides()) if p is None else p
     st = solve_statics(m, p)
     n = len(m.COORDINATES)
@@ -107,7 +108,7 @@ def flexible_box_steps(parts: tuple[int, ...] = (4, 8)) -> dict:
 
     from benchmarks.rk4_stability import analyse, largest_dividing_step
 
-    sc = default_scenario()
+    sc = default_scenario(builtin_machine())
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         text = FLEXIBLE.read_text()
@@ -180,7 +181,7 @@ def driven_vs_law(variant: str = "box", rounds: int = 5) -> dict:
 
     m = load_variant(variant)
     with tempfile.TemporaryDirectory(prefix="cranegen-driven-") as tmp:
-        own = dp.write_profiles(Path(tmp) / "law.json", dp.parameter_profiles(m, run_parameters(m, default_scenario())))
+        own = dp.write_profiles(Path(tmp) / "law.json", dp.parameter_profiles(m, run_parameters(m, default_scenario(builtin_machine()))))
         cases = {"law": [], "drives_law_file": ["--drives", str(own)], "drives_spline_design": ["--drives", str(DESIGN)]}
         samples = {k: {"command_s": [], "run_s": []} for k in cases}
         summaries = {}

@@ -39,6 +39,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from cranegen.study.cycle.machine import builtin_machine  # noqa: E402
 from cranegen.study.sweep.run import run_sweep  # noqa: E402
 from cranegen.study.sweep.plan import load_sweep  # noqa: E402
 from cranegen.study.sweep.worker import run_one, warm  # noqa: E402
@@ -51,18 +52,19 @@ def sweep_text(n: int) -> str:
 
 def in_process(spec: Path) -> float:
     """Wall time (s) of the plain loop over the sweep's runs in this process."""
-    plan = load_sweep(spec)
-    warm("lumped")
+    machine = builtin_machine()
+    plan = load_sweep(spec, machine)
+    warm("lumped", machine)
     t0 = time.perf_counter()
     for r in plan.runs:
-        run_one(r.task())
+        run_one(r.task(), None, machine)
     return time.perf_counter() - t0
 
 
 def swept(spec: Path, workers: int) -> dict:
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
-        s = run_sweep(spec, Path(out) / "sweep", workers=workers, progress=False)
+        s = run_sweep(spec, Path(out) / "sweep", workers=workers, progress=False, machine=builtin_machine())
         total = time.perf_counter() - t0
     assert s["ok"] == s["runs"], s
     return {"workers": workers, "runs": s["runs"], "batches": s["batches"], "compute_s": s["compute_wall_s"],

@@ -102,11 +102,12 @@ def analyse(module, p: np.ndarray, q: np.ndarray) -> dict:
 def main(argv: list[str]) -> int:
     import cranegen
     from cranegen.engine.statics import solve_statics
+    from cranegen.study.cycle.machine import builtin_machine
     from cranegen.study.cycle.scenario import default_scenario
 
     model, variant = argv[0], (argv[1] if len(argv) > 1 else "box")
     m = getattr(cranegen.load(model), variant)
-    sc = default_scenario()
+    sc = default_scenario(builtin_machine())
     p = m.parameters()  # the model's defaults: its default scenario's parameters
     st = solve_statics(m, p)
     out = analyse(m, p, st.q)

@@ -25,6 +25,7 @@ import pytest
 
 from cranegen.model.describe import describe
 from cranegen.model.file.reader import build_model
+from cranegen.study.cycle.machine import builtin_machine
 
 VARIANTS = ("lumped", "sphere", "box")
 REPO = Path(__file__).resolve().parents[1]
@@ -235,7 +236,7 @@ def coarse_scenario(base=None):
     """
     from cranegen.study.cycle.scenario import default_scenario
 
-    base = base or default_scenario()
+    base = base or default_scenario(builtin_machine())
     return base.with_changes({"integration": {"step_sphere_s": COARSE_RIGID_STEP,
                                               "step_box_s": COARSE_RIGID_STEP}}, "tests")
 

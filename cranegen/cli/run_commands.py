@@ -134,8 +134,10 @@ def cmd_report(args) -> int:
 
 
 def cmd_compare(args) -> int:
+    from ..study.cycle.machine import builtin_machine
     from ..study.paper import compare, tables
 
+    machine = builtin_machine()  # the figures and tables name the built-in crane's variants and phases
     runs = compare.labelled(args.runs)
     compare.check_same_cycle(runs, args.any_cycle)
     if args.reference is None:
@@ -144,11 +146,12 @@ def cmd_compare(args) -> int:
     records = compare.table_records([(label, s) for label, _f, s in runs], args.reference)
     if args.out is not None:
         writable_dir(args.out, "-o/--out")
-        written = tables.write_tables(records, args.out, reference=args.reference)
-        written += compare.write_figures(runs, records, args.reference, args.out, log=lambda text: _say(args, text))
+        written = tables.write_tables(records, args.out, machine, reference=args.reference)
+        written += compare.write_figures(runs, records, args.reference, args.out, machine,
+                                         log=lambda text: _say(args, text))
     if args.json:
         _print_json({"records": records, "files": [str(p) for p in written] if args.out is not None else []})
-    _say(args, tables.format_tables_text(records, reference=args.reference))
+    _say(args, tables.format_tables_text(records, machine, reference=args.reference))
     return 0
 
 

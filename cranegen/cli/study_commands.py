@@ -28,7 +28,7 @@ def cmd_calibrate(args) -> int:
         emphasis[name] = value
     _keeps(args, f"the runs of every finished batch are in {args.out / 'evaluations.jsonl'}; the same command "
                  f"reuses them")
-    result = calibrate(args.out, machine, scenario=sc, targets=args.targets, emphasis=emphasis,
+    result = calibrate(args.out, sc, targets=args.targets, emphasis=emphasis,
                        causal=not args.joint_only, samples=args.samples, starts=args.starts,
                        iterations=args.iterations, rounds=args.rounds, seed=args.seed, band_fits=args.band_fits,
                        workers=args.workers, scheduler=args.scheduler, log=log, progress=_progress(args))
@@ -245,7 +245,7 @@ def cmd_optimize(args) -> int:
         cycle = antisway.whole_cycle(studies, evaluate_on, sc, log)
     log(f"optimize: writing the tables and figures to {out}/")
     summary = write_study(studies, out, {"scenario": sc.source, "objective": args.objective, "start": args.start,
-                                         "phase_start": args.phase_start}, cycle=cycle)
+                                         "phase_start": args.phase_start}, sc.machine, cycle=cycle)
     if args.json:
         _print_json(summary)
         return 0

@@ -27,6 +27,7 @@ import pytest
 from cranegen import cli
 from cranegen.cli.options import _folder
 from cranegen.study.cycle.scenario import default_scenario
+from cranegen.study.cycle.machine import builtin_machine
 
 from conftest import warm_cache
 
@@ -35,7 +36,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 def _shortest_phase() -> str:
     """``name (length s)`` of the default cycle's shortest phase, as the step check names it."""
-    name, start, end = min(default_scenario().windows, key=lambda w: w[2] - w[1])
+    name, start, end = min(default_scenario(builtin_machine()).windows, key=lambda w: w[2] - w[1])
     return f"{name} ({end - start:g} s)"
 
 

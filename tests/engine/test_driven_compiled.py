@@ -17,6 +17,7 @@ from cranegen.errors import UserError
 from cranegen.study.cycle import profiles as dp
 from cranegen.study.cycle.scenario import default_scenario
 from cranegen.study.cycle.simulation import run_parameters, simulate
+from cranegen.study.cycle.machine import builtin_machine
 
 pytestmark = pytest.mark.slow
 
@@ -45,7 +46,7 @@ def test_the_ramped_law_of_a_file_is_the_generated_one():
     """``parameter_profiles`` of the calibrated cycle (ramped laws) against the generated drive_reference."""
     from cranegen.generated import lumped
 
-    p = run_parameters(lumped, default_scenario())
+    p = run_parameters(lumped, default_scenario(builtin_machine()))
     profiles = {prof.drive: prof for prof in dp.parameter_profiles(lumped, p)}
     assert {prof.law for prof in profiles.values()} == {"ramped"}
     t = np.linspace(0.0, 20.0, 200001)
@@ -109,10 +110,9 @@ def test_driven_run_of_the_laws_own_file_is_the_law_run(tmp_path, variant, t_end
     the constraint residual's maximum within 1e-6 relative (2e-8) — rounding, amplified by the stiff
     supports, and nothing else.
     """
-    from cranegen.study.cycle.machine import machine_of
 
-    sc = default_scenario()
-    module = machine_of(None).module(variant)
+    sc = default_scenario(builtin_machine())
+    module = builtin_machine().module(variant)
     f = dp.write_profiles(tmp_path / "law.json", dp.parameter_profiles(module, run_parameters(module, sc)))
     law = simulate(variant, sc, t_end=t_end)
     run = simulate(variant, sc, t_end=t_end, drives=f)
@@ -132,7 +132,7 @@ def test_simulate_drives_runs_the_compiled_loop(tmp_path):
 
     from cranegen.generated import lumped
 
-    sc = default_scenario()
+    sc = default_scenario(builtin_machine())
     f = dp.write_profiles(tmp_path / "law.json", dp.parameter_profiles(lumped, run_parameters(lumped, sc)))
     assert main(["simulate", "lumped", "-o", str(tmp_path / "law"), "-q", "--no-timeseries"]) == 0
     assert main(["simulate", "lumped", "--drives", str(f), "-o", str(tmp_path / "drv"), "-q", "--no-timeseries"]) == 0

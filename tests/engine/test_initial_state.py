@@ -45,7 +45,7 @@ def _held(dampers: str) -> dict:
 
 def _swing(layout: dict) -> tuple[dict, float]:
     """``[initial]`` offsets of a 5° swing in the x–z plane about the rope point, and the swing's energy (J)."""
-    sc = validate(layout, "test")
+    sc = validate(layout, "test", builtin_machine())
     module = builtin_machine().module("lumped")
     p = run_parameters(module, sc)
     st = solve_statics(module, p)
@@ -65,7 +65,7 @@ def swings():
     for dampers in ("none", "rope only"):
         layout = _held(dampers)
         initial, energy = _swing(layout)
-        sc = validate({**layout, "initial": initial}, "test")
+        sc = validate({**layout, "initial": initial}, "test", builtin_machine())
         out[dampers] = (simulate("lumped", sc, step=STEP, t_end=T_END), energy, initial)
         if dampers == "none":
             out["none, 2h"] = (simulate("lumped", sc, step=2 * STEP, t_end=T_END), energy, initial)
@@ -102,14 +102,14 @@ def test_free_swing_decays_only_through_the_rope_damping(swings):
 
 def test_initial_names_a_known_coordinate_no_drive_moves():
     with pytest.raises(UserError, match=r"initial.lod_x: unknown coordinate 'lod_x'; did you mean 'load_x'\?"):
-        validate({"initial": {"lod_x": {"offset": 0.1}}}, "s.toml")
+        validate({"initial": {"lod_x": {"offset": 0.1}}}, "s.toml", builtin_machine())
     with pytest.raises(UserError, match=r"initial.z6: coordinate 'z6' is prescribed by drive d2"):
-        validate({"initial": {"z6": {"offset": 0.1}}}, "s.toml")
+        validate({"initial": {"z6": {"offset": 0.1}}}, "s.toml", builtin_machine())
     with pytest.raises(UserError, match=r"initial.load_x.speed: unknown key.*allowed: offset \(m\), velocity"):
-        validate({"initial": {"load_x": {"speed": 0.1}}}, "s.toml")
+        validate({"initial": {"load_x": {"speed": 0.1}}}, "s.toml", builtin_machine())
     with pytest.raises(UserError, match=r"initial.load_x.offset \(m\): expected a number"):
-        validate({"initial": {"load_x": {"offset": "5 cm"}}}, "s.toml")
-    sc = validate({"initial": {"load_psi": {"velocity": 0.5}}}, "s.toml")
+        validate({"initial": {"load_x": {"offset": "5 cm"}}}, "s.toml", builtin_machine())
+    sc = validate({"initial": {"load_psi": {"velocity": 0.5}}}, "s.toml", builtin_machine())
     assert sc.initial_for("box") == {"load_psi": (0.0, 0.5)}
     assert sc.initial_for("lumped") == {}  # a point load has no yaw
     with pytest.raises(UserError, match=r"initial.load_psi: coordinate 'load_psi' belongs to the sphere and box "
@@ -120,7 +120,7 @@ def test_initial_names_a_known_coordinate_no_drive_moves():
 @pytest.mark.slow
 def test_a_coordinate_in_a_closed_loop_cannot_be_moved():
     """psi3 is in a cut joint: the run refuses it and names the constraint and what may be moved."""
-    sc = validate({"initial": {"psi3": {"offset": 0.01}}}, "s.toml")
+    sc = validate({"initial": {"psi3": {"offset": 0.01}}}, "s.toml", builtin_machine())
     with pytest.raises(UserError, match=r"initial.psi3: coordinate 'psi3' of lumped is held by the constraint "
                                          r"loop\d_\w.*allowed: .*base_x.*load_z"):
         simulate("lumped", sc, t_end=0.01)
@@ -128,4 +128,4 @@ def test_a_coordinate_in_a_closed_loop_cannot_be_moved():
 
 def test_default_scenario_has_no_initial_section():
     """Runs without [initial] start at rest, with the data (and sweep run ids) they always had."""
-    assert "initial" not in default_scenario().data
+    assert "initial" not in default_scenario(builtin_machine()).data

@@ -15,6 +15,7 @@ from cranegen.engine.statics import solve_statics
 from cranegen.engine.variant import load_variant
 from cranegen.study.cycle.scenario import default_scenario
 from cranegen.study.cycle.simulation import simulate
+from cranegen.study.cycle.machine import builtin_machine
 
 # physics-grade: `make audit` and CI run these, `make test` leaves them out (pyproject markers)
 pytestmark = pytest.mark.audit
@@ -24,7 +25,7 @@ VARIANTS = ("lumped", "sphere", "box")
 
 def _statics(variant, **overrides):
     m = load_variant(variant)
-    p = m.parameters({**default_scenario().parameter_overrides(), **overrides})
+    p = m.parameters({**default_scenario(builtin_machine()).parameter_overrides(), **overrides})
     return m, p, solve_statics(m, p)
 
 
@@ -141,7 +142,7 @@ def test_statics_failure_names_residual_and_iterations(monkeypatch):
     from cranegen.errors import NumericalFailure
 
     m = load_variant("lumped")
-    p = m.parameters(**default_scenario().parameter_overrides())
+    p = m.parameters(**default_scenario(builtin_machine()).parameter_overrides())
     # one Newton iteration is not enough; the globalised solve takes over and finds the same equilibrium
     # (to what its stopping rule, a residual of 1e-9 of the weight, implies: ~1e-8 m of the load's position)
     st = solve_statics(m, p, max_iter=1)
@@ -159,7 +160,7 @@ def test_statics_failure_names_residual_and_iterations(monkeypatch):
 
 @pytest.fixture(scope="module")
 def lumped_run():
-    return simulate("lumped")
+    return simulate("lumped", default_scenario(builtin_machine()))
 
 
 @pytest.mark.slow
@@ -181,7 +182,7 @@ def test_energy_balance_full_cycle(lumped_run):
 @pytest.mark.slow
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_constraint_residual_full_cycle(variant, lumped_run):
-    run = lumped_run if variant == "lumped" else simulate(variant)
+    run = lumped_run if variant == "lumped" else simulate(variant, default_scenario(builtin_machine()))
     assert run.complete
     residual = run.audit()["max_constraint_residual"]
     if variant != "lumped":
@@ -192,7 +193,7 @@ def test_constraint_residual_full_cycle(variant, lumped_run):
     # across them leaves |Phi| = 4.5e-9 m at 1 ms, within the rigid loads' bound. What must hold is that it
     # is integration error: it falls with the step (3.5 x per halving measured, second order across the
     # jumps), not a floor.
-    half = simulate(variant, step=5e-4)
+    half = simulate(variant, default_scenario(builtin_machine()), step=5e-4)
     finer = half.audit()["max_constraint_residual"]
     assert residual <= 1e-8 and residual / finer >= 3, (residual, finer)
 
@@ -200,7 +201,7 @@ def test_constraint_residual_full_cycle(variant, lumped_run):
 @pytest.mark.slow
 def test_conservative_system_keeps_its_energy():
     """No damping, drives held: the mechanical energy stays constant (RK4 only)."""
-    sc = default_scenario()
+    sc = default_scenario(builtin_machine())
     undamped = {k: 0.0 for k in ("outrigger_cxy", "outrigger_cz", "wheel_cxy", "wheel_cz", "rope_damping")}
     # drives held: every drive window lies after the run
     held = {f"{d}_{s}": 100.0 + i for i, d in enumerate(("d1", "d2", "d3", "d4")) for s in ("t_start",)}
@@ -250,7 +251,7 @@ def _period(t, signal):
 @pytest.mark.parametrize("variant", ["lumped", "sphere"])
 def test_small_swing_period(variant):
     m = load_variant(variant)
-    sc = default_scenario()
+    sc = default_scenario(builtin_machine())
     p = m.parameters({**sc.parameter_overrides(), **_rigid_crane(variant)})
     st = solve_statics(m, p)
     n = len(m.COORDINATES)
@@ -285,7 +286,7 @@ def test_c_rk4_block_equals_the_casadi_fallback(variant):
     from cranegen.engine.backends import CasadiBackend
 
     m = load_variant(variant)
-    p = m.parameters(default_scenario().parameter_overrides() | {"load_mass": 1000.0})
+    p = m.parameters(default_scenario(builtin_machine()).parameter_overrides() | {"load_mass": 1000.0})
     st = solve_statics(m, p)
     n = len(m.COORDINATES)
     x0 = np.concatenate([st.q, np.zeros(n), [0, 0]])

@@ -19,6 +19,7 @@ from cranegen.study.cycle.machine import Machine
 from cranegen.study.cycle.scenario import default_scenario
 from cranegen.study.cycle.simulation import simulate
 from cranegen.study.view.kinematics import body_poses, transform_points
+from cranegen.study.cycle.machine import builtin_machine
 
 VARIANTS = ("lumped", "sphere", "box")
 
@@ -60,7 +61,7 @@ def test_supports_carry_the_weight_at_rest(variant):
 def test_support_outputs_follow_the_drawings_support_law():
     machine = Machine.load()
     m = machine.module("box")
-    run = simulate("box", t_end=3.0)  # lifting: the base rocks on its supports
+    run = simulate("box", default_scenario(builtin_machine()), t_end=3.0)  # lifting: the base rocks on its supports
     d = drawing(None, "box", run.extra["parameters"])
     n = len(m.COORDINATES)
     assert [s["name"] for s in d["supports"]] == _names(m)

@@ -7,7 +7,6 @@ import math
 import numpy as np
 
 from ...engine.driven import DrivenStepper
-from ..cycle.machine import machine_of
 from ..cycle.scenario import Scenario
 from ..cycle.simulation import run_parameters
 from .design import DESIGN_STEP
@@ -46,7 +45,7 @@ def sensitivity_curves(phase: str, profiles: dict, models, scenario: Scenario, p
     point (every profile run there: a progress bar's update).
     """
     out = []
-    machine = machine_of(None, scenario)
+    machine = scenario.machine
     for variant in models:
         module = machine.module(variant)
         stepper = DrivenStepper(module)

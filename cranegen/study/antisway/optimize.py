@@ -40,9 +40,8 @@ from dataclasses import dataclass, field
 
 from ...engine.driven import DrivenStepper
 from ...errors import UserError
-from ..cycle.machine import Machine, machine_of
 from ..cycle.progress import Progress
-from ..cycle.scenario import Scenario, default_scenario
+from ..cycle.scenario import Scenario
 from ..cycle.simulation import run_parameters
 from .cycle_check import CYCLE_COLUMNS, cycle_sets, whole_cycle
 from .design import (ACCEPTABLE_ITER, ACCEPTABLE_TOL, CONSTRAINT_SAMPLES, CONVERGED, DESIGN_STEP,
@@ -107,7 +106,7 @@ def design_problem(phase: str, design: tuple[str, ...], scenario: Scenario, unce
     c = ca.MX.sym("c", N_FREE)
     members = []
     for variant in design:
-        module = machine_of(None, scenario).module(variant)
+        module = scenario.machine.module(variant)
         nominal = dict(zip(module.PARAMETERS, run_parameters(module, scenario)))
         for name, _d in uncertain:
             if name not in nominal:
@@ -128,9 +127,9 @@ def design_problem(phase: str, design: tuple[str, ...], scenario: Scenario, unce
     return DesignProblem(members)
 
 
-def optimize_phase(phase: str, design="lumped", scenario: Scenario | None = None,
+def optimize_phase(phase: str, design, scenario: Scenario,
                    objective: str = "residual", bound: float | None = None, max_iter: int = MAX_ITER,
-                   log=lambda text: None, machine: Machine | None = None, start: str = "cycloid",
+                   log=lambda text: None, start: str = "cycloid",
                    uncertain=(), step: float = DESIGN_STEP, label: str = "optimized", progress: bool = False,
                    chain: dict | None = None):
     """The optimised spline of ``phase`` over the design models ``design`` (one name or a tuple; with
@@ -143,8 +142,6 @@ def optimize_phase(phase: str, design="lumped", scenario: Scenario | None = None
     ``progress``: a bar of IPOPT's iterations and objective on stderr during each solve (timed lines off
     a terminal; :class:`~cranegen.study.cycle.progress.Progress`); ``chain``: the earlier phases'
     profiles the members start after (:func:`design_problem`; None: from rest)."""
-    machine = machine_of(machine, scenario)
-    scenario = scenario or default_scenario(machine)
     design = (design,) if isinstance(design, str) else tuple(design)
     if start not in STARTS:
         raise UserError(f"--start {start!r}: allowed are {', '.join(STARTS)}")
@@ -234,13 +231,13 @@ def _shortest_window(phase: str, scenario: Scenario, problem, result: dict, prob
     return (*best, history, hi)
 
 
-def study_phase(phase: str, design="lumped", evaluate_on: tuple[str, ...] = ("lumped", "sphere", "box"),
-                scenario: Scenario | None = None, objective: str = "residual", bound: float | None = None,
-                max_iter: int = MAX_ITER, log=lambda text: None, machine: Machine | None = None,
+def study_phase(phase: str, design, evaluate_on: tuple[str, ...], scenario: Scenario,
+                objective: str = "residual", bound: float | None = None,
+                max_iter: int = MAX_ITER, log=lambda text: None,
                 start: str = "cycloid", uncertain=(), step: float = DESIGN_STEP,
                 sensitivity_points: int = 0, progress: bool = False, chains: dict | None = None) -> PhaseStudy:
-    """Optimise ``phase``, build the baselines, and run every profile on every model (of ``machine``: the
-    scenario's by default; without a scenario, the built-in crane).
+    """Optimise ``phase``, build the baselines, and run every profile on every model (of the scenario's
+    machine).
 
     ``design``: one load model, or several (a tuple): then ``optimized`` is the design on the first alone and
     ``robust`` the design over all of them (and over the samples of ``uncertain``, ``[(name, δ)]``); one model
@@ -254,8 +251,7 @@ def study_phase(phase: str, design="lumped", evaluate_on: tuple[str, ...] = ("lu
     start where the earlier phases, run on the profiles of the same name (the scenario's law where a name
     has none), leave the crane (:func:`chain_start`); the sensitivity curves stay rest to rest.
     """
-    machine = machine_of(machine, scenario)
-    scenario = scenario or default_scenario(machine)
+    machine = scenario.machine
     design = (design,) if isinstance(design, str) else tuple(design)
     wall = time.perf_counter()
     designs = {"optimized": ((design[0],), ())}

@@ -16,8 +16,8 @@ from ...engine.statics import solve_statics
 from ...errors import UserError
 from ..cycle import profiles as dp
 from ..cycle.hang_depth import with_slings
-from ..cycle.machine import Machine, machine_of
-from ..cycle.scenario import Scenario, default_scenario
+from ..cycle.machine import Machine
+from ..cycle.scenario import Scenario
 from ..cycle.simulation import run_parameters
 
 
@@ -26,9 +26,8 @@ HORIZON_S = 5.0  # the load's position error is followed this long after the mov
 LIMIT_FACTOR = 2.0  # default velocity and acceleration limits: this times the cycloid's peaks
 
 
-def drive_phases(machine: Machine | None = None) -> tuple[str, ...]:
-    """The phases in which a drive of ``machine`` (default: the built-in crane) moves, in cycle order."""
-    machine = machine_of(machine)
+def drive_phases(machine: Machine) -> tuple[str, ...]:
+    """The phases in which a drive of ``machine`` moves, in cycle order."""
     moving = {rec["phase"] for rec in machine.drives.values()}
     return tuple(ph for ph in machine.phase_names if ph in moving)
 
@@ -90,11 +89,9 @@ def _phase_drive(phase: str, machine: Machine) -> str:
     return names[0]
 
 
-def phase_setup(variant: str, phase: str, scenario: Scenario | None = None,
-                machine: Machine | None = None, parameters: dict | None = None,
+def phase_setup(variant: str, phase: str, scenario: Scenario, parameters: dict | None = None,
                 step: float | None = None) -> PhaseSetup:
-    """Equilibria before and after the move of ``phase`` for load model ``variant`` of ``machine`` (default:
-    the scenario's; without one, the built-in crane).
+    """Equilibria before and after the move of ``phase`` for load model ``variant`` of the scenario's machine.
 
     ``parameters``: runtime parameters set last (SI; e.g. ``{"hang_depth": 1.2 * nominal}``, a sample of an
     uncertain parameter; a hang depth moves the box's slings with it,
@@ -102,8 +99,7 @@ def phase_setup(variant: str, phase: str, scenario: Scenario | None = None,
     ``step``: the RK4 step of the setup's runs (s; default the scenario's for the variant; it must divide
     the recording interval).
     """
-    machine = machine_of(machine, scenario)
-    scenario = scenario or default_scenario(machine)
+    machine = scenario.machine
     module = machine.module(variant)
     if parameters:
         parameters = with_slings(module.PARAMETERS, dict(zip(module.PARAMETERS, run_parameters(module, scenario))),

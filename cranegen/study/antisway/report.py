@@ -32,6 +32,7 @@ import numpy as np
 
 from ...files import to_json, write_atomic
 from ..cycle import profiles as dp
+from ..cycle.machine import Machine
 from .optimize import CYCLE_COLUMNS, HORIZON_S, OBSERVE_S, WIDTH_LEVEL, PhaseStudy, insensitivity_widths
 
 COLUMNS = ("profile", "design_model", "evaluated_model", "phase", "residual_energy_J", "ratio_to_cycloidal",
@@ -161,13 +162,10 @@ def markdown(studies: list[PhaseStudy], table: list[dict], widths: list[dict]) -
     return "\n".join(lines)
 
 
-def figures(studies: list[PhaseStudy], out: Path, machine=None) -> list[Path]:
+def figures(studies: list[PhaseStudy], out: Path, machine: Machine) -> list[Path]:
     """``profiles_<phase>.png`` (r, ṙ, r̈ of every profile, in the drive's unit: m or rad) and
-    ``load_energy_<phase>.png`` (E_load over time, one panel per evaluated model); ``machine`` (default:
-    the built-in crane) gives each drive's unit."""
-    from ..cycle.machine import machine_of
-
-    machine = machine_of(machine)
+    ``load_energy_<phase>.png`` (E_load over time, one panel per evaluated model); ``machine`` gives
+    each drive's unit."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -251,8 +249,9 @@ def sensitivity_figure(study: PhaseStudy, out: Path) -> Path:
     return path
 
 
-def write_study(studies: list[PhaseStudy], out: Path, meta: dict, cycle: list[dict] | None = None) -> dict:
-    """Every file of an ``optimize`` run into ``out``; returns a summary (also ``optimization.json``).
+def write_study(studies: list[PhaseStudy], out: Path, meta: dict, machine: Machine,
+                cycle: list[dict] | None = None) -> dict:
+    """Every file of an ``optimize`` run of ``machine`` into ``out``; returns a summary (also ``optimization.json``).
     ``cycle``: the whole-cycle check's rows (:func:`~cranegen.study.antisway.cycle_check.whole_cycle`)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -276,7 +275,7 @@ def write_study(studies: list[PhaseStudy], out: Path, meta: dict, cycle: list[di
                       [studies[0].design.split(",")[0]])
         files.append(dp.write_profiles(out / f"drives_{name}.json", profs, profile=name,
                                        design_model="+".join(design), **meta))
-    files += figures(studies, out)
+    files += figures(studies, out, machine)
     summary = {"phases": {st.phase: {"optimization": st.optimization, "mode": st.mode, "window_s": st.window_s}
                           for st in studies}, "table": table, "insensitivity": widths, **meta}
     if cycle:

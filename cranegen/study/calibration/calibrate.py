@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 
 from ...files import write_atomic, write_json, writable_dir
-from ..cycle.scenario import default_scenario
+from ..cycle.scenario import Scenario
 from ..cycle.progress import Progress
 from . import identifiability as ident
 from .evaluate import REFERENCE, Evaluator
@@ -51,7 +51,7 @@ def committed() -> dict | None:
         return None
 
 
-def calibrate(out: str | Path, machine=None, *, scenario=None, targets: str | None = None, samples: int = 128, starts: int = 3,
+def calibrate(out: str | Path, scenario: Scenario, *, targets: str | None = None, samples: int = 128, starts: int = 3,
               iterations: int = 15, rounds: int = 3, seed: int = 1, band_fits: int = 8, tolerance: float = 0.01,
               workers: int | None = None, scheduler: str | None = None, client=None, seeds=(), log=print,
               emphasis: dict | None = None, causal: bool = True, progress: bool = False) -> dict:
@@ -60,10 +60,8 @@ def calibrate(out: str | Path, machine=None, *, scenario=None, targets: str | No
     Parameters
     ----------
     out : output folder (created); a rerun into it reuses every run it already made
-    machine : the machine calibrated (default: the scenario's, else the built-in crane, which declares the
-        unknowns' parameters)
-    scenario : the base scenario whose cycle the unknowns replace (default: the machine's default scenario);
-        its integration settings and parameters are kept
+    scenario : the base scenario whose cycle the unknowns replace, of the machine calibrated (whose package
+        declares the unknowns' parameters); its integration settings and parameters are kept
     targets : filters of the paper's numbers (:func:`~.targets.select`; default all 30)
     samples : Sobol points of stage 1
     starts : refinements of stage 2, from the best samples and the ``seeds``
@@ -89,7 +87,7 @@ def calibrate(out: str | Path, machine=None, *, scenario=None, targets: str | No
     from ..sweep.run import dask_client
 
     t0 = time.perf_counter()
-    base = scenario or default_scenario(machine)
+    base = scenario
     machine = base.machine
     space = Space(machine, base.data["parameters"])
     chosen = select(targets, machine.phase_names)

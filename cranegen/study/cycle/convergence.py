@@ -18,15 +18,11 @@ from pathlib import Path
 
 from ...files import write_atomic, write_json
 from .indicators import INDICATOR_KEYS as KEYS
-from .machine import Machine, machine_of
-from .scenario import Scenario, default_scenario
+from .scenario import Scenario
 from .simulation import simulate
 
 
-def convergence_study(variant: str, scenario: Scenario | None = None,
-                      steps=(1e-3, 5e-4, 2e-4, 1e-4, 5e-5), log=print, machine: Machine | None = None) -> dict:
-    machine = machine_of(machine, scenario)
-    scenario = scenario or default_scenario(machine)
+def convergence_study(variant: str, scenario: Scenario, steps=(1e-3, 5e-4, 2e-4, 1e-4, 5e-5), log=print) -> dict:
     rows = []
     for h in steps:
         run = simulate(variant, scenario, step=h)

@@ -134,15 +134,3 @@ def builtin_machine() -> Machine:
     """The built-in crane's machine (``cranegen.generated``), built on the first call."""
     return Machine.load(None)
 
-
-def machine_of(machine: Machine | None = None, scenario=None) -> Machine:
-    """The machine a study function runs: ``machine``, else the scenario's, else the built-in one.
-
-    Given both, they must be the same machine (a scenario is validated against its own).
-    """
-    if scenario is not None:
-        if machine is not None and scenario.machine is not machine:
-            raise UserError(f"the scenario {scenario.source} is for {scenario.machine.name}, "
-                            f"not for {machine.name}")
-        return scenario.machine
-    return machine if machine is not None else builtin_machine()

@@ -29,8 +29,9 @@ name what it changes — everything else keeps its default::
 ``cranegen scenario --print-default`` writes the full default to start from.
 
 A scenario is made for one machine (:class:`~cranegen.study.cycle.machine.Machine`:
-its phases, drives, laws and parameters) and holds it; the built-in crane's
-when none is given.
+its phases, drives, laws and parameters) and holds it; every function here
+takes that machine explicitly (the command line passes the built-in crane's
+where it means it).
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ from pathlib import Path
 from ...errors import UserError, did_you_mean
 from ...files import read_toml
 from .motion import default_motion, managed_parameters, motion_overrides, validate_motion
-from .machine import Machine, machine_of
+from .machine import Machine
 from .wind import check_variant_has_wind, gust_schedule, resolve_gusts, validate_wind, wind_overrides
 
 # A sanity bound on the load mass, relative to the model: a scenario's mass may be up to this many
@@ -72,20 +73,15 @@ def _default_dict(machine: Machine) -> dict:
 
 @dataclass
 class Scenario:
-    """A validated scenario (SI units inside) for ``machine`` (default: the built-in crane's)."""
+    """A validated scenario (SI units inside) for ``machine``: made by :func:`validate`,
+    :func:`default_scenario` or :func:`load_scenario`."""
 
-    data: dict | None = None
-    source: str = "built-in default"
-    machine: Machine | None = field(default=None, repr=False)
+    data: dict
+    source: str
+    machine: Machine = field(repr=False)
     #: True once a file, --mass or a change has set [load] mass_kg; until then every variant
     #: runs at its own load_mass default (a package's loads may differ in mass)
     mass_given: bool = False
-
-    def __post_init__(self):
-        if self.machine is None:
-            self.machine = machine_of()
-        if self.data is None:
-            self.data = _default_dict(self.machine)
 
     # -- views ----------------------------------------------------------------
     @property
@@ -451,14 +447,14 @@ def _validate_parameters(parameters: dict, where: str, machine: Machine) -> None
         parameters[name] = v
 
 
-def validate(data: dict, where: str, machine: Machine | None = None, mass_given: bool | None = None) -> Scenario:
+def validate(data: dict, where: str, machine: Machine, mass_given: bool | None = None) -> Scenario:
     """Check every field of ``data`` and return the scenario it describes.
 
     Parameters
     ----------
     data : scenario in the TOML layout; missing sections and keys keep their defaults
     where : location named in every message (a file name, "--set", ...)
-    machine : the machine it is for (default: the built-in crane's)
+    machine : the machine it is for
     mass_given : whether the load mass is the user's (default: whether ``data`` has ``load.mass_kg``);
         if not, each variant runs at its own default load mass
 
@@ -467,7 +463,6 @@ def validate(data: dict, where: str, machine: Machine | None = None, mass_given:
     UserError
         The first field that is wrong: its location, the value, and what is allowed.
     """
-    machine = machine_of(machine)
     default = _default_dict(machine)
     _check_sections(data, where, default)
     out = _default_dict(machine)
@@ -490,14 +485,13 @@ def validate(data: dict, where: str, machine: Machine | None = None, mass_given:
     return Scenario(out, where, machine, mass_given)
 
 
-def default_scenario(machine: Machine | None = None) -> Scenario:
-    """The default scenario of ``machine`` (default: the built-in crane's)."""
-    machine = machine_of(machine)
+def default_scenario(machine: Machine) -> Scenario:
+    """The default scenario of ``machine`` (its package's calibrated cycle)."""
     return Scenario(_default_dict(machine), "built-in default", machine)
 
 
-def load_scenario(path: str | Path, machine: Machine | None = None) -> Scenario:
-    """Read and validate a TOML scenario file.
+def load_scenario(path: str | Path, machine: Machine) -> Scenario:
+    """Read and validate a TOML scenario file for ``machine``.
 
     Raises
     ------
@@ -540,11 +534,9 @@ _COMMENTS = {
 }
 
 
-def to_toml(data: dict, machine: Machine | None = None, mass_given: bool = True) -> str:
-    """``data`` as a scenario file; the comments name ``machine``'s laws and drives (default: the built-in
-    crane's).  An unset load mass is written as a comment when the variants' defaults differ (written
+def to_toml(data: dict, machine: Machine, mass_given: bool = True) -> str:
+    """``data`` as a scenario file; the comments name ``machine``'s laws and drives.  An unset load mass is written as a comment when the variants' defaults differ (written
     out, it would make every variant run at the first one's mass)."""
-    machine = machine_of(machine)
     laws = ", ".join(machine.drive_laws)
     # the units are the model's: each drive's stroke unit, named with the drive and its coordinate
     strokes = ", ".join(f"{name} ({rec['coordinate']}) in {rec['display_unit']}" for name, rec in machine.drives.items())

@@ -17,9 +17,8 @@ from ... import engine
 from ...engine import Grid, Run, RunStatus, Stop
 from ...errors import NumericalFailure, UserError
 from . import indicators as ind
-from .machine import Machine, machine_of
 from .progress import Progress
-from .scenario import Scenario, default_scenario
+from .scenario import Scenario
 from .stability import has_pads, tipping_watch
 from .wind import check_variant_has_wind
 
@@ -98,16 +97,16 @@ def run_parameters(module, scenario: Scenario, parameters: dict | None = None):
         raise UserError(str(err.args[0])) from None
 
 
-def simulate(variant: str, scenario: Scenario | None = None, step: float | None = None,
+def simulate(variant: str, scenario: Scenario, step: float | None = None,
              progress: bool = False, t_end: float | None = None, parameters: dict | None = None,
-             drives: str | Path | None = None, machine: Machine | None = None,
-             deadline: float | None = None) -> CycleRun:
+             drives: str | Path | None = None, deadline: float | None = None) -> CycleRun:
     """Run the work cycle of ``scenario`` for ``variant``.
 
     Parameters
     ----------
     variant : a variant of the machine's package ("lumped", "sphere", "box")
-    scenario : validated scenario (default: the machine's calibrated cycle)
+    scenario : validated scenario; its machine is the one run (``default_scenario(machine)``: the
+        package's calibrated cycle)
     step : RK4 step in s (default: the scenario's step for the variant)
     progress : show progress on stderr: a bar on a terminal, else a line every
         :func:`~cranegen.study.cycle.progress.progress_seconds` (:class:`~cranegen.study.cycle.progress.Progress`)
@@ -118,7 +117,6 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
         its drives follow their profiles (start and end strokes included), the
         others the scenario's law; the run goes on until the last phase and the
         last profile have ended
-    machine : the machine to run (default: the scenario's; without a scenario, the built-in crane)
     deadline : ``time.perf_counter()`` at which the run stops as timed out (without ``drives``)
 
     Returns
@@ -127,9 +125,7 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
         ``status`` says whether it completed; a diverged or interrupted run
         keeps the part computed so far.
     """
-    machine = machine_of(machine, scenario)
-    scenario = scenario or default_scenario(machine)
-    module = machine.module(variant)
+    module = scenario.machine.module(variant)
     h = scenario.checked_step(step, "step") if step is not None else scenario.step(variant)
     p = run_parameters(module, scenario, parameters)
     end = scenario.t_end if t_end is None else float(t_end)

@@ -20,7 +20,7 @@ from ...errors import UserError
 from ..calibration.targets import MASSES, all_targets
 from ..cycle.indicators import INDICATOR_KEYS, relative_deviation
 from ..cycle.machine import Machine
-from ..cycle.scenario import Scenario, default_scenario
+from ..cycle.scenario import Scenario
 from ..sweep.plan import SweepPlan, build_run, classify
 from ..sweep.store import indicator_value, read_rows
 from .alternatives import Alternative, by_name
@@ -51,7 +51,7 @@ def refit(scenario: Scenario, alternative: Alternative, out: Path, client, log) 
     from ..calibration.calibrate import calibrate
 
     log(f"model-form: {alternative.name} changes the lumped mass's run: its lumped row is fitted again")
-    record = calibrate(out / "refit" / alternative.name, scenario=scenario, samples=1, starts=1, rounds=1,
+    record = calibrate(out / "refit" / alternative.name, scenario, samples=1, starts=1, rounds=1,
                        iterations=10, band_fits=1, causal=False, emphasis={"E_max": 12.0}, client=client,
                        log=lambda line: log("  " + line))
     return scenario.with_changes(record["scenario"], f"model-form alternative {alternative.name} (refit)"), record
@@ -107,7 +107,7 @@ def evaluate(name: str, ids: dict, rows: dict, machine: Machine) -> dict:
             "mass_invariant": spread <= MASS_POINTS}
 
 
-def model_form(out: str | Path, alternatives: str | None = None, scenario: Scenario | None = None,
+def model_form(out: str | Path, alternatives: str | None, scenario: Scenario,
                workers: int | None = None, scheduler: str | None = None, client=None, progress: bool = True,
                log=print) -> dict:
     """Run the model-form study into ``out`` and write its tables (see the module's docstring).
@@ -116,7 +116,7 @@ def model_form(out: str | Path, alternatives: str | None = None, scenario: Scena
     ----------
     out : output folder; a rerun into it reuses every run and refit it holds
     alternatives : comma-separated names (default: all of :data:`.alternatives.ALTERNATIVES`)
-    scenario : the default the rules are applied to (default: the built-in crane's default scenario)
+    scenario : the default the rules are applied to (the command line's: the built-in crane's default scenario)
     workers, scheduler, client : where the runs go (the sweep's ``dask_client``)
 
     Returns
@@ -128,7 +128,7 @@ def model_form(out: str | Path, alternatives: str | None = None, scenario: Scena
     from .report import write_results
 
     chosen = by_name(alternatives)
-    base = scenario or default_scenario()
+    base = scenario
     check_machine(base.machine)
     out = Path(out)
     scenarios, refits = {}, {}

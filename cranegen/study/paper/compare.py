@@ -39,6 +39,7 @@ import numpy as np
 
 from ...errors import UserError
 from ..cycle import indicators as ind
+from ..cycle.machine import Machine
 
 CYCLE_KEYS = ("cycle", "strokes", "drive_limits")
 
@@ -193,7 +194,7 @@ def energy_series(folder: Path) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 def write_figures(runs: Sequence[tuple[str, Path, Mapping]], records: list[dict], reference: str | None,
-                  out_dir: Path, machine=None, log=print) -> list[Path]:
+                  out_dir: Path, machine: Machine, log=print) -> list[Path]:
     """The compare figures as PNG files in ``out_dir``; returns the files written.
 
     * ``fig4_kinetic_energy_<mass>kg.png``: E_load(t) (kJ) of every run of
@@ -206,10 +207,8 @@ def write_figures(runs: Sequence[tuple[str, Path, Mapping]], records: list[dict]
     * ``fig9_delta.png``: δ of eq. (7) (%) of every run against ``reference``
       (not drawn without deviations).
     """
-    from ..cycle.machine import machine_of
     from .figures import plot_kinetic_energy
 
-    machine = machine_of(machine)
     out_dir = Path(out_dir)
     labels = {label: label for label, _f, _s in runs}
     written = []

@@ -28,7 +28,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
-from ..cycle.machine import Machine, machine_of  # noqa: E402
+from ..cycle.machine import Machine  # noqa: E402
 from ..cycle.indicators import INDICATOR_KEYS, window_samples  # noqa: E402
 from .figure_style import (DPI, _LABEL_BOX, _QUANTITY_NAMES, _QUANTITY_SYMBOLS, _as_series, _as_time,  # noqa: E402, F401
                            _bar_colour, _closing, _save, _shade_phases, _variant_rank, _variant_style)
@@ -93,7 +93,8 @@ def plot_kinetic_energy(
     windows: Sequence,
     path,
     title: str = "Kinetic energy of the load",
-    machine: Machine | None = None,
+    *,
+    machine: Machine,
     legend_title: str = "load model",
 ) -> Path:
     """Plot the load kinetic energy of each variant against time (Fig. 4).
@@ -113,8 +114,8 @@ def plot_kinetic_energy(
         PNG file to write.
     title : str, optional
         Figure title.
-    machine : Machine, optional
-        Names the variants (default: the built-in crane's).
+    machine : Machine
+        Names the variants.
     legend_title : str, optional
         Title of the legend (what the curves differ in).
 
@@ -123,7 +124,6 @@ def plot_kinetic_energy(
     pathlib.Path
         The written file.
     """
-    machine = machine_of(machine)
     t = _as_time(t)
     if not energies:
         raise ValueError("energies is empty: nothing to plot")
@@ -290,7 +290,7 @@ def plot_deviation_illustration(
 
 
 def plot_per_phase(
-    records: Iterable[Mapping], quantity: str, path, title: str | None = None, machine: Machine | None = None,
+    records: Iterable[Mapping], quantity: str, path, title: str | None = None, *, machine: Machine,
     legend_title: str = "load model",
 ) -> Path:
     """Grouped bar chart of one indicator per phase (paper's Figs. 7 and 8).
@@ -309,9 +309,9 @@ def plot_per_phase(
         PNG file to write.
     title : str, optional
         Figure title; by default one is made from the quantity.
-    machine : Machine, optional
+    machine : Machine
         Orders and names the variants, and the phases of records without a
-        ``name`` (default: the built-in crane's).
+        ``name``.
     legend_title : str, optional
         Title of the colour legend (what the bars of one phase differ in).
 
@@ -325,7 +325,6 @@ def plot_per_phase(
     ValueError
         If ``quantity`` is not an indicator or ``records`` is empty.
     """
-    machine = machine_of(machine)
     if quantity not in INDICATOR_KEYS:
         raise ValueError(f"quantity must be one of {INDICATOR_KEYS}, got {quantity!r}")
     records = list(records)

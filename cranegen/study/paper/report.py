@@ -24,12 +24,12 @@ from ...engine.integrate import RunStatus
 from ...errors import NumericalFailure, Terminated
 from ...files import write_json, writable_dir
 from ..cycle import indicators as ind
-from ..cycle.machine import Machine, machine_of
+from ..cycle.machine import Machine
 from ..cycle.progress import Progress
 from . import compare, tables
 from ..calibration.targets import MASSES, all_targets
 from ..cycle.results import TIMESERIES_FORMATS, write_run
-from ..cycle.scenario import Scenario, default_scenario
+from ..cycle.scenario import Scenario
 from ..cycle.simulation import simulate
 
 
@@ -114,16 +114,15 @@ def _draw_one(job) -> Path:
 
 
 def draw(by: dict, records: list[dict], windows, variants, masses, out_dir: Path,
-         pool: ProcessPoolExecutor | None = None, machine: Machine | None = None) -> list[Path]:
+         pool: ProcessPoolExecutor | None = None, *, machine: Machine) -> list[Path]:
     """Figs. 3–8 of the paper (and Fig. 4 for every further mass) as PNG files in ``out_dir``.
 
     Each figure is one job; with a ``pool`` they are drawn in parallel (a
     figure takes 0.3–0.6 s, most of it matplotlib's layout and PNG encoding).  ``machine`` names the
-    drives and the variants (default: the built-in crane's).
+    drives and the variants.
     """
     from . import figures  # matplotlib: imported here, not at the module's import (see run_report)
 
-    machine = machine_of(machine)
     ref = by[(variants[0], masses[0])]
     t = ref["t"]
     drives = {}
@@ -200,15 +199,13 @@ def _stopped_on_interrupt(pool: ProcessPoolExecutor | None, stop):
         raise
 
 
-def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | None = None,
+def run_report(out_dir, scenario: Scenario, jobs: int | None = None,
                variants=None, masses=MASSES, step: float | None = None, log=print,
-               machine: Machine | None = None, keep: tuple[str, ...] = TIMESERIES_FORMATS,
-               progress: bool = False) -> dict:
-    """Run every case of ``machine`` (default: the scenario's; without one, the built-in crane) and write
-    tables, figures and ``summary.json`` into ``out_dir``; each run's time series in the formats ``keep``;
-    ``progress``: a bar (or timed lines) on stderr while the cases run."""
-    machine = machine_of(machine, scenario)
-    scenario = scenario or default_scenario(machine)
+               keep: tuple[str, ...] = TIMESERIES_FORMATS, progress: bool = False) -> dict:
+    """Run every case of the scenario's machine and write tables, figures and ``summary.json`` into
+    ``out_dir``; each run's time series in the formats ``keep``; ``progress``: a bar (or timed lines)
+    on stderr while the cases run."""
+    machine = scenario.machine
     variants = tuple(variants or machine.variants)
     out_dir = writable_dir(Path(out_dir), "output folder")
     jobs = jobs or os.cpu_count() or 1
@@ -227,7 +224,7 @@ def run_report(out_dir="results", scenario: Scenario | None = None, jobs: int | 
         wall = time.perf_counter() - t0
         records = tabulate(by, variants, masses)  # stage 2: tabulate
         written = [str(p) for p in tables.write_tables(records, out_dir, machine)]
-        figs = draw(by, records, scenario.windows, variants, masses, out_dir, pool, machine)  # stage 3: draw
+        figs = draw(by, records, scenario.windows, variants, masses, out_dir, pool, machine=machine)  # stage 3: draw
     summary = {
         "scenario": scenario.data,
         "masses_kg": list(masses),

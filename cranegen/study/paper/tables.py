@@ -23,7 +23,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from ...files import write_atomic
-from ..cycle.machine import Machine, machine_of
+from ..cycle.machine import Machine
 from ..cycle.indicators import INDICATOR_KEYS
 
 __all__ = ["TABLES", "write_tables", "format_tables_text"]
@@ -173,7 +173,7 @@ def _render_text(caption: str, header: list[str], rows: list[list[str]]) -> str:
     return "\n".join([*wrapped, line(header), rule, *(line(row) for row in rows)])
 
 
-def format_tables_text(records: Iterable[Mapping], machine: Machine | None = None, reference: str = "lumped") -> str:
+def format_tables_text(records: Iterable[Mapping], machine: Machine, reference: str = "lumped") -> str:
     """The paper's Tables 2-4 as plain text for a terminal.
 
     Same content and layout as ``tables.md`` written by :func:`write_tables`:
@@ -192,12 +192,11 @@ def format_tables_text(records: Iterable[Mapping], machine: Machine | None = Non
     str
         The three tables separated by blank lines, without a trailing newline.
     """
-    machine = machine_of(machine)
     ordered = _checked_sorted(records, machine)
     return "\n\n".join(_render_text(*_layout(ordered, key, machine, reference)) for key in INDICATOR_KEYS)
 
 
-def write_tables(records: Iterable[Mapping], out_dir, machine: Machine | None = None,
+def write_tables(records: Iterable[Mapping], out_dir, machine: Machine,
                  reference: str = "lumped") -> list[Path]:
     """Write the paper's Tables 2-4 as CSV files and as Markdown.
 
@@ -235,7 +234,6 @@ def write_tables(records: Iterable[Mapping], out_dir, machine: Machine | None = 
         If ``records`` is empty, a record lacks a required key, or a
         (mass, variant, phase) appears twice.
     """
-    machine = machine_of(machine)
     ordered = _checked_sorted(records, machine)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..cycle.hang_depth import scaled_sling_length, sling_reach
-from ..cycle.machine import Machine, machine_of
+from ..cycle.machine import Machine
 from ..cycle.scenario import Scenario
 from ..sweep.plan import SweepPlan, build_run, classify
 
@@ -40,9 +40,9 @@ class Study:
     machine: Machine  # the machine of the plan's base scenario
 
 
-def uncertain_parameters(machine: Machine | None = None) -> list[str]:
-    """The names of :data:`UNCERTAIN` that some variant of ``machine`` (default: the built-in crane) has."""
-    table = machine_of(machine).parameter_table()
+def uncertain_parameters(machine: Machine) -> list[str]:
+    """The names of :data:`UNCERTAIN` that some variant of ``machine`` has."""
+    table = machine.parameter_table()
     return [n for n in UNCERTAIN if n in table or (n == "hang_depth" and "rope_length" in table)]
 
 
@@ -92,10 +92,9 @@ def variant_point(variant: str, point: dict, defaults: dict) -> dict:
     return out
 
 
-def parameter_defaults(machine: Machine | None = None) -> dict:
+def parameter_defaults(machine: Machine) -> dict:
     """Every parameter's default (SI) by name, and ``hang_depth``: the machine's, or the lumped rope's
     length where the machine has none (``_hang_is_parameter`` says which)."""
-    machine = machine_of(machine)
     out = machine.parameter_defaults()
     out["_hang_is_parameter"] = "hang_depth" in out
     if not out["_hang_is_parameter"] and REFERENCE in machine.variants and \

@@ -38,9 +38,9 @@ import numpy as np
 from ...errors import UserError
 from ...files import write_atomic, write_json
 from ..calibration.targets import MASSES
-from ..cycle.machine import Machine, machine_of
+from ..cycle.machine import Machine
 from ..cycle.indicators import relative_deviation
-from ..cycle.scenario import Scenario, default_scenario
+from ..cycle.scenario import Scenario
 from ..sweep.store import indicator_value, read_rows
 from ..sweep.plan import latin_hypercube
 from .plan import (REFERENCE, SPREAD, TABLES, Study, parameter_defaults, plan_of_points, uncertain_parameters,
@@ -146,7 +146,7 @@ def write_csv(path: Path, rows: list[dict], columns=CSV_COLUMNS) -> Path:
 
 # -- the command ----------------------------------------------------------------------------
 
-def check_tornado_parameters(names, machine: Machine | None = None) -> tuple[str, ...] | None:
+def check_tornado_parameters(names, machine: Machine) -> tuple[str, ...] | None:
     """``names`` (None: every uncertain parameter) checked against the machine's uncertain parameters.
 
     Raises
@@ -177,11 +177,11 @@ def plan(base: Scenario, fits: list[dict], samples: int, seed: int, tornado_para
             "tornado": tornado_study(base, tornado_parameters)}
 
 
-def robustness(out: str | Path, scenario: Scenario | None = None, samples: int = 200, seed: int = 1, workers: int | None = None, scheduler: str | None = None,
+def robustness(out: str | Path, scenario: Scenario, samples: int = 200, seed: int = 1, workers: int | None = None, scheduler: str | None = None,
                client=None, tornado_parameters=None, max_kept: int = MAX_KEPT, progress: bool = True,
-               log=print, machine: Machine | None = None) -> dict:
-    """Run the three studies of ``machine`` (default: the scenario's; without one, the built-in crane) into
-    ``out`` and write the tables, the figures and the conclusions.
+               log=print) -> dict:
+    """Run the three studies of the scenario's machine into ``out`` and write the tables, the figures and
+    the conclusions.
 
     Parameters
     ----------
@@ -190,8 +190,8 @@ def robustness(out: str | Path, scenario: Scenario | None = None, samples: int =
     tornado_parameters : the parameters varied one at a time (default: every uncertain one)
     """
     out = Path(out)
-    machine = machine_of(machine, scenario)
-    base = scenario or default_scenario(machine)
+    machine = scenario.machine
+    base = scenario
     if REFERENCE not in machine.variants or len(machine.variants) < 2:
         raise UserError(f"robustness compares load models with the lumped mass: the model needs a variant "
                         f"{REFERENCE!r} and at least one other (it has {', '.join(machine.variants)})")
@@ -361,8 +361,7 @@ def check_conclusions(nominal: dict, cells: dict, params: Study, rows: dict, sam
     return out
 
 
-def markdown(summary: dict, d_timing: dict, d_params: dict, nominal: dict, machine: Machine | None = None) -> str:
-    machine = machine_of(machine)
+def markdown(summary: dict, d_timing: dict, d_params: dict, nominal: dict, machine: Machine) -> str:
     lines = ["# Robustness of the load-model deviations δ", "",
              f"δ = (X_variant − X_lumped)/X_variant · 100 % (eq. (7)), over the timing study "
              f"({summary['timings_kept']} spread-out fits of the calibration, within "

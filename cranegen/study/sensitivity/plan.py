@@ -37,7 +37,7 @@ from pathlib import Path
 
 from ...errors import UserError, did_you_mean
 from ...files import read_toml
-from ..cycle.machine import Machine, machine_of
+from ..cycle.machine import Machine
 from ..cycle.scenario import Scenario, default_scenario, load_scenario
 from ..calibration.targets import MASSES
 from ..robustness.plan import REFERENCE, SPREAD, uncertain_parameters
@@ -83,7 +83,7 @@ class SensitivitySpec:
     q_norm: float = Q_NORM
     q2_min: float = 0.95
     q2_share: float = 0.8
-    base: Scenario = field(default_factory=default_scenario)
+    base: Scenario = field(kw_only=True)  # the base scenario (its machine is the one studied)
     steps: dict = field(default_factory=dict)  # variant -> RK4 step (s)
 
     @property
@@ -143,8 +143,8 @@ def _surrogate_keys(spec: SensitivitySpec, data: dict, f: str) -> None:
     spec.q2_share = _number(data.get("q2_share", 0.8), f, "q2_share", 0, 1, "share of cells with a good surrogate")
 
 
-def load_spec(path: str | Path | None, machine: Machine | None = None, method: str | None = None) -> SensitivitySpec:
-    """Read and check a sensitivity file (None: every default) for ``machine`` (default: the built-in crane).
+def load_spec(path: str | Path | None, machine: Machine, method: str | None = None) -> SensitivitySpec:
+    """Read and check a sensitivity file (None: every default) for ``machine``.
 
     ``method`` (the command line's ``--method``) overrides the file's ``method``; the defaults of
     ``n_start`` follow the method used (:data:`N_START`).
@@ -154,7 +154,6 @@ def load_spec(path: str | Path | None, machine: Machine | None = None, method: s
     UserError
         The file is missing, not TOML, or a key is unknown or wrong: the file, the key and what is allowed.
     """
-    machine = machine_of(machine)
     allowed_params = uncertain_parameters(machine)
     if REFERENCE not in machine.variants or len(machine.variants) < 2:
         raise UserError(f"sensitivity compares load models with the lumped mass: the model needs a variant "

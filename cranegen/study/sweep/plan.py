@@ -59,7 +59,7 @@ import numpy as np
 
 from ...errors import UserError, did_you_mean
 from ...files import read_toml
-from ..cycle.machine import Machine, machine_of
+from ..cycle.machine import Machine
 from ..cycle.scenario import Scenario, default_scenario, load_scenario
 
 TOP_LEVEL = ("variants", "scenario", "grid", "sample", "runs")
@@ -158,10 +158,8 @@ def _allowed_names(variants, machine: Machine) -> str:
             f"{' '.join(machine.strokes)}, step")
 
 
-def classify(name: str, variants: tuple[str, ...], where: str, machine: Machine | None = None) -> Quantity:
-    """The :class:`Quantity` that ``name`` varies for a sweep of ``variants`` of ``machine`` (default: the
-    built-in crane), or a UserError."""
-    machine = machine_of(machine)
+def classify(name: str, variants: tuple[str, ...], where: str, machine: Machine) -> Quantity:
+    """The :class:`Quantity` that ``name`` varies for a sweep of ``variants`` of ``machine``, or a UserError."""
     phase_names, strokes = machine.phase_names, machine.strokes
     if name in ("variant", "variants"):
         raise UserError(f"{where}: the variants are not varied here: list them at the top, variants = "
@@ -344,8 +342,8 @@ def _runs(value, f: str, quantity, variants) -> list[dict]:
     raise UserError(f"{f}: runs must be [runs] (name = [one value per run]) or [[runs]] tables, got {value!r}")
 
 
-def load_sweep(path: str | Path, machine: Machine | None = None) -> SweepPlan:
-    """Read and check a sweep file of ``machine`` (default: the built-in crane) and expand it into its runs.
+def load_sweep(path: str | Path, machine: Machine) -> SweepPlan:
+    """Read and check a sweep file of ``machine`` and expand it into its runs.
 
     Raises
     ------
@@ -353,7 +351,6 @@ def load_sweep(path: str | Path, machine: Machine | None = None) -> SweepPlan:
         The file is missing, not TOML, or a field is wrong: the file, the
         field, and what is allowed.
     """
-    machine = machine_of(machine)
     path = Path(path)
     f = str(path)
     data = read_toml(path, "sweep file")

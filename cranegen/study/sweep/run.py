@@ -173,8 +173,8 @@ def run_sweep(spec: str | Path | SweepPlan, out: str | Path, *, workers: int | N
     batch_seconds : target work per dask task (s)
     consolidate_seconds : rebuild runs.parquet / runs.csv at least this often (s)
     on_result : called with the summary so far after every batch that reached disk
-    machine : the :class:`~cranegen.study.cycle.machine.Machine` a sweep file is read for (default: the
-        built-in crane); a :class:`SweepPlan` holds its own (its base scenario's)
+    machine : the :class:`~cranegen.study.cycle.machine.Machine` a sweep file is read for (required
+        with a file); a :class:`SweepPlan` holds its own (its base scenario's)
     run_timeout : wall-clock seconds a run may take (s); it then stops, its row says ``timeout``, and a
         later sweep into ``out`` runs it again.  Runs stepped together share the limit.
     label : what the progress bar and lines are called (a study names its part, e.g. "robustness 2/3")

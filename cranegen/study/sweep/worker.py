@@ -34,7 +34,7 @@ import numpy as np
 
 from ...errors import NumericalFailure, UserError
 from ..cycle.indicators import INDICATOR_KEYS
-from ..cycle.machine import Machine, machine_of
+from ..cycle.machine import Machine
 from ..cycle.results import columns, write_npz
 from ..cycle.scenario import Scenario
 from ..cycle.simulation import simulate, simulate_many
@@ -48,9 +48,9 @@ STATUS = {"complete": "ok", "diverged": "diverged", "bad_input": "bad_input", "t
 # numerical trouble raised from inside the numerics (a singular matrix, an overflow) ends a run, not the sweep
 _NUMERICAL = (NumericalFailure, ArithmeticError, np.linalg.LinAlgError)
 
-def result_columns(machine: Machine | None = None) -> list[str]:
-    """The indicator and audit columns of a row of ``machine`` (default: the built-in crane), in order."""
-    phase_names = machine_of(machine).phase_names
+def result_columns(machine: Machine) -> list[str]:
+    """The indicator and audit columns of a row of ``machine``, in order."""
+    phase_names = machine.phase_names
     return [f"{k}_{p}" for k in INDICATORS for p in phase_names] + list(AUDIT) + ["wall_time_s"]
 
 
@@ -84,7 +84,7 @@ def statics_failure(err: Exception) -> str:
     return f"at t = 0 s (static equilibrium): {err}"
 
 
-def warm(variant: str, machine: Machine | None = None) -> None:
+def warm(variant: str, machine: Machine) -> None:
     """Import ``variant``'s generated module and open its compiled code, the batched block too.
 
     Compiled into the cache if new: the client does it once before the
@@ -92,7 +92,7 @@ def warm(variant: str, machine: Machine | None = None) -> None:
     """
     from ...engine.batched import batch_lanes
 
-    module = machine_of(machine).module(variant)
+    module = machine.module(variant)
     module.compiled.load()
     batch_lanes(module)
 
@@ -138,19 +138,19 @@ def _row(task: tuple, state: str, message: str, run, wall: float, started: float
     return row
 
 
-def run_one(task: tuple, timeseries_dir: str | None = None, machine: Machine | None = None,
+def run_one(task: tuple, timeseries_dir: str | None, machine: Machine,
             timeout: float | None = None) -> dict | None:
-    """The row of one run (:meth:`RunSpec.task`) of ``machine`` (default: the built-in crane), or None if it
-    was interrupted (it is not a result)."""
+    """The row of one run (:meth:`RunSpec.task`) of ``machine``, or None if it was interrupted (it is
+    not a result); its time series into ``timeseries_dir`` (None: not kept)."""
     rid, variant, values, data, source, step = task
     started, t0 = time.time(), time.perf_counter()
-    state, message, run = simulate_case(variant, Scenario(data, source, machine_of(machine), mass_given=True), step, timeout)
+    state, message, run = simulate_case(variant, Scenario(data, source, machine, mass_given=True), step, timeout)
     if state == "interrupted":
         return None
     return _row(task, state, message, run, time.perf_counter() - t0, started, time.time(), timeseries_dir)
 
 
-def run_together(tasks: list[tuple], timeseries_dir: str | None = None, machine: Machine | None = None,
+def run_together(tasks: list[tuple], timeseries_dir: str | None, machine: Machine,
                  timeout: float | None = None) -> list:
     """The rows of runs of one variant and one step, stepped together by the batched block.
 
@@ -159,7 +159,6 @@ def run_together(tasks: list[tuple], timeseries_dir: str | None = None, machine:
     applies to each group of lanes as a whole.
     """
     variant, step = tasks[0][1], tasks[0][5]
-    machine = machine_of(machine)
     scenarios = [Scenario(data, source, machine, mass_given=True) for _, _, _, data, source, _ in tasks]
     started, t0 = time.time(), time.perf_counter()
     runs = simulate_many(variant, scenarios, step, timeout)
@@ -191,9 +190,9 @@ def _batched(variant: str, machine: Machine) -> bool:
     return batch_lanes(machine.module(variant)) > 0
 
 
-def run_batch(tasks: list[tuple], timeseries_dir: str | None = None, machine: Machine | None = None,
+def run_batch(tasks: list[tuple], timeseries_dir: str | None, machine: Machine,
               timeout: float | None = None) -> dict:
-    """Run ``tasks`` of ``machine`` (default: the built-in crane); return ``{"rows": [...], "errors": [...]}``.
+    """Run ``tasks`` of ``machine``; return ``{"rows": [...], "errors": [...]}``.
 
     Runs of one variant and one step go through the batched block together
     (:func:`run_together`); should that fail as a whole, they run one by one.
@@ -201,7 +200,6 @@ def run_batch(tasks: list[tuple], timeseries_dir: str | None = None, machine: Ma
     not become a row (a later run of the sweep retries the run) but is
     reported in ``errors`` with the run's id, and the batch goes on.
     """
-    machine = machine_of(machine)
     rows, errors = [], []
     for group in _groups(tasks):
         if len(group) > 1 and _batched(group[0][1], machine):

@@ -11,6 +11,7 @@ import pytest
 from cranegen.cli import main
 from cranegen.errors import UserError
 from cranegen.study.cycle import profiles as dp
+from cranegen.study.cycle.machine import builtin_machine
 
 pytestmark = pytest.mark.slow
 
@@ -107,7 +108,7 @@ def test_driven_run_of_the_law_equals_the_compiled_law_run():
 def lifting():
     from cranegen.study.antisway import optimize as antisway
 
-    setup = antisway.phase_setup("lumped", "lifting")
+    setup = antisway.phase_setup("lumped", "lifting", default_scenario(builtin_machine()))
     return setup, antisway.ResidualProblem(setup)
 
 
@@ -153,7 +154,7 @@ def test_shapers_from_the_pendulum_mode_cut_the_rotation_swing():
     from cranegen.generated import lumped
     from cranegen.study.antisway import optimize as antisway
 
-    setup = antisway.phase_setup("lumped", "rotation")
+    setup = antisway.phase_setup("lumped", "rotation", default_scenario(builtin_machine()))
     mode = antisway.pendulum_mode(setup)
     P = list(lumped.PARAMETERS)
     L = setup.p[P.index("hang_depth")]  # the calibrated crane's lumped rope is the hang depth long
@@ -193,7 +194,7 @@ def test_optimize_lifting_then_simulate_the_profile(tmp_path, capsys):
     # lowering move's short ramp (1.7e-8 at 1 ms, tests/engine/test_runtime_physics.py says why)
     from cranegen.study.cycle.simulation import simulate
 
-    law = simulate("lumped").audit()["max_constraint_residual"]
+    law = simulate("lumped", default_scenario(builtin_machine())).audit()["max_constraint_residual"]
     assert summary["audit"]["max_constraint_residual"] <= max(law, 1e-8) * (1 + 1e-6)
 
 
@@ -228,5 +229,5 @@ def test_profile_figures_name_the_drive_and_its_unit(tmp_path, monkeypatch):
                           profile="optimized")
     st = PhaseStudy(phase="rotation", design="lumped", mode={}, profiles={"optimized": prof}, evaluations=[run],
                     optimization={}, window_s=5.7)
-    assert [p.name for p in figures([st], tmp_path)] == ["profiles_rotation.png", "load_energy_rotation.png"]
+    assert [p.name for p in figures([st], tmp_path, builtin_machine())] == ["profiles_rotation.png", "load_energy_rotation.png"]
     assert labels[:3] == ["d1 r (rad)", "d1 dr/dt (rad/s)", "d1 d²r/dt² (rad/s²)"]

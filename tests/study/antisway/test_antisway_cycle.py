@@ -13,6 +13,7 @@ from cranegen.cli import main
 from cranegen.study.antisway import optimize as antisway
 from cranegen.study.cycle import profiles as dp
 from cranegen.study.cycle.scenario import default_scenario
+from cranegen.study.cycle.machine import builtin_machine
 
 
 def _cycloids(setups):
@@ -21,8 +22,8 @@ def _cycloids(setups):
 
 @pytest.fixture(scope="module")
 def lumped_cycle():
-    sc = default_scenario()
-    phases = sorted(antisway.drive_phases(), key=lambda ph: antisway.phase_setup("lumped", ph, sc).t_start)
+    sc = default_scenario(builtin_machine())
+    phases = sorted(antisway.drive_phases(builtin_machine()), key=lambda ph: antisway.phase_setup("lumped", ph, sc).t_start)
     setups = {ph: antisway.phase_setup("lumped", ph, sc) for ph in phases}
     return sc, phases, setups, _cycloids(setups)
 
@@ -99,7 +100,7 @@ def test_optimize_all_in_the_cycle_leaves_no_more_than_the_cycloid(tmp_path):
     assert {r["profile"] for r in rows} == {"cycloidal", "optimized", "robust"}
     robust = [r for r in rows if r["profile"] == "robust"]
     assert {(r["phase"], r["evaluated_model"]) for r in robust} == \
-        {(ph, v) for ph in antisway.drive_phases() for v in ("lumped", "sphere", "box")}
+        {(ph, v) for ph in antisway.drive_phases(builtin_machine()) for v in ("lumped", "sphere", "box")}
     assert all(r["within_cycloid"] == "True" for r in robust), robust
     for r in robust:
         if r["phase"] in ("lowering", "rotation"):
@@ -113,7 +114,7 @@ def test_a_hang_depth_moves_the_box_slings_and_its_pendulum():
     the slings too (with_slings), or its pendulum would not change.  The nominal depth gives the model's own
     sling length exactly, an explicit sling length is kept, the lumped model is untouched, and 1.2× the
     depth lengthens the box's lowest pendulum period by about √1.2 (measured within 2 % of it on lumped)."""
-    sc = default_scenario()
+    sc = default_scenario(builtin_machine())
     base = antisway.phase_setup("box", "rotation", sc)
     P = list(base.module.PARAMETERS)
     D, ell = base.p[P.index("hang_depth")], base.p[P.index("sling_length")]

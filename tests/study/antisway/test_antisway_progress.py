@@ -17,6 +17,8 @@ import time
 import pytest
 
 from cranegen.cli import main
+from cranegen.study.cycle.machine import builtin_machine
+from cranegen.study.cycle.scenario import default_scenario
 
 pytestmark = pytest.mark.slow
 
@@ -76,7 +78,8 @@ def test_the_progress_counts_ipopt_s_iterations(monkeypatch, capsys):
 
     monkeypatch.setattr(antisway, "Progress", Counting)
     monkeypatch.setenv("CRANEGEN_PROGRESS_SECONDS", "1e-9")
-    _setup, _problem, r = antisway.optimize_phase("lowering", ("lumped",), progress=True)
+    _setup, _problem, r = antisway.optimize_phase("lowering", ("lumped",), default_scenario(builtin_machine()),
+                                                  progress=True)
     assert r["converged"] and r["iterations"] > 5
     assert counts == [("lowering optimized", r["iterations"])]
     lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("lowering optimized: ")]

@@ -12,6 +12,7 @@ import pytest
 from cranegen.cli import main
 from cranegen.errors import UserError
 from cranegen.study.antisway import optimize as antisway
+from cranegen.study.cycle.machine import builtin_machine
 
 
 def _amplitude(impulses, omega, zeta=0.0):
@@ -93,7 +94,7 @@ def test_optimize_option_errors(tmp_path, capsys):
 def wide_limits():
     from cranegen.study.cycle.scenario import default_scenario
 
-    sc = default_scenario()
+    sc = default_scenario(builtin_machine())
     return sc.with_changes({"drive_limits": {"d2_cylinder1_m": [1.5, 3.0]}}, "test")
 
 
@@ -110,7 +111,7 @@ def test_design_is_reproducible_from_two_starts_and_a_perturbed_parameter():
 
     from cranegen.study.cycle.scenario import default_scenario
 
-    nominal = default_scenario()
+    nominal = default_scenario(builtin_machine())
     L = float(dict(zip(lumped.PARAMETERS, run_parameters(lumped, nominal)))["hang_depth"])
     results = []
     for start, factor in (("cycloid", None), ("zvd", None), ("cycloid", 1 + 1e-12)):
@@ -142,7 +143,7 @@ def test_robust_rotation_worst_case_is_reproducible_from_two_starts_and_a_pertur
     from cranegen.study.cycle.scenario import default_scenario
     from cranegen.study.cycle.simulation import run_parameters
 
-    sc = default_scenario()
+    sc = default_scenario(builtin_machine())
     L = float(dict(zip(lumped.PARAMETERS, run_parameters(lumped, sc)))["hang_depth"])
     perturbed = sc.with_changes({"parameters": {"hang_depth": L * (1 + 1e-12)}}, "test: hang depth + 1e-12")
     runs = [antisway.optimize_phase("rotation", ("lumped", "sphere", "box"), scenario, start=start)[2]
@@ -269,7 +270,7 @@ def test_study_files_name_the_robust_profile_and_the_solver_status(tmp_path):
                                                      "robust": opt(["lumped", "sphere"], "Solved_To_Acceptable_Level"),
                                                      "total_s": 3.0},
                     window_s=5.7, sensitivity=sens)
-    write_study([st], tmp_path, {"scenario": "test"})
+    write_study([st], tmp_path, {"scenario": "test"}, builtin_machine())
     rows = _table(tmp_path)
     by = {(r["profile"], r["evaluated_model"]): r for r in rows}
     assert by[("robust", "sphere")]["design_model"] == "lumped+sphere"

@@ -37,7 +37,7 @@ def test_the_thirty_targets_and_their_filters():
 
 def test_a_point_of_the_unknowns_is_a_scenario_and_back():
     space = Space(builtin_machine())
-    base = default_scenario()
+    base = default_scenario(builtin_machine())
     values = space.values_of(base)
     # 5 per driven phase less the stroke scales of the column's rotation and the telescope (the paper's strokes:
     # no lever geometry between the drive and its coordinate), the free swing, the hang depth
@@ -101,29 +101,29 @@ def test_the_search_finds_a_known_optimum():
 @pytest.mark.audit
 def test_calibration_end_to_end_in_process_on_dask_and_resumed(tmp_path):
     kw = dict(targets="E_max,1000,p1", samples=2, starts=1, iterations=1, rounds=1, band_fits=1, log=lambda *a: None)
-    local = cal.calibrate(tmp_path / "local", workers=1, **kw)
+    local = cal.calibrate(tmp_path / "local", default_scenario(builtin_machine()), workers=1, **kw)
     assert {p.name for p in (tmp_path / "local").iterdir()} >= {"calibration.json", "fit.csv", "unknowns.csv",
                                                                  "predictions.csv", "evaluations.jsonl"}
     # the best point's error is that of a run of its scenario
-    sc = default_scenario().with_changes({**local["scenario"], "load": {"mass_kg": 1000.0}}, "test")
+    sc = default_scenario(builtin_machine()).with_changes({**local["scenario"], "load": {"mass_kg": 1000.0}}, "test")
     from cranegen.study.cycle.simulation import simulate
 
     e_max = simulate("lumped", sc).indicators()[0]["E_max"]
     assert local["fit"][0]["model_J"] == pytest.approx(e_max, rel=1e-12)
     # a rerun never ends worse than where it started (the default scenario: the committed calibration),
     # however few evaluations its passes get
-    start = simulate("lumped", default_scenario().with_changes({"load": {"mass_kg": 1000.0}}, "test"))
+    start = simulate("lumped", default_scenario(builtin_machine()).with_changes({"load": {"mass_kg": 1000.0}}, "test"))
     paper = next(t.value for t in all_targets() if t.key == "E_max_p1_1000kg")
     assert local["worst_error"] <= abs(start.indicators()[0]["E_max"] / paper - 1) + 1e-12
     # resumed: everything comes from the store, nothing is run again
-    again = cal.calibrate(tmp_path / "local", workers=1, **kw)
+    again = cal.calibrate(tmp_path / "local", default_scenario(builtin_machine()), workers=1, **kw)
     assert again["search"]["runs_made"] == 0 and again["values"] == local["values"]
     # on a dask cluster: the same numbers
     from distributed import Client, LocalCluster
 
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
-        remote = cal.calibrate(tmp_path / "dask", client=client, **kw)
+        remote = cal.calibrate(tmp_path / "dask", default_scenario(builtin_machine()), client=client, **kw)
     assert remote["values"] == local["values"] and remote["fit"] == local["fit"]
 
 
@@ -131,7 +131,7 @@ def test_calibration_end_to_end_in_process_on_dask_and_resumed(tmp_path):
 def test_the_default_cycle_is_the_committed_calibration_and_meets_the_paper():
     """The default scenario reproduces the committed fit, and that fit meets the issue's bounds."""
     record = cal.committed()
-    sc = default_scenario()
+    sc = default_scenario(builtin_machine())
     space = Space(sc.machine)
     assert space.values_of(sc) == pytest.approx(record["values"], abs=2e-6)
     from cranegen.study.cycle.simulation import simulate

@@ -21,6 +21,7 @@ import pytest
 from cranegen import cli
 from cranegen.study.cycle.gusts import gust_pieces, read_gusts
 from cranegen.study.cycle.scenario import load_scenario
+from cranegen.study.cycle.machine import builtin_machine
 
 GOOD = "time_s,speed_m_s,direction_deg\n0.0,8.0,90\n2.0,14.0,95\n2.5,9.0,90\n"
 
@@ -116,7 +117,7 @@ def test_pieces_are_the_linear_interpolant(tmp_path):
 def test_direction_from_the_section_without_a_column(tmp_path):
     (tmp_path / "g.csv").write_text("time_s,speed_m_s\n0,5\n1,7\n")
     (tmp_path / "s.toml").write_text('[wind]\ngusts = "g.csv"\ndirection_deg = 90\n')
-    sc = load_scenario(tmp_path / "s.toml")
+    sc = load_scenario(tmp_path / "s.toml", builtin_machine())
     over = sc.parameter_overrides()
     assert over["wind_direction"] == math.radians(90) and over["wind_speed"] == 5.0
     assert over["wind_speed_rate"] == pytest.approx(2.0, rel=1e-15) and over["wind_direction_rate"] == 0.0

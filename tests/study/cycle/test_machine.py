@@ -12,8 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from cranegen.errors import UserError
-from cranegen.study.cycle.machine import Machine, builtin_machine, machine_of
+from cranegen.study.cycle.machine import Machine, builtin_machine
 from cranegen.study.cycle.scenario import default_scenario
 
 REPO = Path(__file__).resolve().parents[3]
@@ -54,11 +53,11 @@ def test_importing_the_study_reads_no_generated_package():
 
 def test_the_builtin_machine_is_built_once_on_first_use():
     m = builtin_machine()
-    assert m is Machine.load() is machine_of()
+    assert m is Machine.load() is Machine.load(None)
     assert m.directory is None and m.variants == ("lumped", "sphere", "box")
     assert m.phase_names == ("lifting", "telescoping", "lowering", "rotation", "swinging")
     assert set(m.strokes.values()) == set(m.drives) == {"d1", "d2", "d3", "d4"}
-    assert default_scenario().machine is m
+    assert default_scenario(builtin_machine()).machine is m
 
 
 def test_a_machine_pickles_as_its_folder():
@@ -66,18 +65,19 @@ def test_a_machine_pickles_as_its_folder():
 
     m = builtin_machine()
     assert pickle.loads(pickle.dumps(m)) is m
-    sc = default_scenario()
+    sc = default_scenario(builtin_machine())
     assert pickle.loads(pickle.dumps(sc)).machine is m
 
 
-def test_a_scenario_refuses_another_machine(tmp_path):
-    """Given a scenario and a machine, they must agree: a scenario is validated against its own machine."""
-    from cranegen.study.cycle.simulation import simulate
+def test_a_scenario_is_made_for_a_machine_given_explicitly():
+    """No scenario without its machine, and no fallback to the built-in crane: a run's machine is its
+    scenario's, so a scenario and a machine cannot disagree."""
+    from cranegen.study.cycle.scenario import Scenario
 
-    other = object.__new__(Machine)  # a stand-in: it is only compared, never run
-    other.directory = str(tmp_path)
-    with pytest.raises(UserError, match="is for the built-in package, not for"):
-        simulate("lumped", default_scenario(), machine=other)
+    with pytest.raises(TypeError, match="machine"):
+        Scenario(default_scenario(builtin_machine()).data, "test")
+    with pytest.raises(TypeError, match="machine"):
+        default_scenario()
 
 
 @pytest.mark.audit  # three interpreters, six whole cycles of two machines: a minute of CPU

@@ -20,7 +20,7 @@ from cranegen.study.cycle.scenario import default_scenario, load_scenario, to_to
 
 def _shortest_phase() -> str:
     """``name (length s)`` of the default cycle's shortest phase, as the step check names it."""
-    name, start, end = min(default_scenario().windows, key=lambda w: w[2] - w[1])
+    name, start, end = min(default_scenario(builtin_machine()).windows, key=lambda w: w[2] - w[1])
     return f"{name} ({end - start:g} s)"
 
 
@@ -36,8 +36,8 @@ def test_print_default_parses_and_validates_back_to_the_default(capsys):
     assert cli.main(["scenario", "--print-default"]) == 0
     text = capsys.readouterr().out
     data = tomllib.loads(text)
-    again = validate(data, "printed default")
-    assert again.data == default_scenario().data
+    again = validate(data, "printed default", builtin_machine())
+    assert again.data == default_scenario(builtin_machine()).data
     assert again.to_toml() == text, "printing is a fixed point"
 
 
@@ -45,14 +45,14 @@ def test_printed_default_loads_as_a_file(capsys, tmp_path):
     cli.main(["scenario", "--print-default"])
     path = tmp_path / "default.toml"
     path.write_text(capsys.readouterr().out)
-    sc = load_scenario(path)
-    assert sc.data == default_scenario().data and sc.source == str(path)
+    sc = load_scenario(path, builtin_machine())
+    assert sc.data == default_scenario(builtin_machine()).data and sc.source == str(path)
     assert cli.main(["scenario", "--check", str(path)]) == 0
     assert "valid" in capsys.readouterr().out
 
 
 def test_default_is_the_spec_cycle():
-    sc = default_scenario()
+    sc = default_scenario(builtin_machine())
     assert [n for n, _, _ in sc.windows] == ["lifting", "telescoping", "lowering", "rotation", "swinging"]
     assert all(b0 <= a1 for (_, _, b0), (_, a1, _) in zip(sc.windows, sc.windows[1:]))
     assert sc.mass == 1000.0 and sc.record_interval == 1e-3
@@ -60,8 +60,8 @@ def test_default_is_the_spec_cycle():
 
 
 def test_scenario_with_parameters_round_trips_through_toml():
-    sc = validate({"parameters": {"outrigger_kz": 2e6}, "load": {"mass_kg": 1500}}, "x")
-    assert validate(tomllib.loads(to_toml(sc.data)), "y").data == sc.data
+    sc = validate({"parameters": {"outrigger_kz": 2e6}, "load": {"mass_kg": 1500}}, "x", builtin_machine())
+    assert validate(tomllib.loads(to_toml(sc.data, builtin_machine())), "y", builtin_machine()).data == sc.data
 
 
 # --- merging: a file names only what it changes ------------------------------------------
@@ -79,9 +79,9 @@ SECTION_OVERRIDES = {
 @pytest.mark.parametrize("section", SECTION_OVERRIDES)
 def test_override_of_one_section_keeps_every_other_default(tmp_path, section):
     text, changed = SECTION_OVERRIDES[section]
-    data = load_scenario(write(tmp_path, text)).data
+    data = load_scenario(write(tmp_path, text), builtin_machine()).data
     assert changed(data)
-    default = default_scenario().data
+    default = default_scenario(builtin_machine()).data
     for name, table in default.items():
         for key, value in table.items():
             if not (name == section and f"\n{key} =" in "\n" + text):
@@ -90,12 +90,12 @@ def test_override_of_one_section_keeps_every_other_default(tmp_path, section):
 
 def test_every_section_at_once(tmp_path):
     text = "".join(t for t, _ in SECTION_OVERRIDES.values())
-    data = load_scenario(write(tmp_path, text)).data
+    data = load_scenario(write(tmp_path, text), builtin_machine()).data
     assert all(check(data) for _, check in SECTION_OVERRIDES.values())
 
 
 def test_command_line_changes_merge_on_top_of_a_file(tmp_path):
-    sc = load_scenario(write(tmp_path, "[load]\nmass_kg = 2000.0\n[parameters]\noutrigger_kz = 2.0e6\n"))
+    sc = load_scenario(write(tmp_path, "[load]\nmass_kg = 2000.0\n[parameters]\noutrigger_kz = 2.0e6\n"), builtin_machine())
     merged = sc.with_changes({"parameters": {"wheel_kz": 5e5}}, "--set")
     assert merged.data["parameters"] == {"outrigger_kz": 2e6, "wheel_kz": 5e5}, "parameters add up"
     assert merged.mass == 2000.0 and merged.source.endswith("+ --set")
@@ -108,13 +108,13 @@ def test_command_line_changes_merge_on_top_of_a_file(tmp_path):
 
 
 def test_integers_are_accepted_where_numbers_are_expected(tmp_path):
-    data = load_scenario(write(tmp_path, "[load]\nmass_kg = 2000\n[cycle]\nlifting = [0, 1]\n")).data
+    data = load_scenario(write(tmp_path, "[load]\nmass_kg = 2000\n[cycle]\nlifting = [0, 1]\n"), builtin_machine()).data
     assert data["load"]["mass_kg"] == 2000.0 and data["cycle"]["lifting"] == [0.0, 1.0]
     assert all(isinstance(v, float) for v in data["cycle"]["lifting"])
 
 
 def test_parameter_overrides_carry_strokes_and_windows_in_si():
-    sc = validate({"strokes": {"d1_column_deg": [90.0, 45.0]}, "cycle": {"law": "polynomial5"}}, "x")
+    sc = validate({"strokes": {"d1_column_deg": [90.0, 45.0]}, "cycle": {"law": "polynomial5"}}, "x", builtin_machine())
     p = sc.parameter_overrides()
     assert p["d1_start"] == pytest.approx(math.pi / 2) and p["d1_end"] == pytest.approx(math.pi / 4)
     for drive, key, phase in (("d2", "d2_cylinder1_m", "lifting"), ("d1", "d1_column_deg", "rotation")):
@@ -127,12 +127,12 @@ def test_parameter_overrides_carry_strokes_and_windows_in_si():
 
 
 def test_motion_moves_a_drive_inside_its_phase_with_its_own_law():
-    sc = validate({"motion": {"d4_telescope_m": {"rest_before": 0.25, "ramp": 0.3}}}, "x")
+    sc = validate({"motion": {"d4_telescope_m": {"rest_before": 0.25, "ramp": 0.3}}}, "x", builtin_machine())
     a, b = sc.data["cycle"]["telescoping"]
     p = sc.parameter_overrides()
     assert p["d4_t_start"] == a + 0.25 and p["d4_ramp"] == 0.3
     # the other fields of the entry keep their defaults
-    default = default_scenario().data["motion"]["d4_telescope_m"]
+    default = default_scenario(builtin_machine()).data["motion"]["d4_telescope_m"]
     assert sc.data["motion"]["d4_telescope_m"]["rest_after"] == default["rest_after"]
     assert p["d4_t_end"] == b - default["rest_after"]
 
@@ -215,7 +215,7 @@ ERRORS = {
 def test_every_validation_error_names_the_file_and_the_key(tmp_path, text, fragments):
     path = write(tmp_path, text, "where.toml")
     with pytest.raises(UserError) as err:
-        load_scenario(path)
+        load_scenario(path, builtin_machine())
     message = str(err.value)
     assert message.startswith(f"{path}: "), message
     for fragment in fragments:
@@ -224,18 +224,18 @@ def test_every_validation_error_names_the_file_and_the_key(tmp_path, text, fragm
 
 def test_a_negative_position_is_allowed():
     """Centres of mass are positions, not lengths: any sign."""
-    assert validate({"parameters": {"base_com_x": -2.0}}, "x").data["parameters"]["base_com_x"] == -2.0
+    assert validate({"parameters": {"base_com_x": -2.0}}, "x", builtin_machine()).data["parameters"]["base_com_x"] == -2.0
 
 
 def test_phases_may_leave_gaps():
-    sc = validate({"cycle": {"swinging": [17.0, 25.0]}}, "x")
+    sc = validate({"cycle": {"swinging": [17.0, 25.0]}}, "x", builtin_machine())
     assert sc.t_end == 25.0
 
 
 def test_errors_from_changes_name_the_option():
     with pytest.raises(UserError, match=r"^--set: parameters\.rope_EA"):
-        default_scenario().with_changes({"parameters": {"rope_EA": float("nan")}}, "--set")
-    sc = validate({}, "base.toml")
+        default_scenario(builtin_machine()).with_changes({"parameters": {"rope_EA": float("nan")}}, "--set")
+    sc = validate({}, "base.toml", builtin_machine())
     with pytest.raises(UserError, match=r"^base\.toml \+ --mass: load\.mass_kg"):
         sc.with_changes({"load": {"mass_kg": -1.0}}, "--mass")
 
@@ -248,22 +248,22 @@ def test_errors_from_changes_name_the_option():
 ])
 def test_checked_step(step, fragment):
     with pytest.raises(UserError) as err:
-        default_scenario().checked_step(step, "--step")
+        default_scenario(builtin_machine()).checked_step(step, "--step")
     assert fragment in str(err.value)
 
 
 def test_checked_step_accepts_divisors():
-    sc = default_scenario()
+    sc = default_scenario(builtin_machine())
     assert [sc.checked_step(h) for h in (1e-3, 5e-4, 2.5e-4, 2e-4, 1e-4, 5e-5)] == [1e-3, 5e-4, 2.5e-4, 2e-4, 1e-4,
                                                                                  5e-5]
 
 
 def test_parameters_of_another_variant():
-    sc = validate({"parameters": {"sling_EA": 5e6}}, "case.toml")
+    sc = validate({"parameters": {"sling_EA": 5e6}}, "case.toml", builtin_machine())
     sc.check_parameters_for("box")
     with pytest.raises(UserError, match=r"case\.toml: parameter 'sling_EA' belongs to the box variant, not to"):
         sc.check_parameters_for("sphere")
-    validate({"parameters": {"rope_EA": 1e7}}, "x").check_parameters_for("sphere")  # lumped and sphere share it
+    validate({"parameters": {"rope_EA": 1e7}}, "x", builtin_machine()).check_parameters_for("sphere")  # lumped and sphere share it
 
 
 @pytest.mark.parametrize("make, fragment", [
@@ -275,12 +275,12 @@ def test_parameters_of_another_variant():
 def test_unreadable_files_name_the_file(tmp_path, make, fragment):
     path = make(tmp_path / "s.toml")
     with pytest.raises(UserError) as err:
-        load_scenario(path)
+        load_scenario(path, builtin_machine())
     assert str(path) in str(err.value) and fragment in str(err.value)
 
 
 def test_tables_describe_every_stroke_and_phase():
     """The key lists the messages offer as "allowed" are the sections' real keys."""
-    default = default_scenario().data
+    default = default_scenario(builtin_machine()).data
     assert set(default["strokes"]) == set(builtin_machine().strokes)
     assert set(default["cycle"]) == {"law", *builtin_machine().phase_names}

@@ -8,11 +8,12 @@ import pytest
 
 from cranegen.study.cycle.scenario import default_scenario
 from cranegen.study.cycle.simulation import simulate, simulate_many
+from cranegen.study.cycle.machine import builtin_machine
 
 
 @pytest.mark.slow
 def test_a_start_away_from_rest_survives_the_batched_path():
-    base = default_scenario()
+    base = default_scenario(builtin_machine())
     moved = base.with_changes({"cycle": {"swinging": [base.data["cycle"]["swinging"][0],
                                                       base.data["cycle"]["swinging"][0] + 1.0]},
                                "initial": {"load_x": {"offset": 0.2, "velocity": 0.0}}}, "test")

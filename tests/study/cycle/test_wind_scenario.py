@@ -16,6 +16,7 @@ from cranegen import cli
 from cranegen.errors import UserError
 from cranegen.study.cycle.scenario import validate
 from cranegen.study.cycle.wind import check_variant_has_wind
+from cranegen.study.cycle.machine import builtin_machine
 
 
 def _run(capsys, tmp_path, body: str):
@@ -50,10 +51,10 @@ def test_bad_wind(capsys, tmp_path, body, fragments):
 
 
 def test_good_wind_sets_the_parameters():
-    sc = validate({"wind": {"speed_m_s": 12, "direction_deg": 90}}, "test")
+    sc = validate({"wind": {"speed_m_s": 12, "direction_deg": 90}}, "test", builtin_machine())
     over = sc.parameter_overrides()
     assert over["wind_speed"] == 12.0 and over["wind_direction"] == pytest.approx(math.pi / 2, rel=1e-15)
-    calm = validate({}, "test").parameter_overrides()
+    calm = validate({}, "test", builtin_machine()).parameter_overrides()
     assert "wind_speed" not in calm and "wind_direction" not in calm
 
 

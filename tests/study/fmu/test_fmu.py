@@ -26,6 +26,7 @@ from cranegen.study.cycle.machine import Machine  # noqa: E402
 from cranegen.study.cycle.scenario import default_scenario  # noqa: E402
 from cranegen.study.cycle.simulation import simulate  # noqa: E402
 from cranegen.study.fmu import build_fmu, fmu_sources  # noqa: E402
+from cranegen.study.cycle.machine import builtin_machine
 
 REPO = Path(__file__).resolve().parents[3]
 TOWER = REPO / "examples" / "models" / "tower-crane.toml"
@@ -44,7 +45,7 @@ def _relative(a: np.ndarray, b: np.ndarray) -> float:
 
 def _work_cycle_agreement(fmu: Path, variant: str, machine: Machine) -> dict:
     """max relative difference of E_load and the load's position between the FMU's work cycle and simulate's."""
-    run = simulate(variant, default_scenario(machine), machine=machine)
+    run = simulate(variant, default_scenario(machine))
     assert run.complete
     load = list(machine.module(variant).LOAD_COORDINATES[:3])  # the load body's position (m)
     rec = run.t[1] - run.t[0]
@@ -110,7 +111,7 @@ def _driven_agreement(fmu: Path, variant: str, tmp: Path, order: int) -> dict:
 
     machine = Machine.load()
     module = machine.module(variant)
-    run = simulate(variant, drives=ANTISWAY)
+    run = simulate(variant, default_scenario(builtin_machine()), drives=ANTISWAY)
     assert run.complete
     profiles = read_profiles(ANTISWAY, module.DRIVE_RECORDS)
     drives = list(module.DRIVE_RECORDS)

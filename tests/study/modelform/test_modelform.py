@@ -36,7 +36,7 @@ def _load_z(variant: str, scenario) -> tuple[float, float]:
 @pytest.mark.parametrize("name", ["top-at-lumped", "same-centre", "bottom-at-lumped", "same-rope-length"])
 def test_each_rule_hangs_the_rigid_loads_where_it_says(name):
     alt = by_name(name)[0]
-    base = default_scenario()
+    base = default_scenario(builtin_machine())
     scenario = alternative_scenario(base, alt)
     d = base.machine.parameter_defaults()
     D, R, c = d["hang_depth"], d["sphere_radius"], d["box_size_z"]
@@ -61,7 +61,7 @@ def test_each_rule_hangs_the_rigid_loads_where_it_says(name):
 
 def test_the_default_model_hangs_its_rigid_loads_by_the_default_rule():
     """The calibrated model's own hang_offset and sling length are the default alternative's."""
-    base = default_scenario()
+    base = default_scenario(builtin_machine())
     d = base.machine.parameter_defaults()
     rule = by_name(DEFAULT)[0]
     changes = rule.scenario_changes(d)["parameters"]
@@ -148,7 +148,7 @@ def test_a_refit_keeps_the_alternatives_slings():
     from cranegen.study.calibration.unknowns import Space
     from cranegen.study.cycle.hang_depth import sling_reach
 
-    base = default_scenario()
+    base = default_scenario(builtin_machine())
     alt = alternative_scenario(base, by_name("top-at-lumped")[0])
     d = base.machine.parameter_defaults()
     space = Space(base.machine, alt.data["parameters"])

@@ -5,6 +5,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
+from cranegen.study.cycle.machine import builtin_machine
 from cranegen.study.paper import figures as plots
 from cranegen.study.cycle.indicators import phase_indicators
 
@@ -91,7 +92,7 @@ def test_plot_drives(tmp_path):
 def test_plot_kinetic_energy(tmp_path):
     path = tmp_path / "sub" / "energy.png"  # missing folders are created
     energies = {"lumped": ENERGY, "sphere": 1.02 * ENERGY, "box": 0.98 * ENERGY}
-    assert_png(path, plots.plot_kinetic_energy(T, energies, WINDOWS, path, title="Load, 1000 kg"))
+    assert_png(path, plots.plot_kinetic_energy(T, energies, WINDOWS, path, title="Load, 1000 kg", machine=builtin_machine()))
 
 
 def test_plot_mean_illustration(tmp_path):
@@ -109,17 +110,17 @@ def test_plot_deviation_illustration(tmp_path):
 @pytest.mark.parametrize("quantity", ["E_mean", "E_dev", "E_max"])
 def test_plot_per_phase(tmp_path, quantity):
     path = tmp_path / f"{quantity}.png"
-    assert_png(path, plots.plot_per_phase(records(), quantity, path, f"{quantity} per phase"))
+    assert_png(path, plots.plot_per_phase(records(), quantity, path, f"{quantity} per phase", machine=builtin_machine()))
 
 
 def test_plot_per_phase_rejects_unknown_quantity(tmp_path):
     with pytest.raises(ValueError, match="quantity"):
-        plots.plot_per_phase(records(), "E_min", tmp_path / "x.png", "x")
+        plots.plot_per_phase(records(), "E_min", tmp_path / "x.png", "x", machine=builtin_machine())
 
 
 def test_bad_input_raises_and_leaves_no_figure_open(tmp_path):
     with pytest.raises(ValueError, match="shape"):
         energies = {"lumped": ENERGY, "box": ENERGY[:-1]}
-        plots.plot_kinetic_energy(T, energies, WINDOWS, tmp_path / "x.png")
+        plots.plot_kinetic_energy(T, energies, WINDOWS, tmp_path / "x.png", machine=builtin_machine())
     assert plt.get_fignums() == []
     assert not (tmp_path / "x.png").exists()

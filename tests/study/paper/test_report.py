@@ -16,6 +16,7 @@ from cranegen.study.cycle.scenario import default_scenario
 from cranegen.study.cycle.simulation import simulate
 from cranegen.study.cycle.convergence import convergence_study, format_study
 from cranegen.study.paper.report import run_report
+from cranegen.study.cycle.machine import builtin_machine
 
 pytestmark = pytest.mark.slow
 
@@ -36,7 +37,7 @@ MASSES = (1000.0, 1500.0)
 
 @pytest.fixture(scope="module")
 def short():
-    return default_scenario().with_changes(SHORT, "tests")
+    return default_scenario(builtin_machine()).with_changes(SHORT, "tests")
 
 
 @pytest.fixture(scope="module")

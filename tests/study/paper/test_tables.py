@@ -7,6 +7,7 @@ import pytest
 
 from cranegen.study.cycle.indicators import relative_deviation
 from cranegen.study.paper.tables import format_tables_text, write_tables
+from cranegen.study.cycle.machine import builtin_machine
 
 MASSES = (1000.0, 2000.0)
 VARIANTS = ("lumped", "sphere", "box")
@@ -46,7 +47,7 @@ def read_csv(path):
 def written(tmp_path):
     # Shuffled input: the writer, not the caller, owns the row order.
     records = make_records()[::-1]
-    paths = write_tables(records, tmp_path / "out")
+    paths = write_tables(records, tmp_path / "out", builtin_machine())
     return tmp_path / "out", paths
 
 
@@ -117,22 +118,22 @@ def test_markdown_example_cell_format(tmp_path):
              "delta_E_mean": None if delta is None else 0.0,
              "delta_E_dev": None if delta is None else 0.0}
         )
-    write_tables(records, tmp_path)
+    write_tables(records, tmp_path, builtin_machine())
     text = (tmp_path / "tables.md").read_text(encoding="utf-8")
     assert "| 1000 | lumped mass | 1.661 |" in text
     assert "| 1000 | sphere | 1.702 (2.41 %) |" in text
 
 
 def test_output_is_reproducible(tmp_path):
-    write_tables(make_records(), tmp_path / "a")
-    write_tables(make_records()[::-1], tmp_path / "b")
+    write_tables(make_records(), tmp_path / "a", builtin_machine())
+    write_tables(make_records()[::-1], tmp_path / "b", builtin_machine())
     for name in ("table2.csv", "table3.csv", "table4.csv", "tables.md"):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
 
 
 def test_text_tables_hold_the_same_cells():
     records = make_records()
-    text = format_tables_text(records)
+    text = format_tables_text(records, builtin_machine())
     assert "Table 2." in text and "Table 3." in text and "Table 4." in text
     for mass, variant, phase in itertools.product(MASSES, VARIANTS, PHASES):
         value = indicator_value(mass, variant, phase, "E_dev") / 1000.0
@@ -146,7 +147,7 @@ def test_undefined_delta_is_marked(tmp_path):
     records = make_records()
     target = next(r for r in records if r["variant"] == "box" and r["phase"] == 2)
     target["delta_E_dev"] = float("nan")
-    write_tables(records, tmp_path)
+    write_tables(records, tmp_path, builtin_machine())
     _, *rows = read_csv(tmp_path / "table4.csv")
     (row,) = [r for r in rows if r[:3] == ["1000", "box", "2"]]
     assert row[4] == "nan"
@@ -162,11 +163,11 @@ def test_undefined_delta_is_marked(tmp_path):
 )
 def test_bad_records_raise(tmp_path, records, message):
     with pytest.raises(ValueError, match=message):
-        write_tables(records, tmp_path)
+        write_tables(records, tmp_path, builtin_machine())
 
 
 def test_duplicate_records_raise(tmp_path):
     records = make_records()
     records.append(dict(records[0]))
     with pytest.raises(ValueError, match="repeats"):
-        write_tables(records, tmp_path)
+        write_tables(records, tmp_path, builtin_machine())

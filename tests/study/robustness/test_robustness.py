@@ -12,6 +12,7 @@ from cranegen.study.robustness import plan as rp
 from cranegen.study.robustness import study as rb
 from cranegen.study.cycle.indicators import relative_deviation
 from cranegen.study.cycle.scenario import default_scenario
+from cranegen.study.cycle.machine import builtin_machine
 
 from conftest import coarse_scenario
 
@@ -37,7 +38,7 @@ def test_lengths_keep_every_load_hanging_at_one_depth():
 
 def test_the_calibrated_crane_varies_its_hang_depth_as_a_parameter():
     """The default machine declares hang_depth (its ropes and its column mount follow): it is varied as is."""
-    d = rp.parameter_defaults()
+    d = rp.parameter_defaults(builtin_machine())
     assert d["_hang_is_parameter"] and "rope_length" not in d
     assert rp.variant_point("lumped", {"hang_depth": 1.9}, d) == {"hang_depth": 1.9}
     box = rp.variant_point("box", {"hang_depth": 1.9}, d)
@@ -48,7 +49,7 @@ def test_the_timing_study_runs_every_variant_through_each_calibration_fit():
     from cranegen.study.calibration.calibrate import committed
     from cranegen.study.calibration.unknowns import Space
 
-    base = default_scenario()
+    base = default_scenario(builtin_machine())
     space = Space(base.machine)
     fits = [rb._fit_changes(space, v) for v in committed()["band_fits"][:2]]
     study = rb.timing_cases_study(base, fits)
@@ -63,7 +64,7 @@ def test_the_timing_study_runs_every_variant_through_each_calibration_fit():
 
 
 def test_the_parameter_study_pairs_every_variant_at_one_sample():
-    study = rb.parameter_study(default_scenario(), samples=3, seed=2)
+    study = rb.parameter_study(default_scenario(builtin_machine()), samples=3, seed=2)
     keys = set(study.ids)
     for s in ["nominal", 0, 1, 2]:
         for v in ("lumped", "sphere", "box"):
@@ -159,7 +160,7 @@ def test_the_default_budget_runs_every_fit_sample_and_parameter(monkeypatch, tmp
     assert runs["timing"] == fits * 3 * len(rb.MASSES) and runs["parameters"] == 5 * 3 * len(rb.MASSES)
     # a parameter a variant lacks leaves that variant's run the nominal one (one run, not three): at least
     # one variant per parameter at -20 % and +20 %, at most all three
-    n = len(rb.uncertain_parameters())
+    n = len(rb.uncertain_parameters(builtin_machine()))
     assert 3 + 2 * n <= runs["tornado"] <= (1 + 2 * n) * 3 and n == 17
 
 

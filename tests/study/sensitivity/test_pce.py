@@ -18,6 +18,7 @@ from cranegen.study.sensitivity.compare import agreement, read_saltelli
 from cranegen.study.sensitivity.pce_study import design, judge
 from cranegen.study.sensitivity.plan import load_spec
 from cranegen.study.sensitivity.study import analyse as saltelli_analyse, block, problem, sample
+from cranegen.study.cycle.machine import builtin_machine
 
 REPO = Path(__file__).resolve().parents[3]
 #: 3-5 inputs: every other degree up to 12 (a few hundred candidate terms), the study's q-norm 0.75
@@ -44,7 +45,7 @@ def test_saltelli_finds_the_ishigami_indices_inside_its_intervals(tmp_path):
     # the study's own sampler and estimator on three of its parameters, mapped onto [-pi, pi]
     path = tmp_path / "s.toml"
     path.write_text('method = "saltelli"\nparameters = ["rope_EA", "sling_EA", "outrigger_kz"]\nresamples = 100\n')
-    spec = load_spec(path)
+    spec = load_spec(path, builtin_machine())
     lo, hi = (np.array(b) for b in zip(*problem(spec)["bounds"]))
     u = (sample(spec, 1024) - lo) / (hi - lo) * 2 * np.pi - np.pi
     r = saltelli_analyse(spec, benchmarks.ishigami(u))
@@ -58,7 +59,7 @@ def test_saltelli_finds_the_g_function_indices_inside_its_intervals(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text('method = "saltelli"\nparameters = ["rope_EA", "sling_EA", "outrigger_kz", "wheel_kz", '
                     '"wheel_kxy"]\nresamples = 100\n')
-    spec = load_spec(path)
+    spec = load_spec(path, builtin_machine())
     lo, hi = (np.array(b) for b in zip(*problem(spec)["bounds"]))
     r = saltelli_analyse(spec, benchmarks.g_function((sample(spec, 1024) - lo) / (hi - lo)))
     s1, st = benchmarks.g_indices()
@@ -141,7 +142,7 @@ def test_a_bad_pce_option_is_one_line_and_exit_2(case, tmp_path, capsys):
 
 
 def test_the_design_of_n_is_the_first_of_2n_and_fills_the_ranges():
-    spec = load_spec(None)
+    spec = load_spec(None, builtin_machine())
     assert spec.method == "pce" and spec.n_start == 128  # the default method, and its first round
     a, b = design(spec, 64), design(spec, 128)
     np.testing.assert_array_equal(a, b[:64])
@@ -158,7 +159,7 @@ def _result(q2, st, conf):
 
 
 def test_the_verdict_counts_only_good_cells_and_their_share():
-    spec = load_spec(None)
+    spec = load_spec(None, builtin_machine())
     d = len(spec.parameters)
     st = np.linspace(1, 0, d)
     results = {("a",): _result(0.99, st, 0.04), ("b",): _result(0.5, st, 0.4), ("c",): None}
@@ -170,7 +171,7 @@ def test_the_verdict_counts_only_good_cells_and_their_share():
 
 
 def test_the_agreement_counts_the_saltelli_top_entries_whose_interval_holds_the_pce_index():
-    spec = load_spec(None)
+    spec = load_spec(None, builtin_machine())
     d = len(spec.parameters)
     st = np.linspace(1, 0, d)
     sal = {("c",): _result(0.0, st, 0.1)}
@@ -222,7 +223,7 @@ def _committed(path: Path) -> list[dict]:
 
 def test_the_committed_pce_study_meets_its_criterion_and_agrees_with_the_saltelli_study():
     """docs/sensitivity/ (PCE) against docs/sensitivity/saltelli/ (N = 64): read back, re-judged, re-compared."""
-    spec = load_spec(None)
+    spec = load_spec(None, builtin_machine())
     summary = json.loads((REPO / "docs/sensitivity/sensitivity.json").read_text())
     assert summary["method"] == "pce" and summary["parameters"] == spec.parameters
     index = {n: k for k, n in enumerate(spec.parameters)}
@@ -315,7 +316,7 @@ def test_the_figures_mark_a_poor_cell_and_draw_the_saltelli_estimate_beside_it(t
     from cranegen.study.sensitivity import figures
     from cranegen.study.sensitivity.study import cells
 
-    spec = load_spec(None)
+    spec = load_spec(None, builtin_machine())
     d = len(spec.parameters)
     rng = np.random.default_rng(3)
     results = {c: _result(0.99, rng.uniform(0, 1, d), 0.02) for c in cells(spec)}
@@ -364,7 +365,7 @@ def test_each_models_cells_are_fitted_on_the_parameters_its_runs_read():
     read the sphere's radius: those are left out of the cells' inputs, and only those."""
     from cranegen.study.sensitivity.pce_study import cell_inputs
 
-    spec = load_spec(None)
+    spec = load_spec(None, builtin_machine())
     names = spec.parameters
     inputs = {v: {names[j] for j in js} for v, js in cell_inputs(spec).items()}
     assert set(inputs) == {"sphere", "box"}

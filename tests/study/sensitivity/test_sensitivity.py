@@ -14,6 +14,7 @@ from cranegen import cli
 from cranegen.study.sensitivity.plan import DEFAULT_STEPS, load_spec
 from cranegen.study.sensitivity.study import analyse, block, cells, problem, sample, top_half_width
 from cranegen.study.robustness.plan import UNCERTAIN
+from cranegen.study.cycle.machine import builtin_machine
 
 
 def spec_file(tmp_path, text: str):
@@ -75,7 +76,7 @@ class _Rows(dict):
         if run_id is None:
             return default
         rng = np.random.default_rng(zlib.crc32(str(run_id).encode()))
-        keys = [f"{k}_{ph}" for k in ("E_max", "E_mean", "E_dev") for ph in load_spec(None).machine.phase_names]
+        keys = [f"{k}_{ph}" for k in ("E_max", "E_mean", "E_dev") for ph in load_spec(None, builtin_machine()).machine.phase_names]
         return {"status": "ok", "wall_time_s": 0.01, **dict(zip(keys, 1.0 + rng.random(len(keys))))}
 
 
@@ -148,7 +149,7 @@ def test_a_bad_budget_is_one_line_naming_the_option_and_its_range(argv, message,
 
 
 def test_the_defaults_are_the_robustness_study_s_17_parameters():
-    spec = load_spec(None, method="saltelli")
+    spec = load_spec(None, builtin_machine(), method="saltelli")
     assert spec.parameters == list(UNCERTAIN) and len(spec.parameters) == 17
     assert spec.steps == DEFAULT_STEPS and spec.masses == (1000.0, 2000.0)
     assert len(cells(spec)) == 3 * 2 * 2 * 5  # tables x masses x rigid models x phases
@@ -157,7 +158,8 @@ def test_the_defaults_are_the_robustness_study_s_17_parameters():
 
 
 def test_the_points_of_n_are_the_first_of_2n(tmp_path):
-    spec = load_spec(spec_file(tmp_path, 'method = "saltelli"\nparameters = ["rope_EA", "sling_EA", "outrigger_kz"]\n'))
+    spec = load_spec(spec_file(tmp_path, 'method = "saltelli"\nparameters = ["rope_EA", "sling_EA", "outrigger_kz"]\n'),
+                     builtin_machine())
     a, b = sample(spec, 8), sample(spec, 16)
     assert a.shape == (8 * block(spec), 3)
     np.testing.assert_array_equal(a, b[:len(a)])
@@ -166,7 +168,7 @@ def test_the_points_of_n_are_the_first_of_2n(tmp_path):
 def test_the_analysis_finds_the_indices_of_a_known_function(tmp_path):
     # Y = 4 x1 + 2 x2 + 0 x3 on [-1, 1]^3 (linear: S1 = ST = a_i^2 / sum a^2 = 0.8, 0.2, 0)
     spec = load_spec(spec_file(tmp_path, 'method = "saltelli"\nparameters = ["rope_EA", "sling_EA", "outrigger_kz"]\n'
-                                         'resamples = 100\n'))
+                                         'resamples = 100\n'), builtin_machine())
     pr = problem(spec)
     x = sample(spec, 1024)
     lo = np.array([b[0] for b in pr["bounds"]])

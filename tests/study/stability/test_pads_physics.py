@@ -154,7 +154,7 @@ def test_a_pad_lifts_and_lands_energy_and_step_convergence(module):
     sc = default_scenario(machine)
     steps = (5e-4, 2.5e-4, 1.25e-4, 6.25e-5)
     h_ref = 1.5625e-5
-    runs = {h: simulate("lumped", sc, step=h, t_end=2.0, parameters={"load_mass": 3000.0}, machine=machine)
+    runs = {h: simulate("lumped", sc, step=h, t_end=2.0, parameters={"load_mass": 3000.0})
             for h in (*steps, h_ref)}
     ref = runs.pop(h_ref)
     lifts = stability_summary(ref.t, ref.output_names, ref.Y)["lift_off_s"]["outrigger4"]

@@ -30,9 +30,15 @@ from cranegen.errors import UserError
 from cranegen.study.cycle.machine import builtin_machine
 from cranegen.study.cycle.scenario import default_scenario
 from cranegen.study.sweep.run import estimated_seconds, make_batches, run_sweep
-from cranegen.study.sweep.plan import latin_hypercube, load_sweep
+from cranegen.study.sweep import plan as sweep_plan
+from cranegen.study.sweep.plan import latin_hypercube
 from cranegen.study.sweep.store import ResultStore
 from cranegen.study.sweep.worker import run_batch, simulate_case
+
+
+def load_sweep(path):
+    """A sweep file of the built-in crane, as the command line reads it."""
+    return sweep_plan.load_sweep(path, builtin_machine())
 
 
 def sweep_file(tmp_path, text: str, name: str = "sweep.toml") -> Path:
@@ -124,7 +130,7 @@ def test_grid_expands_into_the_product_with_the_variants(tmp_path):
     assert len(plan.runs) == 2 * 2 * 2 * 2 and plan.expanded == 16
     assert len({r.run_id for r in plan.runs}) == 16
     run = next(r for r in plan.runs if r.variant == "sphere" and r.values["law"] == "harmonic")
-    assert run.scenario_data["cycle"]["law"] == "harmonic" and run.step == default_scenario().step("sphere")
+    assert run.scenario_data["cycle"]["law"] == "harmonic" and run.step == default_scenario(builtin_machine()).step("sphere")
     # the same specification read again has the same ids; a changed value, another id
     again = load_sweep(sweep_file(tmp_path, """
         variants = ["sphere", "lumped"]
@@ -155,7 +161,7 @@ def test_durations_shift_the_later_phases(tmp_path):
         [[runs]]
         telescoping_duration = 3.0
     """))
-    base = default_scenario().data["cycle"]
+    base = default_scenario(builtin_machine()).data["cycle"]
     cycle = plan.runs[0].scenario_data["cycle"]
     assert cycle["lifting"] == base["lifting"]
     assert cycle["telescoping"] == [base["telescoping"][0], round(base["telescoping"][0] + 3.0, 9)]
@@ -228,10 +234,10 @@ def test_a_diverged_run_is_a_row_and_the_batch_goes_on(tmp_path):
         [[runs]]
         load_mass = 1000.0
     """))
-    state, message, _run = simulate_case("lumped", default_scenario().with_changes(
+    state, message, _run = simulate_case("lumped", default_scenario(builtin_machine()).with_changes(
         {"parameters": {"baumgarte_alpha": 1e5}}), None)
     assert state == "diverged" and "exceeded max_constraint_residual" in message
-    result = run_batch([r.task() for r in plan.runs])
+    result = run_batch([r.task() for r in plan.runs], None, builtin_machine())
     blown, no_statics, fine = result["rows"]
     assert not result["errors"]
     assert blown["status"] == "diverged" and blown["message"] == message
@@ -325,7 +331,7 @@ def test_a_killed_worker_costs_a_retry_and_every_run_is_there_once(tmp_path, clu
     watcher.start()
     try:
         summary = run_sweep(sweep_file(tmp_path, LUMPED_12), tmp_path / "out", client=client, progress=False,
-                            batch_seconds=0.01)
+                            batch_seconds=0.01, machine=builtin_machine())
     finally:
         stop.set()
         watcher.join(10)
@@ -353,10 +359,11 @@ def test_an_interrupted_sweep_resumes_without_rerunning_finished_runs(tmp_path):
 
     with pytest.raises(KeyboardInterrupt):
         run_sweep(spec, out, workers=1, progress=False, batch_seconds=0.01, keep_timeseries=True,
-                  on_result=stop_after_two)
+                  on_result=stop_after_two, machine=builtin_machine())
     first = {r["run_id"]: r for r in rows(out)}  # consolidated on the way out
     assert 2 <= len(first) < 6
-    summary = run_sweep(spec, out, workers=1, progress=False, batch_seconds=0.01, keep_timeseries=True)
+    summary = run_sweep(spec, out, workers=1, progress=False, batch_seconds=0.01, keep_timeseries=True,
+                        machine=builtin_machine())
     assert summary["skipped"] == len(first) and summary["executed"] == 6 - len(first)
     final = rows(out)
     assert len(final) == len({r["run_id"] for r in final}) == 6 and all(r["status"] == "ok" for r in final)
@@ -385,7 +392,7 @@ def test_sweep_gives_the_indicators_of_a_direct_simulate(tmp_path, capsys):
     table = rows(out)
     assert len(table) == 4 and all(r["status"] == "ok" for r in table)
     for r in table:
-        run = simulate(r["variant"], default_scenario().with_changes({"load": {"mass_kg": r["load_mass"]}}))
+        run = simulate(r["variant"], default_scenario(builtin_machine()).with_changes({"load": {"mass_kg": r["load_mass"]}}))
         for ph in run.indicators():
             for k in ("E_max", "E_mean", "E_dev"):
                 got = r[f"{k}_{ph['name']}"]

@@ -32,6 +32,7 @@ from cranegen.study.sweep import cluster as sweep_cluster
 from cranegen.study.sweep.run import Progress, make_batches, run_sweep, scheduler_address
 from cranegen.study.sweep.plan import load_sweep
 from cranegen.study.sweep.worker import run_batch
+from cranegen.study.cycle.machine import builtin_machine
 
 LUMPED = """
     variants = ["lumped"]
@@ -149,7 +150,7 @@ def test_a_scheduler_without_workers_is_reported_until_one_connects(tmp_path):
 
         def sweep():
             result["summary"] = run_sweep(spec, tmp_path / "out", client=client, log=lines.append,
-                                          no_worker_seconds=0.5, progress_seconds=0.5)
+                                          no_worker_seconds=0.5, progress_seconds=0.5, machine=builtin_machine())
 
         thread = threading.Thread(target=sweep)
         thread.start()
@@ -190,7 +191,7 @@ def test_sigterm_consolidates_and_the_resume_reruns_nothing_recorded(tmp_path):
     first = {r["run_id"]: r for r in rows(out)}  # the consolidated table
     assert 1 <= len(first) < n
     assert (out / "runs.csv").read_text().count("\n") == len(first) + 1
-    summary = run_sweep(spec, out, workers=1, progress=False)
+    summary = run_sweep(spec, out, workers=1, progress=False, machine=builtin_machine())
     assert summary["skipped"] == len(first) and summary["executed"] == n - len(first)
     final = rows(out)
     assert len(final) == n and all(r["status"] == "ok" for r in final)
@@ -202,14 +203,14 @@ def test_sigterm_consolidates_and_the_resume_reruns_nothing_recorded(tmp_path):
 # --- the rows: time limit, place and time, divergence, batching --------------------------------
 
 def _tasks(tmp_path, n):
-    plan = load_sweep(sweep_file(tmp_path, LUMPED.format(n=n)))
+    plan = load_sweep(sweep_file(tmp_path, LUMPED.format(n=n)), builtin_machine())
     return plan, [r.task() for r in plan.runs]
 
 
 def test_rows_say_where_and_when_they_ran(tmp_path):
     _, tasks = _tasks(tmp_path, 1)
     before = datetime.datetime.now(datetime.timezone.utc)
-    row = run_batch(tasks)["rows"][0]
+    row = run_batch(tasks, None, builtin_machine())["rows"][0]
     after = datetime.datetime.now(datetime.timezone.utc)
     assert row["host"] == os.uname().nodename and row["worker"] == f"pid:{os.getpid()}"
     assert before <= row["started_at"] <= row["ended_at"] <= after
@@ -218,23 +219,23 @@ def test_rows_say_where_and_when_they_ran(tmp_path):
 def test_a_run_over_its_time_limit_is_a_timeout_row_and_runs_again(tmp_path):
     plan, tasks = _tasks(tmp_path, 2)
     for batched in (tasks, tasks[:1]):  # stepped together, and alone
-        result = run_batch(batched, timeout=1e-9)
+        result = run_batch(batched, None, builtin_machine(), timeout=1e-9)
         assert [r["status"] for r in result["rows"]] == ["timeout"] * len(batched)
         assert all("per-run time limit at t = 0.250 s" in r["message"] for r in result["rows"])
     from cranegen.study.sweep.store import ResultStore
 
     with ResultStore(tmp_path / "out", plan) as store:
-        store.append(run_batch(tasks, timeout=1e-9)["rows"])
+        store.append(run_batch(tasks, None, builtin_machine(), timeout=1e-9)["rows"])
         assert store.done_ids() == set()  # a timeout is not a result: a resume runs it again
-        store.append(run_batch(tasks)["rows"])
+        store.append(run_batch(tasks, None, builtin_machine())["rows"])
         table = store.consolidate().to_pylist()
     assert [r["status"] for r in table] == ["ok", "ok"]
 
 
 def test_batched_rows_equal_single_rows(tmp_path):
     _, tasks = _tasks(tmp_path, 5)
-    together = run_batch(tasks)["rows"]
-    alone = [run_batch([t])["rows"][0] for t in tasks]
+    together = run_batch(tasks, None, builtin_machine())["rows"]
+    alone = [run_batch([t], None, builtin_machine())["rows"][0] for t in tasks]
     skip = {"wall_time_s", "started_at", "ended_at"}
     for a, b in zip(together, alone):
         assert {k: v for k, v in a.items() if k not in skip} == {k: v for k, v in b.items() if k not in skip}
@@ -247,7 +248,7 @@ def test_batches_fill_the_lanes(tmp_path):
 
 
 def test_a_diverged_run_has_no_indicators_from_the_phase_it_diverged_in():
-    sc = default_scenario()
+    sc = default_scenario(builtin_machine())
     lifting_end = dict((n, b) for n, _, b in sc.windows)["lifting"]
     run = simulate("lumped", sc, t_end=lifting_end)
     assert [ph["name"] for ph in run.indicators()] == ["lifting"]
