@@ -177,7 +177,7 @@ def driven_vs_law(variant: str = "box", rounds: int = 5) -> dict:
     difference of the phase indicators between the law run and the run of the law's own file.
     """
     from cranegen.study.cycle import profiles as dp
-    from cranegen.study.cycle.simulation import run_parameters
+    from cranegen.study.cycle.run_inputs import run_parameters
 
     m = load_variant(variant)
     with tempfile.TemporaryDirectory(prefix="cranegen-driven-") as tmp:

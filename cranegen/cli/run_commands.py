@@ -85,10 +85,10 @@ def _plot_after_simulate(args, out: Path) -> None:
     _say(args, "wrote " + ", ".join(map(str, files)))
 
 
-def _report_cases(args, allowed: tuple[str, ...]) -> tuple[tuple[str, ...] | None, tuple[float, ...]]:
-    """The report's variants and masses: --variants/--masses, checked; a scenario's own mass is run or refused."""
-    from ..files import read_toml
-
+def _report_cases(args, sc) -> tuple[tuple[str, ...] | None, tuple[float, ...]]:
+    """The report's variants and masses: --variants/--masses, checked against the scenario ``sc`` (already
+    read: its file is parsed once); a mass the scenario file sets is run or refused."""
+    allowed = sc.machine.variants
     for v in args.variants or ():
         if v not in allowed:
             raise UserError(f"cranegen report: argument --variants: unknown variant {v!r}"
@@ -96,10 +96,9 @@ def _report_cases(args, allowed: tuple[str, ...]) -> tuple[tuple[str, ...] | Non
     from ..study.calibration.targets import MASSES  # the paper's
 
     masses = tuple(args.masses) if args.masses else MASSES
-    if args.scenario is not None:
-        load = read_toml(args.scenario, "scenario file").get("load", {})
-        mass = load.get("mass_kg") if isinstance(load, dict) else None
-        if isinstance(mass, (int, float)) and float(mass) not in masses:
+    if sc.mass_given:  # report has no --mass: the scenario file set it
+        mass = sc.mass
+        if mass not in masses:
             raise UserError(f"cranegen report: {args.scenario} sets load.mass_kg = {mass:g}, but the report runs "
                             f"{' and '.join(f'{m:g}' for m in masses)} kg ("
                             f"{'--masses' if args.masses else 'the paper’s masses'}); give --masses {mass:g} "
@@ -113,7 +112,7 @@ def cmd_report(args) -> int:
     _say(args, f"report: loading {args.model or args.generated or 'the built-in crane'}", flush=True)
     machine = _machine(args)
     sc = _scenario(args, machine)
-    variants, masses = _report_cases(args, machine.variants)
+    variants, masses = _report_cases(args, sc)
     args.out = args.out or _default_results(machine.module(machine.variants[0]))
     writable_dir(args.out, "-o/--out")
     from ..study.paper.report import run_report  # after the checks (it imports the simulation)

@@ -16,7 +16,8 @@ from cranegen.engine.integrate import RunStatus
 from cranegen.errors import UserError
 from cranegen.study.cycle import profiles as dp
 from cranegen.study.cycle.scenario import default_scenario
-from cranegen.study.cycle.simulation import run_parameters, simulate
+from cranegen.study.cycle.run_inputs import run_parameters
+from cranegen.study.cycle.simulation import simulate
 from cranegen.study.cycle.machine import builtin_machine
 
 pytestmark = pytest.mark.slow

@@ -25,7 +25,8 @@ from cranegen.engine.statics import solve_statics
 from cranegen.errors import UserError
 from cranegen.study.cycle.machine import builtin_machine
 from cranegen.study.cycle.scenario import default_scenario, validate
-from cranegen.study.cycle.simulation import run_parameters, simulate
+from cranegen.study.cycle.run_inputs import run_parameters
+from cranegen.study.cycle.simulation import simulate
 
 SWING_DEG = 5.0
 T_END = 5.0  # s, about two swings of the 1.6 m pendulum

@@ -8,7 +8,7 @@ import numpy as np
 
 from ...engine.driven import DrivenStepper
 from ..cycle.scenario import Scenario
-from ..cycle.simulation import run_parameters
+from ..cycle.run_inputs import run_parameters
 from .design import DESIGN_STEP
 from .phase import phase_setup, residual_energy
 

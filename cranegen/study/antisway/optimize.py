@@ -42,7 +42,7 @@ from ...engine.driven import DrivenStepper
 from ...errors import UserError
 from ..cycle.progress import Progress
 from ..cycle.scenario import Scenario
-from ..cycle.simulation import run_parameters
+from ..cycle.run_inputs import run_parameters
 from .cycle_check import CYCLE_COLUMNS, cycle_sets, whole_cycle
 from .design import (ACCEPTABLE_ITER, ACCEPTABLE_TOL, CONSTRAINT_SAMPLES, CONVERGED, DESIGN_STEP,
     DesignProblem, EFFORT_WEIGHT, IPOPT_TOL, MAX_ITER, N_FREE, RESTARTS, ResidualProblem, SMOOTH_MAX_POWER,

@@ -18,7 +18,7 @@ from ..cycle import profiles as dp
 from ..cycle.hang_depth import with_slings
 from ..cycle.machine import Machine
 from ..cycle.scenario import Scenario
-from ..cycle.simulation import run_parameters
+from ..cycle.run_inputs import run_parameters
 
 
 OBSERVE_S = 1.0  # the residual energy is averaged over this time after the move, s

@@ -81,7 +81,7 @@ class Evaluator:
 
         Two candidates, or two versions of the default scenario, that make the same runs share one entry.
         """
-        from ..cycle.simulation import run_parameters
+        from ..cycle.run_inputs import run_parameters
 
         try:
             base = self.base.with_changes(self.space.changes(values), "calibration candidate")

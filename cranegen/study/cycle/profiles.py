@@ -396,3 +396,25 @@ def profile_reference(profiles: dict[str, Profile], drive_names: list[str], law_
         return u
 
     return reference
+
+
+def drive_inputs(drives, module, p: np.ndarray) -> tuple[np.ndarray, object, float, str]:
+    """What a run of ``module`` along the profiles ``drives`` takes: ``(p, reference, t_end, label)``.
+
+    ``drives`` is a profile file (:func:`read_profiles`) or its profiles already read
+    (``{drive: Profile}``, as the anti-sway study's whole-cycle check has them).  ``p`` comes back
+    as a copy with each profiled drive's ``<drive>_start`` and ``<drive>_end`` set to its profile's
+    strokes (the statics and the held values follow them); ``reference`` is
+    :func:`profile_reference` over the law of that ``p``; ``t_end`` the last profile's end (s);
+    ``label`` what the run's summary names the file by.
+    """
+    from ...engine.driven import law_reference
+
+    profiles = dict(drives) if isinstance(drives, dict) else read_profiles(drives, module.DRIVE_RECORDS)
+    p = np.array(p, dtype=float)
+    names = list(module.PARAMETERS)
+    for name, prof in profiles.items():
+        p[names.index(f"{name}_start")], p[names.index(f"{name}_end")] = prof.start, prof.end
+    reference = profile_reference(profiles, list(module.DRIVE_RECORDS), law_reference(module, p))
+    label = "(profiles)" if isinstance(drives, dict) else Path(drives).name
+    return p, reference, max(prof.t_end for prof in profiles.values()), label

@@ -58,6 +58,19 @@ def max_load_kg(machine: Machine) -> float:
     return MASS_BOUND_FACTOR * max(machine.load_mass(v) for v in machine.variants)
 
 
+@dataclass(frozen=True)
+class RunSettings:
+    """What one run of a variant takes from its scenario, read at once (:meth:`Scenario.run_settings`; SI)."""
+
+    step: float  # RK4 step h (s)
+    record_interval: float  # spacing of the recorded samples (s)
+    t_end: float  # end of the last phase (s)
+    max_residual: float  # the constraint residual that stops a run as diverged (m or rad)
+    overrides: dict  # runtime parameters the scenario sets, by name (every variant's: the caller keeps its own)
+    initial: dict  # {coordinate of the variant: (offset, velocity)} applied to the equilibrium
+    wind_pieces: list | None  # a gust series' pieces (first recording interval, wind parameters); None: steady
+
+
 def _default_dict(machine: Machine) -> dict:
     # the phase windows are the calibrated ones the generated code declares (docs/calibration.md)
     return {
@@ -153,10 +166,29 @@ class Scenario:
                 raise UserError(f"{self.source}: parameter {name!r} belongs to the {' and '.join(owners)} "
                                 f"variant{'s' if len(owners) > 1 else ''}, not to {variant!r}")
 
+    def run_settings(self, module, step: float | None = None) -> RunSettings:
+        """Everything a run of ``module`` (a generated module of this scenario's machine) takes from the
+        scenario, in one call: the step (``step`` checked as :meth:`checked_step` checks it, else the
+        scenario's for the variant), the recording and stop settings, the parameter overrides at the
+        variant's load mass (:meth:`mass_of`), the ``[initial]`` of the variant's coordinates
+        (:meth:`initial_for`) and the gust series' pieces (:meth:`wind_pieces`)."""
+        variant = module.VARIANT
+        h = self.checked_step(step, "step") if step is not None else self.step(variant)
+        mass = self.mass if self.mass_given else float(module.PARAMETERS["load_mass"][0])
+        coordinates = set(module.COORDINATES)
+        initial = {c: (v["offset"], v["velocity"]) for c, v in self.data.get("initial", {}).items() if c in coordinates}
+        return RunSettings(step=h, record_interval=self.record_interval, t_end=self.t_end,
+                           max_residual=self.max_residual, overrides=self._overrides(mass), initial=initial,
+                           wind_pieces=self.wind_pieces())
+
     def parameter_overrides(self, variant: str | None = None) -> dict:
         """Runtime parameters this scenario sets for ``variant``, by name (SI)."""
+        return self._overrides(self.mass_of(variant))
+
+    def _overrides(self, mass: float) -> dict:
+        """Runtime parameters this scenario sets at load mass ``mass`` (kg), by name (SI)."""
         m = self.machine
-        out = {"load_mass": self.mass_of(variant), "drive_law": float(m.drive_laws.index(self.data["cycle"]["law"]))}
+        out = {"load_mass": mass, "drive_law": float(m.drive_laws.index(self.data["cycle"]["law"]))}
         win = {name: (a, b) for name, a, b in self.windows}
         for key, drive in m.strokes.items():
             rec = m.drives[drive]

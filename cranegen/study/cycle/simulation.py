@@ -1,26 +1,26 @@
-"""One run of a scenario's work cycle: the scenario becomes parameters, the engine integrates.
+"""One run of a scenario's work cycle: its inputs resolved once, then the engine's run.
 
 :func:`simulate` is what the commands, the report, the calibration and the
-sweeps call; it hands the engine's one entry point (:func:`cranegen.engine.run`) its grid and stop
-settings.  Its :class:`CycleRun` is the engine's :class:`~cranegen.engine.integrate.Run`
+sweeps call: :func:`~.run_inputs.resolve` reads the scenario once into the
+run's inputs, which go to the engine's one entry point
+(:func:`cranegen.engine.run`; :func:`simulate_many`: :func:`cranegen.engine.run_many`).
+Its :class:`CycleRun` is the engine's :class:`~cranegen.engine.integrate.Run`
 plus the scenario, which gives the phase windows for the indicators.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import functools
+from dataclasses import dataclass, replace
 from pathlib import Path
 
-import numpy as np
-
 from ... import engine
-from ...engine import Grid, Run, RunStatus, Stop
-from ...errors import NumericalFailure, UserError
+from ...engine import Run, RunStatus, Stop
+from ...errors import NumericalFailure
 from . import indicators as ind
 from .progress import Progress
+from .run_inputs import resolve
 from .scenario import Scenario
-from .stability import has_pads, tipping_watch
-from .wind import check_variant_has_wind
 
 
 @dataclass
@@ -55,22 +55,18 @@ def simulate_many(variant: str, scenarios: list[Scenario], step: float | None = 
     defaults to the first scenario's step of the variant; ``timeout`` is the
     wall-clock seconds each group of lanes may take.
     """
-    module = scenarios[0].machine.module(variant)
-    if any(sc.wind_pieces() or sc.initial_for(variant) for sc in scenarios):
+    if any(sc.machine is not scenarios[0].machine for sc in scenarios):
+        raise ValueError("simulate_many: the scenarios are for different machines")
+    inputs = [resolve(variant, sc, step) for sc in scenarios]
+    if any(i.pieces or i.initial for i in inputs):
         # the batched block holds each lane's parameters through a call, and starts every lane from its
         # statics at rest: gust series and starts away from rest ([initial]) run one at a time
         return [_simulate_or_failure(variant, sc, step, timeout) for sc in scenarios]
-    if any(sc.machine is not scenarios[0].machine for sc in scenarios):
-        raise ValueError("simulate_many: the scenarios are for different machines")
-    recs = {sc.record_interval for sc in scenarios}
-    bounds = {sc.max_residual for sc in scenarios}
-    if len(recs) > 1 or len(bounds) > 1:
+    if len({i.grid.record_interval for i in inputs}) > 1 or len({i.stop.max_residual for i in inputs}) > 1:
         raise ValueError("simulate_many: the scenarios differ in record_interval or max_residual")
-    ps = [run_parameters(module, sc) for sc in scenarios]
-    h = scenarios[0].checked_step(step, "step") if step is not None else scenarios[0].step(variant)
-    rec = recs.pop()
-    runs = engine.run_many(module, ps, [Grid(h, rec, sc.t_end) for sc in scenarios],
-                           Stop(max_residual=bounds.pop(), timeout=timeout))
+    h = inputs[0].grid.step  # the lanes step together: the first scenario's step
+    runs = engine.run_many(inputs[0].module, [i.p for i in inputs], [replace(i.grid, step=h) for i in inputs],
+                           Stop(max_residual=inputs[0].stop.max_residual, timeout=timeout))
     return [r if not isinstance(r, Run) else CycleRun(**vars(r), scenario=sc) for r, sc in zip(runs, scenarios)]
 
 
@@ -84,23 +80,10 @@ def _simulate_or_failure(variant: str, scenario: Scenario, step: float | None, t
         return err
 
 
-def run_parameters(module, scenario: Scenario, parameters: dict | None = None):
-    """The parameter vector of ``module`` for ``scenario``, then ``parameters`` (SI) applied last."""
-    # A scenario may set parameters of other variants (one file serves the
-    # whole report); validation has already checked that each belongs to one.
-    overrides = {k: v for k, v in scenario.parameter_overrides(module.VARIANT).items()
-                 if k in module.PARAMETERS}
-    overrides.update(parameters or {})
-    try:
-        return module.parameters(**overrides)
-    except KeyError as err:
-        raise UserError(str(err.args[0])) from None
-
-
 def simulate(variant: str, scenario: Scenario, step: float | None = None,
              progress: bool = False, t_end: float | None = None, parameters: dict | None = None,
              drives: str | Path | None = None, deadline: float | None = None) -> CycleRun:
-    """Run the work cycle of ``scenario`` for ``variant``.
+    """Run the work cycle of ``scenario`` for ``variant``: :func:`~.run_inputs.resolve`, then :func:`cranegen.engine.run`.
 
     Parameters
     ----------
@@ -125,65 +108,15 @@ def simulate(variant: str, scenario: Scenario, step: float | None = None,
         ``status`` says whether it completed; a diverged or interrupted run
         keeps the part computed so far.
     """
-    module = scenario.machine.module(variant)
-    h = scenario.checked_step(step, "step") if step is not None else scenario.step(variant)
-    p = run_parameters(module, scenario, parameters)
-    end = scenario.t_end if t_end is None else float(t_end)
-    if progress:  # the study's progress (timed lines off a terminal), not the engine's bare bar
-        progress = _progress_factory
-    pieces = wind_pieces(module, scenario, p)
-    if drives is None:
-        watch = tipping_watch(module.OUTPUTS) if has_pads(module.OUTPUTS) else None
-        run = engine.run(module, p, Grid(h, scenario.record_interval, end),
-                         Stop(max_residual=scenario.max_residual, deadline=deadline, watch=watch),
-                         initial=scenario.initial_for(variant), pieces=pieces, progress=progress)
-        _record_inputs(run, module, p)
-        return CycleRun(**vars(run), scenario=scenario)
-    from ...engine.driven import law_reference
-    from .profiles import profile_reference, read_profiles
-
-    if pieces:  # the driven units take the wind of one piece (codegen/function_registry.py _at_wind_time)
-        raise UserError(f"{scenario.source}: wind.gusts cannot be run with a drives file (allowed: a steady "
-                        f"[wind] with --drives, or the gust series with the scenario's own drive law)")
-
-    # a file, or profiles already read ({drive: Profile}, as the anti-sway study's whole-cycle check has them)
-    profiles = dict(drives) if isinstance(drives, dict) else read_profiles(drives, module.DRIVE_RECORDS)
-    names = list(module.PARAMETERS)
-    for name, prof in profiles.items():  # the statics and the held values follow the profile's strokes
-        p[names.index(f"{name}_start")], p[names.index(f"{name}_end")] = prof.start, prof.end
-    if t_end is None:
-        end = max(end, *(prof.t_end for prof in profiles.values()))
-    ref = profile_reference(profiles, list(module.DRIVE_RECORDS), law_reference(module, p))
-    run = engine.run(module, p, Grid(h, scenario.record_interval, end), Stop(max_residual=scenario.max_residual),
-                     reference=ref, initial=scenario.initial_for(variant), progress=progress)
-    run.extra["drives_file"] = "(profiles)" if isinstance(drives, dict) else Path(drives).name
-    _record_inputs(run, module, p)
+    inputs = resolve(variant, scenario, step, t_end, parameters, drives, deadline)
+    # the study's progress (timed lines off a terminal), not the engine's bare bar
+    bar = functools.partial(Progress, unit="sample", ticking=True, final=False) if progress else False
+    run = engine.run(inputs.module, inputs.p, inputs.grid, inputs.stop, initial=inputs.initial,
+                     reference=inputs.reference, pieces=inputs.pieces, progress=bar)
+    if inputs.drives_label is not None:
+        run.extra["drives_file"] = inputs.drives_label
+    _record_inputs(run, inputs.module, inputs.p)
     return CycleRun(**vars(run), scenario=scenario)
-
-
-def _progress_factory(total: int, label: str) -> Progress:
-    """The engine's bar over ``total`` recorded samples of a run, labelled ``label``."""
-    return Progress(total, label, "sample", ticking=True, final=False)
-
-
-def wind_pieces(module, scenario: Scenario, p) -> list | None:
-    """The parameter vectors of a gust series' later pieces, ``[(k, p_k), ...]`` (None for a steady wind or calm).
-
-    ``p_k`` is ``p`` with the piece's wind parameters (:meth:`Scenario.wind_pieces`);
-    the first piece's are already in ``p``.
-    """
-    pieces = scenario.wind_pieces()
-    if not pieces:
-        return None
-    names = list(module.PARAMETERS)
-    check_variant_has_wind(names, module.VARIANT, scenario.source)  # a calm load cannot follow the gusts
-    out = []
-    for k, wind in pieces[1:]:
-        pk = np.array(p, dtype=float)
-        for name, value in wind.items():
-            pk[names.index(name)] = value
-        out.append((k, pk))
-    return out
 
 
 def _record_inputs(run: Run, module, p) -> None:

@@ -163,3 +163,8 @@ def tipping_watch(output_names) -> callable:
                    f"margin {np.floor(m['margin'][k] * 1e4) / 1e4:.4f} < 1 about {m['line'][k] or 'no line'}")
 
     return watch
+
+
+def pads_watch(output_names) -> callable | None:
+    """:func:`tipping_watch` of a model on one-sided pads (:func:`has_pads`), None for any other."""
+    return tipping_watch(output_names) if has_pads(output_names) else None

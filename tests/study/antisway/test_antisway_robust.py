@@ -107,7 +107,7 @@ def test_design_is_reproducible_from_two_starts_and_a_perturbed_parameter():
     (Lifting with wide limits, window 0.65 of a period, is not: the acceleration limits are active and the
     two starts end in different local minima, 5 % apart in the objective; docs/antisway.md.)"""
     from cranegen.generated import lumped
-    from cranegen.study.cycle.simulation import run_parameters
+    from cranegen.study.cycle.run_inputs import run_parameters
 
     from cranegen.study.cycle.scenario import default_scenario
 
@@ -141,7 +141,7 @@ def test_robust_rotation_worst_case_is_reproducible_from_two_starts_and_a_pertur
     About 10 min (three robust solves; two took 6 min 48 s on the 2 shared cores)."""
     from cranegen.generated import lumped
     from cranegen.study.cycle.scenario import default_scenario
-    from cranegen.study.cycle.simulation import run_parameters
+    from cranegen.study.cycle.run_inputs import run_parameters
 
     sc = default_scenario(builtin_machine())
     L = float(dict(zip(lumped.PARAMETERS, run_parameters(lumped, sc)))["hang_depth"])

@@ -25,7 +25,7 @@ from cranegen.codegen.function_registry import drive_span
 from cranegen.packages import package_for_model
 from cranegen.study.cycle.machine import Machine
 from cranegen.study.cycle.scenario import default_scenario, load_scenario, validate
-from cranegen.study.cycle.simulation import run_parameters
+from cranegen.study.cycle.run_inputs import run_parameters
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "model"))
 from test_model_file_errors import good_model  # noqa: E402

@@ -16,7 +16,7 @@ import pytest
 from cranegen.engine.statics import solve_statics
 from cranegen.study.cycle.machine import builtin_machine
 from cranegen.study.cycle.scenario import default_scenario
-from cranegen.study.cycle.simulation import run_parameters
+from cranegen.study.cycle.run_inputs import run_parameters
 from cranegen.study.modelform.alternatives import ALTERNATIVES, DEFAULT, by_name
 from cranegen.study.modelform.statements import STATEMENTS, mass_spread, score
 from cranegen.study.modelform.study import alternative_scenario
