@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import math
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable

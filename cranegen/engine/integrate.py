@@ -17,7 +17,6 @@ Everything here reads the generated module's declarations only.
 from __future__ import annotations
 
 import enum
-import math
 import sys
 import time
 from collections.abc import Callable

@@ -2,8 +2,9 @@
 
 A scenario holds the five phase windows, the drive strokes, the profile law,
 the integration settings, the load mass and any override of a generated
-runtime parameter.  Every field is validated (type, unit, range); unknown
-keys are rejected with the closest valid name.  A scenario file need only
+runtime parameter.  Every field is validated (type, unit, range: the checks
+of each section are :mod:`.scenario_checks`); unknown keys are rejected with
+the closest valid name.  A scenario file need only
 name what it changes — everything else keeps its default::
 
     [load]
@@ -37,26 +38,17 @@ where it means it).
 from __future__ import annotations
 
 import copy
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ...errors import UserError, did_you_mean
+from ...errors import UserError
 from ...files import read_toml
-from .motion import default_motion, managed_parameters, motion_overrides, validate_motion
 from .machine import Machine
+from .motion import default_motion, motion_overrides, validate_motion
+from .scenario_checks import (check_sections, checked_step, number, suggest, validate_cycle, validate_drive_limits,
+                              validate_initial, validate_integration, validate_load, validate_parameters,
+                              validate_strokes)
 from .wind import check_variant_has_wind, gust_schedule, resolve_gusts, validate_wind, wind_overrides
-
-# A sanity bound on the load mass, relative to the model: a scenario's mass may be up to this many
-# times the largest default load mass of the machine's variants (1000 kg -> 100 t for the paper's
-# crane).  It catches a slip of units (g for kg is a factor 1000) without a limit the model does not imply.
-MASS_BOUND_FACTOR = 100.0
-
-
-def max_load_kg(machine: Machine) -> float:
-    """The largest load mass a scenario may set (kg): :data:`MASS_BOUND_FACTOR` x the largest default."""
-    return MASS_BOUND_FACTOR * max(machine.load_mass(v) for v in machine.variants)
-
 
 @dataclass(frozen=True)
 class RunSettings:
@@ -131,8 +123,7 @@ class Scenario:
     def checked_step(self, step: float, where: str = "--step") -> float:
         """``step`` (s) checked like the scenario's own steps: finite, > 0, shorter than every
         phase, dividing the recording interval; a UserError names ``where`` otherwise."""
-        h = _number(step, f"{where} (s)", positive=True, allow_zero=False)
-        return _check_step(h, where, self.data["cycle"], self.record_interval, self.machine.phase_names)
+        return checked_step(step, where, self.data["cycle"], self.record_interval, self.machine.phase_names)
 
     def initial_for(self, variant: str) -> dict:
         """``[initial]`` of the coordinates ``variant`` has: {coordinate: (offset, velocity)} (SI)."""
@@ -161,7 +152,7 @@ class Scenario:
         for name in self.data["parameters"]:
             owners = table.get(name, (None, ()))[1]
             if not owners:  # a Scenario built from unvalidated data
-                raise UserError(f"{self.source}: unknown parameter {name!r}{_suggest(name, table)}")
+                raise UserError(f"{self.source}: unknown parameter {name!r}{suggest(name, table)}")
             if variant not in owners:
                 raise UserError(f"{self.source}: parameter {name!r} belongs to the {' and '.join(owners)} "
                                 f"variant{'s' if len(owners) > 1 else ''}, not to {variant!r}")
@@ -241,244 +232,6 @@ def _merge(base: dict, changes: dict, where: str, path: str = "") -> None:
             base[key] = value
 
 
-def _suggest(name: str, allowed) -> str:
-    # a scenario's names are short (section and key names): a looser match than elsewhere still helps
-    return did_you_mean(name, allowed, cutoff=0.5)
-
-
-def _number(value, where: str, low=None, high=None, positive=False, allow_zero=True) -> float:
-    """``value`` as a finite float, or a UserError that names ``where`` and what is allowed.
-
-    ``positive`` asks for ``>= 0`` (``> 0`` without ``allow_zero``); ``low`` and
-    ``high`` bound it inclusively.
-    """
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise UserError(f"{where}: expected a number, got {type(value).__name__} {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise UserError(f"{where}: {value!r} is not a finite number (allowed: finite numbers"
-                        f"{' > 0' if positive and not allow_zero else ' >= 0' if positive else ''})")
-    if positive and (v < 0 or (v == 0 and not allow_zero)):
-        raise UserError(f"{where}: must be {'> 0' if not allow_zero else '>= 0'}, got {v:g}")
-    if (low is not None and v < low) or (high is not None and v > high):
-        lo = "-inf" if low is None else f"{low:g}"
-        hi = "inf" if high is None else f"{high:g}"
-        raise UserError(f"{where}: {v:g} is outside the allowed range [{lo}, {hi}]")
-    return v
-
-
-def _pair(value, where: str) -> list[float]:
-    if not isinstance(value, (list, tuple)) or len(value) != 2:
-        raise UserError(f"{where}: expected a pair [start, end], got {value!r}")
-    return [_number(value[0], f"{where}[0]"), _number(value[1], f"{where}[1]")]
-
-
-def _managed(machine: Machine) -> set[str]:
-    """Parameters a scenario sets through its own sections, not [parameters]."""
-    return ({"load_mass", "drive_law"} | {f"{d}_{s}" for d in machine.drives for s in ("start", "end", "t_start", "t_end")}
-            | managed_parameters(machine))
-
-
-def _parameter_lower_bound(name: str, unit: str) -> tuple[str, str] | None:
-    """The sign rule of a runtime parameter: ``(">" or ">=", why)``, or None for any sign.
-
-    Positions (unit m: centres of mass) may be negative; lengths, masses,
-    gravity and rope stiffness must be positive because the statics and the
-    rope law divide by them or need them to hold the load; every other
-    physical constant (inertia, stiffness, damping, gains) must not be negative.
-    """
-    if name == "gravity":
-        return ">", "the statics are scaled by the weight"
-    if name.endswith("_mass"):
-        return ">", "every body has mass"
-    if name.endswith(("_length", "_radius", "_depth")) or name.startswith("box_size_"):
-        return ">", "it is a length"
-    if name.endswith("_EA"):
-        return ">", "a rope with no axial stiffness cannot hold the load"
-    if unit in ("m", "-"):
-        return None
-    return ">=", "a negative inertia, stiffness, damping or gain is unphysical"
-
-
-def _check_step(h: float, label: str, cycle: dict, rec: float, phase_names) -> float:
-    """Check an RK4 step ``h`` against the phases and the recording interval ``rec``.
-
-    The step must be shorter than every phase (a phase must contain whole
-    steps to be resolved at all) and divide ``rec`` exactly, because the
-    compiled loop records after a whole number of steps.
-    """
-    shortest = min(phase_names, key=lambda n: cycle[n][1] - cycle[n][0])
-    length = cycle[shortest][1] - cycle[shortest][0]
-    if h > length:
-        raise UserError(f"{label} = {h:g} s is longer than the shortest phase, {shortest} ({length:g} s); "
-                        f"allowed: a step that divides the recording interval {rec:g} s, e.g. {rec:g}, "
-                        f"{rec / 2:g}, {rec / 10:g}")
-    ratio = rec / h
-    if h > rec * (1 + 1e-12) or abs(ratio - round(ratio)) > 1e-9 * ratio:
-        raise UserError(f"{label} = {h:g} s must divide the recording interval {rec:g} s into a whole number of "
-                        f"steps (allowed e.g. {rec:g}, {rec / 2:g}, {rec / 4:g}, {rec / 10:g})")
-    return h
-
-
-def _check_sections(data: dict, where: str, default: dict) -> None:
-    """Reject anything that is not a known section holding known keys, with the closest valid name."""
-    for section, table in data.items():
-        if section in _OPTIONAL:
-            continue  # optional, checked by _validate_drive_limits, _validate_initial and validate_wind
-        if section not in default:
-            # a key written above every [section] header lands at the top level
-            home = [s for s, keys in default.items() if isinstance(keys, dict) and section in keys]
-            if home and not isinstance(table, dict):
-                raise UserError(f"{where}: {section!r} must be inside its section: write it under [{home[0]}]")
-            raise UserError(f"{where}: unknown section [{section}]{_suggest(section, [*default, *_OPTIONAL])} "
-                            f"(allowed: {', '.join(f'[{s}]' for s in [*default, *_OPTIONAL])})")
-        if not isinstance(table, dict):
-            raise UserError(f"{where}: [{section}] must be a table of key = value lines, got {table!r}")
-        if section == "parameters":
-            continue  # checked by name against the generated parameters, below
-        for key in table:
-            if key not in default[section]:
-                raise UserError(f"{where}: unknown key {section}.{key}{_suggest(key, default[section])} "
-                                f"(allowed in [{section}]: {', '.join(default[section])})")
-
-
-def _validate_load(load: dict, where: str, machine: Machine) -> None:
-    load["mass_kg"] = _number(load["mass_kg"], f"{where}: load.mass_kg (kg)", positive=True, allow_zero=False)
-    bound = max_load_kg(machine)
-    if load["mass_kg"] > bound:
-        raise UserError(f"{where}: load.mass_kg = {load['mass_kg']:g} kg is beyond this crane "
-                        f"(allowed: (0, {bound:g}] kg, {MASS_BOUND_FACTOR:g} x its largest default load mass)")
-
-
-def _validate_cycle(cycle: dict, where: str, machine: Machine) -> None:
-    """The profile law, and the phase windows: each [start, end] with 0 <= start < end, in order, no overlap."""
-    laws = machine.drive_laws
-    if not isinstance(cycle["law"], str) or cycle["law"] not in laws:
-        raise UserError(f"{where}: cycle.law = {cycle['law']!r} is not a profile law"
-                        f"{_suggest(str(cycle['law']), laws)} (allowed: {', '.join(laws)})")
-    prev = None
-    for name in machine.phase_names:
-        a, b = _pair(cycle[name], f"{where}: cycle.{name} (s)")
-        if a < 0:
-            raise UserError(f"{where}: cycle.{name} starts at {a:g} s (allowed: phases start at t >= 0)")
-        if not b > a:
-            raise UserError(f"{where}: cycle.{name} = [{a:g}, {b:g}] s: the end must be after the start")
-        if prev is not None:
-            p_name, p_a, p_b = prev
-            order = ", ".join(machine.phase_names)
-            if a < p_a:
-                raise UserError(f"{where}: cycle.{name} = [{a:g}, {b:g}] s starts before cycle.{p_name} = "
-                                f"[{p_a:g}, {p_b:g}] s; the phases run in the order {order}")
-            if a < p_b - 1e-12:
-                raise UserError(f"{where}: cycle.{name} = [{a:g}, {b:g}] s overlaps cycle.{p_name} = "
-                                f"[{p_a:g}, {p_b:g}] s; a phase may start at the earliest when the previous "
-                                f"one ends ({p_b:g} s)")
-        prev = (name, a, b)
-        cycle[name] = [a, b]
-
-
-def _validate_strokes(strokes: dict, where: str, machine: Machine) -> None:
-    """Each drive's [start, end] in its display unit, inside the drive's limits where it has any."""
-    for key, drive in machine.strokes.items():
-        rec = machine.drives[drive]
-        coord, unit = rec["coordinate"], rec["display_unit"]
-        a, b = _pair(strokes[key], f"{where}: strokes.{key} ({unit})")
-        if rec["limits"] is not None:
-            lo, hi = (x / rec["display_factor"] for x in rec["limits"])
-            for v, which in ((a, "start"), (b, "end")):
-                if not lo <= v <= hi:
-                    raise UserError(f"{where}: strokes.{key} {which} {v:g} {unit} is beyond the stroke of {coord} "
-                                    f"(allowed: [{lo:g}, {hi:g}] {unit})")
-        strokes[key] = [a, b]
-
-
-def _validate_drive_limits(limits, where: str, machine: Machine) -> None:
-    """``[drive_limits]``: stroke key -> [max |velocity|, max |acceleration|] in its display unit per s, per s²."""
-    if not isinstance(limits, dict):
-        raise UserError(f"{where}: [drive_limits] must be a table of key = [velocity, acceleration] lines")
-    strokes = machine.strokes
-    for key, value in limits.items():
-        if key not in strokes:
-            raise UserError(f"{where}: unknown key drive_limits.{key}{_suggest(key, strokes)} "
-                            f"(allowed in [drive_limits]: {', '.join(strokes)})")
-        unit = machine.drives[strokes[key]]["display_unit"]
-        v, a = _pair(value, f"{where}: drive_limits.{key} ([{unit}/s, {unit}/s^2])")
-        if not (v > 0 and a > 0):
-            raise UserError(f"{where}: drive_limits.{key} = [{v:g}, {a:g}]: both limits must be > 0 "
-                            f"({unit}/s and {unit}/s^2)")
-        limits[key] = [v, a]
-
-
-# sections a scenario may add to the default's
-_OPTIONAL = ("drive_limits", "initial", "wind")
-
-
-def _validate_initial(initial, where: str, machine: Machine) -> None:
-    """``[initial]``: coordinate -> { offset, velocity } (SI), coordinates of some variant that no drive moves.
-
-    Whether a closed loop involves the coordinate is known only to the
-    generated code: the run checks it (:func:`cranegen.engine.initial.initial_state`).
-    """
-    if not isinstance(initial, dict):
-        raise UserError(f"{where}: [initial] must be a table of coordinate = {{ offset = ..., velocity = ... }} lines")
-    coords = machine.coordinate_table()
-    driven = {rec["coordinate"]: name for name, rec in machine.drives.items()}
-    for name, entry in initial.items():
-        label = f"{where}: initial.{name}"
-        if name not in coords:
-            raise UserError(f"{label}: unknown coordinate {name!r}{_suggest(name, coords)} "
-                            f"(allowed: the coordinates of the variants, `cranegen describe <variant>` lists them)")
-        if name in driven:
-            raise UserError(f"{label}: coordinate {name!r} is prescribed by drive {driven[name]} (allowed: "
-                            f"coordinates no drive moves; change its stroke in [strokes] instead)")
-        unit = coords[name][0]
-        if not isinstance(entry, dict) or not entry:
-            raise UserError(f"{label}: expected a table {{ offset = ..., velocity = ... }} ({unit}, {unit}/s), "
-                            f"got {entry!r}")
-        for key in entry:
-            if key not in ("offset", "velocity"):
-                raise UserError(f"{label}.{key}: unknown key{_suggest(key, ('offset', 'velocity'))} "
-                                f"(allowed: offset ({unit}), velocity ({unit}/s))")
-        initial[name] = {"offset": _number(entry.get("offset", 0.0), f"{label}.offset ({unit})"),
-                         "velocity": _number(entry.get("velocity", 0.0), f"{label}.velocity ({unit}/s)")}
-
-
-def _validate_integration(integ: dict, cycle: dict, where: str, machine: Machine) -> None:
-    rec = _number(integ["record_interval_s"], f"{where}: integration.record_interval_s (s)", positive=True,
-                  allow_zero=False)
-    for v in machine.variants:
-        key = f"step_{v}_s"
-        h = _number(integ[key], f"{where}: integration.{key} (s)", positive=True, allow_zero=False)
-        integ[key] = _check_step(h, f"{where}: integration.{key}", cycle, rec, machine.phase_names)
-    integ["record_interval_s"] = rec
-    integ["max_constraint_residual"] = _number(integ["max_constraint_residual"],
-                                               f"{where}: integration.max_constraint_residual (m or rad)",
-                                               positive=True, allow_zero=False)
-
-
-def _validate_parameters(parameters: dict, where: str, machine: Machine) -> None:
-    """Known runtime parameters only, not those the sections manage, finite, with the sign their unit allows."""
-    table = machine.parameter_table()
-    managed = _managed(machine)
-    for name, value in parameters.items():
-        if name not in table:
-            raise UserError(f"{where}: unknown parameter {name!r}{_suggest(name, table)} "
-                            f"(`cranegen describe <variant> --json` lists them)")
-        if name in managed:
-            raise UserError(f"{where}: parameter {name!r} is set by the scenario's own sections "
-                            f"([load], [cycle], [strokes]); set it there")
-        unit = table[name][0]
-        rule = _parameter_lower_bound(name, unit)
-        allowed = f"finite numbers {rule[0]} 0; {rule[1]}" if rule else "finite numbers"
-        label = f"{where}: parameters.{name} ({unit})"
-        if isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isfinite(value):
-            raise UserError(f"{label}: {value!r} is not a finite number (allowed: {allowed})")
-        v = _number(value, label)
-        if rule and (v <= 0 if rule[0] == ">" else v < 0):
-            raise UserError(f"{where}: parameters.{name} = {v:g} {unit} (allowed: {allowed})")
-        parameters[name] = v
-
-
 def validate(data: dict, where: str, machine: Machine, mass_given: bool | None = None) -> Scenario:
     """Check every field of ``data`` and return the scenario it describes.
 
@@ -496,19 +249,19 @@ def validate(data: dict, where: str, machine: Machine, mass_given: bool | None =
         The first field that is wrong: its location, the value, and what is allowed.
     """
     default = _default_dict(machine)
-    _check_sections(data, where, default)
+    check_sections(data, where, default)
     out = _default_dict(machine)
     _merge(out, data, where)
-    _validate_load(out["load"], where, machine)
-    _validate_cycle(out["cycle"], where, machine)
-    validate_motion(out["motion"], out["cycle"], where, machine, _number)
-    _validate_strokes(out["strokes"], where, machine)
-    _validate_integration(out["integration"], out["cycle"], where, machine)
-    _validate_parameters(out["parameters"], where, machine)
+    validate_load(out["load"], where, machine)
+    validate_cycle(out["cycle"], where, machine)
+    validate_motion(out["motion"], out["cycle"], where, machine, number)
+    validate_strokes(out["strokes"], where, machine)
+    validate_integration(out["integration"], out["cycle"], where, machine)
+    validate_parameters(out["parameters"], where, machine)
     if "drive_limits" in out:
-        _validate_drive_limits(out["drive_limits"], where, machine)
+        validate_drive_limits(out["drive_limits"], where, machine)
     if "initial" in out:
-        _validate_initial(out["initial"], where, machine)
+        validate_initial(out["initial"], where, machine)
     if "wind" in out:
         out["wind"] = validate_wind(out["wind"], where, float(out["integration"]["record_interval_s"]),
                                     float(out["cycle"][machine.phase_names[-1]][1]))
