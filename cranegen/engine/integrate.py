@@ -1,6 +1,7 @@
-"""One run from rest: statics, then RK4 at a constant step (docs/spec.md §6–7).
+"""The law's run behind :func:`cranegen.engine.run`, and the record every run returns (docs/spec.md §6–7).
 
-The state ``x = [q; q̇; W_constraint; W_dissipated]`` starts from the static
+The law's run (:func:`_law_run`) is statics, then the compiled RK4 block at a
+constant step.  The state ``x = [q; q̇; W_constraint; W_dissipated]`` starts from the static
 equilibrium at rest, or from it moved by a scenario's ``[initial]``
 offsets and velocities (:mod:`.initial`).  The compiled RK4 block advances it in recording
 intervals (``substeps = interval / h`` steps each) and returns the state and
@@ -11,7 +12,10 @@ A run that diverges (non-finite state, or a constraint residual above
 ``max_residual``) stops, names the time and the quantity, and keeps
 everything computed until then; so does one interrupted by Ctrl-C.
 
-Everything here reads the generated module's declarations only.
+:class:`Run` is what every path of :func:`cranegen.engine.run` and
+:func:`~cranegen.engine.run.run_many` returns, and :func:`record_blocks` the
+block loop the law's and the driven run share.  Everything here reads the
+generated module's declarations only.
 """
 
 from __future__ import annotations

@@ -115,3 +115,39 @@ def test_the_resolved_inputs_are_what_the_scenario_says():
     assert inputs.pieces is None and inputs.reference is None
     default = resolve("lumped", default_scenario(machine))
     assert default.grid.t_end == default_scenario(machine).t_end and default.grid.step == sc.step("lumped")
+
+
+@pytest.mark.parametrize("mass, runs", [(2000.0, True), (1500.0, False)])
+def test_report_reads_its_scenario_file_once(tmp_path, monkeypatch, capsys, mass, runs):
+    """``cranegen report --scenario FILE`` parses FILE once (before: once for the scenario, once more for
+    its mass); a mass the file sets is run when the report runs it and refused with the masses to give."""
+    from cranegen import cli, files
+    from cranegen.study.cycle import scenario as scenario_module
+    from cranegen.study.paper import report
+
+    reads = []
+    original = files.read_toml
+
+    def counted(path, what):
+        reads.append(str(path))
+        return original(path, what)
+
+    monkeypatch.setattr(files, "read_toml", counted)
+    monkeypatch.setattr(scenario_module, "read_toml", counted)
+
+    started = []
+
+    def no_runs(out, sc, **_kw):  # the checks are done: no runs
+        started.append((sc.mass, sc.mass_given))
+        return {"files": []}
+
+    monkeypatch.setattr(report, "run_report", no_runs)
+    path = tmp_path / "s.toml"
+    path.write_text(f"[load]\nmass_kg = {mass}\n")
+    rc = cli.main(["report", "--scenario", str(path), "-o", str(tmp_path / "out"), "-q"])
+    if runs:
+        assert rc == 0 and started == [(mass, True)]
+    else:
+        assert rc == 2 and not started
+        assert "sets load.mass_kg = 1500, but the report runs 1000 and 2000 kg" in capsys.readouterr().err
+    assert reads == [str(path)]
