@@ -12,6 +12,7 @@ from cranegen.cli import main
 from cranegen.errors import UserError
 from cranegen.study.cycle import profiles as dp
 from cranegen.study.cycle.machine import builtin_machine
+from cranegen.study.cycle.scenario import default_scenario
 
 pytestmark = pytest.mark.slow
 
