@@ -21,12 +21,9 @@ MAX_MODULE_LINES = 500
 #: (module, function) pairs allowed over MAX_FUNCTION_LINES
 FUNCTION_EXEMPT = {
     ("cli/parser.py", "build_parser"),  # the parser's tables: a list of options, not steps
-    ("engine/integrate.py", "integrate"),  # removed when the engine.run helper's rewrite of integrate lands
 }
 #: modules allowed over MAX_MODULE_LINES
-MODULE_EXEMPT = {
-    "study/cycle/scenario.py",  # removed when the scenario helper's split of cycle/scenario.py lands
-}
+MODULE_EXEMPT: set[str] = set()
 
 
 def _modules() -> list[tuple[str, str]]:
