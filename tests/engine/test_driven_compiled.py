@@ -10,12 +10,15 @@ import numpy as np
 import pytest
 
 from cranegen.cli import main
-from cranegen.engine.driven import DrivenStepper, integrate_driven, law_reference
+from cranegen.engine import Grid, Stop, run
+from cranegen.engine.driven import DrivenStepper, law_reference
 from cranegen.engine.integrate import RunStatus
 from cranegen.errors import UserError
 from cranegen.study.cycle import profiles as dp
 from cranegen.study.cycle.scenario import default_scenario
-from cranegen.study.cycle.simulation import run_parameters, simulate
+from cranegen.study.cycle.run_inputs import run_parameters
+from cranegen.study.cycle.simulation import simulate
+from cranegen.study.cycle.machine import builtin_machine
 
 pytestmark = pytest.mark.slow
 
@@ -44,7 +47,7 @@ def test_the_ramped_law_of_a_file_is_the_generated_one():
     """``parameter_profiles`` of the calibrated cycle (ramped laws) against the generated drive_reference."""
     from cranegen.generated import lumped
 
-    p = run_parameters(lumped, default_scenario())
+    p = run_parameters(lumped, default_scenario(builtin_machine()))
     profiles = {prof.drive: prof for prof in dp.parameter_profiles(lumped, p)}
     assert {prof.law for prof in profiles.values()} == {"ramped"}
     t = np.linspace(0.0, 20.0, 200001)
@@ -75,8 +78,8 @@ def test_compiled_loop_equals_the_casadi_graph():
                              np.linspace(0.0, 1.0, 14)[1:-1] ** 1.3)
     p[list(lumped.PARAMETERS).index("d1_end")] = 0.9
     ref = dp.profile_reference({"d1": prof}, list(lumped.DRIVE_RECORDS), law_reference(lumped, p))
-    fast = integrate_driven(lumped, p, ref, 1e-3, 1e-2, 3.0)
-    graph = integrate_driven(lumped, p, ref, 1e-3, 1e-2, 3.0, stepper=DrivenStepper(lumped))
+    fast = run(lumped, p, Grid(1e-3, 1e-2, 3.0), reference=ref)
+    graph = run(lumped, p, Grid(1e-3, 1e-2, 3.0), reference=ref, stepper=DrivenStepper(lumped))
     assert fast.extra["stepping"] == "compiled loop" and graph.extra["stepping"] == "casadi graph"
     assert fast.complete and fast.X.shape == graph.X.shape
     assert np.array_equal(fast.X, graph.X) and np.array_equal(fast.Y, graph.Y)
@@ -88,9 +91,9 @@ def test_compiled_loop_stops_where_the_graph_does():
 
     p = lumped.parameters()
     ref = law_reference(lumped, p)
-    kw = dict(max_residual=1e-9)
-    fast = integrate_driven(lumped, p, ref, 1e-3, 1e-3, 9.0, **kw)
-    graph = integrate_driven(lumped, p, ref, 1e-3, 1e-3, 9.0, stepper=DrivenStepper(lumped), **kw)
+    grid, stop = Grid(1e-3, 1e-3, 9.0), Stop(max_residual=1e-9)
+    fast = run(lumped, p, grid, stop, reference=ref)
+    graph = run(lumped, p, grid, stop, reference=ref, stepper=DrivenStepper(lumped))
     assert fast.status is graph.status is RunStatus.DIVERGED
     assert fast.failure == graph.failure and np.array_equal(fast.t, graph.t)
 
@@ -108,10 +111,9 @@ def test_driven_run_of_the_laws_own_file_is_the_law_run(tmp_path, variant, t_end
     the constraint residual's maximum within 1e-6 relative (2e-8) — rounding, amplified by the stiff
     supports, and nothing else.
     """
-    from cranegen.study.cycle.machine import machine_of
 
-    sc = default_scenario()
-    module = machine_of(None).module(variant)
+    sc = default_scenario(builtin_machine())
+    module = builtin_machine().module(variant)
     f = dp.write_profiles(tmp_path / "law.json", dp.parameter_profiles(module, run_parameters(module, sc)))
     law = simulate(variant, sc, t_end=t_end)
     run = simulate(variant, sc, t_end=t_end, drives=f)
@@ -131,7 +133,7 @@ def test_simulate_drives_runs_the_compiled_loop(tmp_path):
 
     from cranegen.generated import lumped
 
-    sc = default_scenario()
+    sc = default_scenario(builtin_machine())
     f = dp.write_profiles(tmp_path / "law.json", dp.parameter_profiles(lumped, run_parameters(lumped, sc)))
     assert main(["simulate", "lumped", "-o", str(tmp_path / "law"), "-q", "--no-timeseries"]) == 0
     assert main(["simulate", "lumped", "--drives", str(f), "-o", str(tmp_path / "drv"), "-q", "--no-timeseries"]) == 0

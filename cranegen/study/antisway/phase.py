@@ -10,14 +10,15 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ...engine.driven import DrivenStepper, integrate_driven, law_reference, stage_times
+from ... import engine
+from ...engine.driven import DrivenStepper, law_reference, stage_times
 from ...engine.statics import solve_statics
 from ...errors import UserError
 from ..cycle import profiles as dp
 from ..cycle.hang_depth import with_slings
-from ..cycle.machine import Machine, machine_of
-from ..cycle.scenario import Scenario, default_scenario
-from ..cycle.simulation import run_parameters
+from ..cycle.machine import Machine
+from ..cycle.scenario import Scenario
+from ..cycle.run_inputs import run_parameters
 
 
 OBSERVE_S = 1.0  # the residual energy is averaged over this time after the move, s
@@ -25,9 +26,8 @@ HORIZON_S = 5.0  # the load's position error is followed this long after the mov
 LIMIT_FACTOR = 2.0  # default velocity and acceleration limits: this times the cycloid's peaks
 
 
-def drive_phases(machine: Machine | None = None) -> tuple[str, ...]:
-    """The phases in which a drive of ``machine`` (default: the built-in crane) moves, in cycle order."""
-    machine = machine_of(machine)
+def drive_phases(machine: Machine) -> tuple[str, ...]:
+    """The phases in which a drive of ``machine`` moves, in cycle order."""
     moving = {rec["phase"] for rec in machine.drives.values()}
     return tuple(ph for ph in machine.phase_names if ph in moving)
 
@@ -89,11 +89,9 @@ def _phase_drive(phase: str, machine: Machine) -> str:
     return names[0]
 
 
-def phase_setup(variant: str, phase: str, scenario: Scenario | None = None,
-                machine: Machine | None = None, parameters: dict | None = None,
+def phase_setup(variant: str, phase: str, scenario: Scenario, parameters: dict | None = None,
                 step: float | None = None) -> PhaseSetup:
-    """Equilibria before and after the move of ``phase`` for load model ``variant`` of ``machine`` (default:
-    the scenario's; without one, the built-in crane).
+    """Equilibria before and after the move of ``phase`` for load model ``variant`` of the scenario's machine.
 
     ``parameters``: runtime parameters set last (SI; e.g. ``{"hang_depth": 1.2 * nominal}``, a sample of an
     uncertain parameter; a hang depth moves the box's slings with it,
@@ -101,8 +99,7 @@ def phase_setup(variant: str, phase: str, scenario: Scenario | None = None,
     ``step``: the RK4 step of the setup's runs (s; default the scenario's for the variant; it must divide
     the recording interval).
     """
-    machine = machine_of(machine, scenario)
-    scenario = scenario or default_scenario(machine)
+    machine = scenario.machine
     module = machine.module(variant)
     if parameters:
         parameters = with_slings(module.PARAMETERS, dict(zip(module.PARAMETERS, run_parameters(module, scenario))),
@@ -204,8 +201,8 @@ def chain_start(setup: PhaseSetup, earlier: dict, step: float | None = None) -> 
     if setup.t_start > 1e-12 or setup.initial:
         n = max(1, int(math.ceil(setup.t_start / h - 1e-9)))
         hh = setup.t_start / n if setup.t_start > 1e-12 else h
-        run = integrate_driven(setup.module, setup.p, chained_reference(setup, earlier), hh,
-                               max(setup.t_start, hh), setup.t_start, initial=setup.initial)
+        run = engine.run(setup.module, setup.p, engine.Grid(hh, max(setup.t_start, hh), setup.t_start),
+                         reference=chained_reference(setup, earlier), initial=setup.initial)
         if not run.complete:
             raise UserError(f"the cycle up to {setup.phase} on {setup.variant}: {run.failure}")
         x = np.array(run.X[-1], dtype=float)
@@ -244,8 +241,8 @@ def evaluate(setup: PhaseSetup, profile: dp.Profile, name: str, horizon: float =
     if earlier:
         reference = chained_reference(setup, {**earlier, setup.drive: profile})
         move_end = max(move_end, *(prof.t_end for prof in earlier.values()))
-    run = integrate_driven(module, setup.p, reference, setup.step, setup.record_interval,
-                           move_end + max(horizon, observe), t0=setup.t_start, x0=setup.x_start)
+    grid = engine.Grid(setup.step, setup.record_interval, move_end + max(horizon, observe), t0=setup.t_start)
+    run = engine.run(module, setup.p, grid, reference=reference, x0=setup.x_start)
     if not run.complete:
         raise UserError(f"{name} profile on {module.VARIANT}: {run.failure}")
     E_res = run.column("E_mechanical") - setup.E_eq

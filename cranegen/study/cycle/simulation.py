@@ -1,25 +1,26 @@
-"""One run of a scenario's work cycle: the scenario becomes parameters, the engine integrates.
+"""One run of a scenario's work cycle: its inputs resolved once, then the engine's run.
 
 :func:`simulate` is what the commands, the report, the calibration and the
-sweeps call.  Its :class:`CycleRun` is the engine's :class:`~cranegen.engine.integrate.Run`
+sweeps call: :func:`~.run_inputs.resolve` reads the scenario once into the
+run's inputs, which go to the engine's one entry point
+(:func:`cranegen.engine.run`; :func:`simulate_many`: :func:`cranegen.engine.run_many`).
+Its :class:`CycleRun` is the engine's :class:`~cranegen.engine.integrate.Run`
 plus the scenario, which gives the phase windows for the indicators.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import functools
+from dataclasses import dataclass, replace
 from pathlib import Path
 
-import numpy as np
-
-from ...engine.integrate import Run, RunStatus, integrate
-from ...errors import NumericalFailure, UserError
+from ... import engine
+from ...engine import Run, RunStatus, Stop
+from ...errors import NumericalFailure
 from . import indicators as ind
-from .machine import Machine, machine_of
 from .progress import Progress
-from .scenario import Scenario, default_scenario
-from .stability import has_pads, tipping_watch
-from .wind import check_variant_has_wind
+from .run_inputs import resolve
+from .scenario import Scenario
 
 
 @dataclass
@@ -54,22 +55,18 @@ def simulate_many(variant: str, scenarios: list[Scenario], step: float | None = 
     defaults to the first scenario's step of the variant; ``timeout`` is the
     wall-clock seconds each group of lanes may take.
     """
-    from ...engine.batched import integrate_many
-
-    module = scenarios[0].machine.module(variant)
-    if any(sc.wind_pieces() or sc.initial_for(variant) for sc in scenarios):
+    if any(sc.machine is not scenarios[0].machine for sc in scenarios):
+        raise ValueError("simulate_many: the scenarios are for different machines")
+    inputs = [resolve(variant, sc, step) for sc in scenarios]
+    if any(i.pieces or i.initial for i in inputs):
         # the batched block holds each lane's parameters through a call, and starts every lane from its
         # statics at rest: gust series and starts away from rest ([initial]) run one at a time
         return [_simulate_or_failure(variant, sc, step, timeout) for sc in scenarios]
-    if any(sc.machine is not scenarios[0].machine for sc in scenarios):
-        raise ValueError("simulate_many: the scenarios are for different machines")
-    recs = {sc.record_interval for sc in scenarios}
-    bounds = {sc.max_residual for sc in scenarios}
-    if len(recs) > 1 or len(bounds) > 1:
+    if len({i.grid.record_interval for i in inputs}) > 1 or len({i.stop.max_residual for i in inputs}) > 1:
         raise ValueError("simulate_many: the scenarios differ in record_interval or max_residual")
-    ps = [run_parameters(module, sc) for sc in scenarios]
-    h = scenarios[0].checked_step(step, "step") if step is not None else scenarios[0].step(variant)
-    runs = integrate_many(module, ps, h, recs.pop(), [sc.t_end for sc in scenarios], bounds.pop(), timeout)
+    h = inputs[0].grid.step  # the lanes step together: the first scenario's step
+    runs = engine.run_many(inputs[0].module, [i.p for i in inputs], [replace(i.grid, step=h) for i in inputs],
+                           Stop(max_residual=inputs[0].stop.max_residual, timeout=timeout))
     return [r if not isinstance(r, Run) else CycleRun(**vars(r), scenario=sc) for r, sc in zip(runs, scenarios)]
 
 
@@ -83,29 +80,16 @@ def _simulate_or_failure(variant: str, scenario: Scenario, step: float | None, t
         return err
 
 
-def run_parameters(module, scenario: Scenario, parameters: dict | None = None):
-    """The parameter vector of ``module`` for ``scenario``, then ``parameters`` (SI) applied last."""
-    # A scenario may set parameters of other variants (one file serves the
-    # whole report); validation has already checked that each belongs to one.
-    overrides = {k: v for k, v in scenario.parameter_overrides(module.VARIANT).items()
-                 if k in module.PARAMETERS}
-    overrides.update(parameters or {})
-    try:
-        return module.parameters(**overrides)
-    except KeyError as err:
-        raise UserError(str(err.args[0])) from None
-
-
-def simulate(variant: str, scenario: Scenario | None = None, step: float | None = None,
+def simulate(variant: str, scenario: Scenario, step: float | None = None,
              progress: bool = False, t_end: float | None = None, parameters: dict | None = None,
-             drives: str | Path | None = None, machine: Machine | None = None,
-             deadline: float | None = None) -> CycleRun:
-    """Run the work cycle of ``scenario`` for ``variant``.
+             drives: str | Path | None = None, deadline: float | None = None) -> CycleRun:
+    """Run the work cycle of ``scenario`` for ``variant``: :func:`~.run_inputs.resolve`, then :func:`cranegen.engine.run`.
 
     Parameters
     ----------
     variant : a variant of the machine's package ("lumped", "sphere", "box")
-    scenario : validated scenario (default: the machine's calibrated cycle)
+    scenario : validated scenario; its machine is the one run (``default_scenario(machine)``: the
+        package's calibrated cycle)
     step : RK4 step in s (default: the scenario's step for the variant)
     progress : show progress on stderr: a bar on a terminal, else a line every
         :func:`~cranegen.study.cycle.progress.progress_seconds` (:class:`~cranegen.study.cycle.progress.Progress`)
@@ -116,7 +100,6 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
         its drives follow their profiles (start and end strokes included), the
         others the scenario's law; the run goes on until the last phase and the
         last profile have ended
-    machine : the machine to run (default: the scenario's; without a scenario, the built-in crane)
     deadline : ``time.perf_counter()`` at which the run stops as timed out (without ``drives``)
 
     Returns
@@ -125,66 +108,15 @@ def simulate(variant: str, scenario: Scenario | None = None, step: float | None 
         ``status`` says whether it completed; a diverged or interrupted run
         keeps the part computed so far.
     """
-    machine = machine_of(machine, scenario)
-    scenario = scenario or default_scenario(machine)
-    module = machine.module(variant)
-    h = scenario.checked_step(step, "step") if step is not None else scenario.step(variant)
-    p = run_parameters(module, scenario, parameters)
-    end = scenario.t_end if t_end is None else float(t_end)
-    if progress:  # the study's progress (timed lines off a terminal), not the engine's bare bar
-        progress = _progress_factory
-    pieces = wind_pieces(module, scenario, p)
-    if drives is None:
-        watch = tipping_watch(module.OUTPUTS) if has_pads(module.OUTPUTS) else None
-        run = integrate(module, p, h, scenario.record_interval, end, scenario.max_residual, progress,
-                        initial=scenario.initial_for(variant), deadline=deadline, pieces=pieces, watch=watch)
-        _record_inputs(run, module, p)
-        return CycleRun(**vars(run), scenario=scenario)
-    from ...engine.driven import integrate_driven, law_reference
-    from .profiles import profile_reference, read_profiles
-
-    if pieces:  # the driven units take the wind of one piece (codegen/function_registry.py _at_wind_time)
-        raise UserError(f"{scenario.source}: wind.gusts cannot be run with a drives file (allowed: a steady "
-                        f"[wind] with --drives, or the gust series with the scenario's own drive law)")
-
-    # a file, or profiles already read ({drive: Profile}, as the anti-sway study's whole-cycle check has them)
-    profiles = dict(drives) if isinstance(drives, dict) else read_profiles(drives, module.DRIVE_RECORDS)
-    names = list(module.PARAMETERS)
-    for name, prof in profiles.items():  # the statics and the held values follow the profile's strokes
-        p[names.index(f"{name}_start")], p[names.index(f"{name}_end")] = prof.start, prof.end
-    if t_end is None:
-        end = max(end, *(prof.t_end for prof in profiles.values()))
-    ref = profile_reference(profiles, list(module.DRIVE_RECORDS), law_reference(module, p))
-    run = integrate_driven(module, p, ref, h, scenario.record_interval, end, max_residual=scenario.max_residual,
-                           progress=progress, initial=scenario.initial_for(variant))
-    run.extra["drives_file"] = "(profiles)" if isinstance(drives, dict) else Path(drives).name
-    _record_inputs(run, module, p)
+    inputs = resolve(variant, scenario, step, t_end, parameters, drives, deadline)
+    # the study's progress (timed lines off a terminal), not the engine's bare bar
+    bar = functools.partial(Progress, unit="sample", ticking=True, final=False) if progress else False
+    run = engine.run(inputs.module, inputs.p, inputs.grid, inputs.stop, initial=inputs.initial,
+                     reference=inputs.reference, pieces=inputs.pieces, progress=bar)
+    if inputs.drives_label is not None:
+        run.extra["drives_file"] = inputs.drives_label
+    _record_inputs(run, inputs.module, inputs.p)
     return CycleRun(**vars(run), scenario=scenario)
-
-
-def _progress_factory(total: int, label: str) -> Progress:
-    """The engine's bar over ``total`` recorded samples of a run, labelled ``label``."""
-    return Progress(total, label, "sample", ticking=True, final=False)
-
-
-def wind_pieces(module, scenario: Scenario, p) -> list | None:
-    """The parameter vectors of a gust series' later pieces, ``[(k, p_k), ...]`` (None for a steady wind or calm).
-
-    ``p_k`` is ``p`` with the piece's wind parameters (:meth:`Scenario.wind_pieces`);
-    the first piece's are already in ``p``.
-    """
-    pieces = scenario.wind_pieces()
-    if not pieces:
-        return None
-    names = list(module.PARAMETERS)
-    check_variant_has_wind(names, module.VARIANT, scenario.source)  # a calm load cannot follow the gusts
-    out = []
-    for k, wind in pieces[1:]:
-        pk = np.array(p, dtype=float)
-        for name, value in wind.items():
-            pk[names.index(name)] = value
-        out.append((k, pk))
-    return out
 
 
 def _record_inputs(run: Run, module, p) -> None:

@@ -11,6 +11,8 @@ import pytest
 from cranegen.cli import main
 from cranegen.errors import UserError
 from cranegen.study.cycle import profiles as dp
+from cranegen.study.cycle.machine import builtin_machine
+from cranegen.study.cycle.scenario import default_scenario
 
 pytestmark = pytest.mark.slow
 
@@ -86,13 +88,13 @@ def test_profile_file_round_trip_and_errors(tmp_path):
 
 def test_driven_run_of_the_law_equals_the_compiled_law_run():
     """rhs_driven fed the law's reference is rhs: the same cycle to rounding."""
-    from cranegen.engine.driven import integrate_driven, law_reference
-    from cranegen.engine.integrate import integrate
+    from cranegen.engine import Grid, run
+    from cranegen.engine.driven import law_reference
     from cranegen.generated import lumped
 
     p = lumped.parameters()
-    a = integrate(lumped, p, 1e-3, 1e-2, 9.0)
-    b = integrate_driven(lumped, p, law_reference(lumped, p), 1e-3, 1e-2, 9.0)
+    a = run(lumped, p, Grid(1e-3, 1e-2, 9.0))
+    b = run(lumped, p, Grid(1e-3, 1e-2, 9.0), reference=law_reference(lumped, p))
     assert b.complete and a.X.shape == b.X.shape
     assert np.max(np.abs(a.X - b.X)) < 1e-9
     assert np.max(np.abs(a.Y - b.Y)) < 1e-9 * np.max(np.abs(a.Y))
@@ -107,7 +109,7 @@ def test_driven_run_of_the_law_equals_the_compiled_law_run():
 def lifting():
     from cranegen.study.antisway import optimize as antisway
 
-    setup = antisway.phase_setup("lumped", "lifting")
+    setup = antisway.phase_setup("lumped", "lifting", default_scenario(builtin_machine()))
     return setup, antisway.ResidualProblem(setup)
 
 
@@ -119,15 +121,16 @@ def test_gradient_equals_central_differences(lifting):
     straddling one is no reference (at ±0.05 it does go slack, and there the
     two differ by percent).
     """
-    from cranegen.engine.driven import integrate_driven
+    from cranegen.engine import Grid, run as engine_run
 
     setup, problem = lifting
     rng = np.random.default_rng(13)
     c0 = problem.initial()
     for _ in range(3):
         c = c0 + 0.01 * rng.standard_normal(c0.size)
-        run = integrate_driven(setup.module, setup.p, setup.reference(problem.profile(c)), setup.step,
-                               setup.record_interval, setup.t_end + 1.0, t0=setup.t_start, x0=setup.x_start)
+        grid = Grid(setup.step, setup.record_interval, setup.t_end + 1.0, t0=setup.t_start)
+        run = engine_run(setup.module, setup.p, grid, reference=setup.reference(problem.profile(c)),
+                         x0=setup.x_start)
         assert run.column("tension_rope").min() > 1e3
         J, g = (np.asarray(v).ravel() for v in problem.gradient(c))
         h = 1e-5
@@ -152,7 +155,7 @@ def test_shapers_from_the_pendulum_mode_cut_the_rotation_swing():
     from cranegen.generated import lumped
     from cranegen.study.antisway import optimize as antisway
 
-    setup = antisway.phase_setup("lumped", "rotation")
+    setup = antisway.phase_setup("lumped", "rotation", default_scenario(builtin_machine()))
     mode = antisway.pendulum_mode(setup)
     P = list(lumped.PARAMETERS)
     L = setup.p[P.index("hang_depth")]  # the calibrated crane's lumped rope is the hang depth long
@@ -192,7 +195,7 @@ def test_optimize_lifting_then_simulate_the_profile(tmp_path, capsys):
     # lowering move's short ramp (1.7e-8 at 1 ms, tests/engine/test_runtime_physics.py says why)
     from cranegen.study.cycle.simulation import simulate
 
-    law = simulate("lumped").audit()["max_constraint_residual"]
+    law = simulate("lumped", default_scenario(builtin_machine())).audit()["max_constraint_residual"]
     assert summary["audit"]["max_constraint_residual"] <= max(law, 1e-8) * (1 + 1e-6)
 
 
@@ -227,5 +230,5 @@ def test_profile_figures_name_the_drive_and_its_unit(tmp_path, monkeypatch):
                           profile="optimized")
     st = PhaseStudy(phase="rotation", design="lumped", mode={}, profiles={"optimized": prof}, evaluations=[run],
                     optimization={}, window_s=5.7)
-    assert [p.name for p in figures([st], tmp_path)] == ["profiles_rotation.png", "load_energy_rotation.png"]
+    assert [p.name for p in figures([st], tmp_path, builtin_machine())] == ["profiles_rotation.png", "load_energy_rotation.png"]
     assert labels[:3] == ["d1 r (rad)", "d1 dr/dt (rad/s)", "d1 d²r/dt² (rad/s²)"]
