@@ -35,7 +35,8 @@ def cmd_calibrate(args) -> int:
     if args.write_model is not None:
         from ..files import write_atomic
         from ..model.calibrated import calibrated_model_text
-        from ..model.file.reader import NOMINAL_MODEL, builtin_path
+        from ..model.file.fields import NOMINAL_MODEL
+        from ..model.file.reader import builtin_path
 
         names = {rec["key"]: name for name, rec in machine.drives.items()}
         text = calibrated_model_text(builtin_path(NOMINAL_MODEL).read_text(), result["scenario"], names)

@@ -35,10 +35,7 @@ from pathlib import Path
 from ...errors import UserError, did_you_mean
 from ...files import read_toml
 from ..elements import Model
-# the file's constants live with the field readers; they are importable from here as before
-from .fields import (BUILTIN_MODEL, NOMINAL_MODEL, CONSTANT_OPS, FORMAT, JOINT_KINDS, MODELS_DIR,  # noqa: F401
-                     REQUIRED_LOAD_PARAMETERS, REQUIRED_MACHINE_PARAMETERS, SECTION_INERTIA, SECTION_SHAPES,
-                     STROKE_UNITS, FileContext, _evaluate, _known)
+from .fields import BUILTIN_MODEL, FORMAT, MODELS_DIR, FileContext, _known
 from .load_sections import read_load
 from .machine_sections import read_machine
 

@@ -98,7 +98,11 @@ class Scenario:
         """The load mass ``variant`` runs at (kg): the scenario's if it sets one, else the variant's own."""
         if self.mass_given or variant is None or variant not in self.machine.variants:
             return self.mass
-        return self.machine.load_mass(variant)
+        return self._mass_for(self.machine.module(variant))
+
+    def _mass_for(self, module) -> float:
+        """The load mass the generated ``module`` runs at (kg): the scenario's if set, else its own default."""
+        return self.mass if self.mass_given else float(module.PARAMETERS["load_mass"][0])
 
     @property
     def windows(self) -> list[tuple[str, float, float]]:
@@ -127,9 +131,12 @@ class Scenario:
 
     def initial_for(self, variant: str) -> dict:
         """``[initial]`` of the coordinates ``variant`` has: {coordinate: (offset, velocity)} (SI)."""
-        have = self.machine.coordinate_table()
-        return {c: (v["offset"], v["velocity"]) for c, v in self.data.get("initial", {}).items()
-                if variant in have.get(c, (None, ()))[1]}
+        return self._initial_among(self.machine.module(variant).COORDINATES)
+
+    def _initial_among(self, coordinates) -> dict:
+        """``[initial]`` of those of ``coordinates`` it names: {coordinate: (offset, velocity)} (SI)."""
+        have = set(coordinates)
+        return {c: (v["offset"], v["velocity"]) for c, v in self.data.get("initial", {}).items() if c in have}
 
     def check_parameters_for(self, variant: str) -> None:
         """Raise a UserError if [parameters] or [initial] names a parameter or coordinate ``variant`` does not have.
@@ -165,12 +172,9 @@ class Scenario:
         (:meth:`initial_for`) and the gust series' pieces (:meth:`wind_pieces`)."""
         variant = module.VARIANT
         h = self.checked_step(step, "step") if step is not None else self.step(variant)
-        mass = self.mass if self.mass_given else float(module.PARAMETERS["load_mass"][0])
-        coordinates = set(module.COORDINATES)
-        initial = {c: (v["offset"], v["velocity"]) for c, v in self.data.get("initial", {}).items() if c in coordinates}
         return RunSettings(step=h, record_interval=self.record_interval, t_end=self.t_end,
-                           max_residual=self.max_residual, overrides=self._overrides(mass), initial=initial,
-                           wind_pieces=self.wind_pieces())
+                           max_residual=self.max_residual, overrides=self._overrides(self._mass_for(module)),
+                           initial=self._initial_among(module.COORDINATES), wind_pieces=self.wind_pieces())
 
     def parameter_overrides(self, variant: str | None = None) -> dict:
         """Runtime parameters this scenario sets for ``variant``, by name (SI)."""
