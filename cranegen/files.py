@@ -100,6 +100,17 @@ def json_ready(obj):
     return obj
 
 
+def csv_text(rows: list[dict], columns) -> str:
+    """``rows`` (dicts) as CSV text with the header ``columns``: floats to 6 significant digits, a
+    non-finite float as an empty field, anything else as ``str``."""
+    def field(x) -> str:
+        if isinstance(x, float):
+            return f"{x:.6g}" if math.isfinite(x) else ""
+        return str(x)
+
+    return ",".join(columns) + "\n" + "".join(",".join(field(r[c]) for c in columns) + "\n" for r in rows)
+
+
 def to_json(obj, indent: int | None = 2) -> str:
     """Strict JSON text of ``obj`` (see :func:`json_ready`); never contains NaN or Infinity."""
     return json.dumps(json_ready(obj), indent=indent, allow_nan=False)

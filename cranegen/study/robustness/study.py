@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import UserError
-from ...files import write_atomic, write_json
+from ...files import csv_text, write_atomic, write_json
 from ..calibration.targets import MASSES
 from ..cycle.machine import Machine
 from ..cycle.indicators import relative_deviation
@@ -135,13 +135,7 @@ def summary_rows(cells: dict) -> list[dict]:
 
 
 def write_csv(path: Path, rows: list[dict], columns=CSV_COLUMNS) -> Path:
-    def fmt(x):
-        if isinstance(x, float):
-            return "" if not math.isfinite(x) else (f"{x:g}" if x.is_integer() else f"{x:.6g}")
-        return str(x)
-
-    text = ",".join(columns) + "\n" + "".join(",".join(fmt(r[c]) for c in columns) + "\n" for r in rows)
-    return write_atomic(path, text)
+    return write_atomic(path, csv_text(rows, columns))
 
 
 # -- the command ----------------------------------------------------------------------------

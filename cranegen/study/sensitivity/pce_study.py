@@ -30,12 +30,12 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import NumericalFailure
-from ...files import write_atomic, write_json
+from ...files import csv_text, write_atomic, write_json
 from .compare import agreement, read_saltelli
 from .plan import SensitivitySpec
 from ..sweep.store import read_rows
 from ..robustness.plan import REFERENCE, parameter_defaults
-from .study import _csv, _jsonable, cell_outputs, cells, problem, run_cost, study_plan
+from .study import cell_outputs, cells, problem, run_cost, study_plan
 
 CELL_COLUMNS = ("table", "mass_kg", "variant", "phase", "q2", "degree", "terms", "good", "top_half_width", "n_used")
 
@@ -190,7 +190,7 @@ def pce_sensitivity(out: str | Path, spec: SensitivitySpec, *, workers: int | No
         summary["saltelli"] = {"source": str(compare), **agreement(spec, results, saltelli)}
     files = write_pce_results(out, spec, results, summary, saltelli)
     summary["files"] = sorted(files)
-    write_json(out / "sensitivity.json", _jsonable(summary))
+    write_json(out / "sensitivity.json", summary)
     return summary
 
 
@@ -204,7 +204,7 @@ def write_pce_results(out: Path, spec: SensitivitySpec, results: dict, summary: 
         s = (saltelli or {}).get(cell)
         if r is not None and s is not None:
             r["saltelli_ST"], r["saltelli_ST_conf"] = s["ST"], s["ST_conf"]
-    files = {"sensitivity.csv": write_atomic(out / "sensitivity.csv", _csv(rows, columns))}
+    files = {"sensitivity.csv": write_atomic(out / "sensitivity.csv", csv_text(rows, columns))}
     per_cell = []
     for (table, m, v, p), r in results.items():
         per_cell.append({"table": table, "mass_kg": m, "variant": v, "phase": p,
@@ -212,7 +212,7 @@ def write_pce_results(out: Path, spec: SensitivitySpec, results: dict, summary: 
                              "q2": float(r["q2"]), "degree": r["degree"], "terms": r["terms"],
                              "good": str(r["q2"] >= spec.q2_min).lower(), "top_half_width": top_half_width(spec, r),
                              "n_used": r["n_used"]})})
-    files["sensitivity_cells.csv"] = write_atomic(out / "sensitivity_cells.csv", _csv(per_cell, CELL_COLUMNS))
+    files["sensitivity_cells.csv"] = write_atomic(out / "sensitivity_cells.csv", csv_text(per_cell, CELL_COLUMNS))
     files["sensitivity.md"] = write_atomic(out / "sensitivity.md", markdown(spec, results, summary, saltelli))
     for p in range(1, len(spec.machine.phase_names) + 1):
         files[f"sensitivity_phase{p}.png"] = draw_phase_bars(out / f"sensitivity_phase{p}.png", spec, results, p)

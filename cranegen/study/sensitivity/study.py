@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import NumericalFailure
-from ...files import write_atomic, write_json
+from ...files import csv_text, write_atomic, write_json
 from ..robustness.plan import REFERENCE, TABLES, Study, parameter_defaults, plan_of_points, variant_point
 from ..sweep.store import indicator_value, read_rows
 from ..cycle.indicators import relative_deviation
@@ -180,7 +180,7 @@ def sensitivity(out: str | Path, spec: SensitivitySpec, *, workers: int | None =
     summary["default_study_estimate"] = estimate(summary["cost"], len(spec.parameters), spec)
     files = write_results(out, spec, results, summary)
     summary["files"] = sorted(files)
-    write_json(out / "sensitivity.json", _jsonable(summary))
+    write_json(out / "sensitivity.json", summary)
     return summary
 
 
@@ -213,7 +213,7 @@ def write_results(out: Path, spec: SensitivitySpec, results: dict, summary: dict
         for k, name in enumerate(spec.parameters):
             rows.append({"table": table, "mass_kg": m, "variant": v, "phase": p, "parameter": name,
                          **{c: (float(r[c][k]) if r is not None else math.nan) for c in CSV_COLUMNS[5:]}})
-    files = {"sensitivity.csv": write_atomic(out / "sensitivity.csv", _csv(rows, CSV_COLUMNS))}
+    files = {"sensitivity.csv": write_atomic(out / "sensitivity.csv", csv_text(rows, CSV_COLUMNS))}
     if spec.second_order:
         s2 = []
         for (table, m, v, p), r in results.items():
@@ -225,7 +225,7 @@ def write_results(out: Path, spec: SensitivitySpec, results: dict, summary: dict
                                "parameter": spec.parameters[a], "parameter_2": spec.parameters[b],
                                "S2": float(r["S2"][a, b]), "S2_conf": float(r["S2_conf"][a, b])})
         cols = ("table", "mass_kg", "variant", "phase", "parameter", "parameter_2", "S2", "S2_conf")
-        files["sensitivity_s2.csv"] = write_atomic(out / "sensitivity_s2.csv", _csv(s2, cols))
+        files["sensitivity_s2.csv"] = write_atomic(out / "sensitivity_s2.csv", csv_text(s2, cols))
     write_atomic(out / "sensitivity.md", markdown(spec, results, summary))
     files["sensitivity.md"] = out / "sensitivity.md"
     from .figures import draw_heatmap, draw_phase_bars
@@ -234,15 +234,6 @@ def write_results(out: Path, spec: SensitivitySpec, results: dict, summary: dict
         files[f"sensitivity_phase{p}.png"] = draw_phase_bars(out / f"sensitivity_phase{p}.png", spec, results, p)
     files["sensitivity_heatmap.png"] = draw_heatmap(out / "sensitivity_heatmap.png", spec, results)
     return files
-
-
-def _csv(rows: list[dict], columns) -> str:
-    def fmt(x):
-        if isinstance(x, float):
-            return "" if not math.isfinite(x) else f"{x:.6g}"
-        return str(x)
-
-    return ",".join(columns) + "\n" + "".join(",".join(fmt(r[c]) for c in columns) + "\n" for r in rows)
 
 
 def markdown(spec: SensitivitySpec, results: dict, summary: dict) -> str:
@@ -263,13 +254,3 @@ def markdown(spec: SensitivitySpec, results: dict, summary: dict) -> str:
         lines.append(f"| {table} | {m:g} | {v} | {p} | " + ", ".join(
             f"{spec.parameters[k]} {r['ST'][k]:.2f} ± {r['ST_conf'][k]:.2f}" for k in order) + " |")
     return "\n".join(lines) + "\n"
-
-
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
