@@ -19,7 +19,7 @@ from ...engine import Run, RunStatus, Stop
 from ...errors import NumericalFailure
 from . import indicators as ind
 from .progress import Progress
-from .run_inputs import resolve
+from .run_inputs import RunInputs, resolve
 from .scenario import Scenario
 
 
@@ -61,7 +61,7 @@ def simulate_many(variant: str, scenarios: list[Scenario], step: float | None = 
     if any(i.pieces or i.initial for i in inputs):
         # the batched block holds each lane's parameters through a call, and starts every lane from its
         # statics at rest: gust series and starts away from rest ([initial]) run one at a time
-        return [_simulate_or_failure(variant, sc, step, timeout) for sc in scenarios]
+        return [_run_or_failure(i, timeout) for i in inputs]
     if len({i.grid.record_interval for i in inputs}) > 1 or len({i.stop.max_residual for i in inputs}) > 1:
         raise ValueError("simulate_many: the scenarios differ in record_interval or max_residual")
     h = inputs[0].grid.step  # the lanes step together: the first scenario's step
@@ -70,12 +70,11 @@ def simulate_many(variant: str, scenarios: list[Scenario], step: float | None = 
     return [r if not isinstance(r, Run) else CycleRun(**vars(r), scenario=sc) for r, sc in zip(runs, scenarios)]
 
 
-def _simulate_or_failure(variant: str, scenario: Scenario, step: float | None, timeout: float | None):
-    """:func:`simulate`, or the NumericalFailure of its statics (as :func:`simulate_many` hands them back)."""
-    import time
-
+def _run_or_failure(inputs: RunInputs, timeout: float | None):
+    """:func:`run_resolved` of ``inputs`` within ``timeout`` s, or the NumericalFailure of its statics (as
+    :func:`simulate_many` hands them back)."""
     try:
-        return simulate(variant, scenario, step, deadline=None if timeout is None else time.perf_counter() + timeout)
+        return run_resolved(inputs if timeout is None else replace(inputs, stop=replace(inputs.stop, timeout=timeout)))
     except NumericalFailure as err:
         return err
 
@@ -108,7 +107,11 @@ def simulate(variant: str, scenario: Scenario, step: float | None = None,
         ``status`` says whether it completed; a diverged or interrupted run
         keeps the part computed so far.
     """
-    inputs = resolve(variant, scenario, step, t_end, parameters, drives, deadline)
+    return run_resolved(resolve(variant, scenario, step, t_end, parameters, drives, deadline), progress)
+
+
+def run_resolved(inputs: RunInputs, progress: bool = False) -> CycleRun:
+    """The engine's run of resolved ``inputs`` (:func:`~.run_inputs.resolve`), as a :class:`CycleRun`."""
     # the study's progress (timed lines off a terminal), not the engine's bare bar
     bar = functools.partial(Progress, unit="sample", ticking=True, final=False) if progress else False
     run = engine.run(inputs.module, inputs.p, inputs.grid, inputs.stop, initial=inputs.initial,
@@ -116,7 +119,7 @@ def simulate(variant: str, scenario: Scenario, step: float | None = None,
     if inputs.drives_label is not None:
         run.extra["drives_file"] = inputs.drives_label
     _record_inputs(run, inputs.module, inputs.p)
-    return CycleRun(**vars(run), scenario=scenario)
+    return CycleRun(**vars(run), scenario=inputs.scenario)
 
 
 def _record_inputs(run: Run, module, p) -> None:
