@@ -319,7 +319,7 @@ def test_world_pseudo_inertia_equals_the_congruence():
     """``Ĥ = T H Tᵀ`` as the derivation builds it (by structure) equals the plain product, for every body."""
     from cranegen.codegen.energies import world_pseudo_inertia
     from cranegen.model.inertia import pseudo_inertia
-    from cranegen.model.file.reader import _evaluate
+    from cranegen.model.file.fields import _evaluate
     from cranegen.model.transforms import rotation, translation
 
     model = build_model("box")
